@@ -1,0 +1,1 @@
+"""Controllers: what each robot does next (selfish, cooperative, pure MPC, baselines)."""

@@ -1,0 +1,109 @@
+"""The sensor model of the paper, eq. 1-4: how one scan shrinks the scan uncertainty.
+
+`z = 1 - c` is the scan uncertainty of a cell.  A robot i at distance ``r`` from a
+cell multiplies that cell's uncertainty by ``sigma_i`` (eq. 3); the robots' factors
+multiply (eq. 2); the map update is ``z <- sigma * z`` (eq. 1) and ``c = 1 - z``
+(eq. 4).  The formula is taken literally, including ``sign(0) = 0``: a cell at
+exactly the perception radius gets half the contribution, and cells beyond it none.
+
+Note on ``eta``: eq. 3 gives ``sigma_i = eta_i`` at the robot's own cell, so an
+``eta`` close to 0 is the *accurate* sensor and ``eta = 1`` learns nothing.  The
+paper's prose says the opposite; saropt follows the equation (as does its case
+study, where robot 1 with ``eta = 0.1`` is "the more accurate one").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+__all__ = [
+    "Sensor",
+    "sigma_of_distance",
+    "Stencil",
+    "stencil",
+    "sigma_field",
+    "apply_scan",
+    "perception_mask",
+]
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """A robot's sensor: perception radius ``r_p`` (cells) and reduction rate ``eta`` in (0, 1]."""
+
+    radius: float
+    eta: float
+
+
+def sigma_of_distance(r: np.ndarray | float, radius: float, eta: float) -> np.ndarray:
+    """sigma_i as a function of the distance ``r`` to the robot (eq. 3, literal sign)."""
+    r = np.asarray(r, dtype=float)
+    return 1.0 - (1.0 - eta) * np.exp(-r) * (1.0 - np.sign(r - radius)) / 2.0  # eq. 3
+
+
+@dataclass(frozen=True)
+class Stencil:
+    """The non-trivial part of one sensor's sigma_i around the robot.
+
+    ``dx, dy`` are the offsets of every cell with ``r <= radius`` (the perception
+    field), ``sigma`` their eq. 3 factor, ``log_sigma`` its logarithm.
+    """
+
+    dx: np.ndarray
+    dy: np.ndarray
+    r: np.ndarray
+    sigma: np.ndarray
+    log_sigma: np.ndarray
+    half: int
+
+
+@lru_cache(maxsize=64)
+def stencil(radius: float, eta: float) -> Stencil:
+    """The offsets within the perception radius and their sigma_i (cached per sensor)."""
+    half = int(np.floor(radius))
+    ax = np.arange(-half, half + 1)
+    gx, gy = np.meshgrid(ax, ax, indexing="ij")
+    r = np.hypot(gx, gy)
+    inside = r <= radius
+    dx, dy, rr = gx[inside], gy[inside], r[inside]
+    sig = sigma_of_distance(rr, radius, eta)
+    for a in (dx, dy, rr, sig):
+        a.setflags(write=False)
+    log_sig = np.log(sig)
+    log_sig.setflags(write=False)
+    return Stencil(dx=dx, dy=dy, r=rr, sigma=sig, log_sigma=log_sig, half=half)
+
+
+def _clip(st: Stencil, pos: tuple[int, int], shape: tuple[int, int]):
+    x = pos[0] + st.dx
+    y = pos[1] + st.dy
+    ok = (x >= 0) & (x < shape[0]) & (y >= 0) & (y < shape[1])
+    return x[ok], y[ok], ok
+
+
+def sigma_field(shape: tuple[int, int], pos: tuple[int, int], sensor: Sensor) -> np.ndarray:
+    """sigma_i over the whole grid for a robot at ``pos`` (eq. 3); 1 outside the field."""
+    out = np.ones(shape)
+    st = stencil(float(sensor.radius), float(sensor.eta))
+    x, y, ok = _clip(st, pos, shape)
+    out[x, y] = st.sigma[ok]
+    return out
+
+
+def apply_scan(z: np.ndarray, pos: tuple[int, int], sensor: Sensor) -> None:
+    """In place: one robot scans from ``pos``; ``z <- sigma_i * z`` (eq. 1, one factor of eq. 2)."""
+    st = stencil(float(sensor.radius), float(sensor.eta))
+    x, y, ok = _clip(st, pos, z.shape)
+    z[x, y] *= st.sigma[ok]
+
+
+def perception_mask(shape: tuple[int, int], pos: tuple[int, int], radius: float) -> np.ndarray:
+    """Boolean map of the perception field E_i: cells with ``r <= r_p``."""
+    mask = np.zeros(shape, dtype=bool)
+    st = stencil(float(radius), 0.5)
+    x, y, _ = _clip(st, pos, shape)
+    mask[x, y] = True
+    return mask

@@ -1,0 +1,1 @@
+"""Study files and the runner that crosses scenarios, controllers, solvers and seeds."""

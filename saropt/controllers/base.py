@@ -36,7 +36,8 @@ class MissionView:
     - ``local_z`` ``(N, Lx, Ly)``: each robot's own scan uncertainty ``1 - C_i``;
     - ``global_victims``: every perceived victim (V); ``local_victims[i]``: robot i's
       victim map V_i (victims in its field now and target victims it visited);
-    - ``visited[i]``: indices of victims robot i has shared a cell with.
+    - ``visited[i]``: indices of victims robot i has shared a cell with;
+    - ``conflict``: a search conflict, ``card(E_i & E_j) > tau_int`` for some pair.
     """
 
     step: int
@@ -48,6 +49,7 @@ class MissionView:
     global_victims: tuple[KnownVictim, ...]
     local_victims: tuple[tuple[KnownVictim, ...], ...]
     visited: tuple[frozenset[int], ...]
+    conflict: bool = False
 
     @property
     def n_robots(self) -> int:

@@ -1,0 +1,157 @@
+"""The ``saropt`` command line: solve, validate, schema, solvers, compare, study, report.
+
+Exit codes: 0 success; 2 invalid input (one line naming the field and the reason);
+1 an internal error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from saropt.errors import InputError
+
+__all__ = ["main"]
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit 2)."""
+
+    def error(self, message: str):  # noqa: D102
+        raise InputError(f"{self.prog}: {message}")
+
+
+def _progress(total: int, quiet: bool, desc: str):
+    if quiet or not sys.stderr.isatty():
+        return None, (lambda: None)
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, desc=desc, unit="step", leave=False)
+    return (lambda k: bar.update(1)), bar.close
+
+
+def _load(path: str | None):
+    from saropt.scenario import default_scenario, load_scenario
+
+    return default_scenario() if path is None else load_scenario(path)
+
+
+def cmd_solve(args) -> int:
+    from saropt.api import run_scenario, with_overrides
+
+    scn = _load(args.scenario)
+    scn = with_overrides(scn, args.scenario or "default scenario", controller=args.controller,
+                         solver=args.solver, steps=args.steps, seed=args.seed)
+    out = Path(args.out) if args.out else Path("saropt-out") / scn.name
+    tick, close = _progress(scn.steps, args.quiet, f"{scn.controller}")
+    try:
+        _, m = run_scenario(scn, out, progress=tick, dump_problems=args.dump_problems,
+                            plots=not args.no_plots)
+    finally:
+        close()
+    if not args.quiet:
+        rt = ", ".join(f"{k}%: {v if v is not None else '-'}" for k, v in m["rise_times"].items())
+        print(f"{scn.name}: {scn.controller} ({scn.solver}), seed {scn.seed}, {scn.steps} steps")
+        print(f"  final certainty {m['final_certainty_percent']:.1f} %   rise times {rt}")
+        print(f"  victims found {m['victims_found']}/{m['victims_total']}, deceased "
+              f"{m['victims_deceased']}; conflict steps {m['conflict_steps']}; supervisor calls "
+              f"{m['supervisor_calls']} (failures {m['supervisor_failures']})")
+        print(f"  mean decision time {1000 * m['mean_decision_time_s']:.1f} ms/step")
+        print(f"  wrote {out}/")
+    return 0
+
+
+def cmd_validate(args) -> int:
+    from saropt.layout import build_layout
+    from saropt.scenario import load_scenario
+    from saropt.simulation import seed_streams
+
+    scn = load_scenario(args.scenario)
+    build_layout(scn, seed_streams(scn.seed)["layout"])  # random placement can fail too
+    print(f"{args.scenario}: valid ({scn.grid.width} x {scn.grid.height} grid, "
+          f"{len(scn.robots)} robots, controller {scn.controller}, solver {scn.solver})")
+    return 0
+
+
+def cmd_schema(args) -> int:
+    from saropt.scenario import Scenario
+
+    print(json.dumps(Scenario.model_json_schema(by_alias=True), indent=2))
+    return 0
+
+
+def cmd_solvers(args) -> int:
+    from saropt.solvers.registry import SOLVERS, get_solver_class
+
+    for name in SOLVERS:
+        cls = get_solver_class(name)
+        ok = cls.is_available()
+        flags = [f for f, on in (("bound", cls.gives_bound), ("exact", cls.exact),
+                                 ("anytime", cls.anytime), ("chance", cls.supports_chance)) if on]
+        print(f"{name:8s} {'available' if ok else 'missing  '}  {', '.join(flags):28s} {cls.description}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="saropt", description="Mission planning for search-and-rescue robots "
+                "with imperfect sensors (de Koning & Jamshidnejad).")
+    sub = p.add_subparsers(dest="command", parser_class=_Parser)
+
+    s = sub.add_parser("solve", help="simulate a scenario and write its outputs")
+    s.add_argument("scenario", nargs="?", help="scenario YAML (default: the built-in general case)")
+    s.add_argument("--controller", help="cooperative | selfish | pure_mpc | acs | exhaustive")
+    s.add_argument("--solver", help="supervisor backend (see `saropt solvers`)")
+    s.add_argument("--steps", type=int, help="number of simulation steps")
+    s.add_argument("--seed", type=int, help="seed of every random draw")
+    s.add_argument("--out", help="output directory (default: saropt-out/<scenario name>)")
+    s.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    s.add_argument("--dump-problems", metavar="DIR", help="write every supervisor problem to DIR")
+    s.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    s.set_defaults(func=cmd_solve)
+
+    v = sub.add_parser("validate", help="check a scenario file")
+    v.add_argument("scenario")
+    v.set_defaults(func=cmd_validate)
+
+    sc = sub.add_parser("schema", help="print the scenario JSON Schema")
+    sc.set_defaults(func=cmd_schema)
+
+    sv = sub.add_parser("solvers", help="list the supervisor backends and their availability")
+    sv.set_defaults(func=cmd_solvers)
+
+    for register in _EXTRA_COMMANDS:
+        register(sub)
+    return p
+
+
+_EXTRA_COMMANDS: list = []
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit code."""
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if not getattr(args, "command", None):
+            parser.print_help()
+            return 2
+        return int(args.func(args) or 0)
+    except InputError as exc:
+        print(f"saropt: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("saropt: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - the one place that turns bugs into exit 1
+        if os.environ.get("SAROPT_DEBUG"):
+            raise
+        print(f"saropt: internal error: {exc.__class__.__name__}: {exc} "
+              "(set SAROPT_DEBUG=1 for a traceback)", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

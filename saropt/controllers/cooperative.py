@@ -1,0 +1,49 @@
+"""The cooperative controller: local fuzzy controllers + supervisory MPC on search conflicts."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from saropt.controllers.base import Controller, Decision, MissionView
+from saropt.controllers.local_flc import LocalPlanners
+from saropt.controllers.supervisor import Supervisor
+from saropt.supervision import build_problem
+
+__all__ = ["CooperativeController"]
+
+
+class CooperativeController(Controller):
+    """The paper's hierarchical controller (section 3).
+
+    Every step each robot's local controller proposes a path.  When a search
+    conflict exists (``card(E_i & E_j) > tau_int``) and the supervisor is not down
+    (``faults.supervisor_down``), the supervisor solves its program from the global
+    maps, warm-started with the proposals (truncated to the horizon and repaired
+    to feasibility), and its paths replace the proposals.  A failed call leaves the
+    proposals in force.  With the supervisor down for the whole run the controller
+    behaves exactly as ``selfish``.
+    """
+
+    name = "cooperative"
+    needs_solver = True
+
+    def __init__(self, scenario, rng: np.random.Generator) -> None:
+        super().__init__(scenario, rng)
+        self.local = LocalPlanners(scenario)
+        self.supervisor = Supervisor(scenario, rng)
+
+    @property
+    def problem_sink(self):
+        return self.supervisor.problem_sink
+
+    @problem_sink.setter
+    def problem_sink(self, sink) -> None:
+        self.supervisor.problem_sink = sink
+
+    def decide(self, view: MissionView) -> Decision:
+        proposals = self.local.propose_all(view)
+        if not view.conflict or self.supervisor.is_down(view.step):
+            return Decision(paths=proposals)
+        problem = build_problem(view, self.scenario)
+        paths, call = self.supervisor.solve(problem, warm=proposals, fallback=proposals)
+        return Decision(paths=paths, supervisor=call)

@@ -1,0 +1,60 @@
+"""The pure MPC baseline: the supervisory program every step, no local controllers."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from saropt.controllers.base import Controller, Decision, MissionView
+from saropt.controllers.supervisor import Supervisor
+from saropt.formulations.repair import repair_paths
+from saropt.supervision import build_problem
+
+__all__ = ["PureMpcController"]
+
+
+class PureMpcController(Controller):
+    """Solves the supervisor's program at every step (section 4.1, "Pure MPC controller").
+
+    The warm start is the previous step's solution shifted by one step (its first
+    cell dropped; a robot whose shifted path is empty starts from staying put), as
+    is common in MPC.  A failed solve keeps the shifted previous solution (repaired
+    to feasibility).  ``faults.supervisor_down`` windows also apply: the robots
+    then follow the shifted previous solution, or stay.
+    """
+
+    name = "pure_mpc"
+    needs_solver = True
+
+    def __init__(self, scenario, rng: np.random.Generator) -> None:
+        super().__init__(scenario, rng)
+        self.supervisor = Supervisor(scenario, rng)
+        self.previous: tuple[np.ndarray, ...] | None = None
+
+    @property
+    def problem_sink(self):
+        return self.supervisor.problem_sink
+
+    @problem_sink.setter
+    def problem_sink(self, sink) -> None:
+        self.supervisor.problem_sink = sink
+
+    def _shifted(self, view: MissionView) -> tuple[np.ndarray, ...]:
+        out = []
+        for i, pos in enumerate(view.positions):
+            prev = None if self.previous is None else self.previous[i]
+            if prev is not None and len(prev) > 1 and tuple(prev[1]) == tuple(pos):
+                out.append(np.asarray(prev[1:], dtype=int))
+            else:
+                out.append(np.asarray(pos, dtype=int).reshape(1, 2))
+        return tuple(out)
+
+    def decide(self, view: MissionView) -> Decision:
+        warm = self._shifted(view)
+        problem = build_problem(view, self.scenario)
+        fallback = tuple(repair_paths(problem, warm))
+        if self.supervisor.is_down(view.step):
+            self.previous = fallback
+            return Decision(paths=fallback)
+        paths, call = self.supervisor.solve(problem, warm=warm, fallback=fallback)
+        self.previous = paths
+        return Decision(paths=paths, supervisor=call)

@@ -1,0 +1,123 @@
+"""The command line: outputs, exit codes, one-line errors, determinism of the files."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from saropt.cli import main
+
+from conftest import small_scenario
+
+
+def write(tmp_path, data, name="s.yaml"):
+    p = tmp_path / name
+    p.write_text(yaml.safe_dump(data) if not isinstance(data, str) else data)
+    return str(p)
+
+
+def run(argv, capsys):
+    code = main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_solve_writes_the_output_contract(tmp_path, capsys):
+    f = write(tmp_path, small_scenario())
+    out = tmp_path / "out"
+    code, _, err = run(["solve", f, "--out", str(out), "--quiet"], capsys)
+    assert code == 0, err
+    for name in ("metrics.json", "timeseries.csv", "trajectories.csv", "final_state.npz",
+                 "certainty.png", "paths.png", "victims.csv"):
+        assert (out / name).is_file(), name
+    m = json.loads((out / "metrics.json").read_text())
+    for key in ("controller", "solver", "seed", "steps", "final_certainty_percent", "rise_times",
+                "victims_found", "victims_deceased", "detections", "conflict_steps",
+                "supervisor_calls", "supervisor_failures", "mean_decision_time_s"):
+        assert key in m
+    assert set(m["rise_times"]) == {"50", "70", "80", "85", "90"}
+    traj = np.loadtxt(out / "trajectories.csv", delimiter=",", skiprows=1, dtype=int)
+    assert traj.shape == ((m["steps"] + 1) * 2, 4)
+    with np.load(out / "final_state.npz") as npz:
+        assert npz["certainty"].shape == (12, 10) and npz["obstacles"].dtype == bool
+    ts = (out / "timeseries.csv").read_text().splitlines()
+    assert ts[0] == ("step,total_certainty,certainty_percent,victims_found,victims_deceased,"
+                     "decision_time_s,conflict")
+    assert len(ts) == m["steps"] + 2
+
+
+def test_flags_override_the_file_and_same_seed_same_files(tmp_path, capsys):
+    f = write(tmp_path, small_scenario())
+    a, b = tmp_path / "a", tmp_path / "b"
+    for d in (a, b):
+        assert run(["solve", f, "--out", str(d), "--quiet", "--steps", "7", "--seed", "11",
+                    "--controller", "acs", "--no-plots"], capsys)[0] == 0
+    m = json.loads((a / "metrics.json").read_text())
+    assert (m["steps"], m["seed"], m["controller"]) == (7, 11, "acs")
+    assert (a / "trajectories.csv").read_bytes() == (b / "trajectories.csv").read_bytes()
+    assert (a / "victims.csv").read_bytes() == (b / "victims.csv").read_bytes()
+    strip = lambda p: [line.rsplit(",", 2)[0] for line in p.read_text().splitlines()]  # noqa: E731
+    assert strip(a / "timeseries.csv") == strip(b / "timeseries.csv")
+
+
+def _bad(tmp_path, capsys, argv, needle):
+    code, out, err = run(argv, capsys)
+    assert code == 2, (out, err)
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    assert needle in lines[0], lines[0]
+
+
+@pytest.mark.parametrize(
+    "mutate,needle",
+    [
+        (lambda d: d["robots"][0].update(eta=0), "robots.0.eta"),
+        (lambda d: d["robots"][0].update(eta=1.01), "robots.0.eta"),
+        (lambda d: d["robots"][1].update(start=[5, 5]), "robots.1.start"),
+        (lambda d: d["robots"][1].update(start=[50, 5]), "robots.1.start"),
+        (lambda d: d["victims"]["placed"][0].update(position=[8, 2]), "victims.placed.0.position"),
+        (lambda d: d.update(wind=3), "wind"),
+        (lambda d: d.update(solver="nope"), "solver"),
+        (lambda d: d.update(controller="nope"), "controller"),
+        (lambda d: d["grid"].update(width=0), "grid.width"),
+    ],
+)
+def test_malformed_scenarios_exit_2_with_one_line(tmp_path, capsys, mutate, needle):
+    data = small_scenario()
+    mutate(data)
+    _bad(tmp_path, capsys, ["solve", write(tmp_path, data), "--quiet", "--out", str(tmp_path / "o")],
+         needle)
+    _bad(tmp_path, capsys, ["validate", write(tmp_path, data)], needle)
+
+
+def test_broken_empty_and_missing_files(tmp_path, capsys):
+    _bad(tmp_path, capsys, ["solve", write(tmp_path, "grid: {width: 3\n robots: ["), "--quiet"],
+         "broken YAML")
+    _bad(tmp_path, capsys, ["solve", write(tmp_path, ""), "--quiet"], "empty")
+    _bad(tmp_path, capsys, ["solve", str(tmp_path / "nowhere.yaml"), "--quiet"], "no such file")
+    _bad(tmp_path, capsys, ["solve", str(tmp_path), "--quiet"], "directory")
+
+
+def test_bad_flags(tmp_path, capsys):
+    f = write(tmp_path, small_scenario())
+    _bad(tmp_path, capsys, ["solve", f, "--solver", "gurobi", "--quiet"], "solver")
+    _bad(tmp_path, capsys, ["solve", f, "--controller", "greedy", "--quiet"], "controller")
+    _bad(tmp_path, capsys, ["solve", f, "--steps", "-1", "--quiet"], "steps")
+    _bad(tmp_path, capsys, ["solve", f, "--steps", "ten", "--quiet"], "--steps")
+    _bad(tmp_path, capsys, ["frobnicate"], "invalid choice")
+    (tmp_path / "afile").write_text("keep me")
+    _bad(tmp_path, capsys, ["solve", f, "--quiet", "--out", str(tmp_path / "afile")], "--out")
+    assert (tmp_path / "afile").read_text() == "keep me"
+
+
+def test_validate_schema_solvers(tmp_path, capsys):
+    code, out, _ = run(["validate", write(tmp_path, small_scenario())], capsys)
+    assert code == 0 and "valid" in out
+    code, out, _ = run(["schema"], capsys)
+    assert code == 0 and "properties" in json.loads(out)
+    code, out, _ = run(["solvers"], capsys)
+    assert code == 0 and "milp" in out and "search" in out

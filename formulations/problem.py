@@ -116,15 +116,28 @@ class SupervisorProblem:
     def n_victims(self) -> int:
         return len(self.victim_pos)
 
-    def save(self, path: str | Path) -> None:
-        """Write the problem to one ``.npz`` file (arrays plus a JSON header)."""
+    def save(self, path: str | Path, warm_start=None) -> None:
+        """Write the problem (and optionally a warm start) to one ``.npz`` file."""
         meta = {k: getattr(self, k) for k in _SCALARS}
         meta["normalise"] = bool(meta["normalise"])
+        warm = {}
+        if warm_start is not None:
+            warm = {f"warm_{i}": np.asarray(p, dtype=int).reshape(-1, 2)
+                    for i, p in enumerate(warm_start)}
         np.savez_compressed(
             path,
             meta=np.array(json.dumps(meta)),
             **{k: getattr(self, k) for k in _ARRAYS},
+            **warm,
         )
+
+    @staticmethod
+    def load_warm_start(path: str | Path) -> list[np.ndarray] | None:
+        """The warm start stored beside a problem by :meth:`save`, or None."""
+        with np.load(path, allow_pickle=False) as data:
+            keys = sorted((k for k in data.files if k.startswith("warm_")),
+                          key=lambda k: int(k.split("_")[1]))
+            return [data[k] for k in keys] if keys else None
 
     @classmethod
     def load(cls, path: str | Path) -> "SupervisorProblem":

@@ -40,8 +40,8 @@ def run_scenario(scn: Scenario, out: str | Path | None = None, progress=None,
         dump.mkdir(parents=True, exist_ok=True)
         counter = {"n": 0}
 
-        def sink(problem) -> None:
-            problem.save(dump / f"problem_{problem.step:05d}_{counter['n']:03d}.npz")
+        def sink(problem, warm) -> None:
+            problem.save(dump / f"problem_{problem.step:05d}_{counter['n']:03d}.npz", warm_start=warm)
             counter["n"] += 1
 
     if out is not None:

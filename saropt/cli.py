@@ -87,11 +87,57 @@ def cmd_solvers(args) -> int:
     from saropt.solvers.registry import SOLVERS, get_solver_class
 
     for name in SOLVERS:
-        cls = get_solver_class(name)
+        try:
+            cls = get_solver_class(name)
+        except ImportError as exc:
+            print(f"{name:8s} missing    (cannot import: {exc})")
+            continue
         ok = cls.is_available()
         flags = [f for f, on in (("bound", cls.gives_bound), ("exact", cls.exact),
                                  ("anytime", cls.anytime), ("chance", cls.supports_chance)) if on]
         print(f"{name:8s} {'available' if ok else 'missing  '}  {', '.join(flags):28s} {cls.description}")
+    return 0
+
+
+def _csv_list(text: str, flag: str) -> list[str]:
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    if not items:
+        raise InputError(f"{flag}: give at least one value")
+    return items
+
+
+def cmd_compare(args) -> int:
+    from saropt.compare import (COMPARE_COLUMNS, compare_problems, problem_files, summarise,
+                                write_csv)
+
+    files = problem_files(args.directory)
+    solvers = _csv_list(args.solvers, "--solvers")
+    try:
+        limits = [float(t) for t in _csv_list(args.time_limit, "--time-limit")]
+    except ValueError:
+        raise InputError(f"--time-limit: {args.time_limit!r} is not a list of seconds") from None
+    if any(t <= 0 for t in limits):
+        raise InputError("--time-limit: every limit must be positive")
+    out = Path(args.out) if args.out else Path(args.directory) / "compare.csv"
+    tick, close = _progress(len(files) * len(solvers) * len(limits), args.quiet, "compare")
+    try:
+        rows = compare_problems(files, solvers, limits,
+                                progress=(lambda: tick(1)) if tick else None)
+    finally:
+        close()
+    write_csv(out, rows, COMPARE_COLUMNS)
+    summary = summarise(rows)
+    cols = ("solver", "time_limit_s", "problems", "solved", "median_time_s",
+            "mean_gap_to_best_bound", "max_gap_to_best_bound", "mean_fraction_of_best_J")
+    write_csv(out.with_name(out.stem + "_summary.csv"), summary, cols)
+    print(f"{len(files)} problems; table: {out}")
+    print(f"{'solver':8s} {'limit':>6s} {'solved':>7s} {'median t':>9s} {'mean gap':>9s} "
+          f"{'max gap':>8s} {'J/best J':>9s}")
+    for s in summary:
+        f = lambda v, fmt: "-" if v is None else format(v, fmt)  # noqa: E731
+        print(f"{s['solver']:8s} {s['time_limit_s']:6.2f} {s['solved']:3d}/{s['problems']:<3d} "
+              f"{f(s['median_time_s'], '9.3f')} {f(s['mean_gap_to_best_bound'], '9.2%')} "
+              f"{f(s['max_gap_to_best_bound'], '8.2%')} {f(s['mean_fraction_of_best_J'], '9.4f')}")
     return 0
 
 
@@ -121,6 +167,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     sv = sub.add_parser("solvers", help="list the supervisor backends and their availability")
     sv.set_defaults(func=cmd_solvers)
+
+    cp = sub.add_parser("compare", help="solve dumped supervisor problems with several backends")
+    cp.add_argument("directory", help="a --dump-problems directory")
+    cp.add_argument("--solvers", default="milp,scip,relax,nlp,pattern,search",
+                    help="comma-separated backends")
+    cp.add_argument("--time-limit", default="1.0", help="seconds per solve; comma-separated list allowed")
+    cp.add_argument("--out", help="CSV table (default: DIRECTORY/compare.csv)")
+    cp.add_argument("--quiet", action="store_true")
+    cp.set_defaults(func=cmd_compare)
 
     for register in _EXTRA_COMMANDS:
         register(sub)

@@ -34,6 +34,23 @@ def _finite(x):
     return x if np.isfinite(x) else None
 
 
+def deceased_before_found(rec: RunRecord) -> int:
+    """Victims whose health reached 0 before any robot detected them (or who were never found).
+
+    Detection does not stop the health dynamics (design.md), so the plain count of
+    deceased victims depends on the seed only; this one depends on the controller.
+    """
+    first = {}
+    for d in rec.detections:
+        first[d.victim] = min(first.get(d.victim, d.step), d.step)
+    count = 0
+    for v in range(rec.health_track.shape[1]):
+        dead = np.flatnonzero(rec.health_track[:, v] <= 0)
+        if len(dead) and (v not in first or dead[0] < first[v]):
+            count += 1
+    return count
+
+
 def run_metrics(rec: RunRecord) -> dict:
     """The content of metrics.json (design.md's output contract)."""
     scn = rec.scenario
@@ -60,6 +77,7 @@ def run_metrics(rec: RunRecord) -> dict:
         "rise_times": rise_times(pct),
         "victims_found": int(rec.found[-1]),
         "victims_deceased": int(rec.deceased[-1]),
+        "victims_deceased_before_found": deceased_before_found(rec),
         "detections": [asdict(d) for d in rec.detections],
         "conflict_steps": int(rec.conflict.sum()),
         "supervisor_calls": len(rec.supervisor_calls),

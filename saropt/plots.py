@@ -59,6 +59,6 @@ def plot_paths(rec: RunRecord) -> bytes:
     ax.set_ylim(-0.5, ly - 0.5)
     ax.set_aspect("equal")
     fig.colorbar(im, ax=ax, fraction=0.03, label="final scan certainty")
-    ax.legend(loc="upper left", bbox_to_anchor=(1.12, 1.0), fontsize=8)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=5, fontsize=8, frameon=False)
     ax.set_title(f"{rec.scenario.name}: {rec.scenario.controller} paths")
     return figure_png(fig)

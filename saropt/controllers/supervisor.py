@@ -43,7 +43,7 @@ class Supervisor:
             raise InputError(f"solver: {exc}") from None
         except (TypeError, ValueError) as exc:
             raise InputError(f"supervisor.solver_options: {exc}") from None
-        self.problem_sink: Callable[[SupervisorProblem], None] | None = None
+        self.problem_sink: Callable[[SupervisorProblem, list], None] | None = None
 
     def is_down(self, step: int) -> bool:
         return any(k0 <= step <= k1 for k0, k1 in self.down)
@@ -51,9 +51,9 @@ class Supervisor:
     def solve(self, problem: SupervisorProblem, warm: Sequence[np.ndarray],
               fallback: Sequence[np.ndarray]) -> tuple[tuple[np.ndarray, ...], SupervisorCall]:
         """The supervisor's paths for ``problem`` (or ``fallback`` on failure) and the call record."""
-        if self.problem_sink is not None:
-            self.problem_sink(problem)
         warm = repair_paths(problem, warm)
+        if self.problem_sink is not None:
+            self.problem_sink(problem, warm)
         warm_j = evaluate(problem, warm).objective
         injected = self.rng.random() < self.error_rate
         t0 = time.perf_counter()

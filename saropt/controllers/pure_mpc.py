@@ -6,7 +6,7 @@ import numpy as np
 
 from saropt.controllers.base import Controller, Decision, MissionView
 from saropt.controllers.supervisor import Supervisor
-from saropt.formulations.repair import repair_paths
+from saropt.formulations.repair import repair
 from saropt.supervision import build_problem
 
 __all__ = ["PureMpcController"]
@@ -51,7 +51,7 @@ class PureMpcController(Controller):
     def decide(self, view: MissionView) -> Decision:
         warm = self._shifted(view)
         problem = build_problem(view, self.scenario)
-        fallback = tuple(repair_paths(problem, warm))
+        fallback = tuple(repair(problem, warm))
         if self.supervisor.is_down(view.step):
             self.previous = fallback
             return Decision(paths=fallback)

@@ -11,7 +11,7 @@ from saropt.controllers.base import SupervisorCall
 from saropt.errors import InputError
 from saropt.formulations.evaluator import evaluate
 from saropt.formulations.problem import SupervisorProblem
-from saropt.formulations.repair import repair_paths
+from saropt.formulations.repair import repair
 from saropt.scenario import Scenario
 from saropt.solvers.base import SolverUnavailable
 from saropt.solvers.registry import make_solver
@@ -51,7 +51,7 @@ class Supervisor:
     def solve(self, problem: SupervisorProblem, warm: Sequence[np.ndarray],
               fallback: Sequence[np.ndarray]) -> tuple[tuple[np.ndarray, ...], SupervisorCall]:
         """The supervisor's paths for ``problem`` (or ``fallback`` on failure) and the call record."""
-        warm = repair_paths(problem, warm)
+        warm = repair(problem, warm)
         if self.problem_sink is not None:
             self.problem_sink(problem, warm)
         warm_j = evaluate(problem, warm).objective

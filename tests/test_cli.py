@@ -121,3 +121,23 @@ def test_validate_schema_solvers(tmp_path, capsys):
     assert code == 0 and "properties" in json.loads(out)
     code, out, _ = run(["solvers"], capsys)
     assert code == 0 and "milp" in out and "search" in out
+
+
+def test_final_map_recomputed_from_the_files(tmp_path, capsys):
+    """1 - z0 * prod sigma_i over trajectories.csv equals final_state.npz to 1e-9 (3 robots)."""
+    from saropt.sensor import Sensor, sigma_field
+
+    data = small_scenario(steps=30, controller="selfish")
+    data["robots"].append({"start": [6, 2], "perception_radius": 4.2, "eta": 0.7})
+    f = write(tmp_path, data)
+    out = tmp_path / "o"
+    assert run(["solve", f, "--out", str(out), "--quiet", "--no-plots"], capsys)[0] == 0
+    traj = np.loadtxt(out / "trajectories.csv", delimiter=",", skiprows=1, dtype=int)
+    with np.load(out / "final_state.npz") as npz:
+        final, c0, obst = npz["certainty"], npz["initial_certainty"], npz["obstacles"]
+    z = 1 - c0
+    for step, robot, x, y in traj:
+        r = data["robots"][robot]
+        z *= sigma_field(z.shape, (x, y), Sensor(r["perception_radius"], r["eta"]))
+    np.testing.assert_allclose(final, 1 - z, atol=1e-9)
+    assert not obst[traj[:, 2], traj[:, 3]].any()

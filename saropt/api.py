@@ -10,7 +10,7 @@ from saropt.output import write_run
 from saropt.scenario import Scenario, parse_scenario
 from saropt.simulation import RunRecord, simulate
 
-__all__ = ["with_overrides", "run_scenario", "check_output_dir"]
+__all__ = ["check_output_dir", "run_scenario", "with_overrides"]
 
 
 def with_overrides(scn: Scenario, source: str = "scenario", **overrides) -> Scenario:

@@ -20,7 +20,7 @@ __all__ = ["main"]
 class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors (exit 2)."""
 
-    def error(self, message: str):  # noqa: D102
+    def error(self, message: str):
         raise InputError(f"{self.prog}: {message}")
 
 
@@ -107,8 +107,13 @@ def _csv_list(text: str, flag: str) -> list[str]:
 
 
 def cmd_compare(args) -> int:
-    from saropt.compare import (COMPARE_COLUMNS, compare_problems, problem_files, summarise,
-                                write_csv)
+    from saropt.compare import (
+        COMPARE_COLUMNS,
+        compare_problems,
+        problem_files,
+        summarise,
+        write_csv,
+    )
 
     files = problem_files(args.directory)
     solvers = _csv_list(args.solvers, "--solvers")
@@ -134,7 +139,7 @@ def cmd_compare(args) -> int:
     print(f"{'solver':8s} {'limit':>6s} {'solved':>7s} {'median t':>9s} {'mean gap':>9s} "
           f"{'max gap':>8s} {'J/best J':>9s}")
     for s in summary:
-        f = lambda v, fmt: "-" if v is None else format(v, fmt)  # noqa: E731
+        f = lambda v, fmt: "-" if v is None else format(v, fmt)
         print(f"{s['solver']:8s} {s['time_limit_s']:6.2f} {s['solved']:3d}/{s['problems']:<3d} "
               f"{f(s['median_time_s'], '9.3f')} {f(s['mean_gap_to_best_bound'], '9.2%')} "
               f"{f(s['max_gap_to_best_bound'], '8.2%')} {f(s['mean_fraction_of_best_J'], '9.4f')}")
@@ -200,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("saropt: interrupted", file=sys.stderr)
         return 130
-    except Exception as exc:  # noqa: BLE001 - the one place that turns bugs into exit 1
+    except Exception as exc:
         if os.environ.get("SAROPT_DEBUG"):
             raise
         print(f"saropt: internal error: {exc.__class__.__name__}: {exc} "

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import csv
 import io
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Iterable
 
 import numpy as np
 
@@ -15,7 +15,7 @@ from saropt.output import atomic_write_bytes
 from saropt.solvers.base import SolverUnavailable
 from saropt.solvers.registry import SOLVERS, make_solver
 
-__all__ = ["COMPARE_COLUMNS", "compare_problems", "summarise", "problem_files"]
+__all__ = ["COMPARE_COLUMNS", "compare_problems", "problem_files", "summarise"]
 
 COMPARE_COLUMNS = ("problem", "solver", "time_limit_s", "status", "objective", "bound",
                    "best_bound", "best_objective", "gap_to_best_bound", "fraction_of_best_bound",

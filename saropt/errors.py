@@ -15,8 +15,7 @@ def format_validation_error(exc, source: str = "") -> str:
     first = errors[0]
     loc = ".".join(str(p) for p in first.get("loc", ()) if p != "__root__")
     msg = first.get("msg", "invalid value")
-    if msg.startswith("Value error, "):
-        msg = msg[len("Value error, "):]
+    msg = msg.removeprefix("Value error, ")
     prefix = f"{source}: " if source else ""
     where = f"{loc}: " if loc else ""
     more = f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})" if len(errors) > 1 else ""

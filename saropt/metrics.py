@@ -71,7 +71,7 @@ def run_metrics(rec: RunRecord) -> dict:
         "steps": steps,
         "grid": [scn.grid.width, scn.grid.height],
         "robots": len(scn.robots),
-        "victims_total": int(len(rec.final_health)),
+        "victims_total": len(rec.final_health),
         "final_certainty": float(rec.certainty[-1]),
         "final_certainty_percent": float(pct[-1]),
         "rise_times": rise_times(pct),

@@ -19,7 +19,7 @@ import numpy as np
 from saropt.metrics import certainty_percent, run_metrics
 from saropt.simulation import RunRecord
 
-__all__ = ["write_run", "atomic_write_bytes", "TIMESERIES_COLUMNS"]
+__all__ = ["TIMESERIES_COLUMNS", "atomic_write_bytes", "write_run"]
 
 TIMESERIES_COLUMNS = ("step", "total_certainty", "certainty_percent", "victims_found",
                       "victims_deceased", "decision_time_s", "conflict")

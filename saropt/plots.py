@@ -7,13 +7,13 @@ import io
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from saropt.metrics import certainty_percent  # noqa: E402
-from saropt.simulation import RunRecord  # noqa: E402
+from saropt.metrics import certainty_percent
+from saropt.simulation import RunRecord
 
-__all__ = ["plot_certainty", "plot_paths", "figure_png"]
+__all__ = ["figure_png", "plot_certainty", "plot_paths"]
 
 
 def figure_png(fig) -> bytes:

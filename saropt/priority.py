@@ -15,7 +15,7 @@ them -- their cells take the floor like any empty cell.  Obstacles get priority 
 
 from __future__ import annotations
 
-from typing import Iterable
+from collections.abc import Iterable
 
 import numpy as np
 

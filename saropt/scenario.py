@@ -22,7 +22,7 @@ from saropt.errors import InputError, format_validation_error
 from saropt.fuzzy.membership import FuzzyConfig
 from saropt.solvers.registry import SOLVERS
 
-__all__ = ["Scenario", "load_scenario", "parse_scenario", "default_scenario", "DEFAULT_SCENARIO_PATH"]
+__all__ = ["DEFAULT_SCENARIO_PATH", "Scenario", "default_scenario", "load_scenario", "parse_scenario"]
 
 DEFAULT_SCENARIO_PATH = Path(__file__).parent / "data" / "default.yaml"
 
@@ -246,7 +246,7 @@ def _located(loc: str, msg: str) -> ValueError:
     return _Located(loc, msg)
 
 
-def fixed_obstacle_cells(scn: "Scenario") -> set[tuple[int, int]]:
+def fixed_obstacle_cells(scn: Scenario) -> set[tuple[int, int]]:
     """The obstacle cells the file names explicitly (cells and rectangles)."""
     out = {tuple(c) for c in scn.obstacles.cells}
     for x0, y0, x1, y1 in scn.obstacles.rectangles:

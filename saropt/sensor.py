@@ -21,12 +21,12 @@ import numpy as np
 
 __all__ = [
     "Sensor",
-    "sigma_of_distance",
     "Stencil",
-    "stencil",
-    "sigma_field",
     "apply_scan",
     "perception_mask",
+    "sigma_field",
+    "sigma_of_distance",
+    "stencil",
 ]
 
 

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -17,7 +17,7 @@ from saropt.scenario import Scenario
 from saropt.sensor import Sensor
 from saropt.victims import health_step, walk_step
 
-__all__ = ["Detection", "RunRecord", "simulate", "SimulationError", "seed_streams"]
+__all__ = ["Detection", "RunRecord", "SimulationError", "seed_streams", "simulate"]
 
 
 class SimulationError(RuntimeError):

@@ -7,10 +7,9 @@ import json
 import numpy as np
 import pytest
 import yaml
+from conftest import small_scenario
 
 from saropt.cli import main
-
-from conftest import small_scenario
 
 
 def write(tmp_path, data, name="s.yaml"):
@@ -59,7 +58,7 @@ def test_flags_override_the_file_and_same_seed_same_files(tmp_path, capsys):
     assert (m["steps"], m["seed"], m["controller"]) == (7, 11, "acs")
     assert (a / "trajectories.csv").read_bytes() == (b / "trajectories.csv").read_bytes()
     assert (a / "victims.csv").read_bytes() == (b / "victims.csv").read_bytes()
-    strip = lambda p: [line.rsplit(",", 2)[0] for line in p.read_text().splitlines()]  # noqa: E731
+    strip = lambda p: [line.rsplit(",", 2)[0] for line in p.read_text().splitlines()]
     assert strip(a / "timeseries.csv") == strip(b / "timeseries.csv")
 
 

@@ -7,15 +7,14 @@ import json
 import numpy as np
 import pytest
 import yaml
+from conftest import small_scenario
 from numpy.testing import assert_allclose
+from saropt.solvers.registry import available_solvers
 
 from saropt.cli import main
 from saropt.scenario import parse_scenario
 from saropt.sensor import Sensor, sigma_field
 from saropt.simulation import simulate
-from saropt.solvers.registry import available_solvers
-
-from conftest import small_scenario
 
 
 def coop(**over):
@@ -38,7 +37,7 @@ def test_supervisor_down_all_run_equals_selfish(tmp_path):
     a, b = outs
     assert (a / "trajectories.csv").read_bytes() == (b / "trajectories.csv").read_bytes()
     assert (a / "victims.csv").read_bytes() == (b / "victims.csv").read_bytes()
-    drop_time = lambda p: [r.split(",")[:5] + r.split(",")[6:] for r in p.read_text().splitlines()]  # noqa: E731
+    drop_time = lambda p: [r.split(",")[:5] + r.split(",")[6:] for r in p.read_text().splitlines()]
     assert drop_time(a / "timeseries.csv") == drop_time(b / "timeseries.csv")
     ma, mb = (json.loads((d / "metrics.json").read_text()) for d in outs)
     assert ma["supervisor_calls"] == 0 and ma["conflict_steps"] == mb["conflict_steps"] > 0

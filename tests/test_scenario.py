@@ -3,13 +3,12 @@
 import copy
 
 import pytest
+from conftest import small_scenario
 
 from saropt.errors import InputError
 from saropt.layout import build_layout
 from saropt.scenario import Scenario, default_scenario, parse_scenario
 from saropt.simulation import seed_streams
-
-from conftest import small_scenario
 
 
 def _err(data) -> str:

@@ -5,7 +5,14 @@ import math
 import numpy as np
 from numpy.testing import assert_allclose
 
-from saropt.sensor import Sensor, apply_scan, perception_mask, sigma_field, sigma_of_distance, stencil
+from saropt.sensor import (
+    Sensor,
+    apply_scan,
+    perception_mask,
+    sigma_field,
+    sigma_of_distance,
+    stencil,
+)
 
 
 def test_sigma_at_robot_cell_is_eta():

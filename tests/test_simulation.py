@@ -12,8 +12,6 @@ from saropt.scenario import parse_scenario
 from saropt.sensor import Sensor, sigma_field
 from saropt.simulation import simulate
 
-from conftest import small_scenario
-
 
 def recompute_certainty(rec) -> np.ndarray:
     """1 - z0 * prod over the trajectory rows of sigma_i (design.md's output contract)."""

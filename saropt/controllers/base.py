@@ -13,7 +13,7 @@ from saropt.sensor import Sensor
 if TYPE_CHECKING:  # pragma: no cover
     from saropt.scenario import Scenario
 
-__all__ = ["KnownVictim", "MissionView", "Decision", "SupervisorCall", "Controller"]
+__all__ = ["Controller", "Decision", "KnownVictim", "MissionView", "SupervisorCall"]
 
 
 @dataclass(frozen=True)
@@ -100,7 +100,7 @@ class Controller(ABC):
     name: ClassVar[str]
     needs_solver: ClassVar[bool] = False
 
-    def __init__(self, scenario: "Scenario", rng: np.random.Generator) -> None:
+    def __init__(self, scenario: Scenario, rng: np.random.Generator) -> None:
         self.scenario = scenario
         self.rng = rng
 

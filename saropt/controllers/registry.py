@@ -6,7 +6,7 @@ import importlib
 
 from saropt.controllers.base import Controller
 
-__all__ = ["CONTROLLERS", "get_controller_class", "controller_names"]
+__all__ = ["CONTROLLERS", "controller_names", "get_controller_class"]
 
 CONTROLLERS: dict[str, str] = {
     "cooperative": "cooperative:CooperativeController",

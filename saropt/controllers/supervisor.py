@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -16,7 +16,7 @@ from saropt.scenario import Scenario
 from saropt.solvers.base import SolverUnavailable
 from saropt.solvers.registry import make_solver
 
-__all__ = ["Supervisor", "InjectedFault"]
+__all__ = ["InjectedFault", "Supervisor"]
 
 
 class InjectedFault(RuntimeError):

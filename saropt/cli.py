@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from saropt.errors import InputError
+from saropt.studies.cli import register_report, register_study
 
 __all__ = ["main"]
 
@@ -187,7 +188,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-_EXTRA_COMMANDS: list = []
+_EXTRA_COMMANDS: list = [register_study, register_report]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -56,7 +56,7 @@ TOL = 1e-6  # fast path vs scikit-fuzzy, absolute, on the [0, 100] priority scal
 
 # A value in the core (membership 1, all other terms 0) of every input term.
 CORE = {
-    "e_v": {"low": 0.01, "medium": 0.175, "high": 0.75},
+    "e_v": {"low": 0.0005, "medium": 0.0045, "high": 0.5},
     "h_v": {"critical": 10.0, "medium": 50.0, "stable": 90.0},
     "c": {"unknown": 0.1, "partial": 0.5, "known": 0.9},
 }
@@ -121,7 +121,7 @@ def test_default_config_shapes_and_universes():
             assert np.isin(abcd, x).all()  # corners are universe points
     assert UNIVERSES["rho"] == (0.0, 100.0)
     assert universe(cfg, "rho").size == cfg.rho_resolution == 201
-    assert cfg.e_v_floor == 0.01
+    assert cfg.e_v_floor == 0.0005
 
 
 def test_config_is_frozen_hashable_and_compared_by_value():
@@ -255,12 +255,12 @@ def test_e_v_terms_fit_the_sensor_model():
     cfg = default_config()
     mu = lambda v: dict(zip(TERMS["e_v"], memberships(cfg, "e_v", [v])[:, 0]))
     assert mu(cfg.e_v_floor) == {"low": 1.0, "medium": 0.0, "high": 0.0}
-    eta = 0.1
-    at = [(1 - eta) * np.exp(-r) for r in range(4)]  # 0.9, 0.33, 0.12, 0.045
-    assert mu(at[0])["high"] == 1.0
-    assert mu(at[1])["medium"] > 0.5 and mu(at[1])["high"] > 0.25
-    assert mu(at[2])["medium"] == 1.0
-    assert mu(at[3])["medium"] > 0.25
+    at = lambda eta, r: mu((1 - eta) * np.exp(-r))  # noqa: E731
+    for r in range(5):                     # 0.9 .. 0.0165: a victim within four cells is high
+        assert at(0.1, r)["high"] == 1.0
+    assert at(0.3, 4)["high"] > 0.7        # 0.0128
+    assert at(0.1, 5)["medium"] > 0.95     # 0.0061
+    assert 0.5 < at(0.1, 6)["medium"] < 0.7 and at(0.1, 6)["low"] > 0.3  # 0.0022
 
 
 # ---------------------------------------------------------------- fast path vs scikit-fuzzy
@@ -448,7 +448,7 @@ def test_priority_is_monotone_where_the_table_is():
         checked += 1
     assert checked == 15
     # e.g. lower certainty never lowers the priority of a low-probability, critical cell:
-    assert np.all(np.diff(_sweep("c", {"e_v": 0.01, "h_v": 10.0})) <= 1e-9)
+    assert np.all(np.diff(_sweep("c", {"e_v": 0.0005, "h_v": 10.0})) <= 1e-9)
 
 
 def test_shared_shoulder_consequent_bends_monotonicity_only_slightly():
@@ -468,7 +468,7 @@ def test_shared_shoulder_consequent_bends_monotonicity_only_slightly():
         elif down:
             worst = max(worst, float((p - np.minimum.accumulate(p)).max()))
     assert 1.0 < worst < 1.5
-    no_victim = priority(0.01, 100.0, np.array([0.5, 0.675, 0.9]))
+    no_victim = priority(0.0005, 100.0, np.array([0.5, 0.675, 0.9]))
     assert no_victim[1] > no_victim[0] == pytest.approx(no_victim[2])
 
 

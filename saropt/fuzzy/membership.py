@@ -66,9 +66,9 @@ INPUT_RESOLUTION = 101
 
 def _default_e_v() -> dict[str, Corners]:
     return {
-        "low": (0.0, 0.0, 0.02, 0.1),
-        "medium": (0.02, 0.1, 0.25, 0.5),
-        "high": (0.25, 0.5, 1.0, 1.0),
+        "low": (0.0, 0.0, 0.001, 0.003),
+        "medium": (0.001, 0.003, 0.006, 0.015),
+        "high": (0.006, 0.015, 1.0, 1.0),
     }
 
 
@@ -137,15 +137,20 @@ class FuzzyConfig(BaseModel):
     ``a <= b <= c <= d`` inside the variable's universe.  Defaults:
 
     ``e_v`` in [0, 1] (probability of a victim in the cell)
-        low ``[0, 0, 0.02, 0.1]``, medium ``[0.02, 0.1, 0.25, 0.5]``,
-        high ``[0.25, 0.5, 1, 1]``.  A perceived victim at distance ``r`` from a
+        low ``[0, 0, 0.001, 0.003]``, medium ``[0.001, 0.003, 0.006, 0.015]``,
+        high ``[0.006, 0.015, 1, 1]``.  A perceived victim at distance ``r`` from a
         robot with sensor parameter ``eta`` has ``e_v = (1 - eta) * exp(-r)``
-        (eq. 3's proximal factor; ``eta`` near 0 is the accurate sensor): for
-        ``eta = 0.1`` that is 0.9 at ``r = 0`` (high), 0.33 at ``r = 1`` (medium
-        0.68, high 0.32), 0.12 at ``r = 2`` (medium), 0.045 at ``r = 3`` (medium
-        0.31, low 0.69), so a victim a few cells away still attracts the robot,
-        while the floor ``e_v_floor = 0.01`` (no victim perceived) is purely low.
-        The scale is compressed towards 0 because ``exp(-r)`` is.
+        (eq. 3's proximal factor; ``eta`` near 0 is the accurate sensor), which
+        spans three decades over a perception field: for ``eta = 0.1`` it is 0.9
+        at ``r = 0``, 0.045 at ``r = 3``, 0.0165 at ``r = 4`` (all high), 0.006 at
+        ``r = 5`` (medium) and 0.0022 at ``r = 6`` (medium 0.6, low 0.4); for
+        ``eta = 0.3``, 0.0128 at ``r = 4`` (high 0.76).  The terms are therefore
+        set on that compressed scale: a victim perceived within about four cells
+        is "high", one at the edge of a large field "medium", and the floor
+        ``e_v_floor = 0.0005`` (no victim perceived) purely "low".  With linear
+        terms over [0, 1] every victim more than two cells away would be "low",
+        and by Table 2 a critical victim in a known area would then rank with an
+        empty unexplored cell (rules 5 and 8 both give "low").
     ``h_v`` in [0, 100] (health; 100 where no victim is perceived)
         critical ``[0, 0, 20, 40]``, medium ``[20, 40, 60, 80]``,
         stable ``[60, 80, 100, 100]``; the critical/medium crossover is at the
@@ -182,7 +187,7 @@ class FuzzyConfig(BaseModel):
     c: dict[str, Corners] = Field(default_factory=_default_c)
     rho: dict[str, Corners] = Field(default_factory=_default_rho)
     rho_resolution: int = Field(default=201, ge=2, le=100_001)
-    e_v_floor: float = Field(default=0.01, ge=0.0, le=1.0)
+    e_v_floor: float = Field(default=0.0005, ge=0.0, le=1.0)
 
     @field_validator("e_v", "h_v", "c", "rho")
     @classmethod

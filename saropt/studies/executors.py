@@ -1,0 +1,148 @@
+"""Where study runs execute: in this process, a local process pool, or a dask cluster.
+
+Each executor is a generator of :class:`~saropt.studies.execute.RunOutcome` in
+the order the runs finish.  Closing the generator (or an interrupt) cancels the
+runs not yet started; every run is a pure function of its task, so the executors
+give the same results (timing aside).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
+from multiprocessing import get_context
+
+from saropt.errors import InputError
+from saropt.studies.execute import THREAD_VARIABLES, RunOutcome, execute_run, worker_init
+from saropt.studies.spec import RunTask
+
+__all__ = ["EXECUTORS", "WorkerDied", "check_executor", "run_tasks"]
+
+EXECUTORS = ("local", "dask")
+
+
+class WorkerDied(RuntimeError):
+    """A worker process ended without reporting (killed, out of memory)."""
+
+
+@contextmanager
+def _single_threaded_children():
+    """Children started inside inherit one-thread BLAS/OpenMP settings; restored after."""
+    saved = {v: os.environ.get(v) for v in THREAD_VARIABLES}
+    for v in THREAD_VARIABLES:
+        os.environ[v] = "1"
+    try:
+        yield
+    finally:
+        for v, old in saved.items():
+            if old is None:
+                os.environ.pop(v, None)
+            else:
+                os.environ[v] = old
+
+
+def _in_process(tasks: list[RunTask], out_root: str) -> Iterator[RunOutcome]:
+    for task in tasks:
+        yield execute_run(task, out_root)
+
+
+def _process_pool(tasks: list[RunTask], out_root: str, jobs: int) -> Iterator[RunOutcome]:
+    """At most ``jobs`` runs are submitted at a time, so nothing waits in the pool's queue
+    and after an interrupt no further run starts."""
+    queue = iter(tasks)
+    with _single_threaded_children():  # spawn starts workers at submit time
+        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
+                                   initializer=worker_init)
+        names: dict = {}
+
+        def submit_next() -> None:
+            task = next(queue, None)
+            if task is not None:
+                names[pool.submit(execute_run, task, out_root)] = task.name
+
+        for _ in range(jobs):
+            submit_next()
+        try:
+            while names:
+                done, _ = wait(list(names), return_when=FIRST_COMPLETED)
+                for fut in done:
+                    name = names.pop(fut)
+                    try:
+                        res = fut.result()
+                    except BrokenProcessPool:
+                        raise WorkerDied("a worker process died before finishing its run") from None
+                    except KeyboardInterrupt:  # only that worker was interrupted
+                        res = RunOutcome(name, ok=False, error="KeyboardInterrupt: run interrupted")
+                    submit_next()
+                    yield res
+        finally:
+            for fut in names:
+                fut.cancel()
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _dask(tasks: list[RunTask], out_root: str, jobs: int, scheduler: str | None) -> Iterator[RunOutcome]:
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise InputError("--executor dask: dask.distributed is not installed") from None
+    cluster = None
+    if scheduler is None:
+        with _single_threaded_children():
+            cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.ERROR)
+        client = Client(cluster)
+    else:
+        try:
+            client = Client(scheduler, timeout="20s")
+        except OSError as exc:
+            raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+    names = {client.submit(execute_run, t, out_root, key=f"saropt-run-{t.fingerprint}-{t.name}",
+                           pure=False): t.name for t in tasks}
+    futures = list(names)
+    try:
+        for fut in as_completed(futures):
+            try:
+                res = fut.result()
+            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: report, go on
+                res = RunOutcome(names[fut], ok=False, error=f"{exc.__class__.__name__}: {exc}")
+            yield res
+    finally:
+        client.cancel(futures)
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def check_executor(jobs: int, executor: str, scheduler: str | None) -> None:
+    """InputError (naming the flag) for an impossible executor choice."""
+    if jobs < 1:
+        raise InputError(f"--jobs {jobs}: must be at least 1")
+    if executor not in EXECUTORS:
+        raise InputError(f"--executor {executor}: choose one of {', '.join(EXECUTORS)}")
+    if scheduler is not None and executor != "dask":
+        raise InputError("--scheduler: needs --executor dask")
+
+
+def run_tasks(tasks: list[RunTask], out_root: str, jobs: int = 1, executor: str = "local",
+              scheduler: str | None = None) -> Iterator[RunOutcome]:
+    """The outcomes of ``tasks`` as they finish, on the chosen executor.
+
+    ``local`` with one job runs in this process; with more, in a pool of ``jobs``
+    single-threaded processes started with ``spawn`` (fresh interpreters that
+    inherit the one-thread BLAS/OpenMP settings, on every platform).  ``dask`` starts a
+    ``LocalCluster`` of ``jobs`` one-thread worker processes, or connects to
+    ``scheduler`` (its workers must see ``out_root`` at the same path).
+    """
+    check_executor(jobs, executor, scheduler)
+    if not tasks:
+        return iter(())
+    if executor == "dask":
+        return _dask(tasks, out_root, jobs, scheduler)
+    if jobs == 1:
+        return _in_process(tasks, out_root)
+    return _process_pool(tasks, out_root, min(jobs, len(tasks)))

@@ -1,0 +1,226 @@
+"""Run a study: every (scenario, controller, solver, seed) run, resumable, on any executor.
+
+The guarantees (see :mod:`saropt.studies.execute` and :mod:`saropt.studies.results`):
+
+- a run folder exists under its final name only when the run is complete, so an
+  interrupted study (Ctrl-C, a killed worker) loses no finished run and leaves no
+  half-written one; stale temporary folders are removed at the next start;
+- ``results.csv`` is rewritten atomically from the run folders after every run;
+- without ``resume`` an output folder that already holds anything is refused
+  (never silently overwritten); with it, only the missing runs run, and a stored
+  run made with other settings (another ``--steps``, an edited study) is an error;
+- one study process at a time may write into an output folder (a lock file).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections.abc import Callable
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+
+from saropt.api import check_output_dir
+from saropt.errors import InputError
+from saropt.output import atomic_write_bytes
+from saropt.studies.execute import RunOutcome, outcome_dict
+from saropt.studies.executors import check_executor, run_tasks
+from saropt.studies.results import finished_runs, read_row, remove_stale, write_results
+from saropt.studies.spec import RunTask, Study, plan_runs
+
+__all__ = ["FAILURES_FILE", "LOCK_FILE", "STUDY_FILE", "StudyOutcome", "preflight", "run_study"]
+
+STUDY_FILE = "study.json"
+FAILURES_FILE = "failures.json"
+LOCK_FILE = ".lock"
+
+
+@dataclass
+class StudyOutcome:
+    """What a study invocation did."""
+
+    out: Path
+    planned: int
+    already_done: int
+    ran: int = 0
+    failures: list[RunOutcome] = field(default_factory=list)
+    elapsed_s: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return not self.failures
+
+
+@contextmanager
+def _locked(out: Path):
+    """Hold an exclusive lock on ``out`` (advisory; where fcntl exists)."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not on POSIX
+        yield
+        return
+    with open(out / LOCK_FILE, "a+") as fh:  # the lock goes with the file's closing
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise InputError(f"--out {out}: another `saropt study` is writing there") from None
+        yield
+
+
+def _check_out(out: Path, resume: bool) -> None:
+    if not out.exists() or resume:
+        return
+    content = [p for p in out.iterdir() if p.name != LOCK_FILE]
+    if content:
+        n = len(finished_runs(out))
+        what = f"already holds {n} finished run{'s' if n != 1 else ''}" if n else "is not empty"
+        raise InputError(f"--out {out}: {what}; pass --resume to finish that study, "
+                         "or choose another --out")
+
+
+def preflight(tasks: list[RunTask], source: str) -> None:
+    """Fail early (InputError) on a missing solver library or an impossible random layout."""
+    from saropt.layout import build_layout
+    from saropt.scenario import parse_scenario
+    from saropt.simulation import seed_streams
+    from saropt.solvers.registry import get_solver_class
+
+    checked_solvers: set[str] = set()
+    checked_layouts: set[tuple[str, int]] = set()
+    for t in tasks:
+        if t.solver not in checked_solvers and t.solver != "-":
+            checked_solvers.add(t.solver)
+            try:
+                cls = get_solver_class(t.solver)
+            except ImportError as exc:
+                raise InputError(f"{source}: solvers: {t.solver!r} cannot be loaded ({exc}); "
+                                 "remove it from the study") from None
+            if not cls.is_available():
+                needs = ", ".join(getattr(cls, "requires", ()) or ("its library",))
+                raise InputError(f"{source}: solvers: {t.solver!r} is not available here "
+                                 f"(needs {needs}); remove it from the study")
+        if (t.scenario, t.seed) not in checked_layouts:
+            checked_layouts.add((t.scenario, t.seed))
+            scn = parse_scenario(t.scenario_data, t.name)
+            build_layout(scn, seed_streams(scn.seed)["layout"])
+
+
+def _check_stored(tasks: list[RunTask], stored: dict[str, dict]) -> None:
+    for t in tasks:
+        info = stored.get(t.name)
+        if info is not None and info.get("fingerprint") != t.fingerprint:
+            raise InputError(
+                f"--resume: {t.name} was stored with other settings (steps {info.get('steps')}, "
+                f"fingerprint {info.get('fingerprint')}) than asked now (steps {t.steps}, "
+                f"fingerprint {t.fingerprint}); use the same --steps and study, or another --out")
+
+
+def _write_plan(out: Path, study: Study, tasks: list[RunTask]) -> None:
+    plan = {
+        "name": study.name, "description": study.description, "source": study.source,
+        "written": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "scenarios": [name for name, _, _ in study.scenarios],
+        "controllers": list(study.controllers),
+        "solvers": None if study.solvers is None else list(study.solvers),
+        "seeds": sorted({t.seed for t in tasks}), "steps": sorted({t.steps for t in tasks}),
+        "runs": [{"name": t.name, "scenario": t.scenario, "controller": t.controller,
+                  "solver": t.solver, "seed": t.seed, "steps": t.steps} for t in tasks],
+        "offline": None,
+    }
+    if study.offline is not None:
+        plan["offline"] = dict(study.offline.model_dump(mode="json"),
+                               problem_dirs=[f"{t.name}/{t.dump_dir}" for t in tasks if t.dump_dir])
+    atomic_write_bytes(out / STUDY_FILE, (json.dumps(plan, indent=2) + "\n").encode())
+
+
+class _Table:
+    """The rows of results.csv, kept in plan order and rewritten from disk after each run."""
+
+    def __init__(self, out: Path, tasks: list[RunTask]) -> None:
+        self.out = out
+        self.order = {t.name: k for k, t in enumerate(tasks)}
+        self.rows: dict[str, dict] = {}
+
+    def reload(self) -> None:
+        self.rows = {name: read_row(self.out, name, info) for name, info in finished_runs(self.out).items()}
+        self.write()
+
+    def add(self, name: str) -> None:
+        self.rows[name] = read_row(self.out, name)
+        self.write()
+
+    def write(self) -> None:
+        present = [n for n in self.rows if (self.out / n).is_dir()]
+        key = sorted(present, key=lambda n: (self.order.get(n, len(self.order)), n))
+        write_results(self.out, [self.rows[n] for n in key])
+
+
+def _progress_bar(total: int, initial: int, show: bool) -> tuple[Callable[[str], None], Callable[[], None]]:
+    if not show or not sys.stderr.isatty():
+        return (lambda name: None), (lambda: None)
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, initial=initial, unit="run", desc="study", file=sys.stderr, leave=True)
+
+    def tick(name: str) -> None:
+        bar.set_postfix_str(name, refresh=False)
+        bar.update(1)
+
+    return tick, bar.close
+
+
+def run_study(study: Study, out: str | Path, *, jobs: int = 1, executor: str = "local",
+              scheduler: str | None = None, resume: bool = False, n_seeds: int | None = None,
+              steps: int | None = None, progress: bool = True) -> StudyOutcome:
+    """Run every missing run of ``study`` into ``out``; returns what was done.
+
+    Failed runs are reported in the outcome (and ``failures.json``), not stored, so
+    a later ``resume`` retries them.
+    """
+    t0 = time.perf_counter()
+    check_executor(jobs, executor, scheduler)
+    tasks = plan_runs(study, n_seeds=n_seeds, steps=steps)
+    out = check_output_dir(out)
+    _check_out(out, resume)
+    out.mkdir(parents=True, exist_ok=True)
+    with _locked(out):
+        remove_stale(out)
+        stored = finished_runs(out)
+        _check_stored(tasks, stored)
+        todo = [t for t in tasks if t.name not in stored]
+        preflight(todo, study.source)
+        _write_plan(out, study, tasks)
+        table = _Table(out, tasks)
+        table.reload()
+        outcome = StudyOutcome(out=out, planned=len(tasks), already_done=len(tasks) - len(todo))
+        tick, close = _progress_bar(len(tasks), outcome.already_done, progress)
+        results = run_tasks(todo, str(out.resolve()), jobs=jobs, executor=executor, scheduler=scheduler)
+        try:
+            for res in results:
+                if res.ok:
+                    table.add(res.name)
+                    outcome.ran += 0 if res.skipped else 1
+                else:
+                    outcome.failures.append(res)
+                    _write_failures(out, outcome.failures)
+                tick(res.name)
+        finally:
+            close()
+            close_results = getattr(results, "close", None)
+            if close_results is not None:
+                close_results()  # cancels what did not start; waits for the workers
+            remove_stale(out)
+            table.reload()
+        if not outcome.failures:
+            (out / FAILURES_FILE).unlink(missing_ok=True)
+    outcome.elapsed_s = time.perf_counter() - t0
+    return outcome
+
+
+def _write_failures(out: Path, failures: list[RunOutcome]) -> None:
+    data = [outcome_dict(f) for f in failures]
+    atomic_write_bytes(out / FAILURES_FILE, (json.dumps(data, indent=2) + "\n").encode())
+

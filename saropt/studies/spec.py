@@ -1,0 +1,314 @@
+"""The study file: which scenarios, controllers, solvers and seeds to cross (strict schema).
+
+A study file is YAML with these keys (unknown keys are errors that name the key)::
+
+    name: paper-random            # label; also the default output folder name
+    description: "..."            # optional free text
+    base: default                 # `default` (the built-in general case), a scenario
+                                  # file path relative to this study file, or an
+                                  # inline scenario mapping
+    scenarios:                    # optional variants of the base, each with a name and
+      - name: dense               # deep-merged overrides (mappings merge, lists and
+        overrides: {victims: {random_count: 40}}   # scalars replace)
+    seeds: {start: 1, count: 20}  # or a list: [3, 7, 11]
+    steps: 300                    # optional; default: the base scenario's steps
+    controllers: [cooperative, selfish]
+    solvers: [milp]               # optional; default: the base scenario's solver
+    time_limit_s: 1.0             # optional override of supervisor.time_limit_s
+    plots: true                   # per-run PNGs of `saropt solve` (about 0.4 s a run)
+    offline:                      # optional: dump supervisor problems for `saropt compare`
+      dump_dir: problems          # sub-folder of each dumping run's directory
+      from_solver: milp           # only runs with this solver dump (default: all that call one)
+      solvers: [milp, search]     # what `saropt compare` should run on the dumps
+      time_limits_s: [0.1, 1.0]
+
+A solver only matters for controllers that call one (``needs_solver``: cooperative
+and pure MPC); the other controllers run once per seed, recorded with solver ``-``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from saropt.controllers.registry import CONTROLLERS, get_controller_class
+from saropt.errors import InputError, format_validation_error
+from saropt.scenario import DEFAULT_SCENARIO_PATH, Scenario, parse_scenario, read_yaml
+from saropt.solvers.registry import SOLVERS
+
+__all__ = [
+    "BUILTIN_BASE",
+    "NO_SOLVER",
+    "RunTask",
+    "Study",
+    "StudySpec",
+    "load_study",
+    "parse_study",
+    "plan_runs",
+]
+
+NO_SOLVER = "-"
+BUILTIN_BASE = "default"
+_NAME = r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$"
+
+NonNegInt = Annotated[int, Field(ge=0)]
+SafeName = Annotated[str, Field(pattern=_NAME, max_length=80,
+                                description="letters, digits and _ . + - (used in folder names)")]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class SeedRange(_Strict):
+    start: NonNegInt = 0
+    count: Annotated[int, Field(ge=1, le=100000)]
+
+
+class Variant(_Strict):
+    name: SafeName
+    overrides: dict[str, Any] = Field(default_factory=dict, description="deep-merged into the base")
+
+
+class Offline(_Strict):
+    dump_dir: SafeName = "problems"
+    from_solver: str | None = None
+    solvers: Annotated[list[str], Field(min_length=1)]
+    time_limits_s: Annotated[list[Annotated[float, Field(gt=0, le=3600)]], Field(min_length=1)]
+
+    @field_validator("solvers")
+    @classmethod
+    def _known(cls, v):
+        return _known_names(v, SOLVERS, "solver")
+
+    @field_validator("from_solver")
+    @classmethod
+    def _known_from(cls, v):
+        if v is not None and v not in SOLVERS:
+            raise ValueError(f"unknown solver {v!r}; known: {', '.join(SOLVERS)}")
+        return v
+
+
+class StudySpec(_Strict):
+    """The study file as written (the base scenario not yet resolved)."""
+
+    name: SafeName
+    description: str = ""
+    base: str | dict[str, Any]
+    scenarios: Annotated[list[Variant], Field(min_length=1)] | None = None
+    seeds: Annotated[list[NonNegInt], Field(min_length=1, description="a list of seeds, or a mapping "
+                                                 "{start, count} for start, start+1, ...")]
+    steps: Annotated[int, Field(ge=1, le=100000)] | None = None
+    controllers: Annotated[list[str], Field(min_length=1)]
+    solvers: Annotated[list[str], Field(min_length=1)] | None = None
+    time_limit_s: Annotated[float, Field(gt=0, le=3600)] | None = None
+    plots: bool = True
+    offline: Offline | None = None
+
+    @field_validator("controllers")
+    @classmethod
+    def _known_controllers(cls, v):
+        return _known_names(v, CONTROLLERS, "controller")
+
+    @field_validator("solvers")
+    @classmethod
+    def _known_solvers(cls, v):
+        return v if v is None else _known_names(v, SOLVERS, "solver")
+
+    @field_validator("seeds", mode="before")
+    @classmethod
+    def _seed_range(cls, v):
+        if isinstance(v, dict):
+            try:
+                rng = SeedRange.model_validate(v)
+            except ValidationError as exc:
+                raise ValueError(format_validation_error(exc)) from None
+            return list(range(rng.start, rng.start + rng.count))
+        if not isinstance(v, list):
+            # pydantic reports ValueError (not TypeError) as a validation error
+            raise ValueError("give a list of seeds or a mapping {start, count}")  # noqa: TRY004
+        return v
+
+    @field_validator("seeds")
+    @classmethod
+    def _unique_seeds(cls, v):
+        if len(set(v)) != len(v):
+            raise ValueError("seeds must not repeat")
+        return v
+
+    @model_validator(mode="after")
+    def _unique_variants(self):
+        if self.scenarios is not None:
+            names = [s.name for s in self.scenarios]
+            if len(set(names)) != len(names):
+                raise ValueError("scenarios: names must be unique")
+        return self
+
+    def seed_list(self) -> list[int]:
+        return list(self.seeds)
+
+
+def _known_names(values: list[str], known: dict, what: str) -> list[str]:
+    for v in values:
+        if v not in known:
+            raise ValueError(f"unknown {what} {v!r}; known: {', '.join(known)}")
+    if len(set(values)) != len(values):
+        raise ValueError(f"{what}s must not repeat")
+    return values
+
+
+@dataclass(frozen=True)
+class Study:
+    """A validated study: resolved scenarios and what to cross.
+
+    ``scenarios`` holds ``(name, Scenario, data)``, ``data`` being the mapping as
+    written (base deep-merged with the variant's overrides): runs store and hash
+    that, so a stored run stays comparable when the schema gains defaulted keys.
+    """
+
+    name: str
+    description: str
+    source: str
+    scenarios: tuple[tuple[str, Scenario, dict], ...]
+    seeds: tuple[int, ...]
+    steps: int | None
+    controllers: tuple[str, ...]
+    solvers: tuple[str, ...] | None
+    time_limit_s: float | None
+    offline: Offline | None
+    plots: bool = True
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """One run: a pure function of its scenario data (controller, solver, seed, steps set).
+
+    ``name`` is its folder relative to the study output, ``solver`` the label of the
+    results table (``-`` for controllers without a solver), ``fingerprint`` a hash of
+    ``scenario_data`` that ``--resume`` compares with the stored run.
+    """
+
+    name: str
+    scenario: str
+    controller: str
+    solver: str
+    seed: int
+    steps: int
+    scenario_data: dict
+    fingerprint: str
+    dump_dir: str | None = None
+    plots: bool = True
+
+
+def _deep_merge(base: dict, over: dict) -> dict:
+    out = dict(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _deep_merge(out[k], v)
+        else:
+            out[k] = v
+    return out
+
+
+def _base_data(spec: StudySpec, source: str, folder: Path) -> tuple[dict, str]:
+    """The base scenario as a plain mapping, and the label to name it in errors."""
+    if isinstance(spec.base, dict):
+        return dict(spec.base), f"{source}: base"
+    if spec.base == BUILTIN_BASE:
+        path = DEFAULT_SCENARIO_PATH
+    else:
+        path = Path(spec.base)
+        path = path if path.is_absolute() else folder / path
+        if not path.is_file():
+            raise InputError(f"{source}: base: no scenario file {spec.base!r} (relative to {folder})")
+    data = read_yaml(path)
+    parse_scenario(data, str(path))  # report errors against the scenario file itself
+    return dict(data), str(path)
+
+
+def parse_study(data: object, source: str = "study", folder: Path | None = None) -> Study:
+    """A validated Study from parsed YAML; InputError (one line naming the key) if invalid."""
+    if data is None:
+        raise InputError(f"{source}: the file is empty")
+    if not isinstance(data, dict):
+        raise InputError(f"{source}: the top level must be a mapping of keys, not {type(data).__name__}")
+    try:
+        spec = StudySpec.model_validate(data)
+    except ValidationError as exc:
+        raise InputError(format_validation_error(exc, source)) from None
+    base, base_label = _base_data(spec, source, folder or Path("."))
+    base_scn = parse_scenario(base, base_label)
+    variants = spec.scenarios or [Variant(name=_safe(base_scn.name))]
+    scenarios = []
+    for k, var in enumerate(variants):
+        merged = _deep_merge(base, var.overrides)
+        merged["name"] = var.name
+        scn = parse_scenario(merged, f"{source}: scenarios.{k}.overrides ({var.name})")
+        scenarios.append((var.name, scn, merged))
+    return Study(
+        name=spec.name, description=spec.description, source=source, scenarios=tuple(scenarios),
+        seeds=tuple(spec.seed_list()), steps=spec.steps, controllers=tuple(spec.controllers),
+        solvers=None if spec.solvers is None else tuple(spec.solvers),
+        time_limit_s=spec.time_limit_s, offline=spec.offline, plots=spec.plots,
+    )
+
+
+def _safe(name: str) -> str:
+    """A scenario's own name made usable as a folder name."""
+    out = "".join(c if c.isalnum() or c in "_.+-" else "-" for c in name).strip("-.") or "scenario"
+    return out[:80]
+
+
+def load_study(path: str | Path) -> Study:
+    """Read and validate a study file (a relative ``base`` is relative to the file)."""
+    p = Path(path)
+    return parse_study(read_yaml(p), str(p), p.parent)
+
+
+def _fingerprint(data: dict) -> str:
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def plan_runs(study: Study, n_seeds: int | None = None, steps: int | None = None) -> list[RunTask]:
+    """Every (scenario, controller, solver, seed) run of the study, in a fixed order.
+
+    ``n_seeds`` keeps the first seeds, ``steps`` shortens (or sets) every run
+    (the ``--seeds`` and ``--steps`` flags).
+    """
+    if n_seeds is not None and n_seeds < 1:
+        raise InputError(f"--seeds {n_seeds}: must be at least 1")
+    if steps is not None and steps < 1:
+        raise InputError(f"--steps {steps}: must be at least 1")
+    seeds = study.seeds[:n_seeds] if n_seeds is not None else study.seeds
+    tasks: list[RunTask] = []
+    for scn_name, scn, base in study.scenarios:
+        n_steps = steps if steps is not None else (study.steps if study.steps is not None else scn.steps)
+        solvers = study.solvers if study.solvers is not None else (scn.solver,)
+        for ctrl in study.controllers:
+            uses_solver = get_controller_class(ctrl).needs_solver
+            for solver in (solvers if uses_solver else (NO_SOLVER,)):
+                folder = f"{ctrl}-{solver}" if uses_solver else ctrl
+                dump = None
+                off = study.offline
+                if off is not None and uses_solver and off.from_solver in (None, solver):
+                    dump = off.dump_dir
+                for j, seed in enumerate(seeds):
+                    data = dict(base, controller=ctrl, seed=seed, steps=n_steps,
+                                solver=solver if uses_solver else scn.solver)
+                    if study.time_limit_s is not None:
+                        data["supervisor"] = dict(data.get("supervisor") or {},
+                                                  time_limit_s=study.time_limit_s)
+                    if j == 0:  # the steps can clash with the scenario (fault windows)
+                        parse_scenario(data, f"{study.source}: {scn_name}/{folder}")
+                    tasks.append(RunTask(
+                        name=f"{scn_name}/{folder}/seed{seed:03d}", scenario=scn_name,
+                        controller=ctrl, solver=solver, seed=seed, steps=n_steps,
+                        scenario_data=data, fingerprint=_fingerprint(data), dump_dir=dump,
+                        plots=study.plots,
+                    ))
+    return tasks

@@ -1,0 +1,309 @@
+"""Study files, the study runner (parallel, dask, resume) and the report, on tiny studies."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from saropt import cli
+from saropt.studies.cli import register_report, register_study
+from saropt.studies.results import TIMING_COLUMNS, read_results
+from saropt.studies.runner import run_study
+from saropt.studies.spec import load_study, plan_runs
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def tiny_study(**over) -> dict:
+    """A small study: 10 x 10 grid, 2 seeds, 10 steps, three fast controllers + cooperative."""
+    data = {
+        "name": "tiny",
+        "base": {
+            "name": "tiny",
+            "grid": {"width": 10, "height": 10},
+            "obstacles": {"random_count": 4},
+            "initial_certainty": {"default": 0.1},
+            "victims": {"random_count": 3, "placed": [{"position": [5, 5], "health": 25}]},
+            "robots": [{"start": [1, 1], "perception_radius": 3, "eta": 0.1},
+                       {"start": [3, 2], "perception_radius": 2.5, "eta": 0.3}],
+            "solver": "local",
+            "supervisor": {"tau_int": 5, "horizon": 3, "time_limit_s": 0.05},
+        },
+        "seeds": {"start": 1, "count": 2},
+        "steps": 10,
+        "controllers": ["selfish", "acs", "exhaustive", "cooperative"],
+    }
+    data.update(over)
+    return data
+
+
+def write_study(folder: Path, data: dict, name: str = "study.yaml") -> Path:
+    path = folder / name
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+@pytest.fixture
+def saropt_main(monkeypatch):
+    """saropt.cli.main with the study and report subcommands (registered here if the CLI lacks them)."""
+    names = {getattr(f, "__name__", "") for f in cli._EXTRA_COMMANDS}
+    if "register_study" not in names:
+        monkeypatch.setattr(cli, "_EXTRA_COMMANDS", [*cli._EXTRA_COMMANDS, register_study, register_report])
+    return cli.main
+
+
+def table(out: Path, timing: bool = False) -> list[tuple]:
+    """results.csv rows as tuples, without the timing columns unless asked."""
+    rows = read_results(out)
+    cols = [c for c in rows[0] if timing or c not in TIMING_COLUMNS] if rows else []
+    return [tuple(r[c] for c in cols) for r in rows]
+
+
+# --- validation --------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("change, needle", [
+    ({"colour": "red"}, "colour"),
+    ({"seeds": {"start": 0, "count": 0}}, "seeds"),
+    ({"seeds": [1, 1]}, "seeds"),
+    ({"seeds": "many"}, "seeds"),
+    ({"controllers": ["selfish", "greedy"]}, "controllers"),
+    ({"solvers": ["milp", "gurobi"]}, "solvers"),
+    ({"steps": 0}, "steps"),
+    ({"time_limit_s": -1}, "time_limit_s"),
+    ({"offline": {"solvers": ["milp"], "time_limits_s": [1.0], "extra": 1}}, "offline.extra"),
+    ({"base": "no_such_scenario.yaml"}, "base"),
+    ({"scenarios": [{"name": "x", "overrides": {"robots": [{"start": [20, 1], "perception_radius": 3,
+                                                            "eta": 0.1}]}}]}, "robots.0.start"),
+    ({"scenarios": [{"name": "bad name/"}]}, "scenarios.0.name"),
+])
+def test_invalid_study_names_the_key(tmp_path, capsys, saropt_main, change, needle):
+    path = write_study(tmp_path, tiny_study(**change))
+    assert saropt_main(["study", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_shipped_study_files_are_valid():
+    files = sorted((REPO / "studies").rglob("*.yaml"))
+    assert {f.name for f in files} >= {"paper_random.yaml", "solvers.yaml", *(f"case{k}.yaml" for k in range(1, 6))}
+    for f in files:
+        tasks = plan_runs(load_study(f))
+        assert len({t.name for t in tasks}) == len(tasks)
+    paper = plan_runs(load_study(REPO / "studies" / "paper_random.yaml"))
+    assert len(paper) == 20 * 5 and {t.steps for t in paper} == {300}
+    solvers = plan_runs(load_study(REPO / "studies" / "solvers.yaml"))
+    assert {t.solver for t in solvers} == {"milp", "scip", "relax", "nlp", "pattern", "search", "local"}
+    assert {t.dump_dir for t in solvers if t.solver == "milp"} == {"problems"}
+
+
+def test_plan_crosses_solvers_only_where_used(tmp_path):
+    study = load_study(write_study(tmp_path, tiny_study(solvers=["local", "search"],
+                                                        seeds=[4, 7, 9])))
+    tasks = plan_runs(study, n_seeds=2, steps=5)
+    names = [t.name for t in tasks]
+    assert len(names) == len(set(names)) == (3 + 2) * 2
+    assert {t.seed for t in tasks} == {4, 7} and {t.steps for t in tasks} == {5}
+    assert {t.solver for t in tasks if t.controller != "cooperative"} == {"-"}
+    assert "tiny/cooperative-search/seed007" in names and "tiny/acs/seed004" in names
+    assert all(t.scenario_data["supervisor"]["time_limit_s"] == 0.05 for t in tasks)
+
+
+# --- running -----------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The tiny study run once in this process (jobs 1): its folder and results table."""
+    folder = tmp_path_factory.mktemp("ref")
+    data = tiny_study(scenarios=[{"name": "plain"},
+                                 {"name": "crowded", "overrides": {"victims": {"random_count": 6}}}])
+    study = load_study(write_study(folder, data))
+    out = folder / "out"
+    res = run_study(study, out, jobs=1, progress=False)
+    assert res.ok, res.failures
+    return study, out
+
+
+def test_every_run_exactly_once(reference):
+    study, out = reference
+    rows = read_results(out)
+    planned = {t.name for t in plan_runs(study)}
+    assert sorted(r["run_dir"] for r in rows) == sorted(planned)
+    assert len(rows) == 2 * 4 * 2
+    for r in rows:
+        folder = out / r["run_dir"]
+        for f in ("metrics.json", "timeseries.csv", "trajectories.csv", "final_state.npz",
+                  "certainty.png", "paths.png", "run.json"):
+            assert (folder / f).is_file(), (folder, f)
+        m = json.loads((folder / "metrics.json").read_text())
+        assert (m["controller"], m["seed"], m["steps"]) == (r["controller"], int(r["seed"]), 10)
+        assert r["solver"] == ("local" if r["controller"] == "cooperative" else "-")
+    crowded = [r for r in rows if r["scenario"] == "crowded"]
+    assert {r["victims_total"] for r in crowded} == {"7"}
+
+
+def test_jobs_two_gives_the_same_table(reference, tmp_path):
+    study, out = reference
+    out2 = tmp_path / "jobs2"
+    res = run_study(study, out2, jobs=2, progress=False)
+    assert res.ok and res.ran == len(table(out))
+    assert table(out2) == table(out)
+
+
+def test_dask_executor_gives_the_same_table(reference, tmp_path):
+    pytest.importorskip("dask.distributed")
+    study, out = reference
+    out2 = tmp_path / "dask"
+    try:
+        res = run_study(study, out2, jobs=2, executor="dask", progress=False)
+    except (OSError, TimeoutError) as exc:  # pragma: no cover - no local cluster possible here
+        pytest.skip(f"dask LocalCluster cannot start here: {exc}")
+    assert res.ok, res.failures
+    assert table(out2) == table(out)
+
+
+def test_existing_output_needs_resume(reference, capsys, saropt_main, tmp_path):
+    study, out = reference
+    before = (out / "results.csv").read_bytes()
+    assert saropt_main(["study", study.source, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "--resume" in err
+    assert (out / "results.csv").read_bytes() == before
+
+
+def test_resume_runs_only_what_is_missing(tmp_path, saropt_main, capsys):
+    path = write_study(tmp_path, tiny_study(controllers=["selfish", "acs", "exhaustive"], plots=False))
+    out = tmp_path / "out"
+    assert saropt_main(["study", str(path), "--out", str(out), "--quiet"]) == 0
+    full = table(out)
+    marks = {p: p.stat().st_mtime_ns for p in out.glob("*/*/*/run.json")}
+    # an interruption: one run lost, a half-written one left behind, results.csv stale
+    lost = out / "tiny" / "acs" / "seed002"
+    for f in lost.iterdir():
+        f.unlink()
+    lost.rmdir()
+    stale = out / "tiny" / "selfish" / ".tmp-seed001-deadbeef"
+    stale.mkdir()
+    (stale / "metrics.json").write_text("{half")
+    (out / "results.csv").write_text("garbage\n")
+    assert saropt_main(["study", str(path), "--out", str(out), "--resume", "--quiet"]) == 0
+    assert table(out) == full
+    assert not stale.exists()
+    assert lost.is_dir()
+    for p, mtime in marks.items():
+        if p.parent != lost:
+            assert p.stat().st_mtime_ns == mtime, f"{p.parent} was run again"
+    # resuming with other settings is refused instead of mixing runs
+    assert saropt_main(["study", str(path), "--out", str(out), "--resume", "--steps", "5"]) == 2
+    assert "--steps" in capsys.readouterr().err
+
+
+def test_killed_study_resumes_cleanly(tmp_path):
+    """SIGKILL a study process midway: no half-written run survives, --resume completes it."""
+    data = tiny_study(controllers=["selfish", "acs", "exhaustive"], seeds={"start": 0, "count": 6},
+                      steps=80, plots=False)
+    path = write_study(tmp_path, data)
+    out = tmp_path / "out"
+    harness = tmp_path / "harness.py"
+    harness.write_text(
+        "import sys\nfrom saropt import cli\n"
+        "from saropt.studies.cli import register_report, register_study\n"
+        "if 'register_study' not in {getattr(f, '__name__', '') for f in cli._EXTRA_COMMANDS}:\n"
+        "    cli._EXTRA_COMMANDS.extend([register_study, register_report])\n"
+        "if __name__ == '__main__':\n    sys.exit(cli.main(sys.argv[1:]))\n")
+    cmd = [sys.executable, str(harness), "study", str(path), "--out", str(out), "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        if list(out.glob("*/*/*/run.json")):
+            break
+        time.sleep(0.01)
+    assert proc.poll() is None, "the study ended before it could be interrupted"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    for folder in out.glob("*/*/seed*"):  # every run under its final name is complete
+        assert (folder / "run.json").is_file(), folder
+    done_before = {p.parent for p in out.glob("*/*/*/run.json")}
+    planned = [t.name for t in plan_runs(load_study(path))]
+    assert 1 <= len(done_before) < len(planned)
+    assert subprocess.run([*cmd, "--resume"], check=False, timeout=120).returncode == 0
+    rows = read_results(out)
+    assert sorted(r["run_dir"] for r in rows) == sorted(planned)
+    assert not list(out.rglob(".tmp-*"))
+    assert done_before <= {out / r["run_dir"] for r in rows}
+
+
+def test_offline_section_dumps_problems(tmp_path):
+    data = tiny_study(controllers=["cooperative", "selfish"], seeds=[3], steps=6, plots=False,
+                      offline={"solvers": ["local"], "time_limits_s": [0.1, 0.5]})
+    study = load_study(write_study(tmp_path, data))
+    out = tmp_path / "out"
+    assert run_study(study, out, progress=False).ok
+    plan = json.loads((out / "study.json").read_text())
+    assert plan["offline"]["problem_dirs"] == ["tiny/cooperative-local/seed003/problems"]
+    assert plan["offline"]["time_limits_s"] == [0.1, 0.5]
+    calls = int(read_results(out)[0]["supervisor_calls"])
+    assert len(list((out / plan["offline"]["problem_dirs"][0]).glob("*.npz"))) == calls
+    assert not (out / "tiny" / "selfish" / "seed003" / "problems").exists()
+
+
+# --- report ------------------------------------------------------------------------------------
+
+
+def test_report_writes_tables_figures_and_markdown(reference, saropt_main):
+    _, out = reference
+    assert saropt_main(["report", str(out), "--quiet"]) == 0
+    rep = out / "report"
+    for name in ("certainty_over_time", "rise_times", "victims", "detections", "detection_summary",
+                 "decision_time", "conflicts", "supervisor", "claims"):
+        assert (rep / f"{name}.csv").is_file(), name
+    for scn in ("plain", "crowded"):
+        for fig in ("certainty", "victims", "decision_time", "conflicts"):
+            png = rep / f"{fig}_{scn}.png"
+            assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png
+    md = (rep / "report.md").read_text()
+    assert "certainty_plain.png" in md and "claims" in md.lower()
+    with open(rep / "victims.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert {(r["scenario"], r["label"]) for r in rows} == {
+        (s, c) for s in ("plain", "crowded") for c in ("selfish", "acs", "exhaustive", "cooperative")}
+    assert all(r["runs"] == "2" for r in rows)
+
+
+def test_report_of_a_case(tmp_path, saropt_main):
+    base = tiny_study()["base"]
+    base = dict(base, obstacles={"cells": [[4, 4]]},
+                victims={"stay_probability": 1.0, "placed": [{"position": [3, 3], "health": 20},
+                                                             {"position": [8, 8], "health": 60}]})
+    data = tiny_study(name="case-tiny", base=base, seeds=[0], steps=8,
+                      controllers=["selfish", "cooperative"])
+    study = load_study(write_study(tmp_path, data))
+    out = tmp_path / "out"
+    assert run_study(study, out, progress=False).ok
+    assert saropt_main(["report", str(out), "--quiet"]) == 0
+    rep = out / "report"
+    assert (rep / "case_paths_tiny.png").read_bytes()[:4] == b"\x89PNG"
+    with open(rep / "case_detections_tiny.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert {(r["label"], r["victim"]) for r in rows} == {
+        (c, v) for c in ("selfish", "cooperative") for v in ("v1", "v2")}
+    for r in rows:  # a detected victim was visited, an undetected one not
+        assert (r["detection_step"] != "") == (int(r["visits"]) > 0), r
+        assert float(r["initial_health"]) in (20.0, 60.0)
+    assert "Paths and detections" in (rep / "report.md").read_text()
+
+
+def test_report_of_a_missing_study_is_an_input_error(tmp_path, saropt_main, capsys):
+    assert saropt_main(["report", str(tmp_path)]) == 2
+    assert "results.csv" in capsys.readouterr().err

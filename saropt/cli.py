@@ -116,7 +116,7 @@ def cmd_compare(args) -> int:
         write_csv,
     )
 
-    files = problem_files(args.directory)
+    files = problem_files(*args.directory)
     solvers = _csv_list(args.solvers, "--solvers")
     try:
         limits = [float(t) for t in _csv_list(args.time_limit, "--time-limit")]
@@ -124,7 +124,7 @@ def cmd_compare(args) -> int:
         raise InputError(f"--time-limit: {args.time_limit!r} is not a list of seconds") from None
     if any(t <= 0 for t in limits):
         raise InputError("--time-limit: every limit must be positive")
-    out = Path(args.out) if args.out else Path(args.directory) / "compare.csv"
+    out = Path(args.out) if args.out else Path(args.directory[0]) / "compare.csv"
     tick, close = _progress(len(files) * len(solvers) * len(limits), args.quiet, "compare")
     try:
         rows = compare_problems(files, solvers, limits,
@@ -175,11 +175,12 @@ def build_parser() -> argparse.ArgumentParser:
     sv.set_defaults(func=cmd_solvers)
 
     cp = sub.add_parser("compare", help="solve dumped supervisor problems with several backends")
-    cp.add_argument("directory", help="a --dump-problems directory")
+    cp.add_argument("directory", nargs="+",
+                    help="--dump-problems directories or study folders (searched recursively)")
     cp.add_argument("--solvers", default="milp,scip,relax,nlp,pattern,search",
                     help="comma-separated backends")
     cp.add_argument("--time-limit", default="1.0", help="seconds per solve; comma-separated list allowed")
-    cp.add_argument("--out", help="CSV table (default: DIRECTORY/compare.csv)")
+    cp.add_argument("--out", help="CSV table (default: compare.csv in the first DIRECTORY)")
     cp.add_argument("--quiet", action="store_true")
     cp.set_defaults(func=cmd_compare)
 

@@ -22,15 +22,18 @@ COMPARE_COLUMNS = ("problem", "solver", "time_limit_s", "status", "objective", "
                    "time_s", "iterations")
 
 
-def problem_files(directory: str | Path) -> list[Path]:
-    """The ``*.npz`` problems of a ``--dump-problems`` directory, sorted; InputError if none."""
-    d = Path(directory)
-    if not d.is_dir():
-        raise InputError(f"{d}: no such directory")
-    files = sorted(d.glob("*.npz"))
-    if not files:
-        raise InputError(f"{d}: no supervisor problems (*.npz) in it; write some with "
-                         "`saropt solve --dump-problems DIR`")
+def problem_files(*directories: str | Path) -> list[Path]:
+    """The saved problems (``problem_*.npz``, searched recursively, so a study folder works)."""
+    files: list[Path] = []
+    for directory in directories:
+        d = Path(directory)
+        if not d.is_dir():
+            raise InputError(f"{d}: no such directory")
+        found = sorted(d.rglob("problem_*.npz"))
+        if not found:
+            raise InputError(f"{d}: no supervisor problems (problem_*.npz) in it; write some "
+                             "with `saropt solve --dump-problems DIR`")
+        files.extend(found)
     return files
 
 
@@ -66,7 +69,7 @@ def compare_problems(files: Iterable[Path], solvers: list[str], time_limits: lis
                     t, it = res.wall_time_s, res.iterations
                 except Exception as exc:  # noqa: BLE001 - a crashing backend is a result here
                     status, obj, bound, t, it = f"error: {exc.__class__.__name__}", None, None, None, 0
-                mine.append({"problem": f.name, "solver": name, "time_limit_s": limit,
+                mine.append({"problem": str(f), "solver": name, "time_limit_s": limit,
                              "status": status, "objective": _num(obj), "bound": _num(bound),
                              "time_s": _num(t), "iterations": it})
                 if progress is not None:

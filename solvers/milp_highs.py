@@ -81,7 +81,7 @@ class MilpOptions:
       (design.md).  0 gives the pure MILP.  Within a 1 s budget the MILP rarely
       finishes its root LP, so the default 0.5 is what makes "milp" a useful
       supervisor backend at the paper's time scale; ``info["source"]`` says which
-      part found the returned paths;
+      part found the returned paths; ``presearch_max_s`` caps that share in seconds;
     - ``backend_options``: extra ``(name, value)`` pairs passed to the backend verbatim
       (HiGHS ``setOptionValue`` / SCIP ``setParam``), set last.
     """
@@ -100,6 +100,7 @@ class MilpOptions:
     verbose: bool = False
     lp_bound_first: bool = True
     presearch: float = 0.5
+    presearch_max_s: float = 0.5
     backend_options: tuple[tuple[str, Any], ...] = ()
 
     @classmethod
@@ -213,7 +214,8 @@ class TangentMilpSolver(Solver):
             from saropt.solvers.local_search import IteratedLocalSearchSolver
 
             pre = IteratedLocalSearchSolver().solve(problem, warm_start=best_paths,
-                                                    time_limit_s=opt.presearch * limit)
+                                                    time_limit_s=min(opt.presearch * limit,
+                                                                     opt.presearch_max_s))
             if pre.status.has_solution and pre.objective > best_j + 1e-12:
                 ev = evaluate(problem, pre.paths)
                 if ev.feasible:

@@ -29,7 +29,8 @@ from saropt.solvers.milp_scip import ScipMilpSolver
 pytestmark = pytest.mark.solver
 
 BACKENDS = {"milp": HighsMilpSolver, "scip": ScipMilpSolver}
-EXACT = {"mip_rel_gap": 1e-7, "refine_rounds": 30, "refine_tol": 1e-7}
+# presearch 0: these tests are about the MILP itself, not the heuristic that may warm it
+EXACT = {"mip_rel_gap": 1e-7, "refine_rounds": 30, "refine_tol": 1e-7, "presearch": 0.0}
 
 
 # ---------------------------------------------------------------- instances

@@ -12,11 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from saropt.grid import NEIGHBOURS
+
 __all__ = ["NEIGHBOURS", "free_neighbour_count", "walk_step", "position_distributions"]
 
-NEIGHBOURS = np.array(
-    [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)], dtype=int
-)
 
 
 def _shift(a: np.ndarray, dx: int, dy: int) -> np.ndarray:

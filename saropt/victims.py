@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from saropt.formulations.victim_spread import NEIGHBOURS
+from saropt.grid import free_neighbours
 
 __all__ = ["health_step", "walk_step"]
 
@@ -27,17 +27,12 @@ def walk_step(pos: np.ndarray, alive: np.ndarray, obstacles: np.ndarray, stay: f
     stream does not depend on the outcome.
     """
     pos = np.array(pos, dtype=int)
-    lx, ly = obstacles.shape
     occupied = {tuple(p) for p in pos}
     for v in range(len(pos)):
         u, w = rng.random(2)
         if not alive[v] or u < stay:
             continue
-        cand = pos[v] + NEIGHBOURS
-        ok = (cand[:, 0] >= 0) & (cand[:, 0] < lx) & (cand[:, 1] >= 0) & (cand[:, 1] < ly)
-        cand = cand[ok]
-        cand = cand[~obstacles[cand[:, 0], cand[:, 1]]]
-        cand = [c for c in map(tuple, cand) if c not in occupied]
+        cand = [c for c in map(tuple, free_neighbours(pos[v], obstacles)) if c not in occupied]
         if not cand:
             continue
         new = cand[min(int(w * len(cand)), len(cand) - 1)]

@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from saropt.controllers.base import Controller, Decision, MissionView
+from saropt.controllers.base import Decision, MissionView
 from saropt.controllers.local_flc import LocalPlanners
-from saropt.controllers.supervisor import Supervisor
+from saropt.controllers.supervisor import SupervisedController
 from saropt.supervision import build_problem
 
 __all__ = ["CooperativeController"]
 
 
-class CooperativeController(Controller):
+class CooperativeController(SupervisedController):
     """The paper's hierarchical controller (section 3).
 
     Every step each robot's local controller proposes a path.  When a search
@@ -25,20 +25,10 @@ class CooperativeController(Controller):
     """
 
     name = "cooperative"
-    needs_solver = True
 
     def __init__(self, scenario, rng: np.random.Generator) -> None:
         super().__init__(scenario, rng)
         self.local = LocalPlanners(scenario)
-        self.supervisor = Supervisor(scenario, rng)
-
-    @property
-    def problem_sink(self):
-        return self.supervisor.problem_sink
-
-    @problem_sink.setter
-    def problem_sink(self, sink) -> None:
-        self.supervisor.problem_sink = sink
 
     def decide(self, view: MissionView) -> Decision:
         proposals = self.local.propose_all(view)

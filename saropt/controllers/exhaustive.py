@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from saropt.controllers.base import Controller, Decision, MissionView
-from saropt.formulations.victim_spread import NEIGHBOURS
+from saropt.grid import free_neighbours
 
 __all__ = ["ExhaustiveController"]
 
@@ -21,13 +21,9 @@ class ExhaustiveController(Controller):
     name = "exhaustive"
 
     def decide(self, view: MissionView) -> Decision:
-        lx, ly = view.shape
         paths = []
         for pos in view.positions:
-            cand = pos + NEIGHBOURS
-            ok = (cand[:, 0] >= 0) & (cand[:, 0] < lx) & (cand[:, 1] >= 0) & (cand[:, 1] < ly)
-            cand = cand[ok]
-            cand = cand[~view.occupancy[cand[:, 0], cand[:, 1]]]
+            cand = free_neighbours(pos, view.occupancy)
             if len(cand) == 0:
                 paths.append(pos[None].copy())
             else:

@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from saropt.controllers.base import Controller, Decision, MissionView
-from saropt.controllers.supervisor import Supervisor
+from saropt.controllers.base import Decision, MissionView
+from saropt.controllers.supervisor import SupervisedController
 from saropt.formulations.repair import repair
 from saropt.supervision import build_problem
 
 __all__ = ["PureMpcController"]
 
 
-class PureMpcController(Controller):
+class PureMpcController(SupervisedController):
     """Solves the supervisor's program at every step (section 4.1, "Pure MPC controller").
 
     The warm start is the previous step's solution shifted by one step (its first
@@ -23,20 +23,10 @@ class PureMpcController(Controller):
     """
 
     name = "pure_mpc"
-    needs_solver = True
 
     def __init__(self, scenario, rng: np.random.Generator) -> None:
         super().__init__(scenario, rng)
-        self.supervisor = Supervisor(scenario, rng)
         self.previous: tuple[np.ndarray, ...] | None = None
-
-    @property
-    def problem_sink(self):
-        return self.supervisor.problem_sink
-
-    @problem_sink.setter
-    def problem_sink(self, sink) -> None:
-        self.supervisor.problem_sink = sink
 
     def _shifted(self, view: MissionView) -> tuple[np.ndarray, ...]:
         out = []

@@ -7,7 +7,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from saropt.controllers.base import SupervisorCall
+from saropt.controllers.base import Controller, SupervisorCall
 from saropt.errors import InputError
 from saropt.formulations.evaluator import evaluate
 from saropt.formulations.problem import SupervisorProblem
@@ -73,3 +73,22 @@ class Supervisor:
             step=problem.step, solver=self.scn.solver, status=res.status.value,
             objective=res.objective if ok else None, bound=res.bound, gap=res.gap if ok else None,
             time_s=elapsed, failed=not ok, warm_objective=warm_j, message=res.message)
+
+
+class SupervisedController(Controller):
+    """A controller that calls the supervisory solver (cooperative, pure MPC)."""
+
+    needs_solver = True
+
+    def __init__(self, scenario: Scenario, rng: np.random.Generator) -> None:
+        super().__init__(scenario, rng)
+        self.supervisor = Supervisor(scenario, rng)
+
+    @property
+    def problem_sink(self) -> Callable | None:
+        """Receives every supervisor problem and its warm start (``--dump-problems``)."""
+        return self.supervisor.problem_sink
+
+    @problem_sink.setter
+    def problem_sink(self, sink: Callable | None) -> None:
+        self.supervisor.problem_sink = sink

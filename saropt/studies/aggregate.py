@@ -273,11 +273,14 @@ def victim_rows(groups: list[Group]) -> list[dict]:
     rows = []
     for g in groups:
         f, d = g.values("victims_found"), g.values("victims_deceased")
+        lost = g.values("victims_deceased_before_found")
         rows.append({"scenario": g.scenario, "label": g.label, "runs": len(g.runs),
                      "victims_total": _mean(g.values("victims_total")),
                      "found_mean": _mean(f), "found_var": _var(f), "found_min": np.min(f),
                      "found_max": np.max(f), "deceased_mean": _mean(d), "deceased_var": _var(d),
-                     "deceased_min": np.min(d), "deceased_max": np.max(d)})
+                     "deceased_min": np.min(d), "deceased_max": np.max(d),
+                     "deceased_before_found_mean": _mean(lost),
+                     "deceased_before_found_var": _var(lost)})
     return rows
 
 

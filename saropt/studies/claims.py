@@ -169,8 +169,12 @@ def general_claims(groups: list[Group]) -> list[Claim]:
                          _direction([found[t] > found[r] for t in top for r in rest])))
         text = ", ".join(f"{k} {v:.2f}" for k, v in dead.items())
         if _deaths_fixed(groups):
+            lost = {k: _mean(c[k], "victims_deceased_before_found") for k in (*top, *rest)}
+            lost_text = ", ".join(f"{k} {v:.2f}" for k, v in lost.items())
             out.append(Claim("general", "cooperative and selfish have the fewest deceased victims",
-                             f"{text}; {_FIXED}", "not measurable"))
+                             f"{text}; {_FIXED}; deceased before any robot found them: {lost_text}",
+                             _direction([lost[t] <= lost[r] for t in top for r in rest])
+                             + " (deceased before found)"))
         else:
             out.append(Claim("general", "cooperative and selfish have the fewest deceased victims",
                              text, _direction([dead[t] <= dead[r] for t in top for r in rest])))

@@ -59,7 +59,8 @@ def stay_paths(problem: SupervisorProblem) -> list[np.ndarray]:
     return [np.array(s, dtype=int).reshape(1, 2) for s in problem.starts]
 
 
-def legal_prefix(problem: SupervisorProblem, robot: int, path: np.ndarray | Sequence) -> np.ndarray:
+def legal_prefix(problem: SupervisorProblem, robot: int,
+                 path: np.ndarray | Sequence | None) -> np.ndarray:
     """The longest legal prefix of ``path`` for ``robot`` (start prepended if missing)."""
     start = np.asarray(problem.starts[robot], dtype=int)
     p = np.asarray(path, dtype=int).reshape(-1, 2) if path is not None else np.zeros((0, 2), int)
@@ -104,9 +105,11 @@ def exclusivity_conflicts(problem: SupervisorProblem, paths: Sequence[np.ndarray
     """Victims claimed by two or more robots, as ``(victim, robots)`` pairs.
 
     Hard version: the victim's cell is on the robots' paths after ``p_0``; chance
-    version (``pi`` given): ``m_iv > epsilon`` (no tolerance, stricter than the
-    evaluator's check by 1e-9).
+    version: ``m_iv > epsilon`` (no tolerance, stricter than the evaluator's check
+    by 1e-9), with ``pi`` from :func:`victim_distributions` unless given.
     """
+    if pi is None:
+        pi = victim_distributions(problem)
     out = []
     for v in range(problem.n_victims):
         on = [i for i, p in enumerate(paths) if _cut_index(problem, p, v, pi) < len(p)]
@@ -116,7 +119,8 @@ def exclusivity_conflicts(problem: SupervisorProblem, paths: Sequence[np.ndarray
 
 
 def resolve_exclusivity(problem: SupervisorProblem, paths: Sequence[np.ndarray],
-                        score: Score | None = None, pi: np.ndarray | None = None) -> list[np.ndarray]:
+                        score: Score | None = None,
+                        pi: np.ndarray | None = None) -> list[np.ndarray]:
     """Cut paths until no victim is claimed twice; per conflict keep the robot giving the best J.
 
     ``paths`` must already be legal (see :func:`legal_prefix`); ``score`` defaults
@@ -199,7 +203,6 @@ class ScanField:
         z0 = np.zeros(self.padded_shape)
         z0[pad:pad + lx, pad:pad + ly] = problem.z
         self.z0 = z0.ravel()
-        self.z0_sum = float(problem.z.sum())
         self.zp = self.z0.copy()
 
     def reset(self, paths: Sequence[Sequence[int]] | None = None) -> None:
@@ -237,7 +240,8 @@ class ScanField:
         return float(self.zp.sum())
 
     def window(self, cell: int, reach: int) -> tuple[slice, slice]:
-        """Slices of the padded 2-D grid holding every stencil of a robot within ``reach`` moves of ``cell``."""
+        """Slices of the padded 2-D grid that hold every stencil of a robot within
+        ``reach`` moves of ``cell``."""
         x, y = divmod(int(cell), self.shape[1])
         r = reach + self.pad
         px, py = x + self.pad, y + self.pad

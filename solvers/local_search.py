@@ -36,16 +36,18 @@ Multi-start: the warm start, the stay paths, pilot constructions robot by robot
 (both robot orders, the later robots seeing the earlier ones' paths) and
 ``random_starts`` random walks, each improved to a local optimum.  Then iterate
 from the current solution: kick one robot (two with probability
-``two_robot_kick``): cut its path at a random step and re-grow one or two random
-steps followed by greedy growth ("prefix" kick) or a random / randomised-greedy
-suffix ("suffix" kick); descend; accept if better (or, with probability
+``two_robot_kick``): cut its path at a random step and re-grow it -- half of the
+kicks by a randomised-greedy suffix (uniform among the three best cells), the
+other half by one or two random steps then greedy growth ("prefix" kicks) or a
+random suffix ("suffix" kicks); descend; accept if better (or, with probability
 ``accept_worse``, anyway); restart from a random walk after ``restart_after``
 kicks without a new best.
 
 Measured on problems dumped from the default scenario (2 robots, 40 x 25,
-radii 6/4): a descent from a pilot construction takes some 5-10 ms at H = 6 and
-30-50 ms at H = 8; ~1M candidate cells evaluated per second; see
-benchmarks/bench_heuristics.py for J against the best known values.
+radii 6/4): a pilot construction takes 6-7 ms per robot at H = 6 and 13-30 ms
+at H = 8, a descent from it 3-9 ms; 0.3-0.5 M candidate cells are scored per
+second over a whole solve; see benchmarks/bench_heuristics.py for J against
+the best known values.
 
 Deterministic given ``seed`` when ``max_iterations`` (kicks) stops the search
 before the time limit.  The reported J is ``evaluate(problem, paths).objective``
@@ -105,8 +107,9 @@ class SearchOptions:
         out = cls(**options)
         if out.depth not in (1, 2, 3) or out.pilot_depth not in (1, 2, 3):
             raise ValueError("search options depth and pilot_depth must be 1, 2 or 3")
-        if out.construct not in ("greedy", "look", "pilot"):
-            raise ValueError(f"search option construct must be greedy, look or pilot, not {out.construct!r}")
+        if out.construct not in ("greedy", "look", "pilot", "joint"):
+            raise ValueError("search option construct must be greedy, look, pilot or joint, "
+                             f"not {out.construct!r}")
         if out.kick not in ("prefix", "suffix"):
             raise ValueError(f"search option kick must be prefix or suffix, not {out.kick!r}")
         if out.max_iterations is not None and out.max_iterations < 0:
@@ -173,6 +176,7 @@ class LocalSearch:
         self.depth = opt.depth
         self.pilot_depth = opt.pilot_depth
         self.kick_mode = opt.kick
+        self.joint_pilot = False
         self.load([[s] for s in self.starts])
 
     # ------------------------------------------------------------------ state
@@ -270,7 +274,7 @@ class LocalSearch:
         return cand
 
     def _two_step(self, i: int, cand: np.ndarray, t: int) -> tuple[np.ndarray, np.ndarray]:
-        """Marginal J of each candidate at step t, and that plus the best next step (if positive)."""
+        """Marginal J of each candidate at step t, and that plus the best next step (if > 0)."""
         g1, g2 = self.field.two_step_gains(i, cand)
         d1 = self.w2 * g1 + self.gw * self.step_gain[i][t, cand]
         self.evaluations += cand.size
@@ -284,7 +288,8 @@ class LocalSearch:
         self.evaluations += int(ok.sum())
         return d1, d1 + np.maximum(d2.max(axis=1), 0.0)
 
-    def _lookahead(self, i: int, cand: np.ndarray, t: int, depth: int) -> tuple[np.ndarray, np.ndarray]:
+    def _lookahead(self, i: int, cand: np.ndarray, t: int,
+                   depth: int) -> tuple[np.ndarray, np.ndarray]:
         """Marginal J of each candidate at step t and the best J of up to ``depth`` steps from it.
 
         Exact for the scans (every sequence's gains are computed on the field it
@@ -323,9 +328,20 @@ class LocalSearch:
         if self.timed_out():
             return d, score
         path = self.paths[i]
+        # joint pilot: robots not planned yet (still at p_0) are completed greedily too
+        later = [k for k in range(self.n) if k != i and len(self.paths[k]) == 1] \
+            if self.joint_pilot else []
         for k, c in enumerate(cand):
             self._append(i, int(c))
             score[k] += self.grow(i, "look", depth=self.pilot_depth)
+            if later:
+                for r in later:
+                    self._context(r)
+                    score[k] += self.grow(r, "greedy")
+                for r in later:
+                    while len(self.paths[r]) > 1:
+                        self._pop(r)
+                self._context(i)
             while len(path) > t:
                 self._pop(i)
         return d, score
@@ -381,7 +397,7 @@ class LocalSearch:
         return 1e-10 * (1.0 + abs(self.value))
 
     def _try_suffix(self, i: int, j: int, mode: str = "look") -> bool:
-        """Re-grow robot i's path after ``p_{j-1}`` (``mode`` of :meth:`grow`); keep it if J improves."""
+        """Re-grow robot i's path after ``p_{j-1}`` by ``mode``; keep it if J improves."""
         ws = self.windows[i]
         grid = self.field.grid()
         saved = grid[ws].copy()
@@ -625,7 +641,7 @@ class LocalSearch:
         return time.perf_counter() >= self.deadline
 
     def polish(self) -> float:
-        """Re-plan each robot from scratch by the pilot rule (others fixed) and descend, until no gain."""
+        """Re-plan each robot from scratch by the pilot rule (others fixed), descend; repeat."""
         while not self.timed_out():
             improved = False
             for i in range(self.n):
@@ -652,11 +668,15 @@ class LocalSearch:
 
     # ------------------------------------------------------------------ starts and kicks
     def greedy_start(self, order: Sequence[int], mode: str = "greedy") -> list[list[int]]:
-        """Paths grown robot by robot in ``order`` (the others as grown so far) by ``mode``."""
+        """Paths grown robot by robot in ``order`` (the others as grown so far) by ``mode``
+        (a growth rule of :meth:`grow`, or "joint": the pilot rule whose completions
+        also grow the robots not planned yet)."""
         self.load([[s] for s in self.starts])
+        self.joint_pilot = mode == "joint"
         for i in order:
             self._context(i)
-            self.value += self.grow(i, mode, depth=self.depth)
+            self.value += self.grow(i, "pilot" if mode == "joint" else mode, depth=self.depth)
+        self.joint_pilot = False
         return self.snapshot()
 
     def random_start(self) -> list[list[int]]:
@@ -670,7 +690,7 @@ class LocalSearch:
         return self.snapshot()
 
     def kick(self, two_robot: float) -> None:
-        """Re-grow a random suffix of one (or two) robots at random or by a randomised greedy rule."""
+        """Re-grow a random suffix of one (or two) robots (see the module docstring)."""
         robots = [int(self.rng.integers(self.n))]
         if self.n > 1 and self.rng.random() < two_robot:
             other = int(self.rng.integers(self.n - 1))
@@ -696,7 +716,7 @@ class IteratedLocalSearchSolver(Solver):
     """Iterated local search with exact incremental J (see the module docstring)."""
 
     name: ClassVar[str] = "search"
-    description: ClassVar[str] = "iterated local search on the exact evaluator (multi-start, anytime)"
+    description: ClassVar[str] = "iterated local search on the exact J (multi-start, anytime)"
     requires: ClassVar[tuple[str, ...]] = ()
     gives_bound: ClassVar[bool] = False
     exact: ClassVar[bool] = False
@@ -719,7 +739,8 @@ class IteratedLocalSearchSolver(Solver):
             return self._solve(problem, warm_start, time_limit_s, t0)
         except Exception as exc:  # noqa: BLE001 -- a backend never raises for a solver failure
             return SolveResult(SolveStatus.FAILED, (), float("-inf"), None,
-                               time.perf_counter() - t0, 0, self.name, f"{type(exc).__name__}: {exc}")
+                               time.perf_counter() - t0, 0, self.name,
+                               f"{type(exc).__name__}: {exc}")
 
     def _solve(self, problem: SupervisorProblem, warm_start: Sequence[np.ndarray] | None,
                time_limit_s: float, t0: float) -> SolveResult:
@@ -754,7 +775,8 @@ class IteratedLocalSearchSolver(Solver):
             consider(ls.paths)
         current, current_j = [list(c) for c in best], best_j
         iterations, since_best = 0, 0
-        while not ls.timed_out() and (opt.max_iterations is None or iterations < opt.max_iterations):
+        limit = opt.max_iterations
+        while not ls.timed_out() and (limit is None or iterations < limit):
             iterations += 1
             if since_best >= opt.restart_after:
                 ls.load(ls.random_start())

@@ -17,12 +17,19 @@ The black box is J of the projected paths (computed with
 reported value is the evaluator's).  The optimiser is a generalised pattern search
 (GPS): poll ``x +- step * e_k`` for every coordinate, opportunistically (the last
 successful direction first), expand the step on success, contract it on failure;
-when the step falls below ``min_step``, restart from the best point with seeded
-Gaussian noise (if ``restarts``), until the time limit or ``max_evaluations``.
+when the step falls below ``min_step``, restart (if ``restarts``) in turn from the
+best point with seeded Gaussian noise, from the best point with two robots'
+waypoints traded (translated to each other's start: robots in conflict are close,
+and coordinate polls cannot move two robots at once), and from a uniform random
+point, until the time limit or ``max_evaluations``.
 Projected paths are cached, so polls that round to the same paths cost a lookup.
 
-NOMAD (PyNomadBBO 4.6) installs here but spent 1-2 s per ~100 evaluations on a
-32-variable problem, far outside a ~1 s budget, so this small GPS is used instead.
+Why not NOMAD: PyNomadBBO 4.6 (NOMAD's Python interface) installs here from a
+wheel and works, but its per-evaluation overhead dominates: on a trivial
+32-variable black box it managed about 50-70 evaluations per second (96 in 2 s
+with its quadratic-model and Nelder-Mead searches off; 2066 in 600 s with its
+defaults), where this GPS does 20-40 thousand per second on the real J.  With a
+~1 s budget that rules it out.
 
 Warm-started by the given paths: their cells are the initial waypoints (the last
 cell repeated up to H).  Deterministic given ``seed`` when ``max_evaluations``
@@ -57,7 +64,7 @@ class PatternOptions:
     - ``seed``: seeds the restart noise;
     - ``initial_step``, ``min_step``, ``max_step``: mesh sizes, in cells;
     - ``expand``, ``contract``: step factors on success and failure;
-    - ``restarts``: restart from the best point when the step is below ``min_step``;
+    - ``restarts``: restart (see the module docstring) when the step is below ``min_step``;
     - ``restart_noise``: standard deviation of the restart noise, in cells;
     - ``max_evaluations``: stop after this many black-box calls (None: time limit only).
     """
@@ -138,7 +145,7 @@ class PatternSearchSolver(Solver):
     """Generalised pattern search on waypoint coordinates (see the module docstring)."""
 
     name: ClassVar[str] = "pattern"
-    description: ClassVar[str] = "pattern search over continuous waypoints rounded to cells (the paper's method)"
+    description: ClassVar[str] = "pattern search over waypoints rounded to cells (the paper's)"
     requires: ClassVar[tuple[str, ...]] = ()
     gives_bound: ClassVar[bool] = False
     exact: ClassVar[bool] = False
@@ -161,7 +168,24 @@ class PatternSearchSolver(Solver):
             return self._solve(problem, warm_start, time_limit_s, t0)
         except Exception as exc:  # noqa: BLE001 -- a backend never raises for a solver failure
             return SolveResult(SolveStatus.FAILED, (), float("-inf"), None,
-                               time.perf_counter() - t0, 0, self.name, f"{type(exc).__name__}: {exc}")
+                               time.perf_counter() - t0, 0, self.name,
+                               f"{type(exc).__name__}: {exc}")
+
+    def _restart_point(self, problem: SupervisorProblem, best: np.ndarray, k: int,
+                       rng: np.random.Generator, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Restart k: the best point with noise; every third, two robots' waypoints traded
+        (translated to each other's start); every third, a uniform point of the box."""
+        n_rob = problem.n_robots
+        if k % 3 == 1 and n_rob > 1:
+            pairs = [(i, j) for i in range(n_rob) for j in range(i + 1, n_rob)]
+            i, j = pairs[(k // 3) % len(pairs)]
+            w = best.reshape(n_rob, -1, 2).copy()
+            si, sj = problem.starts[i], problem.starts[j]
+            w[i], w[j] = w[j] - sj + si, w[i] - si + sj
+            return w.ravel()
+        if k % 3 == 2:
+            return rng.uniform(lo, hi)
+        return best + rng.normal(0.0, self.settings.restart_noise, best.size)
 
     def _solve(self, problem: SupervisorProblem, warm_start: Sequence[np.ndarray] | None,
                time_limit_s: float, t0: float) -> SolveResult:
@@ -235,7 +259,7 @@ class PatternSearchSolver(Solver):
                     converged = True
                     break
                 restarts += 1
-                x = np.clip(best_x + rng.normal(0.0, opt.restart_noise, n), lo, hi)
+                x = np.clip(self._restart_point(problem, best_x, restarts, rng, lo, hi), lo, hi)
                 fx, px = f(x)
                 step = opt.initial_step
         ev = evaluate(problem, best_p)

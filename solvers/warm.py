@@ -34,7 +34,8 @@ class WarmStartSolver(Solver):
 
     def __init__(self, **options) -> None:
         if options:
-            raise ValueError(f"the 'local' solver takes no options, got {', '.join(sorted(options))}")
+            raise ValueError(
+                f"the 'local' solver takes no options, got {', '.join(sorted(options))}")
         super().__init__()
 
     def solve(
@@ -61,4 +62,5 @@ class WarmStartSolver(Solver):
                                {"repaired": bool(changed and given is not None)})
         except Exception as exc:  # noqa: BLE001 -- a backend never raises for a solver failure
             return SolveResult(SolveStatus.FAILED, (), float("-inf"), None,
-                               time.perf_counter() - t0, 0, self.name, f"{type(exc).__name__}: {exc}")
+                               time.perf_counter() - t0, 0, self.name,
+                               f"{type(exc).__name__}: {exc}")

@@ -58,7 +58,7 @@ def main() -> None:
         for s in summarise(rows):
             rs = [r for r in rows if r["solver"] == s["solver"] and r["time_limit_s"] == s["time_limit_s"]]
             fr = [r["fraction_of_best_bound"] for r in rs if r["fraction_of_best_bound"] is not None]
-            f = lambda v, fmt: "-" if v is None else format(v, fmt)  # noqa: E731
+            f = lambda v, fmt: "-" if v is None else format(v, fmt)
             print(f"{s['solver']:8s} {s['time_limit_s']:6.2f} {f(s['median_time_s'], '9.3f')} "
                   f"{f(sum(fr) / len(fr) if fr else None, '13.4f')} "
                   f"{f(s['mean_gap_to_best_bound'], '9.2%')} {f(s['max_gap_to_best_bound'], '8.2%')} "

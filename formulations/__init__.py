@@ -5,7 +5,7 @@
 scored by; the program builders turn a problem into a MILP or a convex relaxation.
 """
 
-from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.evaluator import Evaluation, check_feasible, evaluate, objective
+from saropt.formulations.problem import SupervisorProblem
 
-__all__ = ["SupervisorProblem", "Evaluation", "evaluate", "objective", "check_feasible"]
+__all__ = ["Evaluation", "SupervisorProblem", "check_feasible", "evaluate", "objective"]

@@ -31,17 +31,24 @@ epsilon for at most one robot per victim.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
-
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.victim_spread import position_distributions
+
 from saropt.sensor import Sensor, apply_scan
 
-__all__ = ["Evaluation", "evaluate", "objective", "check_feasible", "predicted_uncertainty",
-           "grade_scale", "meeting_probabilities"]
+__all__ = [
+    "Evaluation",
+    "check_feasible",
+    "evaluate",
+    "grade_scale",
+    "meeting_probabilities",
+    "objective",
+    "predicted_uncertainty",
+]
 
 Paths = Sequence[np.ndarray]
 

@@ -140,7 +140,7 @@ class SupervisorProblem:
             return [data[k] for k in keys] if keys else None
 
     @classmethod
-    def load(cls, path: str | Path) -> "SupervisorProblem":
+    def load(cls, path: str | Path) -> SupervisorProblem:
         """Read a problem written by :meth:`save`."""
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(str(data["meta"]))

@@ -14,7 +14,7 @@ import numpy as np
 
 from saropt.grid import NEIGHBOURS
 
-__all__ = ["NEIGHBOURS", "free_neighbour_count", "walk_step", "position_distributions"]
+__all__ = ["NEIGHBOURS", "free_neighbour_count", "position_distributions", "walk_step"]
 
 
 

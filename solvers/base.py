@@ -5,14 +5,14 @@ from __future__ import annotations
 import enum
 import importlib.util
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import ClassVar, Sequence
+from typing import ClassVar
 
 import numpy as np
-
 from saropt.formulations.problem import SupervisorProblem
 
-__all__ = ["SolveStatus", "SolveResult", "Solver", "SolverUnavailable"]
+__all__ = ["SolveResult", "SolveStatus", "Solver", "SolverUnavailable"]
 
 
 class SolveStatus(enum.Enum):

@@ -6,7 +6,7 @@ import importlib
 
 from saropt.solvers.base import Solver, SolverUnavailable
 
-__all__ = ["SOLVERS", "get_solver_class", "make_solver", "available_solvers", "solver_names"]
+__all__ = ["SOLVERS", "available_solvers", "get_solver_class", "make_solver", "solver_names"]
 
 # name -> "module:Class" (relative to saropt.solvers)
 SOLVERS: dict[str, str] = {

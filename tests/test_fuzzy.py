@@ -255,7 +255,7 @@ def test_e_v_terms_fit_the_sensor_model():
     cfg = default_config()
     mu = lambda v: dict(zip(TERMS["e_v"], memberships(cfg, "e_v", [v])[:, 0]))
     assert mu(cfg.e_v_floor) == {"low": 1.0, "medium": 0.0, "high": 0.0}
-    at = lambda eta, r: mu((1 - eta) * np.exp(-r))  # noqa: E731
+    at = lambda eta, r: mu((1 - eta) * np.exp(-r))
     for r in range(5):                     # 0.9 .. 0.0165: a victim within four cells is high
         assert at(0.1, r)["high"] == 1.0
     assert at(0.3, 4)["high"] > 0.7        # 0.0128

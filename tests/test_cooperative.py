@@ -113,3 +113,13 @@ def test_dump_problems_and_compare(tmp_path, capsys):
     assert len(table) == 1 + 2 * len(files)
     assert main(["compare", str(dump), "--solvers", "local,gurobi"]) == 2
     assert "gurobi" in capsys.readouterr().err
+
+
+def test_cooperative_is_reproducible_with_an_iteration_budget():
+    """Time limits make solver results depend on the machine; an iteration budget does not."""
+    data = coop(steps=10)
+    data["supervisor"].update(time_limit_s=30.0, solver_options={"max_iterations": 30})
+    a, b = (simulate(parse_scenario(data)) for _ in range(2))
+    assert len(a.supervisor_calls) > 0
+    assert (a.positions == b.positions).all()
+    assert [c.objective for c in a.supervisor_calls] == [c.objective for c in b.supervisor_calls]

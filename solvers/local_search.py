@@ -26,15 +26,20 @@ Neighbourhoods of the descent, per robot, first improvement, until none improves
   cell whose neighbours are adjacent (later cells shift in time);
 - *reroute*: replace 2 or 3 consecutive cells by the best connection of the same
   length between their neighbours (exhaustive);
+- *cut*: drop a loop of 1-3 cells whose ends are adjacent and re-grow the freed
+  steps at the end of the path by "look";
 - *reverse*: 2-opt, reverse ``p_a .. p_b`` where the ends allow it.
 
 *Polish* re-plans each robot from scratch by the pilot rule (the others fixed)
 and descends again, until that gains nothing; it runs on the best start and on
 every new best.
 
-Multi-start: the warm start, the stay paths, pilot constructions robot by robot
-(both robot orders, the later robots seeing the earlier ones' paths) and
-``random_starts`` random walks, each improved to a local optimum.  Then iterate
+Multi-start: the warm start, constructions robot by robot (the later robots
+seeing the earlier ones' paths) by the pilot rule and by the *joint* pilot rule
+(whose completions also grow, greedily, the robots not planned yet -- so a robot
+does not grab a region another robot is better placed to cover), each in both
+robot orders, the stay paths and ``random_starts`` random walks, each improved
+to a local optimum.  Then iterate
 from the current solution: kick one robot (two with probability
 ``two_robot_kick``): cut its path at a random step and re-grow it -- half of the
 kicks by a randomised-greedy suffix (uniform among the three best cells), the
@@ -67,6 +72,8 @@ from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.repair import STEPS, ScanField, repair, victim_distributions
 from saropt.solvers.base import Solver, SolveResult, SolveStatus
 
+CONSTRUCTS = ("greedy", "look", "pilot", "joint", "both")
+
 __all__ = ["IteratedLocalSearchSolver", "LocalSearch", "SearchOptions"]
 
 
@@ -82,7 +89,8 @@ class SearchOptions:
     - ``two_robot_kick``: probability that a kick changes two robots, not one;
     - ``depth``: look-ahead (1-3 steps) of the suffix re-growth in the descent;
     - ``pilot_depth``: look-ahead of the completions the pilot rule compares;
-    - ``construct``: growth rule of the constructed starts ("greedy", "look", "pilot");
+    - ``construct``: growth rule of the constructed starts ("greedy", "look", "pilot",
+      "joint", or "both": pilot and joint, in both robot orders);
     - ``kick``: "prefix" or "suffix" (see the module docstring).
     """
 
@@ -94,7 +102,7 @@ class SearchOptions:
     two_robot_kick: float = 0.3
     depth: int = 2
     pilot_depth: int = 3
-    construct: str = "pilot"
+    construct: str = "both"
     kick: str = "prefix"
 
     @classmethod
@@ -107,8 +115,8 @@ class SearchOptions:
         out = cls(**options)
         if out.depth not in (1, 2, 3) or out.pilot_depth not in (1, 2, 3):
             raise ValueError("search options depth and pilot_depth must be 1, 2 or 3")
-        if out.construct not in ("greedy", "look", "pilot", "joint"):
-            raise ValueError("search option construct must be greedy, look, pilot or joint, "
+        if out.construct not in CONSTRUCTS:
+            raise ValueError(f"search option construct must be one of {', '.join(CONSTRUCTS)}, "
                              f"not {out.construct!r}")
         if out.kick not in ("prefix", "suffix"):
             raise ValueError(f"search option kick must be prefix or suffix, not {out.kick!r}")
@@ -514,6 +522,51 @@ class LocalSearch:
         self.field.scan(i, c)
         return False
 
+    def _try_cut(self, i: int, j: int, k: int) -> bool:
+        """Drop the loop ``p_j .. p_{j+k-1}`` (its ends adjacent); re-grow the tail by "look"."""
+        path = self.paths[i]
+        if j + k >= len(path):
+            return False
+        prev, nxt = path[j - 1], path[j + k]
+        if max(abs(self.X[prev] - self.X[nxt]), abs(self.Y[prev] - self.Y[nxt])) != 1:
+            return False
+        new = path[:j] + path[j + k:]
+        if not self._path_chance_ok(i, new):
+            return False
+        ws = self.windows[i]
+        grid = self.field.grid()
+        saved = grid[ws].copy()
+        old = list(path)
+        m_old = self.m[i].copy() if self.pi is not None else None
+        loss = 0.0
+        for c in old[j:j + k]:
+            self.field.unscan(i, c)
+            loss += self.field.gain(i, c)
+            self._set_cell(i, c, False)
+        self.paths[i] = new
+        n_new = len(new)
+        if self.pi is not None:
+            self.m[i] = self._meeting(new)
+        delta = (-self.w2 * loss + self.gw * (self._grade(i, new) - self._grade(i, old))
+                 + self.grow(i, "look", depth=self.depth))
+        self.evaluations += 1
+        if delta > self._tol():
+            self.value += delta
+            return True
+        for c in self.paths[i][n_new:]:
+            self._set_cell(i, c, False)
+        for c in old[j:j + k]:
+            self._set_cell(i, c, True)
+        self.paths[i] = old
+        grid[ws] = saved
+        if m_old is not None:
+            self.m[i] = m_old
+        return False
+
+    def _grade(self, i: int, cells: Sequence[int]) -> float:
+        """g(P) of eq. 7 for flat cells (``p_0`` first)."""
+        return -self.c1 * len(cells) + self.c2 * float(self.lamp[:len(cells)] @ self.rho[i][cells])
+
     def _try_reverse(self, i: int) -> bool:
         path = self.paths[i]
         n = len(path)
@@ -633,6 +686,11 @@ class LocalSearch:
             j = 1
             while j + k < len(self.paths[i]):
                 improved |= self._try_reroute(i, j, k)
+                j += 1
+        for k in (1, 2, 3):
+            j = 1
+            while j + k < len(self.paths[i]):
+                improved |= self._try_cut(i, j, k)
                 j += 1
         improved |= self._try_reverse(i)
         return improved
@@ -758,10 +816,16 @@ class IteratedLocalSearchSolver(Solver):
             if ls.value > best_j:
                 best, best_j = [list(c) for c in paths], ls.value
 
-        starts = [lambda: ls.flat(warm), lambda: [[s] for s in ls.starts],
-                  lambda: ls.greedy_start(range(ls.n), opt.construct),
-                  lambda: ls.greedy_start(range(ls.n - 1, -1, -1), opt.construct)]
-        starts += [ls.random_start] * opt.random_starts
+        fwd, rev = list(range(ls.n)), list(range(ls.n - 1, -1, -1))
+        if opt.construct == "both":
+            built = [("pilot", fwd), ("joint", rev), ("pilot", rev), ("joint", fwd)]
+        else:
+            built = [(opt.construct, fwd), (opt.construct, rev)]
+        if ls.n == 1:
+            built = built[:1]
+        starts = [lambda: ls.flat(warm)]
+        starts += [lambda m=m, o=o: ls.greedy_start(o, m) for m, o in built]
+        starts += [lambda: [[s] for s in ls.starts]] + [ls.random_start] * opt.random_starts
         for make in starts:
             if n_starts and ls.timed_out():
                 break

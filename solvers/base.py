@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import enum
 import importlib.util
+import time
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -81,11 +82,30 @@ class Solver(ABC):
     def is_available(cls) -> bool:
         return all(importlib.util.find_spec(m) is not None for m in cls.requires)
 
-    @abstractmethod
     def solve(
         self,
         problem: SupervisorProblem,
         warm_start: Sequence[np.ndarray] | None = None,
         time_limit_s: float = 1.0,
     ) -> SolveResult:
-        """Solve ``problem``; ``warm_start`` are feasible paths (one per robot) if given."""
+        """Solve ``problem``; ``warm_start`` are feasible paths (one per robot) if given.
+
+        Never raises for a solver failure: an exception inside the backend becomes a
+        result with status FAILED and the exception in its message.
+        """
+        t0 = time.perf_counter()
+        try:
+            return self._solve(problem, warm_start, float(time_limit_s), t0)
+        except Exception as exc:  # noqa: BLE001 -- a backend never raises for a solver failure
+            return self._failed(problem, warm_start, t0, exc)
+
+    @abstractmethod
+    def _solve(self, problem: SupervisorProblem, warm_start: Sequence[np.ndarray] | None,
+               time_limit_s: float, t0: float) -> SolveResult:
+        """The backend's solve; ``t0`` is ``time.perf_counter()`` when :meth:`solve` started."""
+
+    def _failed(self, problem: SupervisorProblem, warm_start: Sequence[np.ndarray] | None,
+                t0: float, exc: Exception) -> SolveResult:
+        """The FAILED result of a backend that raised ``exc``."""
+        return SolveResult(SolveStatus.FAILED, (), float("-inf"), None, time.perf_counter() - t0,
+                           0, self.name, f"{type(exc).__name__}: {exc}")

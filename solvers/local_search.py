@@ -785,21 +785,6 @@ class IteratedLocalSearchSolver(Solver):
         super().__init__(**options)
         self.settings = SearchOptions.from_dict(self.options)
 
-    def solve(
-        self,
-        problem: SupervisorProblem,
-        warm_start: Sequence[np.ndarray] | None = None,
-        time_limit_s: float = 1.0,
-    ) -> SolveResult:
-        """Search until the time limit (or ``max_iterations`` kicks); never below the warm start."""
-        t0 = time.perf_counter()
-        try:
-            return self._solve(problem, warm_start, time_limit_s, t0)
-        except Exception as exc:  # noqa: BLE001 -- a backend never raises for a solver failure
-            return SolveResult(SolveStatus.FAILED, (), float("-inf"), None,
-                               time.perf_counter() - t0, 0, self.name,
-                               f"{type(exc).__name__}: {exc}")
-
     def _solve(self, problem: SupervisorProblem, warm_start: Sequence[np.ndarray] | None,
                time_limit_s: float, t0: float) -> SolveResult:
         opt = self.settings

@@ -162,30 +162,27 @@ class TangentMilpSolver(Solver):
         """Solve the handle's program within ``time_left`` seconds."""
 
     # --- driver ------------------------------------------------------------------
-    def solve(self, problem: SupervisorProblem, warm_start: Sequence[np.ndarray] | None = None,
-              time_limit_s: float = 1.0) -> SolveResult:
-        """Solve the MILP; never raises for a solver failure (status FAILED instead)."""
-        t0 = time.perf_counter()
-        warm = None if warm_start is None else tuple(np.asarray(p, dtype=int).reshape(-1, 2)
-                                                     for p in warm_start)
-        try:
-            return self._solve(problem, warm, float(time_limit_s), t0)
-        except Exception as exc:  # noqa: BLE001 -- a failing backend must not stop the mission
-            j_warm = -np.inf
-            if warm is not None:
-                try:
-                    j_warm = evaluate(problem, warm).objective
-                except (ValueError, IndexError):
-                    j_warm = -np.inf
-            return SolveResult(
-                status=SolveStatus.FAILED, paths=warm or (), objective=float(j_warm),
-                wall_time_s=time.perf_counter() - t0, solver=self.name,
-                message=f"{type(exc).__name__}: {exc}",
-            )
+    def _failed(self, problem: SupervisorProblem, warm_start: Sequence[np.ndarray] | None,
+                t0: float, exc: Exception) -> SolveResult:
+        """FAILED, carrying the warm start and its exact J (the caller keeps it in force)."""
+        warm = _as_paths(warm_start)
+        j_warm = -np.inf
+        if warm is not None:
+            try:
+                j_warm = evaluate(problem, warm).objective
+            except (ValueError, IndexError):
+                j_warm = -np.inf
+        return SolveResult(
+            status=SolveStatus.FAILED, paths=warm or (), objective=float(j_warm),
+            wall_time_s=time.perf_counter() - t0, solver=self.name,
+            message=f"{type(exc).__name__}: {exc}",
+        )
 
-    def _solve(self, problem: SupervisorProblem, warm: tuple[np.ndarray, ...] | None,
+    def _solve(self, problem: SupervisorProblem, warm_start: Sequence[np.ndarray] | None,
                limit: float, t0: float) -> SolveResult:
+        """Solve the MILP (see the module docstring)."""
         opt = self.settings
+        warm = _as_paths(warm_start)
 
         def elapsed() -> float:
             return time.perf_counter() - t0
@@ -311,6 +308,10 @@ class TangentMilpSolver(Solver):
         return SolveResult(status=status, paths=best_paths, objective=float(best_j),
                            bound=out_bound, wall_time_s=wall, iterations=rounds,
                            solver=self.name, message="; ".join(notes), info=info)
+
+
+def _as_paths(paths: Sequence[np.ndarray] | None) -> tuple[np.ndarray, ...] | None:
+    return None if paths is None else tuple(np.asarray(p, dtype=int).reshape(-1, 2) for p in paths)
 
 
 def _gap(bound: float, objective: float) -> float:

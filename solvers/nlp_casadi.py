@@ -34,7 +34,7 @@ from saropt.formulations.relaxation import ConvexRelaxation
 from saropt.formulations.repair import repair
 from saropt.formulations.time_expanded import TimeExpandedModel
 from saropt.solvers.base import Solver, SolveResult
-from saropt.solvers.relax_cvxpy import RelaxOptions, failed, finish
+from saropt.solvers.relax_cvxpy import RelaxOptions, finish
 
 __all__ = ["CasadiNlpSolver"]
 
@@ -75,19 +75,6 @@ class CasadiNlpSolver(Solver):
     def __init__(self, **options) -> None:
         super().__init__(**options)
         self.settings = RelaxOptions.from_dict(self.options, self.name)
-
-    def solve(
-        self,
-        problem: SupervisorProblem,
-        warm_start: Sequence[np.ndarray] | None = None,
-        time_limit_s: float = 1.0,
-    ) -> SolveResult:
-        """Relax, solve with IPOPT (or Bonmin) in the time limit, round; >= the warm start."""
-        t0 = time.perf_counter()
-        try:
-            return self._solve(problem, warm_start, time_limit_s, t0)
-        except Exception as exc:  # noqa: BLE001 -- a backend never raises for a solver failure
-            return failed(self.name, t0, exc)
 
     def _solve(self, problem: SupervisorProblem, warm_start: Sequence[np.ndarray] | None,
                time_limit_s: float, t0: float) -> SolveResult:

@@ -156,21 +156,6 @@ class PatternSearchSolver(Solver):
         super().__init__(**options)
         self.settings = PatternOptions.from_dict(self.options)
 
-    def solve(
-        self,
-        problem: SupervisorProblem,
-        warm_start: Sequence[np.ndarray] | None = None,
-        time_limit_s: float = 1.0,
-    ) -> SolveResult:
-        """Pattern search from the warm start until the time limit; never below the warm start."""
-        t0 = time.perf_counter()
-        try:
-            return self._solve(problem, warm_start, time_limit_s, t0)
-        except Exception as exc:  # noqa: BLE001 -- a backend never raises for a solver failure
-            return SolveResult(SolveStatus.FAILED, (), float("-inf"), None,
-                               time.perf_counter() - t0, 0, self.name,
-                               f"{type(exc).__name__}: {exc}")
-
     def _restart_point(self, problem: SupervisorProblem, best: np.ndarray, k: int,
                        rng: np.random.Generator, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         """Restart k: the best point with noise; every third, two robots' waypoints traded

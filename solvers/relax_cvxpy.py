@@ -85,12 +85,6 @@ class RelaxOptions:
         return out
 
 
-def failed(name: str, t0: float, exc: Exception) -> SolveResult:
-    """The FAILED result of a backend that broke."""
-    return SolveResult(SolveStatus.FAILED, (), float("-inf"), None, time.perf_counter() - t0, 0,
-                       name, f"{type(exc).__name__}: {exc}")
-
-
 def finish(name: str, problem: SupervisorProblem, model: TimeExpandedModel, warm: list[np.ndarray],
            y: np.ndarray | None, bound: float | None, solved: bool, t0: float, opts: RelaxOptions,
            message: str, info: dict) -> SolveResult:
@@ -129,19 +123,6 @@ class ConvexRelaxationSolver(Solver):
     def __init__(self, **options) -> None:
         super().__init__(**options)
         self.settings = RelaxOptions.from_dict(self.options, self.name)
-
-    def solve(
-        self,
-        problem: SupervisorProblem,
-        warm_start: Sequence[np.ndarray] | None = None,
-        time_limit_s: float = 1.0,
-    ) -> SolveResult:
-        """Relax, solve within the time limit, round; never below the warm start."""
-        t0 = time.perf_counter()
-        try:
-            return self._solve(problem, warm_start, time_limit_s, t0)
-        except Exception as exc:  # noqa: BLE001 -- a backend never raises for a solver failure
-            return failed(self.name, t0, exc)
 
     def _solve(self, problem: SupervisorProblem, warm_start: Sequence[np.ndarray] | None,
                time_limit_s: float, t0: float) -> SolveResult:

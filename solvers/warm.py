@@ -38,29 +38,19 @@ class WarmStartSolver(Solver):
                 f"the 'local' solver takes no options, got {', '.join(sorted(options))}")
         super().__init__()
 
-    def solve(
-        self,
-        problem: SupervisorProblem,
-        warm_start: Sequence[np.ndarray] | None = None,
-        time_limit_s: float = 1.0,
-    ) -> SolveResult:
+    def _solve(self, problem: SupervisorProblem, warm_start: Sequence[np.ndarray] | None,
+               time_limit_s: float, t0: float) -> SolveResult:
         """The repaired warm start and its exact J."""
-        t0 = time.perf_counter()
-        try:
-            given = [np.asarray(p, dtype=int).reshape(-1, 2) for p in warm_start] \
-                if warm_start is not None else None
-            paths = repair(problem, given)
-            changed = given is None or len(given) != len(paths) or any(
-                a.shape != b.shape or (a != b).any() for a, b in zip(given, paths))
-            ev = evaluate(problem, paths)
-            if ev.violations:
-                raise RuntimeError(f"repair left violations: {'; '.join(ev.violations)}")
-            msg = "warm start repaired" if changed and given is not None else (
-                "no warm start: stay paths" if given is None else "warm start unchanged")
-            return SolveResult(SolveStatus.FEASIBLE, tuple(paths), ev.objective, None,
-                               time.perf_counter() - t0, 0, self.name, msg,
-                               {"repaired": bool(changed and given is not None)})
-        except Exception as exc:  # noqa: BLE001 -- a backend never raises for a solver failure
-            return SolveResult(SolveStatus.FAILED, (), float("-inf"), None,
-                               time.perf_counter() - t0, 0, self.name,
-                               f"{type(exc).__name__}: {exc}")
+        given = [np.asarray(p, dtype=int).reshape(-1, 2) for p in warm_start] \
+            if warm_start is not None else None
+        paths = repair(problem, given)
+        changed = given is None or len(given) != len(paths) or any(
+            a.shape != b.shape or (a != b).any() for a, b in zip(given, paths))
+        ev = evaluate(problem, paths)
+        if ev.violations:
+            raise RuntimeError(f"repair left violations: {'; '.join(ev.violations)}")
+        msg = "warm start repaired" if changed and given is not None else (
+            "no warm start: stay paths" if given is None else "warm start unchanged")
+        return SolveResult(SolveStatus.FEASIBLE, tuple(paths), ev.objective, None,
+                           time.perf_counter() - t0, 0, self.name, msg,
+                           {"repaired": bool(changed and given is not None)})

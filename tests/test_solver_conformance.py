@@ -255,3 +255,12 @@ def test_search_finds_the_optimum_of_tiny_problems() -> None:
                     best = max(best, ev.objective)
         r = make_solver("search", max_iterations=10).solve(problem, None, 10.0)
         assert r.objective == pytest.approx(best, abs=1e-9)
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_a_broken_problem_gives_failed_not_an_exception(name):
+    """The shared Solver.solve turns any backend exception into status FAILED."""
+    from saropt.solvers.base import SolveStatus
+
+    res = make_solver(name).solve(None, None, 0.1)
+    assert res.status is SolveStatus.FAILED and "AttributeError" in res.message

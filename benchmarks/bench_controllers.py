@@ -17,7 +17,7 @@ import numpy as np
 
 from saropt.api import with_overrides
 from saropt.metrics import run_metrics
-from saropt.scenario import default_scenario
+from saropt.world.scenario import default_scenario
 from saropt.simulation import simulate
 
 

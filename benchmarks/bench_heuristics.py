@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 from saropt.formulations.evaluator import evaluate
 from saropt.formulations.problem import SupervisorProblem
-from saropt.solvers import make_solver
+from saropt.registry import make_solver
 
 OUT = Path(__file__).parent / "out"
 
@@ -42,7 +42,7 @@ def dump_default(h: int, n: int, steps: int) -> list[Path]:
     if len(files) >= n:
         return files[:n]
     from saropt.api import run_scenario, with_overrides
-    from saropt.scenario import default_scenario
+    from saropt.world.scenario import default_scenario
 
     base = default_scenario()
     sup = base.supervisor.model_dump()

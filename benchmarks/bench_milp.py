@@ -35,7 +35,7 @@ from saropt.formulations.milp import MilpFormulation
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.time_expanded import TimeExpandedModel
 from saropt.formulations.victim_spread import NEIGHBOURS
-from saropt.solvers.registry import make_solver
+from saropt.registry import make_solver
 
 
 def default_like_problem(seed: int, horizon: int) -> SupervisorProblem:

@@ -16,7 +16,7 @@ import numpy as np
 from saropt.planner.bnb import bnb_best_path
 from saropt.planner.params import PlannerParams
 from saropt.planner.yen import yen_best_path
-from saropt.sensor import perception_mask
+from saropt.world.sensor import perception_mask
 
 
 def make_instances(rng: np.random.Generator, radius: float, n: int, shape=(40, 40)):

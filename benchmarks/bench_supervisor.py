@@ -19,7 +19,7 @@ from pathlib import Path
 
 from saropt.api import run_scenario, with_overrides
 from saropt.compare import COMPARE_COLUMNS, compare_problems, summarise, write_csv
-from saropt.scenario import default_scenario
+from saropt.world.scenario import default_scenario
 
 OUT = Path(__file__).parent / "out"
 

@@ -38,7 +38,7 @@ import numpy as np
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.victim_spread import position_distributions
 
-from saropt.sensor import Sensor, apply_scan
+from saropt.world.sensor import Sensor, apply_scan
 
 __all__ = [
     "Evaluation",

@@ -96,7 +96,7 @@ from saropt.formulations.evaluator import grade_scale
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.victim_spread import NEIGHBOURS, position_distributions
 
-from saropt.sensor import stencil
+from saropt.world.sensor import stencil
 
 __all__ = ["CHANCE_MARGIN", "TimeExpandedModel", "reachable_distance"]
 

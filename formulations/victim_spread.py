@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from saropt.grid import NEIGHBOURS
+from saropt.world.grid import NEIGHBOURS
 
 __all__ = ["NEIGHBOURS", "free_neighbour_count", "position_distributions", "walk_step"]
 

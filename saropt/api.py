@@ -7,7 +7,7 @@ from pathlib import Path
 
 from saropt.errors import InputError
 from saropt.output import write_run
-from saropt.scenario import Scenario, parse_scenario
+from saropt.world.scenario import Scenario, parse_scenario
 from saropt.simulation import RunRecord, simulate
 
 __all__ = ["check_output_dir", "run_scenario", "with_overrides"]
@@ -34,6 +34,9 @@ def check_output_dir(out: str | Path) -> Path:
 def run_scenario(scn: Scenario, out: str | Path | None = None, progress=None,
                  dump_problems: str | Path | None = None, plots: bool = True) -> tuple[RunRecord, dict]:
     """Simulate ``scn``; write the output contract to ``out`` if given. Returns (record, metrics)."""
+    from saropt.registry import check_names
+
+    check_names(scn)
     sink = None
     if dump_problems is not None:
         dump = check_output_dir(dump_problems)

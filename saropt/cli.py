@@ -35,7 +35,7 @@ def _progress(total: int, quiet: bool, desc: str):
 
 
 def _load(path: str | None):
-    from saropt.scenario import default_scenario, load_scenario
+    from saropt.world.scenario import default_scenario, load_scenario
 
     return default_scenario() if path is None else load_scenario(path)
 
@@ -66,11 +66,14 @@ def cmd_solve(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from saropt.layout import build_layout
-    from saropt.scenario import load_scenario
+    from saropt.world.layout import build_layout
+    from saropt.world.scenario import load_scenario
     from saropt.simulation import seed_streams
 
+    from saropt.registry import check_names
+
     scn = load_scenario(args.scenario)
+    check_names(scn)
     build_layout(scn, seed_streams(scn.seed)["layout"])  # random placement can fail too
     print(f"{args.scenario}: valid ({scn.grid.width} x {scn.grid.height} grid, "
           f"{len(scn.robots)} robots, controller {scn.controller}, solver {scn.solver})")
@@ -78,19 +81,19 @@ def cmd_validate(args) -> int:
 
 
 def cmd_schema(args) -> int:
-    from saropt.scenario import Scenario
+    from saropt.world.scenario import Scenario
 
     print(json.dumps(Scenario.model_json_schema(by_alias=True), indent=2))
     return 0
 
 
 def cmd_solvers(args) -> int:
-    from saropt.solvers.registry import SOLVERS, get_solver_class
+    from saropt.registry import SOLVERS, RegistryError
 
-    for name in SOLVERS:
+    for name in SOLVERS.names():
         try:
-            cls = get_solver_class(name)
-        except ImportError as exc:
+            cls = SOLVERS.get_class(name)
+        except RegistryError as exc:
             print(f"{name:8s} missing    (cannot import: {exc})")
             continue
         ok = cls.is_available()

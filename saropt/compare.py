@@ -13,7 +13,7 @@ from saropt.errors import InputError
 from saropt.formulations.problem import SupervisorProblem
 from saropt.output import atomic_write_bytes
 from saropt.solvers.base import SolverUnavailable
-from saropt.solvers.registry import SOLVERS, make_solver
+from saropt.registry import SOLVERS, RegistryError, make_solver
 
 __all__ = ["COMPARE_COLUMNS", "compare_problems", "problem_files", "summarise"]
 
@@ -44,15 +44,12 @@ def _num(x) -> float | None:
 def compare_problems(files: Iterable[Path], solvers: list[str], time_limits: list[float],
                      progress=None) -> list[dict]:
     """Solve every problem with every backend at every time limit; one row per solve."""
-    for name in solvers:
-        if name not in SOLVERS:
-            raise InputError(f"--solvers: unknown solver {name!r}; known: {', '.join(SOLVERS)}")
     instances = {}
     for name in solvers:
         try:
-            instances[name] = make_solver(name)
-        except SolverUnavailable as exc:
-            raise InputError(f"--solvers: {exc}") from None
+            instances[name] = make_solver(name, key="--solvers")
+        except InputError as exc:
+            raise InputError(str(exc)) from None
     rows: list[dict] = []
     for f in files:
         try:

@@ -19,10 +19,10 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from saropt.controllers.base import KnownVictim
+from saropt.world.views import KnownVictim
 from saropt.fuzzy.fast import priority_map
 from saropt.fuzzy.membership import FuzzyConfig
-from saropt.sensor import Sensor
+from saropt.world.sensor import Sensor
 
 __all__ = ["fuzzy_inputs", "priority_on"]
 

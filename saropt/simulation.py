@@ -1,4 +1,4 @@
-"""The simulation loop of design.md's data flow: decide, move, scan, victims, record."""
+"""The simulation loop: decide, move, scan, victims move and decay, detect, record."""
 
 from __future__ import annotations
 
@@ -8,14 +8,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from saropt.conflict import search_conflict
+from saropt.world.conflict import search_conflict
 from saropt.controllers.base import Controller, SupervisorCall
-from saropt.controllers.registry import get_controller_class
-from saropt.layout import Layout, build_layout
-from saropt.maps import Knowledge
-from saropt.scenario import Scenario
-from saropt.sensor import Sensor
-from saropt.victims import health_step, walk_step
+from saropt.world.layout import Layout, build_layout
+from saropt.world.maps import Knowledge
+from saropt.world.scenario import Scenario
+from saropt.world.sensor import Sensor
+from saropt.world.victims import health_step, walk_step
 
 __all__ = ["Detection", "RunRecord", "SimulationError", "seed_streams", "simulate"]
 
@@ -106,7 +105,9 @@ def simulate(
     layout = build_layout(scn, rngs["layout"])
     sensors = tuple(Sensor(float(r.perception_radius), float(r.eta)) for r in scn.robots)
     if controller is None:
-        controller = get_controller_class(scn.controller)(scn, rngs["controller"])
+        from saropt.registry import build_controller
+
+        controller = build_controller(scn, rngs["controller"])
     if problem_sink is not None and hasattr(controller, "problem_sink"):
         controller.problem_sink = problem_sink
     hm = scn.victims.health_model

@@ -11,9 +11,11 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
+from saropt.errors import InputError
 from saropt.formulations.problem import SupervisorProblem
 
-__all__ = ["SolveResult", "SolveStatus", "Solver", "SolverUnavailable"]
+__all__ = ["InjectedFault", "InvalidBound", "SolveResult", "SolveStatus", "Solver", "SolverError",
+           "SolverUnavailable"]
 
 
 class SolveStatus(enum.Enum):
@@ -30,8 +32,20 @@ class SolveStatus(enum.Enum):
         return self in (SolveStatus.OPTIMAL, SolveStatus.FEASIBLE, SolveStatus.TIME_LIMIT)
 
 
-class SolverUnavailable(RuntimeError):
+class SolverUnavailable(InputError):
     """The backend's library is not installed (or not usable here)."""
+
+
+class SolverError(RuntimeError):
+    """A failure a backend declares: the local paths stay in force and the call counts as failed."""
+
+
+class InjectedFault(SolverError):
+    """A solver error injected by ``faults.solver_error_rate``."""
+
+
+class InvalidBound(SolverError):
+    """A backend reported an upper bound below the exact J of paths it returned."""
 
 
 @dataclass(frozen=True)
@@ -52,6 +66,7 @@ class SolveResult:
     solver: str = ""
     message: str = ""
     info: dict = field(default_factory=dict)
+    work: int = 0
 
     @property
     def gap(self) -> float | None:
@@ -87,6 +102,7 @@ class Solver(ABC):
         problem: SupervisorProblem,
         warm_start: Sequence[np.ndarray] | None = None,
         time_limit_s: float = 1.0,
+        fault: Exception | None = None,
     ) -> SolveResult:
         """Solve ``problem``; ``warm_start`` are feasible paths (one per robot) if given.
 
@@ -94,6 +110,8 @@ class Solver(ABC):
         result with status FAILED and the exception in its message.
         """
         t0 = time.perf_counter()
+        if fault is not None:
+            return self._failed(problem, warm_start, t0, fault)
         try:
             return self._solve(problem, warm_start, float(time_limit_s), t0)
         except Exception as exc:  # noqa: BLE001 -- a backend never raises for a solver failure

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from saropt.scenario import parse_scenario
+from saropt.world.scenario import parse_scenario
 
 
 def small_scenario(**over) -> dict:

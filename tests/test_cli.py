@@ -124,7 +124,7 @@ def test_validate_schema_solvers(tmp_path, capsys):
 
 def test_final_map_recomputed_from_the_files(tmp_path, capsys):
     """1 - z0 * prod sigma_i over trajectories.csv equals final_state.npz to 1e-9 (3 robots)."""
-    from saropt.sensor import Sensor, sigma_field
+    from saropt.world.sensor import Sensor, sigma_field
 
     data = small_scenario(steps=30, controller="selfish")
     data["robots"].append({"start": [6, 2], "perception_radius": 4.2, "eta": 0.7})

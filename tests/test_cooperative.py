@@ -9,11 +9,11 @@ import pytest
 import yaml
 from conftest import small_scenario
 from numpy.testing import assert_allclose
-from saropt.solvers.registry import available_solvers
+from saropt.registry import available_solvers
 
 from saropt.cli import main
-from saropt.scenario import parse_scenario
-from saropt.sensor import Sensor, sigma_field
+from saropt.world.scenario import parse_scenario
+from saropt.world.sensor import Sensor, sigma_field
 from saropt.simulation import simulate
 
 

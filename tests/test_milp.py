@@ -345,7 +345,9 @@ def test_unknown_option_is_an_error() -> None:
 
 
 def test_registry_names() -> None:
-    from saropt.solvers.registry import get_solver_class
+    from saropt.registry import SOLVERS
+
+    get_solver_class = SOLVERS.get_class
 
     assert get_solver_class("milp") is HighsMilpSolver
     assert get_solver_class("scip") is ScipMilpSolver

@@ -14,7 +14,7 @@ from saropt.planner.grade import path_grade
 from saropt.planner.local import best_path
 from saropt.planner.params import PathResult, PlannerParams
 from saropt.planner.yen import yen_best_path
-from saropt.sensor import perception_mask
+from saropt.world.sensor import perception_mask
 
 TOL = 1e-9
 

@@ -14,7 +14,7 @@ from saropt.formulations.repair import repair
 from saropt.formulations.rounding import ROUNDINGS, round_solution
 from saropt.formulations.time_expanded import TimeExpandedModel
 
-from saropt.sensor import Sensor, sigma_field
+from saropt.world.sensor import Sensor, sigma_field
 
 HAS_CVXPY = all(importlib.util.find_spec(m) is not None for m in ("cvxpy", "clarabel"))
 HAS_CASADI = importlib.util.find_spec("casadi") is not None

@@ -6,14 +6,15 @@ import pytest
 from conftest import small_scenario
 
 from saropt.errors import InputError
-from saropt.layout import build_layout
-from saropt.scenario import Scenario, default_scenario, parse_scenario
+from saropt.world.layout import build_layout
+from saropt.world.scenario import Scenario, default_scenario, parse_scenario
+from saropt.registry import check_names
 from saropt.simulation import seed_streams
 
 
 def _err(data) -> str:
     with pytest.raises(InputError) as info:
-        parse_scenario(data, "t.yaml")
+        check_names(parse_scenario(data, "t.yaml"))
     msg = str(info.value)
     assert "\n" not in msg
     return msg
@@ -109,7 +110,7 @@ def test_random_layout_keeps_free_cells_connected(small):
 
 
 def test_regions_override_default(small):
-    from saropt.layout import initial_uncertainty
+    from saropt.world.layout import initial_uncertainty
 
     z = initial_uncertainty(small)
     assert z[0, 0] == pytest.approx(0.4) and z[11, 9] == pytest.approx(0.9)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 from numpy.testing import assert_allclose
 
-from saropt.sensor import (
+from saropt.world.sensor import (
     Sensor,
     apply_scan,
     perception_mask,

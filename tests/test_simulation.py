@@ -8,8 +8,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
-from saropt.scenario import parse_scenario
-from saropt.sensor import Sensor, sigma_field
+from saropt.world.scenario import parse_scenario
+from saropt.world.sensor import Sensor, sigma_field
 from saropt.simulation import simulate
 
 

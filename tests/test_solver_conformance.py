@@ -15,7 +15,9 @@ import pytest
 from saropt.formulations.evaluator import check_feasible, evaluate
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.repair import legal_prefix, repair, stay_paths
-from saropt.solvers import get_solver_class, make_solver, solver_names
+from saropt.registry import SOLVERS, make_solver, solver_names
+
+get_solver_class = SOLVERS.get_class
 
 pytestmark = pytest.mark.solver
 

@@ -3,7 +3,7 @@
 import numpy as np
 from numpy.testing import assert_allclose
 
-from saropt.victims import health_step, walk_step
+from saropt.world.victims import health_step, walk_step
 
 
 def test_health_stable_branch():

@@ -6,8 +6,7 @@ import numpy as np
 
 from saropt.controllers.base import Decision, MissionView
 from saropt.controllers.local_flc import LocalPlanners
-from saropt.controllers.supervisor import SupervisedController
-from saropt.supervision import build_problem
+from saropt.controllers.supervised import SupervisedController, SupervisorPort
 
 __all__ = ["CooperativeController"]
 
@@ -26,14 +25,14 @@ class CooperativeController(SupervisedController):
 
     name = "cooperative"
 
-    def __init__(self, scenario, rng: np.random.Generator) -> None:
-        super().__init__(scenario, rng)
+    def __init__(self, scenario, rng: np.random.Generator,
+                 supervisor: SupervisorPort | None = None) -> None:
+        super().__init__(scenario, rng, supervisor)
         self.local = LocalPlanners(scenario)
 
     def decide(self, view: MissionView) -> Decision:
         proposals = self.local.propose_all(view)
         if not view.conflict or self.supervisor.is_down(view.step):
             return Decision(paths=proposals)
-        problem = build_problem(view, self.scenario)
-        paths, call = self.supervisor.solve(problem, warm=proposals, fallback=proposals)
+        paths, call = self.supervisor.plan(view, warm=proposals, fallback=proposals)
         return Decision(paths=paths, supervisor=call)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from saropt.controllers.base import Controller, Decision, MissionView
-from saropt.grid import free_neighbours
+from saropt.world.grid import free_neighbours
 
 __all__ = ["ExhaustiveController"]
 

@@ -8,8 +8,8 @@ from saropt.controllers.base import MissionView
 from saropt.planner.local import best_path
 from saropt.planner.params import PlannerParams
 from saropt.priority import fuzzy_inputs, priority_on
-from saropt.scenario import Scenario
-from saropt.sensor import perception_mask
+from saropt.world.scenario import Scenario
+from saropt.world.sensor import perception_mask
 
 __all__ = ["LocalPlanners", "planner_params"]
 

@@ -5,9 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from saropt.controllers.base import Decision, MissionView
-from saropt.controllers.supervisor import SupervisedController
-from saropt.formulations.repair import repair
-from saropt.supervision import build_problem
+from saropt.controllers.supervised import SupervisedController, SupervisorPort
 
 __all__ = ["PureMpcController"]
 
@@ -24,8 +22,9 @@ class PureMpcController(SupervisedController):
 
     name = "pure_mpc"
 
-    def __init__(self, scenario, rng: np.random.Generator) -> None:
-        super().__init__(scenario, rng)
+    def __init__(self, scenario, rng: np.random.Generator,
+                 supervisor: SupervisorPort | None = None) -> None:
+        super().__init__(scenario, rng, supervisor)
         self.previous: tuple[np.ndarray, ...] | None = None
 
     def _shifted(self, view: MissionView) -> tuple[np.ndarray, ...]:
@@ -40,11 +39,9 @@ class PureMpcController(SupervisedController):
 
     def decide(self, view: MissionView) -> Decision:
         warm = self._shifted(view)
-        problem = build_problem(view, self.scenario)
-        fallback = tuple(repair(problem, warm))
         if self.supervisor.is_down(view.step):
-            self.previous = fallback
-            return Decision(paths=fallback)
-        paths, call = self.supervisor.solve(problem, warm=warm, fallback=fallback)
+            self.previous = self.supervisor.repaired(view, warm)
+            return Decision(paths=self.previous)
+        paths, call = self.supervisor.plan(view, warm=warm)
         self.previous = paths
         return Decision(paths=paths, supervisor=call)

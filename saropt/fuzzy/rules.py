@@ -7,6 +7,8 @@ paper's "Partially Known" / "Partial" certainty is the term ``"partial"``.
 
 from __future__ import annotations
 
+from saropt.world.fuzzy_terms import C_TERMS, E_V_TERMS, H_V_TERMS, RHO_TERMS, TERMS
+
 __all__ = [
     "C_TERMS",
     "E_V_TERMS",
@@ -16,26 +18,6 @@ __all__ = [
     "TERMS",
     "rule_table",
 ]
-
-E_V_TERMS: tuple[str, ...] = ("low", "medium", "high")
-"""Terms of ``e_v``, the probability that a victim is in the cell."""
-
-H_V_TERMS: tuple[str, ...] = ("critical", "medium", "stable")
-"""Terms of ``h_v``, the health state of the potential victim."""
-
-C_TERMS: tuple[str, ...] = ("unknown", "partial", "known")
-"""Terms of ``c``, the scan certainty of the cell."""
-
-RHO_TERMS: tuple[str, ...] = ("very_low", "low", "medium", "high", "very_high")
-"""Terms of the output ``rho``, the search priority of the cell."""
-
-TERMS: dict[str, tuple[str, ...]] = {
-    "e_v": E_V_TERMS,
-    "h_v": H_V_TERMS,
-    "c": C_TERMS,
-    "rho": RHO_TERMS,
-}
-"""Term names per variable, in increasing order of the variable."""
 
 RULES: tuple[tuple[str, str, str, str], ...] = (
     ("low", "stable", "known", "very_low"),  # R1

@@ -101,7 +101,7 @@ def _write_marker(tmp: Path, task: RunTask, wall: float, started: str) -> None:
 def _simulate_into(task: RunTask, tmp: Path) -> float:
     """Simulate ``task`` and write its outputs into ``tmp``; the wall time in seconds."""
     from saropt.api import run_scenario
-    from saropt.scenario import parse_scenario
+    from saropt.world.scenario import parse_scenario
 
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")
     t0 = time.perf_counter()

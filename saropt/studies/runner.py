@@ -83,10 +83,10 @@ def _check_out(out: Path, resume: bool) -> None:
 
 def preflight(tasks: list[RunTask], source: str) -> None:
     """Fail early (InputError) on a missing solver library or an impossible random layout."""
-    from saropt.layout import build_layout
-    from saropt.scenario import parse_scenario
+    from saropt.world.layout import build_layout
+    from saropt.world.scenario import parse_scenario
     from saropt.simulation import seed_streams
-    from saropt.solvers.registry import get_solver_class
+    from saropt.registry import SOLVERS, RegistryError
 
     checked_solvers: set[str] = set()
     checked_layouts: set[tuple[str, int]] = set()
@@ -94,8 +94,8 @@ def preflight(tasks: list[RunTask], source: str) -> None:
         if t.solver not in checked_solvers and t.solver != "-":
             checked_solvers.add(t.solver)
             try:
-                cls = get_solver_class(t.solver)
-            except ImportError as exc:
+                cls = SOLVERS.get_class(t.solver)
+            except RegistryError as exc:
                 raise InputError(f"{source}: solvers: {t.solver!r} cannot be loaded ({exc}); "
                                  "remove it from the study") from None
             if not cls.is_available():

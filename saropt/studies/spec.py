@@ -36,10 +36,9 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from saropt.controllers.registry import CONTROLLERS, get_controller_class
+from saropt.registry import CONTROLLERS, SOLVERS, RegistryError
 from saropt.errors import InputError, format_validation_error
-from saropt.scenario import DEFAULT_SCENARIO_PATH, Scenario, parse_scenario, read_yaml
-from saropt.solvers.registry import SOLVERS
+from saropt.world.scenario import DEFAULT_SCENARIO_PATH, Scenario, parse_scenario, read_yaml
 
 __all__ = [
     "BUILTIN_BASE",
@@ -89,8 +88,8 @@ class Offline(_Strict):
     @field_validator("from_solver")
     @classmethod
     def _known_from(cls, v):
-        if v is not None and v not in SOLVERS:
-            raise ValueError(f"unknown solver {v!r}; known: {', '.join(SOLVERS)}")
+        if v is not None:
+            _known_names([v], SOLVERS, "solver")
         return v
 
 
@@ -153,10 +152,12 @@ class StudySpec(_Strict):
         return list(self.seeds)
 
 
-def _known_names(values: list[str], known: dict, what: str) -> list[str]:
+def _known_names(values: list[str], known, what: str) -> list[str]:
     for v in values:
-        if v not in known:
-            raise ValueError(f"unknown {what} {v!r}; known: {', '.join(known)}")
+        try:
+            known.get_class(v)
+        except RegistryError as exc:
+            raise ValueError(str(exc)) from None
     if len(set(values)) != len(values):
         raise ValueError(f"{what}s must not repeat")
     return values
@@ -290,7 +291,7 @@ def plan_runs(study: Study, n_seeds: int | None = None, steps: int | None = None
         n_steps = steps if steps is not None else (study.steps if study.steps is not None else scn.steps)
         solvers = study.solvers if study.solvers is not None else (scn.solver,)
         for ctrl in study.controllers:
-            uses_solver = get_controller_class(ctrl).needs_solver
+            uses_solver = CONTROLLERS.get_class(ctrl).needs_solver
             for solver in (solvers if uses_solver else (NO_SOLVER,)):
                 folder = f"{ctrl}-{solver}" if uses_solver else ctrl
                 dump = None

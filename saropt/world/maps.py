@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from saropt.controllers.base import KnownVictim, MissionView
-from saropt.sensor import Sensor, apply_scan, stencil
+from saropt.world.views import KnownVictim, MissionView
+from saropt.world.sensor import Sensor, apply_scan, stencil
 
 __all__ = ["Knowledge"]
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from saropt.grid import free_neighbours
+from saropt.world.grid import free_neighbours
 
 __all__ = ["health_step", "walk_step"]
 

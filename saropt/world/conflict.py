@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from saropt.sensor import Sensor, perception_mask
+from saropt.world.sensor import Sensor, perception_mask
 
 __all__ = ["overlap_counts", "search_conflict"]
 

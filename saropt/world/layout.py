@@ -8,7 +8,7 @@ import numpy as np
 from scipy import ndimage
 
 from saropt.errors import InputError
-from saropt.scenario import Scenario, fixed_obstacle_cells
+from saropt.world.scenario import Scenario, fixed_obstacle_cells
 
 __all__ = ["Layout", "build_layout", "initial_uncertainty"]
 

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from saropt.controllers.base import MissionView
+from saropt.world.views import MissionView
 from saropt.formulations.problem import SupervisorProblem
 from saropt.fuzzy.membership import UNIVERSES
 from saropt.priority import fuzzy_inputs, priority_on
-from saropt.scenario import Scenario
+from saropt.world.scenario import Scenario
 
 __all__ = ["build_problem", "reach_mask"]
 

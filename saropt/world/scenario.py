@@ -1,4 +1,4 @@
-"""The scenario file: a strict pydantic schema for the YAML keys of design.md.
+"""The scenario file: a strict pydantic schema of its YAML keys.
 
 Unknown keys and out-of-range values are errors that name the key.  Cells are
 0-based ``[x, y]`` with ``0 <= x < width`` and ``0 <= y < height``.  Defaults
@@ -6,7 +6,7 @@ reproduce the paper's Table 1.  Cross-checks that need the whole file (robots an
 victims on free cells inside the grid, one victim per cell, enough free cells for
 the random victims and obstacles) run after the fields are parsed; the random
 placement itself (which also keeps every free cell reachable) happens in
-:mod:`saropt.layout` and reports the same kind of error when it cannot succeed.
+:mod:`saropt.world.layout` and reports the same kind of error when it cannot succeed.
 """
 
 from __future__ import annotations
@@ -17,14 +17,12 @@ from typing import Annotated, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from saropt.controllers.registry import CONTROLLERS
 from saropt.errors import InputError, format_validation_error
-from saropt.fuzzy.membership import FuzzyConfig
-from saropt.solvers.registry import SOLVERS
+from saropt.world.fuzzy_terms import FuzzyConfig
 
 __all__ = ["DEFAULT_SCENARIO_PATH", "Scenario", "default_scenario", "load_scenario", "parse_scenario"]
 
-DEFAULT_SCENARIO_PATH = Path(__file__).parent / "data" / "default.yaml"
+DEFAULT_SCENARIO_PATH = Path(__file__).parent.parent / "data" / "default.yaml"
 
 NonNegInt = Annotated[int, Field(ge=0)]
 Cell = tuple[NonNegInt, NonNegInt]
@@ -161,26 +159,12 @@ class Scenario(_Strict):
     initial_certainty: InitialCertainty = InitialCertainty()
     victims: Victims = Victims()
     robots: Annotated[list[Robot], Field(min_length=1, max_length=50)]
-    controller: str = "cooperative"
-    solver: str = "milp"
+    controller: str = "cooperative"   # a registry name or "module:Class", resolved when a run is built
+    solver: str = "milp"               # likewise
     planner: Planner = Planner()
     supervisor: Supervisor = Supervisor()
     fuzzy: FuzzyConfig = FuzzyConfig()
     faults: Faults = Faults()
-
-    @field_validator("controller")
-    @classmethod
-    def _known_controller(cls, v):
-        if v not in CONTROLLERS:
-            raise ValueError(f"unknown controller {v!r}; known: {', '.join(CONTROLLERS)}")
-        return v
-
-    @field_validator("solver")
-    @classmethod
-    def _known_solver(cls, v):
-        if v not in SOLVERS:
-            raise ValueError(f"unknown solver {v!r}; known: {', '.join(SOLVERS)}")
-        return v
 
     @property
     def horizon(self) -> int:

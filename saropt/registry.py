@@ -1,0 +1,249 @@
+"""One registry for controllers and solver backends.
+
+A name resolves, in this order, to
+
+- a name registered at run time (:func:`register_solver`, :func:`register_controller`);
+- a built-in name (``"cooperative"``, ``"paths"``, ...);
+- a name published by an installed distribution under the entry-point group
+  ``saropt.solvers`` or ``saropt.controllers``;
+- ``"package.module:Class"``: any importable class.
+
+A class or an instance may be given wherever a name may.  Built-ins and entry
+points are imported only when used, so a missing library costs nothing until then.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.metadata
+from collections.abc import Callable
+from typing import Any, Generic, TypeVar
+
+import numpy as np
+
+from saropt.controllers.base import Controller
+from saropt.errors import InputError
+from saropt.solvers.base import Solver, SolverUnavailable
+from saropt.world.scenario import Scenario
+
+__all__ = [
+    "CONTROLLERS",
+    "SOLVERS",
+    "Registry",
+    "RegistryError",
+    "build_controller",
+    "available_solvers",
+    "check_names",
+    "make_solver",
+    "solver_names",
+    "register_controller",
+    "register_solver",
+]
+
+T = TypeVar("T")
+
+
+class RegistryError(InputError):
+    """A controller or solver name that resolves to nothing usable."""
+
+
+def _import_target(target: str) -> Any:
+    """The object ``"package.module:Attr"`` names; ImportError/AttributeError if absent."""
+    module, _, attr = target.partition(":")
+    obj = importlib.import_module(module)
+    for part in attr.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+class Registry(Generic[T]):
+    """Names of one kind of plug-in (``kind``), each resolving to a subclass of ``base``."""
+
+    def __init__(self, kind: str, base: type[T], builtins: dict[str, str], group: str) -> None:
+        self.kind = kind
+        self.base = base
+        self.group = group
+        self._builtins = dict(builtins)
+        self._registered: dict[str, type[T] | str] = {}
+
+    def register(self, name: str, target: type[T] | str | None = None, *,
+                 override: bool = False) -> Callable[[type[T]], type[T]] | type[T]:
+        """Register ``target`` (a class or ``"module:Class"``) under ``name``.
+
+        Used without ``target`` it is a class decorator.  Registering a taken name
+        needs ``override=True``.
+        """
+        if not isinstance(name, str) or not name or ":" in name:
+            raise RegistryError(f"{self.kind} name {name!r}: must be a non-empty string without ':'")
+
+        def add(obj: type[T] | str) -> type[T] | str:
+            if not override and name in self.names():
+                raise RegistryError(f"{self.kind} {name!r} is already registered")
+            if not isinstance(obj, str):
+                self._check_class(obj, name)
+            self._registered[name] = obj
+            return obj
+
+        if target is None:
+            return add  # type: ignore[return-value]
+        add(target)
+        return target  # type: ignore[return-value]
+
+    def unregister(self, name: str) -> None:
+        """Remove a name registered at run time."""
+        self._registered.pop(name, None)
+
+    def _entry_points(self) -> dict[str, importlib.metadata.EntryPoint]:
+        return {ep.name: ep for ep in importlib.metadata.entry_points(group=self.group)}
+
+    def names(self) -> list[str]:
+        """Every name that resolves without a module path: built-in, registered, entry points."""
+        out = list(self._builtins)
+        out += [n for n in self._registered if n not in out]
+        out += [n for n in sorted(self._entry_points()) if n not in out]
+        return out
+
+    def builtin_names(self) -> list[str]:
+        return list(self._builtins)
+
+    def _check_class(self, obj: object, spec: object) -> type[T]:
+        if not (isinstance(obj, type) and issubclass(obj, self.base)):
+            raise RegistryError(
+                f"{self.kind} {spec!r} is not a subclass of {self.base.__module__}.{self.base.__name__}")
+        return obj
+
+    def get_class(self, spec: str | type[T] | T) -> type[T]:
+        """The class ``spec`` names (or is, or is an instance of)."""
+        if isinstance(spec, self.base):
+            return type(spec)
+        if isinstance(spec, type):
+            return self._check_class(spec, spec)
+        if not isinstance(spec, str):
+            raise RegistryError(f"{self.kind} {spec!r}: expected a name, 'module:Class', a class or an instance")
+        try:
+            if spec in self._registered:
+                obj = self._registered[spec]
+                obj = _import_target(obj) if isinstance(obj, str) else obj
+            elif spec in self._builtins:
+                obj = _import_target(self._builtins[spec])
+            elif spec in (eps := self._entry_points()):
+                obj = eps[spec].load()
+            elif ":" in spec:
+                obj = _import_target(spec)
+            else:
+                raise RegistryError(f"unknown {self.kind} {spec!r}; known {self.kind}s: {', '.join(self.names())}")
+        except (ImportError, AttributeError) as exc:
+            raise RegistryError(f"{self.kind} {spec!r} cannot be loaded: {type(exc).__name__}: {exc}") from None
+        return self._check_class(obj, spec)
+
+
+CONTROLLERS: Registry[Controller] = Registry(
+    "controller", Controller,
+    {
+        "cooperative": "saropt.controllers.cooperative:CooperativeController",
+        "selfish": "saropt.controllers.selfish:SelfishController",
+        "pure_mpc": "saropt.controllers.pure_mpc:PureMpcController",
+        "acs": "saropt.controllers.acs:AntColonyController",
+        "exhaustive": "saropt.controllers.exhaustive:ExhaustiveController",
+    },
+    "saropt.controllers",
+)
+
+SOLVERS: Registry[Solver] = Registry(
+    "solver", Solver,
+    {
+        "milp": "saropt.solvers.milp_highs:HighsMilpSolver",
+        "scip": "saropt.solvers.milp_scip:ScipMilpSolver",
+        "relax": "saropt.solvers.relax_cvxpy:ConvexRelaxationSolver",
+        "nlp": "saropt.solvers.nlp_casadi:CasadiNlpSolver",
+        "pattern": "saropt.solvers.pattern:PatternSearchSolver",
+        "search": "saropt.solvers.local_search:IteratedLocalSearchSolver",
+        "local": "saropt.solvers.warm:WarmStartSolver",
+    },
+    "saropt.solvers",
+)
+
+
+def register_solver(name: str, target: type[Solver] | str | None = None, *, override: bool = False):
+    """Register a solver backend under ``name`` (also usable as a class decorator)."""
+    return SOLVERS.register(name, target, override=override)
+
+
+def register_controller(name: str, target: type[Controller] | str | None = None, *,
+                        override: bool = False):
+    """Register a controller under ``name`` (also usable as a class decorator)."""
+    return CONTROLLERS.register(name, target, override=override)
+
+
+def make_solver(spec: str | type[Solver] | Solver, options: dict | None = None,
+                key: str = "solver", **more_options) -> Solver:
+    """A solver instance from a name, ``"module:Class"``, a class or an instance.
+
+    ``options`` go to the backend's options model; an unknown or invalid option is
+    an :class:`InputError` naming ``supervisor.solver_options.<option>``.
+    """
+    options = {**(options or {}), **more_options}
+    if isinstance(spec, Solver):
+        if options:
+            raise InputError("supervisor.solver_options: options cannot be given with a solver instance")
+        return spec
+    try:
+        cls = SOLVERS.get_class(spec)
+    except RegistryError as exc:
+        raise RegistryError(f"{key}: {exc}") from None
+    if not cls.is_available():
+        raise SolverUnavailable(f"{key}: solver {cls.name!r} needs {', '.join(cls.requires)}, "
+                                "which is not installed")
+    return cls(**options)
+
+
+def check_names(scn: Scenario, controller=None, solver=None) -> None:
+    """Resolve the scenario's controller and (if the controller uses one) solver; InputError if either fails."""
+    try:
+        cls = CONTROLLERS.get_class(controller if controller is not None else scn.controller)
+    except RegistryError as exc:
+        raise RegistryError(f"controller: {exc}") from None
+    spec = solver if solver is not None else scn.solver
+    if cls.needs_solver:
+        make_solver(spec, scn.supervisor.solver_options)
+    elif not isinstance(spec, Solver):
+        try:
+            SOLVERS.get_class(spec)
+        except RegistryError as exc:
+            raise RegistryError(f"solver: {exc}") from None
+
+
+def build_controller(scn: Scenario, rng: np.random.Generator,
+                     controller: str | type[Controller] | Controller | None = None,
+                     solver: str | type[Solver] | Solver | None = None) -> Controller:
+    """The controller of ``scn`` (or ``controller``), with its supervisor if it uses one."""
+    spec = scn.controller if controller is None else controller
+    if isinstance(spec, Controller):
+        return spec
+    try:
+        cls = CONTROLLERS.get_class(spec)
+    except RegistryError as exc:
+        raise RegistryError(f"controller: {exc}") from None
+    if not cls.needs_solver:
+        return cls(scn, rng)
+    from saropt.solvers.supervisor import Supervisor
+
+    backend = make_solver(scn.solver if solver is None else solver, scn.supervisor.solver_options)
+    return cls(scn, rng, supervisor=Supervisor(scn, rng, backend))
+
+
+def solver_names() -> list[str]:
+    """Every solver name that resolves without a module path."""
+    return SOLVERS.names()
+
+
+def available_solvers() -> list[str]:
+    """The solver names whose libraries are installed."""
+    out = []
+    for name in SOLVERS.names():
+        try:
+            if SOLVERS.get_class(name).is_available():
+                out.append(name)
+        except RegistryError:
+            continue
+    return out

@@ -95,8 +95,12 @@ def simulate(
     controller: Controller | None = None,
     progress: Callable[[int], None] | None = None,
     problem_sink: Callable | None = None,
+    solver=None,
 ) -> RunRecord:
     """Run ``scn`` for ``scn.steps`` steps with its controller (or the one given).
+
+    ``controller`` and ``solver`` may be instances, classes, registry names or
+    ``"module:Class"`` strings (None: the scenario's).
 
     ``progress`` is called with each finished step; ``problem_sink`` receives every
     supervisor problem the controller builds (for ``--dump-problems``).
@@ -104,10 +108,10 @@ def simulate(
     rngs = seed_streams(scn.seed)
     layout = build_layout(scn, rngs["layout"])
     sensors = tuple(Sensor(float(r.perception_radius), float(r.eta)) for r in scn.robots)
-    if controller is None:
+    if not isinstance(controller, Controller):
         from saropt.registry import build_controller
 
-        controller = build_controller(scn, rngs["controller"])
+        controller = build_controller(scn, rngs["controller"], controller, solver)
     if problem_sink is not None and hasattr(controller, "problem_sink"):
         controller.problem_sink = problem_sink
     hm = scn.victims.health_model

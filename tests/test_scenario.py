@@ -119,7 +119,13 @@ def test_regions_override_default(small):
 def test_schema_is_json():
     import json
 
-    json.dumps(Scenario.model_json_schema(by_alias=True))
+    schema = json.loads(json.dumps(Scenario.model_json_schema(by_alias=True)))
+    fields = {f.alias or name for name, f in Scenario.model_fields.items()}
+    assert set(schema["properties"]) == fields
+    assert sorted(schema["required"]) == ["grid", "robots"]
+    assert schema["additionalProperties"] is False
+    robot = schema["$defs"]["Robot"]
+    assert {"start", "perception_radius", "eta"} <= set(robot["properties"])
 
 
 def test_dump_roundtrip(small):

@@ -52,11 +52,17 @@ def test_same_seed_same_run_other_seed_other_run(small):
 
 def test_detection_is_first_shared_cell(small):
     rec = simulate(parse_scenario({**small.model_dump(by_alias=True), "steps": 60}))
-    seen = set()
+    # (victim, robot) -> the first step at which they share a cell, from the tracks alone
+    same = (rec.positions[:, :, None, :] == rec.victim_track[:, None, :, :]).all(axis=-1)  # (T+1, N, V)
+    expected = {}
+    for k, i, v in zip(*np.nonzero(same)):
+        expected.setdefault((int(v), int(i)), int(k))
+    assert expected, "the scenario should produce detections"
+    got = {(d.victim, d.robot): d.step for d in rec.detections}
+    assert len(got) == len(rec.detections)
+    assert got == expected
     for d in rec.detections:
-        assert (d.victim, d.robot) not in seen
-        seen.add((d.victim, d.robot))
-        assert 0 <= d.health <= 100
+        assert d.health == rec.health_track[d.step, d.victim]
     assert rec.found[-1] == len({d.victim for d in rec.detections})
 
 

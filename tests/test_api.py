@@ -10,7 +10,7 @@ import pytest
 
 import saropt
 from saropt.errors import InputError
-from tests.conftest import small_scenario
+from conftest import small_scenario
 
 
 def test_public_names_are_exported():

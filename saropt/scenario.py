@@ -11,39 +11,79 @@ placement itself (which also keeps every free cell reachable) happens in
 
 from __future__ import annotations
 
+import re
+from functools import lru_cache
 from pathlib import Path
 from typing import Annotated, Literal
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PlainValidator,
+    Strict,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from saropt.controllers.registry import CONTROLLERS
-from saropt.errors import InputError, format_validation_error
+from saropt.errors import CrossCheckError, InputError, format_problems, validation_problems
 from saropt.fuzzy.membership import FuzzyConfig
 from saropt.solvers.registry import SOLVERS
 
-__all__ = ["DEFAULT_SCENARIO_PATH", "Scenario", "default_scenario", "load_scenario", "parse_scenario"]
+__all__ = ["DEFAULT_SCENARIO_PATH", "NAME_PATTERN", "STUDY_KEYS", "Scenario", "default_scenario",
+           "load_scenario", "parse_scenario", "read_yaml", "scenario_schema"]
 
 DEFAULT_SCENARIO_PATH = Path(__file__).parent / "data" / "default.yaml"
 
-NonNegInt = Annotated[int, Field(ge=0)]
-Cell = tuple[NonNegInt, NonNegInt]
-Unit = Annotated[float, Field(ge=0.0, le=1.0)]
+NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$"
+"""A scenario name: a label that is also a safe folder name (no separator, no leading dot)."""
+
+STUDY_KEYS = frozenset({"base", "seeds", "controllers", "scenarios", "offline", "solvers"})
+"""Top-level keys of a study file that a scenario never has (a study file given to solve)."""
+
+# Numbers are strict (a boolean is not a number, a text is not a number) and, through
+# the models' allow_inf_nan=False, finite: no key of a scenario takes nan or infinity.
+NonNegInt = Annotated[int, Strict(), Field(ge=0)]
+Cell = Annotated[tuple[NonNegInt, NonNegInt], Field(description="a cell [x, y], 0-based")]
+Unit = Annotated[float, Strict(), Field(ge=0.0, le=1.0)]
+Rect = Annotated[tuple[NonNegInt, NonNegInt, NonNegInt, NonNegInt],
+                 Field(description="[x0, y0, x1, y1], inclusive, 0-based")]
+
+
+def _option_value(v):
+    """A solver option value: a boolean, an integer, a finite number or a text."""
+    if isinstance(v, (bool, int, str)):
+        return v
+    if isinstance(v, float):
+        if v != v or v in (float("inf"), float("-inf")):
+            raise ValueError(f"{v} is not a finite number")
+        return v
+    raise ValueError(f"a solver option is a number, a boolean or a text, not {type(v).__name__}")
+
+
+SolverOption = Annotated[bool | int | float | str,
+                         PlainValidator(_option_value, json_schema_input_type=bool | int | float | str)]
+
+
+MAX_RANDOM_OBSTACLE_SHARE = 0.5
+"""Random obstacles may block at most this share of the free cells (denser is refused up front)."""
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class Grid(_Strict):
-    width: Annotated[int, Field(ge=2, le=1000, description="Lx, cells along x")]
-    height: Annotated[int, Field(ge=2, le=1000, description="Ly, cells along y")]
+    width: Annotated[int, Strict(), Field(ge=2, le=1000, description="Lx, cells along x (2..1000)")]
+    height: Annotated[int, Strict(), Field(ge=2, le=1000, description="Ly, cells along y (2..1000)")]
 
 
 class Obstacles(_Strict):
     cells: list[Cell] = Field(default_factory=list, description="single obstacle cells [x, y]")
-    rectangles: list[tuple[NonNegInt, NonNegInt, NonNegInt, NonNegInt]] = Field(
-        default_factory=list, description="[x0, y0, x1, y1], inclusive"
+    rectangles: list[Rect] = Field(
+        default_factory=list, description="obstacle rectangles [x0, y0, x1, y1], inclusive"
     )
     random_count: NonNegInt = Field(0, description="extra obstacles at random cells (seeded), "
                                     "placed so that every free cell stays reachable")
@@ -58,8 +98,8 @@ class Obstacles(_Strict):
 
 
 class Region(_Strict):
-    rectangle: tuple[NonNegInt, NonNegInt, NonNegInt, NonNegInt]
-    value: Unit
+    rectangle: Rect = Field(description="the cells [x0, y0, x1, y1] (inclusive) of the region")
+    value: Unit = Field(description="initial scan certainty c(x, y, 0) in [0, 1] of its cells")
 
     @field_validator("rectangle")
     @classmethod
@@ -70,15 +110,20 @@ class Region(_Strict):
 
 
 class InitialCertainty(_Strict):
-    default: Unit = 0.0
-    regions: list[Region] = Field(default_factory=list, description="later regions override earlier")
+    default: Unit = Field(0.0, description="initial scan certainty in [0, 1] of every cell")
+    regions: list[Region] = Field(default_factory=list, description="rectangles of another initial "
+                                  "certainty; later regions override earlier")
 
 
 class HealthModel(_Strict):
-    alpha: Annotated[float, Field(gt=0, description="health lost per step while stable")] = 0.25
-    beta: Annotated[float, Field(gt=0)] = 1.0 / 60.0
-    gamma: Annotated[float, Field(gt=0)] = 1.0
-    critical: Annotated[float, Field(gt=0, lt=100, description="h_crit")] = 30.0
+    alpha: Annotated[float, Strict(), Field(gt=0, description="alpha of eq. 8: health lost per "
+                                            "step while the health is above critical")] = 0.25
+    beta: Annotated[float, Strict(), Field(gt=0, description="beta of eq. 8: below critical, the "
+                                           "loss per step grows by beta per health point lost")] = 1.0 / 60.0
+    gamma: Annotated[float, Strict(), Field(gt=0, description="gamma of eq. 8: health lost per step "
+                                            "at the critical level (>= beta * critical)")] = 1.0
+    critical: Annotated[float, Strict(), Field(gt=0, lt=100, description="h_crit of eq. 8: the "
+                                               "health below which decay speeds up")] = 30.0
 
     @model_validator(mode="after")
     def _paper_condition(self):
@@ -87,17 +132,22 @@ class HealthModel(_Strict):
         return self
 
 
+Health = Annotated[float, Strict(), Field(ge=0, le=100)]
+
+
 class PlacedVictim(_Strict):
-    position: Cell
-    health: Annotated[float, Field(ge=0, le=100)]
+    position: Cell = Field(description="start cell [x, y] of the victim (a free cell)")
+    health: Health = Field(description="initial health in [0, 100]")
 
 
 class Victims(_Strict):
-    stay_probability: Unit = 0.6
-    health_model: HealthModel = HealthModel()
-    placed: list[PlacedVictim] = Field(default_factory=list)
-    random_count: NonNegInt = 0
-    random_health: tuple[Annotated[float, Field(ge=0, le=100)], Annotated[float, Field(ge=0, le=100)]] = (20.0, 100.0)
+    stay_probability: Unit = Field(0.6, description="p_s of eq. 9: probability that a victim stays "
+                                   "in its cell at a step (else it moves to a random free neighbour)")
+    health_model: HealthModel = Field(HealthModel(), description="the health decay of eq. 8")
+    placed: list[PlacedVictim] = Field(default_factory=list, description="victims at given cells")
+    random_count: NonNegInt = Field(0, description="extra victims at random free cells (seeded)")
+    random_health: tuple[Health, Health] = Field(
+        (20.0, 100.0), description="[low, high]: random victims' initial health is uniform in it")
 
     @field_validator("random_health")
     @classmethod
@@ -108,38 +158,51 @@ class Victims(_Strict):
 
 
 class Robot(_Strict):
-    start: Cell
-    perception_radius: Annotated[float, Field(ge=1.5, le=50, description="r_p in cells; >= 1.5 so "
-                                              "that a robot sees all its neighbours")]
-    eta: Annotated[float, Field(gt=0, le=1, description="uncertainty reduction rate in (0, 1]; "
-                                "eq. 3 makes eta near 0 the accurate sensor")]
+    start: Cell = Field(description="start cell [x, y] (a free cell)")
+    perception_radius: Annotated[float, Strict(), Field(ge=1.5, le=50, description="r_p in cells; "
+                                                        ">= 1.5 so that a robot sees all its neighbours")]
+    eta: Annotated[float, Strict(), Field(gt=0, le=1, description="uncertainty reduction rate in "
+                                          "(0, 1]; eq. 3 makes eta near 0 the accurate sensor")]
 
 
 class Planner(_Strict):
-    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
-    lam: Annotated[float, Field(ge=0, le=1, alias="lambda", description="discount factor of eq. 5")] = 0.6
-    c1: Annotated[float, Field(gt=0)] = 2.0
-    c2: Annotated[float, Field(gt=0)] = 5.0
-    k_paths: Annotated[int, Field(ge=1, le=50, description="Yen's k (method yen)")] = 3
-    method: Literal["bnb", "yen"] = "bnb"
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True, allow_inf_nan=False)
+    lam: Annotated[float, Strict(), Field(ge=0, le=1, alias="lambda",
+                                          description="lambda: discount factor of eq. 5")] = 0.6
+    c1: Annotated[float, Strict(), Field(gt=0, description="c1 of eq. 5: cost of one move")] = 2.0
+    c2: Annotated[float, Strict(), Field(gt=0, description="c2 of eq. 5: weight of the priority "
+                                         "of a cell on the path")] = 5.0
+    k_paths: Annotated[int, Strict(), Field(ge=1, le=50, description="Yen's k (method yen)")] = 3
+    method: Literal["bnb", "yen"] = Field("bnb", description="path search of the local planner: "
+                                          "exact branch-and-bound, or Yen's k shortest paths")
 
 
 class Supervisor(_Strict):
-    tau_int: NonNegInt = 30
-    w1: Annotated[float, Field(ge=0)] = 1.0
-    w2: Annotated[float, Field(ge=0)] = 0.05
-    horizon: Annotated[int, Field(ge=1, le=30)] | None = Field(
-        None, description="moves per path; default: the largest perception radius")
-    time_limit_s: Annotated[float, Field(gt=0, le=3600)] = 1.0
-    chance_epsilon: Annotated[float, Field(gt=0, lt=1)] | None = None
-    normalise: bool = True
-    solver_options: dict[str, float | int | bool | str] = Field(default_factory=dict)
+    tau_int: NonNegInt = Field(30, description="tau_int: the supervisor is called when two robots' "
+                               "perception fields share more than this many cells")
+    w1: Annotated[float, Strict(), Field(ge=0, description="w1 of eq. 10: weight of the grade "
+                                         "(priority) term")] = 1.0
+    w2: Annotated[float, Strict(), Field(ge=0, description="w2 of eq. 10: weight of the certainty "
+                                         "the paths add")] = 0.05
+    horizon: Annotated[int, Strict(), Field(ge=1, le=30)] | None = Field(
+        None, description="H: moves per path; default: the largest perception radius")
+    time_limit_s: Annotated[float, Strict(), Field(gt=0, le=3600, description="seconds a "
+                                                   "supervisor solve may take")] = 1.0
+    chance_epsilon: Annotated[float, Strict(), Field(gt=0, lt=1)] | None = Field(
+        None, description="with a value, victim exclusivity holds with probability 1 - epsilon "
+        "(chance constraint); null: hard exclusivity")
+    normalise: Annotated[bool, Strict()] = Field(True, description="scale the two terms of eq. 10 "
+                                                 "to order one (Remark 2); false: eq. 10 verbatim")
+    solver_options: dict[str, SolverOption] = Field(
+        default_factory=dict, description="options of the chosen solver backend (see its docs); "
+        "unknown options are errors")
 
 
 class Faults(_Strict):
     supervisor_down: list[tuple[NonNegInt, NonNegInt]] = Field(
         default_factory=list, description="inclusive step windows [k0, k1] without supervisor")
-    solver_error_rate: Unit = 0.0
+    solver_error_rate: Unit = Field(0.0, description="probability that a supervisor call fails "
+                                    "(injected), leaving the local paths in force")
 
     @field_validator("supervisor_down")
     @classmethod
@@ -153,20 +216,36 @@ class Faults(_Strict):
 class Scenario(_Strict):
     """A saropt scenario: the world, the robots, and the controller to run."""
 
-    name: str = "scenario"
-    seed: NonNegInt = 0
-    steps: Annotated[int, Field(ge=0, le=100000)] = 300
-    grid: Grid
-    obstacles: Obstacles = Obstacles()
-    initial_certainty: InitialCertainty = InitialCertainty()
-    victims: Victims = Victims()
-    robots: Annotated[list[Robot], Field(min_length=1, max_length=50)]
-    controller: str = "cooperative"
-    solver: str = "milp"
-    planner: Planner = Planner()
-    supervisor: Supervisor = Supervisor()
-    fuzzy: FuzzyConfig = FuzzyConfig()
-    faults: Faults = Faults()
+    name: Annotated[str, Strict(), Field(max_length=80, description="label of the run: letters, "
+                                         "digits and _ . + - (it names the output folder)")] = "scenario"
+    seed: NonNegInt = Field(0, description="seeds every random draw (layout, victims' walk, "
+                            "controller)")
+    steps: Annotated[int, Strict(), Field(ge=0, le=100000, description="simulation steps")] = 300
+    grid: Grid = Field(description="the grid size")
+    obstacles: Obstacles = Field(Obstacles(), description="obstacle cells: listed, rectangles, random")
+    initial_certainty: InitialCertainty = Field(InitialCertainty(), description="the scan "
+                                                "certainty map at step 0")
+    victims: Victims = Field(Victims(), description="victims: placed and random, walk, health")
+    robots: Annotated[list[Robot], Field(min_length=1, max_length=50,
+                                         description="the robots (1..50): start cell and sensor")]
+    controller: Annotated[str, Strict()] = Field(
+        "cooperative", description=f"the controller: {' | '.join(CONTROLLERS)}")
+    solver: Annotated[str, Strict()] = Field(
+        "milp", description=f"the supervisor's solver backend: {' | '.join(SOLVERS)} (used by the "
+        "controllers that call a supervisor)")
+    planner: Planner = Field(Planner(), description="the local planner (eq. 5-7)")
+    supervisor: Supervisor = Field(Supervisor(), description="the supervisory MPC (eq. 10-11)")
+    fuzzy: FuzzyConfig = Field(FuzzyConfig(), description="membership functions of the local fuzzy "
+                               "controller (trapezoids of every term)")
+    faults: Faults = Field(Faults(), description="injected faults of the supervisor")
+
+    @field_validator("name")
+    @classmethod
+    def _safe_name(cls, v):
+        if not re.fullmatch(NAME_PATTERN.strip("^$"), v):
+            raise ValueError(f"{v!r} is not a label: use letters, digits and _ . + - , starting "
+                             "with a letter or digit (the name becomes the output folder)")
+        return v
 
     @field_validator("controller")
     @classmethod
@@ -191,59 +270,67 @@ class Scenario(_Strict):
 
     @model_validator(mode="after")
     def _cross_checks(self):
+        """Checks that need the whole file; every problem found is reported (CrossCheckError)."""
         lx, ly = self.grid.width, self.grid.height
+        problems: list[tuple[str, str]] = []
 
         def inside(c) -> bool:
             return c[0] < lx and c[1] < ly
 
         for k, c in enumerate(self.obstacles.cells):
             if not inside(c):
-                raise _located(f"obstacles.cells.{k}", f"cell {list(c)} is outside the {lx} x {ly} grid")
+                problems.append((f"obstacles.cells.{k}", f"cell {list(c)} is outside the {lx} x {ly} grid"))
         for k, r in enumerate(self.obstacles.rectangles):
             if not (inside(r[:2]) and inside(r[2:])):
-                raise _located(f"obstacles.rectangles.{k}", f"rectangle {list(r)} is outside the grid")
+                problems.append((f"obstacles.rectangles.{k}", f"rectangle {list(r)} is outside the grid"))
         for k, reg in enumerate(self.initial_certainty.regions):
             if not (inside(reg.rectangle[:2]) and inside(reg.rectangle[2:])):
-                raise _located(f"initial_certainty.regions.{k}.rectangle",
-                               f"rectangle {list(reg.rectangle)} is outside the grid")
+                problems.append((f"initial_certainty.regions.{k}.rectangle",
+                                 f"rectangle {list(reg.rectangle)} is outside the grid"))
         blocked = fixed_obstacle_cells(self)
+        robots: set[tuple[int, int]] = set()
         for k, rob in enumerate(self.robots):
             if not inside(rob.start):
-                raise _located(f"robots.{k}.start", f"cell {list(rob.start)} is outside the {lx} x {ly} grid")
-            if tuple(rob.start) in blocked:
-                raise _located(f"robots.{k}.start", f"cell {list(rob.start)} is an obstacle")
+                problems.append((f"robots.{k}.start", f"cell {list(rob.start)} is outside the {lx} x {ly} grid"))
+            elif tuple(rob.start) in blocked:
+                problems.append((f"robots.{k}.start", f"cell {list(rob.start)} is an obstacle"))
+            else:
+                robots.add(tuple(rob.start))
         seen: set[tuple[int, int]] = set()
         for k, vic in enumerate(self.victims.placed):
             c = tuple(vic.position)
             if not inside(c):
-                raise _located(f"victims.placed.{k}.position", f"cell {list(c)} is outside the {lx} x {ly} grid")
-            if c in blocked:
-                raise _located(f"victims.placed.{k}.position", f"cell {list(c)} is an obstacle")
-            if c in seen:
-                raise _located(f"victims.placed.{k}.position", f"cell {list(c)} already holds a victim")
-            seen.add(c)
+                problems.append((f"victims.placed.{k}.position", f"cell {list(c)} is outside the {lx} x {ly} grid"))
+            elif c in blocked:
+                problems.append((f"victims.placed.{k}.position", f"cell {list(c)} is an obstacle"))
+            elif c in seen:
+                problems.append((f"victims.placed.{k}.position", f"cell {list(c)} already holds a victim"))
+            else:
+                seen.add(c)
         free = lx * ly - len(blocked)
-        robots = {tuple(r.start) for r in self.robots}
-        if self.obstacles.random_count > free - len(robots | seen) - self.victims.random_count:
-            raise _located("obstacles.random_count",
-                           f"{self.obstacles.random_count} random obstacles do not fit: only "
-                           f"{free - len(robots | seen)} free cells and {self.victims.random_count} random victims")
-        if self.victims.random_count > free - self.obstacles.random_count - len(seen):
-            raise _located("victims.random_count",
-                           f"{self.victims.random_count} random victims do not fit in the free cells")
+        avail = free - len(robots | seen)  # free cells the random placement may use
+        n_obst, n_vic = self.obstacles.random_count, self.victims.random_count
+        if n_vic > avail:
+            problems.append(("victims.random_count",
+                             f"{n_vic} random victims do not fit: only {avail} free cells besides "
+                             "the robots and the placed victims"))
+        elif n_obst + n_vic > avail:
+            problems.append(("obstacles.random_count",
+                             f"{n_obst} random obstacles do not fit: only {avail} free cells besides "
+                             f"the robots and the placed victims, and {n_vic} random victims need "
+                             "cells too"))
+        elif n_obst > MAX_RANDOM_OBSTACLE_SHARE * free:
+            problems.append(("obstacles.random_count",
+                             f"{n_obst} random obstacles would block more than "
+                             f"{MAX_RANDOM_OBSTACLE_SHARE:.0%} of the {free} free cells; random "
+                             "placement keeps every free cell reachable and cannot promise that "
+                             "so densely (draw walls with obstacles.rectangles instead)"))
         for k, w in enumerate(self.faults.supervisor_down):
             if w[0] > self.steps:
-                raise _located(f"faults.supervisor_down.{k}", f"window {list(w)} starts after the last step")
+                problems.append((f"faults.supervisor_down.{k}", f"window {list(w)} starts after the last step"))
+        if problems:
+            raise CrossCheckError(problems)
         return self
-
-
-class _Located(ValueError):
-    def __init__(self, loc: str, msg: str):
-        super().__init__(f"{loc}: {msg}")
-
-
-def _located(loc: str, msg: str) -> ValueError:
-    return _Located(loc, msg)
 
 
 def fixed_obstacle_cells(scn: Scenario) -> set[tuple[int, int]]:
@@ -254,36 +341,46 @@ def fixed_obstacle_cells(scn: Scenario) -> set[tuple[int, int]]:
     return out
 
 
-def parse_scenario(data: object, source: str = "scenario") -> Scenario:
-    """A validated Scenario from parsed YAML; InputError (one line) if it is invalid."""
+@lru_cache(maxsize=1)
+def scenario_schema() -> dict:
+    """The scenario JSON Schema (by alias), as ``saropt schema`` prints it."""
+    return Scenario.model_json_schema(by_alias=True)
+
+
+def scenario_problems(data: object) -> list[tuple[str, str]]:
+    """Every problem of parsed YAML as a scenario, ``(key, reason)``; empty if it is valid."""
     if data is None:
-        raise InputError(f"{source}: the file is empty")
+        return [("", "the file is empty")]
     if not isinstance(data, dict):
-        raise InputError(f"{source}: the top level must be a mapping of keys, not {type(data).__name__}")
+        return [("", f"the top level must be a mapping of keys, not {type(data).__name__}")]
+    study = sorted(STUDY_KEYS & {str(k) for k in data})
+    if study and "grid" not in data:
+        return [("", f"this is a study file (it has {', '.join(study)}), not a scenario; run it "
+                     "with `saropt study FILE`")]
     try:
-        return Scenario.model_validate(data)
+        Scenario.model_validate(data)
     except ValidationError as exc:
-        raise InputError(format_validation_error(exc, source)) from None
+        return validation_problems(exc, scenario_schema())
+    return []
+
+
+def parse_scenario(data: object, source: str = "scenario") -> Scenario:
+    """A validated Scenario from parsed YAML; InputError (one line) if it is invalid.
+
+    The error's ``problems`` list every problem (``saropt validate`` prints them all).
+    """
+    problems = scenario_problems(data)
+    if problems:
+        raise InputError(format_problems(problems, source), problems)
+    return Scenario.model_validate(data)
 
 
 def read_yaml(path: str | Path) -> object:
-    """Parsed YAML of ``path``; InputError (one line) for a missing, unreadable or broken file."""
-    p = Path(path)
-    if not p.exists():
-        raise InputError(f"{p}: no such file")
-    if p.is_dir():
-        raise InputError(f"{p}: is a directory, not a file")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{p}: cannot read the file ({exc.__class__.__name__})") from None
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or "malformed YAML"
-        raise InputError(f"{p}: broken YAML{where}: {problem}") from None
+    """Parsed YAML 1.2 of ``path``; InputError (one line) for a missing, unreadable, oversized,
+    non-regular or broken file, or duplicate keys (see :mod:`saropt.inputs`)."""
+    from saropt.inputs import read_input_yaml
+
+    return read_input_yaml(path)
 
 
 def load_scenario(path: str | Path) -> Scenario:

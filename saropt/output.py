@@ -1,42 +1,271 @@
-"""Writing a run to disk: the output contract of ``saropt solve`` (design.md).
+"""Writing a run to disk: the output contract of ``saropt solve`` (design.md), all or nothing.
 
-Every file is written to a temporary name in the output directory and moved into
-place with ``os.replace``, so a file is either the old one or the complete new
-one, never half-written.
+Every file is written to a temporary name in its folder and moved into place with
+``os.replace``, so a file is either the old one or the complete new one, never
+half-written.  A whole output folder is written the same way
+(:class:`StagedFolder`): into a temporary sibling ``.<name>.tmp-<pid>-<random>``,
+finished by ``manifest.json`` (every file with its size and SHA-256, written
+last), then renamed into place; an existing folder is swapped out in one step
+where the system can (``renameat2(RENAME_EXCHANGE)`` on Linux).  A folder with a
+valid manifest is complete (:func:`manifest_problems`, :func:`run_folder_problems`).
+Files are created with the process umask.
 """
 
 from __future__ import annotations
 
 import csv
+import ctypes
+import errno
+import hashlib
 import io
 import json
 import os
-import tempfile
+import shutil
+import uuid
 from pathlib import Path
 
 import numpy as np
 
+from saropt.errors import InputError
 from saropt.metrics import certainty_percent, run_metrics
 from saropt.simulation import RunRecord
 
-__all__ = ["TIMESERIES_COLUMNS", "atomic_write_bytes", "write_run"]
+__all__ = [
+    "MANIFEST_FILE",
+    "RUN_FILES",
+    "TIMESERIES_COLUMNS",
+    "StagedFolder",
+    "atomic_write_bytes",
+    "manifest_problems",
+    "prepare_output",
+    "prepare_output_file",
+    "run_folder_problems",
+    "write_manifest",
+    "write_run",
+]
+
+MANIFEST_FILE = "manifest.json"
+RUN_FILES = ("metrics.json", "timeseries.csv", "trajectories.csv", "victims.csv", "final_state.npz")
+"""The files every run folder holds (the PNGs only when plots are on)."""
 
 TIMESERIES_COLUMNS = ("step", "total_certainty", "certainty_percent", "victims_found",
                       "victims_deceased", "decision_time_s", "conflict")
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (temporary file in the same folder, then rename)."""
+    """Write ``data`` to ``path`` atomically (temporary file in the same folder, then rename).
+
+    The file is created with mode 0666 less the process umask.  An OSError (a full
+    disk, a read-only folder) names ``path``.
+    """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex[:12]}"
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666)
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view):]
+        finally:
+            os.close(fd)
         os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    except OSError as exc:
+        _unlink_quietly(tmp)
+        if exc.filename is None:
+            raise OSError(exc.errno, exc.strerror, str(path)) from exc
         raise
+    except BaseException:
+        _unlink_quietly(tmp)
+        raise
+
+
+def _unlink_quietly(path: Path) -> None:
+    try:
+        os.unlink(path)
+    except OSError:
+        pass
+
+
+# --- manifests ---------------------------------------------------------------------------------
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def write_manifest(folder: str | Path) -> dict:
+    """Write ``folder/manifest.json``: every file under ``folder`` with its size and SHA-256.
+
+    Written last: a folder whose manifest matches its files is complete.
+    """
+    from saropt import __version__
+
+    folder = Path(folder)
+    files = {}
+    for p in sorted(folder.rglob("*")):
+        rel = p.relative_to(folder).as_posix()
+        if p.is_file() and rel != MANIFEST_FILE and not p.name.startswith("."):
+            files[rel] = {"bytes": p.stat().st_size, "sha256": _sha256(p)}
+    manifest = {"format": 1, "saropt_version": __version__, "files": files}
+    atomic_write_bytes(folder / MANIFEST_FILE, (json.dumps(manifest, indent=2) + "\n").encode())
+    return manifest
+
+
+def manifest_problems(folder: str | Path, check_sums: bool = True) -> list[str]:
+    """Why ``folder`` is not a complete folder (empty list if its manifest matches its files)."""
+    folder = Path(folder)
+    path = folder / MANIFEST_FILE
+    if not path.is_file():
+        return [f"no {MANIFEST_FILE} (the folder was never completed)"]
+    try:
+        with open(path, encoding="utf-8") as fh:
+            files = json.load(fh)["files"]
+        items = [(str(rel), int(info["bytes"]), str(info["sha256"])) for rel, info in files.items()]
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        return [f"{MANIFEST_FILE} is unreadable or corrupt ({exc.__class__.__name__})"]
+    out = []
+    for rel, size, digest in items:
+        p = folder / rel
+        if ".." in Path(rel).parts or Path(rel).is_absolute():
+            out.append(f"{MANIFEST_FILE} names {rel!r}, outside the folder")
+        elif not p.is_file():
+            out.append(f"{rel} is missing")
+        elif p.stat().st_size != size:
+            out.append(f"{rel} has {p.stat().st_size} bytes, not {size}")
+        elif check_sums and _sha256(p) != digest:
+            out.append(f"{rel} does not match its checksum")
+    return out
+
+
+# --- all-or-nothing folders ------------------------------------------------------------------
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _remove_stale_stages(target: Path) -> None:
+    """Remove temporary siblings of ``target`` left by a killed process (its pid is not alive)."""
+    parent = target.parent
+    if not parent.is_dir():
+        return
+    for p in parent.glob(f".{target.name}.tmp-*"):
+        pid_text = p.name.rsplit(".tmp-", 1)[-1].split("-", 1)[0]
+        if pid_text.isdigit() and int(pid_text) != os.getpid() and not _alive(int(pid_text)):
+            shutil.rmtree(p, ignore_errors=True)
+
+
+def prepare_output(target: str | Path, force: bool = False, flag: str = "--out") -> Path:
+    """``target`` checked as a new output folder before any work: InputError naming ``flag`` if it
+    is a file, lies under a file, cannot be created, or already holds files (unless ``force``)."""
+    target = Path(target)
+    if target.exists() and not target.is_dir():
+        raise InputError(f"{flag} {target}: exists and is not a directory")
+    if target.is_dir():
+        try:
+            content = [p for p in target.iterdir()]
+        except OSError as exc:
+            raise InputError(f"{flag} {target}: cannot be read ({exc.strerror})") from None
+        if content and not force:
+            raise InputError(f"{flag} {target}: already holds files; pass --force to replace "
+                             "the folder whole, or choose another folder")
+    parent = target.parent
+    ancestor = next((p for p in (parent, *parent.parents) if p.exists()), Path("."))
+    if not ancestor.is_dir():
+        raise InputError(f"{flag} {target}: {ancestor} is not a directory")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise InputError(f"{flag} {target}: {ancestor} is not writable")
+    return target
+
+
+def prepare_output_file(path: str | Path, flag: str = "--out") -> Path:
+    """``path`` checked as a file to write before any work: InputError naming ``flag`` if it is a
+    directory or its folder lies under a file or is not writable."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{flag} {path}: is a directory; give the file to write")
+    ancestor = next((p for p in (path.parent, *path.parent.parents) if p.exists()), Path("."))
+    if not ancestor.is_dir():
+        raise InputError(f"{flag} {path}: {ancestor} is not a directory")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise InputError(f"{flag} {path}: {ancestor} is not writable")
+    return path
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap the paths ``a`` and ``b`` in one step (Linux renameat2); False where not supported."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    renameat2.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    renameat2.restype = ctypes.c_int
+    at_fdcwd, rename_exchange = -100, 2
+    if renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.EINVAL, errno.ENOSYS, errno.EOPNOTSUPP, errno.ENOTSUP, errno.EPERM):
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+class StagedFolder:
+    """An output folder written all or nothing: files go to :attr:`path`, a temporary sibling
+    of ``target``; :meth:`commit` writes the manifest and puts the folder in place of ``target``
+    (replacing an existing one whole); :meth:`discard` removes it.
+
+    Use as a context manager: leaving the block by an exception discards the folder.
+    """
+
+    def __init__(self, target: str | Path) -> None:
+        self.target = Path(target)
+        self.target.parent.mkdir(parents=True, exist_ok=True)
+        _remove_stale_stages(self.target)
+        self.path = self.target.parent / f".{self.target.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+        self.path.mkdir()
+        self.committed = False
+
+    def commit(self) -> Path:
+        """Write the manifest, then swap the folder into place; returns ``target``."""
+        write_manifest(self.path)
+        try:
+            os.rename(self.path, self.target)  # no target, or an empty one
+        except OSError as exc:
+            if exc.errno not in (errno.ENOTEMPTY, errno.EEXIST):
+                raise
+            if _exchange(self.path, self.target):
+                self.committed = True
+                shutil.rmtree(self.path, ignore_errors=True)  # the old folder, now under our name
+                return self.target
+            old = self.target.parent / f".{self.target.name}.tmp-{os.getpid()}-old{uuid.uuid4().hex[:8]}"
+            os.rename(self.target, old)
+            os.rename(self.path, self.target)
+            shutil.rmtree(old, ignore_errors=True)
+        self.committed = True
+        return self.target
+
+    def discard(self) -> None:
+        """Remove the temporary folder (nothing happens to ``target``)."""
+        if not self.committed:
+            shutil.rmtree(self.path, ignore_errors=True)
+
+    def __enter__(self) -> StagedFolder:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is not None or not self.committed:
+            self.discard()
 
 
 def _csv(rows, header) -> bytes:
@@ -94,3 +323,77 @@ def write_run(rec: RunRecord, out: str | Path, plots: bool = True) -> dict:
         atomic_write_bytes(out / "certainty.png", plot_certainty(rec))
         atomic_write_bytes(out / "paths.png", plot_paths(rec))
     return metrics
+
+
+# --- checking a stored run -------------------------------------------------------------------
+
+
+def _csv_rows(path: Path, header: tuple[str, ...], ints: int) -> list[list[str]]:
+    """The data rows of a CSV file written by :func:`write_run`; ValueError if it is malformed."""
+    with open(path, encoding="utf-8", newline="") as fh:
+        rows = list(csv.reader(fh))
+    if not rows or tuple(rows[0]) != header:
+        raise ValueError(f"{path.name}: wrong header")
+    for k, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise ValueError(f"{path.name}: line {k} has {len(row)} fields, not {len(header)}")
+        for v in row[:ints]:
+            int(v)
+    return rows[1:]
+
+
+def run_folder_problems(folder: str | Path, check_sums: bool = True) -> list[str]:
+    """Why ``folder`` is not a complete, plausible run (empty list if it is).
+
+    Checks the manifest, then the content: metrics.json with values in range
+    (certainty percentages in [0, 100], counts that fit), and CSV files with one
+    row per step (and robot or victim).
+    """
+    folder = Path(folder)
+    problems = manifest_problems(folder, check_sums)
+    if problems:
+        return problems
+    try:
+        with open(folder / "metrics.json", encoding="utf-8") as fh:
+            m = json.load(fh)
+        steps, robots, total = m["steps"], m["robots"], m["victims_total"]
+        ints = (steps, robots, total, m["victims_found"], m["victims_deceased"], m["conflict_steps"],
+                m["supervisor_calls"], m["supervisor_failures"])
+        if not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in ints):
+            return ["metrics.json: a count is not a non-negative integer"]
+        pct = m["final_certainty_percent"]
+        if not isinstance(pct, (int, float)) or not 0.0 <= pct <= 100.0 + 1e-9:
+            return [f"metrics.json: final_certainty_percent {pct!r} is not in [0, 100]"]
+        if m["victims_found"] > total or m["victims_deceased"] > total:
+            return ["metrics.json: more victims found or deceased than there are"]
+        if m["supervisor_failures"] > m["supervisor_calls"] or m["conflict_steps"] > steps:
+            return ["metrics.json: more supervisor failures than calls, or conflicts than steps"]
+        for lvl, k in m["rise_times"].items():
+            if k is not None and (not isinstance(k, int) or not 0 <= k <= steps):
+                return [f"metrics.json: rise time {lvl} % = {k!r} is not a step of the run"]
+        if not isinstance(m["mean_decision_time_s"], (int, float)) or not m["mean_decision_time_s"] >= 0:
+            return ["metrics.json: mean_decision_time_s is not a non-negative number"]
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        return [f"metrics.json is unreadable or incomplete ({exc.__class__.__name__}: {exc})"]
+    expect = {"timeseries.csv": (TIMESERIES_COLUMNS, steps + 1, 1),
+              "trajectories.csv": (("step", "robot", "x", "y"), (steps + 1) * robots, 4),
+              "victims.csv": (("step", "victim", "x", "y", "health"), (steps + 1) * total, 4)}
+    for name, (header, n, ints_) in expect.items():
+        try:
+            rows = _csv_rows(folder / name, header, ints_)
+        except (OSError, ValueError) as exc:
+            return [f"{name} is unreadable or malformed ({exc})"]
+        if len(rows) != n:
+            return [f"{name} has {len(rows)} rows, not {n} (steps {steps})"]
+        if name == "timeseries.csv":
+            for row in rows:
+                if not 0.0 <= float(row[2]) <= 100.0 + 1e-9:
+                    return [f"timeseries.csv: certainty_percent {row[2]} is not in [0, 100]"]
+    try:
+        with np.load(folder / "final_state.npz", allow_pickle=False) as data:
+            cert = data["certainty"]
+            if cert.ndim != 2 or not np.all((cert >= -1e-9) & (cert <= 1 + 1e-9)):
+                return ["final_state.npz: certainty is not a map of values in [0, 1]"]
+    except Exception as exc:  # noqa: BLE001 - any failure to read the archive is damage
+        return [f"final_state.npz is unreadable ({exc.__class__.__name__})"]
+    return []

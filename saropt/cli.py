@@ -1,28 +1,101 @@
 """The ``saropt`` command line: solve, validate, schema, solvers, compare, study, report.
 
-Exit codes: 0 success; 2 invalid input (one line naming the field and the reason);
-1 an internal error.
+Exit codes: 0 success; 2 a problem of the user's input, files or environment (a bad
+key or flag, a missing, unreadable, corrupt or wrong-type file, a full disk, a closed
+pipe), with one line naming the key or path and the reason; 1 an internal error (a
+bug), whose traceback is written to a log file named in the message; 130 (143)
+interrupted by SIGINT (SIGTERM).
 """
 
 from __future__ import annotations
 
 import argparse
+import datetime
+import errno
 import json
+import math
 import os
+import signal
 import sys
+import traceback
 from pathlib import Path
 
+from saropt import __version__
 from saropt.errors import InputError
 from saropt.studies.cli import register_report, register_study
 
-__all__ = ["main"]
+__all__ = ["OUTPUT_ROOT", "Terminated", "build_parser", "float_list_arg", "int_arg", "main"]
+
+OUTPUT_ROOT = Path("saropt-out")
+"""Where ``solve`` and ``study`` write without ``--out``: OUTPUT_ROOT/<name>."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C (temporary folders removed, workers stopped)."""
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Help with each option's default (where it has one) and an epilog kept as written."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if action.default in (None, False, argparse.SUPPRESS) or "%(default)" in text:
+            return text
+        if action.option_strings or action.nargs in (argparse.OPTIONAL, argparse.ZERO_OR_MORE):
+            return f"{text} (default: %(default)s)"
+        return text
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (exit 2)."""
+    """argparse with one-line errors (exit 2), defaults in the help, the subcommand in errors."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", _Formatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str):
-        raise InputError(f"{self.prog}: {message}")
+        where = self.prog.removeprefix("saropt").strip()
+        raise InputError(f"{where}: {message}" if where else message)
+
+
+def int_arg(low: int, high: int | None = None):
+    """An argparse type: an integer in [low, high] (decimal digits only)."""
+
+    def parse(text: str) -> int:
+        t = text.strip()
+        if not (t.isdigit() or (t.startswith("-") and t[1:].isdigit())) or len(t) > 20:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer")
+        v = int(t)
+        if v < low or (high is not None and v > high):
+            rng = f"at least {low}" if high is None else f"in {low}..{high}"
+            raise argparse.ArgumentTypeError(f"{v} must be {rng}")
+        return v
+
+    parse.__name__ = "integer"
+    return parse
+
+
+def float_list_arg(low_exclusive: float, high: float):
+    """An argparse type: comma-separated finite numbers in (low_exclusive, high]."""
+
+    def parse(text: str) -> list[float]:
+        items = [t.strip() for t in text.split(",") if t.strip()]
+        if not items:
+            raise argparse.ArgumentTypeError("give at least one value")
+        out = []
+        for t in items:
+            try:
+                v = float(t)
+            except ValueError:
+                raise argparse.ArgumentTypeError(f"{t!r} is not a number of seconds") from None
+            if not math.isfinite(v) or not low_exclusive < v <= high:
+                raise argparse.ArgumentTypeError(
+                    f"{t} must be a finite number of seconds in ({low_exclusive:g}, {high:g}]")
+            out.append(v)
+        return out
+
+    parse.__name__ = "seconds"
+    return parse
 
 
 def _progress(total: int, quiet: bool, desc: str):
@@ -40,47 +113,75 @@ def _load(path: str | None):
     return default_scenario() if path is None else load_scenario(path)
 
 
-def cmd_solve(args) -> int:
-    from saropt.api import run_scenario, with_overrides
+def default_output(name: str) -> Path:
+    """OUTPUT_ROOT/name, refused (InputError) if it would leave OUTPUT_ROOT."""
+    out = OUTPUT_ROOT / name
+    if not out.resolve().is_relative_to(OUTPUT_ROOT.resolve()) or out.resolve() == OUTPUT_ROOT.resolve():
+        raise InputError(f"name: {name!r} would write outside {OUTPUT_ROOT}/; give --out")
+    return out
 
+
+def cmd_solve(args) -> int:
+    from saropt.api import solve_to_folder, with_overrides
+    from saropt.checks import check_runnable, uses_solver
+
+    source = args.scenario or "default scenario"
     scn = _load(args.scenario)
-    scn = with_overrides(scn, args.scenario or "default scenario", controller=args.controller,
+    scn = with_overrides(scn, source, controller=args.controller,
                          solver=args.solver, steps=args.steps, seed=args.seed)
-    out = Path(args.out) if args.out else Path("saropt-out") / scn.name
+    check_runnable(scn, source)
+    out = Path(args.out) if args.out else default_output(scn.name)
     tick, close = _progress(scn.steps, args.quiet, f"{scn.controller}")
     try:
-        _, m = run_scenario(scn, out, progress=tick, dump_problems=args.dump_problems,
-                            plots=not args.no_plots)
+        res = solve_to_folder(scn, out, progress=tick, dump_problems=args.dump_problems,
+                              plots=not args.no_plots, force=args.force)
     finally:
         close()
+    m = res.metrics
     if not args.quiet:
         rt = ", ".join(f"{k}%: {v if v is not None else '-'}" for k, v in m["rise_times"].items())
-        print(f"{scn.name}: {scn.controller} ({scn.solver}), seed {scn.seed}, {scn.steps} steps")
+        ctrl = f"{scn.controller} ({scn.solver})" if uses_solver(scn.controller) else scn.controller
+        print(f"{scn.name}: {ctrl}, seed {scn.seed}, {scn.steps} steps")
         print(f"  final certainty {m['final_certainty_percent']:.1f} %   rise times {rt}")
         print(f"  victims found {m['victims_found']}/{m['victims_total']}, deceased "
               f"{m['victims_deceased']}; conflict steps {m['conflict_steps']}; supervisor calls "
               f"{m['supervisor_calls']} (failures {m['supervisor_failures']})")
         print(f"  mean decision time {1000 * m['mean_decision_time_s']:.1f} ms/step")
+        if res.dump is not None:
+            n = res.problems_written
+            why = "" if n else " (the supervisor was never called: no search conflict, or a " \
+                "controller without one)"
+            print(f"  wrote {n} supervisor problem{'s' if n != 1 else ''} to {res.dump}/{why}")
         print(f"  wrote {out}/")
     return 0
 
 
 def cmd_validate(args) -> int:
-    from saropt.layout import build_layout
-    from saropt.scenario import load_scenario
-    from saropt.simulation import seed_streams
+    from saropt.checks import runnable_problems, uses_solver
+    from saropt.scenario import Scenario, read_yaml, scenario_problems
 
-    scn = load_scenario(args.scenario)
-    build_layout(scn, seed_streams(scn.seed)["layout"])  # random placement can fail too
+    data = read_yaml(args.scenario)
+    problems = scenario_problems(data)
+    if not problems:
+        scn = Scenario.model_validate(data)
+        problems = runnable_problems(scn)
+    if problems:
+        for key, reason in problems:
+            where = f"{key}: " if key else ""
+            print(f"saropt: error: {args.scenario}: {where}{reason}", file=sys.stderr)
+        if len(problems) > 1:
+            print(f"saropt: {args.scenario}: {len(problems)} problems", file=sys.stderr)
+        return 2
+    solver = f", solver {scn.solver}" if uses_solver(scn.controller) else ""
     print(f"{args.scenario}: valid ({scn.grid.width} x {scn.grid.height} grid, "
-          f"{len(scn.robots)} robots, controller {scn.controller}, solver {scn.solver})")
+          f"{len(scn.robots)} robots, controller {scn.controller}{solver})")
     return 0
 
 
 def cmd_schema(args) -> int:
-    from saropt.scenario import Scenario
+    from saropt.scenario import scenario_schema
 
-    print(json.dumps(Scenario.model_json_schema(by_alias=True), indent=2))
+    print(json.dumps(scenario_schema(), indent=2))
     return 0
 
 
@@ -110,21 +211,22 @@ def _csv_list(text: str, flag: str) -> list[str]:
 def cmd_compare(args) -> int:
     from saropt.compare import (
         COMPARE_COLUMNS,
+        SUMMARY_COLUMNS,
+        check_problem_files,
+        check_solvers,
         compare_problems,
         problem_files,
         summarise,
         write_csv,
     )
+    from saropt.output import prepare_output_file
 
     files = problem_files(*args.directory)
     solvers = _csv_list(args.solvers, "--solvers")
-    try:
-        limits = [float(t) for t in _csv_list(args.time_limit, "--time-limit")]
-    except ValueError:
-        raise InputError(f"--time-limit: {args.time_limit!r} is not a list of seconds") from None
-    if any(t <= 0 for t in limits):
-        raise InputError("--time-limit: every limit must be positive")
-    out = Path(args.out) if args.out else Path(args.directory[0]) / "compare.csv"
+    limits = args.time_limit
+    out = prepare_output_file(Path(args.out) if args.out else Path(args.directory[0]) / "compare.csv")
+    check_solvers(solvers)
+    check_problem_files(files)
     tick, close = _progress(len(files) * len(solvers) * len(limits), args.quiet, "compare")
     try:
         rows = compare_problems(files, solvers, limits,
@@ -133,55 +235,97 @@ def cmd_compare(args) -> int:
         close()
     write_csv(out, rows, COMPARE_COLUMNS)
     summary = summarise(rows)
-    cols = ("solver", "time_limit_s", "problems", "solved", "median_time_s",
-            "mean_gap_to_best_bound", "max_gap_to_best_bound", "mean_fraction_of_best_J")
-    write_csv(out.with_name(out.stem + "_summary.csv"), summary, cols)
+    write_csv(out.with_name(out.stem + "_summary.csv"), summary, SUMMARY_COLUMNS)
     print(f"{len(files)} problems; table: {out}")
-    print(f"{'solver':8s} {'limit':>6s} {'solved':>7s} {'median t':>9s} {'mean gap':>9s} "
-          f"{'max gap':>8s} {'J/best J':>9s}")
+    print("statuses: opt = proven optimal, feas = a solution without proof, budget = stopped "
+          "by the time limit with a solution, fail = no solution; gap and J/best J are means "
+          "over the n problems in brackets; overrun = the largest time over the limit")
+    print(f"{'solver':8s} {'limit':>6s} {'opt':>4s} {'feas':>4s} {'budget':>6s} {'fail':>4s} "
+          f"{'bound':>6s} {'median t':>9s} {'mean gap (n)':>15s} {'max gap':>8s} "
+          f"{'J/best J (n)':>15s} {'overrun':>8s}")
     for s in summary:
         f = lambda v, fmt: "-" if v is None else format(v, fmt)
-        print(f"{s['solver']:8s} {s['time_limit_s']:6.2f} {s['solved']:3d}/{s['problems']:<3d} "
-              f"{f(s['median_time_s'], '9.3f')} {f(s['mean_gap_to_best_bound'], '9.2%')} "
-              f"{f(s['max_gap_to_best_bound'], '8.2%')} {f(s['mean_fraction_of_best_J'], '9.4f')}")
+        print(f"{s['solver']:8s} {s['time_limit_s']:6.2f} {s['optimal']:4d} {s['feasible']:4d} "
+              f"{s['budget_reached']:6d} {s['failed']:4d} {f(s['share_with_bound'], '6.0%')} "
+              f"{f(s['median_time_s'], '9.3f')} "
+              f"{f(s['mean_gap_to_best_bound'], '9.2%')} ({s['gap_problems']:>3d}) "
+              f"{f(s['max_gap_to_best_bound'], '8.2%')} "
+              f"{f(s['mean_fraction_of_best_J'], '9.4f')} ({s['fraction_problems']:>3d}) "
+              f"{f(s['max_overrun_s'], '7.3f')}s")
     return 0
+
+
+_EXAMPLES = {
+    "saropt": """examples:
+  saropt solve                              # the paper's general case, cooperative controller
+  saropt solve case.yaml --controller selfish --steps 100 --out runs/case
+  saropt validate case.yaml                 # every problem of the file, one per line
+  saropt study studies/paper_random.yaml --jobs 4 && saropt report saropt-out/paper-random""",
+    "solve": """examples:
+  saropt solve                                   # built-in general case -> saropt-out/general-case/
+  saropt solve case.yaml --steps 50 --seed 3 --out runs/a
+  saropt solve case.yaml --out runs/a --force    # replace runs/a whole
+  saropt solve case.yaml --dump-problems probs/ && saropt compare probs/""",
+    "validate": """examples:
+  saropt validate case.yaml      # exit 0: valid; exit 2: every problem, one line each""",
+    "schema": """examples:
+  saropt schema > scenario.schema.json""",
+    "solvers": """examples:
+  saropt solvers""",
+    "compare": """examples:
+  saropt compare probs/ --solvers milp,search --time-limit 0.25,1,5
+  saropt compare saropt-out/solver-comparison --out cmp.csv""",
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="saropt", description="Mission planning for search-and-rescue robots "
-                "with imperfect sensors (de Koning & Jamshidnejad).")
-    sub = p.add_subparsers(dest="command", parser_class=_Parser)
+                "with imperfect sensors (de Koning & Jamshidnejad).", epilog=_EXAMPLES["saropt"])
+    p.add_argument("--version", action="version", version=f"saropt {__version__}")
+    sub = p.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
 
-    s = sub.add_parser("solve", help="simulate a scenario and write its outputs")
+    s = sub.add_parser("solve", help="simulate a scenario and write its outputs",
+                       description="Simulate a scenario and write its outputs (all or nothing).",
+                       epilog=_EXAMPLES["solve"])
     s.add_argument("scenario", nargs="?", help="scenario YAML (default: the built-in general case)")
-    s.add_argument("--controller", help="cooperative | selfish | pure_mpc | acs | exhaustive")
-    s.add_argument("--solver", help="supervisor backend (see `saropt solvers`)")
-    s.add_argument("--steps", type=int, help="number of simulation steps")
-    s.add_argument("--seed", type=int, help="seed of every random draw")
+    s.add_argument("--controller", help="cooperative | selfish | pure_mpc | acs | exhaustive "
+                   "(default: the scenario's)")
+    s.add_argument("--solver", help="supervisor backend, see `saropt solvers` (default: the scenario's)")
+    s.add_argument("--steps", type=int_arg(0, 100000), help="number of simulation steps "
+                   "(default: the scenario's)")
+    s.add_argument("--seed", type=int_arg(0, 2**63 - 1), help="seed of every random draw "
+                   "(default: the scenario's)")
     s.add_argument("--out", help="output directory (default: saropt-out/<scenario name>)")
+    s.add_argument("--force", action="store_true",
+                   help="replace an --out or --dump-problems folder that already holds files")
     s.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     s.add_argument("--dump-problems", metavar="DIR", help="write every supervisor problem to DIR")
     s.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     s.set_defaults(func=cmd_solve)
 
-    v = sub.add_parser("validate", help="check a scenario file")
-    v.add_argument("scenario")
+    v = sub.add_parser("validate", help="check a scenario file", epilog=_EXAMPLES["validate"],
+                       description="Check a scenario file as `saropt solve` would, without "
+                       "simulating: every problem is printed, one line each (exit 2).")
+    v.add_argument("scenario", help="scenario YAML")
     v.set_defaults(func=cmd_validate)
 
-    sc = sub.add_parser("schema", help="print the scenario JSON Schema")
+    sc = sub.add_parser("schema", help="print the scenario JSON Schema", epilog=_EXAMPLES["schema"])
     sc.set_defaults(func=cmd_schema)
 
-    sv = sub.add_parser("solvers", help="list the supervisor backends and their availability")
+    sv = sub.add_parser("solvers", help="list the supervisor backends and their availability",
+                        epilog=_EXAMPLES["solvers"])
     sv.set_defaults(func=cmd_solvers)
 
-    cp = sub.add_parser("compare", help="solve dumped supervisor problems with several backends")
+    cp = sub.add_parser("compare", help="solve dumped supervisor problems with several backends",
+                        epilog=_EXAMPLES["compare"])
     cp.add_argument("directory", nargs="+",
                     help="--dump-problems directories or study folders (searched recursively)")
     cp.add_argument("--solvers", default="milp,scip,relax,nlp,pattern,search",
                     help="comma-separated backends")
-    cp.add_argument("--time-limit", default="1.0", help="seconds per solve; comma-separated list allowed")
+    cp.add_argument("--time-limit", default="1.0", type=float_list_arg(0.0, 3600.0),
+                    help="seconds per solve; comma-separated list allowed")
     cp.add_argument("--out", help="CSV table (default: compare.csv in the first DIRECTORY)")
-    cp.add_argument("--quiet", action="store_true")
+    cp.add_argument("--quiet", action="store_true", help="no progress bar")
     cp.set_defaults(func=cmd_compare)
 
     for register in _EXTRA_COMMANDS:
@@ -192,27 +336,94 @@ def build_parser() -> argparse.ArgumentParser:
 _EXTRA_COMMANDS: list = [register_study, register_report]
 
 
+def _crash_log(exc: BaseException) -> str | None:
+    """Write the traceback of ``exc`` to a new log file; its path (None if it cannot be written)."""
+    import tempfile
+
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    path = Path(tempfile.gettempdir()) / f"saropt-crash-{stamp}-{os.getpid()}.log"
+    try:
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write(f"saropt {__version__}, python {sys.version.split()[0]}\n")
+            fh.write(f"argv: {sys.argv!r}\n\n")
+            fh.write("".join(traceback.format_exception(exc)))
+    except OSError:
+        return None
+    return str(path)
+
+
+def _os_error_line(exc: OSError) -> str:
+    name = errno.errorcode.get(exc.errno or 0, "")
+    reason = exc.strerror or exc.__class__.__name__
+    if exc.errno in (errno.ENOSPC, getattr(errno, "EDQUOT", -1)):
+        reason = "no space left on the device (disk full or quota reached)"
+    where = f"{exc.filename}: " if exc.filename else ""
+    return f"{where}{reason}" + (f" ({name})" if name and name not in reason else "")
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's last flush cannot fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
+    old_term = None
+    try:
+        old_term = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread
+        pass
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
         if not getattr(args, "command", None):
             parser.print_help()
             return 2
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()
+        return code
     except InputError as exc:
         print(f"saropt: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        _silence_stdout()
+        print("saropt: error: stdout: broken pipe (the reading end was closed)", file=sys.stderr)
+        return 2
+    except Terminated:
+        print("saropt: terminated", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("saropt: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:
+        print(f"saropt: error: {_os_error_line(exc)}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("saropt: error: out of memory", file=sys.stderr)
+        return 2
     except Exception as exc:
         if os.environ.get("SAROPT_DEBUG"):
             raise
-        print(f"saropt: internal error: {exc.__class__.__name__}: {exc} "
-              "(set SAROPT_DEBUG=1 for a traceback)", file=sys.stderr)
+        log = _crash_log(exc)
+        where = f"; the traceback is in {log}" if log else ""
+        print(f"saropt: internal error: {exc.__class__.__name__}: {' '.join(str(exc).split())}"
+              f"{where} (a bug: please report it)", file=sys.stderr)
         return 1
+    finally:
+        if old_term is not None:
+            try:
+                signal.signal(signal.SIGTERM, old_term)
+            except ValueError:
+                pass
 
 
 if __name__ == "__main__":  # pragma: no cover

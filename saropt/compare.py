@@ -1,9 +1,15 @@
-"""Offline solver comparison on dumped supervisor problems (``saropt compare``)."""
+"""Offline solver comparison on dumped supervisor problems (``saropt compare``).
+
+Every input is checked before the first solve: the backends exist and are
+installed, every problem file is a readable saved problem (and matches the
+manifest of its folder, where there is one).
+"""
 
 from __future__ import annotations
 
 import csv
 import io
+import zipfile
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -15,11 +21,29 @@ from saropt.output import atomic_write_bytes
 from saropt.solvers.base import SolverUnavailable
 from saropt.solvers.registry import SOLVERS, make_solver
 
-__all__ = ["COMPARE_COLUMNS", "compare_problems", "problem_files", "summarise"]
+__all__ = ["COMPARE_COLUMNS", "STATUS_CLASSES", "SUMMARY_COLUMNS", "check_problem_files",
+           "check_solvers", "compare_problems", "problem_files", "status_class", "summarise"]
 
 COMPARE_COLUMNS = ("problem", "solver", "time_limit_s", "status", "objective", "bound",
                    "best_bound", "best_objective", "gap_to_best_bound", "fraction_of_best_bound",
                    "time_s", "iterations")
+SUMMARY_COLUMNS = ("solver", "time_limit_s", "problems", "solved", "median_time_s",
+                   "mean_gap_to_best_bound", "max_gap_to_best_bound", "mean_fraction_of_best_J",
+                   "optimal", "feasible", "budget_reached", "failed", "share_with_bound",
+                   "gap_problems", "fraction_problems", "max_overrun_s", "overruns")
+"""Columns of compare_summary.csv; the first eight are those of earlier versions."""
+
+STATUS_CLASSES = ("optimal", "feasible", "budget_reached", "failed")
+"""How a solve ended, for the summary: proven optimal; a solution without proof; stopped by the
+time limit with a solution; no solution (infeasible, failed, or the backend raised)."""
+
+_LOAD_ERRORS = (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile, TypeError)
+
+
+def status_class(status: str) -> str:
+    """The summary class (one of :data:`STATUS_CLASSES`) of a compare row's status."""
+    return {"optimal": "optimal", "feasible": "feasible",
+            "time_limit": "budget_reached"}.get(status, "failed")
 
 
 def problem_files(*directories: str | Path) -> list[Path]:
@@ -41,9 +65,9 @@ def _num(x) -> float | None:
     return None if x is None or not np.isfinite(x) else float(x)
 
 
-def compare_problems(files: Iterable[Path], solvers: list[str], time_limits: list[float],
-                     progress=None) -> list[dict]:
-    """Solve every problem with every backend at every time limit; one row per solve."""
+def check_solvers(solvers: list[str]) -> dict:
+    """An instance of every backend named; InputError naming ``--solvers`` if one is unknown or
+    not installed."""
     for name in solvers:
         if name not in SOLVERS:
             raise InputError(f"--solvers: unknown solver {name!r}; known: {', '.join(SOLVERS)}")
@@ -53,13 +77,40 @@ def compare_problems(files: Iterable[Path], solvers: list[str], time_limits: lis
             instances[name] = make_solver(name)
         except SolverUnavailable as exc:
             raise InputError(f"--solvers: {exc}") from None
+    return instances
+
+
+def _load(f: Path):
+    try:
+        return SupervisorProblem.load(f), SupervisorProblem.load_warm_start(f)
+    except _LOAD_ERRORS as exc:
+        raise InputError(f"{f}: not a saved supervisor problem (truncated or corrupt: "
+                         f"{exc.__class__.__name__})") from None
+
+
+def check_problem_files(files: Iterable[Path]) -> None:
+    """InputError naming the first file that is not a readable saved problem, or whose folder's
+    manifest says it is damaged (checked before any solve)."""
+    from saropt.output import MANIFEST_FILE, manifest_problems
+
+    checked: set[Path] = set()
+    for f in files:
+        folder = f.parent
+        if folder not in checked and (folder / MANIFEST_FILE).is_file():
+            checked.add(folder)
+            bad = manifest_problems(folder)
+            if bad:
+                raise InputError(f"{folder}: damaged problem folder: {bad[0]}")
+        _load(f)
+
+
+def compare_problems(files: Iterable[Path], solvers: list[str], time_limits: list[float],
+                     progress=None) -> list[dict]:
+    """Solve every problem with every backend at every time limit; one row per solve."""
+    instances = check_solvers(solvers)
     rows: list[dict] = []
     for f in files:
-        try:
-            problem = SupervisorProblem.load(f)
-            warm = SupervisorProblem.load_warm_start(f)
-        except (OSError, KeyError, ValueError) as exc:
-            raise InputError(f"{f}: not a saved supervisor problem ({exc})") from None
+        problem, warm = _load(f)
         mine = []
         for limit in time_limits:
             for name, solver in instances.items():
@@ -92,7 +143,16 @@ def compare_problems(files: Iterable[Path], solvers: list[str], time_limits: lis
 
 
 def summarise(rows: list[dict]) -> list[dict]:
-    """Per (solver, time limit): median time, mean and worst gap to the best bound, statuses."""
+    """Per (solver, time limit): median time, mean and worst gap to the best bound, statuses.
+
+    ``solved`` counts the solves with a solution; ``optimal``, ``feasible``,
+    ``budget_reached`` and ``failed`` split them by how they ended
+    (:func:`status_class`); ``share_with_bound`` is the share of problems for which
+    some backend gave a bound; ``gap_problems`` and ``fraction_problems`` are the
+    numbers of problems the two means are taken over; ``max_overrun_s`` is the
+    largest time over the limit (0 if none) and ``overruns`` how many solves took
+    longer than the limit.
+    """
     out = []
     keys = sorted({(r["solver"], r["time_limit_s"]) for r in rows}, key=lambda k: (k[1], k[0]))
     for solver, limit in keys:
@@ -108,6 +168,11 @@ def summarise(rows: list[dict]) -> list[dict]:
             "mean_gap_to_best_bound": float(np.mean(gaps)) if gaps else None,
             "max_gap_to_best_bound": float(np.max(gaps)) if gaps else None,
             "mean_fraction_of_best_J": float(np.mean(rel)) if rel else None,
+            **{c: sum(status_class(r["status"]) == c for r in rs) for c in STATUS_CLASSES},
+            "share_with_bound": (sum(r["best_bound"] is not None for r in rs) / len(rs)) if rs else None,
+            "gap_problems": len(gaps), "fraction_problems": len(rel),
+            "max_overrun_s": max([max(0.0, t - limit) for t in times], default=None),
+            "overruns": sum(t > limit for t in times),
         })
     return out
 
@@ -118,4 +183,5 @@ def write_csv(path: Path, rows: list[dict], columns) -> None:
     w.writeheader()
     for r in rows:
         w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in columns})
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(path, buf.getvalue().encode())

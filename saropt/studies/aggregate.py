@@ -153,12 +153,13 @@ class Group:
         return np.stack([s[:n] for s in series])
 
 
-def load_runs(study_dir: str | Path) -> list[RunData]:
-    """Every run listed in ``study_dir/results.csv``, labelled; InputError if there is none."""
+def load_runs(study_dir: str | Path, rows: list[dict[str, str]] | None = None) -> list[RunData]:
+    """Every run listed in ``study_dir/results.csv`` (or in ``rows``, rows of that table),
+    labelled; InputError if there is none."""
     d = Path(study_dir)
     if not (d / RESULTS_FILE).is_file():
         raise InputError(f"{d}: no {RESULTS_FILE} (not a study output; run `saropt study` first)")
-    runs = [RunData(row, d / row["run_dir"]) for row in read_results(d)]
+    runs = [RunData(row, d / row["run_dir"]) for row in (read_results(d) if rows is None else rows)]
     if not runs:
         raise InputError(f"{d}/{RESULTS_FILE}: no finished runs yet")
     solvers: dict[tuple[str, str], set[str]] = {}

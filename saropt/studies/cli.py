@@ -19,7 +19,8 @@ def cmd_study(args: argparse.Namespace) -> int:
     try:
         res = run_study(study, out, jobs=args.jobs, executor=args.executor, scheduler=args.scheduler,
                         resume=args.resume, n_seeds=args.seeds, steps=args.steps,
-                        progress=not args.quiet)
+                        progress=not args.quiet,
+                        report=lambda line: print(f"saropt: {line}", file=sys.stderr))
     except WorkerDied as exc:
         print(f"saropt: {exc}; the finished runs are kept in {out}/, run again with --resume",
               file=sys.stderr)
@@ -43,29 +44,51 @@ def cmd_study(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     from saropt.studies.report import write_report
 
-    path = write_report(args.dir)
+    path, status = write_report(args.dir, with_status=True)
+    for name, why in status.damaged.items():
+        print(f"saropt: report: run {name} is damaged and left out ({why})", file=sys.stderr)
+    missing = [n for n in status.missing if n not in status.damaged]
+    if missing:
+        failed = sum(n in status.failed for n in missing)
+        print(f"saropt: report: {len(missing)} of {len(status.planned)} planned runs are not "
+              f"finished ({failed} failed); listed at the top of {path}", file=sys.stderr)
     if not args.quiet:
         print(f"wrote {path}")
     return 0
 
 
-def _positive(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"{v} must be at least 1")
-    return v
+MAX_JOBS = 1024
+"""The most parallel runs ``--jobs`` accepts."""
+
+
+def _bounded(high: int):
+    def parse(text: str) -> int:
+        t = text.strip()
+        if not t.isdigit() or len(t) > 12:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a positive integer")
+        v = int(t)
+        if not 1 <= v <= high:
+            raise argparse.ArgumentTypeError(f"{v} must be in 1..{high}")
+        return v
+
+    parse.__name__ = "integer"
+    return parse
+
+
+_positive = _bounded(100000)
 
 
 def register_study(sub) -> None:
     """Add ``saropt study FILE ...`` to the subparsers ``sub``."""
-    p = sub.add_parser("study", help="run every run of a study file (resumable, parallel)")
+    p = sub.add_parser("study", help="run every run of a study file (resumable, parallel)",
+                       epilog="""examples:
+  saropt study studies/paper_random.yaml --jobs 4
+  saropt study studies/cases/case1.yaml --steps 50 --seeds 2 --out runs/case1
+  saropt study studies/paper_random.yaml --resume     # finish an interrupted study""")
     p.add_argument("file", help="study YAML (see studies/)")
-    p.add_argument("--jobs", type=_positive, default=1, help="runs in parallel (default 1)")
+    p.add_argument("--jobs", type=_bounded(MAX_JOBS), default=1, help="runs in parallel")
     p.add_argument("--executor", choices=("local", "dask"), default="local",
-                   help="local processes (default) or dask.distributed")
+                   help="local processes or dask.distributed")
     p.add_argument("--scheduler", metavar="ADDR",
                    help="dask scheduler address (default: a LocalCluster of --jobs workers)")
     p.add_argument("--out", help="output directory (default: saropt-out/<study name>)")
@@ -78,7 +101,9 @@ def register_study(sub) -> None:
 
 def register_report(sub) -> None:
     """Add ``saropt report DIR`` to the subparsers ``sub``."""
-    p = sub.add_parser("report", help="tables, figures and report.md from a study's stored results")
+    p = sub.add_parser("report", help="tables, figures and report.md from a study's stored results",
+                       epilog="""examples:
+  saropt report saropt-out/paper-random      # writes saropt-out/paper-random/report/""")
     p.add_argument("dir", help="the study output directory (holding results.csv)")
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(func=cmd_report)

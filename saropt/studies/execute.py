@@ -1,10 +1,15 @@
 """One run of a study, stored atomically: a temporary sibling folder renamed into place.
 
-A run folder is complete if and only if it exists under its final name: the run is
-written into ``.tmp-<name>-<random>`` beside it (the output contract of
-``saropt solve`` plus ``run.json``, written last), then ``os.rename``d.  A run that
-is interrupted or fails removes its temporary folder; one whose process is killed
-leaves it behind, and the runner removes such stale folders when it starts.
+A run is written into ``.tmp-<name>-<random>`` beside its final folder (the output
+contract of ``saropt solve``, ``run.json``, then ``manifest.json`` last); the worker
+returns that folder and the study's main process, which holds the output folder's
+lock, renames it into place (:func:`store_run`).  So a run is stored only under the
+lock, and a folder under its final name with a matching manifest is complete.  A run
+that is interrupted or fails removes its temporary folder; one whose process is
+killed leaves it behind, and the runner removes such stale folders when it starts.
+
+Pool workers watch their parent: when the study's main process dies (even by
+``kill -9``) they exit within a second instead of running on unsupervised.
 
 This module is what the worker processes import; it must stay importable without
 the runner (dask workers unpickle :func:`execute_run` by reference).
@@ -17,6 +22,7 @@ import os
 import platform
 import shutil
 import signal
+import threading
 import time
 import traceback
 import uuid
@@ -34,6 +40,8 @@ __all__ = [
     "execute_run",
     "limit_threads",
     "outcome_dict",
+    "store_run",
+    "watch_parent",
     "worker_init",
 ]
 
@@ -48,7 +56,11 @@ _RUN_SIGINT = signal.SIG_IGN  # a pool worker's SIGINT handler during a run
 
 @dataclass(frozen=True)
 class RunOutcome:
-    """What a worker reports back: the run's name, success, wall time, or the error."""
+    """What a worker reports back: the run's name, success, wall time, or the error.
+
+    ``staged`` is the complete temporary folder of a successful run, for the main
+    process to store (:func:`store_run`); empty for a skipped or failed run.
+    """
 
     name: str
     ok: bool
@@ -56,6 +68,7 @@ class RunOutcome:
     skipped: bool = False
     error: str = ""
     details: str = ""
+    staged: str = ""
 
 
 def limit_threads() -> None:
@@ -77,10 +90,28 @@ def worker_init() -> None:
     global _IN_POOL_WORKER, _RUN_SIGINT
     _IN_POOL_WORKER = True
     _RUN_SIGINT = signal.getsignal(signal.SIGINT)
+    watch_parent()
     limit_threads()
     import saropt.api
     import saropt.plots  # noqa: F401
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # idle workers ignore Ctrl-C (no noise)
+
+
+PARENT_POLL_S = 0.5
+"""How often a pool worker checks that the study's main process is still its parent."""
+
+
+def _watch(parent: int) -> None:
+    while True:
+        time.sleep(PARENT_POLL_S)
+        if os.getppid() != parent:
+            os._exit(70)  # the main process died: stop at once, store nothing
+
+
+def watch_parent() -> None:
+    """Start a daemon thread that ends this process as soon as its parent process is gone."""
+    threading.Thread(target=_watch, args=(os.getppid(),), daemon=True,
+                     name="saropt-parent-watch").start()
 
 
 def _write_marker(tmp: Path, task: RunTask, wall: float, started: str) -> None:
@@ -100,24 +131,28 @@ def _write_marker(tmp: Path, task: RunTask, wall: float, started: str) -> None:
 
 def _simulate_into(task: RunTask, tmp: Path) -> float:
     """Simulate ``task`` and write its outputs into ``tmp``; the wall time in seconds."""
-    from saropt.api import run_scenario
+    from saropt.api import solve_to_folder
+    from saropt.output import write_manifest
     from saropt.scenario import parse_scenario
 
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")
     t0 = time.perf_counter()
     scn = parse_scenario(task.scenario_data, task.name)
     dump = tmp / task.dump_dir if task.dump_dir else None
-    run_scenario(scn, tmp, dump_problems=dump, plots=task.plots)
+    solve_to_folder(scn, tmp, dump_problems=dump, plots=task.plots, staged=False)
     wall = time.perf_counter() - t0
     _write_marker(tmp, task, wall, started)
+    write_manifest(tmp)
     return wall
 
 
 def execute_run(task: RunTask, out_root: str) -> RunOutcome:
-    """Run ``task`` into ``out_root/task.name`` unless it is already there.
+    """Run ``task`` into a temporary folder beside ``out_root/task.name``, unless it is stored.
 
-    Errors of the run are returned as a failed outcome (so a study goes on with the
-    other runs); an interrupt removes the temporary folder and propagates.
+    Returns the outcome with the complete temporary folder in ``staged``; the caller
+    stores it (:func:`store_run`).  Errors of the run are returned as a failed
+    outcome (so a study goes on with the other runs); an interrupt removes the
+    temporary folder and propagates.
     """
     final = Path(out_root) / task.name
     if final.is_dir():
@@ -126,25 +161,41 @@ def execute_run(task: RunTask, out_root: str) -> RunOutcome:
     tmp = final.parent / f"{TMP_PREFIX}{final.name}-{uuid.uuid4().hex[:12]}"
     if _IN_POOL_WORKER:
         signal.signal(signal.SIGINT, _RUN_SIGINT)
-    stored = False
+    done = False
     try:
         wall = _simulate_into(task, tmp)
-        try:
-            os.rename(tmp, final)
-        except OSError:
-            if not final.is_dir():
-                raise
-            return RunOutcome(task.name, ok=True, skipped=True)  # another worker stored it first
-        stored = True
-        return RunOutcome(task.name, ok=True, wall_time_s=wall)
+        done = True
+        return RunOutcome(task.name, ok=True, wall_time_s=wall, staged=str(tmp))
     except Exception as exc:  # noqa: BLE001 - a failed run is reported, the study goes on
         return RunOutcome(task.name, ok=False, error=f"{exc.__class__.__name__}: {exc}",
                           details=traceback.format_exc())
     finally:
-        if not stored:
+        if not done:
             shutil.rmtree(tmp, ignore_errors=True)
         if _IN_POOL_WORKER:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def store_run(outcome: RunOutcome, out_root: str | Path) -> RunOutcome:
+    """Rename the staged folder of ``outcome`` to its final name (call with the study's lock held).
+
+    Returns the outcome as stored: skipped if the run was stored meanwhile (its
+    temporary folder is then removed), failed if the staged folder is gone.
+    """
+    if not outcome.ok or not outcome.staged:
+        return outcome
+    final = Path(out_root) / outcome.name
+    tmp = Path(outcome.staged)
+    try:
+        os.rename(tmp, final)
+    except OSError as exc:
+        if final.is_dir():
+            shutil.rmtree(tmp, ignore_errors=True)
+            return RunOutcome(outcome.name, ok=True, skipped=True, wall_time_s=outcome.wall_time_s)
+        if not tmp.is_dir():
+            return RunOutcome(outcome.name, ok=False, error=f"the finished run's folder {tmp} is gone")
+        raise OSError(exc.errno, exc.strerror, str(final)) from exc
+    return RunOutcome(outcome.name, ok=True, wall_time_s=outcome.wall_time_s)
 
 
 def outcome_dict(outcome: RunOutcome) -> dict:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -66,6 +67,7 @@ def _process_pool(tasks: list[RunTask], out_root: str, jobs: int) -> Iterator[Ru
 
         for _ in range(jobs):
             submit_next()
+        finished = False
         try:
             while names:
                 done, _ = wait(list(names), return_when=FIRST_COMPLETED)
@@ -79,10 +81,24 @@ def _process_pool(tasks: list[RunTask], out_root: str, jobs: int) -> Iterator[Ru
                         res = RunOutcome(name, ok=False, error="KeyboardInterrupt: run interrupted")
                     submit_next()
                     yield res
+            finished = True
         finally:
             for fut in names:
                 fut.cancel()
+            if not finished:  # interrupted (Ctrl-C, SIGTERM, closed): stop the runs in progress
+                _interrupt_workers(pool)
             pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _interrupt_workers(pool: ProcessPoolExecutor) -> None:
+    """Send SIGINT to the pool's worker processes: a run in progress stops and removes its
+    temporary folder; idle workers ignore it and end at shutdown."""
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        try:
+            if proc.is_alive():
+                os.kill(proc.pid, signal.SIGINT)
+        except (OSError, ValueError, AttributeError):
+            continue
 
 
 def _dask(tasks: list[RunTask], out_root: str, jobs: int, scheduler: str | None) -> Iterator[RunOutcome]:

@@ -5,7 +5,10 @@ Writes into ``DIR/report/``: one CSV per table (see
 over time, victims, decision time, conflicts; for structured cases the robots'
 paths side by side), the cases' detection tables, ``claims.csv`` (the paper's
 claims beside the measured outcome) and ``report.md`` tying them together.
-Nothing is simulated: the inputs are results.csv and the run folders.
+Nothing is simulated: the inputs are the run folders (results.csv must exist).  Only
+complete, plausible runs are used (:func:`saropt.studies.results.study_status`); the
+top of report.md compares the planned runs (study.json) with the finished ones and
+lists every failed, damaged or missing run.
 """
 
 from __future__ import annotations
@@ -15,11 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
+from saropt.errors import InputError
 from saropt.metrics import RISE_LEVELS
 from saropt.output import atomic_write_bytes
 from saropt.studies import aggregate as agg
 from saropt.studies.cases import CASE_COLUMNS, case_number, case_paths_figure, case_rows, is_case
 from saropt.studies.claims import Claim, case_claims, general_claims
+from saropt.studies.results import RESULT_COLUMNS, StudyStatus, read_row, study_status
 from saropt.studies.figures import (
     certainty_figure,
     conflicts_figure,
@@ -37,8 +42,14 @@ def _study_info(d: Path) -> dict:
     path = d / "study.json"
     if not path.is_file():
         return {"name": d.name}
-    with open(path, encoding="utf-8") as fh:
-        return json.load(fh)
+    try:
+        with open(path, encoding="utf-8") as fh:
+            info = json.load(fh)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{path}: unreadable or corrupt ({exc.__class__.__name__})") from None
+    if not isinstance(info, dict):
+        raise InputError(f"{path}: corrupt (not a mapping)")
+    return info
 
 
 def _num(v, fmt: str = ".1f") -> str:
@@ -88,10 +99,51 @@ def _case_md(rows: list[dict]) -> list[str]:
     return _md_table(head, body)
 
 
-def write_report(study_dir: str | Path) -> Path:
-    """Write DIR/report/ (tables, figures, report.md); returns the path of report.md."""
+def _cell(v) -> str:
+    if v is None:
+        return ""
+    return repr(v) if isinstance(v, float) else str(v)
+
+
+def _good_rows(d: Path, status: StudyStatus) -> list[dict[str, str]]:
+    """results.csv rows of the finished runs, rebuilt from their folders, in plan order."""
+    order = {n: k for k, n in enumerate(status.planned)}
+    names = sorted(status.finished, key=lambda n: (order.get(n, len(order)), n))
+    return [{c: _cell(v) for c, v in read_row(d, n, status.finished[n]).items() if c in RESULT_COLUMNS}
+            for n in names]
+
+
+def _status_md(status: StudyStatus) -> list[str]:
+    """The run-status section at the top of report.md: planned vs finished, and what is not."""
+    planned = len(status.planned)
+    done = sum(n in status.finished for n in status.planned) if planned else len(status.finished)
+    head = (f"Runs: {done} of {planned} planned runs finished." if planned
+            else f"Runs: {done} finished (no plan found in study.json).")
+    md = [head, ""]
+    rows = []
+    for n in status.missing:
+        if n in status.damaged:
+            rows.append([n, "damaged", status.damaged[n]])
+        elif n in status.failed:
+            rows.append([n, "failed", status.failed[n] or "-"])
+        else:
+            rows.append([n, "missing", "not run yet (run `saropt study ... --resume`)"])
+    for n, why in status.damaged.items():
+        if n not in status.planned:
+            rows.append([n, "damaged", why])
+    if rows:
+        md += [f"**{len(rows)} run{'s are' if len(rows) != 1 else ' is'} not in this report** "
+               "(failed, damaged or missing; the tables below cover the finished runs only):", ""]
+        md += _md_table(["run", "status", "why"], [[a, b, c.replace("|", "/")] for a, b, c in rows])
+    return md
+
+
+def write_report(study_dir: str | Path, with_status: bool = False):
+    """Write DIR/report/ (tables, figures, report.md); returns the path of report.md
+    (and the :class:`~saropt.studies.results.StudyStatus` with ``with_status``)."""
     d = Path(study_dir)
-    runs = agg.load_runs(d)
+    status = study_status(d)
+    runs = agg.load_runs(d, _good_rows(d, status))
     info = _study_info(d)
     study_name = info.get("name", d.name)
     rep = d / REPORT_DIR
@@ -114,6 +166,7 @@ def write_report(study_dir: str | Path) -> Path:
     scenarios = list(dict.fromkeys(g.scenario for g in groups))
     seeds = sorted({r.seed for r in runs})
     md = [f"# Study report: {study_name}", ""]
+    md += _status_md(status)
     if info.get("description"):
         md += [info["description"], ""]
     md += [(f"{len(runs)} finished runs: scenarios {', '.join(scenarios)}; labels "
@@ -163,7 +216,7 @@ def write_report(study_dir: str | Path) -> Path:
            ", [`claims.csv`](claims.csv).", ""]
     path = rep / "report.md"
     atomic_write_bytes(path, "\n".join(md).encode())
-    return path
+    return (path, status) if with_status else path
 
 
 def _seed_text(seeds: list[int]) -> str:

@@ -6,10 +6,13 @@ Layout of a study output ``DIR``::
     DIR/results.csv                             one row per finished run (rebuilt from disk)
     DIR/failures.json                           runs that failed in the last invocation
     DIR/<scenario>/<controller>[-<solver>]/seed<NNN>/   one finished run: the output
-        contract of `saropt solve` plus run.json
+        contract of `saropt solve`, run.json and manifest.json (written last)
+    DIR/<scenario>/<controller>[-<solver>]/.damaged-seed<NNN>-<time>/   a stored run found
+        damaged (files not matching the manifest, impossible values), set aside
 
 ``results.csv`` is always written from the run folders, never from memory alone,
-so it agrees with what is on disk.
+so it agrees with what is on disk.  Only runs that pass :func:`stored_run_problems`
+count as finished.
 """
 
 from __future__ import annotations
@@ -18,13 +21,16 @@ import csv
 import io
 import json
 import shutil
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
 from pathlib import Path
 
 from saropt.metrics import RISE_LEVELS
-from saropt.output import atomic_write_bytes
+from saropt.output import atomic_write_bytes, run_folder_problems
 from saropt.studies.execute import RUN_FILE, TMP_PREFIX
 
 __all__ = [
+    "DAMAGED_PREFIX",
     "RESULTS_FILE",
     "RESULT_COLUMNS",
     "TIMING_COLUMNS",
@@ -33,8 +39,14 @@ __all__ = [
     "read_row",
     "remove_stale",
     "run_folders",
+    "set_aside",
+    "stored_run_problems",
+    "stored_runs",
+    "study_status",
     "write_results",
 ]
+
+DAMAGED_PREFIX = ".damaged-"
 
 RESULTS_FILE = "results.csv"
 TIMING_COLUMNS = ("mean_decision_time_s", "wall_time_s")
@@ -54,14 +66,99 @@ def run_folders(out: Path) -> list[Path]:
                   if not any(part.startswith(".") for part in p.relative_to(out).parts))
 
 
-def finished_runs(out: Path) -> dict[str, dict]:
-    """run name -> the content of its run.json, for every finished run under ``out``."""
-    out = Path(out)
-    runs = {}
-    for folder in run_folders(out):
+_RUN_KEYS = ("name", "scenario", "controller", "solver", "seed", "steps", "fingerprint", "wall_time_s")
+
+
+def stored_run_problems(out: Path, name: str, check_sums: bool = True) -> tuple[dict | None, str]:
+    """(run.json content, "") for a complete, plausible stored run ``name``; (None, the reason)
+    for a damaged one (see :func:`saropt.output.run_folder_problems`)."""
+    folder = Path(out) / name
+    problems = run_folder_problems(folder, check_sums)
+    if problems:
+        return None, problems[0]
+    try:
         with open(folder / RUN_FILE, encoding="utf-8") as fh:
-            runs[folder.relative_to(out).as_posix()] = json.load(fh)
-    return runs
+            info = json.load(fh)
+        missing = [k for k in _RUN_KEYS if k not in info]
+        if missing:
+            return None, f"{RUN_FILE} lacks {', '.join(missing)}"
+        with open(folder / "metrics.json", encoding="utf-8") as fh:
+            steps = json.load(fh)["steps"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        return None, f"{RUN_FILE} is unreadable ({exc.__class__.__name__})"
+    if info["name"] != name:
+        return None, f"{RUN_FILE} names another run ({info['name']!r})"
+    if info["steps"] != steps:
+        return None, f"{RUN_FILE} says {info['steps']} steps, metrics.json {steps}"
+    return info, ""
+
+
+def stored_runs(out: Path, check_sums: bool = True) -> tuple[dict[str, dict], dict[str, str]]:
+    """(run name -> run.json, run name -> why it is damaged) for every run folder under ``out``."""
+    out = Path(out)
+    good: dict[str, dict] = {}
+    bad: dict[str, str] = {}
+    for folder in run_folders(out):
+        name = folder.relative_to(out).as_posix()
+        info, why = stored_run_problems(out, name, check_sums)
+        if info is None:
+            bad[name] = why
+        else:
+            good[name] = info
+    return good, bad
+
+
+def finished_runs(out: Path) -> dict[str, dict]:
+    """run name -> the content of its run.json, for every complete, plausible run under ``out``."""
+    return stored_runs(out)[0]
+
+
+def set_aside(out: Path, name: str) -> Path:
+    """Move the damaged run folder ``name`` to a hidden sibling ``.damaged-<leaf>-<time>``
+    (kept for inspection, ignored as a run); returns the new path."""
+    folder = Path(out) / name
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S%f")
+    target = folder.parent / f"{DAMAGED_PREFIX}{folder.name}-{stamp}"
+    folder.rename(target)
+    return target
+
+
+@dataclass
+class StudyStatus:
+    """Planned runs (study.json) beside what is stored: finished, damaged, failed, missing."""
+
+    planned: list[str] = field(default_factory=list)
+    finished: dict[str, dict] = field(default_factory=dict)
+    damaged: dict[str, str] = field(default_factory=dict)
+    failed: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def missing(self) -> list[str]:
+        """Planned runs that are not finished (failed and damaged ones included)."""
+        return [n for n in self.planned if n not in self.finished]
+
+
+def study_status(out: Path, check_sums: bool = True) -> StudyStatus:
+    """The :class:`StudyStatus` of the study output ``out`` (plan from study.json, failures from
+    failures.json, each read leniently: a damaged file counts as none)."""
+    out = Path(out)
+    st = StudyStatus()
+    try:
+        with open(out / "study.json", encoding="utf-8") as fh:
+            st.planned = [str(r["name"]) for r in json.load(fh)["runs"]]
+    except (OSError, ValueError, KeyError, TypeError):
+        st.planned = []
+    try:
+        with open(out / "failures.json", encoding="utf-8") as fh:
+            st.failed = {str(f["name"]): str(f.get("error", "")) for f in json.load(fh)}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        st.failed = {}
+    st.finished, st.damaged = stored_runs(out, check_sums)
+    for name in st.planned:
+        folder = out / name
+        if name not in st.finished and name not in st.damaged and folder.is_dir():
+            st.damaged[name] = f"no {RUN_FILE} (the run was never completed)"
+    return st
 
 
 def read_row(out: Path, name: str, info: dict | None = None) -> dict:

@@ -3,8 +3,13 @@
 The guarantees (see :mod:`saropt.studies.execute` and :mod:`saropt.studies.results`):
 
 - a run folder exists under its final name only when the run is complete, so an
-  interrupted study (Ctrl-C, a killed worker) loses no finished run and leaves no
-  half-written one; stale temporary folders are removed at the next start;
+  interrupted study (Ctrl-C, SIGTERM, a killed worker or main process) loses no
+  finished run and leaves no half-written one; stale temporary folders are removed at
+  the next start;
+- runs are stored (renamed into place) by this process only, while it holds the lock;
+  pool workers exit when this process dies;
+- a stored run that is damaged (its files do not match its manifest, impossible
+  values, no manifest) is set aside as ``.damaged-<seed folder>-<time>`` and runs again;
 - ``results.csv`` is rewritten atomically from the run folders after every run;
 - without ``resume`` an output folder that already holds anything is refused
   (never silently overwritten); with it, only the missing runs run, and a stored
@@ -26,9 +31,16 @@ from pathlib import Path
 from saropt.api import check_output_dir
 from saropt.errors import InputError
 from saropt.output import atomic_write_bytes
-from saropt.studies.execute import RunOutcome, outcome_dict
+from saropt.studies.execute import RUN_FILE, RunOutcome, outcome_dict, store_run
 from saropt.studies.executors import check_executor, run_tasks
-from saropt.studies.results import finished_runs, read_row, remove_stale, write_results
+from saropt.studies.results import (
+    finished_runs,
+    read_row,
+    remove_stale,
+    set_aside,
+    stored_runs,
+    write_results,
+)
 from saropt.studies.spec import RunTask, Study, plan_runs
 
 __all__ = ["FAILURES_FILE", "LOCK_FILE", "STUDY_FILE", "StudyOutcome", "preflight", "run_study"]
@@ -48,6 +60,7 @@ class StudyOutcome:
     ran: int = 0
     failures: list[RunOutcome] = field(default_factory=list)
     elapsed_s: float = 0.0
+    set_aside: list[tuple[str, str, Path]] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -118,6 +131,24 @@ def _check_stored(tasks: list[RunTask], stored: dict[str, dict]) -> None:
                 f"fingerprint {t.fingerprint}); use the same --steps and study, or another --out")
 
 
+def _set_aside_damaged(out: Path, tasks: list[RunTask], report) -> list[tuple[str, str, Path]]:
+    """Move every damaged stored run (and every planned run folder without a complete run)
+    aside; ``report`` receives one line for each.  Returns (name, reason, new path)."""
+    _, bad = stored_runs(out)
+    for t in tasks:
+        folder = out / t.name
+        if t.name not in bad and folder.is_dir() and not (folder / RUN_FILE).is_file():
+            bad[t.name] = f"no {RUN_FILE} (the run was never completed)"
+    moved = []
+    for name, why in sorted(bad.items()):
+        new = set_aside(out, name)
+        moved.append((name, why, new))
+        if report is not None:
+            report(f"stored run {name} is damaged ({why}); set aside as "
+                   f"{new.relative_to(out).as_posix()}, it runs again")
+    return moved
+
+
 def _write_plan(out: Path, study: Study, tasks: list[RunTask]) -> None:
     plan = {
         "name": study.name, "description": study.description, "source": study.source,
@@ -174,11 +205,12 @@ def _progress_bar(total: int, initial: int, show: bool) -> tuple[Callable[[str],
 
 def run_study(study: Study, out: str | Path, *, jobs: int = 1, executor: str = "local",
               scheduler: str | None = None, resume: bool = False, n_seeds: int | None = None,
-              steps: int | None = None, progress: bool = True) -> StudyOutcome:
+              steps: int | None = None, progress: bool = True, report=None) -> StudyOutcome:
     """Run every missing run of ``study`` into ``out``; returns what was done.
 
     Failed runs are reported in the outcome (and ``failures.json``), not stored, so
-    a later ``resume`` retries them.
+    a later ``resume`` retries them.  Damaged stored runs are set aside and run again;
+    ``report`` (a callable taking one line of text) hears of each.
     """
     t0 = time.perf_counter()
     check_executor(jobs, executor, scheduler)
@@ -188,6 +220,7 @@ def run_study(study: Study, out: str | Path, *, jobs: int = 1, executor: str = "
     out.mkdir(parents=True, exist_ok=True)
     with _locked(out):
         remove_stale(out)
+        moved = _set_aside_damaged(out, tasks, report)
         stored = finished_runs(out)
         _check_stored(tasks, stored)
         todo = [t for t in tasks if t.name not in stored]
@@ -195,11 +228,13 @@ def run_study(study: Study, out: str | Path, *, jobs: int = 1, executor: str = "
         _write_plan(out, study, tasks)
         table = _Table(out, tasks)
         table.reload()
-        outcome = StudyOutcome(out=out, planned=len(tasks), already_done=len(tasks) - len(todo))
+        outcome = StudyOutcome(out=out, planned=len(tasks), already_done=len(tasks) - len(todo),
+                               set_aside=moved)
         tick, close = _progress_bar(len(tasks), outcome.already_done, progress)
         results = run_tasks(todo, str(out.resolve()), jobs=jobs, executor=executor, scheduler=scheduler)
         try:
             for res in results:
+                res = store_run(res, out)
                 if res.ok:
                     table.add(res.name)
                     outcome.ran += 0 if res.skipped else 1

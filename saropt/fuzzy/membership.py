@@ -28,10 +28,10 @@ from __future__ import annotations
 
 import itertools
 from functools import lru_cache
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationInfo, field_validator
 
 from saropt.fuzzy.rules import TERMS
 
@@ -48,6 +48,9 @@ __all__ = [
 ]
 
 Corners = tuple[float, float, float, float]
+_StrictFloat = Annotated[float, Strict()]
+StrictCorners = tuple[_StrictFloat, _StrictFloat, _StrictFloat, _StrictFloat]
+"""Corners as read from a file: numbers only (a boolean is not a corner)."""
 
 UNIVERSES: dict[str, tuple[float, float]] = {
     "e_v": (0.0, 1.0),
@@ -180,14 +183,24 @@ class FuzzyConfig(BaseModel):
     mutate its dicts in place.
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
-    e_v: dict[str, Corners] = Field(default_factory=_default_e_v)
-    h_v: dict[str, Corners] = Field(default_factory=_default_h_v)
-    c: dict[str, Corners] = Field(default_factory=_default_c)
-    rho: dict[str, Corners] = Field(default_factory=_default_rho)
-    rho_resolution: int = Field(default=201, ge=2, le=100_001)
-    e_v_floor: float = Field(default=0.0005, ge=0.0, le=1.0)
+    e_v: dict[str, StrictCorners] = Field(
+        default_factory=_default_e_v, description="terms low, medium, high of e_v in [0, 1], the "
+        "probability of a victim in the cell: trapezoid corners [a, b, c, d]")
+    h_v: dict[str, StrictCorners] = Field(
+        default_factory=_default_h_v, description="terms critical, medium, stable of h_v in "
+        "[0, 100], the health of the potential victim: trapezoid corners [a, b, c, d]")
+    c: dict[str, StrictCorners] = Field(
+        default_factory=_default_c, description="terms unknown, partial, known of c in [0, 1], "
+        "the scan certainty of the cell: trapezoid corners [a, b, c, d]")
+    rho: dict[str, StrictCorners] = Field(
+        default_factory=_default_rho, description="terms very_low, low, medium, high, very_high "
+        "of the output priority rho in [0, 100]: trapezoid corners [a, b, c, d]")
+    rho_resolution: int = Field(default=201, ge=2, le=100_001, strict=True,
+                                description="points of the discretised output universe")
+    e_v_floor: float = Field(default=0.0005, ge=0.0, le=1.0, strict=True,
+                             description="e_v of a cell where no victim is perceived")
 
     @field_validator("e_v", "h_v", "c", "rho")
     @classmethod

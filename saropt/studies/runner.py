@@ -95,14 +95,18 @@ def _check_out(out: Path, resume: bool) -> None:
 
 
 def preflight(tasks: list[RunTask], source: str) -> None:
-    """Fail early (InputError) on a missing solver library or an impossible random layout."""
+    """Fail early (InputError) on a missing solver library, solver options the backend refuses,
+    or an impossible random layout (:func:`saropt.checks.check_runnable`)."""
     from saropt.layout import build_layout
     from saropt.scenario import parse_scenario
     from saropt.simulation import seed_streams
     from saropt.solvers.registry import get_solver_class
 
+    from saropt.checks import check_runnable
+
     checked_solvers: set[str] = set()
     checked_layouts: set[tuple[str, int]] = set()
+    checked_runs: set[tuple[str, str, str]] = set()
     for t in tasks:
         if t.solver not in checked_solvers and t.solver != "-":
             checked_solvers.add(t.solver)
@@ -115,6 +119,10 @@ def preflight(tasks: list[RunTask], source: str) -> None:
                 needs = ", ".join(getattr(cls, "requires", ()) or ("its library",))
                 raise InputError(f"{source}: solvers: {t.solver!r} is not available here "
                                  f"(needs {needs}); remove it from the study")
+        if (t.scenario, t.controller, t.solver) not in checked_runs:  # solver options too
+            checked_runs.add((t.scenario, t.controller, t.solver))
+            checked_layouts.add((t.scenario, t.seed))
+            check_runnable(parse_scenario(t.scenario_data, t.name), f"{source}: {t.name}")
         if (t.scenario, t.seed) not in checked_layouts:
             checked_layouts.add((t.scenario, t.seed))
             scn = parse_scenario(t.scenario_data, t.name)

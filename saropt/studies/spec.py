@@ -34,10 +34,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    Strict,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from saropt.controllers.registry import CONTROLLERS, get_controller_class
-from saropt.errors import InputError, format_validation_error
+from saropt.errors import InputError, format_problems, format_validation_error, validation_problems
 from saropt.scenario import DEFAULT_SCENARIO_PATH, Scenario, parse_scenario, read_yaml
 from saropt.solvers.registry import SOLVERS
 
@@ -56,18 +64,19 @@ NO_SOLVER = "-"
 BUILTIN_BASE = "default"
 _NAME = r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$"
 
-NonNegInt = Annotated[int, Field(ge=0)]
-SafeName = Annotated[str, Field(pattern=_NAME, max_length=80,
-                                description="letters, digits and _ . + - (used in folder names)")]
+NonNegInt = Annotated[int, Strict(), Field(ge=0)]
+SafeName = Annotated[str, Strict(), Field(pattern=_NAME, max_length=80,
+                                          description="letters, digits and _ . + - (used in folder names)")]
+Seconds = Annotated[float, Strict(), Field(gt=0, le=3600)]
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class SeedRange(_Strict):
     start: NonNegInt = 0
-    count: Annotated[int, Field(ge=1, le=100000)]
+    count: Annotated[int, Strict(), Field(ge=1, le=100000)]
 
 
 class Variant(_Strict):
@@ -79,7 +88,7 @@ class Offline(_Strict):
     dump_dir: SafeName = "problems"
     from_solver: str | None = None
     solvers: Annotated[list[str], Field(min_length=1)]
-    time_limits_s: Annotated[list[Annotated[float, Field(gt=0, le=3600)]], Field(min_length=1)]
+    time_limits_s: Annotated[list[Seconds], Field(min_length=1)]
 
     @field_validator("solvers")
     @classmethod
@@ -103,11 +112,11 @@ class StudySpec(_Strict):
     scenarios: Annotated[list[Variant], Field(min_length=1)] | None = None
     seeds: Annotated[list[NonNegInt], Field(min_length=1, description="a list of seeds, or a mapping "
                                                  "{start, count} for start, start+1, ...")]
-    steps: Annotated[int, Field(ge=1, le=100000)] | None = None
+    steps: Annotated[int, Strict(), Field(ge=1, le=100000)] | None = None
     controllers: Annotated[list[str], Field(min_length=1)]
     solvers: Annotated[list[str], Field(min_length=1)] | None = None
-    time_limit_s: Annotated[float, Field(gt=0, le=3600)] | None = None
-    plots: bool = True
+    time_limit_s: Seconds | None = None
+    plots: Annotated[bool, Strict()] = True
     offline: Offline | None = None
 
     @field_validator("controllers")
@@ -240,7 +249,8 @@ def parse_study(data: object, source: str = "study", folder: Path | None = None)
     try:
         spec = StudySpec.model_validate(data)
     except ValidationError as exc:
-        raise InputError(format_validation_error(exc, source)) from None
+        problems = validation_problems(exc, StudySpec.model_json_schema(by_alias=True))
+        raise InputError(format_problems(problems, source), problems) from None
     base, base_label = _base_data(spec, source, folder or Path("."))
     base_scn = parse_scenario(base, base_label)
     variants = spec.scenarios or [Variant(name=_safe(base_scn.name))]

@@ -140,3 +140,121 @@ def test_final_map_recomputed_from_the_files(tmp_path, capsys):
         z *= sigma_field(z.shape, (x, y), Sensor(r["perception_radius"], r["eta"]))
     np.testing.assert_allclose(final, 1 - z, atol=1e-9)
     assert not obst[traj[:, 2], traj[:, 3]].any()
+
+
+# --- a CLI that explains itself (issue 10, item 5) and its schema (item 6) ---------------------
+
+REPO = __import__("pathlib").Path(__file__).resolve().parents[1]
+
+
+def test_version(capsys):
+    from saropt import __version__
+
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0
+    assert capsys.readouterr().out.strip() == f"saropt {__version__}"
+
+
+@pytest.mark.parametrize("command", ["solve", "validate", "schema", "solvers", "compare", "study",
+                                     "report"])
+def test_every_help_has_defaults_and_an_example(command, capsys):
+    with pytest.raises(SystemExit):
+        main([command, "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "examples:" in text and f"saropt {command}" in text.split("examples:", 1)[1]
+    if command == "compare":
+        assert "(default: milp,scip,relax,nlp,pattern,search)" in text
+        assert "(default: 1.0)" in text
+    if command == "study":
+        assert "(default: 1)" in text and "(default: local)" in text
+    assert "(default: None)" not in text and "(default: False)" not in text
+
+
+def test_unknown_flag_is_not_prefixed_twice(capsys):
+    assert main(["--frobnicate"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("saropt: error: unrecognized arguments") and "saropt: saropt" not in err
+
+
+def test_summary_names_a_solver_only_for_controllers_that_use_one(tmp_path, capsys):
+    f = write(tmp_path, small_scenario(steps=3))
+    assert main(["solve", f, "--out", str(tmp_path / "a"), "--no-plots"]) == 0
+    head = capsys.readouterr().out.splitlines()[0]
+    assert head == "small: selfish, seed 5, 3 steps", head
+    assert main(["solve", f, "--out", str(tmp_path / "b"), "--no-plots",
+                 "--controller", "cooperative"]) == 0
+    assert capsys.readouterr().out.splitlines()[0] == "small: cooperative (local), seed 5, 3 steps"
+    assert main(["validate", f]) == 0
+    assert capsys.readouterr().out.rstrip().endswith("controller selfish)")
+
+
+def test_compare_reports_statuses_bounds_counts_and_overrun(tmp_path, capsys):
+    import csv
+
+    data = small_scenario(controller="cooperative", solver="local", steps=10)
+    data["supervisor"]["tau_int"] = 0
+    f = write(tmp_path, data)
+    assert main(["solve", f, "--out", str(tmp_path / "o"), "--quiet", "--no-plots",
+                 "--dump-problems", str(tmp_path / "p")]) == 0
+    n = len(list((tmp_path / "p").glob("*.npz")))
+    assert n > 0
+    assert main(["compare", str(tmp_path / "p"), "--solvers", "local,search", "--time-limit",
+                 "0.05", "--out", str(tmp_path / "c.csv"), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "opt" in out and "budget" in out and "fail" in out and "overrun" in out
+    with open(tmp_path / "c_summary.csv", newline="") as fh:
+        rows = {r["solver"]: r for r in csv.DictReader(fh)}
+    for r in rows.values():
+        parts = [int(r[c]) for c in ("optimal", "feasible", "budget_reached", "failed")]
+        assert sum(parts) == int(r["problems"]) == n
+        assert int(r["gap_problems"]) <= n and int(r["fraction_problems"]) <= n
+        assert float(r["max_overrun_s"]) >= 0
+    assert rows["local"]["share_with_bound"] == "0.0"  # neither backend gives a bound
+    assert rows["local"]["gap_problems"] == "0" and rows["local"]["mean_gap_to_best_bound"] == ""
+
+
+def _properties(schema: dict):
+    """(where, name, property) for every property of every object in ``schema``."""
+    stack = [("Scenario", schema)] + list(schema.get("$defs", {}).items())
+    for where, node in stack:
+        for name, prop in node.get("properties", {}).items():
+            yield where, name, prop
+
+
+def test_every_schema_property_has_a_description(capsys):
+    assert main(["schema"]) == 0
+    schema = json.loads(capsys.readouterr().out)
+    props = list(_properties(schema))
+    assert len(props) > 50
+    missing = [f"{w}.{n}" for w, n, p in props if not p.get("description")]
+    assert not missing, missing
+
+
+def test_readme_key_list_names_only_schema_keys():
+    from saropt.errors import known_keys
+    from saropt.inputs import load_yaml_text
+    from saropt.scenario import scenario_schema
+
+    text = (REPO / "README.md").read_text()
+    block = text.split("### Scenario keys", 1)[1].split("```yaml", 1)[1].split("```", 1)[0]
+    data = load_yaml_text(block, "README.md")
+    schema = scenario_schema()
+    named: list[str] = []
+
+    def walk(node, loc):
+        if isinstance(node, dict):
+            allowed = known_keys(schema, loc)
+            for key, value in node.items():
+                if key == "...":  # a placeholder for "see the schema"
+                    continue
+                where = ".".join(str(p) for p in (*loc, key))
+                assert key in allowed, f"README names {where}, which the schema does not have"
+                named.append(where)
+                walk(value, (*loc, key))
+        elif isinstance(node, list):
+            for k, item in enumerate(node):
+                walk(item, (*loc, k))
+
+    walk(data, ())
+    assert set(known_keys(schema, ())) <= {n.split(".")[0] for n in named}  # every top-level key

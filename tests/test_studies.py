@@ -307,3 +307,149 @@ def test_report_of_a_case(tmp_path, saropt_main):
 def test_report_of_a_missing_study_is_an_input_error(tmp_path, saropt_main, capsys):
     assert saropt_main(["report", str(tmp_path)]) == 2
     assert "results.csv" in capsys.readouterr().err
+
+
+# --- hardening: damaged runs, orphans, the report's run status ---------------------------------
+
+
+def _descendants(pid: int) -> set[int]:
+    """Every live process below ``pid`` (from /proc)."""
+    parents: dict[int, int] = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text()
+            except OSError:
+                continue
+            parents[int(d.name)] = int(stat.rsplit(")", 1)[1].split()[1])
+    out, todo = set(), [pid]
+    while todo:
+        p = todo.pop()
+        kids = [c for c, pp in parents.items() if pp == p]
+        out.update(kids)
+        todo.extend(kids)
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state not in ("Z", "X")
+
+
+def _study_cmd(path: Path, out: Path, *flags: str) -> list[str]:
+    code = "import sys; from saropt.cli import main; sys.exit(main(sys.argv[1:]))"
+    return [sys.executable, "-c", code, "study", str(path), "--out", str(out), "--quiet", *flags]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_killed_main_process_leaves_no_worker(tmp_path, sig):
+    """kill -9 (or SIGTERM) of a study's main process: its pool workers are gone 15 s later, no
+    run is stored after the kill, and --resume then gives every planned run exactly once."""
+    data = tiny_study(controllers=["selfish", "acs", "exhaustive"], seeds={"start": 0, "count": 6},
+                      steps=80, plots=False)
+    path = write_study(tmp_path, data)
+    out = tmp_path / "out"
+    proc = subprocess.Popen(_study_cmd(path, out, "--jobs", "2"), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 90
+    workers: set[int] = set()
+    while time.monotonic() < deadline and proc.poll() is None:
+        workers |= _descendants(proc.pid)
+        if list(out.glob("*/*/*/run.json")) and len(workers) >= 2:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the study ended before it could be killed"
+    workers |= _descendants(proc.pid)
+    assert workers
+    os.kill(proc.pid, sig)
+    proc.wait(timeout=60)
+    stored_at_kill = {p.parent for p in out.glob("*/*/*/run.json")}
+    deadline = time.monotonic() + 15
+    while time.monotonic() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.2)
+    assert not [w for w in workers if _alive(w)], "workers outlived the study's main process"
+    assert {p.parent for p in out.glob("*/*/*/run.json")} == stored_at_kill  # nothing stored since
+    planned = [t.name for t in plan_runs(load_study(path))]
+    assert 1 <= len(stored_at_kill) < len(planned)
+    assert subprocess.run(_study_cmd(path, out, "--resume", "--jobs", "2"), timeout=300).returncode == 0
+    rows = read_results(out)
+    assert sorted(r["run_dir"] for r in rows) == sorted(planned)
+    assert not list(out.rglob(".tmp-*"))
+
+
+def _damage_metrics(folder: Path, **values) -> None:
+    from saropt.output import write_manifest
+
+    m = json.loads((folder / "metrics.json").read_text())
+    m.update(values)
+    (folder / "metrics.json").write_text(json.dumps(m))
+    write_manifest(folder)  # a consistent manifest: only the content check can tell
+
+
+def test_damaged_stored_runs_are_set_aside_and_run_again(tmp_path, saropt_main, capsys):
+    path = write_study(tmp_path, tiny_study(controllers=["selfish", "acs"], plots=False))
+    out = tmp_path / "out"
+    assert saropt_main(["study", str(path), "--out", str(out), "--quiet"]) == 0
+    full = table(out)
+    _damage_metrics(out / "tiny" / "acs" / "seed001", final_certainty_percent=999)
+    traj = out / "tiny" / "selfish" / "seed002" / "trajectories.csv"
+    traj.write_text(traj.read_text()[:100])  # truncated, manifest now stale
+    (out / "tiny" / "selfish" / "seed001" / "run.json").write_text("{half")
+    capsys.readouterr()
+    assert saropt_main(["report", str(out), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    for name in ("tiny/acs/seed001", "tiny/selfish/seed002", "tiny/selfish/seed001"):
+        assert f"run {name} is damaged" in err, err
+    md = (out / "report" / "report.md").read_text()
+    top = md.split("## ", 1)[0]
+    assert "Runs: 1 of 4 planned runs finished." in top
+    assert "final_certainty_percent 999" in top and "trajectories.csv" in top
+    assert "1 finished runs" in md
+    assert saropt_main(["study", str(path), "--out", str(out), "--resume", "--quiet"]) == 0
+    lines = [line for line in capsys.readouterr().err.splitlines() if "damaged" in line]
+    assert len(lines) == 3 and all("set aside as" in line and "runs again" in line for line in lines)
+    assert table(out) == full  # every run exactly once, as before the damage
+    assert len(list(out.glob("tiny/*/.damaged-seed*"))) == 3
+    assert saropt_main(["report", str(out), "--quiet"]) == 0
+    assert "Runs: 4 of 4 planned runs finished." in (out / "report" / "report.md").read_text()
+
+
+def test_report_lists_failed_and_missing_runs_first(tmp_path, saropt_main, capsys):
+    import shutil
+
+    path = write_study(tmp_path, tiny_study(controllers=["selfish", "acs"], plots=False))
+    out = tmp_path / "out"
+    assert saropt_main(["study", str(path), "--out", str(out), "--quiet"]) == 0
+    shutil.rmtree(out / "tiny" / "acs" / "seed002")
+    shutil.rmtree(out / "tiny" / "selfish" / "seed001")
+    (out / "failures.json").write_text(json.dumps(
+        [{"name": "tiny/selfish/seed001", "ok": False, "error": "RuntimeError: solver exploded"}]))
+    assert saropt_main(["report", str(out), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert "2 of 4 planned runs are not finished (1 failed)" in err
+    top = (out / "report" / "report.md").read_text().split("## ", 1)[0]
+    assert "Runs: 2 of 4 planned runs finished." in top
+    assert "| tiny/selfish/seed001 | failed | RuntimeError: solver exploded |" in top
+    assert "| tiny/acs/seed002 | missing |" in top
+
+
+def test_runs_are_stored_by_the_main_process(tmp_path):
+    """A worker's outcome carries its staged folder; storing it is the runner's (locked) step."""
+    from saropt.studies.execute import execute_run, store_run
+
+    study = load_study(write_study(tmp_path, tiny_study(controllers=["selfish"], seeds=[1],
+                                                        plots=False)))
+    task = plan_runs(study)[0]
+    out = tmp_path / "out"
+    res = execute_run(task, str(out))
+    assert res.ok and res.staged and Path(res.staged).is_dir()
+    assert not (out / task.name).exists()
+    stored = store_run(res, out)
+    assert stored.ok and not stored.skipped and (out / task.name / "manifest.json").is_file()
+    again = execute_run(task, str(out))
+    assert again.skipped and not again.staged

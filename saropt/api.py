@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from saropt.errors import InputError
-from saropt.output import StagedFolder, prepare_output, write_manifest, write_run
+from saropt.output import StagedFolder, check_folder_path, prepare_output, write_manifest, write_run
 from saropt.scenario import Scenario, parse_scenario
 from saropt.simulation import RunRecord, simulate
 
@@ -23,7 +23,7 @@ def with_overrides(scn: Scenario, source: str = "scenario", **overrides) -> Scen
 def check_output_dir(out: str | Path, flag: str = "--out") -> Path:
     """``out`` as a directory that can be written; InputError (naming ``flag``) if it is a file,
     lies under a file, or is not writable.  An existing folder with files is accepted."""
-    return prepare_output(out, force=True, flag=flag)
+    return check_folder_path(out, flag)
 
 
 @dataclass

@@ -111,6 +111,10 @@ def validation_problems(exc, schema: dict | None = None) -> list[Problem]:
         given = err.get("input")
         if isinstance(given, bool) and err.get("type") in {"float_type", "int_type", "string_type"}:
             msg = f"{msg}, not the boolean {str(given).lower()}"
+        elif err.get("type") in {"float_type", "int_type", "int_from_float", "string_type",
+                                 "bool_type"} and isinstance(given, (str, int, float)):
+            text = repr(given)
+            msg = f"{msg}, not {text if len(text) <= 40 else text[:37] + '...'}"
         if err.get("type") == "extra_forbidden":
             msg = "unknown key"
             if schema is not None and loc:

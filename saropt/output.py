@@ -36,6 +36,7 @@ __all__ = [
     "TIMESERIES_COLUMNS",
     "StagedFolder",
     "atomic_write_bytes",
+    "check_folder_path",
     "manifest_problems",
     "prepare_output",
     "prepare_output_file",
@@ -165,26 +166,63 @@ def _remove_stale_stages(target: Path) -> None:
             shutil.rmtree(p, ignore_errors=True)
 
 
-def prepare_output(target: str | Path, force: bool = False, flag: str = "--out") -> Path:
-    """``target`` checked as a new output folder before any work: InputError naming ``flag`` if it
-    is a file, lies under a file, cannot be created, or already holds files (unless ``force``)."""
+def check_folder_path(target: str | Path, flag: str = "--out") -> Path:
+    """``target`` as a folder that can be written: InputError naming ``flag`` if it is a file,
+    lies under a file, or its nearest existing ancestor is not writable.  Content is not looked at."""
     target = Path(target)
     if target.exists() and not target.is_dir():
         raise InputError(f"{flag} {target}: exists and is not a directory")
-    if target.is_dir():
-        try:
-            content = [p for p in target.iterdir()]
-        except OSError as exc:
-            raise InputError(f"{flag} {target}: cannot be read ({exc.strerror})") from None
-        if content and not force:
-            raise InputError(f"{flag} {target}: already holds files; pass --force to replace "
-                             "the folder whole, or choose another folder")
     parent = target.parent
     ancestor = next((p for p in (parent, *parent.parents) if p.exists()), Path("."))
     if not ancestor.is_dir():
         raise InputError(f"{flag} {target}: {ancestor} is not a directory")
     if not os.access(ancestor, os.W_OK | os.X_OK):
         raise InputError(f"{flag} {target}: {ancestor} is not writable")
+    return target
+
+
+def _is_saropt_output(folder: Path, names: set[str]) -> bool:
+    """Whether ``folder`` (holding ``names``) holds only what saropt wrote: the files of its
+    manifest, or (no manifest) the files of a run, or only problem files."""
+    names = {n for n in names if not n.startswith(".")}
+    if MANIFEST_FILE in names:
+        try:
+            with open(folder / MANIFEST_FILE, encoding="utf-8") as fh:
+                listed = {str(rel).split("/", 1)[0] for rel in json.load(fh)["files"]}
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            return False
+        return all(n in listed or n == MANIFEST_FILE or _problem_file(n) for n in names)
+    if "metrics.json" in names:
+        return names <= {*RUN_FILES, "certainty.png", "paths.png", "run.json"}
+    return all(_problem_file(n) for n in names)
+
+
+def _problem_file(name: str) -> bool:
+    return name.startswith("problem_") and name.endswith(".npz")
+
+
+def prepare_output(target: str | Path, force: bool = False, flag: str = "--out") -> Path:
+    """``target`` checked as a new output folder before any work: InputError naming ``flag`` if it
+    is a file, lies under a file, cannot be created, or already holds files (unless ``force``).
+
+    Even with ``force`` a folder is replaced only if it holds nothing but what saropt wrote
+    there (the files of its manifest, of a run, or problem files) and not the current
+    directory: a scenario file or notes kept in it are never deleted.
+    """
+    target = check_folder_path(target, flag)
+    if target.is_dir():
+        try:
+            names = {p.name for p in target.iterdir()}
+        except OSError as exc:
+            raise InputError(f"{flag} {target}: cannot be read ({exc.strerror})") from None
+        if names and not force:
+            raise InputError(f"{flag} {target}: already holds files; pass --force to replace "
+                             "the folder whole, or choose another folder")
+        if names and not _is_saropt_output(target, names):
+            raise InputError(f"{flag} {target}: holds files saropt did not write; it is not "
+                             "replaced, not even with --force; choose another folder")
+        if Path.cwd().resolve().is_relative_to(target.resolve()):
+            raise InputError(f"{flag} {target}: holds the current directory; choose another folder")
     return target
 
 

@@ -169,3 +169,29 @@ def test_sigterm_is_handled_like_ctrl_c(tmp_path):
                           capture_output=True, text=True)
     assert proc.returncode == 143 and "terminated" in proc.stderr, proc.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["harness.py", "s.yaml"]
+
+
+def test_force_never_replaces_a_folder_saropt_did_not_write(tmp_path, capsys, monkeypatch):
+    f = scenario(tmp_path, steps=3)
+    mine = tmp_path / "thesis"
+    mine.mkdir()
+    (mine / "chapter1.tex").write_text("precious")
+    assert main(["solve", f, "--out", str(mine), "--quiet", "--no-plots", "--force"]) == 2
+    assert "did not write" in capsys.readouterr().err
+    assert (mine / "chapter1.tex").read_text() == "precious"
+    out = tmp_path / "o"
+    assert main(["solve", f, "--out", str(out), "--quiet", "--no-plots"]) == 0
+    monkeypatch.chdir(out)
+    assert main(["solve", f, "--out", ".", "--quiet", "--no-plots", "--force"]) == 2
+    assert "current directory" in capsys.readouterr().err
+    assert (out / "metrics.json").is_file()
+
+
+def test_force_keeps_a_folder_holding_the_users_own_files(tmp_path, capsys):
+    out = tmp_path / "o"
+    f = scenario(tmp_path, steps=3)
+    assert main(["solve", f, "--out", str(out), "--quiet", "--no-plots"]) == 0
+    kept = out / "s.yaml"
+    kept.write_text(Path(f).read_text())
+    assert main(["solve", str(kept), "--out", str(out), "--quiet", "--no-plots", "--force"]) == 2
+    assert "did not write" in capsys.readouterr().err and kept.is_file()

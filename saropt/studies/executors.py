@@ -4,6 +4,11 @@ Each executor is a generator of :class:`~saropt.studies.execute.RunOutcome` in
 the order the runs finish.  Closing the generator (or an interrupt) cancels the
 runs not yet started; every run is a pure function of its task, so the executors
 give the same results (timing aside).
+
+No worker outlives the study's main process: local pool workers watch their parent
+(:func:`~saropt.studies.execute.watch_parent`), and the worker processes of a dask
+``LocalCluster`` exit when their parent's pipe closes (distributed's own guard).  On
+an interrupt (Ctrl-C, SIGTERM) the runs in progress in the pool get SIGINT and stop.
 """
 
 from __future__ import annotations

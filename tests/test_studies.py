@@ -209,6 +209,11 @@ def test_resume_runs_only_what_is_missing(tmp_path, saropt_main, capsys):
     assert "--steps" in capsys.readouterr().err
 
 
+def _stored(out: Path) -> set[Path]:
+    """Run folders under their final names (a worker's temporary ``.tmp-*`` folder is not one)."""
+    return {p.parent for p in out.glob("*/*/*/run.json") if not p.parent.name.startswith(".")}
+
+
 def test_killed_study_resumes_cleanly(tmp_path):
     """SIGKILL a study process midway: no half-written run survives, --resume completes it."""
     data = tiny_study(controllers=["selfish", "acs", "exhaustive"], seeds={"start": 0, "count": 6},
@@ -226,7 +231,7 @@ def test_killed_study_resumes_cleanly(tmp_path):
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and proc.poll() is None:
-        if list(out.glob("*/*/*/run.json")):
+        if _stored(out):
             break
         time.sleep(0.01)
     assert proc.poll() is None, "the study ended before it could be interrupted"
@@ -234,7 +239,7 @@ def test_killed_study_resumes_cleanly(tmp_path):
     proc.wait(timeout=30)
     for folder in out.glob("*/*/seed*"):  # every run under its final name is complete
         assert (folder / "run.json").is_file(), folder
-    done_before = {p.parent for p in out.glob("*/*/*/run.json")}
+    done_before = _stored(out)
     planned = [t.name for t in plan_runs(load_study(path))]
     assert 1 <= len(done_before) < len(planned)
     assert subprocess.run([*cmd, "--resume"], check=False, timeout=120).returncode == 0
@@ -360,7 +365,7 @@ def test_killed_main_process_leaves_no_worker(tmp_path, sig):
     workers: set[int] = set()
     while time.monotonic() < deadline and proc.poll() is None:
         workers |= _descendants(proc.pid)
-        if list(out.glob("*/*/*/run.json")) and len(workers) >= 2:
+        if _stored(out) and len(workers) >= 2:
             break
         time.sleep(0.05)
     assert proc.poll() is None, "the study ended before it could be killed"
@@ -368,12 +373,12 @@ def test_killed_main_process_leaves_no_worker(tmp_path, sig):
     assert workers
     os.kill(proc.pid, sig)
     proc.wait(timeout=60)
-    stored_at_kill = {p.parent for p in out.glob("*/*/*/run.json")}
+    stored_at_kill = _stored(out)
     deadline = time.monotonic() + 15
     while time.monotonic() < deadline and any(_alive(w) for w in workers):
         time.sleep(0.2)
     assert not [w for w in workers if _alive(w)], "workers outlived the study's main process"
-    assert {p.parent for p in out.glob("*/*/*/run.json")} == stored_at_kill  # nothing stored since
+    assert _stored(out) == stored_at_kill  # nothing stored since
     planned = [t.name for t in plan_runs(load_study(path))]
     assert 1 <= len(stored_at_kill) < len(planned)
     assert subprocess.run(_study_cmd(path, out, "--resume", "--jobs", "2"), timeout=300).returncode == 0

@@ -33,7 +33,6 @@ __all__ = [
     "RegistryError",
     "build_controller",
     "available_solvers",
-    "check_names",
     "make_solver",
     "solver_names",
     "register_controller",
@@ -194,23 +193,12 @@ def make_solver(spec: str | type[Solver] | Solver, options: dict | None = None,
     if not cls.is_available():
         raise SolverUnavailable(f"{key}: solver {cls.name!r} needs {', '.join(cls.requires)}, "
                                 "which is not installed")
-    return cls(**options)
-
-
-def check_names(scn: Scenario, controller=None, solver=None) -> None:
-    """Resolve the scenario's controller and (if the controller uses one) solver; InputError if either fails."""
     try:
-        cls = CONTROLLERS.get_class(controller if controller is not None else scn.controller)
-    except RegistryError as exc:
-        raise RegistryError(f"controller: {exc}") from None
-    spec = solver if solver is not None else scn.solver
-    if cls.needs_solver:
-        make_solver(spec, scn.supervisor.solver_options)
-    elif not isinstance(spec, Solver):
-        try:
-            SOLVERS.get_class(spec)
-        except RegistryError as exc:
-            raise RegistryError(f"solver: {exc}") from None
+        return cls(**options)
+    except InputError:
+        raise
+    except (TypeError, ValueError) as exc:  # the backend's options model refused an option
+        raise InputError(f"supervisor.solver_options: {' '.join(str(exc).split())}") from None
 
 
 def build_controller(scn: Scenario, rng: np.random.Generator,

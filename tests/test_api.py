@@ -66,9 +66,9 @@ def test_run_is_deterministic_and_matches_overrides():
 
 
 def test_unknown_names_are_input_errors_naming_the_key():
-    with pytest.raises(InputError, match="^controller: unknown controller 'greedy'"):
+    with pytest.raises(InputError, match="controller: unknown controller 'greedy'"):
         saropt.run(small_scenario(), controller="greedy", steps=2)
-    with pytest.raises(InputError, match="^solver: .*nosuchmodule"):
+    with pytest.raises(InputError, match="solver: .*nosuchmodule"):
         saropt.run(small_scenario(), controller="cooperative", solver="nosuchmodule:X", steps=2)
 
 

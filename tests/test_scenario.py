@@ -8,13 +8,13 @@ from conftest import small_scenario
 from saropt.errors import InputError
 from saropt.world.layout import build_layout
 from saropt.world.scenario import Scenario, default_scenario, parse_scenario
-from saropt.registry import check_names
+from saropt.checks import check_runnable
 from saropt.simulation import seed_streams
 
 
 def _err(data) -> str:
     with pytest.raises(InputError) as info:
-        check_names(parse_scenario(data, "t.yaml"))
+        check_runnable(parse_scenario(data, "t.yaml"))
     msg = str(info.value)
     assert "\n" not in msg
     return msg

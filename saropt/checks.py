@@ -1,0 +1,66 @@
+"""The checks a scenario must pass before it runs, beyond its schema (shared by validate and solve).
+
+:func:`check_runnable` is the one place that asks the registries: the controller
+can be loaded, the solver (for a controller that calls one) is installed and
+accepts ``supervisor.solver_options``, and the random layout can be drawn.  So
+``saropt validate`` refuses exactly what ``saropt solve`` would refuse before it
+simulates anything.
+"""
+
+from __future__ import annotations
+
+from saropt.errors import InputError, Problem, format_problems
+
+__all__ = ["check_runnable", "runnable_problems", "uses_solver"]
+
+
+def uses_solver(controller) -> bool:
+    """Whether the controller ``controller`` (a name, class or instance) calls the supervisor's solver."""
+    from saropt.registry import CONTROLLERS
+
+    return bool(CONTROLLERS.get_class(controller).needs_solver)
+
+
+def runnable_problems(scn, controller=None, solver=None) -> list[Problem]:
+    """Every problem that would stop ``scn`` (a valid Scenario) from running, as ``(key, reason)``.
+
+    ``controller`` and ``solver`` (names, classes or instances) replace the scenario's.
+    """
+    from saropt.registry import SOLVERS, RegistryError, make_solver
+    from saropt.simulation import seed_streams
+    from saropt.solvers.base import Solver
+    from saropt.world.layout import build_layout
+
+    controller = scn.controller if controller is None else controller
+    solver = scn.solver if solver is None else solver
+    problems: list[Problem] = []
+    try:
+        needs = uses_solver(controller)
+    except RegistryError as exc:
+        problems.append(("controller", str(exc)))
+        needs = False
+    if needs:
+        try:
+            make_solver(solver, scn.supervisor.solver_options)
+        except InputError as exc:
+            msg = str(exc)
+            key = "supervisor.solver_options" if msg.startswith("supervisor.solver_options") else "solver"
+            problems.append((key, " ".join(msg.removeprefix(f"{key}: ").split())))
+    elif not isinstance(solver, Solver):
+        try:
+            SOLVERS.get_class(solver)
+        except RegistryError as exc:
+            problems.append(("solver", str(exc)))
+    try:
+        build_layout(scn, seed_streams(scn.seed)["layout"])
+    except InputError as exc:
+        key, _, reason = str(exc).partition(": ")
+        problems.append((key, reason) if reason else ("", str(exc)))
+    return problems
+
+
+def check_runnable(scn, source: str = "scenario", controller=None, solver=None) -> None:
+    """InputError (one line; every problem in ``problems``) if ``scn`` cannot run."""
+    problems = runnable_problems(scn, controller, solver)
+    if problems:
+        raise InputError(format_problems(problems, source), problems)

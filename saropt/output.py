@@ -70,11 +70,13 @@ def victim_rows(rec: RunRecord):
 
 
 def write_run(rec: RunRecord, out: str | Path, plots: bool = True) -> dict:
-    """Write metrics.json, timeseries.csv, trajectories.csv, victims.csv, final_state.npz, plots.
+    """Write metrics.json, timeseries.csv, trajectories.csv, victims.csv, final_state.npz,
+    scenario.json, plots.
 
     ``victims.csv`` (``step,victim,x,y,health``: the victims' true cells and health
     after each step) goes beyond design.md's contract; the case-study report counts
-    visits from it.
+    visits from it.  ``scenario.json`` (the scenario as run, after command-line
+    overrides) goes beyond it too: ``saropt render`` reads the robots' sensors from it.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -88,6 +90,8 @@ def write_run(rec: RunRecord, out: str | Path, plots: bool = True) -> dict:
                         initial_certainty=1.0 - rec.layout.z0,
                         victim_positions=rec.victim_positions, victim_health=rec.final_health)
     atomic_write_bytes(out / "final_state.npz", buf.getvalue())
+    scenario = rec.scenario.model_dump(by_alias=True, mode="json")
+    atomic_write_bytes(out / "scenario.json", (json.dumps(scenario, indent=2) + "\n").encode())
     if plots:
         from saropt.plots import plot_certainty, plot_paths
 

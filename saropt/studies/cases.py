@@ -24,6 +24,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from saropt.plots import ROBOT_COLOURS as _ROBOT_COLOURS
 from saropt.plots import figure_png
 from saropt.studies.aggregate import Group, RunData
 
@@ -141,9 +142,6 @@ def case_rows(scenario: str, groups: list[Group]) -> list[dict]:
                          "detection_step": cv.detection_step,
                          "health_at_detection": cv.health_at_detection, "detected_by": cv.detected_by})
     return rows
-
-
-_ROBOT_COLOURS = ("darkorange", "darkviolet", "saddlebrown", "deeppink", "olive", "teal")
 
 
 def _panel(ax, run: RunData, label: str) -> object:

@@ -53,6 +53,15 @@ def cmd_solve(args) -> int:
                             plots=not args.no_plots)
     finally:
         close()
+    animation = None
+    if args.animate:
+        from saropt.render import render_run
+
+        tick, close = _progress(scn.steps + 1, args.quiet, "animation")
+        try:
+            animation = render_run(out, progress=tick)
+        finally:
+            close()
     if not args.quiet:
         rt = ", ".join(f"{k}%: {v if v is not None else '-'}" for k, v in m["rise_times"].items())
         print(f"{scn.name}: {scn.controller} ({scn.solver}), seed {scn.seed}, {scn.steps} steps")
@@ -61,7 +70,34 @@ def cmd_solve(args) -> int:
               f"{m['victims_deceased']}; conflict steps {m['conflict_steps']}; supervisor calls "
               f"{m['supervisor_calls']} (failures {m['supervisor_failures']})")
         print(f"  mean decision time {1000 * m['mean_decision_time_s']:.1f} ms/step")
-        print(f"  wrote {out}/")
+        print(f"  wrote {out}/" + (f" (animation: {animation.name})" if animation else ""))
+    return 0
+
+
+def _fps(text: str) -> int:
+    from saropt.render import check_fps
+
+    try:
+        fps = int(text)
+    except ValueError:
+        fps = text
+    return check_fps(fps)
+
+
+def cmd_render(args) -> int:
+    from saropt.render import resolve_output, write_animation
+    from saropt.stored import load_run
+
+    fps = _fps(args.fps)
+    out, fmt = resolve_output(args.run_dir, args.out, args.format)
+    run = load_run(args.run_dir)
+    tick, close = _progress(run.steps + 1, args.quiet, "render")
+    try:
+        path = write_animation(run, out, fmt=fmt, fps=fps, progress=tick)
+    finally:
+        close()
+    if not args.quiet:
+        print(f"wrote {path}: {run.steps + 1} frames, {path.stat().st_size / 1e6:.1f} MB")
     return 0
 
 
@@ -162,7 +198,23 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     s.add_argument("--dump-problems", metavar="DIR", help="write every supervisor problem to DIR")
     s.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    s.add_argument("--animate", action="store_true",
+                   help="also write OUT/animation.gif (as `saropt render OUT`)")
     s.set_defaults(func=cmd_solve)
+
+    r = sub.add_parser("render", help="animate a stored run (GIF or MP4)",
+                       description="Animate the run stored in RUN_DIR (an output directory of "
+                       "`saropt solve`): one frame per step. Example: saropt render "
+                       "saropt-out/general-case --fps 20")
+    r.add_argument("run_dir", metavar="RUN_DIR", help="output directory of `saropt solve`")
+    r.add_argument("--format", choices=("gif", "mp4"),
+                   help="gif (default) or mp4 (needs the video extra: imageio-ffmpeg); "
+                   "default: the suffix of --out, else gif")
+    r.add_argument("--fps", default="10", metavar="N", help="frames per second, 1..50 (default 10)")
+    r.add_argument("--out", metavar="FILE",
+                   help="output file (default: RUN_DIR/animation.gif or .mp4)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    r.set_defaults(func=cmd_render)
 
     v = sub.add_parser("validate", help="check a scenario file")
     v.add_argument("scenario")

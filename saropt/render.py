@@ -1,0 +1,506 @@
+"""Animations of a stored run (``saropt render``, ``saropt solve --animate``): GIF or MP4.
+
+One frame per step, ``steps + 1`` in all (frame k shows the world after step k).
+A frame shows the certainty map (20 bands of 5 %), the obstacles, each robot with
+its perception field (dashed circle of radius r_p) and its path so far (the last
+:data:`RECENT` moves drawn bold), the victims as stars coloured by health (10
+bands; a cross once deceased) with a black ring once found, a status line (step
+counter, certainty, victims found and deceased), a red flag on the steps at which
+the supervisor was called, and a strip below the map with S(k) so far, the
+supervisor calls (red ticks) and the detections (green triangles).
+
+Frames are drawn by blitting: the figure's static parts are drawn once and copied,
+then every frame restores that background and redraws only the artists that move
+(:class:`Animator`).  GIF frames are quantised to one palette for the whole film (no
+dithering), so that unchanged pixels stay identical from frame to frame and the GIF
+writer stores them as transparent; MP4 goes through imageio-ffmpeg (libx264).
+Everything is computed from the files of the run directory
+(:func:`saropt.stored.load_run`).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import numpy as np
+from matplotlib.cm import ScalarMappable
+from matplotlib.colors import BoundaryNorm, ListedColormap, to_rgb
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle, Patch
+from matplotlib.ticker import MaxNLocator
+from PIL import Image
+
+from saropt.errors import InputError
+from saropt.metrics import RISE_LEVELS
+from saropt.plots import (
+    CERTAINTY_CMAP,
+    OBSTACLE_COLOUR,
+    SUPERVISOR_COLOUR,
+    VICTIM_COLOURS,
+    new_figure,
+    robot_colour,
+    run_title,
+)
+from saropt.stored import StoredRun, load_run
+
+__all__ = [
+    "FORMATS",
+    "MAX_FPS",
+    "RECENT",
+    "Animator",
+    "Palette",
+    "check_fps",
+    "default_output",
+    "ffmpeg_available",
+    "frames",
+    "gif_palette",
+    "render_run",
+    "resolve_output",
+    "write_animation",
+]
+
+FORMATS = ("gif", "mp4")
+RECENT = 12
+"""Moves of each robot's path drawn bold (the older part is thin and pale)."""
+MAX_FPS = 50
+CERTAINTY_BANDS = 20
+HEALTH_BANDS = 10
+DPI = 100
+
+_HEALTH_CMAP = ListedColormap(matplotlib.colormaps["RdYlGn"](np.linspace(0.0, 1.0, HEALTH_BANDS)),
+                              name="saropt_health")
+_CERT_CMAP = ListedColormap(CERTAINTY_CMAP(np.linspace(0.0, 1.0, CERTAINTY_BANDS)),
+                            name="saropt_certainty_bands")
+_DEAD = "0.25"
+
+
+def ffmpeg_available() -> bool:
+    """Whether imageio-ffmpeg (the ``video`` extra) is installed, for MP4."""
+    try:
+        import imageio_ffmpeg
+
+        imageio_ffmpeg.get_ffmpeg_exe()
+    except (ImportError, RuntimeError):
+        return False
+    return True
+
+
+def _u8(colours) -> np.ndarray:
+    return np.round(np.asarray([to_rgb(c) for c in colours]) * 255).astype(np.uint8)
+
+
+def _lighten(colour: str, amount: float) -> tuple[float, float, float]:
+    rgb = np.array(to_rgb(colour))
+    return tuple(rgb + (1.0 - rgb) * amount)
+
+
+class Animator:
+    """Draws the frames of one run into a fixed figure (blitting; see the module docstring).
+
+    ``frame(k, certainty)`` returns frame k as an ``(H, W, 3)`` uint8 array;
+    ``certainty`` is the ``(Lx, Ly)`` map after step k.  H and W are multiples of 16.
+    """
+
+    def __init__(self, run: StoredRun) -> None:
+        self.run = run
+        lx, ly = run.shape
+        self.cell = c = max(1, min(48, 640 // max(lx, ly)))
+        map_w, map_h = lx * c, ly * c
+        left, right, top = 58, 150, 74
+        below_map, strip, below_strip = 42, 78, 34
+        width = left + map_w + right
+        n_legend = run.n_robots + 4
+        ncol = max(1, min(n_legend, width // 175))
+        legend_h = 20 * -(-n_legend // ncol) + 8
+        height = top + map_h + below_map + strip + below_strip + legend_h
+        width, height = -(-width // 16) * 16, -(-height // 16) * 16
+        self.size = (height, width)
+        fig = self.fig = new_figure((width / DPI, height / DPI))
+        fig.set_dpi(DPI)
+        fig.patch.set_facecolor("white")
+
+        def box(x0, y0, w, h):  # pixels from the top-left corner -> figure fractions
+            return [x0 / width, 1 - (y0 + h) / height, w / width, h / height]
+
+        ax = self.ax = fig.add_axes(box(left, top, map_w, map_h))
+        ext = (-0.5, lx - 0.5, -0.5, ly - 0.5)
+        ax.set_xlim(ext[:2])
+        ax.set_ylim(ext[2:])
+        for a in (ax.xaxis, ax.yaxis):
+            a.set_major_locator(MaxNLocator(integer=True, steps=[1, 2, 5, 10]))
+        ax.tick_params(labelsize=8)
+        ax.set_xlabel("x [cell]", fontsize=8.5, labelpad=1)
+        ax.set_ylabel("y [cell]", fontsize=8.5, labelpad=1)
+        fig.text(left / width, 1 - 8 / height, run_title(run), fontsize=10, weight="bold",
+                 va="top")
+
+        # colour scales of the map and of the victims' health (static)
+        cax = fig.add_axes(box(left + map_w + 16, top, 12, map_h))
+        sm = ScalarMappable(norm=BoundaryNorm(np.linspace(0, 1, CERTAINTY_BANDS + 1),
+                                                            CERTAINTY_BANDS), cmap=_CERT_CMAP)
+        cb = fig.colorbar(sm, cax=cax, ticks=np.linspace(0, 1, 6))
+        cb.set_label("scan certainty", fontsize=8, labelpad=2)
+        cax.tick_params(labelsize=7)
+        hax = fig.add_axes(box(left + map_w + 86, top, 12, map_h))
+        sm = ScalarMappable(norm=BoundaryNorm(np.linspace(0, 100, HEALTH_BANDS + 1),
+                                                            HEALTH_BANDS), cmap=_HEALTH_CMAP)
+        cb = fig.colorbar(sm, cax=hax, ticks=np.linspace(0, 100, 6))
+        cb.set_label("victim health", fontsize=8, labelpad=2)
+        hax.tick_params(labelsize=7)
+
+        # the strip: S(k) over the whole run's time axis
+        tl = self.tl = fig.add_axes(box(left, top + map_h + below_map, map_w, strip))
+        tl.set_xlim(0, max(1, run.steps))
+        tl.set_ylim(0, 100)
+        tl.set_yticks([0, 50, 100])
+        for lvl in RISE_LEVELS:
+            tl.axhline(lvl, color="0.8", lw=0.5, ls=":")
+        tl.xaxis.set_major_locator(MaxNLocator(integer=True, steps=[1, 2, 5, 10]))
+        tl.tick_params(labelsize=7)
+        tl.set_xlabel("time step k", fontsize=8, labelpad=1)
+        tl.set_ylabel("S(k) [%]", fontsize=8, labelpad=1)
+
+        n = run.n_robots
+        handles = [Line2D([], [], color=robot_colour(i), lw=2, marker="o", mec="k",
+                          label=f"a{i + 1} (r_p {s.radius:g}, eta {s.eta:g})")
+                   for i, s in enumerate(run.sensors)]
+        handles += [
+            Line2D([], [], marker="*", ls="none", mfc=_HEALTH_CMAP(0.75), mec="k", ms=10,
+                   label="victim (colour: health)"),
+            Line2D([], [], marker="o", ls="none", mfc="none", mec="k", mew=1.5, ms=10,
+                   label="found"),
+            Line2D([], [], marker="X", ls="none", color=_DEAD, ms=7, label="deceased"),
+            Patch(fc=OBSTACLE_COLOUR, label="obstacle"),
+        ]
+        fig.legend(handles=handles, loc="lower left", ncol=ncol, fontsize=7.5, frameon=False,
+                   bbox_to_anchor=(left / width * 0.5, 2 / height), columnspacing=1.2)
+
+        # the moving parts
+        self._map_lut = _u8(_CERT_CMAP.colors)
+        self._obstacle_rgb = _u8([OBSTACLE_COLOUR])[0]
+        self.moving: list = []
+        self.trails, self.recent, self.fields, self.robots, self.labels = [], [], [], [], []
+        for i in range(n):
+            colour = robot_colour(i)
+            self.trails.append(ax.plot([], [], "-", color=_lighten(colour, 0.45), lw=1.0,
+                                       animated=True)[0])
+            self.recent.append(ax.plot([], [], "-", color=colour, lw=2.2, animated=True,
+                                       solid_capstyle="round")[0])
+            self.fields.append(ax.add_patch(Circle((0, 0), run.sensors[i].radius, fill=False,
+                                                   ls="--", lw=1.2, color=colour, animated=True)))
+            self.robots.append(ax.plot([], [], "o", color=colour, mec="k", mew=1.5, ms=11,
+                                       animated=True, clip_on=False)[0])
+            self.labels.append(ax.text(0, 0, f"a{i + 1}", fontsize=7.5, weight="bold",
+                                       color=colour, animated=True, va="top",
+                                       bbox={"boxstyle": "round,pad=0.1", "fc": "white",
+                                             "lw": 0}))
+        self.moving += self.trails + self.fields + self.recent
+        ms = max(6.0, min(14.0, 0.9 * c))
+        self.alive = ax.scatter([], [], marker="*", s=ms ** 2, edgecolors="k", linewidths=0.5,
+                                animated=True, zorder=5)
+        self.dead = ax.scatter([], [], marker="X", s=(0.7 * ms) ** 2, c=_DEAD, linewidths=0,
+                               animated=True, zorder=5)
+        self.rings = ax.scatter([], [], marker="o", s=(1.35 * ms) ** 2, facecolors="none",
+                                edgecolors="k", linewidths=1.4, animated=True, zorder=5)
+        self.moving += [self.alive, self.dead, self.rings] + self.robots + self.labels
+        self.status = fig.text(left / width, 1 - 30 / height, "", fontsize=9, va="top",
+                               family="monospace", animated=True)
+        self.flag = fig.text(left / width, 1 - 50 / height, "", fontsize=8.5,
+                             va="top", ha="left", color="white", weight="bold", animated=True,
+                             bbox={"boxstyle": "round,pad=0.25", "fc": SUPERVISOR_COLOUR, "lw": 0})
+        self.curve = tl.plot([], [], color="tab:blue", lw=1.4, animated=True)[0]
+        self.cursor = tl.axvline(0, color="0.3", lw=0.8, animated=True)
+        self.call_ticks = tl.plot([], [], "|", color=SUPERVISOR_COLOUR, ms=7, mew=1.1,
+                                  animated=True)[0]
+        self.det_ticks = tl.plot([], [], "v", color=VICTIM_COLOURS["found"], mec="k", mew=0.4,
+                                 ms=5, animated=True)[0]
+        self.moving += [self.status, self.flag, self.curve, self.cursor, self.call_ticks,
+                        self.det_ticks]
+        self.moving += list(ax.spines.values())
+
+        # what each step shows
+        calls: dict[int, list] = {}
+        for call in run.supervisor_calls:
+            calls.setdefault(int(call.step), []).append(call)
+        self.calls = calls
+        self.call_steps = np.array(sorted(calls), dtype=int)
+        first = run.first_detections()
+        self.first_found = np.full(run.n_victims, np.iinfo(np.int64).max, dtype=np.int64)
+        for v, d in first.items():
+            if 0 <= v < run.n_victims:
+                self.first_found[v] = d.step
+        self.det_steps = np.array(sorted(d.step for d in first.values()), dtype=int)
+        self.steps = np.arange(run.steps + 1)
+        self.fig.canvas.draw()
+        self.background = self.fig.canvas.copy_from_bbox(self.fig.bbox)
+        # the map is pasted into the canvas' pixels: cell (x, y) is a c x c block
+        bb = ax.get_window_extent()
+        self._map_x0 = int(round(bb.x0))
+        self._map_y0 = height - int(round(bb.y1))
+        assert (int(round(bb.width)), int(round(bb.height))) == (map_w, map_h), bb
+
+    def map_rgb(self, certainty: np.ndarray) -> np.ndarray:
+        """The map of one step as ``(Ly, Lx, 3)`` uint8 cell colours, row 0 the top row."""
+        bands = np.minimum((np.asarray(certainty) * CERTAINTY_BANDS).astype(np.intp),
+                           CERTAINTY_BANDS - 1)
+        np.clip(bands, 0, CERTAINTY_BANDS - 1, out=bands)
+        rgb = self._map_lut[bands.T[::-1]]
+        rgb[self.run.obstacles.T[::-1]] = self._obstacle_rgb
+        return rgb
+
+    def _paste_map(self, certainty: np.ndarray) -> None:
+        c = self.cell
+        rgb = self.map_rgb(certainty)
+        block = np.repeat(np.repeat(rgb, c, axis=0), c, axis=1)
+        buf = np.asarray(self.fig.canvas.buffer_rgba())
+        h, w = block.shape[:2]
+        buf[self._map_y0:self._map_y0 + h, self._map_x0:self._map_x0 + w, :3] = block
+
+    def update(self, k: int, certainty: np.ndarray) -> None:
+        """Set every moving artist to step ``k``."""
+        run = self.run
+        for i in range(run.n_robots):
+            p = run.positions[: k + 1, i]
+            lo = max(0, k - RECENT)
+            self.trails[i].set_data(p[: lo + 1, 0], p[: lo + 1, 1])
+            self.recent[i].set_data(p[lo:, 0], p[lo:, 1])
+            self.fields[i].center = (float(p[-1, 0]), float(p[-1, 1]))
+            self.robots[i].set_data([p[-1, 0]], [p[-1, 1]])
+            self.labels[i].set_position((p[-1, 0] + 0.45, p[-1, 1] - 0.45))
+        if run.n_victims:
+            cells = run.victim_track[k].astype(float)
+            health = run.health_track[k]
+            living = health > 0
+            self.alive.set_offsets(cells[living])
+            bands = np.minimum((health[living] / 100.0 * HEALTH_BANDS).astype(int),
+                               HEALTH_BANDS - 1)
+            self.alive.set_facecolors(_HEALTH_CMAP(bands))
+            self.dead.set_offsets(cells[~living])
+            self.rings.set_offsets(cells[self.first_found <= k])
+        pct = run.certainty_percent
+        self.status.set_text(f"step {k:>{len(str(run.steps))}d}/{run.steps}   certainty "
+                             f"{pct[k]:5.1f} %   found {run.found[k]}/{run.n_victims}   "
+                             f"deceased {run.deceased[k]}")
+        calls = self.calls.get(k)
+        if calls:
+            c = calls[-1]
+            state = "FAILED" if c.failed else c.status
+            self.flag.set_text(f"supervisor call at this step: {c.solver}, {state}, "
+                               f"{c.time_s:.2f} s")
+        self.flag.set_visible(bool(calls))
+        self.curve.set_data(self.steps[: k + 1], pct[: k + 1])
+        self.cursor.set_xdata([k, k])
+        cs = self.call_steps[self.call_steps <= k]
+        self.call_ticks.set_data(cs, np.full(len(cs), 93.0))
+        ds = self.det_steps[self.det_steps <= k]
+        self.det_ticks.set_data(ds, pct[ds])
+
+    def frame(self, k: int, certainty: np.ndarray) -> np.ndarray:
+        """Frame ``k`` as an ``(H, W, 3)`` uint8 array."""
+        self.update(k, certainty)
+        canvas = self.fig.canvas
+        canvas.restore_region(self.background)
+        self._paste_map(certainty)
+        for artist in self.moving:
+            (artist.axes or self.fig).draw_artist(artist)
+        return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+    def close(self) -> None:
+        import matplotlib.pyplot as plt
+
+        plt.close(self.fig)
+
+
+def frames(run: StoredRun, animator: Animator | None = None) -> Iterator[np.ndarray]:
+    """Every frame of ``run`` in order (``steps + 1`` arrays of shape ``(H, W, 3)``)."""
+    anim = animator or Animator(run)
+    try:
+        for k, certainty in enumerate(run.certainty_maps()):
+            yield anim.frame(k, certainty)
+    finally:
+        if animator is None:
+            anim.close()
+
+
+# ---------------------------------------------------------------- writing
+
+
+class Palette:
+    """One palette of at most 255 colours for every frame of a GIF, and the map to it.
+
+    The colours of the scales and markers are kept exactly; the rest are chosen by
+    median cut from sample frames.  :meth:`index` maps an RGB frame to palette indices
+    through a table over 6 bits per channel (the nearest palette colour), with the
+    exact colours mapped to themselves; no dithering, so a pixel that does not
+    change keeps its index and the GIF writer can store it as transparent.
+    """
+
+    def __init__(self, exact: list[tuple[int, int, int]], samples: list[np.ndarray]) -> None:
+        from scipy.spatial import cKDTree
+
+        exact = list(dict.fromkeys(tuple(int(v) for v in c) for c in exact))[:255]
+        colours = list(exact)
+        if len(colours) < 255 and samples:
+            stack = Image.fromarray(np.concatenate(samples, axis=0))
+            rest = stack.quantize(colors=255 - len(colours), method=Image.Quantize.MEDIANCUT,
+                                  dither=Image.Dither.NONE)
+            used = len(rest.getcolors(256) or [])
+            extra = np.array(rest.getpalette()[: 3 * used], dtype=np.uint8).reshape(-1, 3)
+            seen = set(colours)
+            for c in map(tuple, extra.tolist()):
+                if c not in seen and len(colours) < 255:
+                    seen.add(c)
+                    colours.append(c)
+        self.colours = np.array(colours, dtype=np.uint8)
+        centres = (np.indices((64, 64, 64)).reshape(3, -1).T * 4 + 1.5).astype(float)
+        lut = cKDTree(self.colours.astype(float)).query(centres)[1].astype(np.uint8)
+        ex = np.array(exact, dtype=np.int64)
+        lut[(ex[:, 0] >> 2) << 12 | (ex[:, 1] >> 2) << 6 | (ex[:, 2] >> 2)] = np.arange(len(ex))
+        self.lut = lut
+
+    @property
+    def bytes(self) -> bytes:
+        """The palette as ``RGBRGB...`` bytes (for the GIF writer)."""
+        return self.colours.tobytes()
+
+    def index(self, rgb: np.ndarray) -> np.ndarray:
+        """``(H, W, 3)`` uint8 -> ``(H, W)`` palette indices."""
+        q = rgb >> 2
+        key = (q[..., 0].astype(np.intp) << 12) | (q[..., 1].astype(np.intp) << 6) | q[..., 2]
+        return self.lut[key]
+
+
+def gif_palette(run: StoredRun, anim: Animator) -> Palette:
+    """The palette of ``run``'s GIF: the scales' and markers' colours exactly, the rest by
+    median cut of the first, middle and last frames."""
+    exact = np.vstack([
+        anim._map_lut, _u8(_HEALTH_CMAP.colors), _u8([robot_colour(i) for i in range(6)]),
+        _u8([_lighten(robot_colour(i), 0.45) for i in range(6)]),
+        _u8(["white", "black", OBSTACLE_COLOUR, SUPERVISOR_COLOUR, _DEAD, "0.8", "0.3",
+             VICTIM_COLOURS["found"], "tab:blue"]),
+    ])
+    picks = sorted({0, run.steps // 2, run.steps})
+    samples = []
+    for k, certainty in enumerate(run.certainty_maps()):
+        if k in picks:
+            samples.append(anim.frame(k, certainty))
+            if len(samples) == len(picks):
+                break
+    return Palette([tuple(c) for c in exact.tolist()], samples)
+
+
+def check_fps(fps) -> int:
+    """``fps`` as an int if it is a whole number in 1..MAX_FPS, else InputError naming --fps."""
+    if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or not 1 <= fps <= MAX_FPS:
+        raise InputError(f"--fps: {fps!r} is not a whole number of frames per second in "
+                         f"1..{MAX_FPS}")
+    return int(fps)
+
+
+def write_animation(run: StoredRun, path: str | Path, fmt: str = "gif", fps: int = 10,
+                    progress: Callable[[int], None] | None = None) -> Path:
+    """Write the animation of ``run`` to ``path`` (atomically: a temporary file, then rename).
+
+    ``fmt`` is ``gif`` or ``mp4`` (MP4 needs imageio-ffmpeg); ``progress`` is called
+    with each written frame's step.
+    """
+    import imageio.v3 as iio
+
+    fps = check_fps(fps)
+    if fmt not in FORMATS:
+        raise InputError(f"--format: {fmt!r} is not one of {', '.join(FORMATS)}")
+    if fmt == "mp4" and not ffmpeg_available():
+        raise InputError("--format mp4: needs imageio-ffmpeg (pip install 'saropt[video]')")
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".{fmt}", dir=path.parent)
+    os.close(fd)
+    anim = Animator(run)
+    try:
+        if fmt == "gif":
+            palette = gif_palette(run, anim)
+            with iio.imopen(tmp, "w", plugin="pillow", extension=".gif") as out:
+                for k, rgb in enumerate(frames(run, anim)):
+                    out.write(palette.index(rgb), mode="L", is_batch=False, palette=palette.bytes,
+                              duration=1000 // fps, loop=0, optimize=True, disposal=1)
+                    if progress is not None:
+                        progress(k)
+        else:
+            import imageio.v2 as iio2
+
+            writer = iio2.get_writer(tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264",
+                                     pixelformat="yuv420p", quality=8, macro_block_size=16,
+                                     ffmpeg_log_level="error",
+                                     output_params=["-threads", "1", "-movflags", "+faststart"])
+            try:
+                for k, rgb in enumerate(frames(run, anim)):
+                    writer.append_data(rgb)
+                    if progress is not None:
+                        progress(k)
+            finally:
+                writer.close()
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    finally:
+        anim.close()
+    return path
+
+
+def default_output(run_dir: str | Path, fmt: str) -> Path:
+    """``RUN_DIR/animation.<fmt>``."""
+    return Path(run_dir) / f"animation.{fmt}"
+
+
+def resolve_output(run_dir: str | Path, out: str | Path | None = None,
+                   fmt: str | None = None) -> tuple[Path, str]:
+    """The file and format to write: ``fmt`` defaults to the suffix of ``out`` (``.gif`` /
+    ``.mp4``), else ``gif``; ``out`` defaults to ``RUN_DIR/animation.<fmt>``.
+
+    Raises InputError (naming the flag) for an unknown format, a suffix that does not
+    match it, a folder that does not exist or cannot be written, or MP4 without
+    imageio-ffmpeg.
+    """
+    if fmt is not None and fmt not in FORMATS:
+        raise InputError(f"--format: {fmt!r} is not one of {', '.join(FORMATS)}")
+    if out is not None:
+        out = Path(out)
+        suffix = out.suffix.lower().lstrip(".")
+        if fmt is None:
+            if suffix not in FORMATS:
+                raise InputError(f"--out {out}: name a .gif or .mp4 file (or give --format)")
+            fmt = suffix
+        elif suffix != fmt:
+            raise InputError(f"--out {out}: the suffix does not match --format {fmt}")
+        if out.is_dir():
+            raise InputError(f"--out {out}: is a directory")
+        parent = out.parent
+        if not parent.is_dir():
+            raise InputError(f"--out {out}: the folder {parent} does not exist")
+        if not os.access(parent, os.W_OK):
+            raise InputError(f"--out {out}: {parent} is not writable")
+    fmt = fmt or "gif"
+    if fmt == "mp4" and not ffmpeg_available():
+        raise InputError("--format mp4: needs imageio-ffmpeg (pip install 'saropt[video]')")
+    if out is None:
+        out = default_output(run_dir, fmt)
+        if Path(run_dir).is_dir() and not os.access(run_dir, os.W_OK):
+            raise InputError(f"{run_dir}: not writable (give --out)")
+    return out, fmt
+
+
+def render_run(run_dir: str | Path, out: str | Path | None = None, fmt: str | None = None,
+               fps: int = 10, progress: Callable[[int], None] | None = None) -> Path:
+    """Animate the run stored in ``run_dir`` (see :func:`resolve_output` for ``out`` and
+    ``fmt``); returns the written file.  Bad input raises InputError naming the path or flag.
+    """
+    fps = check_fps(fps)
+    out, fmt = resolve_output(run_dir, out, fmt)
+    return write_animation(load_run(run_dir), out, fmt=fmt, fps=fps, progress=progress)

@@ -114,7 +114,7 @@ class Animator:
         map_w, map_h = lx * c, ly * c
         left, right, top = 58, 150, 74
         below_map, strip, below_strip = 42, 78, 34
-        width = left + map_w + right
+        width = max(left + map_w + right, 600)  # room for the status line beside a narrow map
         n_legend = run.n_robots + 4
         ncol = max(1, min(n_legend, width // 175))
         legend_h = 20 * -(-n_legend // ncol) + 8
@@ -301,15 +301,20 @@ class Animator:
         ds = self.det_steps[self.det_steps <= k]
         self.det_ticks.set_data(ds, pct[ds])
 
-    def frame(self, k: int, certainty: np.ndarray) -> np.ndarray:
-        """Frame ``k`` as an ``(H, W, 3)`` uint8 array."""
+    def draw(self, k: int, certainty: np.ndarray) -> np.ndarray:
+        """Draw frame ``k``; returns the canvas' ``(H, W, 4)`` RGBA pixels (a view, valid until
+        the next draw)."""
         self.update(k, certainty)
         canvas = self.fig.canvas
         canvas.restore_region(self.background)
         self._paste_map(certainty)
         for artist in self.moving:
             (artist.axes or self.fig).draw_artist(artist)
-        return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+        return np.asarray(canvas.buffer_rgba())
+
+    def frame(self, k: int, certainty: np.ndarray) -> np.ndarray:
+        """Frame ``k`` as an ``(H, W, 3)`` uint8 array (a copy)."""
+        return self.draw(k, certainty)[..., :3].copy()
 
     def close(self) -> None:
         import matplotlib.pyplot as plt
@@ -370,9 +375,14 @@ class Palette:
         return self.colours.tobytes()
 
     def index(self, rgb: np.ndarray) -> np.ndarray:
-        """``(H, W, 3)`` uint8 -> ``(H, W)`` palette indices."""
-        q = rgb >> 2
-        key = (q[..., 0].astype(np.intp) << 12) | (q[..., 1].astype(np.intp) << 6) | q[..., 2]
+        """``(H, W, 3)`` (or RGBA ``(H, W, 4)``) uint8 -> ``(H, W)`` palette indices."""
+        if rgb.shape[-1] == 4 and rgb.flags.c_contiguous:
+            # the four bytes of a pixel as one little-endian word: r | g << 8 | b << 16
+            v = rgb.view("<u4")[..., 0]
+            key = ((v & 0xFC) << 10) | ((v >> 4) & 0xFC0) | ((v >> 18) & 0x3F)
+        else:
+            q = rgb[..., :3] >> 2
+            key = (q[..., 0].astype(np.intp) << 12) | (q[..., 1].astype(np.intp) << 6) | q[..., 2]
         return self.lut[key]
 
 
@@ -425,9 +435,10 @@ def write_animation(run: StoredRun, path: str | Path, fmt: str = "gif", fps: int
         if fmt == "gif":
             palette = gif_palette(run, anim)
             with iio.imopen(tmp, "w", plugin="pillow", extension=".gif") as out:
-                for k, rgb in enumerate(frames(run, anim)):
-                    out.write(palette.index(rgb), mode="L", is_batch=False, palette=palette.bytes,
-                              duration=1000 // fps, loop=0, optimize=True, disposal=1)
+                for k, certainty in enumerate(run.certainty_maps()):
+                    out.write(palette.index(anim.draw(k, certainty)), mode="L", is_batch=False,
+                              palette=palette.bytes, duration=1000 // fps, loop=0, optimize=True,
+                              disposal=1)
                     if progress is not None:
                         progress(k)
         else:
@@ -436,7 +447,8 @@ def write_animation(run: StoredRun, path: str | Path, fmt: str = "gif", fps: int
             writer = iio2.get_writer(tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264",
                                      pixelformat="yuv420p", quality=8, macro_block_size=16,
                                      ffmpeg_log_level="error",
-                                     output_params=["-threads", "1", "-movflags", "+faststart"])
+                                     output_params=["-preset", "veryfast", "-threads", "1",
+                                                    "-movflags", "+faststart"])
             try:
                 for k, rgb in enumerate(frames(run, anim)):
                     writer.append_data(rgb)

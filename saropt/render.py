@@ -103,8 +103,10 @@ def _lighten(colour: str, amount: float) -> tuple[float, float, float]:
 class Animator:
     """Draws the frames of one run into a fixed figure (blitting; see the module docstring).
 
-    ``frame(k, certainty)`` returns frame k as an ``(H, W, 3)`` uint8 array;
-    ``certainty`` is the ``(Lx, Ly)`` map after step k.  H and W are multiples of 16.
+    ``frame(k, certainty)`` returns frame k as an ``(H, W, 3)`` uint8 array (``draw``: the
+    canvas' RGBA pixels without a copy); ``certainty`` is the ``(Lx, Ly)`` map after step
+    k.  ``size`` is ``(H, W)``, both multiples of 16 (as video encoders want).  The map is
+    pasted into the canvas as blocks of ``cell`` x ``cell`` pixels, one per grid cell.
     """
 
     def __init__(self, run: StoredRun) -> None:
@@ -243,7 +245,9 @@ class Animator:
         bb = ax.get_window_extent()
         self._map_x0 = int(round(bb.x0))
         self._map_y0 = height - int(round(bb.y1))
-        assert (int(round(bb.width)), int(round(bb.height))) == (map_w, map_h), bb
+        if (int(round(bb.width)), int(round(bb.height))) != (map_w, map_h):
+            raise RuntimeError(f"map axes of {bb.width} x {bb.height} pixels, expected "
+                               f"{map_w} x {map_h}")
 
     def map_rgb(self, certainty: np.ndarray) -> np.ndarray:
         """The map of one step as ``(Ly, Lx, 3)`` uint8 cell colours, row 0 the top row."""

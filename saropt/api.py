@@ -189,7 +189,7 @@ def _inside(path: Path, folder: Path) -> Path | None:
 
 def solve_to_folder(scn: Scenario, out: str | Path | None = None, progress=None,
                     dump_problems: str | Path | None = None, plots: bool = True,
-                    force: bool = False, staged: bool = True) -> SolveOutcome:
+                    force: bool = False, staged: bool = True, animate: bool = False) -> SolveOutcome:
     """Simulate ``scn``; write the output contract to ``out`` and every supervisor problem to
     ``dump_problems`` (both optional), each folder all or nothing.
 
@@ -199,7 +199,8 @@ def solve_to_folder(scn: Scenario, out: str | Path | None = None, progress=None,
     temporary sibling, completed by its manifest and renamed into place
     (:class:`~saropt.output.StagedFolder`); ``staged=False`` writes straight into ``out``
     (a caller that stages the folder itself, as the study runner does) and writes no
-    manifest.  A dump folder inside ``out`` is written as part of ``out``.
+    manifest.  A dump folder inside ``out`` is written as part of ``out``.  ``animate``
+    adds ``animation.gif`` to ``out`` (as ``saropt render``) before the folder is completed.
     """
     out_p = None if out is None else Path(out)
     dump_p = None if dump_problems is None else Path(dump_problems)
@@ -248,6 +249,10 @@ def solve_to_folder(scn: Scenario, out: str | Path | None = None, progress=None,
         rec = simulate(scn, progress=progress, problem_sink=sink)
         if out_dir is not None:
             metrics = write_run(rec, out_dir, plots=plots)
+            if animate:
+                from saropt.render import render_run
+
+                render_run(out_dir)
         else:
             from saropt.metrics import run_metrics
 

@@ -1,23 +1,45 @@
-"""The simulation loop of design.md's data flow: decide, move, scan, victims, record."""
+"""The simulation of design.md's data flow: decide, move, scan, victims, record.
+
+:class:`Simulation` is the physics of one run, one step at a time (move, scan,
+victims' walk and health, detection, perception); it holds no controller.
+:func:`simulate` drives it with a controller for ``scenario.steps`` steps and
+records a :class:`RunRecord`; :mod:`saropt.env` drives the same class from
+PettingZoo / Gymnasium actions.
+"""
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from saropt.conflict import search_conflict
-from saropt.controllers.base import Controller, SupervisorCall
+from saropt.controllers.base import Controller, MissionView, SupervisorCall
 from saropt.controllers.registry import get_controller_class
+from saropt.grid import NEIGHBOURS
 from saropt.layout import Layout, build_layout
 from saropt.maps import Knowledge
 from saropt.scenario import Scenario
 from saropt.sensor import Sensor
 from saropt.victims import health_step, walk_step
 
-__all__ = ["Detection", "RunRecord", "SimulationError", "seed_streams", "simulate"]
+__all__ = [
+    "MOVES",
+    "Detection",
+    "RunRecord",
+    "Simulation",
+    "SimulationError",
+    "StepResult",
+    "seed_streams",
+    "simulate",
+]
+
+#: The 9 moves of a robot per step (section 2.2), as ``(dx, dy)``: index 0 stays,
+#: 1..8 are the 8 neighbours in the order of :data:`saropt.grid.NEIGHBOURS`.
+MOVES = np.vstack([np.zeros((1, 2), dtype=int), NEIGHBOURS])
+MOVES.setflags(write=False)
 
 
 class SimulationError(RuntimeError):
@@ -32,6 +54,19 @@ class Detection:
     robot: int
     step: int
     health: float
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """What one call of :meth:`Simulation.step` changed.
+
+    ``detections``: the new (victim, robot) detections of this step, in robot order;
+    ``newly_found``: the victims no robot had detected before this step, ascending.
+    """
+
+    step: int
+    detections: tuple[Detection, ...]
+    newly_found: tuple[int, ...]
 
 
 @dataclass
@@ -73,22 +108,191 @@ def seed_streams(seed: int) -> dict[str, np.random.Generator]:
             "controller": np.random.default_rng(controller)}
 
 
-def _move(paths, positions: np.ndarray, obstacles: np.ndarray, name: str) -> np.ndarray:
-    new = positions.copy()
-    lx, ly = obstacles.shape
-    if len(paths) != len(positions):
-        raise SimulationError(f"controller {name!r} returned {len(paths)} paths for {len(positions)} robots")
-    for i, path in enumerate(paths):
-        path = np.asarray(path, dtype=int).reshape(-1, 2)
-        if len(path) == 0 or tuple(path[0]) != tuple(positions[i]):
-            raise SimulationError(f"controller {name!r}: path of robot {i} does not start at its cell")
-        nxt = path[1] if len(path) > 1 else path[0]
-        if np.abs(nxt - positions[i]).max() > 1:
-            raise SimulationError(f"controller {name!r}: robot {i} jumps to {tuple(nxt)}")
-        if not (0 <= nxt[0] < lx and 0 <= nxt[1] < ly) or obstacles[nxt[0], nxt[1]]:
-            raise SimulationError(f"controller {name!r}: robot {i} moves into an obstacle or off the grid")
-        new[i] = nxt
-    return new
+class Simulation:
+    """The world of one run, advanced one step at a time; the only copy of the physics.
+
+    After :meth:`reset` the world is at step 0: robots at their start cells, the
+    layout drawn from the seed's ``"layout"`` stream, the first scan done.  Each
+    :meth:`step` (or :meth:`step_moves`, :meth:`step_paths`) then
+
+    1. moves every robot to its next cell (an 8-neighbour or its own cell, free),
+    2. lets every robot scan from its new cell (eq. 1-4; W learns the obstacles seen),
+    3. moves the living victims one random-walk step (section 2.3, ``"walk"`` stream)
+       and updates their health (eq. 5-6),
+    4. detects the victims that share a cell with a robot, and
+    5. records the victims inside each perception field in V and V_i.
+
+    The controller's generator (``controller_rng``, the seed's third stream) is
+    handed out, never used here.  Read the state through the attributes
+    ``step_count``, ``positions`` ``(N, 2)``, ``victim_positions`` ``(V, 2)``,
+    ``victim_health`` ``(V,)``, ``knowledge`` (the maps), ``detections``,
+    ``found`` (victims detected so far), and the methods :meth:`view`,
+    :meth:`total_certainty`, :meth:`local_certainty`, :meth:`legal_moves`.
+    The arrays are replaced, not modified, on every step, except the maps in
+    ``knowledge``, which change in place.
+    """
+
+    def __init__(self, scenario: Scenario, seed: int | None = None) -> None:
+        self.scenario = scenario
+        self.sensors = tuple(Sensor(float(r.perception_radius), float(r.eta))
+                             for r in scenario.robots)
+        self.starts = np.array([r.start for r in scenario.robots], dtype=int)
+        self.reset(seed)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def n_robots(self) -> int:
+        return len(self.sensors)
+
+    @property
+    def n_victims(self) -> int:
+        return len(self.victim_positions)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.obstacles.shape  # type: ignore[return-value]
+
+    def reset(self, seed: int | None = None) -> None:
+        """Start again at step 0 from ``seed`` (default: the scenario's seed)."""
+        self.seed = self.scenario.seed if seed is None else int(seed)
+        rngs = seed_streams(self.seed)
+        self.layout = build_layout(self.scenario, rngs["layout"])
+        self.walk_rng = rngs["walk"]
+        self.controller_rng = rngs["controller"]
+        self.obstacles = self.layout.obstacles
+        self.step_count = 0
+        self.positions = self.starts.copy()
+        self.victim_positions = self.layout.victim_pos.copy()
+        self.victim_health = self.layout.victim_health.copy()
+        self.knowledge = Knowledge(self.layout.z0, self.sensors)
+        self.detections: list[Detection] = []
+        self._pairs: set[tuple[int, int]] = set()
+        self.found: set[int] = set()
+        self._sense()
+
+    def view(self) -> MissionView:
+        """What a controller may read to decide the moves of step ``step_count + 1``.
+
+        ``conflict`` is the search-conflict indicator at the current cells (section 3.2).
+        """
+        conflict = search_conflict(self.positions, self.sensors, self.shape,
+                                   self.scenario.supervisor.tau_int)
+        return self.knowledge.view(self.step_count + 1, self.positions, conflict)
+
+    def total_certainty(self) -> float:
+        """S(k): the sum over the cells of the global scan certainty C."""
+        z = self.knowledge.global_z
+        return float(z.size - z.sum())
+
+    def local_certainty(self) -> np.ndarray:
+        """``(N,)``: the sum over the cells of each robot's own scan certainty C_i."""
+        z = self.knowledge.local_z
+        return z.shape[1] * z.shape[2] - z.sum(axis=(1, 2))
+
+    def deceased(self) -> int:
+        """How many victims have health 0."""
+        return int((self.victim_health <= 0).sum())
+
+    def legal_moves(self) -> np.ndarray:
+        """``(N, 9)`` bool: which of :data:`MOVES` each robot may take now (stay always)."""
+        cells = self.positions[:, None, :] + MOVES[None]
+        lx, ly = self.shape
+        ok = (cells[..., 0] >= 0) & (cells[..., 0] < lx) & (cells[..., 1] >= 0) & (cells[..., 1] < ly)
+        ok[ok] = ~self.obstacles[cells[ok][:, 0], cells[ok][:, 1]]
+        return ok
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, cells: np.ndarray) -> StepResult:
+        """Advance one step with every robot's next cell ``cells`` ``(N, 2)``.
+
+        SimulationError if a cell is more than one move away, off the grid or an obstacle.
+        """
+        cells = np.asarray(cells, dtype=int).reshape(self.n_robots, 2)
+        lx, ly = self.shape
+        if np.abs(cells - self.positions).max(initial=0) > 1:
+            i = int(np.flatnonzero(np.abs(cells - self.positions).max(axis=1) > 1)[0])
+            raise SimulationError(f"robot {i} jumps to {tuple(cells[i])}")
+        inside = (cells[:, 0] >= 0) & (cells[:, 0] < lx) & (cells[:, 1] >= 0) & (cells[:, 1] < ly)
+        if not inside.all() or self.obstacles[cells[:, 0], cells[:, 1]].any():
+            raise SimulationError("a robot moves into an obstacle or off the grid")
+        return self._advance(cells)
+
+    def step_moves(self, moves: Sequence[int] | np.ndarray) -> tuple[StepResult, np.ndarray]:
+        """Advance one step with one index into :data:`MOVES` per robot.
+
+        A move off the grid or into an obstacle is replaced by staying.  Returns the
+        step's result and the ``(N,)`` bool array of the moves that were illegal.
+        ValueError for an index outside ``0..8``.
+        """
+        moves = np.asarray(moves, dtype=np.int64).reshape(self.n_robots)
+        if ((moves < 0) | (moves > 8)).any():
+            raise ValueError(f"moves must be integers in 0..8, got {moves.tolist()}")
+        legal = self.legal_moves()[np.arange(self.n_robots), moves]
+        cells = self.positions + MOVES[np.where(legal, moves, 0)]
+        return self._advance(cells), ~legal
+
+    def step_paths(self, paths: Sequence[np.ndarray], name: str = "controller") -> StepResult:
+        """Advance one step with a controller's paths: robot i goes to ``paths[i][1]``.
+
+        A one-cell path keeps the robot in place.  SimulationError (naming the
+        controller ``name``) for a wrong number of paths, a path that does not start
+        at the robot's cell, or an illegal next cell.
+        """
+        pos = self.positions
+        if len(paths) != len(pos):
+            raise SimulationError(f"controller {name!r} returned {len(paths)} paths for {len(pos)} robots")
+        cells = pos.copy()
+        lx, ly = self.shape
+        for i, path in enumerate(paths):
+            path = np.asarray(path, dtype=int).reshape(-1, 2)
+            if len(path) == 0 or tuple(path[0]) != tuple(pos[i]):
+                raise SimulationError(f"controller {name!r}: path of robot {i} does not start at its cell")
+            nxt = path[1] if len(path) > 1 else path[0]
+            if np.abs(nxt - pos[i]).max() > 1:
+                raise SimulationError(f"controller {name!r}: robot {i} jumps to {tuple(nxt)}")
+            if not (0 <= nxt[0] < lx and 0 <= nxt[1] < ly) or self.obstacles[nxt[0], nxt[1]]:
+                raise SimulationError(f"controller {name!r}: robot {i} moves into an obstacle or off the grid")
+            cells[i] = nxt
+        return self._advance(cells)
+
+    def _advance(self, cells: np.ndarray) -> StepResult:
+        """Steps 1-5 of the class docstring for legal next cells."""
+        self.step_count += 1
+        self.positions = cells
+        self.knowledge.scan(cells, self.obstacles)                                    # eq. 1-4
+        alive = self.victim_health > 0
+        self.victim_positions = walk_step(self.victim_positions, alive, self.obstacles,
+                                          self.scenario.victims.stay_probability, self.walk_rng)
+        hm = self.scenario.victims.health_model
+        self.victim_health = health_step(self.victim_health, hm.alpha, hm.beta, hm.gamma,
+                                         hm.critical)                                 # eq. 5-6
+        return self._detect_and_perceive()
+
+    def _sense(self) -> StepResult:
+        """Step 0: scan from the start cells, detect, perceive."""
+        self.knowledge.scan(self.positions, self.obstacles)                           # eq. 1-4
+        return self._detect_and_perceive()
+
+    def _detect_and_perceive(self) -> StepResult:
+        k = self.step_count
+        new: list[Detection] = []
+        newly: list[int] = []
+        if self.n_victims:
+            ly = self.shape[1]
+            rc = self.positions[:, 0] * ly + self.positions[:, 1]
+            vc = self.victim_positions[:, 0] * ly + self.victim_positions[:, 1]
+            robots, victims = np.nonzero(rc[:, None] == vc[None, :])
+            for i, v in zip(robots.tolist(), victims.tolist()):
+                if (v, i) not in self._pairs:
+                    self._pairs.add((v, i))
+                    new.append(Detection(v, i, k, float(self.victim_health[v])))
+                    if v not in self.found:
+                        self.found.add(v)
+                        newly.append(v)
+                self.knowledge.visit(i, v)
+        self.detections.extend(new)
+        self.knowledge.perceive(k, self.positions, self.victim_positions, self.victim_health)
+        return StepResult(k, tuple(new), tuple(sorted(newly)))
 
 
 def simulate(
@@ -102,23 +306,12 @@ def simulate(
     ``progress`` is called with each finished step; ``problem_sink`` receives every
     supervisor problem the controller builds (for ``--dump-problems``).
     """
-    rngs = seed_streams(scn.seed)
-    layout = build_layout(scn, rngs["layout"])
-    sensors = tuple(Sensor(float(r.perception_radius), float(r.eta)) for r in scn.robots)
+    sim = Simulation(scn)
     if controller is None:
-        controller = get_controller_class(scn.controller)(scn, rngs["controller"])
+        controller = get_controller_class(scn.controller)(scn, sim.controller_rng)
     if problem_sink is not None and hasattr(controller, "problem_sink"):
         controller.problem_sink = problem_sink
-    hm = scn.victims.health_model
-    steps = scn.steps
-    n = len(sensors)
-    obstacles = layout.obstacles
-    shape = obstacles.shape
-
-    pos = np.array([r.start for r in scn.robots], dtype=int)
-    vpos = layout.victim_pos.copy()
-    health = layout.victim_health.copy()
-    know = Knowledge(layout.z0, sensors)
+    steps, n, nv = scn.steps, sim.n_robots, sim.n_victims
 
     positions = np.zeros((steps + 1, n, 2), dtype=int)
     cert = np.zeros(steps + 1)
@@ -126,56 +319,35 @@ def simulate(
     dead = np.zeros(steps + 1, dtype=int)
     dtime = np.zeros(steps + 1)
     conflict = np.zeros(steps + 1, dtype=bool)
-    vtrack = np.zeros((steps + 1, len(vpos), 2), dtype=int)
-    htrack = np.zeros((steps + 1, len(vpos)))
-    detections: list[Detection] = []
-    detected_pairs: set[tuple[int, int]] = set()
-    found_set: set[int] = set()
+    vtrack = np.zeros((steps + 1, nv, 2), dtype=int)
+    htrack = np.zeros((steps + 1, nv))
     calls: list[SupervisorCall] = []
 
-    def detect(k: int) -> None:
-        for i in range(n):
-            hit = np.flatnonzero((vpos == pos[i]).all(axis=1)) if len(vpos) else []
-            for v in hit:
-                if (v, i) not in detected_pairs:
-                    detected_pairs.add((v, i))
-                    detections.append(Detection(int(v), i, k, float(health[v])))
-                    found_set.add(int(v))
-                know.visit(i, int(v))
-
     def record(k: int) -> None:
-        positions[k] = pos
-        cert[k] = know.global_z.size - know.global_z.sum()
-        found[k] = len(found_set)
-        dead[k] = int((health <= 0).sum())
-        vtrack[k] = vpos
-        htrack[k] = health
+        positions[k] = sim.positions
+        cert[k] = sim.total_certainty()
+        found[k] = len(sim.found)
+        dead[k] = sim.deceased()
+        vtrack[k] = sim.victim_positions
+        htrack[k] = sim.victim_health
 
-    # step 0: scan from the start cells
-    know.scan(pos, obstacles)
-    detect(0)
-    know.perceive(0, pos, vpos, health)
     record(0)
     for k in range(1, steps + 1):
-        conflict[k] = search_conflict(pos, sensors, shape, scn.supervisor.tau_int)
-        view = know.view(k, pos, bool(conflict[k]))
+        view = sim.view()
+        conflict[k] = view.conflict
         t0 = time.perf_counter()
         decision = controller.decide(view)
         dtime[k] = time.perf_counter() - t0
         if decision.supervisor is not None:
             calls.append(decision.supervisor)
-        pos = _move(decision.paths, pos, obstacles, controller.name)
-        know.scan(pos, obstacles)                                          # eq. 1-4
-        vpos = walk_step(vpos, health > 0, obstacles, scn.victims.stay_probability, rngs["walk"])
-        health = health_step(health, hm.alpha, hm.beta, hm.gamma, hm.critical)  # eq. 8-9
-        detect(k)
-        know.perceive(k, pos, vpos, health)
+        sim.step_paths(decision.paths, controller.name)
         record(k)
         if progress is not None:
             progress(k)
     return RunRecord(
-        scenario=scn, layout=layout, positions=positions, certainty=cert, found=found,
-        deceased=dead, decision_time=dtime, conflict=conflict, detections=detections,
-        supervisor_calls=calls, final_z=know.global_z.copy(), final_health=health,
-        victim_positions=vpos, victim_track=vtrack, health_track=htrack,
+        scenario=scn, layout=sim.layout, positions=positions, certainty=cert, found=found,
+        deceased=dead, decision_time=dtime, conflict=conflict, detections=list(sim.detections),
+        supervisor_calls=calls, final_z=sim.knowledge.global_z.copy(),
+        final_health=sim.victim_health, victim_positions=sim.victim_positions,
+        victim_track=vtrack, health_track=htrack,
     )

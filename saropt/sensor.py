@@ -22,8 +22,10 @@ import numpy as np
 __all__ = [
     "Sensor",
     "Stencil",
+    "Window",
     "apply_scan",
     "perception_mask",
+    "scan_window",
     "sigma_field",
     "sigma_of_distance",
     "stencil",
@@ -77,6 +79,49 @@ def stencil(radius: float, eta: float) -> Stencil:
     return Stencil(dx=dx, dy=dy, r=rr, sigma=sig, log_sigma=log_sig, half=half)
 
 
+@dataclass(frozen=True)
+class Window:
+    """The stencil as a dense ``(2 half + 1)^2`` square: sigma_i inside the field, exactly 1 outside.
+
+    Multiplying a map's square around the robot by ``sigma`` is eq. 1 for one robot:
+    the cells outside the field are multiplied by 1.0, which leaves them bit for bit
+    unchanged.  ``field`` marks the perception field E_i in the square.
+    """
+
+    half: int
+    sigma: np.ndarray
+    field: np.ndarray
+
+
+@lru_cache(maxsize=64)
+def _window(radius: float, eta: float) -> Window:
+    st = stencil(radius, eta)
+    n = 2 * st.half + 1
+    sigma = np.ones((n, n))
+    sigma[st.dx + st.half, st.dy + st.half] = st.sigma
+    field = np.zeros((n, n), dtype=bool)
+    field[st.dx + st.half, st.dy + st.half] = True
+    sigma.setflags(write=False)
+    field.setflags(write=False)
+    return Window(half=st.half, sigma=sigma, field=field)
+
+
+def scan_window(pos: tuple[int, int], sensor: Sensor, shape: tuple[int, int]):
+    """Where one scan from ``pos`` acts on a map of ``shape``, clipped to the grid.
+
+    Returns ``(sx, sy, sigma, field)``: the slices of the map, and the same-shaped
+    parts of the sensor's :class:`Window` (sigma_i of eq. 3, and the field E_i).
+    """
+    w = _window(float(sensor.radius), float(sensor.eta))
+    h = w.half
+    x, y = int(pos[0]), int(pos[1])
+    x0, x1 = max(x - h, 0), min(x + h + 1, shape[0])
+    y0, y1 = max(y - h, 0), min(y + h + 1, shape[1])
+    a, b = x0 - x + h, y0 - y + h
+    inner = (slice(a, a + x1 - x0), slice(b, b + y1 - y0))
+    return slice(x0, x1), slice(y0, y1), w.sigma[inner], w.field[inner]
+
+
 def _clip(st: Stencil, pos: tuple[int, int], shape: tuple[int, int]):
     x = pos[0] + st.dx
     y = pos[1] + st.dy
@@ -95,9 +140,8 @@ def sigma_field(shape: tuple[int, int], pos: tuple[int, int], sensor: Sensor) ->
 
 def apply_scan(z: np.ndarray, pos: tuple[int, int], sensor: Sensor) -> None:
     """In place: one robot scans from ``pos``; ``z <- sigma_i * z`` (eq. 1, one factor of eq. 2)."""
-    st = stencil(float(sensor.radius), float(sensor.eta))
-    x, y, ok = _clip(st, pos, z.shape)
-    z[x, y] *= st.sigma[ok]
+    sx, sy, sigma, _ = scan_window(pos, sensor, z.shape)
+    z[sx, sy] *= sigma
 
 
 def perception_mask(shape: tuple[int, int], pos: tuple[int, int], radius: float) -> np.ndarray:

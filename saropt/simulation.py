@@ -23,7 +23,7 @@ from saropt.layout import Layout, build_layout
 from saropt.maps import Knowledge
 from saropt.scenario import Scenario
 from saropt.sensor import Sensor
-from saropt.victims import health_step, walk_step
+from saropt.victims import health_step, neighbour_table, walk_step
 
 __all__ = [
     "MOVES",
@@ -137,6 +137,7 @@ class Simulation:
         self.sensors = tuple(Sensor(float(r.perception_radius), float(r.eta))
                              for r in scenario.robots)
         self.starts = np.array([r.start for r in scenario.robots], dtype=int)
+        self._robot_index = np.arange(len(self.sensors))
         self.reset(seed)
 
     # ------------------------------------------------------------------ state
@@ -162,6 +163,9 @@ class Simulation:
         self.obstacles = self.layout.obstacles
         self.step_count = 0
         self.positions = self.starts.copy()
+        self._neighbours = neighbour_table(self.obstacles)
+        self._legal_table = self._move_table()
+        self._legal_now: np.ndarray | None = None
         self.victim_positions = self.layout.victim_pos.copy()
         self.victim_health = self.layout.victim_health.copy()
         self.knowledge = Knowledge(self.layout.z0, self.sensors)
@@ -194,12 +198,23 @@ class Simulation:
         return int((self.victim_health <= 0).sum())
 
     def legal_moves(self) -> np.ndarray:
-        """``(N, 9)`` bool: which of :data:`MOVES` each robot may take now (stay always)."""
-        cells = self.positions[:, None, :] + MOVES[None]
+        """``(N, 9)`` bool: which of :data:`MOVES` each robot may take now (stay always).
+
+        Computed once per step; do not modify it.
+        """
+        if self._legal_now is None:
+            self._legal_now = self._legal_table[self.positions[:, 0], self.positions[:, 1]]
+        return self._legal_now
+
+    def _move_table(self) -> np.ndarray:
+        """``(Lx, Ly, 9)`` bool: move j from cell (x, y) stays inside the grid and off obstacles."""
         lx, ly = self.shape
-        ok = (cells[..., 0] >= 0) & (cells[..., 0] < lx) & (cells[..., 1] >= 0) & (cells[..., 1] < ly)
-        ok[ok] = ~self.obstacles[cells[ok][:, 0], cells[ok][:, 1]]
-        return ok
+        free = np.zeros((lx + 2, ly + 2), dtype=bool)
+        free[1:-1, 1:-1] = ~self.obstacles
+        table = np.stack([free[1 + dx:1 + dx + lx, 1 + dy:1 + dy + ly] for dx, dy in MOVES.tolist()],
+                         axis=-1)
+        table[..., 0] = True
+        return table
 
     # ------------------------------------------------------------------ stepping
     def step(self, cells: np.ndarray) -> StepResult:
@@ -217,19 +232,23 @@ class Simulation:
             raise SimulationError("a robot moves into an obstacle or off the grid")
         return self._advance(cells)
 
-    def step_moves(self, moves: Sequence[int] | np.ndarray) -> tuple[StepResult, np.ndarray]:
+    def step_moves(self, moves: Sequence[int] | np.ndarray, check: bool = True
+                   ) -> tuple[StepResult, np.ndarray]:
         """Advance one step with one index into :data:`MOVES` per robot.
 
         A move off the grid or into an obstacle is replaced by staying.  Returns the
         step's result and the ``(N,)`` bool array of the moves that were illegal.
-        ValueError for an index outside ``0..8``.
+        ValueError for an index outside ``0..8`` (``check=False``: the caller has
+        checked that every index is an int in ``0..8``).
         """
-        moves = np.asarray(moves, dtype=np.int64).reshape(self.n_robots)
-        if ((moves < 0) | (moves > 8)).any():
-            raise ValueError(f"moves must be integers in 0..8, got {moves.tolist()}")
-        legal = self.legal_moves()[np.arange(self.n_robots), moves]
-        cells = self.positions + MOVES[np.where(legal, moves, 0)]
-        return self._advance(cells), ~legal
+        m = np.asarray(moves, dtype=np.intp)
+        if check:
+            if m.shape != (self.n_robots,):
+                raise ValueError(f"one move per robot needed ({self.n_robots}), got shape {m.shape}")
+            if m.min() < 0 or m.max() > 8:
+                raise ValueError(f"moves must be integers in 0..8, got {m.tolist()}")
+        legal = self.legal_moves()[self._robot_index, m]
+        return self._advance(self.positions + MOVES[m * legal]), ~legal
 
     def step_paths(self, paths: Sequence[np.ndarray], name: str = "controller") -> StepResult:
         """Advance one step with a controller's paths: robot i goes to ``paths[i][1]``.
@@ -259,10 +278,12 @@ class Simulation:
         """Steps 1-5 of the class docstring for legal next cells."""
         self.step_count += 1
         self.positions = cells
+        self._legal_now = None
         self.knowledge.scan(cells, self.obstacles)                                    # eq. 1-4
         alive = self.victim_health > 0
         self.victim_positions = walk_step(self.victim_positions, alive, self.obstacles,
-                                          self.scenario.victims.stay_probability, self.walk_rng)
+                                          self.scenario.victims.stay_probability, self.walk_rng,
+                                          self._neighbours)
         hm = self.scenario.victims.health_model
         self.victim_health = health_step(self.victim_health, hm.alpha, hm.beta, hm.gamma,
                                          hm.critical)                                 # eq. 5-6
@@ -274,24 +295,21 @@ class Simulation:
         return self._detect_and_perceive()
 
     def _detect_and_perceive(self) -> StepResult:
+        """Steps 4-5: V and V_i from the perception fields; detections at shared cells."""
         k = self.step_count
         new: list[Detection] = []
         newly: list[int] = []
-        if self.n_victims:
-            ly = self.shape[1]
-            rc = self.positions[:, 0] * ly + self.positions[:, 1]
-            vc = self.victim_positions[:, 0] * ly + self.victim_positions[:, 1]
-            robots, victims = np.nonzero(rc[:, None] == vc[None, :])
-            for i, v in zip(robots.tolist(), victims.tolist()):
-                if (v, i) not in self._pairs:
-                    self._pairs.add((v, i))
-                    new.append(Detection(v, i, k, float(self.victim_health[v])))
-                    if v not in self.found:
-                        self.found.add(v)
-                        newly.append(v)
-                self.knowledge.visit(i, v)
+        robots, victims = self.knowledge.perceive(k, self.positions, self.victim_positions,
+                                                  self.victim_health)
+        for i, v in zip(robots.tolist(), victims.tolist()):
+            if (v, i) not in self._pairs:
+                self._pairs.add((v, i))
+                new.append(Detection(v, i, k, float(self.victim_health[v])))
+                if v not in self.found:
+                    self.found.add(v)
+                    newly.append(v)
+            self.knowledge.visit(i, v)
         self.detections.extend(new)
-        self.knowledge.perceive(k, self.positions, self.victim_positions, self.victim_health)
         return StepResult(k, tuple(new), tuple(sorted(newly)))
 
 

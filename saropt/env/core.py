@@ -1,0 +1,176 @@
+"""The environment's logic, shared by the PettingZoo and the Gymnasium API: numpy only.
+
+:class:`EnvCore` drives one :class:`saropt.simulation.Simulation` (the only copy of
+the physics) with move indices, and turns its state into observations, rewards,
+the end of an episode and images.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from saropt.env.config import CHANNELS, EnvConfig
+from saropt.env.render import render_rgb
+from saropt.scenario import Scenario, default_scenario, load_scenario
+from saropt.simulation import MOVES, Simulation, StepResult
+
+__all__ = ["EnvCore", "EpisodeSeeds", "agent_names", "as_scenario"]
+
+
+def as_scenario(scenario: Scenario | str | Path | None) -> Scenario:
+    """A Scenario, a scenario file, or None for the built-in default (40 x 25, 2 robots)."""
+    if scenario is None:
+        return default_scenario()
+    if isinstance(scenario, Scenario):
+        return scenario
+    return load_scenario(scenario)
+
+
+def agent_names(n: int) -> tuple[str, ...]:
+    """The agents of an ``n``-robot scenario: ``robot_0`` ... ``robot_{n-1}``, in robot order."""
+    return tuple(f"robot_{i}" for i in range(n))
+
+
+class EpisodeSeeds:
+    """Which seed each episode's world is built from, given the ``seed`` of ``reset``.
+
+    - ``reset(seed=s)``: the episode uses ``s`` (so ``s`` equal to the scenario's seed
+      reproduces ``saropt solve``), and re-seeds the generator of later episodes;
+    - ``reset()`` on a fresh environment: the scenario's own seed (deterministic by
+      default) and the generator of later episodes seeded from it;
+    - ``reset()`` afterwards: a new seed drawn from that generator, so successive
+      episodes differ but the sequence is reproducible.
+    """
+
+    def __init__(self, default: int) -> None:
+        self.default = int(default)
+        self.rng: np.random.Generator | None = None
+
+    def next(self, seed: int | None) -> int:
+        if seed is None and self.rng is not None:
+            return int(self.rng.integers(0, 2**31 - 1))
+        chosen = self.default if seed is None else int(seed)
+        self.rng = np.random.default_rng(chosen)
+        return chosen
+
+
+class EnvCore:
+    """Move indices in, observations / rewards / episode end out, for every robot at once.
+
+    Observations are ``(N, C, Lx, Ly)`` float32 in [0, 1], C the configured channels
+    (:class:`saropt.env.config.EnvConfig`); rewards ``(N,)`` float per
+    :class:`saropt.env.config.RewardConfig`.  The simulation is reachable as ``sim``.
+    """
+
+    def __init__(self, scenario: Scenario | str | Path | None = None,
+                 config: EnvConfig | None = None) -> None:
+        self.scenario = as_scenario(scenario)
+        self.config = config if config is not None else EnvConfig()
+        self.max_steps = self.config.max_steps or self.scenario.steps
+        if self.max_steps < 1:
+            raise ValueError("the environment needs at least one step: the scenario has steps: 0 "
+                             "and EnvConfig.max_steps is not set")
+        self.sim = Simulation(self.scenario)
+        self.n = self.sim.n_robots
+        self.agents = agent_names(self.n)
+        lx, ly = self.sim.shape
+        self.obs_shape = (len(self.config.channels), lx, ly)
+        self._chan = {name: self.config.channels.index(name) for name in CHANNELS
+                      if name in self.config.channels}
+        self.episode = 0
+        self._arange = np.arange(self.n)
+        self._start_episode()
+
+    # ------------------------------------------------------------------ episode
+    def reset(self, seed: int) -> None:
+        """A new episode: the world rebuilt from ``seed``, at step 0."""
+        self.sim.reset(seed)
+        self._start_episode()
+
+    def _start_episode(self) -> None:
+        self.episode += 1
+        self._own = self.sim.local_certainty()
+        self._team = self.sim.total_certainty()
+
+    def step(self, moves, check: bool = True) -> tuple[np.ndarray, bool, bool, np.ndarray, StepResult]:
+        """One step with a move index per robot: ``(rewards, terminated, truncated, illegal, result)``.
+
+        An illegal move (off the grid or into an obstacle) is replaced by staying;
+        ``check`` as in :meth:`saropt.simulation.Simulation.step_moves`.
+        """
+        result, illegal = self.sim.step_moves(moves, check)
+        r = self.config.reward
+        if r.certainty_scope == "own":
+            own = self.sim.local_certainty()
+            gain = own - self._own
+            self._own = own
+        else:
+            team = self.sim.total_certainty()
+            gain = np.full(self.n, team - self._team)
+            self._team = team
+        rewards = r.certainty_weight * gain
+        if result.newly_found and r.victim_bonus:
+            for d in result.detections:
+                if d.victim in result.newly_found and d.health > 0:
+                    rewards[d.robot] += r.victim_bonus
+        if r.illegal_move_penalty:
+            rewards -= r.illegal_move_penalty * illegal
+        return rewards, self.terminated(), self.truncated(), illegal, result
+
+    def terminated(self) -> bool:
+        """Every victim has been found (if configured, and only for a scenario with victims)."""
+        nv = self.sim.n_victims
+        return bool(self.config.terminate_when_all_found and nv and len(self.sim.found) == nv)
+
+    def truncated(self) -> bool:
+        """``max_steps`` steps are done and the episode has not terminated."""
+        return self.sim.step_count >= self.max_steps and not self.terminated()
+
+    # ------------------------------------------------------------------ views
+    def observe(self, robot: int | None = None) -> np.ndarray:
+        """A new float32 array: every robot's observation ``(N, C, Lx, Ly)``, or ``(C, Lx, Ly)``
+        of robot ``robot`` only."""
+        sim, know, ch = self.sim, self.sim.knowledge, self._chan
+        if robot is None:
+            rows, z, known = self._arange, know.local_z, know.local_known
+        else:
+            rows = np.array([robot])
+            z, known = know.local_z[rows], know.local_known[rows]
+        out = np.zeros((len(rows), *self.obs_shape), dtype=np.float32)
+        if "uncertainty" in ch:
+            out[:, ch["uncertainty"]] = z
+        if "obstacles" in ch:
+            out[:, ch["obstacles"]] = know.occupancy
+        if "victims" in ch or "health" in ch:
+            j, victims = np.nonzero(known)
+            if len(j):
+                who = j if robot is None else rows[j]
+                x, y = know.seen_pos[who, victims].T
+                if "victims" in ch:
+                    out[j, ch["victims"], x, y] = 1.0
+                if "health" in ch:
+                    out[j, ch["health"], x, y] = know.seen_health[who, victims] / 100.0
+        if "robots" in ch:
+            c = ch["robots"]
+            px, py = sim.positions.T
+            out[:, c, px, py] = 0.5
+            out[np.arange(len(rows)), c, px[rows], py[rows]] = 1.0
+        return out if robot is None else out[0]
+
+    def action_masks(self) -> np.ndarray:
+        """``(N, 9)`` int8: 1 where a move of :data:`saropt.simulation.MOVES` is legal now."""
+        return self.sim.legal_moves().view(np.int8).copy()
+
+    def render(self) -> np.ndarray:
+        """The current world as an RGB image (:func:`saropt.env.render.render_rgb`)."""
+        return render_rgb(self.sim, self.config.render_cell_px)
+
+    @staticmethod
+    def move_index(step: np.ndarray) -> int:
+        """The index into :data:`saropt.simulation.MOVES` of a ``(dx, dy)`` move."""
+        hit = np.flatnonzero((MOVES == np.asarray(step, dtype=int)).all(axis=1))
+        if len(hit) != 1:
+            raise ValueError(f"{tuple(step)} is not one of the 9 moves")
+        return int(hit[0])

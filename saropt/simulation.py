@@ -226,7 +226,7 @@ class Simulation:
         lx, ly = self.shape
         if np.abs(cells - self.positions).max(initial=0) > 1:
             i = int(np.flatnonzero(np.abs(cells - self.positions).max(axis=1) > 1)[0])
-            raise SimulationError(f"robot {i} jumps to {tuple(cells[i])}")
+            raise SimulationError(f"robot {i} jumps to {tuple(cells[i].tolist())}")
         inside = (cells[:, 0] >= 0) & (cells[:, 0] < lx) & (cells[:, 1] >= 0) & (cells[:, 1] < ly)
         if not inside.all() or self.obstacles[cells[:, 0], cells[:, 1]].any():
             raise SimulationError("a robot moves into an obstacle or off the grid")
@@ -268,7 +268,7 @@ class Simulation:
                 raise SimulationError(f"controller {name!r}: path of robot {i} does not start at its cell")
             nxt = path[1] if len(path) > 1 else path[0]
             if np.abs(nxt - pos[i]).max() > 1:
-                raise SimulationError(f"controller {name!r}: robot {i} jumps to {tuple(nxt)}")
+                raise SimulationError(f"controller {name!r}: robot {i} jumps to {tuple(nxt.tolist())}")
             if not (0 <= nxt[0] < lx and 0 <= nxt[1] < ly) or self.obstacles[nxt[0], nxt[1]]:
                 raise SimulationError(f"controller {name!r}: robot {i} moves into an obstacle or off the grid")
             cells[i] = nxt

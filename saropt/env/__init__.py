@@ -17,7 +17,6 @@ environment class is first used.
 from __future__ import annotations
 
 import importlib
-import importlib.util
 
 from saropt.env.config import CHANNELS, EnvConfig, RewardConfig
 from saropt.env.policy import ControllerPolicy, paths_to_moves
@@ -36,7 +35,12 @@ GYM_ID = "saropt/SearchAndRescue-v0"
 
 
 def _require(packages: tuple[str, ...], what: str) -> None:
-    missing = [p for p in packages if importlib.util.find_spec(p) is None]
+    missing = []
+    for name in packages:
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            missing.append(name)
     if missing:
         raise ImportError(f"saropt.env.{what} needs the optional package(s) {', '.join(missing)}: "
                           "install them with pip install 'saropt[env]'")
@@ -52,10 +56,10 @@ def __getattr__(name: str):
 
 def _register() -> None:
     """Register :class:`SarGymEnv` with Gymnasium as ``saropt/SearchAndRescue-v0`` (if installed)."""
-    if importlib.util.find_spec("gymnasium") is None:
+    try:
+        import gymnasium
+    except ImportError:
         return
-    import gymnasium
-
     if GYM_ID not in gymnasium.registry:
         gymnasium.register(id=GYM_ID, entry_point="saropt.env.single:SarGymEnv")
 

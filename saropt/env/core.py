@@ -79,6 +79,7 @@ class EnvCore:
         self.obs_shape = (len(self.config.channels), lx, ly)
         self._chan = {name: self.config.channels.index(name) for name in CHANNELS
                       if name in self.config.channels}
+        self._sparse = [self._chan[c] for c in ("victims", "health", "robots") if c in self._chan]
         self.episode = 0
         self._arange = np.arange(self.n)
         self._start_episode()
@@ -138,7 +139,9 @@ class EnvCore:
         else:
             rows = np.array([robot])
             z, known = know.local_z[rows], know.local_known[rows]
-        out = np.zeros((len(rows), *self.obs_shape), dtype=np.float32)
+        out = np.empty((len(rows), *self.obs_shape), dtype=np.float32)
+        for c in self._sparse:           # every channel is written once: zeros, then the marks
+            out[:, c] = 0.0
         if "uncertainty" in ch:
             out[:, ch["uncertainty"]] = z
         if "obstacles" in ch:

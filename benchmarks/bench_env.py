@@ -13,7 +13,9 @@ an episode that ends is reset.  Printed per case, for the best of ``R`` rounds o
 * ``simulation``: ``Simulation.step_moves`` alone (the physics, no observation,
   reward or dict), in episodes of the same length, for comparison.
 
-The targets of issue 10 are >= 20,000 steps/s (default) and >= 2,000 steps/s
+A reference line first times a pure-Python loop and a small numpy operation (both
+bound by the interpreter, like the environment), to compare machines.  The targets
+are >= 20,000 steps/s (default) and >= 2,000 steps/s
 (10 robots, 100 x 100) on one core; the process is single-threaded, run it with
 ``OMP_NUM_THREADS=1`` (numpy's small-array operations do not use threads anyway).
 """
@@ -22,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import time
+import timeit
 from pathlib import Path
 
 import numpy as np
@@ -88,12 +91,22 @@ def bench(name: str, steps: int, repeat: int) -> dict:
     }
 
 
+def machine_reference() -> str:
+    """Two timings that place this machine: a pure-Python loop and a small numpy operation."""
+    loop = min(timeit.repeat("for i in range(10**6): pass", number=1, repeat=5))
+    a = np.zeros(25)
+    op = min(timeit.repeat(lambda: a + 1.0, number=20000, repeat=5)) / 20000
+    return (f"machine reference: `for i in range(10**6): pass` {loop * 1e3:.1f} ms, "
+            f"numpy a + 1.0 on 25 floats {op * 1e9:.0f} ns")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=None, help="steps per round (default 20000 / 4000)")
     parser.add_argument("--repeat", type=int, default=5, help="rounds per case; the best is reported")
     parser.add_argument("--quick", action="store_true", help="2000 / 500 steps, 3 rounds")
     args = parser.parse_args()
+    print(machine_reference())
     print(f"{'case':26s} {'env steps/s':>12s} {'with resets':>12s} {'reset ms':>9s} "
           f"{'simulation':>11s}")
     for name, default_steps in zip(CASES, (20000, 4000)):

@@ -200,10 +200,12 @@ class Simulation:
     def legal_moves(self) -> np.ndarray:
         """``(N, 9)`` bool: which of :data:`MOVES` each robot may take now (stay always).
 
-        Computed once per step; do not modify it.
+        Computed once per step (read-only).
         """
         if self._legal_now is None:
-            self._legal_now = self._legal_table[self.positions[:, 0], self.positions[:, 1]]
+            legal = self._legal_table[self.positions[:, 0], self.positions[:, 1]]
+            legal.setflags(write=False)
+            self._legal_now = legal
         return self._legal_now
 
     def _move_table(self) -> np.ndarray:
@@ -222,7 +224,7 @@ class Simulation:
 
         SimulationError if a cell is more than one move away, off the grid or an obstacle.
         """
-        cells = np.asarray(cells, dtype=int).reshape(self.n_robots, 2)
+        cells = np.array(cells, dtype=int).reshape(self.n_robots, 2)
         lx, ly = self.shape
         if np.abs(cells - self.positions).max(initial=0) > 1:
             i = int(np.flatnonzero(np.abs(cells - self.positions).max(axis=1) > 1)[0])

@@ -47,9 +47,10 @@ def walk_step(pos: np.ndarray, alive: np.ndarray, obstacles: np.ndarray, stay: f
     nv = len(pos)
     if nv == 0:
         return pos
-    draws = rng.random((nv, 2))  # the same numbers as nv successive rng.random(2)
-    movers = np.flatnonzero(alive & (draws[:, 0] >= stay))
-    if not len(movers):
+    draws = rng.random((nv, 2)).tolist()  # the same numbers as nv successive rng.random(2)
+    movers = [v for v, (u, _), living in zip(range(nv), draws, np.asarray(alive).tolist())
+              if living and u >= stay]
+    if not movers:
         return pos
     lx, ly = obstacles.shape
     flat = [x * ly + y for x, y in pos.tolist()]
@@ -59,13 +60,14 @@ def walk_step(pos: np.ndarray, alive: np.ndarray, obstacles: np.ndarray, stay: f
         ok[ok] = ~obstacles[cand[ok][:, 0], cand[ok][:, 1]]
         rows = np.where(ok, cand[..., 0] * ly + cand[..., 1], -1).tolist()
     else:
-        rows = neighbours[[flat[v] for v in movers.tolist()]].tolist()
+        rows = neighbours[[flat[v] for v in movers]].tolist()
     occupied = set(flat)
     occupied.add(-1)  # so that "not in occupied" also drops the blocked neighbours
     discard, add = occupied.discard, occupied.add
     moved: list[int] = []
     # in victim order: a victim that moved frees its cell and takes the new one
-    for v, w, options in zip(movers.tolist(), draws[movers, 1].tolist(), rows):
+    for v, options in zip(movers, rows):
+        w = draws[v][1]
         cells = [c for c in options if c not in occupied]
         if cells:
             n = len(cells)

@@ -14,7 +14,7 @@ import numpy as np
 from saropt.env.config import CHANNELS, EnvConfig
 from saropt.env.render import render_rgb
 from saropt.scenario import Scenario, default_scenario, load_scenario
-from saropt.simulation import MOVES, Simulation, StepResult
+from saropt.simulation import Simulation, StepResult
 
 __all__ = ["EnvCore", "EpisodeSeeds", "agent_names", "as_scenario"]
 
@@ -169,11 +169,3 @@ class EnvCore:
     def render(self) -> np.ndarray:
         """The current world as an RGB image (:func:`saropt.env.render.render_rgb`)."""
         return render_rgb(self.sim, self.config.render_cell_px)
-
-    @staticmethod
-    def move_index(step: np.ndarray) -> int:
-        """The index into :data:`saropt.simulation.MOVES` of a ``(dx, dy)`` move."""
-        hit = np.flatnonzero((MOVES == np.asarray(step, dtype=int)).all(axis=1))
-        if len(hit) != 1:
-            raise ValueError(f"{tuple(step)} is not one of the 9 moves")
-        return int(hit[0])

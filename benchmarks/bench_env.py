@@ -8,7 +8,9 @@ dict per step as a policy would hand them over) drive ``SarParallelEnv.step``;
 an episode that ends is reset.  Printed per case, for the best of ``R`` rounds of
 ``N`` steps each (the round least disturbed by other processes on the machine):
 
-* ``env``: ``step()`` calls per second, resets excluded, and the cost of one reset;
+* ``env``: ``step()`` calls per second (one call moves every robot), resets
+  excluded, and the cost of one reset;
+* ``agent-steps``: the same times the number of robots (PettingZoo's "turns");
 * ``env+resets``: the same rounds, resets included;
 * ``simulation``: ``Simulation.step_moves`` alone (the physics, no observation,
   reward or dict), in episodes of the same length, for comparison.
@@ -85,6 +87,7 @@ def bench(name: str, steps: int, repeat: int) -> dict:
     return {
         "case": name, "steps": steps,
         "env_steps_per_s": steps / t_step,
+        "agent_steps_per_s": steps * len(agents) / t_step,
         "env_with_resets_per_s": steps / (t_step + t_reset),
         "resets": resets, "reset_ms": 1e3 * reset_cost,
         "simulation_steps_per_s": steps / min(sim_rounds),
@@ -107,12 +110,13 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="2000 / 500 steps, 3 rounds")
     args = parser.parse_args()
     print(machine_reference())
-    print(f"{'case':26s} {'env steps/s':>12s} {'with resets':>12s} {'reset ms':>9s} "
-          f"{'simulation':>11s}")
+    print(f"{'case':26s} {'env steps/s':>12s} {'agent-steps':>12s} {'with resets':>12s} "
+          f"{'reset ms':>9s} {'simulation':>11s}")
     for name, default_steps in zip(CASES, (20000, 4000)):
         steps = args.steps or (default_steps // 10 if args.quick else default_steps)
         r = bench(name, steps, 3 if args.quick else args.repeat)
-        print(f"{r['case']:26s} {r['env_steps_per_s']:12,.0f} {r['env_with_resets_per_s']:12,.0f} "
+        print(f"{r['case']:26s} {r['env_steps_per_s']:12,.0f} {r['agent_steps_per_s']:12,.0f} "
+              f"{r['env_with_resets_per_s']:12,.0f} "
               f"{r['reset_ms']:9.2f} {r['simulation_steps_per_s']:11,.0f}")
 
 

@@ -28,3 +28,4 @@ def test_readme_python_examples_run(tmp_path, capsys):
     assert (tmp_path / "saropt-out" / "python-example" / "metrics.json").is_file()
     out = capsys.readouterr().out
     assert re.search(r"^\d+\.\d+ \d+$", out, flags=re.M)
+    assert re.search(r"^\{'robot_0': .*\} \(200, 320, 3\)$", out, flags=re.M)

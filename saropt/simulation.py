@@ -21,8 +21,8 @@ from saropt.world.grid import NEIGHBOURS
 from saropt.world.layout import Layout, build_layout
 from saropt.world.maps import Knowledge
 from saropt.world.scenario import Scenario
-from saropt.world.sensor import Sensor
-from saropt.world.victims import health_step, neighbour_table, walk_step
+from saropt.world.sensor import Sensor, ScanPlans
+from saropt.world.victims import VictimWalk, health_step, neighbour_table, walk_step
 
 __all__ = [
     "MOVES",
@@ -129,14 +129,22 @@ class Simulation:
     :meth:`total_certainty`, :meth:`local_certainty`, :meth:`legal_moves`.
     The arrays are replaced, not modified, on every step, except the maps in
     ``knowledge``, which change in place.
+
+    Internally cells are also flat indices ``x * Ly + y``, and steps 2, 3 and 5 run
+    vectorised (:meth:`Knowledge.scan`, :class:`VictimWalk`,
+    :meth:`Knowledge.perceive_cells`).  ``reference=True`` runs the plain versions
+    instead (:meth:`Knowledge.scan_reference`, :func:`walk_step`,
+    :meth:`Knowledge.perceive`): the same numbers, slower; the tests compare the two.
     """
 
-    def __init__(self, scenario: Scenario, seed: int | None = None) -> None:
+    def __init__(self, scenario: Scenario, seed: int | None = None, reference: bool = False) -> None:
         self.scenario = scenario
+        self.reference = bool(reference)
         self.sensors = tuple(Sensor(float(r.perception_radius), float(r.eta))
                              for r in scenario.robots)
         self.starts = np.array([r.start for r in scenario.robots], dtype=int)
         self._robot_index = np.arange(len(self.sensors))
+        self._plans: ScanPlans | None = None
         self.reset(seed)
 
     # ------------------------------------------------------------------ state
@@ -146,11 +154,30 @@ class Simulation:
 
     @property
     def n_victims(self) -> int:
-        return len(self.victim_positions)
+        return len(self.victim_health)
 
     @property
     def shape(self) -> tuple[int, int]:
         return self.obstacles.shape  # type: ignore[return-value]
+
+    @property
+    def cells(self) -> np.ndarray:
+        """``(N,)``: the robots' cells as flat indices ``x * Ly + y`` (replaced on every step)."""
+        return self._cells
+
+    @property
+    def positions(self) -> np.ndarray:
+        """``(N, 2)``: the robots' cells (replaced on every step)."""
+        if self._positions is None:
+            self._positions = self._xy[self._cells]
+        return self._positions
+
+    @property
+    def victim_positions(self) -> np.ndarray:
+        """``(V, 2)``: the victims' cells (replaced on every step)."""
+        if self._victim_positions is None:
+            self._victim_positions = self._walk.positions
+        return self._victim_positions
 
     def reset(self, seed: int | None = None) -> None:
         """Start again at step 0 from ``seed`` (default: the scenario's seed)."""
@@ -160,14 +187,27 @@ class Simulation:
         self.walk_rng = rngs["walk"]
         self.controller_rng = rngs["controller"]
         self.obstacles = self.layout.obstacles
+        lx, ly = self.shape
+        if self._plans is None or self._plans.shape != (lx, ly):
+            self._plans = ScanPlans(self.sensors, (lx, ly))    # per grid, kept over episodes
+            cells = np.arange(lx * ly)
+            self._xy = np.stack([cells // ly, cells % ly], axis=1)
+            self._xy.setflags(write=False)
         self.step_count = 0
-        self.positions = self.starts.copy()
+        self._positions = self.starts.copy()
+        self._cells = self.starts[:, 0] * ly + self.starts[:, 1]
+        self._cell_list = self._cells.tolist()
         self._neighbours = neighbour_table(self.obstacles)
         self._legal_table = self._move_table()
+        self._legal_flat = self._legal_table.reshape(lx * ly, 9)
+        self._legal_int8 = self._legal_flat.view(np.int8)
+        self._next_cell = self._next_table()
         self._legal_now: np.ndarray | None = None
-        self.victim_positions = self.layout.victim_pos.copy()
+        self._victim_positions = self.layout.victim_pos.copy()
         self.victim_health = self.layout.victim_health.copy()
-        self.knowledge = Knowledge(self.layout.z0, self.sensors)
+        self._walk = VictimWalk(self.obstacles, self._victim_positions,
+                                self.scenario.victims.stay_probability, self.walk_rng, self._xy)
+        self.knowledge = Knowledge(self.layout.z0, self.sensors, self._plans)
         self.detections: list[Detection] = []
         self._pairs: set[tuple[int, int]] = set()
         self.found: set[int] = set()
@@ -202,10 +242,15 @@ class Simulation:
         Computed once per step (read-only).
         """
         if self._legal_now is None:
-            legal = self._legal_table[self.positions[:, 0], self.positions[:, 1]]
+            legal = self._legal_flat[self._cells]
             legal.setflags(write=False)
             self._legal_now = legal
         return self._legal_now
+
+    def legal_masks(self) -> list[np.ndarray]:
+        """Per robot, :meth:`legal_moves` as an int8 ``(9,)`` read-only array (1 = legal)."""
+        table = self._legal_int8
+        return [table[c] for c in self._cell_list]
 
     def _move_table(self) -> np.ndarray:
         """``(Lx, Ly, 9)`` bool: move j from cell (x, y) stays inside the grid and off obstacles."""
@@ -215,6 +260,15 @@ class Simulation:
         table = np.stack([free[1 + dx:1 + dx + lx, 1 + dy:1 + dy + ly] for dx, dy in MOVES.tolist()],
                          axis=-1)
         table[..., 0] = True
+        table.setflags(write=False)
+        return table
+
+    def _next_table(self) -> np.ndarray:
+        """``(Lx * Ly, 9)`` int: the flat cell move j leads to from each flat cell (itself if illegal)."""
+        lx, ly = self.shape
+        cells = np.arange(lx * ly)[:, None]
+        table = np.where(self._legal_flat, cells + MOVES @ np.array([ly, 1]), cells)
+        table.setflags(write=False)
         return table
 
     # ------------------------------------------------------------------ stepping
@@ -231,7 +285,7 @@ class Simulation:
         inside = (cells[:, 0] >= 0) & (cells[:, 0] < lx) & (cells[:, 1] >= 0) & (cells[:, 1] < ly)
         if not inside.all() or self.obstacles[cells[:, 0], cells[:, 1]].any():
             raise SimulationError("a robot moves into an obstacle or off the grid")
-        return self._advance(cells)
+        return self._advance(cells[:, 0] * ly + cells[:, 1])
 
     def step_moves(self, moves: Sequence[int] | np.ndarray, check: bool = True
                    ) -> tuple[StepResult, np.ndarray]:
@@ -248,8 +302,8 @@ class Simulation:
                 raise ValueError(f"one move per robot needed ({self.n_robots}), got shape {m.shape}")
             if m.min() < 0 or m.max() > 8:
                 raise ValueError(f"moves must be integers in 0..8, got {m.tolist()}")
-        legal = self.legal_moves()[self._robot_index, m]
-        return self._advance(self.positions + MOVES[m * legal]), ~legal
+        legal = self._legal_flat[self._cells, m]
+        return self._advance(self._next_cell[self._cells, m]), ~legal
 
     def step_paths(self, paths: Sequence[np.ndarray], name: str = "controller") -> StepResult:
         """Advance one step with a controller's paths: robot i goes to ``paths[i][1]``.
@@ -273,18 +327,18 @@ class Simulation:
             if not (0 <= nxt[0] < lx and 0 <= nxt[1] < ly) or self.obstacles[nxt[0], nxt[1]]:
                 raise SimulationError(f"controller {name!r}: robot {i} moves into an obstacle or off the grid")
             cells[i] = nxt
-        return self._advance(cells)
+        return self._advance(cells[:, 0] * ly + cells[:, 1])
 
     def _advance(self, cells: np.ndarray) -> StepResult:
-        """Steps 1-5 of the class docstring for legal next cells."""
+        """Steps 1-5 of the class docstring for legal next cells (flat, ``x * Ly + y``, ``(N,)``)."""
         self.step_count += 1
-        self.positions = cells
+        self._cells = cells
+        self._cell_list = cells.tolist()
+        self._positions = None
         self._legal_now = None
-        self.knowledge.scan(cells, self.obstacles)                                    # eq. 1-4
+        self._scan()                                                                  # eq. 1-4
         alive = self.victim_health > 0
-        self.victim_positions = walk_step(self.victim_positions, alive, self.obstacles,
-                                          self.scenario.victims.stay_probability, self.walk_rng,
-                                          self._neighbours)
+        self._walk_victims(alive)                                                     # section 2.3
         hm = self.scenario.victims.health_model
         self.victim_health = health_step(self.victim_health, hm.alpha, hm.beta, hm.gamma,
                                          hm.critical)                                 # eq. 5-6
@@ -292,17 +346,38 @@ class Simulation:
 
     def _sense(self) -> StepResult:
         """Step 0: scan from the start cells, detect, perceive."""
-        self.knowledge.scan(self.positions, self.obstacles)                           # eq. 1-4
+        self._scan()                                                                  # eq. 1-4
         return self._detect_and_perceive()
+
+    def _scan(self) -> None:
+        if self.reference:
+            self.knowledge.scan_reference(self.positions, self.obstacles)
+        else:
+            self.knowledge.scan(self._cell_list, self.obstacles)
+
+    def _walk_victims(self, alive: np.ndarray) -> None:
+        if self.reference:
+            stay = self.scenario.victims.stay_probability
+            self._victim_positions = walk_step(self.victim_positions, alive, self.obstacles, stay,
+                                               self.walk_rng, self._neighbours)
+        else:
+            self._walk.step(alive)
+            self._victim_positions = None
 
     def _detect_and_perceive(self) -> StepResult:
         """Steps 4-5: V and V_i from the perception fields; detections at shared cells."""
         k = self.step_count
         new: list[Detection] = []
         newly: list[int] = []
-        robots, victims = self.knowledge.perceive(k, self.positions, self.victim_positions,
-                                                  self.victim_health)
-        for i, v in zip(robots.tolist(), victims.tolist()):
+        if self.reference:
+            robots, victims = self.knowledge.perceive(k, self.positions, self.victim_positions,
+                                                      self.victim_health)
+        else:
+            robots, victims = self.knowledge.perceive_cells(k, self._cells, self._walk.cells,
+                                                            self.victim_health,
+                                                            self._walk.occupied(self._cells))
+        pairs = zip(robots.tolist(), victims.tolist()) if len(robots) else ()
+        for i, v in pairs:
             if (v, i) not in self._pairs:
                 self._pairs.add((v, i))
                 new.append(Detection(v, i, k, float(self.victim_health[v])))

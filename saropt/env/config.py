@@ -64,6 +64,11 @@ class EnvConfig(_Strict):
     - ``action_mask``: each agent's info carries ``action_mask``, an int8 array of 9
       (1 = the move is legal now).
     - ``render_cell_px``: pixels per cell of ``render()``.
+    - ``copy_observations`` (:class:`saropt.env.SarParallelEnv`): False (default): each
+      agent's observation is a read-only view of a buffer that the next ``step``
+      updates in place (each ``reset`` starts a new buffer), so copy what you keep
+      (``obs.copy()``); True: new arrays on every call.  :class:`saropt.env.SarGymEnv`
+      always returns a new array (Gymnasium's env checker requires it).
     """
 
     reward: RewardConfig = RewardConfig()
@@ -72,6 +77,7 @@ class EnvConfig(_Strict):
     terminate_when_all_found: bool = True
     action_mask: bool = True
     render_cell_px: Annotated[int, Field(ge=1, le=64)] = 8
+    copy_observations: bool = False
 
     @field_validator("channels")
     @classmethod

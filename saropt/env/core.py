@@ -62,17 +62,25 @@ class EnvCore:
     Observations are ``(N, C, Lx, Ly)`` float32 in [0, 1], C the configured channels
     (:class:`saropt.env.config.EnvConfig`); rewards ``(N,)`` float per
     :class:`saropt.env.config.RewardConfig`.  The simulation is reachable as ``sim``.
+
+    The observations live in one buffer per episode that :meth:`step` updates where
+    the step changed it (the scanned cells, the obstacles first seen, the victim and
+    robot marks); :meth:`observe` hands out read-only views of it, or copies with
+    ``EnvConfig.copy_observations``.  :meth:`observe_reference` builds the same arrays
+    from scratch (``reference=True`` uses it, and the simulation's plain
+    implementations, throughout; the tests compare the two).
     """
 
     def __init__(self, scenario: Scenario | str | Path | None = None,
-                 config: EnvConfig | None = None) -> None:
+                 config: EnvConfig | None = None, reference: bool = False) -> None:
         self.scenario = as_scenario(scenario)
         self.config = config if config is not None else EnvConfig()
+        self.reference = bool(reference)
         self.max_steps = self.config.max_steps or self.scenario.steps
         if self.max_steps < 1:
             raise ValueError("the environment needs at least one step: the scenario has steps: 0 "
                              "and EnvConfig.max_steps is not set")
-        self.sim = Simulation(self.scenario)
+        self.sim = Simulation(self.scenario, reference=self.reference)
         self.n = self.sim.n_robots
         self.agents = agent_names(self.n)
         lx, ly = self.sim.shape
@@ -82,7 +90,29 @@ class EnvCore:
         self._sparse = [self._chan[c] for c in ("victims", "health", "robots") if c in self._chan]
         self.episode = 0
         self._arange = np.arange(self.n)
+        self._buffers()
         self._start_episode()
+
+    def _buffers(self) -> None:
+        """The index tables of the observation buffer's updates (flat indices into it)."""
+        n, (c, lx, ly), ch = self.n, self.obs_shape, self._chan
+        size = lx * ly
+        self._row = np.arange(n) * (c * size)               # where robot i's observation starts
+        self._loc = None
+        if "uncertainty" in ch:
+            # robot-major cell i * Lx * Ly + cell of local_z -> its place in the buffer
+            cells = np.arange(n * size)
+            self._loc = (cells // size) * ((c - 1) * size) + cells + ch["uncertainty"] * size
+        # flat index of (robot i, channel, cell 0), (N, 1)
+        at = {name: (self._row + k * size)[:, None] for name, k in ch.items()}
+        self._obstacle_offset = at.get("obstacles")
+        self._victim_offset = at["victims"][:, 0] if "victims" in ch else None
+        self._health_offset = at["health"][:, 0] if "health" in ch else None
+        self._mark_offsets: tuple | None = None
+        self._robot_offset = at.get("robots")
+        self._obs_at: tuple | None = None                   # (knowledge, step) the buffer shows
+        none = np.zeros(0, dtype=np.intp)
+        self._marked = (none, none, none)                   # victim, health, robot marks set now
 
     # ------------------------------------------------------------------ episode
     def reset(self, seed: int) -> None:
@@ -94,6 +124,7 @@ class EnvCore:
         self.episode += 1
         self._own = self.sim.local_certainty()
         self._team = self.sim.total_certainty()
+        self._rebuild()
 
     def step(self, moves, check: bool = True) -> tuple[np.ndarray, bool, bool, np.ndarray, StepResult]:
         """One step with a move index per robot: ``(rewards, terminated, truncated, illegal, result)``.
@@ -101,24 +132,29 @@ class EnvCore:
         An illegal move (off the grid or into an obstacle) is replaced by staying;
         ``check`` as in :meth:`saropt.simulation.Simulation.step_moves`.
         """
-        result, illegal = self.sim.step_moves(moves, check)
+        sim = self.sim
+        result, illegal = sim.step_moves(moves, check)
         r = self.config.reward
         if r.certainty_scope == "own":
-            own = self.sim.local_certainty()
-            gain = own - self._own
-            self._own = own
+            gain = sim.knowledge.scan_gain()            # C_i gained, from the scanned cells
+            if gain is None:                            # reference: the maps' sums
+                own = sim.local_certainty()
+                gain = own - self._own
+                self._own = own
         else:
-            team = self.sim.total_certainty()
+            team = sim.total_certainty()
             gain = np.full(self.n, team - self._team)
             self._team = team
-        rewards = r.certainty_weight * gain
+        rewards = gain if r.certainty_weight == 1.0 else r.certainty_weight * gain
         if result.newly_found and r.victim_bonus:
             for d in result.detections:
                 if d.victim in result.newly_found and d.health > 0:
                     rewards[d.robot] += r.victim_bonus
         if r.illegal_move_penalty:
             rewards -= r.illegal_move_penalty * illegal
-        return rewards, self.terminated(), self.truncated(), illegal, result
+        self._update()
+        terminated = self.terminated()
+        return rewards, terminated, sim.step_count >= self.max_steps and not terminated, illegal, result
 
     def terminated(self) -> bool:
         """Every victim has been found (if configured, and only for a scenario with victims)."""
@@ -129,10 +165,33 @@ class EnvCore:
         """``max_steps`` steps are done and the episode has not terminated."""
         return self.sim.step_count >= self.max_steps and not self.terminated()
 
-    # ------------------------------------------------------------------ views
+    # ------------------------------------------------------------------ observations
     def observe(self, robot: int | None = None) -> np.ndarray:
+        """Every robot's observation ``(N, C, Lx, Ly)``, or ``(C, Lx, Ly)`` of robot ``robot``
+        only: a read-only view of the buffer, or a new array with ``EnvConfig.copy_observations``."""
+        if self.reference:
+            return self.observe_reference(robot)
+        self._sync()
+        if self.config.copy_observations:
+            return (self._buf if robot is None else self._buf[robot]).copy()
+        return self._all if robot is None else self._views[robot]
+
+    def observations(self) -> tuple[np.ndarray, ...]:
+        """Every robot's observation ``(C, Lx, Ly)``, in robot order (as :meth:`observe`)."""
+        if self.reference:
+            return tuple(self.observe_reference())
+        self._sync()
+        if self.config.copy_observations:
+            return tuple(self._buf.copy())
+        return self._views
+
+    def _sync(self) -> None:
+        if self._obs_at != (self.sim.knowledge, self.sim.step_count):
+            self._rebuild()
+
+    def observe_reference(self, robot: int | None = None) -> np.ndarray:
         """A new float32 array: every robot's observation ``(N, C, Lx, Ly)``, or ``(C, Lx, Ly)``
-        of robot ``robot`` only."""
+        of robot ``robot`` only, built from the maps (the reference of :meth:`observe`)."""
         sim, know, ch = self.sim, self.sim.knowledge, self._chan
         if robot is None:
             rows, z, known = self._arange, know.local_z, know.local_known
@@ -162,9 +221,70 @@ class EnvCore:
             out[np.arange(len(rows)), c, px[rows], py[rows]] = 1.0
         return out if robot is None else out[0]
 
+    def _rebuild(self) -> None:
+        """A new buffer, from scratch (a new episode, or a step the buffer did not follow);
+        the views handed out before keep the old one."""
+        sim = self.sim
+        self._buf = self.observe_reference()
+        self._flat = self._buf.reshape(-1)
+        self._all = self._buf.view()
+        self._all.setflags(write=False)
+        self._views = tuple(self._all)
+        self._marked = self._marks()[:3]
+        self._obs_at = (sim.knowledge, sim.step_count)
+
+    def _marks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Flat buffer indices of the marks: victims, health, robots (``(N, N)``: robot j's cell
+        in robot i's observation), and the known victims' flat indices into ``(N, V)``."""
+        sim = self.sim
+        know = sim.knowledge
+        nv = know.local_known.shape[1]
+        if self._mark_offsets is None or self._mark_offsets[0] != nv:
+            # per (robot, victim) entry: where its robot's victim / health channel starts
+            self._mark_offsets = (nv, *(None if off is None else np.repeat(off, nv)
+                                        for off in (self._victim_offset, self._health_offset)))
+        known = know.local_known.reshape(-1).nonzero()[0]          # robot-major
+        cells = know.seen_cell.reshape(-1).take(known)
+        none = cells[:0]
+        _, v_off, h_off = self._mark_offsets
+        iv = none if v_off is None else v_off.take(known) + cells
+        ih = none if h_off is None else h_off.take(known) + cells
+        ir = none if self._robot_offset is None else self._robot_offset + sim.cells
+        return iv, ih, ir, known
+
+    def _update(self) -> None:
+        """The buffer after one step of the simulation: only what the step changed."""
+        sim = self.sim
+        know = sim.knowledge
+        if self.reference or self._obs_at != (know, sim.step_count - 1):
+            self._obs_at = None                  # rebuilt when observed
+            return
+        flat = self._flat
+        if self._loc is not None:
+            changes = know.scan_changes()
+            if changes is None:
+                self._obs_at = None
+                return
+            own, values = changes
+            flat[self._loc[own]] = values
+        if self._obstacle_offset is not None and len(know.new_obstacles):
+            flat[self._obstacle_offset + know.new_obstacles] = 1.0
+        for old in self._marked:
+            flat[old] = 0.0
+        iv, ih, ir, known = marks = self._marks()
+        flat[iv] = 1.0
+        if len(ih):
+            flat[ih] = know.seen_health.reshape(-1).take(known) / 100.0
+        if len(ir):
+            flat[ir] = 0.5
+            flat[ir.diagonal()] = 1.0                          # each robot's own cell
+        self._marked = marks[:3]
+        self._obs_at = (know, sim.step_count)
+
     def action_masks(self) -> np.ndarray:
-        """``(N, 9)`` int8: 1 where a move of :data:`saropt.simulation.MOVES` is legal now."""
-        return self.sim.legal_moves().view(np.int8).copy()
+        """``(N, 9)`` int8: 1 where a move of :data:`saropt.simulation.MOVES` is legal now
+        (read-only; a new array every step)."""
+        return self.sim.legal_moves().view(np.int8)
 
     def render(self) -> np.ndarray:
         """The current world as an RGB image (:func:`saropt.env.render.render_rgb`)."""

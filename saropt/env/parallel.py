@@ -88,6 +88,26 @@ class SarParallelEnv(ParallelEnv):
     def step(self, actions: dict[str, int]):
         if not self.agents:
             raise RuntimeError("the episode is over: call reset() first")
+        agents = self.possible_agents
+        try:                                     # every agent acts (the usual case)
+            moves = [int(actions[a]) for a in agents]
+            every = len(actions) == len(agents) and 0 <= min(moves) and max(moves) <= 8
+        except KeyError:
+            every = False
+        if not every:
+            moves = self._moves(actions)
+        rewards, term, trunc, illegal, _ = self.core.step(moves, check=False)
+        obs = self._observations()
+        infos = self._infos(illegal)
+        rew = dict(zip(agents, rewards.tolist()))
+        terminations = dict.fromkeys(agents, term)
+        truncations = dict.fromkeys(agents, trunc)
+        if term or trunc:
+            self.agents = []
+        return obs, rew, terminations, truncations, infos
+
+    def _moves(self, actions: dict[str, int]) -> list[int]:
+        """The move of every robot: its agent's action, 0 (stay) for an agent left out."""
         moves = [0] * self.core.n
         index = self._index
         for agent, a in actions.items():
@@ -98,31 +118,23 @@ class SarParallelEnv(ParallelEnv):
             if not 0 <= a <= 8:
                 raise ValueError(f"action {a} of {agent}: actions are 0..8 (Discrete(9))")
             moves[i] = a
-        rewards, term, trunc, illegal, _ = self.core.step(moves, check=False)
-        obs = self._observations()
-        infos = self._infos(illegal)
-        agents = self.agents
-        rew = dict(zip(agents, rewards.tolist()))
-        terminations = dict.fromkeys(agents, term)
-        truncations = dict.fromkeys(agents, trunc)
-        if term or trunc:
-            self.agents = []
-        return obs, rew, terminations, truncations, infos
+        return moves
 
     def _observations(self) -> dict[str, np.ndarray]:
-        obs = self.core.observe()
-        return {a: obs[i] for i, a in enumerate(self.possible_agents)}
+        return dict(zip(self.possible_agents, self.core.observations()))
 
     def _infos(self, illegal: np.ndarray | None) -> dict[str, dict]:
         k = self.core.sim.step_count
-        out = {a: {"step": k} for a in self.possible_agents}
+        agents = self.possible_agents
         if self.config.action_mask:
-            for info, mask in zip(out.values(), self.core.action_masks()):
-                info["action_mask"] = mask
+            masks = self.core.sim.legal_masks()
+            if illegal is not None:
+                return {a: {"step": k, "action_mask": m, "illegal_move": b}
+                        for a, m, b in zip(agents, masks, illegal.tolist())}
+            return {a: {"step": k, "action_mask": m} for a, m in zip(agents, masks)}
         if illegal is not None:
-            for info, bad in zip(out.values(), illegal.tolist()):
-                info["illegal_move"] = bad
-        return out
+            return {a: {"step": k, "illegal_move": b} for a, b in zip(agents, illegal.tolist())}
+        return {a: {"step": k} for a in agents}
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:

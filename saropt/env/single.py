@@ -28,7 +28,8 @@ class SarGymEnv(gym.Env):
       the agent's robot is ignored.
     - Observation ``Box(0, 1, (C, Lx, Ly), float32)``, action ``Discrete(9)``, reward,
       termination, truncation, seeding and rendering as in
-      :class:`saropt.env.SarParallelEnv`, for the agent's robot.  The info carries
+      :class:`saropt.env.SarParallelEnv`, for the agent's robot.  The observation is a
+      new array on every call.  The info carries
       ``step``, ``action_mask`` (if configured) and, after a step, ``illegal_move``.
     """
 
@@ -60,7 +61,7 @@ class SarGymEnv(gym.Env):
         self._np_random = self._seeds.rng
         self._np_random_seed = episode_seed
         self.core.reset(episode_seed)
-        return self.core.observe(self.robot), self._info(None)
+        return self._observe(), self._info(None)
 
     def step(self, action):
         if self.others is not None:
@@ -69,8 +70,14 @@ class SarGymEnv(gym.Env):
             moves = np.zeros(self.core.n, dtype=np.int64)
         moves[self.robot] = int(action)
         rewards, term, trunc, illegal, _ = self.core.step(moves)
-        return (self.core.observe(self.robot), float(rewards[self.robot]), term, trunc,
+        return (self._observe(), float(rewards[self.robot]), term, trunc,
                 self._info(bool(illegal[self.robot])))
+
+    def _observe(self) -> np.ndarray:
+        """The agent's observation, a new array (Gymnasium's checker requires new data on every
+        call, whatever ``EnvConfig.copy_observations`` says)."""
+        obs = self.core.observe(self.robot)
+        return obs if self.core.reference or self.core.config.copy_observations else obs.copy()
 
     def _info(self, illegal: bool | None) -> dict[str, Any]:
         info: dict[str, Any] = {"step": self.core.sim.step_count}

@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from saropt.world.sensor import Sensor, scan_window
+from saropt.world.sensor import Sensor, ScanPlans, scan_window
 from saropt.world.views import KnownVictim, MissionView
 
 __all__ = ["Knowledge"]
+
+_NO_CELLS = np.zeros(0, dtype=np.intp)
+_NO_CELLS.setflags(write=False)
+_NO_PAIRS = (_NO_CELLS, _NO_CELLS)
 
 
 class Knowledge:
@@ -16,69 +20,159 @@ class Knowledge:
     - ``occupancy`` (W): obstacles seen so far.  Obstacles block movement, not sight:
       every obstacle inside a perception field is seen.
     - ``global_z``: uncertainty ``1 - C`` from every robot's scans (eq. 1-4);
-      ``local_z[i]``: from robot i's own scans only.
+      ``local_z[i]``: from robot i's own scans only.  Both are views of one array
+      ``(N + 1, Lx, Ly)``, changed in place, never replaced.
     - V_i, the paper's forgetting rule -- the victims in robot i's perception field
       now, plus the victims robot i has visited (shared a cell with); every other
       victim is forgotten when it leaves the field: ``local_known`` ``(N, V)`` bool.
     - Robot i's latest perception of victim v, kept when V_i forgets it:
-      ``seen_pos`` ``(N, V, 2)``, ``seen_health`` ``(N, V)``, ``seen_step``
-      ``(N, V)`` (-1: never seen).  V_i is these records where ``local_known``.
+      ``seen_cell`` ``(N, V)`` (flat cell ``x * Ly + y``; ``seen_pos`` ``(N, V, 2)`` the
+      same as cells), ``seen_health`` ``(N, V)``, ``seen_step`` ``(N, V)`` (-1: never
+      seen).  V_i is these records where ``local_known``.
     - V, every perceived victim with its last position, health and time: for each
       victim, the latest record over the robots (:meth:`known_victims`).
     - ``visited[i]`` (and ``visited_mask``): the victims robot i has shared a cell with.
 
-    The victim arrays are sized by the first :meth:`perceive` (``(N, 0)`` before).
+    Two implementations of the updates: :meth:`scan` and :meth:`perceive_cells`
+    (vectorised, what the simulator runs) and :meth:`scan_reference` and
+    :meth:`perceive` (the equations written out plainly); the tests check that they
+    leave the same maps, bit for bit.  After :meth:`scan`, :meth:`scan_changes` and
+    :meth:`scan_gain` tell what it changed.
+
+    The victim arrays are sized by the first perception (``(N, 0)`` before).
     """
 
-    def __init__(self, z0: np.ndarray, sensors: tuple[Sensor, ...]) -> None:
+    def __init__(self, z0: np.ndarray, sensors: tuple[Sensor, ...],
+                 plans: ScanPlans | None = None) -> None:
         self.sensors = sensors
+        n = len(sensors)
+        shape = z0.shape
+        self.plans = plans if plans is not None else ScanPlans(sensors, shape)
         self.radii = np.array([s.radius for s in sensors], dtype=float)[:, None]
-        self.occupancy = np.zeros(z0.shape, dtype=bool)
-        self.global_z = np.array(z0, dtype=float)
-        self.local_z = np.repeat(self.global_z[None], len(sensors), axis=0)
+        self.occupancy = np.zeros(shape, dtype=bool)
+        self._size = int(z0.size)
+        maps = np.empty((n + 1, *shape))
+        maps[:] = z0
+        self.global_z = maps[0]
+        self.local_z = maps[1:]
+        self._global_flat = self.global_z.reshape(-1)
+        self._local_flat = self.local_z.reshape(-1)
+        self._occupancy_flat = self.occupancy.reshape(-1)
+        self._ly = shape[1]
         self.visited: list[set[int]] = [set() for _ in sensors]
         self._obstacles: np.ndarray | None = None
-        self._windows: dict = {}
+        self._obstacles_flat: np.ndarray | None = None
+        self._plans_now: dict[tuple[int, int], tuple] = {}   # the plans of this episode so far
+        # field[i, cell]: cell in robot i's perception field at its last scan (robot-major)
+        self._field = np.zeros(n * self._size, dtype=bool)
+        self._fields = self._field.reshape(n, self._size)
+        self._field_cells = _NO_CELLS
+        self._last_scan: tuple | None = None
+        self.new_obstacles = _NO_CELLS
         self._size_victims(0)
 
     def _size_victims(self, nv: int) -> None:
         n = len(self.sensors)
         self.local_known = np.zeros((n, nv), dtype=bool)
-        self.seen_pos = np.zeros((n, nv, 2), dtype=int)
+        self.seen_cell = np.zeros((n, nv), dtype=np.intp)
         self.seen_health = np.zeros((n, nv))
         self.seen_step = np.full((n, nv), -1, dtype=int)
         self.visited_mask = np.zeros((n, nv), dtype=bool)
 
+    @property
+    def seen_pos(self) -> np.ndarray:
+        """``(N, V, 2)``: ``seen_cell`` as ``(x, y)`` (a new array)."""
+        return np.stack(np.divmod(self.seen_cell, self._ly), axis=-1)
+
+    # ------------------------------------------------------------------ scans (eq. 1-4)
     def scan(self, positions: np.ndarray, obstacles: np.ndarray) -> None:
         """Every robot scans from its cell: eq. 1-2 on C and C_i; W learns the obstacles seen.
 
-        ``obstacles`` is the true obstacle map, the same on every call.  The windows
-        of the maps around each (robot, cell) are cached as views, so the maps are
-        changed in place and never replaced.
+        ``positions`` ``(N, 2)``, or the flat cells ``x * Ly + y`` as a list of N ints;
+        ``obstacles`` is the true obstacle map, the same on every call.  The robots'
+        factors multiply into C in robot order (``np.multiply.at``), as
+        :meth:`scan_reference` does one robot after the other.
         """
         if obstacles is not self._obstacles:
-            self._obstacles, self._windows = obstacles, {}
-        windows = self._windows
-        multiply = np.multiply
-        for i, (x, y) in enumerate(positions.tolist()):
-            w = windows.get((i, x, y))
-            if w is None:
-                # first scan of robot i from this cell: W learns the obstacles in its field
-                # (obstacles are static, so a later scan from here would add nothing)
-                sx, sy, sigma, field = scan_window((x, y), self.sensors[i], obstacles.shape)
-                self.occupancy[sx, sy] |= obstacles[sx, sy] & field
-                w = windows[(i, x, y)] = (self.global_z[sx, sy], self.local_z[i, sx, sy], sigma)
-            gz, lz, sigma = w
-            multiply(gz, sigma, out=gz)
-            multiply(lz, sigma, out=lz)
+            self._obstacles, self._obstacles_flat = obstacles, obstacles.reshape(-1)
+        if isinstance(positions, np.ndarray):
+            positions = (positions[:, 0] * self._ly + positions[:, 1]).tolist()
+        keys = list(enumerate(positions))
+        plans, first = self._plans_now, []
+        plans = [plans.get(key) or self._first_plan(key, first) for key in keys]
+        if len(plans) == 1:
+            cells, own, sigma = plans[0]
+            sigmas = (sigma,)
+        else:
+            cells, own, sigmas = zip(*plans)
+            cells, own, sigma = np.concatenate(cells), np.concatenate(own), np.concatenate(sigmas)
+        np.multiply.at(self._global_flat, cells, sigma)        # eq. 1-2, in robot order
+        before = self._local_flat[own]
+        after = before * sigma
+        self._local_flat[own] = after
+        self._last_scan = (own, before, after, sigmas)
+        field = self._field
+        field[self._field_cells] = False
+        field[own] = True
+        self._field_cells = own
+        if first:                        # W learns the obstacles of a field once
+            seen = first[0] if len(first) == 1 else np.concatenate(first)
+            new = seen[self._obstacles_flat[seen]]
+            self._occupancy_flat[new] = True
+            self.new_obstacles = new
+        else:
+            self.new_obstacles = _NO_CELLS
 
+    def _first_plan(self, key: tuple[int, int], first: list) -> tuple:
+        """The plan of a (robot, cell) the episode scans from for the first time."""
+        p = self._plans_now[key] = self.plans.plan(*key)
+        first.append(p[0])
+        return p
+
+    def scan_reference(self, positions: np.ndarray, obstacles: np.ndarray) -> None:
+        """:meth:`scan` written out: for each robot in turn, its window times sigma_i (eq. 1-3)."""
+        for i, (x, y) in enumerate(np.asarray(positions).tolist()):
+            sx, sy, sigma, field = scan_window((x, y), self.sensors[i], obstacles.shape)
+            self.occupancy[sx, sy] |= obstacles[sx, sy] & field
+            self.global_z[sx, sy] *= sigma
+            self.local_z[i, sx, sy] *= sigma
+        self._last_scan = None
+        self.new_obstacles = _NO_CELLS
+        self._field_cells = _NO_CELLS
+
+    def scan_changes(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """What the last :meth:`scan` changed in the robots' own maps: ``(cells, values)``,
+        the robot-major flat cells ``i * Lx * Ly + x * Ly + y`` of ``local_z`` and their new
+        values; None after :meth:`scan_reference`."""
+        if self._last_scan is None:
+            return None
+        own, _, after, _ = self._last_scan
+        return own, after
+
+    def scan_gain(self) -> np.ndarray | None:
+        """``(N,)``: the uncertainty the last :meth:`scan` removed from each robot's own map
+        (the certainty C_i gained, summed over the cells of its field); None after
+        :meth:`scan_reference`."""
+        if self._last_scan is None:
+            return None
+        _, before, after, sigmas = self._last_scan
+        removed = before - after
+        if len(sigmas) == 1:
+            return removed.sum(keepdims=True)
+        starts = [0]
+        for s in sigmas[:-1]:
+            starts.append(starts[-1] + len(s))
+        return np.add.reduceat(removed, starts)
+
+    # ------------------------------------------------------------------ victims
     def perceive(self, step: int, positions: np.ndarray, victim_pos: np.ndarray,
                  victim_health: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Record the victims inside each perception field (V and V_i), then apply forgetting.
 
         Returns the (robot, victim) index pairs that share a cell, robot-major (a
         victim in the robot's cell is inside its field, so it is kept in V_i this
-        step whether or not :meth:`visit` is called before).
+        step whether or not :meth:`visit` is called before).  The reference of
+        :meth:`perceive_cells`.
         """
         nv = len(victim_pos)
         if nv != self.local_known.shape[1]:
@@ -86,11 +180,34 @@ class Knowledge:
         diff = victim_pos[None, :, :] - positions[:, None, :]
         dist = np.hypot(diff[..., 0], diff[..., 1])
         inside = dist <= self.radii
-        np.copyto(self.seen_pos, victim_pos[None], where=inside[..., None])
+        cells = victim_pos[:, 0] * self._ly + victim_pos[:, 1]
+        np.copyto(self.seen_cell, cells, where=inside)
         np.copyto(self.seen_health, victim_health, where=inside)
         np.copyto(self.seen_step, step, where=inside)
         self.local_known = inside | (self.local_known & self.visited_mask)
         return np.nonzero(dist == 0)
+
+    def perceive_cells(self, step: int, robot_cells: np.ndarray, victim_cells: np.ndarray,
+                       victim_health: np.ndarray, shared: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`perceive` after :meth:`scan` from the same cells, with the robots' and
+        victims' flat cells ``x * Ly + y``: the fields are the cells that scan acted on.
+        ``shared=False``: the caller knows that no robot shares a cell with a victim.
+
+        V_i is the victims inside the field plus the visited ones (``visited_mask``:
+        a visited victim was inside the field when visited, so it is in V_i since, and
+        ``inside | (local_known & visited_mask)`` is ``inside | visited_mask``).
+        """
+        nv = len(victim_cells)
+        if nv != self.local_known.shape[1]:
+            self._size_victims(nv)
+        inside = self._fields.take(victim_cells, axis=1)
+        np.copyto(self.seen_cell, victim_cells, where=inside)
+        np.copyto(self.seen_health, victim_health, where=inside)
+        np.copyto(self.seen_step, step, where=inside)
+        self.local_known = inside | self.visited_mask
+        if not shared:
+            return _NO_PAIRS
+        return (victim_cells == robot_cells[:, None]).nonzero()
 
     def visit(self, robot: int, victim: int) -> None:
         """Robot ``robot`` shared a cell with ``victim``: it keeps the victim in V_i."""
@@ -107,9 +224,10 @@ class Knowledge:
         else:
             idx = np.flatnonzero(self.local_known[robot])
             who = np.full(len(idx), robot)
-        pos, health, step = self.seen_pos[who, idx], self.seen_health[who, idx], self.seen_step[who, idx]
-        return tuple(KnownVictim(v, (x, y), h, s) for v, (x, y), h, s in
-                     zip(idx.tolist(), pos.tolist(), health.tolist(), step.tolist()))
+        cell, health, step = self.seen_cell[who, idx], self.seen_health[who, idx], self.seen_step[who, idx]
+        ly = self._ly
+        return tuple(KnownVictim(v, divmod(c, ly), h, s) for v, c, h, s in
+                     zip(idx.tolist(), cell.tolist(), health.tolist(), step.tolist()))
 
     def view(self, step: int, positions: np.ndarray, conflict: bool = False) -> MissionView:
         """A read-only snapshot for the controllers."""

@@ -21,6 +21,7 @@ import numpy as np
 
 __all__ = [
     "Sensor",
+    "ScanPlans",
     "Stencil",
     "Window",
     "apply_scan",
@@ -151,3 +152,49 @@ def perception_mask(shape: tuple[int, int], pos: tuple[int, int], radius: float)
     x, y, _ = _clip(st, pos, shape)
     mask[x, y] = True
     return mask
+
+
+class ScanPlans:
+    """Where each robot's scan acts from each cell, for the stepper's fast path.
+
+    :meth:`plan` ``(i, cell)`` (``cell`` flat, ``x * Ly + y``): the flat cells of robot
+    i's perception field E_i from ``cell``, clipped to the grid, the same cells in the
+    robot-major stack of the robots' own maps (``i * Lx * Ly + cell``), and their
+    sigma_i (eq. 3).  The cells of the window outside the field have sigma_i exactly 1,
+    so leaving them out changes no bit; the field is the stencil's ``np.hypot(dx, dy)
+    <= r_p``, the test of :meth:`saropt.world.maps.Knowledge.perceive`.  Depends on
+    the sensors and the grid's shape only; cached (:attr:`max_cached` indices at most,
+    the cache is emptied when full).
+    """
+
+    max_cached = 1 << 22
+
+    def __init__(self, sensors: tuple[Sensor, ...], shape: tuple[int, int]) -> None:
+        self.sensors = tuple(sensors)
+        lx, ly = self.shape = (int(shape[0]), int(shape[1]))
+        self.size = lx * ly
+        self._plans: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._cached = 0
+
+    def plan(self, robot: int, cell: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(cells, own, sigma)``, each ``(k,)``: the field's flat cells, the same cells in the
+        robot-major stack of own maps, and their sigma_i."""
+        key = (robot, cell)
+        p = self._plans.get(key)
+        if p is None:
+            sensor = self.sensors[robot]
+            st = stencil(float(sensor.radius), float(sensor.eta))
+            lx, ly = self.shape
+            x, y = divmod(cell, ly)
+            fx, fy, ok = _clip(st, (x, y), self.shape)
+            cells = (fx * ly + fy).astype(np.intp)
+            own = cells + robot * self.size
+            sigma = st.sigma if ok.all() else st.sigma[ok]
+            cells.setflags(write=False)
+            own.setflags(write=False)
+            if self._cached > self.max_cached:
+                self._plans.clear()
+                self._cached = 0
+            self._cached += 2 * len(cells)
+            p = self._plans[key] = (cells, own, sigma)
+        return p

@@ -6,7 +6,7 @@ import numpy as np
 
 from saropt.world.grid import NEIGHBOURS
 
-__all__ = ["health_step", "neighbour_table", "walk_step"]
+__all__ = ["VictimWalk", "health_step", "neighbour_table", "walk_step"]
 
 _STEPS = tuple(map(tuple, NEIGHBOURS.tolist()))
 
@@ -79,3 +79,151 @@ def walk_step(pos: np.ndarray, alive: np.ndarray, obstacles: np.ndarray, stay: f
     if moved:
         pos[moved] = [divmod(flat[v], ly) for v in moved]
     return pos
+
+
+def _draw_thresholds() -> np.ndarray:
+    """The sorted doubles at which ``int(w * n)`` steps up, for n = 2..8 (``w`` in [0, 1)).
+
+    ``w * n`` is rounded to the nearest double, monotonically in ``w``, so for each
+    ``t < n`` there is a least ``w`` with ``int(w * n) >= t``: found by walking from
+    ``t / n`` one double at a time.  Between two successive thresholds ``int(w * n)`` is
+    the same for every n (what :data:`_PICK` relies on).
+    """
+    out = set()
+    for n in range(2, 9):
+        for t in range(1, n):
+            w = t / n
+            while int(np.nextafter(w, 0.0) * n) >= t:
+                w = float(np.nextafter(w, 0.0))
+            while int(w * n) < t:
+                w = float(np.nextafter(w, 1.0))
+            out.add(w)
+    return np.array(sorted(out))
+
+
+#: The draw ``w`` of a moving victim, as the interval ``q`` it falls in between these.
+_THRESHOLDS = _draw_thresholds()
+_THRESHOLDS.setflags(write=False)
+
+
+def _pick_table() -> np.ndarray:
+    """``(256, Q)``: for a pattern p of free neighbours (bit j: neighbour j free) and the
+    interval q of the draw w, the column :func:`walk_step` takes, the
+    ``min(int(w * n), n - 1)``-th free one (n free); column 8, the cell itself, if none."""
+    lows = np.concatenate([[0.0], _THRESHOLDS])       # a draw of each interval
+    table = np.full((256, len(lows)), 8, dtype=np.intp)
+    for p in range(1, 256):
+        cols = [j for j in range(8) if p >> j & 1]
+        n = len(cols)
+        table[p] = [cols[min(int(w * n), n - 1)] for w in lows.tolist()]
+    table.setflags(write=False)
+    return table
+
+
+_PICK = _pick_table()
+
+
+class VictimWalk:
+    """:func:`walk_step` on one obstacle map, vectorised, with the victims' cells kept.
+
+    ``cells`` holds the victims' flat cells ``x * Ly + y``; :meth:`step` moves them
+    in place exactly as :func:`walk_step` with stay probability ``stay`` and
+    generator ``rng`` would; ``positions`` gives them as ``(V, 2)``.  ``xy``:
+    optionally the ``(Lx * Ly, 2)`` table of the cells' ``(x, y)``.
+
+    The walk owns ``rng``: it draws ``block`` steps at a time (the same numbers in
+    the same order as one ``rng.random((V, 2))`` per step, so the generator is up to
+    ``block - 1`` steps ahead of the walk).
+
+    How the sequential rule (victims in order, each seeing the cells the earlier ones
+    left and took) is kept without a loop over victims: all the movers choose at once
+    against the cells occupied at the start of a round (the pattern of free
+    neighbours, 8 bits, and the draw's interval give the choice by one table,
+    :data:`_PICK`).  A mover's choice can only be wrong if an earlier mover of the
+    round left or entered one of its neighbour cells; the first such mover and every
+    later one go to the next round, with the earlier ones' moves applied.  Each round
+    settles at least one mover; usually one round settles all.
+    """
+
+    def __init__(self, obstacles: np.ndarray, positions: np.ndarray, stay: float,
+                 rng: np.random.Generator, xy: np.ndarray | None = None, block: int = 32) -> None:
+        lx, ly = obstacles.shape
+        size = lx * ly
+        cells = np.arange(size)
+        self._xy = xy if xy is not None else np.stack([cells // ly, cells % ly], axis=1)
+        # the 8 neighbours (-1: blocked) and, in column 8, the cell itself (to stay)
+        self._options = np.concatenate([neighbour_table(obstacles), cells[:, None]], axis=1)
+        pos = np.asarray(positions, dtype=int).reshape(-1, 2)
+        self.cells = (pos[:, 0] * ly + pos[:, 1]).astype(np.intp)
+        # free[c]: no obstacle and no victim; free[-1] (the blocked neighbour) is False
+        self._free = np.zeros(size + 1, dtype=bool)
+        self._free[:size] = ~obstacles.reshape(-1)
+        self._free[self.cells] = False
+        # mark[c] >= 0: the rank of the earliest mover of the round that changed cell c
+        self._mark = np.full(size + 1, -1, dtype=np.intp)
+        nv = len(self.cells)
+        self._rank = np.arange(nv)[::-1]
+        # the step (flat) to the column _PICK chooses, by q * 256 + pattern
+        steps = np.append(NEIGHBOURS @ np.array([ly, 1]), 0)
+        self._step = steps[_PICK.T.reshape(-1)]
+        self.stay, self.rng = float(stay), rng
+        self._block = int(block)
+        self._drawn = 0                    # steps of the current block used
+        self._go = self._q = np.zeros((0, nv))
+
+    @property
+    def positions(self) -> np.ndarray:
+        """``(V, 2)``: the victims' cells (a new array)."""
+        return self._xy[self.cells]
+
+    def occupied(self, cells: np.ndarray) -> bool:
+        """Whether a victim stands in one of the (obstacle-free) flat ``cells``."""
+        return np.count_nonzero(self._free.take(cells)) < len(cells)
+
+    def step(self, alive: np.ndarray) -> None:
+        """One step of the walk of the victims ``alive`` (two draws per victim, as :func:`walk_step`)."""
+        k = self._drawn
+        if k == len(self._go):
+            if not len(self.cells):
+                return
+            draws = self.rng.random((self._block, len(self.cells), 2))
+            self._go = draws[..., 0] >= self.stay          # the victim tries to move
+            self._q = _THRESHOLDS.searchsorted(draws[..., 1], "right") * 256
+            k = 0
+        self._drawn = k + 1
+        go = self._go[k] & alive
+        movers = go.nonzero()[0]
+        if len(movers):
+            self._move(movers, self._q[k].take(movers))
+
+    def _move(self, movers: np.ndarray, q: np.ndarray) -> None:
+        free, mark, cells = self._free, self._mark, self.cells
+        old = cells[movers]
+        options = self._options.take(old, axis=0)          # (m, 9)
+        m = len(movers)
+        while True:
+            pattern = np.packbits(free[options], axis=1, bitorder="little")[:, 0]
+            new = old + self._step.take(q + pattern)
+            settled = m
+            if m > 1:
+                # mover j has rank m - 1 - j; it is late if a cell among its options was
+                # left or entered by an earlier mover (a higher rank)
+                rank = self._rank[-m:]
+                mark[old] = rank
+                np.maximum.at(mark, new, rank)
+                late = mark[options] > rank[:, None]
+                mark[old] = -1
+                mark[new] = -1
+                first = int(late.argmax())                     # flat: the first late mover's row
+                if late.item(first):
+                    settled = first // 9
+            if settled == m:
+                free[old] = True
+                free[new] = False
+                cells[movers] = new
+                return
+            free[old[:settled]] = True
+            free[new[:settled]] = False
+            cells[movers[:settled]] = new[:settled]
+            movers, q, old, options = movers[settled:], q[settled:], old[settled:], options[settled:]
+            m -= settled

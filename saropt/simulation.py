@@ -22,7 +22,7 @@ from saropt.world.layout import Layout, build_layout
 from saropt.world.maps import Knowledge
 from saropt.world.scenario import Scenario
 from saropt.world.sensor import Sensor, ScanPlans
-from saropt.world.victims import VictimWalk, health_step, neighbour_table, walk_step
+from saropt.world.victims import ReferenceWalk, VictimWalk, health_step
 
 __all__ = [
     "MOVES",
@@ -133,8 +133,9 @@ class Simulation:
     Internally cells are also flat indices ``x * Ly + y``, and steps 2, 3 and 5 run
     vectorised (:meth:`Knowledge.scan`, :class:`VictimWalk`,
     :meth:`Knowledge.perceive_cells`).  ``reference=True`` runs the plain versions
-    instead (:meth:`Knowledge.scan_reference`, :func:`walk_step`,
-    :meth:`Knowledge.perceive`): the same numbers, slower; the tests compare the two.
+    instead (:meth:`Knowledge.scan_reference`, :func:`walk_step` by
+    :class:`ReferenceWalk`, :meth:`Knowledge.perceive`): the same numbers, slower; the
+    tests compare the two.
     """
 
     def __init__(self, scenario: Scenario, seed: int | None = None, reference: bool = False) -> None:
@@ -197,7 +198,6 @@ class Simulation:
         self._positions = self.starts.copy()
         self._cells = self.starts[:, 0] * ly + self.starts[:, 1]
         self._cell_list = self._cells.tolist()
-        self._neighbours = neighbour_table(self.obstacles)
         self._legal_table = self._move_table()
         self._legal_flat = self._legal_table.reshape(lx * ly, 9)
         self._legal_int8 = self._legal_flat.view(np.int8)
@@ -205,9 +205,10 @@ class Simulation:
         self._legal_now: np.ndarray | None = None
         self._victim_positions = self.layout.victim_pos.copy()
         self.victim_health = self.layout.victim_health.copy()
-        self._walk = VictimWalk(self.obstacles, self._victim_positions,
-                                self.scenario.victims.stay_probability, self.walk_rng, self._xy)
-        self.knowledge = Knowledge(self.layout.z0, self.sensors, self._plans)
+        walk = ReferenceWalk if self.reference else VictimWalk
+        self._walk = walk(self.obstacles, self._victim_positions,
+                          self.scenario.victims.stay_probability, self.walk_rng, self._xy)
+        self.knowledge = Knowledge(self.layout.z0, self.sensors, self._plans, self.reference)
         self.detections: list[Detection] = []
         self._pairs: set[tuple[int, int]] = set()
         self.found: set[int] = set()
@@ -336,9 +337,10 @@ class Simulation:
         self._cell_list = cells.tolist()
         self._positions = None
         self._legal_now = None
-        self._scan()                                                                  # eq. 1-4
+        self.knowledge.scan(self._cell_list, self.obstacles)                          # eq. 1-4
         alive = self.victim_health > 0
-        self._walk_victims(alive)                                                     # section 2.3
+        self._walk.step(alive)                                                        # section 2.3
+        self._victim_positions = None
         hm = self.scenario.victims.health_model
         self.victim_health = health_step(self.victim_health, hm.alpha, hm.beta, hm.gamma,
                                          hm.critical)                                 # eq. 5-6
@@ -346,38 +348,20 @@ class Simulation:
 
     def _sense(self) -> StepResult:
         """Step 0: scan from the start cells, detect, perceive."""
-        self._scan()                                                                  # eq. 1-4
+        self.knowledge.scan(self._cell_list, self.obstacles)                          # eq. 1-4
         return self._detect_and_perceive()
-
-    def _scan(self) -> None:
-        if self.reference:
-            self.knowledge.scan_reference(self.positions, self.obstacles)
-        else:
-            self.knowledge.scan(self._cell_list, self.obstacles)
-
-    def _walk_victims(self, alive: np.ndarray) -> None:
-        if self.reference:
-            stay = self.scenario.victims.stay_probability
-            self._victim_positions = walk_step(self.victim_positions, alive, self.obstacles, stay,
-                                               self.walk_rng, self._neighbours)
-        else:
-            self._walk.step(alive)
-            self._victim_positions = None
 
     def _detect_and_perceive(self) -> StepResult:
         """Steps 4-5: V and V_i from the perception fields; detections at shared cells."""
         k = self.step_count
+        walk = self._walk
+        robots, victims = self.knowledge.perceive_cells(k, self._cells, walk.cells, self.victim_health,
+                                                        walk.occupied(self._cells))
+        if not len(robots):
+            return StepResult(k, (), ())
         new: list[Detection] = []
         newly: list[int] = []
-        if self.reference:
-            robots, victims = self.knowledge.perceive(k, self.positions, self.victim_positions,
-                                                      self.victim_health)
-        else:
-            robots, victims = self.knowledge.perceive_cells(k, self._cells, self._walk.cells,
-                                                            self.victim_health,
-                                                            self._walk.occupied(self._cells))
-        pairs = zip(robots.tolist(), victims.tolist()) if len(robots) else ()
-        for i, v in pairs:
+        for i, v in zip(robots.tolist(), victims.tolist()):
             if (v, i) not in self._pairs:
                 self._pairs.add((v, i))
                 new.append(Detection(v, i, k, float(self.victim_health[v])))

@@ -89,6 +89,7 @@ class EnvCore:
                       if name in self.config.channels}
         self._sparse = [self._chan[c] for c in ("victims", "health", "robots") if c in self._chan]
         self.episode = 0
+        self._end_when_found = self.config.terminate_when_all_found
         self._arange = np.arange(self.n)
         self._buffers()
         self._start_episode()
@@ -109,6 +110,7 @@ class EnvCore:
         self._victim_offset = at["victims"][:, 0] if "victims" in ch else None
         self._health_offset = at["health"][:, 0] if "health" in ch else None
         self._mark_offsets: tuple | None = None
+        self._records: tuple = (None, None)       # flat views of the victim records
         self._robot_offset = at.get("robots")
         self._obs_at: tuple | None = None                   # (knowledge, step) the buffer shows
         none = np.zeros(0, dtype=np.intp)
@@ -153,7 +155,8 @@ class EnvCore:
         if r.illegal_move_penalty:
             rewards -= r.illegal_move_penalty * illegal
         self._update()
-        terminated = self.terminated()
+        nv = len(sim.victim_health)
+        terminated = bool(self._end_when_found and nv and len(sim.found) == nv)
         return rewards, terminated, sim.step_count >= self.max_steps and not terminated, illegal, result
 
     def terminated(self) -> bool:
@@ -180,7 +183,9 @@ class EnvCore:
         """Every robot's observation ``(C, Lx, Ly)``, in robot order (as :meth:`observe`)."""
         if self.reference:
             return tuple(self.observe_reference())
-        self._sync()
+        sim = self.sim
+        if (sim.knowledge, sim.step_count) != self._obs_at:
+            self._rebuild()
         if self.config.copy_observations:
             return tuple(self._buf.copy())
         return self._views
@@ -230,55 +235,61 @@ class EnvCore:
         self._all = self._buf.view()
         self._all.setflags(write=False)
         self._views = tuple(self._all)
-        self._marked = self._marks()[:3]
-        self._obs_at = (sim.knowledge, sim.step_count)
+        none = self._marked[0][:0]
+        self._marked = (none, none, none)
+        self._update(marks_only=True)                  # the same marks: where they are
 
-    def _marks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Flat buffer indices of the marks: victims, health, robots (``(N, N)``: robot j's cell
-        in robot i's observation), and the known victims' flat indices into ``(N, V)``."""
+    def _update(self, marks_only: bool = False) -> None:
+        """The buffer after one step of the simulation: only what the step changed.
+
+        The victim, health and robot marks of the last step are cleared and set anew
+        (flat indices: ``(N, V)`` entries of the known victims; ``(N, N)``, robot j's
+        cell in robot i's observation).
+        """
         sim = self.sim
         know = sim.knowledge
-        nv = know.local_known.shape[1]
-        if self._mark_offsets is None or self._mark_offsets[0] != nv:
-            # per (robot, victim) entry: where its robot's victim / health channel starts
-            self._mark_offsets = (nv, *(None if off is None else np.repeat(off, nv)
-                                        for off in (self._victim_offset, self._health_offset)))
-        known = know.local_known.reshape(-1).nonzero()[0]          # robot-major
-        cells = know.seen_cell.reshape(-1).take(known)
-        none = cells[:0]
-        _, v_off, h_off = self._mark_offsets
-        iv = none if v_off is None else v_off.take(known) + cells
-        ih = none if h_off is None else h_off.take(known) + cells
-        ir = none if self._robot_offset is None else self._robot_offset + sim.cells
-        return iv, ih, ir, known
-
-    def _update(self) -> None:
-        """The buffer after one step of the simulation: only what the step changed."""
-        sim = self.sim
-        know = sim.knowledge
-        if self.reference or self._obs_at != (know, sim.step_count - 1):
-            self._obs_at = None                  # rebuilt when observed
+        if marks_only:
+            pass
+        elif self.reference or self._obs_at != (know, sim.step_count - 1) or know.last_scan is None:
+            self._obs_at = None                        # rebuilt when observed
             return
         flat = self._flat
-        if self._loc is not None:
-            changes = know.scan_changes()
-            if changes is None:
-                self._obs_at = None
-                return
-            own, values = changes
-            flat[self._loc[own]] = values
-        if self._obstacle_offset is not None and len(know.new_obstacles):
-            flat[self._obstacle_offset + know.new_obstacles] = 1.0
-        for old in self._marked:
-            flat[old] = 0.0
-        iv, ih, ir, known = marks = self._marks()
-        flat[iv] = 1.0
-        if len(ih):
-            flat[ih] = know.seen_health.reshape(-1).take(known) / 100.0
-        if len(ir):
-            flat[ir] = 0.5
-            flat[ir.diagonal()] = 1.0                          # each robot's own cell
-        self._marked = marks[:3]
+        if not marks_only:
+            if self._loc is not None:
+                own, _, after, _ = know.last_scan
+                flat[self._loc.take(own)] = after
+            if self._obstacle_offset is not None and len(know.new_obstacles):
+                flat[self._obstacle_offset + know.new_obstacles] = 1.0
+        marked_v, marked_h, marked_r = self._marked
+        flat[marked_v] = 0.0
+        flat[marked_h] = 0.0
+        flat[marked_r] = 0.0
+        offsets = self._mark_offsets
+        nv = know.local_known.shape[1]
+        if offsets is None or offsets[0] != nv:
+            # per (robot, victim) entry: where its robot's victim / health channel starts
+            offsets = self._mark_offsets = (nv, *(None if off is None else np.repeat(off, nv)
+                                                  for off in (self._victim_offset, self._health_offset)))
+        _, v_off, h_off = offsets
+        if v_off is not None or h_off is not None:
+            records = self._records
+            if records[0] is not know.local_known or records[1] is not know.seen_cell:
+                records = self._records = (know.local_known, know.seen_cell,
+                                           know.local_known.reshape(-1), know.seen_cell.reshape(-1),
+                                           know.seen_health.reshape(-1))
+            known = records[2].nonzero()[0]                             # robot-major
+            cells = records[3].take(known)
+            if v_off is not None:
+                marked_v = v_off.take(known) + cells
+                flat[marked_v] = 1.0
+            if h_off is not None:
+                marked_h = h_off.take(known) + cells
+                flat[marked_h] = records[4].take(known) / 100.0
+        if self._robot_offset is not None:
+            marked_r = self._robot_offset + sim.cells                   # (N, N)
+            flat[marked_r] = 0.5
+            flat[marked_r.diagonal()] = 1.0                            # each robot's own cell
+        self._marked = (marked_v, marked_h, marked_r)
         self._obs_at = (know, sim.step_count)
 
     def action_masks(self) -> np.ndarray:

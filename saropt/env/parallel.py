@@ -97,7 +97,7 @@ class SarParallelEnv(ParallelEnv):
         if not every:
             moves = self._moves(actions)
         rewards, term, trunc, illegal, _ = self.core.step(moves, check=False)
-        obs = self._observations()
+        obs = dict(zip(agents, self.core.observations()))
         infos = self._infos(illegal)
         rew = dict(zip(agents, rewards.tolist()))
         terminations = dict.fromkeys(agents, term)

@@ -35,16 +35,18 @@ class Knowledge:
 
     Two implementations of the updates: :meth:`scan` and :meth:`perceive_cells`
     (vectorised, what the simulator runs) and :meth:`scan_reference` and
-    :meth:`perceive` (the equations written out plainly); the tests check that they
-    leave the same maps, bit for bit.  After :meth:`scan`, :meth:`scan_changes` and
-    :meth:`scan_gain` tell what it changed.
+    :meth:`perceive` (the equations written out plainly; ``reference=True`` makes
+    :meth:`scan` and :meth:`perceive_cells` call them); the tests check that they leave
+    the same maps, bit for bit.  After :meth:`scan`, ``last_scan``, :meth:`scan_changes`
+    and :meth:`scan_gain` tell what it changed.
 
     The victim arrays are sized by the first perception (``(N, 0)`` before).
     """
 
     def __init__(self, z0: np.ndarray, sensors: tuple[Sensor, ...],
-                 plans: ScanPlans | None = None) -> None:
+                 plans: ScanPlans | None = None, reference: bool = False) -> None:
         self.sensors = sensors
+        self.reference = bool(reference)
         n = len(sensors)
         shape = z0.shape
         self.plans = plans if plans is not None else ScanPlans(sensors, shape)
@@ -67,7 +69,7 @@ class Knowledge:
         self._field = np.zeros(n * self._size, dtype=bool)
         self._fields = self._field.reshape(n, self._size)
         self._field_cells = _NO_CELLS
-        self._last_scan: tuple | None = None
+        self.last_scan: tuple | None = None
         self.new_obstacles = _NO_CELLS
         self._size_victims(0)
 
@@ -95,6 +97,10 @@ class Knowledge:
         """
         if obstacles is not self._obstacles:
             self._obstacles, self._obstacles_flat = obstacles, obstacles.reshape(-1)
+        if self.reference:
+            if not isinstance(positions, np.ndarray):
+                positions = np.array(np.divmod(positions, self._ly)).T.reshape(-1, 2)
+            return self.scan_reference(positions, obstacles)
         if isinstance(positions, np.ndarray):
             positions = (positions[:, 0] * self._ly + positions[:, 1]).tolist()
         keys = list(enumerate(positions))
@@ -110,7 +116,7 @@ class Knowledge:
         before = self._local_flat[own]
         after = before * sigma
         self._local_flat[own] = after
-        self._last_scan = (own, before, after, sigmas)
+        self.last_scan = (own, before, after, sigmas)
         field = self._field
         field[self._field_cells] = False
         field[own] = True
@@ -136,7 +142,7 @@ class Knowledge:
             self.occupancy[sx, sy] |= obstacles[sx, sy] & field
             self.global_z[sx, sy] *= sigma
             self.local_z[i, sx, sy] *= sigma
-        self._last_scan = None
+        self.last_scan = None
         self.new_obstacles = _NO_CELLS
         self._field_cells = _NO_CELLS
 
@@ -144,25 +150,26 @@ class Knowledge:
         """What the last :meth:`scan` changed in the robots' own maps: ``(cells, values)``,
         the robot-major flat cells ``i * Lx * Ly + x * Ly + y`` of ``local_z`` and their new
         values; None after :meth:`scan_reference`."""
-        if self._last_scan is None:
+        if self.last_scan is None:
             return None
-        own, _, after, _ = self._last_scan
+        own, _, after, _ = self.last_scan
         return own, after
 
     def scan_gain(self) -> np.ndarray | None:
         """``(N,)``: the uncertainty the last :meth:`scan` removed from each robot's own map
         (the certainty C_i gained, summed over the cells of its field); None after
         :meth:`scan_reference`."""
-        if self._last_scan is None:
+        scan = self.last_scan
+        if scan is None:
             return None
-        _, before, after, sigmas = self._last_scan
-        removed = before - after
+        _, before, after, sigmas = scan
         if len(sigmas) == 1:
-            return removed.sum(keepdims=True)
-        starts = [0]
+            return (before - after).sum(keepdims=True)
+        start, starts = 0, [0]
         for s in sigmas[:-1]:
-            starts.append(starts[-1] + len(s))
-        return np.add.reduceat(removed, starts)
+            start += len(s)
+            starts.append(start)
+        return np.add.reduceat(before - after, starts)
 
     # ------------------------------------------------------------------ victims
     def perceive(self, step: int, positions: np.ndarray, victim_pos: np.ndarray,
@@ -192,11 +199,16 @@ class Knowledge:
         """:meth:`perceive` after :meth:`scan` from the same cells, with the robots' and
         victims' flat cells ``x * Ly + y``: the fields are the cells that scan acted on.
         ``shared=False``: the caller knows that no robot shares a cell with a victim.
+        With ``reference=True``, :meth:`perceive` on the same cells.
 
         V_i is the victims inside the field plus the visited ones (``visited_mask``:
         a visited victim was inside the field when visited, so it is in V_i since, and
         ``inside | (local_known & visited_mask)`` is ``inside | visited_mask``).
         """
+        if self.reference:
+            ly = self._ly
+            return self.perceive(step, np.stack(np.divmod(robot_cells, ly), axis=-1),
+                                 np.stack(np.divmod(victim_cells, ly), axis=-1), victim_health)
         nv = len(victim_cells)
         if nv != self.local_known.shape[1]:
             self._size_victims(nv)
@@ -204,7 +216,7 @@ class Knowledge:
         np.copyto(self.seen_cell, victim_cells, where=inside)
         np.copyto(self.seen_health, victim_health, where=inside)
         np.copyto(self.seen_step, step, where=inside)
-        self.local_known = inside | self.visited_mask
+        np.bitwise_or(inside, self.visited_mask, out=self.local_known)     # in place
         if not shared:
             return _NO_PAIRS
         return (victim_cells == robot_cells[:, None]).nonzero()

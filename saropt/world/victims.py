@@ -6,7 +6,7 @@ import numpy as np
 
 from saropt.world.grid import NEIGHBOURS
 
-__all__ = ["VictimWalk", "health_step", "neighbour_table", "walk_step"]
+__all__ = ["ReferenceWalk", "VictimWalk", "health_step", "neighbour_table", "walk_step"]
 
 _STEPS = tuple(map(tuple, NEIGHBOURS.tolist()))
 
@@ -191,19 +191,17 @@ class VictimWalk:
             self._q = _THRESHOLDS.searchsorted(draws[..., 1], "right") * 256
             k = 0
         self._drawn = k + 1
-        go = self._go[k] & alive
-        movers = go.nonzero()[0]
-        if len(movers):
-            self._move(movers, self._q[k].take(movers))
-
-    def _move(self, movers: np.ndarray, q: np.ndarray) -> None:
+        movers = (self._go[k] & alive).nonzero()[0]
+        m = len(movers)
+        if not m:
+            return
+        q = self._q[k].take(movers)
         free, mark, cells = self._free, self._mark, self.cells
         old = cells[movers]
         options = self._options.take(old, axis=0)          # (m, 9)
-        m = len(movers)
         while True:
             pattern = np.packbits(free[options], axis=1, bitorder="little")[:, 0]
-            new = old + self._step.take(q + pattern)
+            new = old + self._step.take(q + pattern)        # the chosen neighbour, or stay
             settled = m
             if m > 1:
                 # mover j has rank m - 1 - j; it is late if a cell among its options was
@@ -227,3 +225,25 @@ class VictimWalk:
             cells[movers[:settled]] = new[:settled]
             movers, q, old, options = movers[settled:], q[settled:], old[settled:], options[settled:]
             m -= settled
+
+
+class ReferenceWalk:
+    """:func:`walk_step` behind the interface of :class:`VictimWalk` (one step at a time,
+    one ``rng.random((V, 2))`` per step), for ``Simulation(reference=True)``."""
+
+    def __init__(self, obstacles: np.ndarray, positions: np.ndarray, stay: float,
+                 rng: np.random.Generator, xy: np.ndarray | None = None) -> None:
+        self.obstacles, self.stay, self.rng = obstacles, float(stay), rng
+        self._neighbours = neighbour_table(obstacles)
+        self.positions = np.array(positions, dtype=int).reshape(-1, 2)
+
+    @property
+    def cells(self) -> np.ndarray:
+        return self.positions[:, 0] * self.obstacles.shape[1] + self.positions[:, 1]
+
+    def occupied(self, cells: np.ndarray) -> bool:
+        return True
+
+    def step(self, alive: np.ndarray) -> None:
+        self.positions = walk_step(self.positions, alive, self.obstacles, self.stay, self.rng,
+                                   self._neighbours)

@@ -202,6 +202,9 @@ class Simulation:
         self._legal_flat = self._legal_table.reshape(lx * ly, 9)
         self._legal_int8 = self._legal_flat.view(np.int8)
         self._next_cell = self._next_table()
+        # by 9 * cell + move: the next cell, and whether the move is illegal (so: stay)
+        self._next_by_move = self._next_cell.reshape(-1)
+        self._illegal_by_move = ~self._legal_flat.reshape(-1)
         self._legal_now: np.ndarray | None = None
         self._victim_positions = self.layout.victim_pos.copy()
         self.victim_health = self.layout.victim_health.copy()
@@ -303,8 +306,8 @@ class Simulation:
                 raise ValueError(f"one move per robot needed ({self.n_robots}), got shape {m.shape}")
             if m.min() < 0 or m.max() > 8:
                 raise ValueError(f"moves must be integers in 0..8, got {m.tolist()}")
-        legal = self._legal_flat[self._cells, m]
-        return self._advance(self._next_cell[self._cells, m]), ~legal
+        at = self._cells * 9 + m
+        return self._advance(self._next_by_move.take(at)), self._illegal_by_move.take(at)
 
     def step_paths(self, paths: Sequence[np.ndarray], name: str = "controller") -> StepResult:
         """Advance one step with a controller's paths: robot i goes to ``paths[i][1]``.

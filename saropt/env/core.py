@@ -90,6 +90,8 @@ class EnvCore:
         self._sparse = [self._chan[c] for c in ("victims", "health", "robots") if c in self._chan]
         self.episode = 0
         self._end_when_found = self.config.terminate_when_all_found
+        self._copy = self.config.copy_observations
+        self._reward = self.config.reward
         self._arange = np.arange(self.n)
         self._buffers()
         self._start_episode()
@@ -109,10 +111,12 @@ class EnvCore:
         self._obstacle_offset = at.get("obstacles")
         self._victim_offset = at["victims"][:, 0] if "victims" in ch else None
         self._health_offset = at["health"][:, 0] if "health" in ch else None
+        if "health" in ch and "victims" in ch:
+            self._health_shift = np.intp((ch["health"] - ch["victims"]) * size)
         self._mark_offsets: tuple | None = None
         self._records: tuple = (None, None)       # flat views of the victim records
         self._robot_offset = at.get("robots")
-        self._obs_at: tuple | None = None                   # (knowledge, step) the buffer shows
+        self._obs_know, self._obs_step = None, -1          # the knowledge and step the buffer shows
         none = np.zeros(0, dtype=np.intp)
         self._marked = (none, none, none)                   # victim, health, robot marks set now
 
@@ -136,7 +140,7 @@ class EnvCore:
         """
         sim = self.sim
         result, illegal = sim.step_moves(moves, check)
-        r = self.config.reward
+        r = self._reward
         if r.certainty_scope == "own":
             gain = sim.knowledge.scan_gain()            # C_i gained, from the scanned cells
             if gain is None:                            # reference: the maps' sums
@@ -184,14 +188,15 @@ class EnvCore:
         if self.reference:
             return tuple(self.observe_reference())
         sim = self.sim
-        if (sim.knowledge, sim.step_count) != self._obs_at:
+        if sim.knowledge is not self._obs_know or sim.step_count != self._obs_step:
             self._rebuild()
-        if self.config.copy_observations:
+        if self._copy:
             return tuple(self._buf.copy())
         return self._views
 
     def _sync(self) -> None:
-        if self._obs_at != (self.sim.knowledge, self.sim.step_count):
+        sim = self.sim
+        if sim.knowledge is not self._obs_know or sim.step_count != self._obs_step:
             self._rebuild()
 
     def observe_reference(self, robot: int | None = None) -> np.ndarray:
@@ -250,8 +255,9 @@ class EnvCore:
         know = sim.knowledge
         if marks_only:
             pass
-        elif self.reference or self._obs_at != (know, sim.step_count - 1) or know.last_scan is None:
-            self._obs_at = None                        # rebuilt when observed
+        elif (self.reference or know is not self._obs_know or sim.step_count != self._obs_step + 1
+              or know.last_scan is None):
+            self._obs_know = None                      # rebuilt when observed
             return
         flat = self._flat
         if not marks_only:
@@ -271,7 +277,7 @@ class EnvCore:
             offsets = self._mark_offsets = (nv, *(None if off is None else np.repeat(off, nv)
                                                   for off in (self._victim_offset, self._health_offset)))
         _, v_off, h_off = offsets
-        if v_off is not None or h_off is not None:
+        if v_off is not None or h_off is not None:       # (both: health at a fixed shift)
             records = self._records
             if records[0] is not know.local_known or records[1] is not know.seen_cell:
                 records = self._records = (know.local_known, know.seen_cell,
@@ -283,14 +289,15 @@ class EnvCore:
                 marked_v = v_off.take(known) + cells
                 flat[marked_v] = 1.0
             if h_off is not None:
-                marked_h = h_off.take(known) + cells
+                marked_h = (h_off.take(known) + cells if v_off is None
+                            else marked_v + self._health_shift)
                 flat[marked_h] = records[4].take(known) / 100.0
         if self._robot_offset is not None:
             marked_r = self._robot_offset + sim.cells                   # (N, N)
             flat[marked_r] = 0.5
             flat[marked_r.diagonal()] = 1.0                            # each robot's own cell
         self._marked = (marked_v, marked_h, marked_r)
-        self._obs_at = (know, sim.step_count)
+        self._obs_know, self._obs_step = know, sim.step_count
 
     def action_masks(self) -> np.ndarray:
         """``(N, 9)`` int8: 1 where a move of :data:`saropt.simulation.MOVES` is legal now

@@ -178,7 +178,7 @@ class VictimWalk:
 
     def occupied(self, cells: np.ndarray) -> bool:
         """Whether a victim stands in one of the (obstacle-free) flat ``cells``."""
-        return np.count_nonzero(self._free.take(cells)) < len(cells)
+        return False in self._free.take(cells).tolist()
 
     def step(self, alive: np.ndarray) -> None:
         """One step of the walk of the victims ``alive`` (two draws per victim, as :func:`walk_step`)."""

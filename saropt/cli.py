@@ -57,9 +57,11 @@ def cmd_solve(args) -> int:
         rt = ", ".join(f"{k}%: {v if v is not None else '-'}" for k, v in m["rise_times"].items())
         print(f"{scn.name}: {scn.controller} ({scn.solver}), seed {scn.seed}, {scn.steps} steps")
         print(f"  final certainty {m['final_certainty_percent']:.1f} %   rise times {rt}")
-        print(f"  victims found {m['victims_found']}/{m['victims_total']}, deceased "
-              f"{m['victims_deceased']}; conflict steps {m['conflict_steps']}; supervisor calls "
-              f"{m['supervisor_calls']} (failures {m['supervisor_failures']})")
+        print(f"  victims found {m['victims_found']}/{m['victims_total']} (alive "
+              f"{m['victims_found_alive']}, dead {m['victims_found_dead']}), deceased before found "
+              f"{m['victims_deceased_before_found']}, deceased at the end {m['victims_deceased']}")
+        print(f"  conflict steps {m['conflict_steps']}; supervisor calls {m['supervisor_calls']} "
+              f"(failures {m['supervisor_failures']})")
         print(f"  mean decision time {1000 * m['mean_decision_time_s']:.1f} ms/step")
         print(f"  wrote {out}/")
     return 0

@@ -8,7 +8,8 @@ import numpy as np
 
 from saropt.simulation import RunRecord
 
-__all__ = ["RISE_LEVELS", "certainty_percent", "rise_times", "run_metrics"]
+__all__ = ["RISE_LEVELS", "certainty_percent", "deceased_before_found", "first_detection_steps",
+           "rise_times", "run_metrics", "victim_outcomes"]
 
 RISE_LEVELS = (50, 70, 80, 85, 90)
 
@@ -34,25 +35,48 @@ def _finite(x):
     return x if np.isfinite(x) else None
 
 
-def deceased_before_found(rec: RunRecord) -> int:
-    """Victims whose health reached 0 before any robot detected them (or who were never found).
-
-    Detection does not stop the health dynamics (design.md), so the plain count of
-    deceased victims depends on the seed only; this one depends on the controller.
-    """
-    first = {}
+def first_detection_steps(rec: RunRecord) -> dict[int, int]:
+    """victim -> the step at which a robot first shared its cell (detected victims only)."""
+    first: dict[int, int] = {}
     for d in rec.detections:
         first[d.victim] = min(first.get(d.victim, d.step), d.step)
-    count = 0
-    for v in range(rec.health_track.shape[1]):
-        dead = np.flatnonzero(rec.health_track[:, v] <= 0)
-        if len(dead) and (v not in first or dead[0] < first[v]):
-            count += 1
-    return count
+    return first
+
+
+def victim_outcomes(rec: RunRecord) -> dict[str, int]:
+    """How the run ended for the victims: found alive, found dead, deceased before found.
+
+    - ``found_alive``: health above 0 at the first detection;
+    - ``found_dead``: health 0 at the first detection;
+    - ``deceased_before_found``: health 0 at the first detection, or 0 at some step of a
+      victim never detected (``found_dead`` plus those who died unfound).
+
+    With ``victims.health_freezes_on_detection`` (the default) a victim found alive
+    never dies, so ``deceased_before_found`` equals the number of victims with health
+    0 at the end; without it, that number depends on the seed only.
+    """
+    first = first_detection_steps(rec)
+    track = rec.health_track
+    alive = dead_found = lost = 0
+    for v in range(track.shape[1]):
+        if v in first:
+            if track[first[v], v] > 0:
+                alive += 1
+            else:
+                dead_found += 1
+                lost += 1
+        elif (track[:, v] <= 0).any():
+            lost += 1
+    return {"found_alive": alive, "found_dead": dead_found, "deceased_before_found": lost}
+
+
+def deceased_before_found(rec: RunRecord) -> int:
+    """Victims whose health was 0 when first detected, or who died and were never detected."""
+    return victim_outcomes(rec)["deceased_before_found"]
 
 
 def run_metrics(rec: RunRecord) -> dict:
-    """The content of metrics.json (design.md's output contract)."""
+    """The content of metrics.json (the headline numbers of one run)."""
     scn = rec.scenario
     pct = certainty_percent(rec)
     steps = scn.steps
@@ -63,6 +87,7 @@ def run_metrics(rec: RunRecord) -> dict:
             d[key] = _finite(d[key])
         stats.append(d)
     decided = rec.decision_time[1:]
+    outcomes = victim_outcomes(rec)
     return {
         "scenario": scn.name,
         "controller": scn.controller,
@@ -77,7 +102,9 @@ def run_metrics(rec: RunRecord) -> dict:
         "rise_times": rise_times(pct),
         "victims_found": int(rec.found[-1]),
         "victims_deceased": int(rec.deceased[-1]),
-        "victims_deceased_before_found": deceased_before_found(rec),
+        "victims_found_alive": outcomes["found_alive"],
+        "victims_found_dead": outcomes["found_dead"],
+        "victims_deceased_before_found": outcomes["deceased_before_found"],
         "detections": [asdict(d) for d in rec.detections],
         "conflict_steps": int(rec.conflict.sum()),
         "supervisor_calls": len(rec.supervisor_calls),

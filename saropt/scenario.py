@@ -20,6 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from saropt.controllers.registry import CONTROLLERS
 from saropt.errors import InputError, format_validation_error
 from saropt.fuzzy.membership import FuzzyConfig
+from saropt.profiles import DEFAULT_PROFILE, PROFILES, apply_profile
 from saropt.solvers.registry import SOLVERS
 
 __all__ = ["DEFAULT_SCENARIO_PATH", "Scenario", "default_scenario", "load_scenario", "parse_scenario"]
@@ -98,6 +99,9 @@ class Victims(_Strict):
     placed: list[PlacedVictim] = Field(default_factory=list)
     random_count: NonNegInt = 0
     random_health: tuple[Annotated[float, Field(ge=0, le=100)], Annotated[float, Field(ge=0, le=100)]] = (20.0, 100.0)
+    health_freezes_on_detection: bool = Field(
+        True, description="a victim's health stops changing at the step a robot first shares its "
+        "cell (the paper's reading, which fits Table 6); false: eq. (5)-(6) go on after detection")
 
     @field_validator("random_health")
     @classmethod
@@ -151,9 +155,15 @@ class Faults(_Strict):
 
 
 class Scenario(_Strict):
-    """A saropt scenario: the world, the robots, and the controller to run."""
+    """A saropt scenario: the world, the robots, and the controller to run.
+
+    ``profile`` names a set of defaults (:mod:`saropt.profiles`) that the keys
+    written in the file override.
+    """
 
     name: str = "scenario"
+    profile: Literal[tuple(PROFILES)] = Field(  # type: ignore[valid-type]
+        DEFAULT_PROFILE, description="defaults under the file's keys: paper | saropt (docs/profiles.md)")
     seed: NonNegInt = 0
     steps: Annotated[int, Field(ge=0, le=100000)] = 300
     grid: Grid
@@ -167,6 +177,11 @@ class Scenario(_Strict):
     supervisor: Supervisor = Supervisor()
     fuzzy: FuzzyConfig = FuzzyConfig()
     faults: Faults = Faults()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _apply_profile(cls, data):
+        return apply_profile(data) if isinstance(data, dict) else data
 
     @field_validator("controller")
     @classmethod

@@ -1,4 +1,4 @@
-"""The simulation loop of design.md's data flow: decide, move, scan, victims, record."""
+"""The simulation loop: decide, move, scan, victims (walk, health), detect, record."""
 
 from __future__ import annotations
 
@@ -131,6 +131,7 @@ def simulate(
     detections: list[Detection] = []
     detected_pairs: set[tuple[int, int]] = set()
     found_set: set[int] = set()
+    frozen = np.zeros(len(vpos), dtype=bool)  # victims.health_freezes_on_detection
     calls: list[SupervisorCall] = []
 
     def detect(k: int) -> None:
@@ -141,6 +142,7 @@ def simulate(
                     detected_pairs.add((v, i))
                     detections.append(Detection(int(v), i, k, float(health[v])))
                     found_set.add(int(v))
+                    frozen[v] = scn.victims.health_freezes_on_detection
                 know.visit(i, int(v))
 
     def record(k: int) -> None:
@@ -167,7 +169,8 @@ def simulate(
         pos = _move(decision.paths, pos, obstacles, controller.name)
         know.scan(pos, obstacles)                                          # eq. 1-4
         vpos = walk_step(vpos, health > 0, obstacles, scn.victims.stay_probability, rngs["walk"])
-        health = health_step(health, hm.alpha, hm.beta, hm.gamma, hm.critical)  # eq. 8-9
+        stepped = health_step(health, hm.alpha, hm.beta, hm.gamma, hm.critical)  # eq. 8-9
+        health = np.where(frozen, health, stepped)  # detected victims keep their health
         detect(k)
         know.perceive(k, pos, vpos, health)
         record(k)

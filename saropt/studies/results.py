@@ -41,7 +41,8 @@ TIMING_COLUMNS = ("mean_decision_time_s", "wall_time_s")
 RESULT_COLUMNS = (
     "scenario", "controller", "solver", "seed", "steps", "run_dir",
     "final_certainty_percent", *(f"r{lvl}" for lvl in RISE_LEVELS),
-    "victims_total", "victims_found", "victims_deceased", "victims_deceased_before_found",
+    "victims_total", "victims_found", "victims_found_alive", "victims_found_dead",
+    "victims_deceased", "victims_deceased_before_found",
     "conflict_steps",
     "supervisor_calls", "supervisor_failures", *TIMING_COLUMNS,
 )
@@ -78,6 +79,8 @@ def read_row(out: Path, name: str, info: dict | None = None) -> dict:
         "final_certainty_percent": m["final_certainty_percent"],
         "victims_total": m["victims_total"], "victims_found": m["victims_found"],
         "victims_deceased": m["victims_deceased"],
+        "victims_found_alive": m.get("victims_found_alive"),
+        "victims_found_dead": m.get("victims_found_dead"),
         "victims_deceased_before_found": m.get("victims_deceased_before_found"),
         "conflict_steps": m["conflict_steps"],
         "supervisor_calls": m["supervisor_calls"], "supervisor_failures": m["supervisor_failures"],

@@ -84,6 +84,11 @@ class RunData:
         with open(self.folder / "run.json", encoding="utf-8") as fh:
             return json.load(fh)
 
+    @property
+    def scenario_data(self) -> dict:
+        """The scenario mapping the run was made from (as the study wrote it)."""
+        return self.info.get("scenario_data", {}) or {}
+
     @cached_property
     def timeseries(self) -> dict[str, np.ndarray]:
         return _read_columns(self.folder / "timeseries.csv")
@@ -145,6 +150,24 @@ class Group:
 
     def values(self, column: str) -> np.ndarray:
         return np.array([r.value(column) for r in self.runs])
+
+    def by_seed(self, column: str) -> dict[int, float]:
+        """seed -> the results.csv value of ``column`` (NaN when empty)."""
+        return {r.seed: r.value(column) for r in self.runs}
+
+    def per_seed(self, fn) -> dict[int, float]:
+        """seed -> ``fn(run)`` for every run of the group."""
+        return {r.seed: float(fn(r)) for r in self.runs}
+
+    @property
+    def steps(self) -> int:
+        """The shortest run length of the group."""
+        return min(int(r.row["steps"]) for r in self.runs)
+
+    @property
+    def profile(self) -> str:
+        """The scenario profile the group's runs were made with (``saropt`` if none was named)."""
+        return str(self.runs[0].scenario_data.get("profile", "saropt"))
 
     def curve(self, column: str = "certainty_percent") -> np.ndarray:
         """Per-step values of ``column`` ``(runs, T+1)``, cut to the shortest run."""
@@ -227,7 +250,9 @@ TABLES: dict[str, tuple[str, ...]] = {
                    *(f"r{lvl}_{what}" for lvl in RISE_LEVELS
                      for what in ("mean", "reached", "of_mean_curve"))),
     "victims": ("scenario", "label", "runs", "victims_total", "found_mean", "found_var", "found_min",
-                "found_max", "deceased_mean", "deceased_var", "deceased_min", "deceased_max"),
+                "found_max", "found_alive_mean", "found_dead_mean", "deceased_mean", "deceased_var",
+                "deceased_min", "deceased_max", "deceased_before_found_mean",
+                "deceased_before_found_var"),
     "detections": ("scenario", "label", "controller", "solver", "seed", "victim", "robot", "step",
                    "health", "first"),
     "detection_summary": ("scenario", "label", "runs", "victims_detected", "step_mean",
@@ -279,6 +304,8 @@ def victim_rows(groups: list[Group]) -> list[dict]:
                      "found_mean": _mean(f), "found_var": _var(f), "found_min": np.min(f),
                      "found_max": np.max(f), "deceased_mean": _mean(d), "deceased_var": _var(d),
                      "deceased_min": np.min(d), "deceased_max": np.max(d),
+                     "found_alive_mean": _mean(g.values("victims_found_alive")),
+                     "found_dead_mean": _mean(g.values("victims_found_dead")),
                      "deceased_before_found_mean": _mean(lost),
                      "deceased_before_found_var": _var(lost)})
     return rows

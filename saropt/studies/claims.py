@@ -1,68 +1,160 @@
-"""The paper's claims (section 4) beside what a study measured.
+"""The paper's claims (section 4) beside what a study measured, with paired statistics.
 
-Each claim is checked for its *direction* (which controller is better), the
-verdict being ``agrees``, ``partly``, ``disagrees`` or ``not measurable``.  A claim
-with a number (``+17.2 %``, ``14.4 % faster``, ``half the time``) agrees only when
-the measured number has the same sign and lies within a factor 2 of the paper's;
-the same sign alone is ``direction only``.  Both numbers are written beside it.  Coverage claims use the mean final certainty over the runs and the rise
-time of the mean certainty curve (the paper's Table 4 reads its Fig. 5).  The
-cases' "X % larger overall scan certainty" is read as the ratio of the final
-total scan certainty S(T); the ratio of the certainty *gained*, S(T) - S(0), is
-given beside it.
+A :class:`Claim` is one statement of the paper, split into parts, each a paired
+per-seed :class:`~saropt.studies.stats.Comparison` (the first is the main part).
+The report corrects the p-values of all comparisons of a report together (Holm)
+and then gives every claim its verdict by the one rule of
+:data:`saropt.studies.stats.RULE`.  How close a measured number is to the paper's
+(``14.4 %``, ``half the time``) is written beside the claim, not judged.
+
+General case (section 4.2; C cooperative, S selfish, P pure MPC, A ACS, E
+exhaustive): coverage (Fig. 5), Table 4 in full (every controller against the
+cooperative one at every level), victims (Fig. 6), decision times (Table 5),
+conflicts (Fig. 7), the overall ranking and the robustness to a failing
+supervisor.  The cases (section 4.3) are in :mod:`saropt.studies.stories`.
+
+Readings fixed here (docs/model.md gives the reasons):
+
+- a run that never reaches a certainty level gets the rise time ``T + 1`` (it is
+  censored: it needs more than the run's T steps), so that it ranks behind every
+  run that reached it;
+- "victims deceased" is the count with health 0 at the end of the run; with the
+  health frozen at detection (the default) this is the number of victims who
+  died before any robot found them; with ``health_freezes_on_detection: false``
+  it does not depend on the controller and the death claims are not tested;
+- the overall ranking ranks the controllers within each seed on final
+  certainty, victims found and victims deceased (1 best, ties share the mean
+  rank) and averages the three ranks: the per-seed mean rank is compared;
+- "comparable" is tested against a margin stated in the claim (10 % of the
+  reference controller's mean, 5 % of the paper's step count for Table 4).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from saropt.studies.aggregate import Group, first_detections, rise_of_curve
-from saropt.studies.cases import case_victims, representative
+from saropt.studies.aggregate import Group, RunData
+from saropt.studies.stats import Comparison, compare
 
-__all__ = ["CASE_CERTAINTY", "CASE_DETECTED", "Claim", "case_claims", "general_claims"]
+__all__ = [
+    "PAPER_STEPS",
+    "PAPER_TABLE4",
+    "PAPER_TABLE5",
+    "Claim",
+    "general_claims",
+    "robustness_claims",
+]
+
+PAPER_STEPS = 300
+"""Length of the paper's general-case runs."""
+
+LEVELS = (50, 70, 80, 85, 90)
+
+PAPER_TABLE4: dict[str, tuple[int | None, ...]] = {
+    "cooperative": (97, 157, 208, 291, None),
+    "selfish": (104, 167, 238, None, None),
+    "acs": (97, 159, 218, 249, 292),
+    "pure_mpc": (112, 229, None, None, None),
+    "exhaustive": (None, None, None, None, None),
+}
+"""Table 4: steps to reach 50/70/80/85/90 % total scan certainty (None: not within 300)."""
+
+PAPER_TABLE5: dict[str, float] = {"cooperative": 4.5, "selfish": 3.2, "acs": 0.0, "pure_mpc": 8.6,
+                                  "exhaustive": 0.0}
+"""Table 5: mean decision time per step [s] (ACS and exhaustive "~0")."""
+
+NAMES = {"cooperative": "C", "selfish": "S", "pure_mpc": "P", "acs": "A", "exhaustive": "E"}
 
 
-@dataclass(frozen=True)
+@dataclass
 class Claim:
-    """One line of the claims table."""
+    """One claim of the paper: where, what it says, its comparisons and the verdict.
 
+    ``parts[0]`` is the main part.  ``measured`` holds descriptive numbers (means,
+    the measured counterpart of the paper's number), ``note`` a remark on the
+    paper's own text (an inconsistency, a reading).  ``verdict`` is set by the report
+    after the Holm correction.
+    """
+
+    key: str
     where: str
     paper: str
-    measured: str
-    verdict: str
+    parts: list[Comparison] = field(default_factory=list)
+    measured: str = ""
+    note: str = ""
+    verdict: str = ""
 
 
-# case -> (the paper's increase of cooperative's final certainty over selfish in %, as written)
-CASE_CERTAINTY: dict[int, tuple[float, str]] = {
-    1: (17.2, "+17.2 %"), 2: (300.0, "about 4 times (+300 %)"), 3: (18.7, "+18.7 %"),
-    4: (29.8, "+29.8 %"), 5: (27.6, "+27.6 %"),
-}
-# case -> (victims detected by cooperative, by selfish), 1-based names, from section 4.3
-CASE_DETECTED: dict[int, tuple[frozenset[str], frozenset[str], str]] = {
-    1: (frozenset({"v1", "v2"}), frozenset({"v1"}),
-        "selfish: both robots detect v1 at step 3, v2 never; cooperative: a2 detects v1 at 3, a1 v2 at 5"),
-    2: (frozenset({"v1"}), frozenset({"v1"}),
-        "v1 detected at step 4 with both controllers (selfish: both robots; cooperative: a2 only)"),
-    3: (frozenset({"v1", "v2"}), frozenset({"v1"}),
-        "selfish: a1 detects v1 at 2, a2 at 5, v2 never; cooperative: a2 detects v1 at 5, a1 v2 at 10"),
-    5: (frozenset({"v2", "v3", "v4", "v5", "v6"}), frozenset({"v2", "v3"}),
-        ("selfish: v3 at 3 and v2 at 10, each by both robots, 4 undetected, 1 deceased; cooperative: "
-        "v3 at 8, v4 at 11, v5 at 15, v2 at 22, v6 at 30, none deceased")),
-}
+# --- per-seed values --------------------------------------------------------------------------
 
 
-_FIXED = ("deaths do not depend on the controller here (detection does not stop the health "
-          "dynamics, design.md), so this part cannot be compared")
+def _final(g: Group) -> dict[int, float]:
+    return g.by_seed("final_certainty_percent")
 
 
-def _deaths_fixed(groups: list[Group]) -> bool:
-    """True if every seed lost the same victims with every controller."""
-    per_seed: dict[int, set[str]] = {}
-    for g in groups:
-        for r in g.runs:
-            per_seed.setdefault(r.seed, set()).add(r.row["victims_deceased"])
-    return all(len(v) == 1 for v in per_seed.values())
+def _rise(g: Group, level: int) -> dict[int, float]:
+    """Rise time per seed; a run that never reaches ``level`` counts as ``T + 1``."""
+    out = {}
+    for r in g.runs:
+        t = r.value(f"r{level}")
+        out[r.seed] = t if np.isfinite(t) else float(int(r.row["steps"]) + 1)
+    return out
+
+
+def _first_detections(run: RunData) -> tuple[np.ndarray, np.ndarray]:
+    seen: dict[int, dict] = {}
+    for d in sorted(run.metrics["detections"], key=lambda d: (d["step"], d["robot"])):
+        seen.setdefault(d["victim"], d)
+    return (np.array([d["step"] for d in seen.values()], dtype=float),
+            np.array([d["health"] for d in seen.values()], dtype=float))
+
+
+def _mean_detection_step(run: RunData) -> float:
+    steps, _ = _first_detections(run)
+    return float(steps.mean()) if len(steps) else float("nan")
+
+
+def _mean_detection_health(run: RunData) -> float:
+    _, health = _first_detections(run)
+    return float(health.mean()) if len(health) else float("nan")
+
+
+def _mean(d: dict[int, float]) -> float:
+    v = np.array([x for x in d.values() if np.isfinite(x)])
+    return float(v.mean()) if len(v) else float("nan")
+
+
+def _var(d: dict[int, float]) -> float:
+    v = np.array([x for x in d.values() if np.isfinite(x)])
+    return float(v.var(ddof=1)) if len(v) > 1 else float("nan")
+
+
+def mean_ranks(groups: dict[str, Group]) -> dict[str, dict[int, float]]:
+    """controller -> seed -> its mean rank over final certainty, victims found, deceased.
+
+    Only seeds that every controller ran count.  Rank 1 is best; ties share the
+    mean of their ranks.
+    """
+    from scipy.stats import rankdata
+
+    names = list(groups)
+    seeds = set.intersection(*({r.seed for r in g.runs} for g in groups.values()))
+    out: dict[str, dict[int, float]] = {n: {} for n in names}
+    cols = (("final_certainty_percent", -1.0), ("victims_found", -1.0), ("victims_deceased", 1.0))
+    for s in sorted(seeds):
+        total = np.zeros(len(names))
+        for col, sign in cols:
+            vals = np.array([sign * groups[n].by_seed(col)[s] for n in names])
+            total += rankdata(vals, method="average")
+        for n, t in zip(names, total / len(cols)):
+            out[n][s] = float(t)
+    return out
+
+
+# --- helpers ----------------------------------------------------------------------------------
 
 
 def _by_controller(groups: list[Group]) -> dict[str, Group]:
@@ -73,205 +165,303 @@ def _by_controller(groups: list[Group]) -> dict[str, Group]:
     return {c: gs[0] for c, gs in seen.items() if len(gs) == 1}
 
 
-def _final(g: Group) -> float:
-    return float(np.nanmean(g.values("final_certainty_percent")))
+def _short(groups: list[Group], need: int) -> str:
+    """Why runs of ``groups`` are too short for a claim about ``need`` steps, or ''."""
+    steps = min(g.steps for g in groups)
+    return f"runs of {steps} steps, the paper's are {need}" if steps < need else ""
 
 
-def _mean(g: Group, col: str) -> float:
-    return float(np.nanmean(g.values(col)))
+def _freezes(groups: list[Group]) -> bool:
+    """Whether the runs froze a victim's health at detection (the default)."""
+    for g in groups:
+        for r in g.runs:
+            vic = r.scenario_data.get("victims", {}) or {}
+            if vic.get("health_freezes_on_detection", True) is False:
+                return False
+    return True
 
 
-def _var(g: Group, col: str) -> float:
-    v = g.values(col)
-    return float(np.var(v, ddof=1)) if len(v) > 1 else float("nan")
+def _rel(a: float, b: float) -> str:
+    return f"{100.0 * (a / b - 1.0):+.1f} %" if b else "n/a"
 
 
-def _steps(g: Group) -> int:
-    return int(g.curve().shape[1] - 1)
+Maker = Callable[..., Comparison]
 
 
-def _magnitude(measured: float, paper: float) -> str:
-    """``agrees`` within a factor 2 of ``paper`` (same sign), ``direction only``, or ``disagrees``."""
-    if not np.isfinite(measured) or measured * paper <= 0:
-        return "disagrees"
-    return "agrees" if 0.5 <= measured / paper <= 2.0 else "direction only"
+def _maker(reason: str) -> Maker:
+    def make(label: str, a, b, expect: int, delta: float | None = None, kind: str = "mean",
+             why: str = "") -> Comparison:
+        return compare(label, a, b, expect, delta=delta, kind=kind, reason=why or reason)
+    return make
 
 
-def _direction(ok: list[bool]) -> str:
-    if all(ok):
-        return "agrees"
-    return "partly" if any(ok) else "disagrees"
-
-
-def _rise_claim(c: dict[str, Group]) -> Claim | None:
-    if not {"cooperative", "selfish"} <= c.keys():
-        return None
-    paper = "cooperative reaches 80 % certainty 14.4 % faster than selfish (208 vs 238 steps)"
-    tc = rise_of_curve(c["cooperative"].curve().mean(axis=0), 80)
-    ts = rise_of_curve(c["selfish"].curve().mean(axis=0), 80)
-    fc, fs = _final(c["cooperative"]), _final(c["selfish"])
-    if tc is None and ts is None:
-        return Claim("general", paper, f"neither mean curve reaches 80 % within {_steps(c['selfish'])} "
-                     f"steps (final {fc:.1f} % vs {fs:.1f} %)", "not measurable")
-    if ts is None:
-        return Claim("general", paper, f"cooperative at step {tc}; selfish never (final {fs:.1f} %)",
-                     "agrees")
-    if tc is None:
-        return Claim("general", paper, f"selfish at step {ts}; cooperative never (final {fc:.1f} %)",
-                     "disagrees")
-    faster = 100.0 * (ts - tc) / ts
-    return Claim("general", paper, f"cooperative {tc} vs selfish {ts} steps: "
-                 f"{faster:+.1f} % faster", _magnitude(faster, 14.4))
+# --- the general case -------------------------------------------------------------------------
 
 
 def general_claims(groups: list[Group]) -> list[Claim]:
     """The claims of section 4.2 that the controllers present in ``groups`` allow to check."""
     c = _by_controller(groups)
+    if not c:
+        return []
+    has = set(c)
+    cmp = _maker(_short(list(c.values()), PAPER_STEPS))
     out: list[Claim] = []
-    has = c.keys()
-    rise = _rise_claim(c)
-    if rise is not None:
-        out.append(rise)
+    fin = {k: _final(g) for k, g in c.items()}
+    mf = {k: _mean(v) for k, v in fin.items()}
+
+    # coverage (Fig. 5, section 4.2)
     if {"cooperative", "selfish"} <= has:
-        fc, fs = _final(c["cooperative"]), _final(c["selfish"])
-        ok = [fc > fs, fc >= 80 and fs >= 80]
-        out.append(Claim("general", "selfish and cooperative end above 80 %, cooperative slightly "
-                         "higher (about 85 %)", f"cooperative {fc:.1f} %, selfish {fs:.1f} % "
-                         f"after {_steps(c['selfish'])} steps", _direction(ok)))
+        out.append(Claim(
+            "cov_above_80", "general", "selfish and cooperative end above 80 % total scan certainty",
+            [cmp("final certainty [%]: C vs 80", fin["cooperative"], 80.0, +1),
+             cmp("final certainty [%]: S vs 80", fin["selfish"], 80.0, +1)],
+            f"C {mf['cooperative']:.1f} %, S {mf['selfish']:.1f} %"))
+        out.append(Claim(
+            "cov_coop_selfish", "general",
+            "cooperative ends slightly higher than selfish (about 85 %)",
+            [cmp("final certainty [%]: C vs S", fin["cooperative"], fin["selfish"], +1)],
+            f"C {mf['cooperative']:.1f} %, S {mf['selfish']:.1f} %"))
+        rc, rs = _rise(c["cooperative"], 80), _rise(c["selfish"], 80)
+        mc, ms = _mean(rc), _mean(rs)
+        out.append(Claim(
+            "rise80", "general",
+            "cooperative needs 14.4 % less time than selfish to reach 80 % (208 vs 238 steps)",
+            [cmp("steps to 80 %: C vs S", rc, rs, -1)],
+            f"mean steps C {mc:.1f}, S {ms:.1f}: C needs {100 * (1 - mc / ms):.1f} % fewer, "
+            f"S {100 * (ms / mc - 1):.1f} % more",
+            "the paper's 14.4 % is 30/208 (selfish needs 14.4 % more time); 'less time' would be "
+            "30/238 = 12.6 %"))
     if {"acs", "cooperative"} <= has:
-        fa, fc = _final(c["acs"]), _final(c["cooperative"])
-        rel = 100.0 * (fa / fc - 1.0) if fc > 0 else float("nan")
-        out.append(Claim("general", "ACS reaches a 6.71 % higher final certainty than cooperative",
-                         f"ACS {fa:.1f} % vs cooperative {fc:.1f} %: {rel:+.2f} %",
-                         _magnitude(rel, 6.71)))
-    if "pure_mpc" in has and ({"cooperative", "selfish", "acs", "exhaustive"} & has):
-        fp = _final(c["pure_mpc"])
-        better = [k for k in ("cooperative", "selfish", "acs") if k in has]
-        ok = [_final(c[k]) > fp for k in better]
+        out.append(Claim(
+            "cov_acs", "general", "ACS reaches a 6.71 % higher final certainty than cooperative",
+            [cmp("final certainty [%]: A vs C", fin["acs"], fin["cooperative"], +1)],
+            f"A {mf['acs']:.1f} %, C {mf['cooperative']:.1f} %: {_rel(mf['acs'], mf['cooperative'])}"))
+        r50a, r50c = _rise(c["acs"], 50), _rise(c["cooperative"], 50)
+        r70a, r70c = _rise(c["acs"], 70), _rise(c["cooperative"], 70)
+        out.append(Claim(
+            "rise_acs_early", "general",
+            "ACS has a rise time comparable to cooperative's in the earlier stages (97 vs 97 steps "
+            "to 50 %, 159 vs 157 to 70 %; margin here 5 % of the paper's steps)",
+            [cmp("steps to 50 %: A vs C", r50a, r50c, 0, delta=0.05 * 97),
+             cmp("steps to 70 %: A vs C", r70a, r70c, 0, delta=0.05 * 157)],
+            f"mean steps to 50 %: A {_mean(r50a):.1f}, C {_mean(r50c):.1f}; to 70 %: "
+            f"A {_mean(r70a):.1f}, C {_mean(r70c):.1f}"))
+    if "pure_mpc" in has and has & {"cooperative", "selfish", "acs", "exhaustive"}:
+        parts = [cmp(f"final certainty [%]: P vs {NAMES[k]}", fin["pure_mpc"], fin[k], -1)
+                 for k in ("cooperative", "selfish", "acs") if k in has]
         if "exhaustive" in has:
-            ok.append(fp > _final(c["exhaustive"]))
-        parts = ", ".join(f"{k} {_final(c[k]):.1f} %" for k in (*better, "exhaustive") if k in has)
-        out.append(Claim("general", "pure MPC covers less than cooperative, selfish and ACS, "
-                         "more than exhaustive", f"pure MPC {fp:.1f} %; {parts}", _direction(ok)))
+            parts.append(cmp("final certainty [%]: P vs E", fin["pure_mpc"], fin["exhaustive"], +1))
+        out.append(Claim(
+            "cov_pure", "general",
+            "pure MPC covers less than cooperative, selfish and ACS, and much more than exhaustive",
+            parts, ", ".join(f"{NAMES[k]} {mf[k]:.1f} %" for k in c)))
     if "exhaustive" in has and len(has) > 1:
-        fe = _final(c["exhaustive"])
-        worst = min(has, key=lambda k: _final(c[k]))
-        out.append(Claim("general", "exhaustive has the worst coverage",
-                         f"exhaustive {fe:.1f} %; lowest: {worst} {_final(c[worst]):.1f} %",
-                         "agrees" if worst == "exhaustive" else "disagrees"))
+        out.append(Claim(
+            "cov_exh_worst", "general", "exhaustive has the worst coverage",
+            [cmp(f"final certainty [%]: E vs {NAMES[k]}", fin["exhaustive"], fin[k], -1)
+             for k in c if k != "exhaustive"],
+            ", ".join(f"{NAMES[k]} {mf[k]:.1f} %" for k in c)))
+    out += table4_claims(c, cmp)
+
+    # victims (Fig. 6)
+    found = {k: g.by_seed("victims_found") for k, g in c.items()}
+    dead = {k: g.by_seed("victims_deceased") for k, g in c.items()}
+    no_deaths = "" if _freezes(list(c.values())) else (
+        "health does not freeze at detection: deaths do not depend on the controller")
     top = [k for k in ("cooperative", "selfish") if k in has]
     rest = [k for k in ("pure_mpc", "acs", "exhaustive") if k in has]
+    desc_found = ", ".join(f"{NAMES[k]} {_mean(found[k]):.2f}" for k in c)
+    desc_dead = ", ".join(f"{NAMES[k]} {_mean(dead[k]):.2f}" for k in c)
+    if {"cooperative", "selfish"} <= has:
+        out.append(Claim(
+            "found_equal", "general",
+            "cooperative and selfish find a similar number of victims (25 of 25; margin here: 1 victim)",
+            [cmp("victims found: C vs S", found["cooperative"], found["selfish"], 0, delta=1.0)],
+            f"found {desc_found}"))
     if top and rest:
-        found = {k: _mean(c[k], "victims_found") for k in (*top, *rest)}
-        dead = {k: _mean(c[k], "victims_deceased") for k in (*top, *rest)}
-        out.append(Claim("general", "cooperative and selfish find more victims than pure MPC, ACS "
-                         "and exhaustive", ", ".join(f"{k} {v:.2f}" for k, v in found.items()),
-                         _direction([found[t] > found[r] for t in top for r in rest])))
-        text = ", ".join(f"{k} {v:.2f}" for k, v in dead.items())
-        if _deaths_fixed(groups):
-            lost = {k: _mean(c[k], "victims_deceased_before_found") for k in (*top, *rest)}
-            lost_text = ", ".join(f"{k} {v:.2f}" for k, v in lost.items())
-            out.append(Claim("general", "cooperative and selfish have the fewest deceased victims",
-                             f"{text}; {_FIXED}; deceased before any robot found them: {lost_text}",
-                             _direction([lost[t] <= lost[r] for t in top for r in rest])
-                             + " (deceased before found)"))
-        else:
-            out.append(Claim("general", "cooperative and selfish have the fewest deceased victims",
-                             text, _direction([dead[t] <= dead[r] for t in top for r in rest])))
+        out.append(Claim(
+            "found_top", "general",
+            "cooperative and selfish find more victims than pure MPC, ACS and exhaustive",
+            [cmp(f"victims found: {NAMES[t]} vs {NAMES[r]}", found[t], found[r], +1)
+             for t in top for r in rest], f"found {desc_found}"))
+        out.append(Claim(
+            "dead_top", "general",
+            "cooperative and selfish have the fewest deceased victims",
+            [cmp(f"victims deceased: {NAMES[t]} vs {NAMES[r]}", dead[t], dead[r], -1, why=no_deaths)
+             for t in top for r in rest], f"deceased {desc_dead}"))
+    if {"cooperative", "selfish"} <= has:
+        out.append(Claim(
+            "variance", "general",
+            "cooperative has lower variances of victims found (0.134 vs 3.10) and deceased "
+            "(0.345 vs 2.22) than selfish",
+            [cmp("variance of victims found: C vs S", found["cooperative"], found["selfish"], -1,
+                 kind="variance"),
+             cmp("variance of victims deceased: C vs S", dead["cooperative"], dead["selfish"], -1,
+                 kind="variance", why=no_deaths)],
+            f"variance found C {_var(found['cooperative']):.3g}, S {_var(found['selfish']):.3g}; "
+            f"deceased C {_var(dead['cooperative']):.3g}, S {_var(dead['selfish']):.3g}"))
     if {"acs", "exhaustive"} <= has:
-        fa, fe = _mean(c["acs"], "victims_found"), _mean(c["exhaustive"], "victims_found")
-        out.append(Claim("general", "ACS finds more victims than exhaustive",
-                         f"ACS {fa:.2f}, exhaustive {fe:.2f}", "agrees" if fa > fe else "disagrees"))
+        out.append(Claim(
+            "found_acs_exh", "general", "ACS finds more victims than exhaustive",
+            [cmp("victims found: A vs E", found["acs"], found["exhaustive"], +1)], f"found {desc_found}"))
+    if "pure_mpc" in has and (top or rest):
+        parts = [cmp(f"victims found: P vs {NAMES[k]}", found["pure_mpc"], found[k], -1) for k in top]
+        parts += [cmp(f"victims deceased: P vs {NAMES[k]}", dead["pure_mpc"], dead[k], +1, why=no_deaths)
+                  for k in top]
+        parts += [cmp(f"victims found: P vs {NAMES[k]}", found["pure_mpc"], found[k], +1)
+                  for k in ("acs", "exhaustive") if k in has]
+        out.append(Claim(
+            "pure_victims", "general",
+            "pure MPC finds fewer victims than cooperative and selfish and has more deceased, but "
+            "finds more than ACS and exhaustive", parts, f"found {desc_found}; deceased {desc_dead}"))
+    det_step = {k: g.per_seed(_mean_detection_step) for k, g in c.items()}
+    det_health = {k: g.per_seed(_mean_detection_health) for k, g in c.items()}
     if {"cooperative", "selfish"} <= has:
-        vc, vs = _var(c["cooperative"], "victims_found"), _var(c["selfish"], "victims_found")
-        dc, ds = _var(c["cooperative"], "victims_deceased"), _var(c["selfish"], "victims_deceased")
-        n = len(c["cooperative"].runs)
-        if np.isfinite(vc) and np.isfinite(vs):
-            fixed = _deaths_fixed(groups)
-            out.append(Claim("general", "cooperative has a lower variance of victims found (0.134 vs "
-                             "3.10) and deceased (0.345 vs 2.22) than selfish",
-                             f"found {vc:.3g} vs {vs:.3g}, deceased {dc:.3g} vs {ds:.3g} ({n} runs)"
-                             + (f"; {_FIXED}" if fixed else ""),
-                             ("agrees (found)" if vc < vs else "disagrees (found)") if fixed
-                             else _direction([vc < vs, dc < ds])))
-        else:
-            out.append(Claim("general", "cooperative has a lower variance of victims found and "
-                             "deceased than selfish", "one run only", "not measurable"))
-        sc, hc = first_detections(c["cooperative"])
-        ss, hs = first_detections(c["selfish"])
-        if len(sc) and len(ss):
-            ok = [abs(np.mean(sc) - np.mean(ss)) <= 0.15 * max(np.mean(ss), 1.0),
-                  abs(np.mean(hc) - np.mean(hs)) <= 0.15 * max(np.mean(hs), 1.0)]
-            out.append(Claim("general", "cooperative and selfish detect victims equally early and "
-                             "in equal health (tolerance here: 15 %)",
-                             f"mean detection step {np.mean(sc):.1f} vs {np.mean(ss):.1f}, "
-                             f"mean health {np.mean(hc):.1f} vs {np.mean(hs):.1f}", _direction(ok)))
+        ds, hs = _mean(det_step["selfish"]), _mean(det_health["selfish"])
+        out.append(Claim(
+            "detection_equal", "general",
+            "cooperative and selfish perform equally well on detection time and health at detection "
+            "(margin here: 10 % of selfish's mean)",
+            [cmp("mean detection step: C vs S", det_step["cooperative"], det_step["selfish"], 0,
+                 delta=0.1 * ds),
+             cmp("mean health at detection: C vs S", det_health["cooperative"], det_health["selfish"],
+                 0, delta=0.1 * hs)],
+            f"mean detection step C {_mean(det_step['cooperative']):.1f}, S {ds:.1f}; mean health at "
+            f"detection C {_mean(det_health['cooperative']):.1f}, S {hs:.1f}"))
     if {"cooperative", "pure_mpc"} <= has:
-        tc, tp = _mean(c["cooperative"], "mean_decision_time_s"), _mean(c["pure_mpc"], "mean_decision_time_s")
-        ratio = tc / tp
-        out.append(Claim("general", "cooperative decides in about half the time of pure MPC "
-                         "(4.5 s vs 8.6 s per step)", f"{tc:.3g} s vs {tp:.3g} s: ratio {ratio:.2f}",
-                         ("agrees" if 0.25 <= ratio <= 1.0 else "direction only") if ratio < 1
-                         else "disagrees"))
+        dc, hc = _mean(det_step["cooperative"]), _mean(det_health["cooperative"])
+        out.append(Claim(
+            "detection_pure", "general",
+            "pure MPC's detection time and health at detection are comparable to (slightly worse "
+            "than) cooperative's (margin here: 10 % of cooperative's mean)",
+            [cmp("mean detection step: P vs C", det_step["pure_mpc"], det_step["cooperative"], 0,
+                 delta=0.1 * dc),
+             cmp("mean health at detection: P vs C", det_health["pure_mpc"],
+                 det_health["cooperative"], 0, delta=0.1 * hc)],
+            f"mean detection step P {_mean(det_step['pure_mpc']):.1f}, C {dc:.1f}; mean health P "
+            f"{_mean(det_health['pure_mpc']):.1f}, C {hc:.1f}"))
+
+    # decision time (Table 5) and conflicts (Fig. 7)
+    dt = {k: g.by_seed("mean_decision_time_s") for k, g in c.items()}
+    if {"cooperative", "pure_mpc"} <= has:
+        tc, tp = _mean(dt["cooperative"]), _mean(dt["pure_mpc"])
+        out.append(Claim(
+            "time_pure", "general",
+            "cooperative decides in about half the time of pure MPC (4.5 s vs 8.6 s per step, ratio 0.52)",
+            [cmp("decision time [s/step]: C vs P", dt["cooperative"], dt["pure_mpc"], -1)],
+            f"C {tc:.3g} s, P {tp:.3g} s: ratio {tc / tp:.2f}"))
     if {"cooperative", "selfish"} <= has:
-        tc, ts = _mean(c["cooperative"], "mean_decision_time_s"), _mean(c["selfish"], "mean_decision_time_s")
-        out.append(Claim("general", "cooperative decides slower than selfish (4.5 s vs 3.2 s per step)",
-                         f"{tc:.3g} s vs {ts:.3g} s: ratio {tc / ts:.2f}",
-                         "agrees" if tc > ts else "disagrees"))
-        kc, ks = _mean(c["cooperative"], "conflict_steps"), _mean(c["selfish"], "conflict_steps")
-        out.append(Claim("general", "fewer search-conflict steps with cooperative than selfish",
-                         f"{kc:.1f} vs {ks:.1f} steps (mean)", "agrees" if kc < ks else "disagrees"))
+        tc, ts = _mean(dt["cooperative"]), _mean(dt["selfish"])
+        out.append(Claim(
+            "time_selfish", "general",
+            "cooperative decides slower than selfish (4.5 s vs 3.2 s per step, ratio 1.41)",
+            [cmp("decision time [s/step]: C vs S", dt["cooperative"], dt["selfish"], +1)],
+            f"C {tc:.3g} s, S {ts:.3g} s: ratio {tc / ts:.2f}",
+            "Table 5 gives selfish 3.2 s, the text 3.5 s"))
     fast = [k for k in ("acs", "exhaustive") if k in has]
-    slow = [k for k in ("cooperative", "selfish", "pure_mpc") if k in has]
-    if fast and slow:
-        t = {k: _mean(c[k], "mean_decision_time_s") for k in (*fast, *slow)}
-        out.append(Claim("general", "ACS and exhaustive decide in about 0 s, far faster than the others",
-                         ", ".join(f"{k} {v:.3g} s" for k, v in t.items()),
-                         _direction([t[f] < 0.1 * t[s] for f in fast for s in slow])))
+    if fast and "selfish" in has:
+        out.append(Claim(
+            "time_fast", "general", "ACS and exhaustive decide in about 0 s",
+            [cmp(f"decision time [s/step]: {NAMES[k]} vs S", dt[k], dt["selfish"], -1) for k in fast],
+            ", ".join(f"{NAMES[k]} {_mean(dt[k]):.3g} s" for k in c)))
+    if {"cooperative", "selfish"} <= has:
+        conf = {k: c[k].by_seed("conflict_steps") for k in ("cooperative", "selfish")}
+        out.append(Claim(
+            "conflicts", "general", "search conflicts happen less often with cooperative than selfish",
+            [cmp("conflict steps: C vs S", conf["cooperative"], conf["selfish"], -1)],
+            f"mean conflict steps C {_mean(conf['cooperative']):.1f}, S {_mean(conf['selfish']):.1f}"))
+
+    # overall ranking (end of section 4.2)
+    if {"cooperative", "selfish"} <= has and len(has) >= 3:
+        ranks = mean_ranks(c)
+        parts = [cmp("mean rank: C vs S", ranks["cooperative"], ranks["selfish"], -1)]
+        parts += [cmp(f"mean rank: C vs {NAMES[k]}", ranks["cooperative"], ranks[k], -1) for k in rest]
+        parts += [cmp(f"mean rank: S vs {NAMES[k]}", ranks["selfish"], ranks[k], -1) for k in rest]
+        out.append(Claim(
+            "ranking", "general",
+            "the cooperative controller is the best of all, the selfish controller the next best",
+            parts, "mean rank over final certainty, victims found and deceased (1 best): "
+            + ", ".join(f"{NAMES[k]} {_mean(v):.2f}" for k, v in ranks.items())))
     return out
 
 
-def case_claims(case: int, groups: list[Group]) -> list[Claim]:
-    """The claims of one structured case (section 4.3), cooperative against selfish."""
-    c = _by_controller(groups)
-    if not {"cooperative", "selfish"} <= c.keys():
+def table4_claims(c: dict[str, Group], cmp: Maker) -> list[Claim]:
+    """Table 4 in full: the cooperative controller against each other one at each level.
+
+    The paper's relation at a level: both reached, within 2 steps -> comparable
+    (margin 5 % of the paper's steps); otherwise the paper's order; one reached,
+    the other not within 300 steps -> the first is faster; neither -> no claim.
+    """
+    if "cooperative" not in c:
         return []
-    where = f"case {case}"
     out = []
-    rc, rs = representative(c["cooperative"]), representative(c["selfish"])
-    sc, ss = rc.timeseries["total_certainty"], rs.timeseries["total_certainty"]
-    if case in CASE_CERTAINTY:
-        target, text = CASE_CERTAINTY[case]
-        rel = 100.0 * (sc[-1] / ss[-1] - 1.0)
-        gain_c, gain_s = sc[-1] - sc[0], ss[-1] - ss[0]
-        gain = f"{gain_c / gain_s:.2f}x" if gain_s > 0 else "n/a"
-        out.append(Claim(where, f"cooperative final scan certainty {text} vs selfish",
-                         f"S(T) {sc[-1]:.1f} vs {ss[-1]:.1f}: {rel:+.1f} %; certainty gained "
-                         f"{gain_c:.1f} vs {gain_s:.1f}: {gain}",
-                         _magnitude(rel, target)))
-    if case in CASE_DETECTED:
-        want_c, want_s, story = CASE_DETECTED[case]
-
-        def got(run) -> tuple[frozenset[str], str]:
-            vs = case_victims(run)
-            found = frozenset(f"v{v.index + 1}" for v in vs if v.detection_step is not None)
-            text = ", ".join(f"v{v.index + 1} by {v.detected_by}" for v in vs if v.detected_by) or "none"
-            return found, text
-
-        fc, tc = got(rc)
-        fs, ts = got(rs)
-        ok = [fc == want_c, fs == want_s]
-        out.append(Claim(where, story, f"selfish: {ts}; cooperative: {tc}", _direction(ok)))
-    if case == 5:
-        dc = int(rc.metrics["victims_deceased"])
-        ds = int(rs.metrics["victims_deceased"])
-        vc = [v.visits for v in case_victims(rc)]
-        twice = "n/a" if any(v is None for v in vc) else str(sum(v > 1 for v in vc))
-        text = (f"deceased cooperative {dc}, selfish {ds}; victims visited more than once with "
-                f"cooperative: {twice}")
-        ok = [twice == "0"] if _deaths_fixed(groups) else [dc == 0, ds >= 1, twice == "0"]
-        if _deaths_fixed(groups):
-            text += f"; {_FIXED}"
-        out.append(Claim(where, "cooperative: no victim deceased and none visited twice; selfish: "
-                         "1 deceased", text, _direction(ok)))
+    pc = PAPER_TABLE4["cooperative"]
+    for other in ("selfish", "acs", "pure_mpc", "exhaustive"):
+        if other not in c:
+            continue
+        po = PAPER_TABLE4[other]
+        for j, lvl in enumerate(LEVELS):
+            a, b = pc[j], po[j]
+            if a is None and b is None:
+                continue
+            ra, rb = _rise(c["cooperative"], lvl), _rise(c[other], lvl)
+            label = f"steps to {lvl} %: C vs {NAMES[other]}"
+            txt = lambda v: "-" if v is None else str(v)  # noqa: E731
+            if a is not None and b is not None and abs(a - b) <= 2:
+                part = cmp(label, ra, rb, 0, delta=0.05 * a)
+                says = f"comparable ({txt(a)} vs {txt(b)})"
+            else:
+                faster = b is None or (a is not None and a < b)
+                part = cmp(label, ra, rb, -1 if faster else +1)
+                says = f"{'C' if faster else NAMES[other]} first ({txt(a)} vs {txt(b)})"
+            reach = lambda g: sum(np.isfinite(r.value(f"r{lvl}")) for r in g.runs)  # noqa: E731
+            out.append(Claim(
+                f"table4_{other}_{lvl}", "general (Table 4)",
+                f"{lvl} %: cooperative vs {other}: {says}", [part],
+                f"mean steps C {_mean(ra):.1f} ({reach(c['cooperative'])}/{len(c['cooperative'].runs)} "
+                f"reached), {NAMES[other]} {_mean(rb):.1f} ({reach(c[other])}/{len(c[other].runs)})"))
     return out
+
+
+# --- robustness to a failing supervisor (section 4.2, last paragraph) ---------------------------
+
+
+def _fault_text(data: dict) -> str:
+    f = data.get("faults", {}) or {}
+    parts = []
+    if f.get("supervisor_down"):
+        parts.append("supervisor down in steps " + ", ".join(f"{a}-{b}" for a, b in f["supervisor_down"]))
+    if f.get("solver_error_rate"):
+        parts.append(f"solver error rate {f['solver_error_rate']}")
+    return "; ".join(parts) or "no faults"
+
+
+def robustness_claims(faulty: Group, intact: list[Group]) -> list[Claim]:
+    """Cooperative runs with faults against their intact counterparts (same seeds).
+
+    The paper: with the supervisory MPC excluded, the performance degrades, but the
+    team is still better than the other methods (pure MPC, ACS, exhaustive).  The
+    main part is "still better than pure MPC" (coverage), the degradation the last.
+    """
+    c = _by_controller(intact)
+    if "cooperative" not in c:
+        return []
+    cmp = _maker(_short([faulty, *c.values()], PAPER_STEPS))
+    ff, fv = _final(faulty), faulty.by_seed("victims_found")
+    what = _fault_text(faulty.runs[0].scenario_data)
+    others = [k for k in ("pure_mpc", "acs", "exhaustive") if k in c]
+    parts = [cmp(f"final certainty [%]: C with faults vs {NAMES[k]}", ff, _final(c[k]), +1)
+             for k in others]
+    parts += [cmp(f"victims found: C with faults vs {NAMES[k]}", fv, c[k].by_seed("victims_found"), +1)
+              for k in others]
+    parts.append(cmp("final certainty [%]: C with faults vs C", ff, _final(c["cooperative"]), -1))
+    calls = sum(int(r.value("supervisor_calls")) for r in faulty.runs)
+    return [Claim(
+        "robustness", f"general ({faulty.scenario})",
+        "robust to a failure of the supervisory MPC: performance degrades, but the team still "
+        "beats pure MPC, ACS and exhaustive", parts,
+        f"{what}; all {len(faulty.runs)} runs completed ({calls} supervisor calls in all); "
+        f"final certainty with faults {_mean(ff):.1f} % vs {_mean(_final(c['cooperative'])):.1f} % "
+        f"intact; victims found {_mean(fv):.2f}",
+        "the paper argues this from the selfish controller (the supervisor excluded throughout); "
+        "here the supervisor fails during a window of the mission")]

@@ -1,7 +1,13 @@
 """The report's figures (PNG bytes), one scenario at a time, from grouped stored runs.
 
-Each label keeps one colour and line style in every figure.  Bands: mean +/- one standard
-deviation, clipped to the range (darker), and min..max (lighter) across the group's runs.
+Each label keeps one colour and line style in every figure.  Curves over time: the
+line is the mean over the group's runs; the darker band is mean +/- one standard
+deviation (clipped to the runs' range), the lighter band the runs' min..max; a
+group of one run has no band.  Every such figure says so in its caption
+(:data:`BAND_CAPTION`).  Per-run values (detection step, health at detection,
+conflict steps, decision time) are shown as points, one per run or victim, with a
+box (quartiles, whiskers to 1.5 IQR) only where a label has at least
+:data:`MIN_BOX` of them from more than one run (no box plot for a single run).
 """
 
 from __future__ import annotations
@@ -16,9 +22,13 @@ from saropt.plots import figure_png
 from saropt.studies.aggregate import Group, first_detections
 
 __all__ = [
+    "BAND_CAPTION",
+    "MIN_BOX",
     "certainty_figure",
     "conflicts_figure",
+    "conflicts_plot",
     "decision_figure",
+    "decision_plot",
     "label_colours",
     "victims_figure",
 ]
@@ -35,6 +45,13 @@ def label_colours(groups: list[Group]) -> dict[str, str]:
 
 
 _LINES = ("-", "--", "-.", ":")
+
+MIN_BOX = 3
+"""Fewest values for which a box is drawn (below that, only the points)."""
+
+BAND_CAPTION = ("line: mean over the runs (n in the legend); dark band: mean ± 1 standard deviation, "
+                "clipped to the runs' range; light band: min..max over the runs; n = 1: no band")
+"""What the bands of the curves over time mean (printed under those figures)."""
 
 
 def _band(ax, data: np.ndarray, colour: str, label: str, style: str = "-") -> None:
@@ -65,20 +82,30 @@ def certainty_figure(groups: list[Group], colours: dict[str, str], title: str) -
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper left")
     ax.set_title(title)
+    fig.text(0.01, 0.005, BAND_CAPTION, fontsize=6.5, ha="left", va="bottom", wrap=True)
+    fig.subplots_adjust(bottom=0.17)
     return figure_png(fig)
 
 
-def _boxes(ax, data: list[np.ndarray], labels: list[str], colours: list[str], ylabel: str) -> None:
+def _boxes(ax, data: list[np.ndarray], labels: list[str], colours: list[str], ylabel: str,
+           runs: list[int] | None = None) -> None:
+    """Points per label, and a box where a label has >= MIN_BOX points from more than one run."""
     pos = np.arange(1, len(data) + 1)
-    shown = [d if len(d) else np.array([np.nan]) for d in data]
-    bp = ax.boxplot(shown, positions=pos, widths=0.6, patch_artist=True, showfliers=True)
-    for patch, c in zip(bp["boxes"], colours):
-        patch.set_facecolor(c)
-        patch.set_alpha(0.45)
-    for p, d in zip(pos, data):
+    runs = runs if runs is not None else [len(d) for d in data]
+    boxed = [k for k, d in enumerate(data) if len(d) >= MIN_BOX and runs[k] > 1]
+    if boxed:
+        bp = ax.boxplot([data[k] for k in boxed], positions=pos[boxed], widths=0.6,
+                        patch_artist=True, showfliers=False)
+        for patch, k in zip(bp["boxes"], boxed):
+            patch.set_facecolor(colours[k])
+            patch.set_alpha(0.45)
+    for k, (p, d, c) in enumerate(zip(pos, data, colours)):
         if len(d):
-            ax.plot(np.full(len(d), p) + np.linspace(-0.15, 0.15, len(d)), d, ".", color="k",
-                    ms=3, alpha=0.6)
+            big = k not in boxed
+            jitter = np.linspace(-0.15, 0.15, len(d)) if len(d) > 1 else np.zeros(1)
+            ax.plot(np.full(len(d), p) + jitter, d, "o" if big else ".", color=c if big else "k",
+                    mec="k", ms=7 if big else 3, alpha=0.8 if big else 0.6)
+    ax.set_xlim(0.4, len(data) + 0.6)
     ax.set_xticks(pos)
     ax.set_xticklabels(labels, rotation=20, ha="right", fontsize=8)
     ax.set_ylabel(ylabel)
@@ -96,46 +123,86 @@ def victims_figure(groups: list[Group], colours: dict[str, str], title: str) -> 
         ax.set_xlabel("time step k")
         ax.set_ylabel(what)
         ax.grid(alpha=0.3)
+        ax.set_ylim(0, max(ax.get_ylim()[1], 1.0))
     axes[0, 0].legend(fontsize=7, loc="upper left")
     firsts = [first_detections(g) for g in groups]
     labels = [g.label for g in groups]
     cols = [colours[g.label] for g in groups]
-    _boxes(axes[1, 0], [f[0] for f in firsts], labels, cols, "detection time step")
-    _boxes(axes[1, 1], [f[1] for f in firsts], labels, cols, "health at detection")
-    for ax, tag in zip(axes.ravel(), "abcd"):
-        ax.set_title(f"({tag})", loc="left", fontsize=9)
+    runs = [len(g.runs) for g in groups]
+    _boxes(axes[1, 0], [f[0] for f in firsts], labels, cols, "detection time step", runs)
+    _boxes(axes[1, 1], [f[1] for f in firsts], labels, cols, "health at detection", runs)
+    for ax, tag, what in zip(axes.ravel(), "abcd", ("victims found", "victims deceased (health 0)",
+                                                     "first detection of each victim",
+                                                     "health at the first detection")):
+        ax.set_title(f"({tag}) {what}", loc="left", fontsize=9)
     fig.suptitle(title)
-    fig.tight_layout()
-    return figure_png(fig)
-
-
-def _bars(groups: list[Group], colours: dict[str, str], column: str, ylabel: str, title: str,
-          log: bool = False) -> bytes:
-    fig, ax = plt.subplots(figsize=(7, 3.8))
-    vals = [g.values(column) for g in groups]
-    means = [float(np.nanmean(v)) for v in vals]
-    errs = [float(np.nanstd(v, ddof=1)) if len(v) > 1 else 0.0 for v in vals]
-    x = np.arange(len(groups))
-    ax.bar(x, means, yerr=errs, color=[colours[g.label] for g in groups], alpha=0.8, capsize=4)
-    for xi, m in zip(x, means):
-        ax.annotate(f"{m:.3g}", (xi, m), textcoords="offset points", xytext=(0, 3), ha="center",
-                    fontsize=8)
-    ax.set_xticks(x)
-    ax.set_xticklabels([g.label for g in groups], rotation=20, ha="right", fontsize=8)
-    ax.set_ylabel(ylabel)
-    if log and all(m > 0 for m in means):
-        ax.set_yscale("log")
-    ax.grid(alpha=0.3, axis="y")
-    ax.set_title(title)
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    fig.text(0.01, 0.005, "(a), (b): " + BAND_CAPTION + ". (c), (d): one point per detected victim "
+             f"over all runs; box where a label has at least {MIN_BOX} from more than one run.", fontsize=6.5, ha="left",
+             va="bottom", wrap=True)
     return figure_png(fig)
 
 
 def decision_figure(groups: list[Group], colours: dict[str, str], title: str) -> bytes:
-    """Mean decision time per step, per label (error bar: std across runs)."""
-    return _bars(groups, colours, "mean_decision_time_s", "mean decision time per step [s]", title,
-                 log=True)
+    """PNG of :func:`decision_plot`."""
+    return figure_png(decision_plot(groups, colours, title))
+
+
+def decision_plot(groups: list[Group], colours: dict[str, str], title: str):
+    """Mean decision time per step, one row per label: bar = mean over runs, points = the runs.
+
+    Horizontal bars on a log axis, the mean written at the end of its own bar, so
+    that labels of nearby values never collide.  Returns the matplotlib figure.
+    """
+    vals = [g.values("mean_decision_time_s") for g in groups]
+    fig, ax = plt.subplots(figsize=(7, 0.55 * len(groups) + 1.6))
+    y = np.arange(len(groups))[::-1]
+    means = np.array([float(np.nanmean(v)) for v in vals])
+    every = np.concatenate(vals)
+    positive = every[np.isfinite(every) & (every > 0)]
+    floor = float(positive.min()) / 3 if len(positive) else 1e-6  # log axis: 0 drawn at the floor
+    ax.barh(y, np.maximum(means, floor), color=[colours[g.label] for g in groups], alpha=0.55,
+            height=0.6)
+    for yi, v in zip(y, vals):
+        if len(v) > 1:
+            ax.plot(np.maximum(v, floor), yi + np.linspace(-0.18, 0.18, len(v)), ".", color="k",
+                    ms=3, alpha=0.6)
+    ax.set_xscale("log")
+    lo, hi = floor / 2, max(float(np.nanmax(every)), floor) * 30
+    ax.set_xlim(lo, hi)
+    for yi, m, v in zip(y, means, vals):
+        ax.annotate(f"{m:.3g} s (n={len(v)})", (max(m, floor, float(np.nanmax(v))), yi),
+                    textcoords="offset points", xytext=(6, 0), va="center", fontsize=8)
+    ax.set_yticks(y)
+    ax.set_yticklabels([g.label for g in groups], fontsize=8)
+    ax.set_xlabel("mean decision time per step [s] (log scale)")
+    ax.grid(alpha=0.3, axis="x")
+    ax.set_title(title)
+    fig.text(0.01, 0.005, "bar: mean over the runs; points: one per run", fontsize=6.5)
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    return fig
 
 
 def conflicts_figure(groups: list[Group], colours: dict[str, str], title: str) -> bytes:
-    """Steps with a search conflict, per label (error bar: std across runs)."""
-    return _bars(groups, colours, "conflict_steps", "steps with a search conflict", title)
+    """PNG of :func:`conflicts_plot`."""
+    return figure_png(conflicts_plot(groups, colours, title))
+
+
+def conflicts_plot(groups: list[Group], colours: dict[str, str], title: str):
+    """Steps with a search conflict per run, per label: the runs as points, a box from 3 runs.
+
+    No error bars (a count cannot go below 0): the distribution itself.  Returns the figure.
+    """
+    vals = [g.values("conflict_steps") for g in groups]
+    fig, ax = plt.subplots(figsize=(7, 3.8))
+    _boxes(ax, vals, [g.label for g in groups], [colours[g.label] for g in groups],
+           "steps with a search conflict (per run)")
+    for k, v in enumerate(vals, start=1):
+        if len(v):
+            ax.plot([k - 0.3, k + 0.3], [np.mean(v)] * 2, "-", color="firebrick", lw=1.5)
+    ax.set_ylim(bottom=0)
+    ax.set_title(title)
+    fig.text(0.01, 0.005, f"points: one per run; box (quartiles, whiskers 1.5 IQR) from {MIN_BOX} "
+             "runs; red line: mean", fontsize=6.5)
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    return fig

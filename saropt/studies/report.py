@@ -3,9 +3,17 @@
 Writes into ``DIR/report/``: one CSV per table (see
 :data:`saropt.studies.aggregate.TABLES`), PNG figures per scenario (certainty
 over time, victims, decision time, conflicts; for structured cases the robots'
-paths side by side), the cases' detection tables, ``claims.csv`` (the paper's
-claims beside the measured outcome) and ``report.md`` tying them together.
-Nothing is simulated: the inputs are results.csv and the run folders.
+paths side by side), the cases' detection and story tables, ``claims.csv`` (the
+paper's claims beside the measured outcome, every paired comparison with its
+confidence interval and raw and Holm-corrected p-value) and ``report.md`` tying
+them together: the verdict rule at the top, the claims, the claims across
+scenarios (a sensitivity study), and the Deviations section.  Nothing is
+simulated: the inputs are results.csv, study.json and the run folders.
+
+A scenario that a study ran with only some controllers and that ``borrow``-s the
+others from an earlier scenario (study.json) is judged with those borrowed runs;
+a cooperative-only scenario with ``faults`` is judged against the scenario that
+equals it without the faults (robustness to a failing supervisor).
 """
 
 from __future__ import annotations
@@ -19,14 +27,18 @@ from saropt.metrics import RISE_LEVELS
 from saropt.output import atomic_write_bytes
 from saropt.studies import aggregate as agg
 from saropt.studies.cases import CASE_COLUMNS, case_number, case_paths_figure, case_rows, is_case
-from saropt.studies.claims import Claim, case_claims, general_claims
+from saropt.studies.claims import PAPER_TABLE4, PAPER_TABLE5, Claim, general_claims, robustness_claims
+from saropt.studies.deviations import deviations_markdown
 from saropt.studies.figures import (
+    BAND_CAPTION,
     certainty_figure,
     conflicts_figure,
     decision_figure,
     label_colours,
     victims_figure,
 )
+from saropt.studies.stats import RULE, VERDICTS, claim_verdict, comparison_verdict, with_holm
+from saropt.studies.stories import case_claims, story_elements, story_rows, table6_rows
 
 __all__ = ["REPORT_DIR", "write_report"]
 
@@ -113,18 +125,26 @@ def write_report(study_dir: str | Path) -> Path:
 
     scenarios = list(dict.fromkeys(g.scenario for g in groups))
     seeds = sorted({r.seed for r in runs})
-    md = [f"# Study report: {study_name}", ""]
+    head = [f"# Study report: {study_name}", ""]
     if info.get("description"):
-        md += [info["description"], ""]
-    md += [(f"{len(runs)} finished runs: scenarios {', '.join(scenarios)}; labels "
+        head += [info["description"], ""]
+    profiles_used = ", ".join(dict.fromkeys(g.profile for g in groups))
+    head += [(f"{len(runs)} finished runs: scenarios {', '.join(scenarios)}; labels "
            f"{', '.join(dict.fromkeys(g.label for g in groups))}; seeds {_seed_text(seeds)}; "
-           f"steps {', '.join(str(s) for s in sorted({r.metrics['steps'] for r in runs}))}."), "",
+           f"steps {', '.join(str(s) for s in sorted({r.metrics['steps'] for r in runs}))}; "
+           f"profile {profiles_used}."), "",
            ("Everything below is measured from the stored runs (`results.csv` and the run folders); "
-           "the paper's numbers appear only in the claims table. Variances are sample variances "
-           "(ddof = 1) across runs."), ""]
+           "the paper's numbers appear only in the Table 4/5 comparison and the claims table. "
+           "Variances are sample variances (ddof = 1) across runs."), ""]
+    md: list[str] = []
+    comparison_rows: list[dict] = []
+    borrow = info.get("borrow") or {}
+    by_scn = {scn: [g for g in groups if g.scenario == scn] for scn in scenarios}
     claims: list[Claim] = []
+    case_md: dict[str, list[str]] = {}
+    general_by_scn: dict[str, list[Claim]] = {}
     for scn in scenarios:
-        sg = [g for g in groups if g.scenario == scn]
+        sg = by_scn[scn]
         case = is_case(study_name, scn, sg)
         md += _scenario_section(rep, scn, sg, colours, tables, case)
         if case:
@@ -134,36 +154,240 @@ def write_report(study_dir: str | Path) -> Path:
             atomic_write_bytes(rep / f"case_paths_{scn}.png", case_paths_figure(scn, sg))
             md += [f"### Paths and detections ({scn})", "",
                    f"![paths](case_paths_{scn}.png)", "",
-                   ("Detection table (like the paper's Table 6): health at the end of the run, number of "
-                   "visits (a robot coming to share the victim's cell), detections as robot@step "
-                   "(first one first), health at the first detection. In the paper a victim's "
-                   "health stops changing once detected; here it does not (design.md), so compare "
-                   "the paper's 'health state' with *health at detection* for detected victims. "
-                   f"[`case_detections_{scn}.csv`](case_detections_{scn}.csv)"), ""]
+                   ("Detection table (like the paper's Table 6) for the smallest seed: health at the end "
+                    "of the run, number of visits (a robot coming to share the victim's cell), "
+                    "detections as robot@step (first one first), health at the first detection. With "
+                    "the health frozen at detection (the default) the health at the end of a detected "
+                    "victim is its health at detection, as in the paper's Table 6. "
+                    f"[`case_detections_{scn}.csv`](case_detections_{scn}.csv)"), ""]
             md += _case_md(rows)
             if n is not None:
-                claims += case_claims(n, sg)
+                cc = case_claims(n, sg)
+                claims += [_tag(c, scn, len(scenarios)) for c in cc]
+                md += _story_md(rep, scn, n, sg)
         else:
-            claims += [Claim(f"{c.where} ({scn})" if len(scenarios) > 1 else c.where, c.paper,
-                             c.measured, c.verdict) for c in general_claims(sg)]
-    claim_rows = [{"where": c.where, "paper": c.paper, "measured": c.measured, "verdict": c.verdict}
-                  for c in claims]
-    agg.write_table(rep / "claims.csv", claim_rows, ("where", "paper", "measured", "verdict"))
+            own = {g.controller for g in sg}
+            lent = [g for g in by_scn.get(borrow.get(scn, ""), []) if g.controller not in own]
+            if lent:
+                md += [(f"Runs of {', '.join(g.label for g in lent)} are those of scenario "
+                        f"`{borrow[scn]}` (this variant does not change them)."), ""]
+            gc = [_tag(c, scn, len(scenarios)) for c in general_claims(sg + lent)]
+            general_by_scn[scn] = gc
+            claims += gc
+            md += _table4_md(sg + lent)
+    for scn in scenarios:
+        faulty = _faulty(by_scn[scn])
+        if faulty is None:
+            continue
+        base = _intact_counterpart(scn, by_scn)
+        if base is not None:
+            claims += [_tag(c, scn, 2) for c in robustness_claims(faulty, by_scn[base])]
+    claims = _judge(claims)
+    claim_rows = []
+    for c in claims:
+        claim_rows.append({"key": c.key, "where": c.where, "paper": c.paper, "measured": c.measured,
+                           "comparisons": " | ".join(_part_text(p) for p in c.parts),
+                           "verdict": c.verdict, "note": c.note})
+        for p in c.parts:
+            comparison_rows.append({"key": c.key, "where": c.where, "comparison": p.label, "n": p.n,
+                                    "mean_a": p.mean_a, "mean_b": p.mean_b, "kind": p.kind,
+                                    "expect": p.expect, "delta": p.delta, "diff": p.diff,
+                                    "ci_low": p.ci[0], "ci_high": p.ci[1], "p": p.p,
+                                    "p_holm": p.p_holm, "verdict": comparison_verdict(p),
+                                    "not_tested": p.reason})
+    agg.write_table(rep / "claims.csv", claim_rows,
+                    ("key", "where", "paper", "measured", "comparisons", "verdict", "note"))
+    agg.write_table(rep / "comparisons.csv", comparison_rows, COMPARISON_COLUMNS)
+    head += [RULE, ""]
+    head += _glance(claims, seeds)
     md += ["## The paper's claims and what this study measured", ""]
     if claims:
-        md += [("The verdict is about the direction (which controller is better); a claim with a "
-                "number agrees only if the measured one has the same sign and is within a factor 2 "
-                "of it (else *direction only*). Short or few runs (`--steps`, `--seeds`) are not "
-                "the paper's setting: read the verdicts with the run length above in mind."), ""]
-        md += _md_table(["where", "paper says", "measured here", "verdict"],
-                        [[c.where, c.paper, c.measured, f"**{c.verdict}**"] for c in claims])
+        md += [("Each row: the paper's claim, the measured means (C cooperative, S selfish, P pure "
+                "MPC, A ACS, E exhaustive), every paired comparison (a vs b: mean difference a - b "
+                "with its 95 % confidence interval, raw and Holm-corrected p-value, number of seeds) "
+                "and the verdict by the rule at the top. *frequency only*: the paper does not "
+                "contrast the controllers there, so only how often the statement holds is given. "
+                "All comparisons with intervals: [`comparisons.csv`](comparisons.csv)."), ""]
+        md += _md_table(["where", "paper says", "measured here", "comparisons", "verdict", "note"],
+                        [[c.where, c.paper, c.measured,
+                          "<br>".join(_part_text(p) for p in c.parts) or "-",
+                          f"**{c.verdict}**", c.note or "-"] for c in claims])
     else:
         md += ["No claim of the paper applies to the controllers of this study.", ""]
+    md += _across_md(general_by_scn)
+    profiles = list(dict.fromkeys(g.profile for g in groups))
+    md += deviations_markdown(profiles)
     md += ["## Files", "", "Tables: " + ", ".join(f"[`{n}.csv`]({n}.csv)" for n in tables) +
-           ", [`claims.csv`](claims.csv).", ""]
+           ", [`claims.csv`](claims.csv), [`comparisons.csv`](comparisons.csv).", ""]
     path = rep / "report.md"
-    atomic_write_bytes(path, "\n".join(md).encode())
+    atomic_write_bytes(path, "\n".join(head + md).encode())
     return path
+
+
+COMPARISON_COLUMNS = ("key", "where", "comparison", "n", "mean_a", "mean_b", "kind", "expect", "delta",
+                      "diff", "ci_low", "ci_high", "p", "p_holm", "verdict", "not_tested")
+
+
+def _tag(c: Claim, scn: str, n_scenarios: int) -> Claim:
+    """``c`` with its scenario in ``where`` when a report holds several scenarios."""
+    if n_scenarios > 1 and scn not in c.where:
+        c.where = f"{c.where} ({scn})"
+    return c
+
+
+def _judge(claims: list[Claim]) -> list[Claim]:
+    """Holm-correct every comparison of the report together, then give each claim its verdict."""
+    flat = [p for c in claims for p in c.parts]
+    fixed = iter(with_holm(flat))
+    for c in claims:
+        c.parts = [next(fixed) for _ in c.parts]
+        if c.parts or not c.verdict:
+            c.verdict = claim_verdict(c.parts)
+    return claims
+
+
+def _part_text(p) -> str:
+    """One comparison as the claims table shows it."""
+    text = f"{p.label}: {_num(p.mean_a, '.3g')} vs {_num(p.mean_b, '.3g')}; {p.text()}"
+    return text if not p.tested else f"{text} → {comparison_verdict(p)}"
+
+
+def _glance(claims: list[Claim], seeds: list[int]) -> list[str]:
+    counts = {v: sum(c.verdict == v for c in claims) for v in (*VERDICTS, "frequency only")}
+    out = ["## Verdicts at a glance", ""]
+    if len(seeds) < 2:
+        out += [("This study has a single seed: no claim gets a verdict (a paired test needs "
+                 "several seeds); the measured numbers and the story elements are shown for "
+                 "reading, not judged."), ""]
+    out += [", ".join(f"{v}: {n}" for v, n in counts.items() if n) or "no claims", ""]
+    return out
+
+
+def _faulty(sg: list[agg.Group]) -> agg.Group | None:
+    """The cooperative group of a scenario whose runs inject supervisor faults, if any."""
+    coop = [g for g in sg if g.controller == "cooperative"]
+    if len(coop) != 1:
+        return None
+    f = coop[0].runs[0].scenario_data.get("faults", {}) or {}
+    return coop[0] if f.get("supervisor_down") or f.get("solver_error_rate") else None
+
+
+def _core(data: dict) -> str:
+    keep = {k: v for k, v in data.items() if k not in ("name", "seed", "steps", "controller", "faults")}
+    return json.dumps(keep, sort_keys=True)
+
+
+def _intact_counterpart(scn: str, by_scn: dict[str, list[agg.Group]]) -> str | None:
+    """The scenario equal to ``scn`` but for its faults (and its name), if the study has one."""
+    mine = _core(by_scn[scn][0].runs[0].scenario_data)
+    for other, sg in by_scn.items():
+        if other == scn or _faulty(sg) is not None:
+            continue
+        if any(_core(g.runs[0].scenario_data) == mine for g in sg):
+            return other
+    return None
+
+
+def _table4_md(groups: list[agg.Group]) -> list[str]:
+    """Table 4 side by side: the paper's steps and the measured ones, every controller and level."""
+    by = {g.controller: g for g in groups}
+    if not set(by) & set(PAPER_TABLE4):
+        return []
+    head = ["controller"] + [f"{lvl} %: paper / mean curve / median (reached)" for lvl in RISE_LEVELS]
+    head += ["decision time [s]: paper / here"]
+    body = []
+    for ctrl, paper in PAPER_TABLE4.items():
+        g = by.get(ctrl)
+        if g is None:
+            continue
+        mean_curve = g.curve().mean(axis=0)
+        cells = [ctrl]
+        for j, lvl in enumerate(RISE_LEVELS):
+            t = g.values(f"r{lvl}")
+            reached = t[np.isfinite(t)]
+            curve = agg.rise_of_curve(mean_curve, lvl)
+            med = f"{np.median(reached):.0f}" if len(reached) else "-"
+            cells.append(f"{'-' if paper[j] is None else paper[j]} / {_num(curve, 'd')} / {med} "
+                         f"({len(reached)}/{len(t)})")
+        cells.append(f"{PAPER_TABLE5[ctrl]:.1f} / {np.nanmean(g.values('mean_decision_time_s')):.3g}")
+        body.append(cells)
+    return ["### Table 4 and Table 5 beside the paper", "",
+            ("Steps to reach each level of total scan certainty: the paper's Table 4, the step at "
+             "which the mean curve over the runs reaches it, and the median over the runs that "
+             "reached it (how many of all did). '-': not within the run. Decision times: Table 5 "
+             "(MATLAB, the authors' PC) and the mean here (this machine; only ratios compare)."), ""
+            ] + _md_table(head, body)
+
+
+def _story_md(rep: Path, scn: str, case: int, sg: list[agg.Group]) -> list[str]:
+    rows = story_rows(scn, case, sg)
+    elements, _ = story_elements(case)
+    if not rows:
+        return []
+    cols = ("scenario", "label", "seed", *(e.key for e in elements), "narrative")
+    agg.write_table(rep / f"case_stories_{scn}.csv", rows, cols)
+    out = [f"### The paper's story, seed by seed ({scn})", "",
+           ("Each statement of the paper's narrative checked in every run: in how many seeds it "
+            "holds per controller, beside what the paper says (the claims table tests the ones where "
+            f"the paper contrasts the controllers). Per seed: [`case_stories_{scn}.csv`](case_stories_{scn}.csv)."),
+           ""]
+    body = []
+    for e in elements:
+        cells = [e.text]
+        for lab, paper in (("selfish", e.selfish), ("cooperative", e.cooperative)):
+            mine = [r for r in rows if r["label"] == lab]
+            k = sum(r[e.key] for r in mine)
+            said = "yes" if paper else "no" if paper is not None else "not said"
+            cells.append(f"{k}/{len(mine)} (paper: {said})")
+        body.append(cells)
+    out += _md_table(["statement", "selfish", "cooperative"], body)
+    first = min({r["seed"] for r in rows})
+    out += [f"Narrative of seed {first}:", ""]
+    out += [f"- {r['label']}: {r['narrative']}" for r in rows if r["seed"] == first] + [""]
+    if case == 5:
+        t6 = table6_rows(sg)
+        agg.write_table(rep / f"table6_{scn}.csv", t6, tuple(t6[0]) if t6 else ("label",))
+        body = [[r["label"], str(r["seed"]), r["victim"], f"{r['paper_health']:.2f} / {r['health']:.2f}",
+                 f"{r['paper_visits']} / {r['visits']}",
+                 f"{'-' if r['paper_detection_step'] is None else r['paper_detection_step']} / "
+                 f"{'-' if r['detection_step'] is None else r['detection_step']}",
+                 "yes" if r["health_matches"] else ("no" if r["story_matches"] else "story differs")]
+                for r in t6 if r["seed"] == first]
+        out += [f"Table 6 beside seed {first} (paper / here); the health is compared where the "
+                f"detection step (or no detection) is the paper's. All seeds: [`table6_{scn}.csv`](table6_{scn}.csv).", ""]
+        out += _md_table(["controller", "seed", "victim", "health state", "visits", "detection step",
+                          "health matches"], body)
+    return out
+
+
+def _across_md(general: dict[str, list[Claim]]) -> list[str]:
+    """Claims across scenarios: the verdict of each claim per scenario, what survives each change."""
+    scns = [s for s, cs in general.items() if cs]
+    if len(scns) < 2:
+        return []
+    base = scns[0]
+    keys = list(dict.fromkeys(c.key for s in scns for c in general[s] if not c.key.startswith("table4_")))
+    verdict = {s: {c.key: c.verdict for c in general[s]} for s in scns}
+    paper = {c.key: c.paper for s in scns for c in general[s]}
+    body = [[paper[k], *(verdict[s].get(k, "-") for s in scns)] for k in keys]
+    t4 = []
+    for s in scns:
+        rows = [c for c in general[s] if c.key.startswith("table4_")]
+        t4.append(f"{sum(c.verdict == 'agrees' for c in rows)}/{len(rows)} agree")
+    body.append(["Table 4 (every level, every controller against cooperative)", *t4])
+    out = ["## Claims across scenarios", "",
+           (f"The verdict of each claim in each scenario (the first, `{base}`, is the reference). A "
+            "conclusion *survives* a change when it agrees both in the reference and under the "
+            "change. All comparisons of this report are Holm-corrected together."), ""]
+    out += _md_table(["claim", *scns], body)
+    for s in scns[1:]:
+        kept = [k for k in keys if verdict[base].get(k) == "agrees" and verdict[s].get(k) == "agrees"]
+        lost = [k for k in keys if verdict[base].get(k) == "agrees" and verdict[s].get(k) != "agrees"]
+        new = [k for k in keys if verdict[base].get(k) != "agrees" and verdict[s].get(k) == "agrees"]
+        out += [f"- **{s}**: survive: {'; '.join(paper[k] for k in kept) or 'none'}. "
+                f"Lost: {'; '.join(paper[k] for k in lost) or 'none'}. "
+                f"Newly agreeing: {'; '.join(paper[k] for k in new) or 'none'}."]
+    return out + [""]
 
 
 def _seed_text(seeds: list[int]) -> str:
@@ -187,21 +411,34 @@ def _scenario_section(rep: Path, scn: str, sg: list[agg.Group], colours: dict[st
         atomic_write_bytes(rep / f"{name}_{scn}.png", png)
     md = [f"## Scenario {scn}" + (" (structured case)" if case else ""), "",
           "### Total scan certainty", "", f"![certainty](certainty_{scn}.png)", "",
+          f"*Figure: total scan certainty over time; {BAND_CAPTION}.*", "",
           ("Rise times: steps for the *mean* certainty curve to reach each level; in brackets the "
           "mean over the runs that reached it and how many did."), ""]
     md += _rise_md(rows("rise_times"))
-    md += ["### Victims", "", f"![victims](victims_{scn}.png)", ""]
+    md += ["### Victims", "", f"![victims](victims_{scn}.png)", "",
+           (f"*Figure: (a) victims found and (b) victims deceased over time ({BAND_CAPTION}); (c) the "
+            "step of each victim's first detection and (d) its health then, one point per detected "
+            "victim over all runs (box from 3 points of more than one run).*"), "",
+           ("Found alive / found dead: health above 0 / equal to 0 at the first detection; deceased "
+            "before found: found dead, or died and never found (with the health frozen at detection, "
+            "the default, this is everyone deceased at the end)."), ""]
     det = {r["label"]: r for r in rows("detection_summary")}
     md += _md_table(
-        ["label", "runs", "found (mean, var)", "deceased (mean, var)", "detection step (mean, median)",
+        ["label", "runs", "found (mean, var)", "found alive / dead (mean)", "deceased (mean, var)",
+         "deceased before found (mean)", "detection step (mean, median)",
          "health at detection (mean, min)"],
         [[r["label"], str(r["runs"]), f"{_num(r['found_mean'], '.2f')}, {_num(r['found_var'], '.3g')}",
+          f"{_num(r['found_alive_mean'], '.2f')} / {_num(r['found_dead_mean'], '.2f')}",
           f"{_num(r['deceased_mean'], '.2f')}, {_num(r['deceased_var'], '.3g')}",
+          _num(r["deceased_before_found_mean"], ".2f"),
           f"{_num(det[r['label']]['step_mean'])}, {_num(det[r['label']]['step_median'])}",
           f"{_num(det[r['label']]['health_mean'])}, {_num(det[r['label']]['health_min'])}"]
          for r in rows("victims")])
     md += ["### Decision time and conflicts", "", f"![decision time](decision_time_{scn}.png)",
-           f"![conflicts](conflicts_{scn}.png)", ""]
+           f"![conflicts](conflicts_{scn}.png)", "",
+           ("*Figures: mean decision time per step (bar: mean over the runs, points: the runs, log "
+            "scale); steps with a search conflict per run (points: the runs, box from 3 runs, red "
+            "line: mean).*"), ""]
     conf = {r["label"]: r for r in rows("conflicts")}
     md += _md_table(
         ["label", "mean decision time per step [s]", "conflict steps (mean, var)",

@@ -129,6 +129,8 @@ def _write_plan(out: Path, study: Study, tasks: list[RunTask]) -> None:
         "runs": [{"name": t.name, "scenario": t.scenario, "controller": t.controller,
                   "solver": t.solver, "seed": t.seed, "steps": t.steps} for t in tasks],
         "offline": None,
+        "scenario_controllers": {k: list(v) for k, v in study.scenario_controllers.items()},
+        "borrow": dict(study.borrow),
     }
     if study.offline is not None:
         plan["offline"] = dict(study.offline.model_dump(mode="json"),

@@ -10,6 +10,10 @@ A study file is YAML with these keys (unknown keys are errors that name the key)
     scenarios:                    # optional variants of the base, each with a name and
       - name: dense               # deep-merged overrides (mappings merge, lists and
         overrides: {victims: {random_count: 40}}   # scalars replace)
+        controllers: [cooperative]   # optional: run only these of the study's controllers
+        borrow: baseline          # optional: the report takes the other controllers'
+                                  # runs from this scenario (for a change that does
+                                  # not touch them)
     seeds: {start: 1, count: 20}  # or a list: [3, 7, 11]
     steps: 300                    # optional; default: the base scenario's steps
     controllers: [cooperative, selfish]
@@ -30,7 +34,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -71,8 +75,22 @@ class SeedRange(_Strict):
 
 
 class Variant(_Strict):
+    """One scenario of a study: the base with ``overrides``, run with ``controllers`` (default all).
+
+    ``borrow`` names an earlier scenario whose runs of the other controllers the report
+    uses for this one: a sensitivity variant that changes only what some controllers
+    use (e.g. the supervisor's backend) need not re-run the rest.
+    """
+
     name: SafeName
     overrides: dict[str, Any] = Field(default_factory=dict, description="deep-merged into the base")
+    controllers: Annotated[list[str], Field(min_length=1)] | None = None
+    borrow: SafeName | None = None
+
+    @field_validator("controllers")
+    @classmethod
+    def _known_controllers(cls, v):
+        return v if v is None else _known_names(v, CONTROLLERS, "controller")
 
 
 class Offline(_Strict):
@@ -147,6 +165,13 @@ class StudySpec(_Strict):
             names = [s.name for s in self.scenarios]
             if len(set(names)) != len(names):
                 raise ValueError("scenarios: names must be unique")
+            for k, var in enumerate(self.scenarios):
+                extra = sorted(set(var.controllers or ()) - set(self.controllers))
+                if extra:
+                    raise ValueError(f"scenarios.{k}.controllers: {', '.join(extra)} not among "
+                                     "the study's controllers")
+                if var.borrow is not None and var.borrow not in names[:k]:
+                    raise ValueError(f"scenarios.{k}.borrow: {var.borrow!r} is not an earlier scenario")
         return self
 
     def seed_list(self) -> list[int]:
@@ -182,6 +207,12 @@ class Study:
     time_limit_s: float | None
     offline: Offline | None
     plots: bool = True
+    scenario_controllers: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    borrow: dict[str, str] = field(default_factory=dict)
+
+    def controllers_of(self, scenario: str) -> tuple[str, ...]:
+        """The controllers run in ``scenario`` (a variant may run a subset)."""
+        return self.scenario_controllers.get(scenario, self.controllers)
 
 
 @dataclass(frozen=True)
@@ -255,6 +286,8 @@ def parse_study(data: object, source: str = "study", folder: Path | None = None)
         seeds=tuple(spec.seed_list()), steps=spec.steps, controllers=tuple(spec.controllers),
         solvers=None if spec.solvers is None else tuple(spec.solvers),
         time_limit_s=spec.time_limit_s, offline=spec.offline, plots=spec.plots,
+        scenario_controllers={v.name: tuple(v.controllers) for v in variants if v.controllers},
+        borrow={v.name: v.borrow for v in variants if v.borrow},
     )
 
 
@@ -289,7 +322,7 @@ def plan_runs(study: Study, n_seeds: int | None = None, steps: int | None = None
     for scn_name, scn, base in study.scenarios:
         n_steps = steps if steps is not None else (study.steps if study.steps is not None else scn.steps)
         solvers = study.solvers if study.solvers is not None else (scn.solver,)
-        for ctrl in study.controllers:
+        for ctrl in study.controllers_of(scn_name):
             uses_solver = get_controller_class(ctrl).needs_solver
             for solver in (solvers if uses_solver else (NO_SOLVER,)):
                 folder = f"{ctrl}-{solver}" if uses_solver else ctrl

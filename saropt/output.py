@@ -1,4 +1,4 @@
-"""Writing a run to disk: the output contract of ``saropt solve`` (design.md).
+"""Writing a run to disk: the output contract of ``saropt solve`` (README, "Outputs").
 
 Every file is written to a temporary name in the output directory and moved into
 place with ``os.replace``, so a file is either the old one or the complete new
@@ -73,7 +73,7 @@ def write_run(rec: RunRecord, out: str | Path, plots: bool = True) -> dict:
     """Write metrics.json, timeseries.csv, trajectories.csv, victims.csv, final_state.npz, plots.
 
     ``victims.csv`` (``step,victim,x,y,health``: the victims' true cells and health
-    after each step) goes beyond design.md's contract; the case-study report counts
+    after each step) is part of the contract too; the case-study report counts
     visits from it.
     """
     out = Path(out)

@@ -1,6 +1,6 @@
 """Inputs of the fuzzy controller per cell, and the priority maps built from them.
 
-For robot i the fuzzy inputs of a cell are (design.md "Local fuzzy controller"):
+For robot i the fuzzy inputs of a cell are (docs/model.md, "Local fuzzy controller"):
 
 - ``e_v``: the probability that a victim is in the cell: ``(1 - eta_i) * exp(-r)``
   (the proximal factor of eq. 3) at the cell of a victim the robot knows, with ``r``

@@ -77,8 +77,8 @@ class MilpOptions:
       before its own root LP (costs one LP solve; SCIP ignores it);
     - ``presearch``: fraction of the time limit first given to the iterated local
       search (``saropt.solvers.local_search``) on the exact evaluator, whose paths
-      replace the warm start when better: heuristics find, the MILP certifies
-      (design.md).  0 gives the pure MILP.  Within a 1 s budget the MILP rarely
+      replace the warm start when better: heuristics find, the MILP certifies.
+      0 gives the pure MILP.  Within a 1 s budget the MILP rarely
       finishes its root LP, so the default 0.5 is what makes "milp" a useful
       supervisor backend at the paper's time scale; ``info["source"]`` says which
       part found the returned paths; ``presearch_max_s`` caps that share in seconds;

@@ -14,7 +14,7 @@ from saropt.simulation import simulate
 
 
 def recompute_certainty(rec) -> np.ndarray:
-    """1 - z0 * prod over the trajectory rows of sigma_i (design.md's output contract)."""
+    """1 - z0 * prod over the trajectory rows of sigma_i (the output contract)."""
     scn = rec.scenario
     z = rec.layout.z0.copy()
     shape = z.shape

@@ -15,6 +15,8 @@ import pytest
 import yaml
 
 from saropt import cli
+from saropt.errors import InputError
+from saropt.scenario import parse_scenario, read_yaml
 from saropt.studies.cli import register_report, register_study
 from saropt.studies.results import TIMING_COLUMNS, read_results
 from saropt.studies.runner import run_study
@@ -95,16 +97,75 @@ def test_invalid_study_names_the_key(tmp_path, capsys, saropt_main, change, need
 
 
 def test_shipped_study_files_are_valid():
-    files = sorted((REPO / "studies").rglob("*.yaml"))
-    assert {f.name for f in files} >= {"paper_random.yaml", "solvers.yaml", *(f"case{k}.yaml" for k in range(1, 6))}
+    files = sorted(f for f in (REPO / "studies").rglob("*.yaml") if "scenarios" not in f.parts)
+    assert {f.name for f in files} >= {"paper_random.yaml", "solvers.yaml", "sensitivity.yaml",
+                                       *(f"case{k}.yaml" for k in range(1, 6)),
+                                       *(f"case{k}_seeds.yaml" for k in range(1, 6))}
     for f in files:
         tasks = plan_runs(load_study(f))
         assert len({t.name for t in tasks}) == len(tasks)
+    for f in sorted((REPO / "studies" / "cases" / "scenarios").glob("*.yaml")):
+        parse_scenario(read_yaml(f), str(f))  # the cases' scenario files are scenarios
     paper = plan_runs(load_study(REPO / "studies" / "paper_random.yaml"))
-    assert len(paper) == 20 * 5 and {t.steps for t in paper} == {300}
+    assert {t.steps for t in paper} == {300} and {t.seed for t in paper} == set(range(1, 21))
+    full = {"general-case", "general-case-paper"}
+    assert len([t for t in paper if t.scenario in full]) == 2 * 20 * 5
+    faults = [t for t in paper if t.scenario not in full]
+    assert {t.controller for t in faults} == {"cooperative"} and len(faults) == 2 * 20
+    assert {t.scenario_data.get("profile", "saropt") for t in paper} == {"saropt", "paper"}
     solvers = plan_runs(load_study(REPO / "studies" / "solvers.yaml"))
     assert {t.solver for t in solvers} == {"milp", "scip", "relax", "nlp", "pattern", "search", "local"}
     assert {t.dump_dir for t in solvers if t.solver == "milp"} == {"problems"}
+
+
+def test_sensitivity_study_varies_one_thing_at_a_time():
+    study = load_study(REPO / "studies" / "sensitivity.yaml")
+    names = [n for n, _, _ in study.scenarios]
+    assert names[0] == "baseline" and len(study.seeds) == 20 and study.steps == 300
+    assert {"ev-linear", "rho-unit", "planner-yen", "supervisor-pattern", "budget-quarter",
+            "tau-int-15", "obstacles-50", "horizon-4"} <= set(names)
+    base = {n: d for n, _, d in study.scenarios}["baseline"]
+    for name, scn, data in study.scenarios[1:]:
+        changed = {k for k in set(data) | set(base) if data.get(k) != base.get(k) and k != "name"}
+        assert len(changed) == 1 or changed == {"solver", "supervisor"}, (name, changed)
+        assert study.borrow.get(name, "baseline") == "baseline"
+    tasks = plan_runs(study)
+    assert {t.controller for t in tasks if t.scenario == "tau-int-15"} == {"cooperative"}
+    assert len({t.scenario for t in tasks}) == len(names)
+
+
+def test_case_seed_studies_run_the_papers_walk_over_20_seeds():
+    for k in range(1, 6):
+        study = load_study(REPO / "studies" / "cases" / f"case{k}_seeds.yaml")
+        assert len(study.seeds) == 20
+        for _, scn, _ in study.scenarios:
+            assert scn.victims.stay_probability == 0.6
+        assert {s.profile for _, s, _ in study.scenarios} == {"saropt", "paper"}
+        one = load_study(REPO / "studies" / "cases" / f"case{k}.yaml")
+        assert [s.name for _, s, _ in one.scenarios] == [f"case{k}", f"case{k}-paper"]
+
+
+@pytest.mark.parametrize("change, needle", [
+    ({"scenarios": [{"name": "a"}, {"name": "b", "controllers": ["pure_mpc"]}]}, "scenarios.1.controllers"),
+    ({"scenarios": [{"name": "a", "borrow": "b"}, {"name": "b"}]}, "scenarios.0.borrow"),
+])
+def test_invalid_variants_name_the_key(tmp_path, change, needle):
+    with pytest.raises(InputError, match=needle.replace(".", r"\.")):
+        load_study(write_study(tmp_path, tiny_study(**change)))
+
+
+def test_variant_controllers_and_borrow_reach_the_plan(tmp_path):
+    data = tiny_study(scenarios=[{"name": "a"},
+                                 {"name": "b", "controllers": ["selfish"], "borrow": "a",
+                                  "overrides": {"supervisor": {"tau_int": 3}}}])
+    study = load_study(write_study(tmp_path, data))
+    tasks = plan_runs(study)
+    assert {t.controller for t in tasks if t.scenario == "b"} == {"selfish"}
+    assert len([t for t in tasks if t.scenario == "a"]) == 4 * 2
+    out = tmp_path / "out"
+    assert run_study(study, out, progress=False, n_seeds=1, steps=3).ok
+    plan = json.loads((out / "study.json").read_text())
+    assert plan["borrow"] == {"b": "a"} and plan["scenario_controllers"] == {"b": ["selfish"]}
 
 
 def test_plan_crosses_solvers_only_where_used(tmp_path):
@@ -307,3 +368,33 @@ def test_report_of_a_case(tmp_path, saropt_main):
 def test_report_of_a_missing_study_is_an_input_error(tmp_path, saropt_main, capsys):
     assert saropt_main(["report", str(tmp_path)]) == 2
     assert "results.csv" in capsys.readouterr().err
+
+
+def test_report_of_a_paper_case_tells_its_story(tmp_path, saropt_main):
+    """Case 1's file with a fast supervisor: the story's statements, seed by seed, and no verdicts."""
+    data = {"name": "case1", "base": str(REPO / "studies" / "cases" / "scenarios" / "case1.yaml"),
+            "scenarios": [{"name": "case1", "overrides": {"solver": "local",
+                                                          "supervisor": {"time_limit_s": 0.05}}}],
+            "seeds": [0], "steps": 9, "controllers": ["selfish", "cooperative"], "plots": False}
+    study = load_study(write_study(tmp_path, data))
+    out = tmp_path / "out"
+    assert run_study(study, out, progress=False).ok
+    assert saropt_main(["report", str(out), "--quiet"]) == 0
+    rep = out / "report"
+    with open(rep / "case_stories_case1.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert {r["label"] for r in rows} == {"selfish", "cooperative"}
+    for r in rows:
+        assert set(r) >= {"v1_both_at_3", "a1_v2", "narrative"}
+        assert r["narrative"].startswith("detections:")
+        folder = "cooperative-local" if r["label"] == "cooperative" else "selfish"
+        det = json.loads((out / "case1" / folder / "seed000" / "metrics.json").read_text())
+        v2_by_a1 = any(d["victim"] == 1 and d["robot"] == 0 for d in det["detections"])
+        assert r["a1_v2"] == str(int(v2_by_a1))
+    with open(rep / "claims.csv", newline="") as fh:
+        claims = {r["key"]: r for r in csv.DictReader(fh)}
+    assert {"case1_certainty", "case1_a1_v2", "case1_v2_found"} <= set(claims)
+    assert {r["verdict"] for r in claims.values()} <= {"not tested", "frequency only"}
+    md = (rep / "report.md").read_text()
+    assert "The paper's story, seed by seed" in md and "single seed" in md
+    assert "## Deviations from the paper" in md

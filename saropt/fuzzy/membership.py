@@ -15,7 +15,7 @@ variable   universe    meaning
 The priority scale is [0, 100] on purpose, not [0, 1]: a path grows by one cell
 at position j iff ``c2 * lambda**j * rho > c1``, and with the paper's
 ``c1 = 2, c2 = 5, lambda = 0.6`` a [0, 1] priority would make every path of three
-or more cells worse than its own first move (see design.md).
+or more cells worse than its own first move (docs/deviations.md).
 
 Each term is a trapezoid ``[a, b, c, d]``: membership rises linearly from 0 at
 ``a`` to 1 at ``b``, stays 1 until ``c`` and falls to 0 at ``d``.  ``a == b`` (or

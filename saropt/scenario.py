@@ -1,4 +1,4 @@
-"""The scenario file: a strict pydantic schema for the YAML keys of design.md.
+"""The scenario file: a strict pydantic schema of its YAML keys (docs/model.md).
 
 Unknown keys and out-of-range values are errors that name the key.  Cells are
 0-based ``[x, y]`` with ``0 <= x < width`` and ``0 <= y < height``.  Defaults

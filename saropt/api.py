@@ -14,8 +14,14 @@ __all__ = ["check_output_dir", "run_scenario", "with_overrides"]
 
 
 def with_overrides(scn: Scenario, source: str = "scenario", **overrides) -> Scenario:
-    """``scn`` with top-level keys replaced (None values ignored), validated again."""
+    """``scn`` with top-level keys replaced (None values ignored), validated again.
+
+    A new ``solver`` drops ``supervisor.solver_options``: they are the old backend's.
+    """
     data = scn.model_dump(by_alias=True, mode="json")
+    new_solver = overrides.get("solver")
+    if new_solver is not None and new_solver != scn.solver:  # options belong to the old backend
+        data["supervisor"] = dict(data["supervisor"], solver_options={})
     data.update({k: v for k, v in overrides.items() if v is not None})
     return parse_scenario(data, source)
 

@@ -89,3 +89,14 @@ def test_paper_profile_runs_are_deterministic_with_the_evaluation_budget():
     assert [c.objective for c in first.supervisor_calls] == [c.objective for c in second.supervisor_calls]
     evals = [int(re.match(r"(\d+) evaluations", c.message).group(1)) for c in first.supervisor_calls]
     assert len(evals) == 8 and max(evals) <= 120
+
+
+def test_switching_the_solver_of_a_paper_scenario_drops_the_pattern_options():
+    from saropt.api import with_overrides
+
+    scn = parse_scenario(dict(DEFAULT, profile="paper"))
+    milp = with_overrides(scn, solver="milp", steps=3)
+    assert milp.solver == "milp" and milp.supervisor.solver_options == {}
+    assert milp.planner.method == "yen" and milp.profile == "paper"
+    same = with_overrides(scn, steps=3)
+    assert same.supervisor.solver_options == scn.supervisor.solver_options

@@ -138,7 +138,8 @@ def victims_figure(groups: list[Group], colours: dict[str, str], title: str) -> 
     fig.suptitle(title)
     fig.tight_layout(rect=(0, 0.04, 1, 1))
     fig.text(0.01, 0.005, "(a), (b): " + BAND_CAPTION + ". (c), (d): one point per detected victim "
-             f"over all runs; box where a label has at least {MIN_BOX} from more than one run.", fontsize=6.5, ha="left",
+             f"over all runs; box where a label has at least {MIN_BOX} from more than one run.",
+             fontsize=6.5, ha="left",
              va="bottom", wrap=True)
     return figure_png(fig)
 

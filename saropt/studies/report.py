@@ -141,7 +141,6 @@ def write_report(study_dir: str | Path) -> Path:
     borrow = info.get("borrow") or {}
     by_scn = {scn: [g for g in groups if g.scenario == scn] for scn in scenarios}
     claims: list[Claim] = []
-    case_md: dict[str, list[str]] = {}
     general_by_scn: dict[str, list[Claim]] = {}
     for scn in scenarios:
         sg = by_scn[scn]
@@ -329,7 +328,8 @@ def _story_md(rep: Path, scn: str, case: int, sg: list[agg.Group]) -> list[str]:
     out = [f"### The paper's story, seed by seed ({scn})", "",
            ("Each statement of the paper's narrative checked in every run: in how many seeds it "
             "holds per controller, beside what the paper says (the claims table tests the ones where "
-            f"the paper contrasts the controllers). Per seed: [`case_stories_{scn}.csv`](case_stories_{scn}.csv)."),
+            "the paper contrasts the controllers). Per seed: "
+            f"[`case_stories_{scn}.csv`](case_stories_{scn}.csv)."),
            ""]
     body = []
     for e in elements:
@@ -354,7 +354,8 @@ def _story_md(rep: Path, scn: str, case: int, sg: list[agg.Group]) -> list[str]:
                  "yes" if r["health_matches"] else ("no" if r["story_matches"] else "story differs")]
                 for r in t6 if r["seed"] == first]
         out += [f"Table 6 beside seed {first} (paper / here); the health is compared where the "
-                f"detection step (or no detection) is the paper's. All seeds: [`table6_{scn}.csv`](table6_{scn}.csv).", ""]
+                f"detection step (or no detection) is the paper's. All seeds: "
+                f"[`table6_{scn}.csv`](table6_{scn}.csv).", ""]
         out += _md_table(["controller", "seed", "victim", "health state", "visits", "detection step",
                           "health matches"], body)
     return out
@@ -444,7 +445,8 @@ def _scenario_section(rep: Path, scn: str, sg: list[agg.Group], colours: dict[st
         ["label", "mean decision time per step [s]", "conflict steps (mean, var)",
          "supervisor calls (mean)", "wall time per run [s]"],
         [[r["label"], _num(r["mean_decision_time_s"], ".4g"),
-          f"{_num(conf[r['label']]['conflict_steps_mean'])}, {_num(conf[r['label']]['conflict_steps_var'], '.3g')}",
+          f"{_num(conf[r['label']]['conflict_steps_mean'])}, "
+          f"{_num(conf[r['label']]['conflict_steps_var'], '.3g')}",
           _num(r["supervisor_calls_mean"]), _num(r["wall_time_s_mean"], ".3g")]
          for r in rows("decision_time")])
     sup = rows("supervisor")

@@ -233,7 +233,8 @@ def narrative(run: RunData) -> str:
     out = f"detections: {who}"
     if areas:
         out += f"; steps in sub-areas: {'; '.join(areas)}"
-    out += f"; visited twice or more: {', '.join(twice) or 'none'}; dead at the end: {', '.join(dead) or 'none'}"
+    out += (f"; visited twice or more: {', '.join(twice) or 'none'}; "
+            f"dead at the end: {', '.join(dead) or 'none'}")
     return out
 
 
@@ -286,6 +287,10 @@ def table6_rows(groups: list[Group]) -> list[dict]:
 # --- claims -----------------------------------------------------------------------------------
 
 
+def _said(value: bool | None) -> str:
+    return "not said" if value is None else "yes" if value else "no"
+
+
 def case_claims(case: int, groups: list[Group]) -> list[Claim]:
     """The claims of one structured case: certainty, every story element, Table 6 (case 5)."""
     pair = _pairs(groups)
@@ -320,8 +325,7 @@ def case_claims(case: int, groups: list[Group]) -> list[Claim]:
     for e in elements:
         ks = sum(bool(e.holds(sel[s])) for s in seeds)
         kc = sum(bool(e.holds(coop[s])) for s in seeds)
-        paper = (f"selfish: {'yes' if e.selfish else 'no' if e.selfish is not None else 'not said'}, "
-                 f"cooperative: {'yes' if e.cooperative else 'no' if e.cooperative is not None else 'not said'}")
+        paper = f"selfish: {_said(e.selfish)}, cooperative: {_said(e.cooperative)}"
         parts = []
         if e.contrast:
             ic = {s: float(e.holds(coop[s])) for s in seeds}

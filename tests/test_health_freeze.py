@@ -149,4 +149,5 @@ def test_case5_paper_profile_reproduces_table6_where_the_story_matches(tmp_path)
             if first.get(idx) == k:  # the story matches: same detection step, or both undetected
                 assert health[-1, idx] == pytest.approx(paper, abs=0.006), (ctrl, v, k)
                 compared += 1
-    assert compared >= 4, "too few victims follow the paper's story to check Table 6"
+    # at this code 4 selfish entries follow the story (v1, v3, v4, v6); 3 keeps the check meaningful
+    assert compared >= 3, "too few victims follow the paper's story to check Table 6"

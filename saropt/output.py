@@ -1,4 +1,4 @@
-"""Writing a run to disk: the output contract of ``saropt solve`` (design.md), all or nothing.
+"""Writing a run to disk: the output contract of ``saropt solve`` (README, "Outputs"), all or nothing.
 
 Every file is written to a temporary name in its folder and moved into place with
 ``os.replace``, so a file is either the old one or the complete new one, never
@@ -341,9 +341,9 @@ def write_run(rec: RunRecord, out: str | Path, plots: bool = True) -> dict:
     scenario.json, plots.
 
     ``victims.csv`` (``step,victim,x,y,health``: the victims' true cells and health
-    after each step) goes beyond design.md's contract; the case-study report counts
+    after each step) is part of the contract too; the case-study report counts
     visits from it.  ``scenario.json`` (the scenario as run, after command-line
-    overrides) goes beyond it too: ``saropt render`` reads the robots' sensors from it.
+    overrides) is part of it too: ``saropt render`` reads the robots' sensors from it.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -117,7 +117,8 @@ class Simulation:
     1. moves every robot to its next cell (an 8-neighbour or its own cell, free),
     2. lets every robot scan from its new cell (eq. 1-4; W learns the obstacles seen),
     3. moves the living victims one random-walk step (section 2.3, ``"walk"`` stream)
-       and updates their health (eq. 5-6),
+       and updates their health (eq. 5-6); a victim's health stays as it was at its
+       first detection when ``victims.health_freezes_on_detection`` (the default),
     4. detects the victims that share a cell with a robot, and
     5. records the victims inside each perception field in V and V_i.
 
@@ -171,6 +172,7 @@ class Simulation:
         self.detections: list[Detection] = []
         self._pairs: set[tuple[int, int]] = set()
         self.found: set[int] = set()
+        self._frozen = np.zeros(len(self.victim_health), dtype=bool)  # health fixed since detection
         self._sense()
 
     def view(self) -> MissionView:
@@ -286,8 +288,8 @@ class Simulation:
                                           self.scenario.victims.stay_probability, self.walk_rng,
                                           self._neighbours)
         hm = self.scenario.victims.health_model
-        self.victim_health = health_step(self.victim_health, hm.alpha, hm.beta, hm.gamma,
-                                         hm.critical)                                 # eq. 5-6
+        stepped = health_step(self.victim_health, hm.alpha, hm.beta, hm.gamma, hm.critical)  # eq. 5-6
+        self.victim_health = np.where(self._frozen, self.victim_health, stepped)
         return self._detect_and_perceive()
 
     def _sense(self) -> StepResult:
@@ -309,6 +311,7 @@ class Simulation:
                 if v not in self.found:
                     self.found.add(v)
                     newly.append(v)
+                    self._frozen[v] = self.scenario.victims.health_freezes_on_detection
             self.knowledge.visit(i, v)
         self.detections.extend(new)
         return StepResult(k, tuple(new), tuple(sorted(newly)))

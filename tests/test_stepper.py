@@ -25,13 +25,18 @@ GOLDEN = {
 }
 
 
+def _unfrozen(data: dict) -> dict:
+    """The loop before the refactor let health decay after detection."""
+    return {**data, "victims": {**data.get("victims", {}), "health_freezes_on_detection": False}}
+
+
 def golden_scenario(name: str):
     if name == "small_selfish":
-        return parse_scenario(small_scenario())
+        return parse_scenario(_unfrozen(small_scenario()))
     if name == "small_coop_tau0":
-        return parse_scenario(small_scenario(controller="cooperative", steps=20, supervisor={
-            "tau_int": 0, "horizon": 3, "time_limit_s": 5}))
-    return parse_scenario({**default_scenario().model_dump(by_alias=True), "controller": "selfish"})
+        return parse_scenario(_unfrozen(small_scenario(controller="cooperative", steps=20, supervisor={
+            "tau_int": 0, "horizon": 3, "time_limit_s": 5})))
+    return parse_scenario(_unfrozen({**default_scenario().model_dump(by_alias=True), "controller": "selfish"}))
 
 
 @pytest.mark.parametrize("name", list(GOLDEN))

@@ -143,9 +143,11 @@ def cmd_solve(args) -> int:
         ctrl = f"{scn.controller} ({scn.solver})" if uses_solver(scn.controller) else scn.controller
         print(f"{scn.name}: {ctrl}, seed {scn.seed}, {scn.steps} steps")
         print(f"  final certainty {m['final_certainty_percent']:.1f} %   rise times {rt}")
-        print(f"  victims found {m['victims_found']}/{m['victims_total']}, deceased "
-              f"{m['victims_deceased']}; conflict steps {m['conflict_steps']}; supervisor calls "
-              f"{m['supervisor_calls']} (failures {m['supervisor_failures']})")
+        print(f"  victims found {m['victims_found']}/{m['victims_total']} (alive "
+              f"{m['victims_found_alive']}, dead {m['victims_found_dead']}), deceased before found "
+              f"{m['victims_deceased_before_found']}, deceased at the end {m['victims_deceased']}")
+        print(f"  conflict steps {m['conflict_steps']}; supervisor calls {m['supervisor_calls']} "
+              f"(failures {m['supervisor_failures']})")
         print(f"  mean decision time {1000 * m['mean_decision_time_s']:.1f} ms/step")
         if res.dump is not None:
             n = res.problems_written

@@ -29,6 +29,7 @@ from pydantic import (
 
 from saropt.errors import CrossCheckError, InputError, format_problems, validation_problems
 from saropt.world.fuzzy_terms import FuzzyConfig
+from saropt.world.profiles import DEFAULT_PROFILE, PROFILES, apply_profile
 
 __all__ = ["DEFAULT_SCENARIO_PATH", "NAME_PATTERN", "STUDY_KEYS", "Scenario", "default_scenario",
            "load_scenario", "parse_scenario", "read_yaml", "scenario_schema"]
@@ -146,6 +147,10 @@ class Victims(_Strict):
     random_count: NonNegInt = Field(0, description="extra victims at random free cells (seeded)")
     random_health: tuple[Health, Health] = Field(
         (20.0, 100.0), description="[low, high]: random victims' initial health is uniform in it")
+    health_freezes_on_detection: bool = Field(
+        True, strict=True, description="a victim's health stops changing at the step a robot first "
+        "shares its cell (the paper's reading, which fits Table 6); false: eq. (5)-(6) go on after "
+        "detection")
 
     @field_validator("random_health")
     @classmethod
@@ -212,10 +217,16 @@ class Faults(_Strict):
 
 
 class Scenario(_Strict):
-    """A saropt scenario: the world, the robots, and the controller to run."""
+    """A saropt scenario: the world, the robots, and the controller to run.
+
+    ``profile`` names a set of defaults (:mod:`saropt.world.profiles`) that the keys
+    written in the file override.
+    """
 
     name: Annotated[str, Strict(), Field(max_length=80, description="label of the run: letters, "
                                          "digits and _ . + - (it names the output folder)")] = "scenario"
+    profile: Literal[tuple(PROFILES)] = Field(  # type: ignore[valid-type]
+        DEFAULT_PROFILE, description="defaults under the file's keys: paper | saropt (docs/profiles.md)")
     seed: NonNegInt = Field(0, description="seeds every random draw (layout, victims' walk, "
                             "controller)")
     steps: Annotated[int, Strict(), Field(ge=0, le=100000, description="simulation steps")] = 300
@@ -237,6 +248,11 @@ class Scenario(_Strict):
     fuzzy: FuzzyConfig = Field(FuzzyConfig(), description="membership functions of the local fuzzy "
                                "controller (trapezoids of every term)")
     faults: Faults = Field(Faults(), description="injected faults of the supervisor")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _apply_profile(cls, data):
+        return apply_profile(data) if isinstance(data, dict) else data
 
     @field_validator("name")
     @classmethod

@@ -8,10 +8,10 @@ relaxed to ``0 <= y <= 1`` and the program, maximised, is::
                  + w2 * sum_q z_q (1 - t_q),     t_q >= exp(L_q),
     L = sensing_visit @ n,   n = visit_matrix @ y   (visit indicators)
 
-a concave maximisation over a polytope (``exp`` of an affine function is convex):
-an exponential-cone program for cvxpy + Clarabel and a smooth convex NLP for
-CasADi + IPOPT.  At a 0/1 point ``J_relax`` is the model's J, i.e. the evaluator's
-J in the form in use (normalised or verbatim) up to the model's
+a concave maximisation over a polytope (``exp`` of an affine function is convex),
+which the solver backends hand to a library as an exponential-cone program or a
+smooth convex NLP built from these matrices.  At a 0/1 point ``J_relax`` is the
+model's J, i.e. the evaluator's J in the form in use (normalised or verbatim) up to the model's
 ``truncation_error``; so the relaxation's optimum plus ``truncation_error``
 bounds the true optimum from above (:meth:`ConvexRelaxation.bound`).
 
@@ -31,42 +31,20 @@ Optional strengthenings, valid at every integer point (the first two on by defau
 The variables are lifted so that the nonlinear part is separable (a diagonal
 Hessian for IPOPT): ``[y | f | n | L | t]`` with the linear rows ``n = S y`` and
 ``L = sensing_visit @ n``; ``t`` exists only with the secant (otherwise exp(L)
-stands in the objective).  ``n_lin`` counts ``y`` and ``f``.
+stands in the objective).  ``n_lin`` counts ``y`` and ``f``; :meth:`ConvexRelaxation.lifted_start`
+gives the lifted vector of a point ``[y | f]``.
 
-Measured on problems dumped from the default scenario (H = 6: ~700 binaries,
-~3.3k arcs, ~350 sensed cells, best known J about 2.26): exp alone gives 2.61
-(Clarabel ~1 s), with flow 2.57, with flow and secant 2.54 (Clarabel 1.2-2.7 s,
-IPOPT ~2 s), with chain (cutoff 1e-2) 2.41 in ~3.5 s; the MILP's bound there is
-2.27.  At H = 8 the relaxation takes 3-5 s.  It is weak because exp is convex:
-splitting a robot's unit of mass over several directions scores more certainty
-than any one path does.
+The relaxation is weak because exp is convex: splitting a robot's unit of mass
+over several directions scores more certainty than any one path does.
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 from saropt.formulations.time_expanded import TimeExpandedModel
 
-__all__ = ["CasadiProgram", "ConvexRelaxation"]
-
-
-@dataclass(frozen=True)
-class CasadiProgram:
-    """An ``nlpsol`` problem (minimising -J_relax): the dict for ``casadi.nlpsol`` and its bounds.
-
-    ``n_cols`` columns ``[y | f | n | L | t]``; the first ``n_lin`` are ``[y | f]``.
-    """
-
-    nlp: dict
-    lbx: np.ndarray
-    ubx: np.ndarray
-    lbg: np.ndarray
-    ubg: np.ndarray
-    n_cols: int
-    n_lin: int
+__all__ = ["ConvexRelaxation"]
 
 
 class ConvexRelaxation:
@@ -174,76 +152,9 @@ class ConvexRelaxation:
         return float(relaxation_value + self.model.truncation_error
                      + solver_tol * (1.0 + abs(relaxation_value)))
 
-    # ------------------------------------------------------------------ builders
-    def cvxpy_problem(self):
-        """``(problem, v)``: the cvxpy Problem (maximise J_relax) and its variable ``[y | f]``."""
-        import cvxpy as cp
-
-        v = cp.Variable(self.n_lin)
-        n = cp.Variable(self.n_n)
-        cons = [v >= 0, v <= 1, n == self.visit @ v]
-        eq = self.row_lower == self.row_upper
-        up = ~eq & np.isfinite(self.row_upper)
-        lo = ~eq & np.isfinite(self.row_lower)
-        if eq.any():
-            cons.append(self.A[eq] @ v == self.row_upper[eq])
-        if up.any():
-            cons.append(self.A[up] @ v <= self.row_upper[up])
-        if lo.any():
-            cons.append(self.A[lo] @ v >= self.row_lower[lo])
-        L = self.sensing @ n
-        zsum = float(self.z.sum())
-        base = self.const + self.linear @ v
-        if self.secant:
-            t = cp.Variable(self.n_q)
-            cut = 1 - self.secant_visit @ n
-            if self.chain:
-                cut = cut + self.chain_f @ v[self.n_y:]
-            cons += [t >= cp.exp(L), t >= cut]
-            obj = base + self.w2 * (zsum - self.z @ t)
-        else:
-            obj = base + self.w2 * (zsum - self.z @ cp.exp(L))
-        return cp.Problem(cp.Maximize(obj), cons), v
-
-    def casadi_program(self) -> CasadiProgram:
-        """The same program for ``casadi.nlpsol`` (minimising -J_relax).
-
-        Columns ``[y | f | n | L | t]`` (see the module docstring).
-        """
-        import casadi as ca
-
-        nl, nn, nq = self.n_lin, self.n_n, self.n_q
-        nt = nq if self.secant else 0
-        n_all = nl + nn + nq + nt
-        x = ca.MX.sym("x", n_all)
-        lin, n = x[:nl], x[nl:nl + nn]
-        L, t = x[nl + nn:nl + nn + nq], x[nl + nn + nq:]
-        g = [ca.mtimes(_casadi_sparse(self.A), lin),
-             n - ca.mtimes(_casadi_sparse(self.visit), lin),
-             L - ca.mtimes(_casadi_sparse(self.sensing), n)]
-        lbg = [self.row_lower, np.zeros(nn), np.zeros(nq)]
-        ubg = [self.row_upper, np.zeros(nn), np.zeros(nq)]
-        lbx = np.concatenate([np.zeros(nl + nn), self.model.L_lower - 1e-9])
-        ubx = np.concatenate([np.ones(nl + nn), np.zeros(nq)])
-        zsum = float(self.z.sum())
-        base = self.const + ca.dot(ca.DM(self.linear), lin)
-        if self.secant:
-            obj = base + self.w2 * (zsum - ca.dot(ca.DM(self.z), t))
-            cut = t + ca.mtimes(_casadi_sparse(self.secant_visit), n)
-            if self.chain:
-                cut = cut - ca.mtimes(_casadi_sparse(self.chain_f), lin[self.n_y:])
-            g += [t - ca.exp(L), cut]
-            lbg += [np.zeros(nt), np.ones(nt)]
-            ubg += [np.full(nt, np.inf), np.full(nt, np.inf)]
-            lbx = np.concatenate([lbx, np.zeros(nt)])
-            ubx = np.concatenate([ubx, np.full(nt, np.inf)])
-        else:
-            obj = base + self.w2 * (zsum - ca.dot(ca.DM(self.z), ca.exp(L)))
-        return CasadiProgram({"x": x, "f": -obj, "g": ca.vertcat(*g)}, lbx, ubx,
-                             np.concatenate(lbg), np.concatenate(ubg), n_all, nl)
-
-    def casadi_start(self, lin: np.ndarray) -> np.ndarray:
-        """The CasADi column vector ``[y | f | n | L | t]`` of ``[y | f]``."""
+    # ------------------------------------------------------------------ lifted form
+    def lifted_start(self, lin: np.ndarray) -> np.ndarray:
+        """The lifted column vector ``[y | f | n | L | t]`` of ``[y | f]`` (see the module docstring)."""
         lin = np.asarray(lin, dtype=float)[: self.n_lin]
         n = self.visit @ lin
         L = np.clip(self.sensing @ n, self.model.L_lower, 0.0)
@@ -257,13 +168,3 @@ class ConvexRelaxation:
         return {"y": self.n_y, "arcs": self.n_f, "visits": self.n_n, "sensed": self.n_q,
                 "rows": int(self.A.shape[0]), "nnz_A": int(self.A.nnz),
                 "nnz_sensing": int(self.sensing.nnz), "nnz_chain": int(self.chain_f.nnz)}
-
-
-def _casadi_sparse(mat: sp.spmatrix):
-    """A scipy sparse matrix as a casadi.DM with the same sparsity pattern."""
-    import casadi as ca
-
-    csc = sp.csc_matrix(mat)
-    csc.sort_indices()
-    spars = ca.Sparsity(csc.shape[0], csc.shape[1], csc.indptr.tolist(), csc.indices.tolist())
-    return ca.DM(spars, csc.data.tolist())

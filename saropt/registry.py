@@ -35,6 +35,7 @@ __all__ = [
     "available_solvers",
     "check_names",
     "make_solver",
+    "scenario_solver_options",
     "solver_names",
     "register_controller",
     "register_solver",
@@ -157,6 +158,7 @@ SOLVERS: Registry[Solver] = Registry(
         "relax": "saropt.solvers.relax_cvxpy:ConvexRelaxationSolver",
         "nlp": "saropt.solvers.nlp_casadi:CasadiNlpSolver",
         "pattern": "saropt.solvers.pattern:PatternSearchSolver",
+        "hybrid": "saropt.solvers.hybrid:SearchThenMilpSolver",
         "search": "saropt.solvers.local_search:IteratedLocalSearchSolver",
         "local": "saropt.solvers.warm:WarmStartSolver",
     },
@@ -176,16 +178,19 @@ def register_controller(name: str, target: type[Controller] | str | None = None,
 
 
 def make_solver(spec: str | type[Solver] | Solver, options: dict | None = None,
-                key: str = "solver", **more_options) -> Solver:
+                key: str = "solver", *, budget: str = "default", **more_options) -> Solver:
     """A solver instance from a name, ``"module:Class"``, a class or an instance.
 
-    ``options`` go to the backend's options model; an unknown or invalid option is
-    an :class:`InputError` naming ``supervisor.solver_options.<option>``.
+    ``budget`` picks the backend's work-budget preset ("small", "default",
+    "large"); ``options`` override it.  An unknown or invalid option is a
+    :class:`~saropt.solvers.base.SolverOptionError` (an :class:`InputError`)
+    naming ``supervisor.solver_options.<option>``.
     """
     options = {**(options or {}), **more_options}
     if isinstance(spec, Solver):
-        if options:
-            raise InputError("supervisor.solver_options: options cannot be given with a solver instance")
+        if options or budget != "default":
+            raise InputError("supervisor.solver_options: options and budgets cannot be given "
+                             "with a solver instance")
         return spec
     try:
         cls = SOLVERS.get_class(spec)
@@ -194,7 +199,15 @@ def make_solver(spec: str | type[Solver] | Solver, options: dict | None = None,
     if not cls.is_available():
         raise SolverUnavailable(f"{key}: solver {cls.name!r} needs {', '.join(cls.requires)}, "
                                 "which is not installed")
-    return cls(**options)
+    return cls(budget=budget, **options)
+
+
+def scenario_solver_options(scn: Scenario) -> dict:
+    """The solver options a scenario sets: ``supervisor.time_limit_s`` (if set) under
+    ``supervisor.solver_options``, which win."""
+    sup = scn.supervisor
+    base = {} if sup.time_limit_s is None else {"time_limit_s": sup.time_limit_s}
+    return {**base, **sup.solver_options}
 
 
 def check_names(scn: Scenario, controller=None, solver=None) -> None:
@@ -205,7 +218,9 @@ def check_names(scn: Scenario, controller=None, solver=None) -> None:
         raise RegistryError(f"controller: {exc}") from None
     spec = solver if solver is not None else scn.solver
     if cls.needs_solver:
-        make_solver(spec, scn.supervisor.solver_options)
+        if isinstance(spec, Solver):
+            return
+        make_solver(spec, scenario_solver_options(scn), budget=scn.supervisor.budget)
     elif not isinstance(spec, Solver):
         try:
             SOLVERS.get_class(spec)
@@ -216,7 +231,12 @@ def check_names(scn: Scenario, controller=None, solver=None) -> None:
 def build_controller(scn: Scenario, rng: np.random.Generator,
                      controller: str | type[Controller] | Controller | None = None,
                      solver: str | type[Solver] | Solver | None = None) -> Controller:
-    """The controller of ``scn`` (or ``controller``), with its supervisor if it uses one."""
+    """The controller of ``scn`` (or ``controller``), with its supervisor if it uses one.
+
+    The supervisor's backend gets the scenario's ``supervisor.budget`` preset and
+    its solver options (see :func:`scenario_solver_options`); a solver instance
+    is used as it is.
+    """
     spec = scn.controller if controller is None else controller
     if isinstance(spec, Controller):
         return spec
@@ -228,7 +248,9 @@ def build_controller(scn: Scenario, rng: np.random.Generator,
         return cls(scn, rng)
     from saropt.solvers.supervisor import Supervisor
 
-    backend = make_solver(scn.solver if solver is None else solver, scn.supervisor.solver_options)
+    chosen = scn.solver if solver is None else solver
+    backend = chosen if isinstance(chosen, Solver) else make_solver(
+        chosen, scenario_solver_options(scn), budget=scn.supervisor.budget)
     return cls(scn, rng, supervisor=Supervisor(scn, rng, backend))
 
 

@@ -21,72 +21,45 @@ when the step falls below ``min_step``, restart (if ``restarts``) in turn from t
 best point with seeded Gaussian noise, from the best point with two robots'
 waypoints traded (translated to each other's start: robots in conflict are close,
 and coordinate polls cannot move two robots at once), and from a uniform random
-point, until the time limit or ``max_evaluations``.
+point, until ``max_evaluations`` black-box calls (the work budget).
 Projected paths are cached, so polls that round to the same paths cost a lookup.
 
-Why not NOMAD: PyNomadBBO 4.6 (NOMAD's Python interface) installs here from a
-wheel and works, but its per-evaluation overhead dominates: on a trivial
-32-variable black box it managed about 50-70 evaluations per second (96 in 2 s
-with its quadratic-model and Nelder-Mead searches off; 2066 in 600 s with its
-defaults), where this GPS does 20-40 thousand per second on the real J.  With a
-~1 s budget that rules it out.
-
 Warm-started by the given paths: their cells are the initial waypoints (the last
-cell repeated up to H).  Deterministic given ``seed`` when ``max_evaluations``
-stops it before the time limit.  No bound.
+cell repeated up to H).  Deterministic given ``seed``.  No bound.
 """
 
 from __future__ import annotations
 
-import time
 from collections.abc import Sequence
-from dataclasses import dataclass, fields
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
-from saropt.formulations.evaluator import evaluate
+from pydantic import Field
 from saropt.formulations.problem import SupervisorProblem
-from saropt.formulations.repair import (
-    FastObjective,
-    repair,
-    resolve_exclusivity,
-    victim_distributions,
-)
-from saropt.solvers.base import Solver, SolveResult, SolveStatus
+from saropt.formulations.repair import FastObjective, resolve_exclusivity, victim_distributions
+from saropt.solvers.base import SearchContext, SearchOutcome, Solver, SolverOptions
 
 __all__ = ["PatternOptions", "PatternSearchSolver", "paths_to_waypoints", "waypoints_to_paths"]
 
 
-@dataclass(frozen=True)
-class PatternOptions:
-    """Options of the "pattern" backend (unknown names are an error).
+class PatternOptions(SolverOptions):
+    """Options of the "pattern" backend.
 
-    - ``seed``: seeds the restart noise;
+    - ``max_evaluations``: the work budget, in black-box calls;
     - ``initial_step``, ``min_step``, ``max_step``: mesh sizes, in cells;
     - ``expand``, ``contract``: step factors on success and failure;
     - ``restarts``: restart (see the module docstring) when the step is below ``min_step``;
-    - ``restart_noise``: standard deviation of the restart noise, in cells;
-    - ``max_evaluations``: stop after this many black-box calls (None: time limit only).
+    - ``restart_noise``: standard deviation of the restart noise, in cells.
     """
 
-    seed: int = 0
-    initial_step: float = 2.0
-    min_step: float = 0.25
-    max_step: float = 8.0
-    expand: float = 2.0
-    contract: float = 0.5
+    max_evaluations: int = Field(10_000, ge=1, le=10**9)
+    initial_step: float = Field(2.0, gt=0.0)
+    min_step: float = Field(0.25, gt=0.0)
+    max_step: float = Field(8.0, gt=0.0)
+    expand: float = Field(2.0, ge=1.0)
+    contract: float = Field(0.5, gt=0.0, lt=1.0)
     restarts: bool = True
-    restart_noise: float = 1.5
-    max_evaluations: int | None = None
-
-    @classmethod
-    def from_dict(cls, options: dict[str, Any]) -> PatternOptions:
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(options) - known)
-        if unknown:
-            raise ValueError(f"unknown pattern option(s) {', '.join(unknown)}; "
-                             f"known: {', '.join(sorted(known))}")
-        return cls(**options)
+    restart_noise: float = Field(1.5, ge=0.0)
 
 
 def _round(v: np.ndarray) -> np.ndarray:
@@ -141,20 +114,53 @@ def paths_to_waypoints(problem: SupervisorProblem, paths: Sequence[np.ndarray]) 
     return w
 
 
+class _BlackBox:
+    """J of the projected paths of a waypoint vector, cached by the projected paths."""
+
+    def __init__(self, problem: SupervisorProblem) -> None:
+        self.problem = problem
+        self.fast = FastObjective(problem)
+        self.pi = victim_distributions(problem)
+        self.cache: dict[bytes, tuple[float, list[np.ndarray]]] = {}
+        self.calls = 0
+
+    def __call__(self, x: np.ndarray) -> tuple[float, list[np.ndarray]]:
+        p = self.problem
+        self.calls += 1
+        paths = waypoints_to_paths(p, x.reshape(p.n_robots, p.horizon, 2))
+        key = b"|".join(q.tobytes() for q in paths)
+        hit = self.cache.get(key)
+        if hit is not None:
+            return hit
+        if p.n_victims:
+            paths = resolve_exclusivity(p, paths, score=self.fast, pi=self.pi)
+        self.cache[key] = (self.fast(paths), paths)
+        return self.cache[key]
+
+
+def _box(problem: SupervisorProblem) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds of the waypoint vector: H moves around each start, inside the grid."""
+    lx, ly = problem.shape
+    h = problem.horizon
+    lo = np.empty((problem.n_robots, h, 2))
+    hi = np.empty_like(lo)
+    for i, s in enumerate(problem.starts):
+        lo[i, :, 0], hi[i, :, 0] = max(s[0] - h, 0) - 0.49, min(s[0] + h, lx - 1) + 0.49
+        lo[i, :, 1], hi[i, :, 1] = max(s[1] - h, 0) - 0.49, min(s[1] + h, ly - 1) + 0.49
+    return lo.ravel(), hi.ravel()
+
+
 class PatternSearchSolver(Solver):
     """Generalised pattern search on waypoint coordinates (see the module docstring)."""
 
     name: ClassVar[str] = "pattern"
     description: ClassVar[str] = "pattern search over waypoints rounded to cells (the paper's)"
-    requires: ClassVar[tuple[str, ...]] = ()
-    gives_bound: ClassVar[bool] = False
-    exact: ClassVar[bool] = False
-    supports_chance: ClassVar[bool] = True
     anytime: ClassVar[bool] = True
-
-    def __init__(self, **options) -> None:
-        super().__init__(**options)
-        self.settings = PatternOptions.from_dict(self.options)
+    Options: ClassVar[type[SolverOptions]] = PatternOptions
+    budgets: ClassVar[dict] = {"small": {"max_evaluations": 1_000},
+                               "default": {"max_evaluations": 10_000},
+                               "large": {"max_evaluations": 100_000}}
+    work_unit: ClassVar[str] = "evaluations"
 
     def _restart_point(self, problem: SupervisorProblem, best: np.ndarray, k: int,
                        rng: np.random.Generator, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -170,69 +176,26 @@ class PatternSearchSolver(Solver):
             return w.ravel()
         if k % 3 == 2:
             return rng.uniform(lo, hi)
-        return best + rng.normal(0.0, self.settings.restart_noise, best.size)
+        return best + rng.normal(0.0, self.options.restart_noise, best.size)
 
-    def _solve(self, problem: SupervisorProblem, warm_start: Sequence[np.ndarray] | None,
-               time_limit_s: float, t0: float) -> SolveResult:
-        opt = self.settings
-        deadline = t0 + max(float(time_limit_s), 0.0) * 0.97 - 0.002
+    def _search(self, problem: SupervisorProblem, ctx: SearchContext) -> SearchOutcome:
+        opt = ctx.options
         rng = np.random.default_rng(opt.seed)
-        fast = FastObjective(problem)
-        pi = victim_distributions(problem)
-        warm = repair(problem, warm_start, score=fast, pi=pi)
-        ev_warm = evaluate(problem, warm)
-        lx, ly = problem.shape
-        h = problem.horizon
-        lo = np.empty((problem.n_robots, h, 2))
-        hi = np.empty_like(lo)
-        for i, s in enumerate(problem.starts):
-            lo[i, :, 0], hi[i, :, 0] = max(s[0] - h, 0) - 0.49, min(s[0] + h, lx - 1) + 0.49
-            lo[i, :, 1], hi[i, :, 1] = max(s[1] - h, 0) - 0.49, min(s[1] + h, ly - 1) + 0.49
-        lo, hi = lo.ravel(), hi.ravel()
-        cache: dict[bytes, tuple[float, list[np.ndarray]]] = {}
-        calls = 0
-
-        def f(x: np.ndarray) -> tuple[float, list[np.ndarray]]:
-            nonlocal calls
-            calls += 1
-            paths = waypoints_to_paths(problem, x.reshape(problem.n_robots, h, 2))
-            key = b"|".join(p.tobytes() for p in paths)
-            hit = cache.get(key)
-            if hit is not None:
-                return hit
-            if problem.n_victims:
-                paths = resolve_exclusivity(problem, paths, score=fast, pi=pi)
-            cache[key] = (fast(paths), paths)
-            return cache[key]
+        f = _BlackBox(problem)
+        lo, hi = _box(problem)
 
         def stop() -> bool:
-            return time.perf_counter() >= deadline or (
-                opt.max_evaluations is not None and calls >= opt.max_evaluations)
+            return f.calls >= opt.max_evaluations or ctx.out_of_time()
 
-        x = np.clip(paths_to_waypoints(problem, warm).ravel(), lo, hi)
+        x = np.clip(paths_to_waypoints(problem, ctx.warm).ravel(), lo, hi)
         fx, px = f(x)
         best_x, best_f, best_p = x.copy(), fx, px
-        n = x.size
-        dirs = [(k, s) for k in range(n) for s in (1.0, -1.0)]
+        dirs = [(k, s) for k in range(x.size) for s in (1.0, -1.0)]
         step = opt.initial_step
-        polls = restarts = 0
+        restarts = 0
         converged = False
         while not stop():
-            improved = False
-            for idx, (k, s) in enumerate(dirs):
-                if stop():
-                    break
-                y = x.copy()
-                y[k] = min(max(y[k] + s * step, lo[k]), hi[k])
-                if y[k] == x[k]:
-                    continue
-                fy, py = f(y)
-                polls += 1
-                if fy > fx + 1e-12 * (1.0 + abs(fx)):
-                    x, fx, px = y, fy, py
-                    dirs.insert(0, dirs.pop(idx))
-                    improved = True
-                    break
+            x, fx, px, improved = self._poll(f, x, fx, px, dirs, step, lo, hi, stop)
             if fx > best_f:
                 best_x, best_f, best_p = x.copy(), fx, px
             if improved:
@@ -243,18 +206,35 @@ class PatternSearchSolver(Solver):
                 if not opt.restarts:
                     converged = True
                     break
+                if stop():
+                    break
                 restarts += 1
                 x = np.clip(self._restart_point(problem, best_x, restarts, rng, lo, hi), lo, hi)
                 fx, px = f(x)
                 step = opt.initial_step
-        ev = evaluate(problem, best_p)
-        paths = best_p
-        msg = f"{calls} evaluations ({len(cache)} distinct path sets), {restarts} restarts"
-        if ev.violations or ev.objective < ev_warm.objective:
-            if ev.violations:
-                msg += f"; result infeasible ({'; '.join(ev.violations)}), warm start kept"
-            paths, ev = warm, ev_warm
-        limited = opt.max_evaluations is not None and calls >= opt.max_evaluations
-        status = SolveStatus.FEASIBLE if limited or converged else SolveStatus.TIME_LIMIT
-        return SolveResult(status, tuple(paths), ev.objective, None, time.perf_counter() - t0,
-                           calls, self.name, msg, {"distinct": len(cache), "restarts": restarts})
+        ctx.note(f"{f.calls} evaluations ({len(f.cache)} distinct path sets), {restarts} restarts")
+        exhausted = f.calls >= opt.max_evaluations
+        return SearchOutcome(candidates=[best_p], work=f.calls, iterations=restarts,
+                             budget_exhausted=exhausted and not converged,
+                             timed_out=not exhausted and not converged and ctx.out_of_time(),
+                             info={"distinct": len(f.cache), "restarts": restarts})
+
+    @staticmethod
+    def _poll(f: _BlackBox, x: np.ndarray, fx: float, px: list[np.ndarray], dirs: list,
+              step: float, lo: np.ndarray, hi: np.ndarray, stop):
+        """One opportunistic poll of ``x +- step e_k``: the new point and whether it improved.
+
+        The successful direction moves to the front of ``dirs``.
+        """
+        for idx, (k, s) in enumerate(dirs):
+            if stop():
+                break
+            y = x.copy()
+            y[k] = min(max(y[k] + s * step, lo[k]), hi[k])
+            if y[k] == x[k]:
+                continue
+            fy, py = f(y)
+            if fy > fx + 1e-12 * (1.0 + abs(fx)):
+                dirs.insert(0, dirs.pop(idx))
+                return y, fy, py, True
+        return x, fx, px, False

@@ -1,112 +1,73 @@
 """The "relax" backend: the convex relaxation in cvxpy + Clarabel, then rounding.
 
 Builds the time-expanded model and its exact-exponential relaxation
-(:class:`~saropt.formulations.relaxation.ConvexRelaxation`, an exponential-cone
-program), solves it with Clarabel within the time left (Clarabel's
-``time_limit``), and rounds the fractional solution
-(:func:`~saropt.formulations.rounding.round_solution`, the warm start among the
-candidates).
+(:class:`~saropt.formulations.relaxation.ConvexRelaxation`) as an
+exponential-cone program (:func:`cvxpy_problem`), solves it with Clarabel
+(at most ``max_iter`` interior-point iterations: the work budget), and rounds the
+fractional point (:func:`saropt.solvers.rounded_relaxation.rounded_candidates`).
 
-Result contract: ``paths`` the best rounding (never worse than the warm start);
-``objective`` the evaluator's J; ``bound`` the relaxation's optimum plus the
-model's truncation error and a solver tolerance (``1e-6`` relative when Clarabel
-reports optimal, ``1e-3`` when "almost solved"), None if Clarabel stopped early
--- a valid upper bound on the true optimum of J.  Status OPTIMAL when the
-rounding closes the gap to within ``1e-5`` (relative), FEASIBLE when the relaxation was
-solved, TIME_LIMIT when Clarabel (or model building) ran out of time (the
-rounding of its last iterate, or the warm start, is returned); FAILED only when
-something breaks (never an exception).
+The bound is the relaxation's optimum plus the model's truncation error and a
+tolerance (``1e-6`` relative when Clarabel reports optimal, ``1e-3`` when
+"almost solved"); none when Clarabel stopped early.
 """
 
 from __future__ import annotations
 
-import time
 import warnings
-from collections.abc import Sequence
-from dataclasses import dataclass, fields
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
-from saropt.formulations.evaluator import evaluate
+from pydantic import Field
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.relaxation import ConvexRelaxation
-from saropt.formulations.repair import repair
-from saropt.formulations.rounding import ROUNDINGS, round_solution
-from saropt.formulations.time_expanded import TimeExpandedModel
-from saropt.solvers.base import Solver, SolveResult, SolveStatus
+from saropt.solvers.base import SearchContext, SearchOutcome, Solver, SolverOptions
+from saropt.solvers.rounded_relaxation import (
+    RelaxationParameters,
+    build_relaxation,
+    rounded_candidates,
+)
 
-__all__ = ["ConvexRelaxationSolver", "RelaxOptions"]
+__all__ = ["ConvexRelaxationSolver", "RelaxOptions", "cvxpy_problem"]
 
-_RESERVE_S = 0.03  # kept back for rounding and scoring
-
-
-@dataclass(frozen=True)
-class RelaxOptions:
-    """Options of the relaxation backends (unknown names are an error).
-
-    - ``flow``, ``secant``, ``chain``, ``chain_cutoff``: strengthenings of the
-      relaxation (:mod:`saropt.formulations.relaxation`);
-    - ``roundings``, ``samples``, ``seed``: see :mod:`saropt.formulations.rounding`;
-    - ``tol``: the solver's gap and feasibility tolerances;
-    - ``minlp``, ``minlp_max_binaries``: the "nlp" backend only -- solve the
-      program with Bonmin (binaries kept) when it has at most that many binaries;
-    - ``verbose``: the solver's log on stdout.
-    """
-
-    flow: bool = True
-    secant: bool = True
-    chain: bool = False
-    chain_cutoff: float = 1e-2
-    roundings: tuple[str, ...] = ROUNDINGS
-    samples: int = 8
-    seed: int = 0
-    tol: float = 1e-7
-    minlp: bool = False
-    minlp_max_binaries: int = 400
-    verbose: bool = False
-
-    @classmethod
-    def from_dict(cls, options: dict[str, Any], backend: str) -> RelaxOptions:
-        known = {f.name for f in fields(cls)}
-        if backend != "nlp":
-            known -= {"minlp", "minlp_max_binaries"}
-        unknown = sorted(set(options) - known)
-        if unknown:
-            raise ValueError(f"unknown {backend} option(s) {', '.join(unknown)}; "
-                             f"known: {', '.join(sorted(known))}")
-        opts = dict(options)
-        if "roundings" in opts:
-            opts["roundings"] = tuple([opts["roundings"]] if isinstance(opts["roundings"], str)
-                                      else opts["roundings"])
-        out = cls(**opts)
-        bad = sorted(set(out.roundings) - set(ROUNDINGS))
-        if bad or not out.roundings:
-            raise ValueError(f"{backend} option roundings: choose from {', '.join(ROUNDINGS)}")
-        return out
+_RESERVE_S = 0.03  # kept back for rounding and scoring under a wall-clock limit
 
 
-def finish(name: str, problem: SupervisorProblem, model: TimeExpandedModel, warm: list[np.ndarray],
-           y: np.ndarray | None, bound: float | None, solved: bool, t0: float, opts: RelaxOptions,
-           message: str, info: dict) -> SolveResult:
-    """Round ``y`` (the warm start among the candidates) and build the result."""
-    if y is not None:
-        paths, j, rinfo = round_solution(problem, model, y, opts.roundings, opts.samples, opts.seed,
-                                         extra=[warm])
-        info = {**info, "roundings": rinfo}
+class RelaxOptions(SolverOptions, RelaxationParameters):
+    """Options of "relax": the shared ones, :class:`RelaxationParameters` and
+    ``max_iter`` (Clarabel's iteration limit, the work budget)."""
+
+    max_iter: int = Field(100, ge=1, le=100_000)
+
+
+def cvxpy_problem(relax: ConvexRelaxation):
+    """``(problem, v)``: the cvxpy Problem (maximise J_relax) and its variable ``[y | f]``."""
+    import cvxpy as cp
+
+    v = cp.Variable(relax.n_lin)
+    n = cp.Variable(relax.n_n)
+    cons = [v >= 0, v <= 1, n == relax.visit @ v]
+    eq = relax.row_lower == relax.row_upper
+    up = ~eq & np.isfinite(relax.row_upper)
+    lo = ~eq & np.isfinite(relax.row_lower)
+    if eq.any():
+        cons.append(relax.A[eq] @ v == relax.row_upper[eq])
+    if up.any():
+        cons.append(relax.A[up] @ v <= relax.row_upper[up])
+    if lo.any():
+        cons.append(relax.A[lo] @ v >= relax.row_lower[lo])
+    L = relax.sensing @ n
+    zsum = float(relax.z.sum())
+    base = relax.const + relax.linear @ v
+    if relax.secant:
+        t = cp.Variable(relax.n_q)
+        cut = 1 - relax.secant_visit @ n
+        if relax.chain:
+            cut = cut + relax.chain_f @ v[relax.n_y:]
+        cons += [t >= cp.exp(L), t >= cut]
+        obj = base + relax.w2 * (zsum - relax.z @ t)
     else:
-        paths, j = warm, evaluate(problem, warm).objective
-        message += "; no relaxed solution, warm start returned"
-    if bound is not None and bound < j:
-        message += f"; bound {bound:.9g} below J {j:.9g} (numerical), dropped"
-        bound = None
-    if not solved:
-        status = SolveStatus.TIME_LIMIT
-    elif bound is not None and bound - j <= 1e-5 * max(abs(bound), 1.0):
-        status = SolveStatus.OPTIMAL
-    else:
-        status = SolveStatus.FEASIBLE
-    return SolveResult(status, tuple(paths), j, bound, time.perf_counter() - t0, 0, name, message,
-                       info)
+        obj = base + relax.w2 * (zsum - relax.z @ cp.exp(L))
+    return cp.Problem(cp.Maximize(obj), cons), v
 
 
 class ConvexRelaxationSolver(Solver):
@@ -116,48 +77,48 @@ class ConvexRelaxationSolver(Solver):
     description: ClassVar[str] = "convex relaxation with exact exp (cvxpy + Clarabel), rounded"
     requires: ClassVar[tuple[str, ...]] = ("cvxpy", "clarabel")
     gives_bound: ClassVar[bool] = True
-    exact: ClassVar[bool] = False
-    supports_chance: ClassVar[bool] = True
-    anytime: ClassVar[bool] = False
+    Options: ClassVar[type[SolverOptions]] = RelaxOptions
+    budgets: ClassVar[dict] = {"small": {"max_iter": 25, "samples": 4},
+                               "default": {"max_iter": 100, "samples": 8},
+                               "large": {"max_iter": 400, "samples": 32}}
+    work_unit: ClassVar[str] = "iterations"
+    failures: ClassVar[tuple] = ("cvxpy.error:SolverError",)
 
-    def __init__(self, **options) -> None:
-        super().__init__(**options)
-        self.settings = RelaxOptions.from_dict(self.options, self.name)
-
-    def _solve(self, problem: SupervisorProblem, warm_start: Sequence[np.ndarray] | None,
-               time_limit_s: float, t0: float) -> SolveResult:
+    def _search(self, problem: SupervisorProblem, ctx: SearchContext) -> SearchOutcome:
         import cvxpy as cp
 
-        opt = self.settings
-        warm = repair(problem, warm_start)
-        model = TimeExpandedModel(problem)
-        relax = ConvexRelaxation(model, opt.flow, opt.secant, opt.chain, opt.chain_cutoff)
-        prob, v = relax.cvxpy_problem()
+        opt = ctx.options
+        model, relax = build_relaxation(problem, opt)
+        prob, v = cvxpy_problem(relax)
         info: dict = {"size": relax.size()}
-        prob.get_problem_data(cp.CLARABEL)  # compile now (cached for solve): limit = Clarabel's
-        # Clarabel checks its limit between iterations (tens of ms here): keep a margin
-        left = 0.8 * (time_limit_s - (time.perf_counter() - t0) - _RESERVE_S)
-        if left <= 0.0:
-            return finish(self.name, problem, model, warm, None, None, False, t0, opt,
-                          "no time left for the relaxation", info)
-        try:
-            with warnings.catch_warnings():
-                warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-                prob.solve(solver=cp.CLARABEL, time_limit=left, verbose=opt.verbose,
-                           tol_gap_abs=opt.tol, tol_gap_rel=opt.tol, tol_feas=opt.tol)
-        except cp.error.SolverError as exc:
-            return finish(self.name, problem, model, warm, None, None, False, t0, opt,
-                          f"Clarabel: {exc}", info)
+        kwargs = {"max_iter": int(opt.max_iter)}
+        if ctx.deadline is not None:
+            prob.get_problem_data(cp.CLARABEL)  # compile now (cached): the limit is Clarabel's
+            # Clarabel checks its limit between iterations (tens of ms here): keep a margin
+            left = 0.8 * (ctx.time_left() - _RESERVE_S)
+            if left <= 0.0:
+                ctx.note("no time left for the relaxation")
+                cands, rinfo = rounded_candidates(problem, model, None, ctx)
+                return SearchOutcome(candidates=cands, timed_out=True, info=info)
+            kwargs["time_limit"] = left
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+            prob.solve(solver=cp.CLARABEL, verbose=opt.verbose, tol_gap_abs=opt.tol,
+                       tol_gap_rel=opt.tol, tol_feas=opt.tol, **kwargs)
         status = prob.status
-        info["clarabel_status"] = status
-        info["relaxation_value"] = prob.value
+        iters = int(prob.solver_stats.num_iters or 0)
+        info.update(clarabel_status=status, relaxation_value=prob.value)
         y = relax.y_of(v.value) if v.value is not None else None
         bound = None
         if status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
             value = max(relax.objective(v.value), float(prob.value))
             bound = relax.bound(value, 1e-6 if status == cp.OPTIMAL else 1e-3)
-        solved = status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
-        msg = f"Clarabel {status} in {prob.solver_stats.solve_time or 0.0:.3f} s"
+        ctx.note(f"Clarabel {status} after {iters} iterations")
         if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE, cp.UNBOUNDED):
-            msg += " (unexpected: the stay paths are feasible)"
-        return finish(self.name, problem, model, warm, y, bound, solved, t0, opt, msg, info)
+            ctx.note("unexpected: the stay paths are feasible")
+        cands, rinfo = rounded_candidates(problem, model, y, ctx)
+        limited = status == cp.USER_LIMIT
+        return SearchOutcome(candidates=cands, bound=bound, work=iters, iterations=iters,
+                             budget_exhausted=limited and iters >= opt.max_iter,
+                             timed_out=limited and iters < opt.max_iter,
+                             info={**info, **rinfo})

@@ -18,7 +18,8 @@ __all__ = ["Supervisor"]
 
 
 class Supervisor:
-    """One solver backend with the scenario's budget and faults, as a controller's supervisor.
+    """One solver backend (built with the scenario's budget and options) and the scenario's
+    faults, as a controller's supervisor.
 
     A call whose backend reports a failure (its declared errors, nothing found, an
     injected fault) leaves the fallback paths in force and is recorded with
@@ -54,8 +55,7 @@ class Supervisor:
         warm_j = evaluate(problem, warm).objective
         fault = InjectedFault("injected solver error") if self.rng.random() < self.error_rate else None
         t0 = time.perf_counter()
-        res = self.solver.solve(problem, warm_start=warm, time_limit_s=self.scn.supervisor.time_limit_s,
-                                fault=fault)
+        res = self.solver.solve(problem, warm_start=warm, fault=fault)
         elapsed = time.perf_counter() - t0
         ok = res.status.has_solution
         return (tuple(np.asarray(p, dtype=int).reshape(-1, 2) for p in res.paths) if ok

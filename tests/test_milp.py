@@ -22,15 +22,17 @@ from saropt.formulations.milp import MilpFormulation
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.time_expanded import TimeExpandedModel
 from saropt.formulations.victim_spread import NEIGHBOURS
-from saropt.solvers.base import SolveStatus
+from saropt.solvers.base import SolverError, SolverOptionError, SolveStatus
+from saropt.solvers.highs_engine import HighsEngine
+from saropt.solvers.hybrid import SearchThenMilpSolver
 from saropt.solvers.milp_highs import HighsMilpSolver
 from saropt.solvers.milp_scip import ScipMilpSolver
 
 pytestmark = pytest.mark.solver
 
 BACKENDS = {"milp": HighsMilpSolver, "scip": ScipMilpSolver}
-# presearch 0: these tests are about the MILP itself, not the heuristic that may warm it
-EXACT = {"mip_rel_gap": 1e-7, "refine_rounds": 30, "refine_tol": 1e-7, "presearch": 0.0}
+# solved to the end: no node limit to speak of, refinement until the model is exact
+EXACT = {"gap_tol": 1e-7, "refine_rounds": 30, "refine_tol": 1e-7, "node_limit": 10**6}
 
 
 # ---------------------------------------------------------------- instances
@@ -183,13 +185,13 @@ def test_default_size_is_documented_order() -> None:
 def test_milp_equals_brute_force(backend: str, seed: int, victim: bool) -> None:
     problem = tiny_problem(seed, victim=victim)
     best, _ = brute_force(problem)
-    res = BACKENDS[backend](**EXACT).solve(problem, time_limit_s=20.0)
+    res = BACKENDS[backend](**EXACT).solve(problem)
     assert res.status is SolveStatus.OPTIMAL, res.message
     assert not check_feasible(problem, res.paths)
     assert res.objective == pytest.approx(evaluate(problem, res.paths).objective, abs=1e-12)
     assert res.objective == pytest.approx(best, abs=1e-6)
     assert res.bound is not None and res.bound >= best - 1e-6
-    assert res.bound >= res.objective
+    assert res.bound >= res.objective - 1e-9  # a bound is never raised to J: rounding only
 
 
 @pytest.mark.parametrize("backend", list(BACKENDS))
@@ -198,10 +200,10 @@ def test_hard_exclusivity_is_respected(backend: str) -> None:
     free = SupervisorProblem(**{**_fields(problem), "victim_pos": np.zeros((0, 2), int),
                                 "victim_age": np.zeros(0, int), "victim_health": np.zeros(0)})
     cell = problem.victim_pos[0]
-    unconstrained = HighsMilpSolver(**EXACT).solve(free, time_limit_s=20.0)
+    unconstrained = HighsMilpSolver(**EXACT).solve(free)
     both = all((p[1:] == cell).all(axis=1).any() for p in unconstrained.paths)
     assert both, "instance should make both robots want the victim's cell"
-    res = BACKENDS[backend](**EXACT).solve(problem, time_limit_s=20.0)
+    res = BACKENDS[backend](**EXACT).solve(problem)
     on = [bool((p[1:] == cell).all(axis=1).any()) for p in res.paths]
     assert sum(on) <= 1
     assert res.objective <= unconstrained.objective + 1e-9
@@ -218,7 +220,7 @@ def _fields(problem: SupervisorProblem) -> dict:
 def test_chance_constrained_equals_brute_force(backend: str) -> None:
     problem = tiny_problem(2, victim=True, epsilon=0.15)
     best, _ = brute_force(problem)
-    res = BACKENDS[backend](**EXACT).solve(problem, time_limit_s=20.0)
+    res = BACKENDS[backend](**EXACT).solve(problem)
     assert res.status is SolveStatus.OPTIMAL, res.message
     assert not check_feasible(problem, res.paths)
     assert res.objective == pytest.approx(best, abs=1e-6)
@@ -250,7 +252,7 @@ def _walk(start: np.ndarray, steps: int, obstacles: np.ndarray, stay: float, n: 
 def test_chance_constraint_holds_in_simulation() -> None:
     eps = 0.1
     problem = tiny_problem(2, victim=True, epsilon=eps, horizon=3)
-    res = HighsMilpSolver(**EXACT).solve(problem, time_limit_s=20.0)
+    res = HighsMilpSolver(**EXACT).solve(problem)
     assert res.status.has_solution
     rng = np.random.default_rng(12345)
     n = 40000
@@ -271,7 +273,7 @@ def test_chance_constraint_holds_in_simulation() -> None:
     free = SupervisorProblem(**{**_fields(problem), "chance_epsilon": None,
                                 "victim_pos": np.zeros((0, 2), int), "victim_age": np.zeros(0, int),
                                 "victim_health": np.zeros(0)})
-    unc = HighsMilpSolver(**EXACT).solve(free, time_limit_s=20.0)
+    unc = HighsMilpSolver(**EXACT).solve(free)
     assert (meets(unc.paths[0]) & meets(unc.paths[1])).mean() > eps
 
 
@@ -312,35 +314,78 @@ def test_time_limit_is_honoured(backend: str) -> None:
     warm = _straight_paths(problem)
     limit = 1.0
     t0 = time.perf_counter()
-    res = BACKENDS[backend]().solve(problem, warm_start=warm, time_limit_s=limit)
+    res = BACKENDS[backend](budget="large", time_limit_s=limit).solve(problem, warm_start=warm)
     wall = time.perf_counter() - t0
     assert wall <= limit + 0.6
     assert res.status.has_solution
     assert not check_feasible(problem, res.paths)
     assert res.objective >= evaluate(problem, warm).objective - 1e-12
     if res.bound is not None:
-        assert res.bound >= res.objective
+        assert res.bound >= res.objective - 1e-9
 
 
 def test_warm_start_kept_when_better_and_failure_is_reported(monkeypatch) -> None:
     problem = tiny_problem(0)
     best, pair = brute_force(problem)
     solver = HighsMilpSolver(**EXACT)
-    res = solver.solve(problem, warm_start=pair, time_limit_s=5.0)
+    res = solver.solve(problem, warm_start=pair)
     assert res.objective == pytest.approx(best, abs=1e-6)
 
     def boom(*args, **kwargs):
-        raise RuntimeError("backend exploded")
+        raise SolverError("backend exploded")
 
-    monkeypatch.setattr(solver, "_run", boom)
-    res = solver.solve(problem, warm_start=pair, time_limit_s=5.0)
+    monkeypatch.setattr(HighsEngine, "run", boom)
+    res = solver.solve(problem, warm_start=pair)
     assert res.status is SolveStatus.FAILED
     assert "backend exploded" in res.message
     assert all(np.array_equal(a, b) for a, b in zip(res.paths, pair))
 
 
+def test_a_library_error_is_a_failure_and_a_bug_is_not(monkeypatch) -> None:
+    import highspy
+
+    problem = tiny_problem(0)
+
+    def library_error(*args, **kwargs):
+        raise highspy.HighsError("HiGHS said no")
+
+    monkeypatch.setattr(HighsEngine, "run", library_error)
+    res = HighsMilpSolver().solve(problem)
+    assert res.status is SolveStatus.FAILED and "HighsError: HiGHS said no" in res.message
+
+    def bug(*args, **kwargs):
+        raise RuntimeError("not a solver failure")
+
+    monkeypatch.setattr(HighsEngine, "run", bug)
+    with pytest.raises(RuntimeError, match="not a solver failure"):
+        HighsMilpSolver().solve(problem)
+
+
+def test_milp_is_pure_and_hybrid_searches_first() -> None:
+    """"milp" finds its paths with the MILP alone; "hybrid" runs the search, then the MILP."""
+    problem = tiny_problem(1)
+    best, _ = brute_force(problem)
+    pure = HighsMilpSolver(**EXACT).solve(problem)
+    assert "kicks" not in pure.info and pure.work_unit == "nodes"
+    assert pure.objective == pytest.approx(best, abs=1e-6)
+    solver = SearchThenMilpSolver(**EXACT)
+    both = solver.solve(problem)
+    assert both.info["kicks"] == solver.options.max_iterations > 0
+    assert both.info["found_by"] in ("search", "milp")
+    assert both.status is SolveStatus.OPTIMAL and both.objective == pytest.approx(best, abs=1e-6)
+
+
+def test_node_limit_is_the_budget() -> None:
+    problem = _default_like(horizon=3)
+    res = HighsMilpSolver(node_limit=1, refine_rounds=0).solve(problem, _straight_paths(problem))
+    assert res.status in (SolveStatus.BUDGET, SolveStatus.OPTIMAL), res.message
+    assert res.work == res.info["nodes"] <= 1 and res.info["rounds"] == 1
+    if res.status is SolveStatus.BUDGET:
+        assert res.gap is not None and res.gap > 1e-6
+
+
 def test_unknown_option_is_an_error() -> None:
-    with pytest.raises(ValueError, match="unknown MILP option"):
+    with pytest.raises(SolverOptionError, match=r"supervisor\.solver_options\.gap: unknown option"):
         HighsMilpSolver(gap=0.1)
 
 
@@ -351,4 +396,5 @@ def test_registry_names() -> None:
 
     assert get_solver_class("milp") is HighsMilpSolver
     assert get_solver_class("scip") is ScipMilpSolver
+    assert get_solver_class("hybrid") is SearchThenMilpSolver
     assert HighsMilpSolver.gives_bound and HighsMilpSolver.exact and HighsMilpSolver.anytime

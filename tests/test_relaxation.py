@@ -133,13 +133,14 @@ def test_relaxation_at_integer_points_is_the_evaluators_j(variant, seed, chance,
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_relaxation_optimum_bounds_the_brute_force_optimum(seed) -> None:
     import cvxpy as cp
+    from saropt.solvers.relax_cvxpy import cvxpy_problem
 
     problem = tiny_problem(seed)
     best = brute_force(problem)
     model = TimeExpandedModel(problem)
     for kw in VARIANTS.values():
         relax = ConvexRelaxation(model, **kw)
-        prob, v = relax.cvxpy_problem()
+        prob, v = cvxpy_problem(relax)
         prob.solve(solver=cp.CLARABEL)
         assert prob.status == cp.OPTIMAL
         assert relax.bound(prob.value) >= best - 1e-9
@@ -151,19 +152,21 @@ def test_relaxation_optimum_bounds_the_brute_force_optimum(seed) -> None:
 def test_cvxpy_and_casadi_builders_agree() -> None:
     import casadi as ca
     import cvxpy as cp
+    from saropt.solvers.nlp_casadi import casadi_program
+    from saropt.solvers.relax_cvxpy import cvxpy_problem
 
     problem = random_problem(4)
     model = TimeExpandedModel(problem)
     relax = ConvexRelaxation(model)
-    prob, _ = relax.cvxpy_problem()
+    prob, _ = cvxpy_problem(relax)
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="Solution may be inaccurate")
         prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-7, tol_gap_rel=1e-7, tol_feas=1e-7)
     assert prob.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
-    prog = relax.casadi_program()
+    prog = casadi_program(relax)
     solver = ca.nlpsol("r", "ipopt", prog.nlp, {"print_time": False, "ipopt.print_level": 0,
                                                 "ipopt.sb": "yes"})
-    x0 = relax.casadi_start(relax.columns(model.encode(random_paths(problem, 0))))
+    x0 = relax.lifted_start(relax.columns(model.encode(random_paths(problem, 0))))
     sol = solver(x0=x0, lbx=prog.lbx, ubx=prog.ubx, lbg=prog.lbg, ubg=prog.ubg)
     assert solver.stats()["return_status"] == "Solve_Succeeded"
     assert -float(sol["f"]) == pytest.approx(prob.value, abs=1e-4)
@@ -201,7 +204,7 @@ def test_bonmin_finds_the_brute_force_optimum() -> None:
 
     problem = tiny_problem(3)
     best = brute_force(problem)
-    r = CasadiNlpSolver(minlp=True).solve(problem, None, 30.0)
+    r = CasadiNlpSolver(minlp=True).solve(problem)
     if "Bonmin" not in r.message:
         pytest.skip(f"Bonmin not usable here: {r.message}")
     assert r.objective == pytest.approx(best, abs=1e-6)

@@ -1,11 +1,13 @@
 """One conformance suite for every supervisory backend (cvxpy / Gymnasium style).
 
 Every registered backend whose library is installed runs on the same seeded
-random problems; backends whose module is missing (or does not import yet) are
-reported as skipped.  A backend must return feasible paths, report the
-evaluator's J, never do worse than its warm start, give a valid bound if it
-gives one, and honour its time limit.  Each (backend, problem) pair is solved
-once and the checks share the result.
+random problems with its default options (the "default" work budget, no wall
+clock); backends whose module is missing (or does not import yet) are reported
+as skipped.  A backend must return feasible paths, report the evaluator's J,
+never do worse than its warm start, give a valid bound exactly when it says it
+gives bounds, repeat itself exactly, honour the opt-in wall clock, validate its
+options, and let bugs (any exception it does not declare) propagate.  Each
+(backend, problem) pair is solved once and the checks share the result.
 """
 
 from __future__ import annotations
@@ -15,7 +17,15 @@ import pytest
 from saropt.formulations.evaluator import check_feasible, evaluate
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.repair import legal_prefix, repair, stay_paths
-from saropt.registry import SOLVERS, make_solver, solver_names
+from saropt.registry import SOLVERS, make_solver, register_solver, solver_names
+from saropt.solvers.base import (
+    BUDGETS,
+    InjectedFault,
+    SearchOutcome,
+    Solver,
+    SolverOptionError,
+    SolveStatus,
+)
 
 get_solver_class = SOLVERS.get_class
 
@@ -110,7 +120,7 @@ def solved(name: str, case: str):
         size, excl, seed, normalise = CASES[case]
         problem = make_problem(size, excl, seed, normalise)
         warm = random_warm_start(problem, seed + 1000)
-        result = make_solver(name).solve(problem, warm, TIME_LIMIT_S)
+        result = make_solver(name).solve(problem, warm)
         _SOLVED[key] = (problem, warm, result)
     return _SOLVED[key]
 
@@ -139,15 +149,24 @@ class TestConformance:
 
     def test_bound_is_valid(self, name: str, case: str) -> None:
         _, _, r = solved(name, case)
-        if r.bound is None:
+        assert "InvalidBound" not in r.message
+        if not get_solver_class(name).gives_bound:
+            assert r.bound is None
             return
+        assert r.bound is not None, f"{name} gives bounds but gave none: {r.message}"
         assert np.isfinite(r.bound)
         assert r.bound >= r.objective - 1e-6 * (1.0 + abs(r.objective))
         assert r.gap is not None and r.gap >= 0.0
 
-    def test_time_limit_honoured(self, name: str, case: str) -> None:
+    def test_status_and_statistics(self, name: str, case: str) -> None:
         _, _, r = solved(name, case)
-        assert 0.0 <= r.wall_time_s <= time_slack(TIME_LIMIT_S)
+        cls = get_solver_class(name)
+        assert r.status is not SolveStatus.TIME_LIMIT  # no wall clock by default
+        if r.status is SolveStatus.OPTIMAL:
+            assert r.gap is not None and r.gap <= 1e-6
+        assert r.budget == "default" and r.work_unit == cls.work_unit
+        assert r.work >= 0 and r.iterations >= 0 and r.wall_time_s >= 0.0
+        assert r.info["source"] in ("search", "warm_start")
 
     def test_save_load_roundtrip_keeps_j(self, name: str, case: str, tmp_path) -> None:
         problem, warm, r = solved(name, case)
@@ -164,11 +183,168 @@ class TestConformance:
 def test_without_warm_start(name: str, case_name: str) -> None:
     size, excl, seed, normalise = CASES[case_name]
     problem = make_problem(size, excl, seed, normalise)
-    r = make_solver(name).solve(problem, None, TIME_LIMIT_S)
+    r = make_solver(name).solve(problem)
     assert r.status.has_solution, f"{r.status}: {r.message}"
     assert check_feasible(problem, r.paths) == ()
     assert r.objective >= evaluate(problem, stay_paths(problem)).objective - 1e-9
-    assert r.wall_time_s <= time_slack(TIME_LIMIT_S)
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_time_limit_honoured(name: str) -> None:
+    """The opt-in wall clock stops even the large budget (generous slack: model building)."""
+    size, excl, seed, normalise = CASES["medium-hard"]
+    problem = make_problem(size, excl, seed, normalise)
+    warm = random_warm_start(problem, seed + 1000)
+    r = make_solver(name, {"time_limit_s": TIME_LIMIT_S}, budget="large").solve(problem, warm)
+    assert r.status.has_solution, f"{r.status}: {r.message}"
+    assert check_feasible(problem, r.paths) == ()
+    assert 0.0 <= r.wall_time_s <= time_slack(TIME_LIMIT_S)
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_default_options_repeat_exactly(name: str) -> None:
+    """Two solves with default options (fresh instances) give the same paths, J, bound and work."""
+    problem, warm, a = solved(name, "medium-hard")
+    b = make_solver(name).solve(problem, warm)
+    assert a.status is b.status and a.status.has_solution, a.message
+    assert len(a.paths) == len(b.paths) == problem.n_robots
+    assert all(np.array_equal(p, q) for p, q in zip(a.paths, b.paths))
+    assert a.objective == b.objective and a.bound == b.bound
+    assert a.work == b.work and a.iterations == b.iterations and a.message == b.message
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_options_are_validated(name: str) -> None:
+    cls = get_solver_class(name)
+    with pytest.raises(SolverOptionError, match=r"supervisor\.solver_options\.no_such_option"):
+        make_solver(name, {"no_such_option": 1})
+    with pytest.raises(SolverOptionError, match=r"supervisor\.solver_options\.gap_tol"):
+        make_solver(name, {"gap_tol": -1.0})
+    with pytest.raises(SolverOptionError, match=r"supervisor\.budget"):
+        make_solver(name, budget="huge")
+    assert set(cls.budgets) == set(BUDGETS)
+    for budget, preset in cls.budgets.items():
+        assert "time_limit_s" not in preset  # a preset is a work budget, never a wall clock
+        solver = make_solver(name, budget=budget)
+        assert solver.budget == budget and solver.options.time_limit_s is None
+        for key, value in preset.items():
+            assert getattr(solver.options, key) == value
+    assert make_solver(name, {"seed": 3}).options.seed == 3
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_declared_failures_are_narrow(name: str) -> None:
+    """No backend declares the exceptions that mean a bug."""
+    declared = get_solver_class(name).declared_failures()
+    for bug in (AttributeError, TypeError, KeyError, IndexError, ValueError, NameError):
+        assert not issubclass(bug, declared), f"{name} treats {bug.__name__} as a solver failure"
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_injected_fault_is_failed_with_the_warm_start(name: str) -> None:
+    problem = make_problem("small", "hard", 12)
+    warm = random_warm_start(problem, 5)
+    r = make_solver(name).solve(problem, warm, fault=InjectedFault("injected"))
+    assert r.status is SolveStatus.FAILED and not r.status.has_solution
+    assert "InjectedFault: injected" in r.message
+    assert all(np.array_equal(p, q) for p, q in zip(r.paths, warm))
+    assert r.objective == pytest.approx(evaluate(problem, warm).objective, abs=1e-12)
+
+
+# where an AttributeError is raised inside each backend's own search (a name the
+# backend's code looks up during its search); other backends: in their _search
+_INSIDE = {
+    "search": "saropt.solvers.ils.SearchState",
+    "hybrid": "saropt.solvers.ils.SearchState",
+    "pattern": "saropt.solvers.pattern.FastObjective",
+    "milp": "saropt.solvers.tangent_milp.TimeExpandedModel",
+    "scip": "saropt.solvers.tangent_milp.TimeExpandedModel",
+    "relax": "saropt.solvers.rounded_relaxation.TimeExpandedModel",
+    "nlp": "saropt.solvers.rounded_relaxation.TimeExpandedModel",
+}
+
+
+def _raise_attribute_error(*args, **kwargs):
+    raise AttributeError("a bug inside the backend")
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_a_bug_inside_a_backend_propagates(name: str, monkeypatch) -> None:
+    """An AttributeError is a bug, not a solver failure: it leaves solve() unchanged."""
+    if name in _INSIDE:
+        monkeypatch.setattr(_INSIDE[name], _raise_attribute_error)
+    else:
+        monkeypatch.setattr(get_solver_class(name), "_search", _raise_attribute_error)
+    problem = make_problem("small", "hard", 12)
+    with pytest.raises(AttributeError, match="a bug inside the backend"):
+        make_solver(name).solve(problem, random_warm_start(problem, 5))
+
+
+def test_solve_needs_a_problem() -> None:
+    with pytest.raises(TypeError, match="SupervisorProblem"):
+        make_solver("local").solve(None)
+    problem = make_problem("small", "none", 11)
+    with pytest.raises(TypeError, match="fault"):
+        make_solver("local").solve(problem, fault=RuntimeError("not a SolverError"))
+
+
+class _BuggySolver(Solver):
+    """A backend with a bug: its search dereferences None."""
+
+    name = "buggy"
+
+    def _search(self, problem, ctx):
+        return None.candidates  # AttributeError
+
+
+class _LowBoundSolver(Solver):
+    """A backend that claims a bound below the J of the paths it returns."""
+
+    name = "low-bound"
+    gives_bound = True
+
+    def _search(self, problem, ctx):
+        return SearchOutcome(candidates=[ctx.warm], bound=ctx.warm_objective - 0.5)
+
+
+class _NothingSolver(Solver):
+    """A backend that returns only infeasible candidates."""
+
+    name = "nothing"
+
+    def _search(self, problem, ctx):
+        too_long = [np.vstack([p, p + 100]) for p in ctx.warm]
+        return SearchOutcome(candidates=[too_long], work=3)
+
+
+def test_an_invalid_bound_is_failed_with_invalid_bound() -> None:
+    problem = make_problem("small", "hard", 12)
+    r = _LowBoundSolver().solve(problem, random_warm_start(problem, 5))
+    assert r.status is SolveStatus.FAILED and "InvalidBound" in r.message
+    assert r.info["error"] == "InvalidBound" and r.bound is None
+
+
+def test_infeasible_candidates_are_dropped_and_nothing_found_is_failed() -> None:
+    problem = make_problem("small", "hard", 12)
+    r = _NothingSolver().solve(problem)
+    assert r.status is SolveStatus.FAILED and "nothing found" in r.message
+    assert "infeasible candidate dropped" in r.message and r.work == 3
+
+
+def test_a_bug_inside_a_backend_propagates_out_of_the_closed_loop() -> None:
+    from conftest import small_scenario
+    from saropt.simulation import simulate
+    from saropt.world.scenario import parse_scenario
+
+    data = small_scenario(controller="cooperative", solver="conformance-buggy", steps=15)
+    data["supervisor"] = {"tau_int": 3, "horizon": 3}
+    data["robots"][1]["start"] = [3, 2]  # close to robot 0: conflicts from the start
+    register_solver("conformance-buggy", _BuggySolver)
+    try:
+        with pytest.raises(AttributeError, match="candidates"):
+            simulate(parse_scenario(data))
+    finally:
+        SOLVERS.unregister("conformance-buggy")
 
 
 # ---------------------------------------------------------------- repair and heuristics
@@ -216,7 +392,7 @@ def test_repair_keeps_the_better_robot_on_a_shared_victim() -> None:
                          [("search", "max_iterations"), ("pattern", "max_evaluations")])
 def test_same_seed_same_result(name: str, option: str) -> None:
     problem = make_problem("medium", "chance", 5)
-    runs = [make_solver(name, seed=7, **{option: 30}).solve(problem, None, 30.0) for _ in range(2)]
+    runs = [make_solver(name, seed=7, **{option: 30}).solve(problem) for _ in range(2)]
     assert runs[0].objective == runs[1].objective
     assert all((a == b).all() for a, b in zip(runs[0].paths, runs[1].paths))
 
@@ -255,14 +431,5 @@ def test_search_finds_the_optimum_of_tiny_problems() -> None:
                 ev = evaluate(problem, [a, b])
                 if ev.feasible:
                     best = max(best, ev.objective)
-        r = make_solver("search", max_iterations=10).solve(problem, None, 10.0)
+        r = make_solver("search", max_iterations=10).solve(problem)
         assert r.objective == pytest.approx(best, abs=1e-9)
-
-
-@pytest.mark.parametrize("name", BACKENDS)
-def test_a_broken_problem_gives_failed_not_an_exception(name):
-    """The shared Solver.solve turns any backend exception into status FAILED."""
-    from saropt.solvers.base import SolveStatus
-
-    res = make_solver(name).solve(None, None, 0.1)
-    assert res.status is SolveStatus.FAILED and "AttributeError" in res.message

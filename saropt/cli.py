@@ -113,40 +113,49 @@ def _csv_list(text: str, flag: str) -> list[str]:
 def cmd_compare(args) -> int:
     from saropt.compare import (
         COMPARE_COLUMNS,
+        SUMMARY_COLUMNS,
         compare_problems,
         problem_files,
         summarise,
         write_csv,
     )
+    from saropt.solvers.base import BUDGETS
 
     files = problem_files(*args.directory)
     solvers = _csv_list(args.solvers, "--solvers")
-    try:
-        limits = [float(t) for t in _csv_list(args.time_limit, "--time-limit")]
-    except ValueError:
-        raise InputError(f"--time-limit: {args.time_limit!r} is not a list of seconds") from None
-    if any(t <= 0 for t in limits):
-        raise InputError("--time-limit: every limit must be positive")
+    budgets = _csv_list(args.budgets, "--budgets")
+    bad = [b for b in budgets if b not in BUDGETS]
+    if bad:
+        raise InputError(f"--budgets: {bad[0]!r} is not one of {', '.join(BUDGETS)}")
+    limits: list[float | None] = [None]
+    if args.time_limit is not None:
+        try:
+            limits = [float(t) for t in _csv_list(args.time_limit, "--time-limit")]
+        except ValueError:
+            raise InputError(f"--time-limit: {args.time_limit!r} is not a list of seconds") from None
+        if any(not t > 0 for t in limits):
+            raise InputError("--time-limit: every limit must be positive")
     out = Path(args.out) if args.out else Path(args.directory[0]) / "compare.csv"
-    tick, close = _progress(len(files) * len(solvers) * len(limits), args.quiet, "compare")
+    tick, close = _progress(len(files) * len(solvers) * len(budgets) * len(limits), args.quiet,
+                            "compare")
     try:
-        rows = compare_problems(files, solvers, limits,
+        rows = compare_problems(files, solvers, budgets, limits,
                                 progress=(lambda: tick(1)) if tick else None)
     finally:
         close()
     write_csv(out, rows, COMPARE_COLUMNS)
     summary = summarise(rows)
-    cols = ("solver", "time_limit_s", "problems", "solved", "median_time_s",
-            "mean_gap_to_best_bound", "max_gap_to_best_bound", "mean_fraction_of_best_J")
-    write_csv(out.with_name(out.stem + "_summary.csv"), summary, cols)
+    write_csv(out.with_name(out.stem + "_summary.csv"), summary, SUMMARY_COLUMNS)
     print(f"{len(files)} problems; table: {out}")
-    print(f"{'solver':8s} {'limit':>6s} {'solved':>7s} {'median t':>9s} {'mean gap':>9s} "
-          f"{'max gap':>8s} {'J/best J':>9s}")
+    print(f"{'solver':8s} {'budget':8s} {'limit':>6s} {'solved':>7s} {'median t':>9s} "
+          f"{'work':>9s} {'mean gap':>9s} {'max gap':>8s} {'J/best J':>9s}  statuses")
     for s in summary:
         f = lambda v, fmt: "-" if v is None else format(v, fmt)
-        print(f"{s['solver']:8s} {s['time_limit_s']:6.2f} {s['solved']:3d}/{s['problems']:<3d} "
-              f"{f(s['median_time_s'], '9.3f')} {f(s['mean_gap_to_best_bound'], '9.2%')} "
-              f"{f(s['max_gap_to_best_bound'], '8.2%')} {f(s['mean_fraction_of_best_J'], '9.4f')}")
+        print(f"{s['solver']:8s} {s['budget']:8s} {f(s['time_limit_s'], '6.2f'):>6s} "
+              f"{s['solved']:3d}/{s['problems']:<3d} {f(s['median_time_s'], '9.3f')} "
+              f"{f(s['median_work'], '9.0f')} {f(s['mean_gap_to_best_bound'], '9.2%')} "
+              f"{f(s['max_gap_to_best_bound'], '8.2%')} {f(s['mean_fraction_of_best_J'], '9.4f')}"
+              f"  {s['statuses']}")
     return 0
 
 
@@ -180,9 +189,13 @@ def build_parser() -> argparse.ArgumentParser:
     cp = sub.add_parser("compare", help="solve dumped supervisor problems with several backends")
     cp.add_argument("directory", nargs="+",
                     help="--dump-problems directories or study folders (searched recursively)")
-    cp.add_argument("--solvers", default="milp,scip,relax,nlp,pattern,search",
+    cp.add_argument("--solvers", default="hybrid,milp,scip,relax,nlp,pattern,search",
                     help="comma-separated backends")
-    cp.add_argument("--time-limit", default="1.0", help="seconds per solve; comma-separated list allowed")
+    cp.add_argument("--budgets", default="default",
+                    help="work-budget presets, comma-separated: small,default,large")
+    cp.add_argument("--time-limit", default=None,
+                    help="opt-in wall-clock limits in seconds per solve, comma-separated "
+                         "(default: none, so results repeat exactly)")
     cp.add_argument("--out", help="CSV table (default: compare.csv in the first DIRECTORY)")
     cp.add_argument("--quiet", action="store_true")
     cp.set_defaults(func=cmd_compare)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -12,14 +12,18 @@ import numpy as np
 from saropt.errors import InputError
 from saropt.formulations.problem import SupervisorProblem
 from saropt.output import atomic_write_bytes
-from saropt.solvers.base import SolverUnavailable
-from saropt.registry import SOLVERS, RegistryError, make_solver
+from saropt.registry import make_solver
 
-__all__ = ["COMPARE_COLUMNS", "compare_problems", "problem_files", "summarise"]
+__all__ = ["COMPARE_COLUMNS", "SUMMARY_COLUMNS", "compare_problems", "problem_files", "summarise",
+           "write_csv"]
 
-COMPARE_COLUMNS = ("problem", "solver", "time_limit_s", "status", "objective", "bound",
+COMPARE_COLUMNS = ("problem", "solver", "budget", "time_limit_s", "status", "objective", "bound",
                    "best_bound", "best_objective", "gap_to_best_bound", "fraction_of_best_bound",
-                   "time_s", "iterations")
+                   "time_s", "iterations", "work", "work_unit")
+
+SUMMARY_COLUMNS = ("solver", "budget", "time_limit_s", "problems", "solved", "median_time_s",
+                   "median_work", "mean_gap_to_best_bound", "max_gap_to_best_bound",
+                   "mean_fraction_of_best_J", "statuses")
 
 
 def problem_files(*directories: str | Path) -> list[Path]:
@@ -41,15 +45,28 @@ def _num(x) -> float | None:
     return None if x is None or not np.isfinite(x) else float(x)
 
 
-def compare_problems(files: Iterable[Path], solvers: list[str], time_limits: list[float],
+def _settings(budgets: Sequence[str], time_limits: Sequence[float | None]
+              ) -> list[tuple[str, float | None]]:
+    return [(b, t) for b in budgets for t in time_limits]
+
+
+def compare_problems(files: Iterable[Path], solvers: list[str],
+                     budgets: Sequence[str] = ("default",),
+                     time_limits: Sequence[float | None] = (None,),
                      progress=None) -> list[dict]:
-    """Solve every problem with every backend at every time limit; one row per solve."""
+    """Solve every problem with every backend at every budget and wall-clock limit.
+
+    ``budgets`` are preset names ("small", "default", "large"); ``time_limits`` are
+    seconds, or None for no wall clock (the default, which repeats exactly).  One row
+    per solve, with the budget, status, J, bound, time and work done.  A backend's
+    declared failure is a row with status "failed"; any other exception propagates.
+    """
     instances = {}
     for name in solvers:
-        try:
-            instances[name] = make_solver(name, key="--solvers")
-        except InputError as exc:
-            raise InputError(str(exc)) from None
+        for budget, limit in _settings(budgets, time_limits):
+            opts = {} if limit is None else {"time_limit_s": float(limit)}
+            instances[name, budget, limit] = make_solver(name, opts, key="--solvers",
+                                                         budget=budget)
     rows: list[dict] = []
     for f in files:
         try:
@@ -58,53 +75,65 @@ def compare_problems(files: Iterable[Path], solvers: list[str], time_limits: lis
         except (OSError, KeyError, ValueError) as exc:
             raise InputError(f"{f}: not a saved supervisor problem ({exc})") from None
         mine = []
-        for limit in time_limits:
-            for name, solver in instances.items():
-                try:
-                    res = solver.solve(problem, warm_start=warm, time_limit_s=limit)
-                    status, obj, bound = res.status.value, res.objective, res.bound
-                    t, it = res.wall_time_s, res.iterations
-                except Exception as exc:  # noqa: BLE001 - a crashing backend is a result here
-                    status, obj, bound, t, it = f"error: {exc.__class__.__name__}", None, None, None, 0
-                mine.append({"problem": str(f), "solver": name, "time_limit_s": limit,
-                             "status": status, "objective": _num(obj), "bound": _num(bound),
-                             "time_s": _num(t), "iterations": it})
-                if progress is not None:
-                    progress()
-        bounds = [r["bound"] for r in mine if r["bound"] is not None]
-        objs = [r["objective"] for r in mine if r["objective"] is not None]
-        best_bound = min(bounds) if bounds else None
-        best_obj = max(objs) if objs else None
-        for r in mine:
-            r["best_bound"] = best_bound
-            r["best_objective"] = best_obj
-            if best_bound is not None and r["objective"] is not None:
-                r["gap_to_best_bound"] = max(0.0, (best_bound - r["objective"]) / max(abs(best_bound), 1e-9))
-                r["fraction_of_best_bound"] = r["objective"] / best_bound if best_bound else None
-            else:
-                r["gap_to_best_bound"] = None
-                r["fraction_of_best_bound"] = None
+        for (name, budget, limit), solver in instances.items():
+            res = solver.solve(problem, warm_start=warm)
+            ok = res.status.has_solution
+            mine.append({"problem": str(f), "solver": name, "budget": budget, "time_limit_s": limit,
+                         "status": res.status.value,
+                         "objective": _num(res.objective) if ok else None,
+                         "bound": _num(res.bound), "time_s": _num(res.wall_time_s),
+                         "iterations": res.iterations, "work": res.work,
+                         "work_unit": res.work_unit})
+            if progress is not None:
+                progress()
+        _add_best(mine)
         rows.extend(mine)
     return rows
 
 
+def _add_best(rows: list[dict]) -> None:
+    """Per problem: the best bound and J over all solves, and each solve's gap to them."""
+    bounds = [r["bound"] for r in rows if r["bound"] is not None]
+    objs = [r["objective"] for r in rows if r["objective"] is not None]
+    best_bound = min(bounds) if bounds else None
+    best_obj = max(objs) if objs else None
+    for r in rows:
+        r["best_bound"] = best_bound
+        r["best_objective"] = best_obj
+        if best_bound is not None and r["objective"] is not None:
+            r["gap_to_best_bound"] = max(0.0, (best_bound - r["objective"])
+                                         / max(abs(best_bound), 1e-9))
+            r["fraction_of_best_bound"] = r["objective"] / best_bound if best_bound else None
+        else:
+            r["gap_to_best_bound"] = None
+            r["fraction_of_best_bound"] = None
+
+
 def summarise(rows: list[dict]) -> list[dict]:
-    """Per (solver, time limit): median time, mean and worst gap to the best bound, statuses."""
+    """Per (solver, budget, time limit): median time and work, gaps to the best bound, statuses."""
     out = []
-    keys = sorted({(r["solver"], r["time_limit_s"]) for r in rows}, key=lambda k: (k[1], k[0]))
-    for solver, limit in keys:
-        rs = [r for r in rows if r["solver"] == solver and r["time_limit_s"] == limit]
+    order = {b: k for k, b in enumerate(("small", "default", "large"))}
+    keys = sorted({(r["solver"], r["budget"], r["time_limit_s"]) for r in rows},
+                  key=lambda k: (order.get(k[1], 99), k[1], -1.0 if k[2] is None else k[2], k[0]))
+    for solver, budget, limit in keys:
+        rs = [r for r in rows
+              if (r["solver"], r["budget"], r["time_limit_s"]) == (solver, budget, limit)]
         times = [r["time_s"] for r in rs if r["time_s"] is not None]
         gaps = [r["gap_to_best_bound"] for r in rs if r["gap_to_best_bound"] is not None]
         rel = [r["objective"] / r["best_objective"] for r in rs
                if r["objective"] is not None and r["best_objective"]]
+        statuses: dict[str, int] = {}
+        for r in rs:
+            statuses[r["status"]] = statuses.get(r["status"], 0) + 1
         out.append({
-            "solver": solver, "time_limit_s": limit, "problems": len(rs),
+            "solver": solver, "budget": budget, "time_limit_s": limit, "problems": len(rs),
             "solved": sum(r["objective"] is not None for r in rs),
             "median_time_s": float(np.median(times)) if times else None,
+            "median_work": float(np.median([r["work"] for r in rs])) if rs else None,
             "mean_gap_to_best_bound": float(np.mean(gaps)) if gaps else None,
             "max_gap_to_best_bound": float(np.max(gaps)) if gaps else None,
             "mean_fraction_of_best_J": float(np.mean(rel)) if rel else None,
+            "statuses": " ".join(f"{k}:{v}" for k, v in sorted(statuses.items())),
         })
     return out
 

@@ -15,6 +15,6 @@ robots:                      # Table 3 "General case": (1,16) and (13,25), 1-bas
   - {start: [0, 15], perception_radius: 6, eta: 0.1}
   - {start: [12, 24], perception_radius: 4, eta: 0.3}
 controller: cooperative
-solver: milp
+solver: search
 planner: {lambda: 0.6, c1: 2.0, c2: 5.0}
-supervisor: {tau_int: 30, w1: 1.0, w2: 0.05, time_limit_s: 1.0}
+supervisor: {tau_int: 30, w1: 1.0, w2: 0.05, budget: default}

@@ -128,10 +128,17 @@ class Supervisor(_Strict):
     w2: Annotated[float, Field(ge=0)] = 0.05
     horizon: Annotated[int, Field(ge=1, le=30)] | None = Field(
         None, description="moves per path; default: the largest perception radius")
-    time_limit_s: Annotated[float, Field(gt=0, le=3600)] = 1.0
+    budget: Literal["small", "default", "large"] = Field(
+        "default", description="the solver's work-budget preset (iterations, nodes, ...; "
+        "deterministic, so runs repeat exactly)")
+    time_limit_s: Annotated[float, Field(gt=0, le=3600)] | None = Field(
+        None, description="opt-in wall-clock limit per solver call, passed to the solver as its "
+        "time_limit_s option; results then depend on the machine")
     chance_epsilon: Annotated[float, Field(gt=0, lt=1)] | None = None
     normalise: bool = True
-    solver_options: dict[str, float | int | bool | str] = Field(default_factory=dict)
+    solver_options: dict[str, float | int | bool | str] = Field(
+        default_factory=dict,
+        description="the solver's own options; they override the budget preset")
 
 
 class Faults(_Strict):
@@ -160,7 +167,7 @@ class Scenario(_Strict):
     victims: Victims = Victims()
     robots: Annotated[list[Robot], Field(min_length=1, max_length=50)]
     controller: str = "cooperative"   # a registry name or "module:Class", resolved when a run is built
-    solver: str = "milp"               # likewise
+    solver: str = "search"             # likewise
     planner: Planner = Planner()
     supervisor: Supervisor = Supervisor()
     fuzzy: FuzzyConfig = FuzzyConfig()

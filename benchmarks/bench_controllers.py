@@ -27,12 +27,16 @@ def main() -> None:
     ap.add_argument("--solver", default=None)
     ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--time-limit", type=float, default=None)
+    ap.add_argument("--budget", default=None, help="supervisor.budget: small, default, large")
+    ap.add_argument("--time-limit", type=float, default=None, help="opt-in wall clock per call")
     args = ap.parse_args()
     base = default_scenario()
-    if args.time_limit is not None:
+    if args.time_limit is not None or args.budget is not None:
         sup = base.supervisor.model_dump()
-        sup["time_limit_s"] = args.time_limit
+        if args.time_limit is not None:
+            sup["time_limit_s"] = args.time_limit
+        if args.budget is not None:
+            sup["budget"] = args.budget
         base = with_overrides(base, supervisor=sup)
     print(f"default scenario, {args.steps} steps, seed {args.seed}")
     print(f"{'controller':12s} {'solver':7s} {'mean ms':>8s} {'median':>8s} {'max':>8s} "

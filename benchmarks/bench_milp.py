@@ -4,7 +4,8 @@ Run on demand (never collected by pytest)::
 
     python benchmarks/bench_milp.py                       # generated problems, H = 6 and 8
     python benchmarks/bench_milp.py --problems DIR        # every DIR/*.npz (SupervisorProblem.save)
-    python benchmarks/bench_milp.py --limits 0.25 1 5 --solvers milp scip --seeds 3
+    python benchmarks/bench_milp.py --budgets small default large --solvers milp scip --seeds 3
+    python benchmarks/bench_milp.py --limits 0.25 1 5         # the opt-in wall clock instead
 
 Generated problems follow the default scenario: 2 robots on a 40 x 25 grid, ~10 %
 random obstacles, radii 6 and 4, etas 0.1 and 0.3, smooth priority maps in [0, 100]
@@ -16,7 +17,7 @@ Every solve is warm-started, as the supervisor is with the local planners' paths
 J starting from ``--warm greedy`` (each robot in turn takes the move that raises
 the exact J most, until no move does); ``--warm none`` switches it off.  The warm
 starts are computed outside the timed solve.
-Printed per (solver, H, limit): median wall time, median J (exact), median bound,
+Printed per (solver, H, budget or limit): median wall time, median J (exact), median bound,
 median gap, how often the MILP improved on the warm start, and the model size.
 """
 
@@ -139,7 +140,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--problems", type=Path, help="directory of saved problems (*.npz)")
     ap.add_argument("--horizons", type=int, nargs="*", default=None,
                     help="horizons (default 6 8; saved problems keep theirs unless given)")
-    ap.add_argument("--limits", type=float, nargs="*", default=[0.25, 1.0, 5.0])
+    ap.add_argument("--budgets", nargs="*", default=["small", "default", "large"])
+    ap.add_argument("--limits", type=float, nargs="*", default=None,
+                    help="opt-in wall-clock limits (with the large budget) instead of --budgets")
     ap.add_argument("--solvers", nargs="*", default=["milp"])
     ap.add_argument("--seeds", type=int, default=3, help="generated problems per horizon")
     ap.add_argument("--warm", choices=["beam", "greedy", "none"], default="beam",
@@ -156,16 +159,19 @@ def main(argv: list[str] | None = None) -> int:
         for h in args.horizons or [6, 8]:
             cases += [(f"gen{s}/H{h}", default_like_problem(s, h)) for s in range(args.seeds)]
 
-    print(f"{'solver':6} {'H':>2} {'limit':>5} {'n':>2} {'time_s':>7} {'J':>8} {'bound':>8} "
+    print(f"{'solver':6} {'H':>2} {'budget':>7} {'n':>2} {'time_s':>7} {'J':>8} {'bound':>8} "
           f"{'gap%':>6} {'improved':>8}  model (x/visit/cells/rows) milp (cols/rows/nnz)")
     warms = [None if args.warm == "none" else WARM[args.warm](prob) for _, prob in cases]
+    settings = [("large", t) for t in args.limits] if args.limits else \
+        [(b, None) for b in args.budgets]
     for solver_name in args.solvers:
-        for limit in args.limits:
+        for budget, limit in settings:
             by_h: dict[int, list[dict]] = {}
             for (name, prob), warm in zip(cases, warms):
-                solver = make_solver(solver_name)
+                solver = make_solver(solver_name, {} if limit is None else {"time_limit_s": limit},
+                                     budget=budget)
                 t0 = time.perf_counter()
-                res = solver.solve(prob, warm_start=warm, time_limit_s=limit)
+                res = solver.solve(prob, warm_start=warm)
                 wall = time.perf_counter() - t0
                 j_warm = evaluate(prob, warm).objective if warm is not None else -np.inf
                 row = {
@@ -175,13 +181,14 @@ def main(argv: list[str] | None = None) -> int:
                 }
                 by_h.setdefault(prob.horizon, []).append(row)
                 if args.verbose:
-                    print(f"  {name:14} {solver_name} {limit:5.2f}s: {res.status.name:10} "
+                    print(f"  {name:14} {solver_name} {budget} {limit}: {res.status.name:10} "
                           f"t={wall:.2f} J={res.objective:.4f} bound={res.bound} "
                           f"gap={res.gap} {res.message[:60]}", file=sys.stderr)
             for h, rows in sorted(by_h.items()):
                 m, mi = rows[0]["model"], rows[0]["milp"]
                 gap = _median([r["gap"] for r in rows])
-                print(f"{solver_name:6} {h:2d} {limit:5.2f} {len(rows):2d} "
+                label = budget if limit is None else f"{limit:.2f}s"
+                print(f"{solver_name:6} {h:2d} {label:>7} {len(rows):2d} "
                       f"{_median([r['time'] for r in rows]):7.2f} "
                       f"{_median([r['J'] for r in rows]):8.4f} "
                       f"{_median([r['bound'] for r in rows]):8.4f} {100 * gap:6.2f} "

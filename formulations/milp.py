@@ -18,10 +18,8 @@ optimum ``t_q <= exp(L_q)`` and ``J_model(y) >= J(y)``: the MILP optimum (and an
 dual bound of it, and its LP relaxation) bounds the true optimum of J from above;
 add the model's ``truncation_error`` to cover the sensing cut-off.
 
-Certainty cuts (``cuts``), valid on binaries only, they tighten the relaxation a
-lot (measured on the default-like problems at H = 6: LP bound 14 % above the
-optimum with tangents alone, 7 % with the arc flows, 4 % with flows and "secant",
-1.5 % with flows and "chain"):
+Certainty cuts (``cuts``), valid on binaries only; they tighten the LP
+relaxation a lot (docs/solvers.md has the measured bounds):
 
 - "secant": ``t_q >= 1 - sum_p (1 - sigma_p(q)) n_p`` (exp of a sum of log sigmas is
   supermodular; exact at a single visit);
@@ -39,15 +37,14 @@ a cell near the robots' reach needs about ``2 sqrt(z_q / (8 tangent_tol))`` poin
 (~10 at z = 1), a cell sensed only from afar one or two.  A priori, then,
 ``0 <= J_model(y) - J(y) <= max_error`` = ``w2 * sum_q max error of cell q``
 (:attr:`MilpFormulation.max_error`; it counts every cell as if at its worst L and is
-much larger than the error of a real path: 0.09-0.14 a priori on the default-like
-problems at H = 6-8, 0.006-0.013 measured on random full-length paths, i.e.
-0.15-0.3 % of J -- more than ``mip_rel_gap``, hence the refinement).
+much larger than the error of a real path, which is still larger than a solver's
+gap tolerance -- hence the refinement).
 
 Cut refinement: after a solve, :meth:`MilpFormulation.refine` adds a tangent at the
 incumbent's ``L_q`` for every cell whose under-estimation there exceeds
 ``refine_tol`` (default 1e-5 per cell); after that the incumbent's model value is
 exact at those cells up to ``refine_tol``.  The solvers repeat until the exact gap
-``(bound - J) / |bound|`` is within ``mip_rel_gap``, no cell exceeds ``refine_tol``
+``(bound - J) / |bound|`` is within their gap tolerance, no cell exceeds ``refine_tol``
 (then ``J_model(incumbent) - J(incumbent) <= w2 * refine_tol * n_sensed``, in
 practice far less), or the round or time limit is reached.
 """

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+import time
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -19,10 +20,10 @@ __all__ = ["COMPARE_COLUMNS", "SUMMARY_COLUMNS", "compare_problems", "problem_fi
 
 COMPARE_COLUMNS = ("problem", "solver", "budget", "time_limit_s", "status", "objective", "bound",
                    "best_bound", "best_objective", "gap_to_best_bound", "fraction_of_best_bound",
-                   "time_s", "iterations", "work", "work_unit")
+                   "time_s", "cpu_time_s", "iterations", "work", "work_unit")
 
 SUMMARY_COLUMNS = ("solver", "budget", "time_limit_s", "problems", "solved", "median_time_s",
-                   "median_work", "mean_gap_to_best_bound", "max_gap_to_best_bound",
+                   "max_time_s", "median_cpu_time_s", "median_work", "mean_gap_to_best_bound", "max_gap_to_best_bound",
                    "mean_fraction_of_best_J", "statuses")
 
 
@@ -58,7 +59,8 @@ def compare_problems(files: Iterable[Path], solvers: list[str],
 
     ``budgets`` are preset names ("small", "default", "large"); ``time_limits`` are
     seconds, or None for no wall clock (the default, which repeats exactly).  One row
-    per solve, with the budget, status, J, bound, time and work done.  A backend's
+    per solve, with the budget, status, J, bound, wall and CPU time (the process's, which
+    another process's load does not inflate) and the work done.  A backend's
     declared failure is a row with status "failed"; any other exception propagates.
     """
     instances = {}
@@ -76,12 +78,15 @@ def compare_problems(files: Iterable[Path], solvers: list[str],
             raise InputError(f"{f}: not a saved supervisor problem ({exc})") from None
         mine = []
         for (name, budget, limit), solver in instances.items():
+            cpu = time.process_time()
             res = solver.solve(problem, warm_start=warm)
+            cpu = time.process_time() - cpu
             ok = res.status.has_solution
             mine.append({"problem": str(f), "solver": name, "budget": budget, "time_limit_s": limit,
                          "status": res.status.value,
                          "objective": _num(res.objective) if ok else None,
                          "bound": _num(res.bound), "time_s": _num(res.wall_time_s),
+                         "cpu_time_s": cpu,
                          "iterations": res.iterations, "work": res.work,
                          "work_unit": res.work_unit})
             if progress is not None:
@@ -110,7 +115,7 @@ def _add_best(rows: list[dict]) -> None:
 
 
 def summarise(rows: list[dict]) -> list[dict]:
-    """Per (solver, budget, time limit): median time and work, gaps to the best bound, statuses."""
+    """Per (solver, budget, time limit): times, median work, gaps to the best bound, statuses."""
     out = []
     order = {b: k for k, b in enumerate(("small", "default", "large"))}
     keys = sorted({(r["solver"], r["budget"], r["time_limit_s"]) for r in rows},
@@ -119,6 +124,7 @@ def summarise(rows: list[dict]) -> list[dict]:
         rs = [r for r in rows
               if (r["solver"], r["budget"], r["time_limit_s"]) == (solver, budget, limit)]
         times = [r["time_s"] for r in rs if r["time_s"] is not None]
+        cpus = [r["cpu_time_s"] for r in rs if r.get("cpu_time_s") is not None]
         gaps = [r["gap_to_best_bound"] for r in rs if r["gap_to_best_bound"] is not None]
         rel = [r["objective"] / r["best_objective"] for r in rs
                if r["objective"] is not None and r["best_objective"]]
@@ -129,6 +135,8 @@ def summarise(rows: list[dict]) -> list[dict]:
             "solver": solver, "budget": budget, "time_limit_s": limit, "problems": len(rs),
             "solved": sum(r["objective"] is not None for r in rs),
             "median_time_s": float(np.median(times)) if times else None,
+            "max_time_s": float(np.max(times)) if times else None,
+            "median_cpu_time_s": float(np.median(cpus)) if cpus else None,
             "median_work": float(np.median([r["work"] for r in rs])) if rs else None,
             "mean_gap_to_best_bound": float(np.mean(gaps)) if gaps else None,
             "max_gap_to_best_bound": float(np.max(gaps)) if gaps else None,

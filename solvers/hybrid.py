@@ -41,7 +41,7 @@ class SearchThenMilpSolver(Solver):
     budgets: ClassVar[dict] = {
         "small": {"max_iterations": 10, "node_limit": 1, "refine_rounds": 0, "sub_mips": False},
         "default": {"max_iterations": 50, "node_limit": 1, "refine_rounds": 0, "sub_mips": False},
-        "large": {"max_iterations": 500, "node_limit": 500, "refine_rounds": 4, "sub_mips": True},
+        "large": {"max_iterations": 500, "node_limit": 100, "refine_rounds": 3, "sub_mips": True},
     }
     work_unit: ClassVar[str] = "nodes"
     failures: ClassVar[tuple] = HIGHS_FAILURES

@@ -20,13 +20,6 @@ from saropt.solvers.tangent_milp import solve_tangent_milp
 
 __all__ = ["HighsMilpSolver", "MilpOptions"]
 
-# Presets shared with nothing: each backend owns its budgets.
-MILP_BUDGETS: dict[str, dict] = {
-    "small": {"node_limit": 1, "refine_rounds": 0, "sub_mips": False},
-    "default": {"node_limit": 1, "refine_rounds": 1, "sub_mips": False},
-    "large": {"node_limit": 500, "refine_rounds": 4, "sub_mips": True},
-}
-
 
 class MilpOptions(SolverOptions, HighsParameters):
     """Options of the "milp" backend: the shared ones and :class:`HighsParameters`."""
@@ -42,7 +35,11 @@ class HighsMilpSolver(Solver):
     exact: ClassVar[bool] = True
     anytime: ClassVar[bool] = True
     Options: ClassVar[type[SolverOptions]] = MilpOptions
-    budgets: ClassVar[dict] = MILP_BUDGETS
+    budgets: ClassVar[dict] = {
+        "small": {"node_limit": 1, "refine_rounds": 0, "sub_mips": False},
+        "default": {"node_limit": 1, "refine_rounds": 1, "sub_mips": False},
+        "large": {"node_limit": 100, "refine_rounds": 3, "sub_mips": True},
+    }
     work_unit: ClassVar[str] = "nodes"
     failures: ClassVar[tuple] = HIGHS_FAILURES
 

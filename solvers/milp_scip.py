@@ -115,7 +115,7 @@ class ScipMilpSolver(Solver):
     budgets: ClassVar[dict] = {
         "small": {"node_limit": 1, "refine_rounds": 0},
         "default": {"node_limit": 1, "refine_rounds": 1},
-        "large": {"node_limit": 500, "refine_rounds": 4},
+        "large": {"node_limit": 100, "refine_rounds": 3},
     }
     work_unit: ClassVar[str] = "nodes"
 

@@ -52,7 +52,7 @@ class PatternOptions(SolverOptions):
     - ``restart_noise``: standard deviation of the restart noise, in cells.
     """
 
-    max_evaluations: int = Field(10_000, ge=1, le=10**9)
+    max_evaluations: int = Field(15_000, ge=1, le=10**9)
     initial_step: float = Field(2.0, gt=0.0)
     min_step: float = Field(0.25, gt=0.0)
     max_step: float = Field(8.0, gt=0.0)
@@ -157,9 +157,9 @@ class PatternSearchSolver(Solver):
     description: ClassVar[str] = "pattern search over waypoints rounded to cells (the paper's)"
     anytime: ClassVar[bool] = True
     Options: ClassVar[type[SolverOptions]] = PatternOptions
-    budgets: ClassVar[dict] = {"small": {"max_evaluations": 1_000},
-                               "default": {"max_evaluations": 10_000},
-                               "large": {"max_evaluations": 100_000}}
+    budgets: ClassVar[dict] = {"small": {"max_evaluations": 1_500},
+                               "default": {"max_evaluations": 15_000},
+                               "large": {"max_evaluations": 150_000}}
     work_unit: ClassVar[str] = "evaluations"
 
     def _restart_point(self, problem: SupervisorProblem, best: np.ndarray, k: int,

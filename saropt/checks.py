@@ -26,7 +26,7 @@ def runnable_problems(scn, controller=None, solver=None) -> list[Problem]:
 
     ``controller`` and ``solver`` (names, classes or instances) replace the scenario's.
     """
-    from saropt.registry import SOLVERS, RegistryError, make_solver
+    from saropt.registry import SOLVERS, RegistryError, make_solver, scenario_solver_options
     from saropt.simulation import seed_streams
     from saropt.solvers.base import Solver
     from saropt.world.layout import build_layout
@@ -41,10 +41,11 @@ def runnable_problems(scn, controller=None, solver=None) -> list[Problem]:
         needs = False
     if needs:
         try:
-            make_solver(solver, scn.supervisor.solver_options)
+            make_solver(solver, scenario_solver_options(scn), budget=scn.supervisor.budget)
         except InputError as exc:
             msg = str(exc)
-            key = "supervisor.solver_options" if msg.startswith("supervisor.solver_options") else "solver"
+            key = next((k for k in ("supervisor.solver_options", "supervisor.budget")
+                        if msg.startswith(k)), "solver")
             problems.append((key, " ".join(msg.removeprefix(f"{key}: ").split())))
     elif not isinstance(solver, Solver):
         try:

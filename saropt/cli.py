@@ -249,16 +249,22 @@ def cmd_compare(args) -> int:
         write_csv,
     )
     from saropt.output import prepare_output_file
+    from saropt.solvers.base import BUDGETS
 
     files = problem_files(*args.directory)
     solvers = _csv_list(args.solvers, "--solvers")
-    limits = args.time_limit
+    budgets = _csv_list(args.budgets, "--budgets")
+    bad = [b for b in budgets if b not in BUDGETS]
+    if bad:
+        raise InputError(f"--budgets: {bad[0]!r} is not one of {', '.join(BUDGETS)}")
+    limits: list[float | None] = [None] if args.time_limit is None else list(args.time_limit)
     out = prepare_output_file(Path(args.out) if args.out else Path(args.directory[0]) / "compare.csv")
-    check_solvers(solvers)
+    check_solvers(solvers, budgets, limits)
     check_problem_files(files)
-    tick, close = _progress(len(files) * len(solvers) * len(limits), args.quiet, "compare")
+    tick, close = _progress(len(files) * len(solvers) * len(budgets) * len(limits), args.quiet,
+                            "compare")
     try:
-        rows = compare_problems(files, solvers, limits,
+        rows = compare_problems(files, solvers, budgets, limits,
                                 progress=(lambda: tick(1)) if tick else None)
     finally:
         close()
@@ -267,16 +273,19 @@ def cmd_compare(args) -> int:
     write_csv(out.with_name(out.stem + "_summary.csv"), summary, SUMMARY_COLUMNS)
     print(f"{len(files)} problems; table: {out}")
     print("statuses: opt = proven optimal, feas = a solution without proof, budget = stopped "
-          "by the time limit with a solution, fail = no solution; gap and J/best J are means "
-          "over the n problems in brackets; overrun = the largest time over the limit")
-    print(f"{'solver':8s} {'limit':>6s} {'opt':>4s} {'feas':>4s} {'budget':>6s} {'fail':>4s} "
-          f"{'bound':>6s} {'median t':>9s} {'mean gap (n)':>15s} {'max gap':>8s} "
-          f"{'J/best J (n)':>15s} {'overrun':>8s}")
+          "by its work budget (or wall clock) with a solution, fail = a declared failure; "
+          "bound = share with a bound of its own; gap and J/best J are means over the n "
+          "problems in brackets (gap: to the best bound any backend proved); overrun = the "
+          "largest time over an opt-in wall clock")
+    print(f"{'solver':8s} {'budget':8s} {'limit':>6s} {'opt':>4s} {'feas':>4s} {'budget':>6s} "
+          f"{'fail':>4s} {'bound':>6s} {'median t':>9s} {'work':>9s} {'mean gap (n)':>15s} "
+          f"{'max gap':>8s} {'J/best J (n)':>15s} {'overrun':>8s}")
     for s in summary:
         f = lambda v, fmt: "-" if v is None else format(v, fmt)
-        print(f"{s['solver']:8s} {s['time_limit_s']:6.2f} {s['optimal']:4d} {s['feasible']:4d} "
-              f"{s['budget_reached']:6d} {s['failed']:4d} {f(s['share_with_bound'], '6.0%')} "
-              f"{f(s['median_time_s'], '9.3f')} "
+        print(f"{s['solver']:8s} {s['budget']:8s} {f(s['time_limit_s'], '6.2f'):>6s} "
+              f"{s['optimal']:4d} {s['feasible']:4d} {s['budget_reached']:6d} {s['failed']:4d} "
+              f"{f(s['share_with_bound'], '6.0%')} {f(s['median_time_s'], '9.3f')} "
+              f"{f(s['median_work'], '9.0f')} "
               f"{f(s['mean_gap_to_best_bound'], '9.2%')} ({s['gap_problems']:>3d}) "
               f"{f(s['max_gap_to_best_bound'], '8.2%')} "
               f"{f(s['mean_fraction_of_best_J'], '9.4f')} ({s['fraction_problems']:>3d}) "
@@ -302,7 +311,7 @@ _EXAMPLES = {
     "solvers": """examples:
   saropt solvers""",
     "compare": """examples:
-  saropt compare probs/ --solvers milp,search --time-limit 0.25,1,5
+  saropt compare probs/ --solvers milp,search --budgets small,default,large
   saropt compare saropt-out/solver-comparison --out cmp.csv""",
 }
 
@@ -365,10 +374,13 @@ def build_parser() -> argparse.ArgumentParser:
                         epilog=_EXAMPLES["compare"])
     cp.add_argument("directory", nargs="+",
                     help="--dump-problems directories or study folders (searched recursively)")
-    cp.add_argument("--solvers", default="milp,scip,relax,nlp,pattern,search",
+    cp.add_argument("--solvers", default="hybrid,milp,scip,relax,nlp,pattern,search",
                     help="comma-separated backends")
-    cp.add_argument("--time-limit", default="1.0", type=float_list_arg(0.0, 3600.0),
-                    help="seconds per solve; comma-separated list allowed")
+    cp.add_argument("--budgets", default="default",
+                    help="work-budget presets, comma-separated: small,default,large")
+    cp.add_argument("--time-limit", default=None, type=float_list_arg(0.0, 3600.0),
+                    help="opt-in wall-clock limits in seconds per solve, comma-separated "
+                         "(default: none, so results repeat exactly)")
     cp.add_argument("--out", help="CSV table (default: compare.csv in the first DIRECTORY)")
     cp.add_argument("--quiet", action="store_true", help="no progress bar")
     cp.set_defaults(func=cmd_compare)

@@ -34,6 +34,7 @@ __all__ = [
     "build_controller",
     "available_solvers",
     "make_solver",
+    "scenario_solver_options",
     "solver_names",
     "register_controller",
     "register_solver",
@@ -156,6 +157,7 @@ SOLVERS: Registry[Solver] = Registry(
         "relax": "saropt.solvers.relax_cvxpy:ConvexRelaxationSolver",
         "nlp": "saropt.solvers.nlp_casadi:CasadiNlpSolver",
         "pattern": "saropt.solvers.pattern:PatternSearchSolver",
+        "hybrid": "saropt.solvers.hybrid:SearchThenMilpSolver",
         "search": "saropt.solvers.local_search:IteratedLocalSearchSolver",
         "local": "saropt.solvers.warm:WarmStartSolver",
     },
@@ -175,16 +177,19 @@ def register_controller(name: str, target: type[Controller] | str | None = None,
 
 
 def make_solver(spec: str | type[Solver] | Solver, options: dict | None = None,
-                key: str = "solver", **more_options) -> Solver:
+                key: str = "solver", *, budget: str = "default", **more_options) -> Solver:
     """A solver instance from a name, ``"module:Class"``, a class or an instance.
 
-    ``options`` go to the backend's options model; an unknown or invalid option is
-    an :class:`InputError` naming ``supervisor.solver_options.<option>``.
+    ``budget`` picks the backend's work-budget preset ("small", "default",
+    "large"); ``options`` override it.  An unknown or invalid option is a
+    :class:`~saropt.solvers.base.SolverOptionError` (an :class:`InputError`)
+    naming ``supervisor.solver_options.<option>``.
     """
     options = {**(options or {}), **more_options}
     if isinstance(spec, Solver):
-        if options:
-            raise InputError("supervisor.solver_options: options cannot be given with a solver instance")
+        if options or budget != "default":
+            raise InputError("supervisor.solver_options: options and budgets cannot be given "
+                             "with a solver instance")
         return spec
     try:
         cls = SOLVERS.get_class(spec)
@@ -194,17 +199,30 @@ def make_solver(spec: str | type[Solver] | Solver, options: dict | None = None,
         raise SolverUnavailable(f"{key}: solver {cls.name!r} needs {', '.join(cls.requires)}, "
                                 "which is not installed")
     try:
-        return cls(**options)
+        return cls(budget=budget, **options)
     except InputError:
         raise
     except (TypeError, ValueError) as exc:  # the backend's options model refused an option
         raise InputError(f"supervisor.solver_options: {' '.join(str(exc).split())}") from None
 
 
+def scenario_solver_options(scn: Scenario) -> dict:
+    """The solver options a scenario sets: ``supervisor.time_limit_s`` (if set) under
+    ``supervisor.solver_options``, which win."""
+    sup = scn.supervisor
+    base = {} if sup.time_limit_s is None else {"time_limit_s": sup.time_limit_s}
+    return {**base, **sup.solver_options}
+
+
 def build_controller(scn: Scenario, rng: np.random.Generator,
                      controller: str | type[Controller] | Controller | None = None,
                      solver: str | type[Solver] | Solver | None = None) -> Controller:
-    """The controller of ``scn`` (or ``controller``), with its supervisor if it uses one."""
+    """The controller of ``scn`` (or ``controller``), with its supervisor if it uses one.
+
+    The supervisor's backend gets the scenario's ``supervisor.budget`` preset and
+    its solver options (see :func:`scenario_solver_options`); a solver instance
+    is used as it is.
+    """
     spec = scn.controller if controller is None else controller
     if isinstance(spec, Controller):
         return spec
@@ -216,7 +234,9 @@ def build_controller(scn: Scenario, rng: np.random.Generator,
         return cls(scn, rng)
     from saropt.solvers.supervisor import Supervisor
 
-    backend = make_solver(scn.solver if solver is None else solver, scn.supervisor.solver_options)
+    chosen = scn.solver if solver is None else solver
+    backend = chosen if isinstance(chosen, Solver) else make_solver(
+        chosen, scenario_solver_options(scn), budget=scn.supervisor.budget)
     return cls(scn, rng, supervisor=Supervisor(scn, rng, backend))
 
 

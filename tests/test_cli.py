@@ -164,8 +164,8 @@ def test_every_help_has_defaults_and_an_example(command, capsys):
     text = " ".join(capsys.readouterr().out.split())
     assert "examples:" in text and f"saropt {command}" in text.split("examples:", 1)[1]
     if command == "compare":
-        assert "(default: milp,scip,relax,nlp,pattern,search)" in text
-        assert "(default: 1.0)" in text
+        assert "(default: hybrid,milp,scip,relax,nlp,pattern,search)" in text
+        assert "(default: default)" in text and "--budgets" in text
     if command == "study":
         assert "(default: 1)" in text and "(default: local)" in text
     assert "(default: None)" not in text and "(default: False)" not in text

@@ -78,7 +78,8 @@ def plugin_dir(tmp_path, monkeypatch):
 
 
 def coop(**over) -> dict:
-    return small_scenario(controller="cooperative", steps=25, **over)
+    return small_scenario(controller="cooperative", steps=12, supervisor={"tau_int": 0, "horizon": 3},
+                          **over)
 
 
 def test_module_class_solver_runs_in_the_closed_loop(plugin_dir):

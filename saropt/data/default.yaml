@@ -18,5 +18,6 @@ controller: cooperative
 planner: {lambda: 0.6, c1: 2.0, c2: 5.0}
 supervisor: {tau_int: 30, w1: 1.0, w2: 0.05}
 # The solver, its budget, the local planner and the e_v terms come from the profile
-# (saropt by default: milp, 1 s per call, branch-and-bound, compressed e_v scale);
+# (saropt by default: the best backend on its default work budget, branch-and-bound,
+# compressed e_v scale);
 # `profile: paper` selects the paper's choices (docs/profiles.md).

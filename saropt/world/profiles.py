@@ -38,9 +38,6 @@ DEFAULT_PROFILE = "saropt"
 PAPER_MAX_EVALUATIONS = 600
 """Black-box evaluations per pattern-search call in the ``paper`` profile (see docs/profiles.md)."""
 
-PAPER_TIME_LIMIT_S = 600.0
-"""A safety net only: with it the evaluation budget, not the clock, ends every call."""
-
 PAPER_PATTERN_OPTIONS: dict[str, Any] = {
     "restarts": False,
     "initial_step": 1.0,
@@ -68,7 +65,6 @@ PROFILES: dict[str, dict[str, Any]] = {
         "fuzzy": {"e_v": PAPER_E_V},
         "solver": "pattern",
         "supervisor": {
-            "time_limit_s": PAPER_TIME_LIMIT_S,
             "solver_options": dict(PAPER_PATTERN_OPTIONS, max_evaluations=PAPER_MAX_EVALUATIONS),
         },
     },

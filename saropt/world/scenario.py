@@ -189,16 +189,20 @@ class Supervisor(_Strict):
                                          "the paths add")] = 0.05
     horizon: Annotated[int, Strict(), Field(ge=1, le=30)] | None = Field(
         None, description="H: moves per path; default: the largest perception radius")
-    time_limit_s: Annotated[float, Strict(), Field(gt=0, le=3600, description="seconds a "
-                                                   "supervisor solve may take")] = 1.0
+    budget: Literal["small", "default", "large"] = Field(
+        "default", description="the solver's work-budget preset (iterations, nodes, pairs, ...; "
+        "deterministic, so runs repeat exactly on any machine)")
+    time_limit_s: Annotated[float, Strict(), Field(gt=0, le=3600)] | None = Field(
+        None, description="opt-in wall-clock limit per solver call, passed to the solver as its "
+        "time_limit_s option; results then depend on the machine and its load")
     chance_epsilon: Annotated[float, Strict(), Field(gt=0, lt=1)] | None = Field(
         None, description="with a value, victim exclusivity holds with probability 1 - epsilon "
         "(chance constraint); null: hard exclusivity")
     normalise: Annotated[bool, Strict()] = Field(True, description="scale the two terms of eq. 10 "
                                                  "to order one (Remark 2); false: eq. 10 verbatim")
     solver_options: dict[str, SolverOption] = Field(
-        default_factory=dict, description="options of the chosen solver backend (see its docs); "
-        "unknown options are errors")
+        default_factory=dict, description="the solver backend's own options (see `saropt solvers`); "
+        "they override the budget preset; unknown options are errors")
 
 
 class Faults(_Strict):
@@ -241,7 +245,7 @@ class Scenario(_Strict):
         "cooperative", description="the controller: cooperative | selfish | pure_mpc | acs | "
         "exhaustive, another registered name, or 'package.module:Class' (resolved when a run is built)")
     solver: Annotated[str, Strict()] = Field(
-        "milp", description="the supervisor's solver backend: a name listed by `saropt solvers`, "
+        "search", description="the supervisor's solver backend: a name listed by `saropt solvers`, "
         "another registered name, or 'package.module:Class' (used by the controllers that call a supervisor)")
     planner: Planner = Field(Planner(), description="the local planner (eq. 5-7)")
     supervisor: Supervisor = Field(Supervisor(), description="the supervisory MPC (eq. 10-11)")

@@ -1,4 +1,4 @@
-"""The exact objective J of the supervisory MPC (eq. 10) and its constraints (eq. 11).
+"""The exact objective J of the supervisory MPC (eq. 11) and its constraints (eq. 12).
 
 Every solver backend is scored by :func:`evaluate`, and every formulation is tested
 against it.
@@ -7,7 +7,7 @@ J, maximised::
 
     J = w1 * sum_i g(P_i) / G  +  w2 * (sum_cells c_pred - sum_cells c_now)
 
-with ``g`` the grade of eq. 7 on robot i's priority map and ``c_pred`` the global
+with ``g`` the grade of eq. 10 on robot i's priority map and ``c_pred`` the global
 certainty after every robot has scanned (eq. 1-4) from each cell of its path after
 ``p_0``.  Normalisation (Remark 2 of the paper), on by default:
 
@@ -17,7 +17,7 @@ certainty after every robot has scanned (eq. 1-4) from each cell of its path aft
   ``sum c_now`` is subtracted), in units of cells.
 
 With the paper's ``w1 = 1, w2 = 0.05`` both terms are then of order one per robot
-and neither swamps the other.  ``normalise=False`` gives eq. 10 verbatim:
+and neither swamps the other.  ``normalise=False`` gives eq. 11 verbatim:
 ``w1 * sum g + w2 * sum c_pred``.  Both forms have the same maximisers only when
 ``w1`` is rescaled; the gap fractions of the solvers refer to the form in use.
 
@@ -91,8 +91,8 @@ def _grades(problem: SupervisorProblem, paths: list[np.ndarray]) -> tuple[float,
     out = []
     for i, path in enumerate(paths):
         rho = problem.priority[i][path[:, 0], path[:, 1]]
-        eps = float(np.sum(problem.lam ** np.arange(len(path)) * rho))  # eq. 5
-        out.append(-problem.c1 * len(path) + problem.c2 * eps)  # eq. 7
+        eps = float(np.sum(problem.lam ** np.arange(len(path)) * rho))  # eq. 8
+        out.append(-problem.c1 * len(path) + problem.c2 * eps)  # eq. 10
     return tuple(out)
 
 
@@ -166,7 +166,7 @@ def evaluate(problem: SupervisorProblem, paths: Paths, check: bool = True) -> Ev
     if problem.normalise:
         j = problem.w1 * sum(grades) / grade_scale(problem) + problem.w2 * gain
     else:
-        j = problem.w1 * sum(grades) + problem.w2 * c_sum  # eq. 10 verbatim
+        j = problem.w1 * sum(grades) + problem.w2 * c_sum  # eq. 11 verbatim
     return Evaluation(float(j), grades, c_sum, gain, violations)
 
 

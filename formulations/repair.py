@@ -276,7 +276,7 @@ class FastObjective:
         return [np.asarray(p, dtype=int).reshape(-1, 2) @ np.array([ly, 1]) for p in paths]
 
     def grade(self, robot: int, cells: np.ndarray) -> float:
-        """g(P) of eq. 7 for flat cells ``cells`` (``p_0`` first)."""
+        """g(P) of eq. 10 for flat cells ``cells`` (``p_0`` first)."""
         n = len(cells)
         return float(-self.problem.c1 * n
                      + self.problem.c2 * (self.lam_pow[:n] @ self.rho[robot][cells]))

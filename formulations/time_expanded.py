@@ -1,4 +1,4 @@
-"""The time-expanded binary model of the supervisory program (eq. 10-11) over grid moves.
+"""The time-expanded binary model of the supervisory program (eq. 11-12) over grid moves.
 
 Variables (one vector ``y`` of length ``n_vars``, all binary):
 

@@ -154,7 +154,7 @@ class SearchState:
         return self.value
 
     def grade(self, i: int, cells: Sequence[int]) -> float:
-        """g(P) of eq. 7 for flat cells (``p_0`` first)."""
+        """g(P) of eq. 10 for flat cells (``p_0`` first)."""
         return -self.c1 * len(cells) + self.c2 * float(self.lamp[:len(cells)] @ self.rho[i][cells])
 
     def tol(self) -> float:

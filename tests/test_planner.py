@@ -1,4 +1,4 @@
-"""Tests of the local path planner (section 3.1.2, eq. 5-7): Yen reference and exact B&B."""
+"""Tests of the local path planner (section 3.1.2, eq. 8-10): Yen reference and exact B&B."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Victims: health eq. 8-9 by hand, random walk statistics and rules."""
+"""Victims: health eq. 5-6 by hand, random walk statistics and rules."""
 
 import numpy as np
 from numpy.testing import assert_allclose

@@ -28,7 +28,7 @@ class LocalPlanners:
         self.fuzzy = scn.fuzzy
 
     def propose(self, view: MissionView, robot: int) -> np.ndarray:
-        """Robot ``robot``'s best path inside its perception field (eq. 5-7 on its FLC map)."""
+        """Robot ``robot``'s best path inside its perception field (eq. 8-10 on its FLC map)."""
         pos = view.positions[robot]
         sensor = view.sensors[robot]
         field = perception_mask(view.shape, (int(pos[0]), int(pos[1])), sensor.radius)

@@ -1,1 +1,1 @@
-"""Local path planning: candidate paths in the perception field and their grade (eq. 5-7)."""
+"""Local path planning: candidate paths in the perception field and their grade (eq. 8-10)."""

@@ -1,6 +1,6 @@
 """Exact local planner: depth-first branch-and-bound over all simple paths in the region.
 
-Maximises the grade of eq. 7 over every simple 8-neighbour path that starts at the
+Maximises the grade of eq. 10 over every simple 8-neighbour path that starts at the
 robot's cell and uses only free cells of the region.  Yen's candidates
 (:mod:`saropt.planner.yen`) are such paths, so the optimum here is never below
 the Yen reference.

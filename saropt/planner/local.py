@@ -20,7 +20,7 @@ def best_path(
     start: tuple[int, int],
     params: PlannerParams | None = None,
 ) -> PathResult:
-    """Best path from ``start`` through free cells of ``region`` by grade (eq. 7).
+    """Best path from ``start`` through free cells of ``region`` by grade (eq. 10).
 
     ``params.method`` selects the exact branch-and-bound (``"bnb"``, default) or the
     paper's Yen k-shortest-paths reference (``"yen"``).  Returns a

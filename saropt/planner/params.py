@@ -3,7 +3,7 @@
 The priority map ``rho`` is on the scale [0, 100] (the scale of health).  With the
 paper's constants (``lam = 0.6, c1 = 2, c2 = 5``) adding the cell at position ``j``
 changes the grade by ``5 * 0.6**j * rho - 2``, so for ``rho`` in the tens paths of
-several cells beat a single greedy step: the coverage/time trade-off of eq. 7 is
+several cells beat a single greedy step: the coverage/time trade-off of eq. 10 is
 alive.  On a [0, 1] scale every path of three or more cells would grade below
 its own first move.
 """
@@ -28,8 +28,8 @@ def _is_int(value: object) -> bool:
 class PlannerParams:
     """Settings of a robot's local planner.
 
-    - ``lam``: discount factor lambda in [0, 1] of eq. 5;
-    - ``c1``, ``c2`` (> 0): weights of travel time and exploration in eq. 7;
+    - ``lam``: discount factor lambda in [0, 1] of eq. 8;
+    - ``c1``, ``c2`` (> 0): weights of travel time and exploration in eq. 10;
     - ``k_paths``: number of Yen shortest simple paths per target cell (``method="yen"``);
     - ``method``: ``"bnb"`` (exact branch-and-bound over all simple paths, default)
       or ``"yen"`` (the paper's k-shortest-paths reference);
@@ -58,9 +58,9 @@ class PlannerParams:
         if not 0.0 <= float(self.lam) <= 1.0:
             raise ValueError(f"PlannerParams.lam must lie in [0, 1], got {self.lam!r}")
         if float(self.c1) <= 0.0:
-            raise ValueError(f"PlannerParams.c1 must be > 0 (paper, eq. 7), got {self.c1!r}")
+            raise ValueError(f"PlannerParams.c1 must be > 0 (paper, eq. 10), got {self.c1!r}")
         if float(self.c2) <= 0.0:
-            raise ValueError(f"PlannerParams.c2 must be > 0 (paper, eq. 7), got {self.c2!r}")
+            raise ValueError(f"PlannerParams.c2 must be > 0 (paper, eq. 10), got {self.c2!r}")
         if not _is_int(self.k_paths) or self.k_paths < 1:
             raise ValueError(f"PlannerParams.k_paths must be an integer >= 1, got {self.k_paths!r}")
         if self.method not in METHODS:
@@ -80,7 +80,7 @@ class PathResult(tuple):
     """``(path, grade)`` of a planner call, unpackable as a pair, with extra attributes.
 
     - ``path``: ``(l, 2)`` int array, ``p_0`` = the start;
-    - ``grade``: its grade g(P) (eq. 7, computed by ``path_grade``);
+    - ``grade``: its grade g(P) (eq. 10, computed by ``path_grade``);
     - ``proven_optimal``: ``True`` if the path is proven to maximise the grade over all
       simple paths in the region (branch-and-bound finished within its node budget),
       ``False`` if the budget ran out, ``None`` for the Yen reference (optimal only

@@ -3,7 +3,7 @@
 The free cells of the region (the perception field) form an 8-connected graph with
 unit edge weights (one move = one time step).  For every target cell, the
 ``k_paths`` shortest simple paths from the start are taken with
-``networkx.shortest_simple_paths`` (Yen's algorithm); each is graded by eq. 7 and
+``networkx.shortest_simple_paths`` (Yen's algorithm); each is graded by eq. 10 and
 the best grade wins.  The stay path ``(p_0,)`` is a candidate too.
 
 Tie-breaking (deterministic): candidates are graded in a fixed order -- first the

@@ -115,19 +115,19 @@ class InitialCertainty(_Strict):
 
 
 class HealthModel(_Strict):
-    alpha: Annotated[float, Strict(), Field(gt=0, description="alpha of eq. 8: health lost per "
+    alpha: Annotated[float, Strict(), Field(gt=0, description="alpha of eq. 5: health lost per "
                                             "step while the health is above critical")] = 0.25
-    beta: Annotated[float, Strict(), Field(gt=0, description="beta of eq. 8: below critical, the "
+    beta: Annotated[float, Strict(), Field(gt=0, description="beta of eq. 5: below critical, the "
                                            "loss per step grows by beta per health point lost")] = 1.0 / 60.0
-    gamma: Annotated[float, Strict(), Field(gt=0, description="gamma of eq. 8: health lost per step "
+    gamma: Annotated[float, Strict(), Field(gt=0, description="gamma of eq. 5: health lost per step "
                                             "at the critical level (>= beta * critical)")] = 1.0
-    critical: Annotated[float, Strict(), Field(gt=0, lt=100, description="h_crit of eq. 8: the "
+    critical: Annotated[float, Strict(), Field(gt=0, lt=100, description="h_crit of eq. 5: the "
                                                "health below which decay speeds up")] = 30.0
 
     @model_validator(mode="after")
     def _paper_condition(self):
         if self.gamma < self.beta * self.critical - 1e-12:
-            raise ValueError("gamma must be >= beta * critical (eq. 8), or health would rise")
+            raise ValueError("gamma must be >= beta * critical (eq. 5), or health would rise")
         return self
 
 
@@ -140,9 +140,9 @@ class PlacedVictim(_Strict):
 
 
 class Victims(_Strict):
-    stay_probability: Unit = Field(0.6, description="p_s of eq. 9: probability that a victim stays "
+    stay_probability: Unit = Field(0.6, description="p_s of the random walk (section 2.3): probability that a victim stays "
                                    "in its cell at a step (else it moves to a random free neighbour)")
-    health_model: HealthModel = Field(HealthModel(), description="the health decay of eq. 8")
+    health_model: HealthModel = Field(HealthModel(), description="the health decay of eq. 5")
     placed: list[PlacedVictim] = Field(default_factory=list, description="victims at given cells")
     random_count: NonNegInt = Field(0, description="extra victims at random free cells (seeded)")
     random_health: tuple[Health, Health] = Field(
@@ -171,9 +171,9 @@ class Robot(_Strict):
 class Planner(_Strict):
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True, allow_inf_nan=False)
     lam: Annotated[float, Strict(), Field(ge=0, le=1, alias="lambda",
-                                          description="lambda: discount factor of eq. 5")] = 0.6
-    c1: Annotated[float, Strict(), Field(gt=0, description="c1 of eq. 5: cost of one move")] = 2.0
-    c2: Annotated[float, Strict(), Field(gt=0, description="c2 of eq. 5: weight of the priority "
+                                          description="lambda: discount factor of eq. 8")] = 0.6
+    c1: Annotated[float, Strict(), Field(gt=0, description="c1 of eq. 10: cost of one move")] = 2.0
+    c2: Annotated[float, Strict(), Field(gt=0, description="c2 of eq. 10: weight of the priority "
                                          "of a cell on the path")] = 5.0
     k_paths: Annotated[int, Strict(), Field(ge=1, le=50, description="Yen's k (method yen)")] = 3
     method: Literal["bnb", "yen"] = Field("bnb", description="path search of the local planner: "
@@ -183,9 +183,9 @@ class Planner(_Strict):
 class Supervisor(_Strict):
     tau_int: NonNegInt = Field(30, description="tau_int: the supervisor is called when two robots' "
                                "perception fields share more than this many cells")
-    w1: Annotated[float, Strict(), Field(ge=0, description="w1 of eq. 10: weight of the grade "
+    w1: Annotated[float, Strict(), Field(ge=0, description="w1 of eq. 11: weight of the grade "
                                          "(priority) term")] = 1.0
-    w2: Annotated[float, Strict(), Field(ge=0, description="w2 of eq. 10: weight of the certainty "
+    w2: Annotated[float, Strict(), Field(ge=0, description="w2 of eq. 11: weight of the certainty "
                                          "the paths add")] = 0.05
     horizon: Annotated[int, Strict(), Field(ge=1, le=30)] | None = Field(
         None, description="H: moves per path; default: the largest perception radius")
@@ -198,8 +198,8 @@ class Supervisor(_Strict):
     chance_epsilon: Annotated[float, Strict(), Field(gt=0, lt=1)] | None = Field(
         None, description="with a value, victim exclusivity holds with probability 1 - epsilon "
         "(chance constraint); null: hard exclusivity")
-    normalise: Annotated[bool, Strict()] = Field(True, description="scale the two terms of eq. 10 "
-                                                 "to order one (Remark 2); false: eq. 10 verbatim")
+    normalise: Annotated[bool, Strict()] = Field(True, description="scale the two terms of eq. 11 "
+                                                 "to order one (Remark 2); false: eq. 11 verbatim")
     solver_options: dict[str, SolverOption] = Field(
         default_factory=dict, description="the solver backend's own options (see `saropt solvers`); "
         "they override the budget preset; unknown options are errors")
@@ -247,8 +247,8 @@ class Scenario(_Strict):
     solver: Annotated[str, Strict()] = Field(
         "search", description="the supervisor's solver backend: a name listed by `saropt solvers`, "
         "another registered name, or 'package.module:Class' (used by the controllers that call a supervisor)")
-    planner: Planner = Field(Planner(), description="the local planner (eq. 5-7)")
-    supervisor: Supervisor = Field(Supervisor(), description="the supervisory MPC (eq. 10-11)")
+    planner: Planner = Field(Planner(), description="the local planner (eq. 8-10)")
+    supervisor: Supervisor = Field(Supervisor(), description="the supervisory MPC (eq. 11-12)")
     fuzzy: FuzzyConfig = Field(FuzzyConfig(), description="membership functions of the local fuzzy "
                                "controller (trapezoids of every term)")
     faults: Faults = Field(Faults(), description="injected faults of the supervisor")

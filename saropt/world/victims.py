@@ -1,4 +1,4 @@
-"""The victims' dynamics: random walk (section 2.3) and health, eq. 8-9."""
+"""The victims' dynamics: random walk (section 2.3) and health, eq. 5-6."""
 
 from __future__ import annotations
 
@@ -12,10 +12,10 @@ _STEPS = tuple(map(tuple, NEIGHBOURS.tolist()))
 
 
 def health_step(h: np.ndarray, alpha: float, beta: float, gamma: float, critical: float) -> np.ndarray:
-    """h(k+1) = max(h + dh, 0) with dh = -alpha if h >= h_crit else beta*h - gamma (eq. 8-9)."""
+    """h(k+1) = max(h + dh, 0) with dh = -alpha if h >= h_crit else beta*h - gamma (eq. 5-6)."""
     h = np.asarray(h, dtype=float)
-    dh = np.where(h >= critical, -alpha, beta * h - gamma)  # eq. 8
-    return np.maximum(h + dh, 0.0)  # eq. 9
+    dh = np.where(h >= critical, -alpha, beta * h - gamma)  # eq. 5
+    return np.maximum(h + dh, 0.0)  # eq. 6
 
 
 def neighbour_table(obstacles: np.ndarray) -> np.ndarray:

@@ -8,6 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from saropt.world.scenario import Scenario
+
+DEFAULT_SOLVER = Scenario.model_fields["solver"].default
+
 from saropt.errors import InputError
 from saropt.world.profiles import PAPER_E_V, PAPER_MAX_EVALUATIONS, PAPER_PATTERN_OPTIONS, PROFILES
 from saropt.world.scenario import DEFAULT_SCENARIO_PATH, parse_scenario, read_yaml
@@ -24,7 +28,7 @@ def test_saropt_is_the_default_profile_and_the_schema_defaults():
     scn = parse_scenario(DEFAULT)
     assert scn.profile == "saropt" and PROFILES["saropt"] == {}
     assert scn == parse_scenario(dict(DEFAULT, profile="saropt"))
-    assert (scn.solver, scn.planner.method, scn.supervisor.solver_options) == ("milp", "bnb", {})
+    assert (scn.solver, scn.planner.method, scn.supervisor.solver_options) == (DEFAULT_SOLVER, "bnb", {})
     assert scn.fuzzy.e_v["high"][0] < 0.01  # the compressed e_v scale
 
 
@@ -68,7 +72,7 @@ def test_a_study_variant_can_switch_the_profile(tmp_path):
     paper = parse_scenario(tasks[("general-case-paper", "pure_mpc")].scenario_data)
     assert paper.solver == "pattern" and paper.planner.method == "yen"
     plain = parse_scenario(tasks[("general-case", "pure_mpc")].scenario_data)
-    assert plain.solver == "milp" and plain.planner.method == "bnb"
+    assert plain.solver == DEFAULT_SOLVER and plain.planner.method == "bnb"
 
 
 def test_sensitivity_pattern_variant_uses_the_paper_profiles_budget():
@@ -83,7 +87,7 @@ def test_paper_profile_runs_are_deterministic_with_the_evaluation_budget():
                           supervisor={"tau_int": 5, "horizon": 3,
                                       "solver_options": {"max_evaluations": 120}})
     scn = parse_scenario(data)
-    assert scn.supervisor.time_limit_s == 600.0  # the clock is a safety net only
+    assert scn.supervisor.time_limit_s is None  # the evaluation budget alone ends every call
     first, second = simulate(scn), simulate(scn)
     assert np.array_equal(first.positions, second.positions)
     assert [c.objective for c in first.supervisor_calls] == [c.objective for c in second.supervisor_calls]

@@ -12,6 +12,8 @@ an episode that ends is reset.  Printed per case, for the best of ``R`` rounds o
   excluded, and the cost of one reset;
 * ``agent-steps``: the same times the number of robots (PettingZoo's "turns");
 * ``env+resets``: the same rounds, resets included;
+* ``copies``: ``step()`` calls per second with ``EnvConfig(copy_observations=True)``
+  (a new array per observation instead of read-only views of the env's buffer);
 * ``simulation``: ``Simulation.step_moves`` alone (the physics, no observation,
   reward or dict), in episodes of the same length, for comparison.
 
@@ -31,7 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
-from saropt.env import SarParallelEnv
+import saropt
+from saropt.env import EnvConfig, SarParallelEnv
 from saropt.world.scenario import default_scenario, load_scenario
 
 HERE = Path(__file__).parent
@@ -55,19 +58,29 @@ def _round(env: SarParallelEnv, actions: list[dict], stepper) -> tuple[float, fl
     return time.process_time() - t0 - t_reset, t_reset, resets
 
 
-def bench(name: str, steps: int, repeat: int) -> dict:
-    env = SarParallelEnv(CASES[name]())
+def _env_rounds(env: SarParallelEnv, steps: int, repeat: int, seed: int) -> list:
     env.reset(seed=0)
-    rng = np.random.default_rng(0)
+    rng = np.random.default_rng(seed)
     agents = env.possible_agents
     rounds = []
     for _ in range(repeat):
         moves = rng.integers(0, 9, size=(steps, len(agents))).tolist()
         actions = [dict(zip(agents, m)) for m in moves]
         rounds.append(_round(env, actions, env.step))
+    return rounds
+
+
+def bench(name: str, steps: int, repeat: int) -> dict:
+    scenario = CASES[name]()
+    env = SarParallelEnv(scenario)
+    agents = env.possible_agents
+    rounds = _env_rounds(env, steps, repeat, 0)
     best = min(rounds, key=lambda r: r[0])
     t_step, t_reset, resets = best
     reset_cost = sum(r[1] for r in rounds) / max(sum(r[2] for r in rounds), 1)
+    copies = SarParallelEnv(scenario, EnvConfig(copy_observations=True))
+    t_copies = min(r[0] for r in _env_rounds(copies, steps, repeat, 0))
+    rng = np.random.default_rng(1)
 
     sim = env.core.sim
     sim.reset(0)
@@ -90,6 +103,7 @@ def bench(name: str, steps: int, repeat: int) -> dict:
         "agent_steps_per_s": steps * len(agents) / t_step,
         "env_with_resets_per_s": steps / (t_step + t_reset),
         "resets": resets, "reset_ms": 1e3 * reset_cost,
+        "copies_steps_per_s": steps / t_copies,
         "simulation_steps_per_s": steps / min(sim_rounds),
     }
 
@@ -110,14 +124,15 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="2000 / 500 steps, 3 rounds")
     args = parser.parse_args()
     print(machine_reference())
+    print(f"saropt from {Path(saropt.__file__).parent}")
     print(f"{'case':26s} {'env steps/s':>12s} {'agent-steps':>12s} {'with resets':>12s} "
-          f"{'reset ms':>9s} {'simulation':>11s}")
+          f"{'reset ms':>9s} {'copies':>9s} {'simulation':>11s}")
     for name, default_steps in zip(CASES, (20000, 4000)):
         steps = args.steps or (default_steps // 10 if args.quick else default_steps)
         r = bench(name, steps, 3 if args.quick else args.repeat)
         print(f"{r['case']:26s} {r['env_steps_per_s']:12,.0f} {r['agent_steps_per_s']:12,.0f} "
               f"{r['env_with_resets_per_s']:12,.0f} "
-              f"{r['reset_ms']:9.2f} {r['simulation_steps_per_s']:11,.0f}")
+              f"{r['reset_ms']:9.2f} {r['copies_steps_per_s']:9,.0f} {r['simulation_steps_per_s']:11,.0f}")
 
 
 if __name__ == "__main__":

@@ -37,8 +37,11 @@ class Knowledge:
     (vectorised, what the simulator runs) and :meth:`scan_reference` and
     :meth:`perceive` (the equations written out plainly; ``reference=True`` makes
     :meth:`scan` and :meth:`perceive_cells` call them); the tests check that they leave
-    the same maps, bit for bit.  After :meth:`scan`, ``last_scan``, :meth:`scan_changes`
-    and :meth:`scan_gain` tell what it changed.
+    the same maps, bit for bit.  After :meth:`scan`: ``last_scan`` ``(own, before,
+    after, plans)`` (the robot-major cells ``i * Lx * Ly + cell`` of ``local_z`` it
+    changed, their values before and after, each robot's plan), :meth:`scan_changes`,
+    :meth:`scan_gain`, and ``new_obstacles`` (the obstacles inside the fields scanned
+    from a cell for the first time in the episode, W True there; may repeat cells).
 
     The victim arrays are sized by the first perception (``(N, 0)`` before).
     """

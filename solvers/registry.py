@@ -17,6 +17,7 @@ SOLVERS: dict[str, str] = {
     "pattern": "pattern:PatternSearchSolver",
     "search": "local_search:IteratedLocalSearchSolver",
     "local": "warm:WarmStartSolver",
+    "paths": "paths:PathsSolver",
 }
 
 

@@ -1,0 +1,449 @@
+"""The "paths" backend: the supervisor's program solved exactly over path columns, with a proof.
+
+:func:`certify` is the whole algorithm, as a plain function; :class:`PathsSolver`
+is the backend wrapped around it.  Steps (:mod:`~saropt.formulations.path_enum`,
+:mod:`~saropt.formulations.path_set`, :mod:`~saropt.formulations.path_master`):
+
+1. the warm start (repaired; the stay paths without one) is the first incumbent;
+2. per robot, the ``pool`` best paths by stand-alone value a_i, by branch and
+   bound (this gives max a_i, exactly unless the work budget stops it);
+3. the robots fall into *groups* that cannot interact (no cell both can sense
+   with z > 0, no victim both can claim): J is C plus a sum over groups, and each
+   group is solved on its own.  A lone robot takes its best path.  In a group:
+   coordinate ascent over the pools and the incumbent (best response of one robot
+   at a time) improves the incumbent; then each robot's paths that pass the
+   fixing test against it are enumerated (prefix branch and bound); then
+   two robots: best-first pair search (:mod:`~saropt.solvers.path_pairs`);
+   three or more: the master program in HiGHS, or SCIP, refined with tangents
+   (:mod:`~saropt.solvers.path_cuts`);
+4. the best paths are scored by the evaluator, and the bound is C plus the
+   groups' bounds.  Each group's bound is the largest of: the search's bound over
+   the enumerated columns, the value the fixing test was run against (every
+   dropped path is in a solution worth less), and, where the work budget cut an
+   enumeration short, what the unexplored prefixes could reach.
+
+Anytime: ``stats["trace"]`` records the best value and the bound after every
+stage, band and round.  Gap tolerance: a group is done when its bound is within
+``tau`` of its best value, with ``tau = 0.99 * gap_tol * |J_incumbent|`` shared
+equally by the groups with two or more robots (the fixing test also drops paths
+that cannot beat the incumbent by ``tau``), so the final gap is within
+``gap_tol`` when every group finishes.
+
+Budgets are counted work: ``max_prefixes`` per enumeration, ``max_pairs`` per
+pair search, ``max_rounds`` and ``max_master_nodes`` per master; with the default
+options the result depends on the problem alone (BLAS on one thread, HiGHS on
+one thread with a fixed seed).  A wall-clock limit applies only with the option
+``time_limit_s`` (or a ``deadline``); the ``time_limit_s`` argument of
+:meth:`Solver.solve` is not used.
+
+A bound below the evaluator's J of the returned paths by more than 1e-7
+(relative) would be a wrong proof: :func:`certify` raises :class:`BoundBelowObjective`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import ClassVar, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from saropt.formulations.evaluator import evaluate
+from saropt.formulations.path_claims import ClaimRule, claim_rule, masks_disjoint
+from saropt.formulations.path_enum import (
+    RobotFrame,
+    RobotPaths,
+    columns_of,
+    concat_columns,
+    enumerate_paths,
+    robot_frame,
+)
+from saropt.formulations.path_master import build_master
+from saropt.formulations.path_set import (
+    constant_term,
+    fixing_threshold,
+    joint_value,
+    shared_cells,
+)
+from saropt.formulations.problem import SupervisorProblem
+from saropt.formulations.repair import repair, stay_paths
+from saropt.solvers.base import Solver, SolveResult, SolveStatus
+from saropt.solvers.blas_threads import blas_threads
+from saropt.solvers.path_cuts import solve_master
+from saropt.solvers.path_pairs import best_pair
+
+__all__ = [
+    "BOUND_TOL",
+    "BoundBelowObjective",
+    "CertifiedOutcome",
+    "PathsOptions",
+    "PathsSolver",
+    "certify",
+    "coordinate_ascent",
+    "interaction_groups",
+]
+
+BOUND_TOL = 1e-7  # relative: a bound this far below the evaluator's J is an error
+
+
+class BoundBelowObjective(RuntimeError):
+    """The bound certify computed is below the evaluator's J of its own paths."""
+
+
+class PathsOptions(BaseModel):
+    """Options of the "paths" backend (an unknown name is an error naming it).
+
+    - ``gap_tol``: relative gap ``(bound - J) / |bound|`` at which the result is
+      proven optimal (status OPTIMAL);
+    - ``max_prefixes``: work budget of one robot's enumeration, in prefixes generated;
+    - ``max_pairs``: work budget of one pair search, in pairs evaluated;
+    - ``max_rounds``, ``max_master_nodes``: budget of one master program, in solves
+      (cut rounds) and branch-and-bound nodes in all;
+    - ``pool``: paths per robot kept by the first enumeration (heuristic pool);
+    - ``master``: "highs" or "scip" (the cross-check);
+    - ``seed``, ``threads``: the master's random seed and threads (BLAS threads too);
+    - ``time_limit_s``: wall-clock limit in seconds, None (default) for none.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    gap_tol: float = Field(1e-6, ge=0.0, lt=1.0)
+    max_prefixes: int = Field(20_000_000, ge=1)
+    max_pairs: int = Field(100_000_000, ge=1)
+    max_rounds: int = Field(50, ge=1)
+    max_master_nodes: int = Field(200_000, ge=1)
+    pool: int = Field(16, ge=1)
+    master: Literal["highs", "scip"] = "highs"
+    seed: int = Field(0, ge=0)
+    threads: int = Field(1, ge=1)
+    time_limit_s: float | None = Field(None, gt=0.0)
+
+    @classmethod
+    def parse(cls, options: dict | None) -> PathsOptions:
+        """Options from a dict; ValueError naming any unknown or invalid option."""
+        options = dict(options or {})
+        unknown = sorted(set(options) - set(cls.model_fields))
+        if unknown:
+            raise ValueError(f"unknown option(s) of solver 'paths': {', '.join(unknown)}; "
+                             f"known: {', '.join(cls.model_fields)}")
+        try:
+            return cls(**options)
+        except ValidationError as exc:
+            first = exc.errors()[0]
+            name = ".".join(str(p) for p in first["loc"])
+            raise ValueError(f"option {name} of solver 'paths': {first['msg']}") from None
+
+
+@dataclass(frozen=True)
+class CertifiedOutcome:
+    """What :func:`certify` proves: ``paths`` (feasible), their evaluator J ``objective``,
+    an upper ``bound`` on the optimum, ``proved`` (gap within ``gap_tol``), the
+    ``work`` done (counters: prefixes, pairs, master_nodes, master_rounds) and
+    ``stats`` (trace, groups, column counts, stop reasons)."""
+
+    paths: tuple[np.ndarray, ...]
+    objective: float
+    bound: float
+    proved: bool
+    work: dict
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def gap(self) -> float:
+        """``(bound - objective) / max(|bound|, 1e-9)``, at least 0."""
+        return max(0.0, (self.bound - self.objective) / max(abs(self.bound), 1e-9))
+
+
+def interaction_groups(frames: Sequence[RobotFrame], rule: ClaimRule) -> list[list[int]]:
+    """Robots joined when they can sense a common cell with z > 0 or claim a common victim."""
+    n = len(frames)
+    parent = list(range(n))
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for i in range(n):
+        for j in range(i + 1, n):
+            linked = len(shared_cells(frames[i], frames[j])[0]) > 0
+            if not linked and rule.n:
+                linked = bool((rule.claimable[:, i] & rule.claimable[:, j]).any())
+            if linked:
+                parent[root(j)] = root(i)
+    groups: dict[int, list[int]] = {}
+    for i in range(n):
+        groups.setdefault(root(i), []).append(i)
+    return sorted(groups.values())
+
+
+def coordinate_ascent(problem: SupervisorProblem, columns: Sequence[RobotPaths],
+                      start: Sequence[int], sweeps: int = 20) -> list[int]:
+    """Best responses, one robot at a time, from the feasible choice ``start`` until none improves.
+
+    Robot k's best response maximises ``w1/G g(P) + w2 sum_q z_q g_P(q) prod_{j != k}
+    (1 - g_j(q))`` over its columns whose claims are disjoint from the others'.
+    """
+    lx, ly = problem.shape
+    z = problem.z.ravel()
+    choice = [int(c) for c in start]
+    n = len(columns)
+    foot = [c.footprints(np.arange(len(c))) for c in columns]
+    on = [c.frame.cell_of >= 0 for c in columns]
+    miss = np.ones((n, lx * ly))
+    for k in range(n):
+        miss[k, columns[k].frame.cell_of[on[k]]] = 1.0 - foot[k][choice[k]][on[k]]
+    for _ in range(sweeps):
+        changed = False
+        for k in range(n):
+            fr = columns[k].frame
+            ids = fr.cell_of[on[k]]
+            others = np.prod(np.delete(miss[:, ids], k, axis=0), axis=0) if n > 1 else 1.0
+            gain = foot[k][:, on[k]] @ (z[ids] * others)
+            marginal = fr.grade_weight * columns[k].grade + fr.w2 * gain
+            ok = np.ones(len(marginal), dtype=bool)
+            for j in range(n):
+                if j != k:
+                    ok &= masks_disjoint(columns[k].claims, columns[j].claims[choice[j]][None, :])
+            marginal = np.where(ok, marginal, -np.inf)
+            best = int(np.argmax(marginal))
+            if marginal[best] > marginal[choice[k]] + 1e-12 * (1.0 + abs(marginal[best])):
+                choice[k] = best
+                miss[k, ids] = 1.0 - foot[k][best][on[k]]
+                changed = True
+        if not changed:
+            break
+    return choice
+
+
+def _feasible_choice(columns: Sequence[RobotPaths], choice: Sequence[int]) -> bool:
+    masks = [c.claims[int(k)] for c, k in zip(columns, choice)]
+    return all(bool(masks_disjoint(masks[i], masks[j]))
+               for i in range(len(masks)) for j in range(i + 1, len(masks)))
+
+
+class _Tracker:
+    """Work counters, the anytime trace, and the deadline."""
+
+    def __init__(self, deadline: float | None, t0: float) -> None:
+        self.deadline = deadline
+        self.t0 = t0
+        self.work = {"prefixes": 0, "pairs": 0, "master_nodes": 0, "master_rounds": 0}
+        self.trace: list[dict] = []
+        self.timed_out = False
+
+    def total(self) -> int:
+        return int(sum(self.work.values()))
+
+    def note(self, stage: str, value: float, bound: float) -> None:
+        self.trace.append({"stage": stage, "work": self.total(),
+                           "time_s": time.perf_counter() - self.t0,
+                           "value": float(value), "bound": float(bound)})
+
+    def expired(self) -> bool:
+        if self.deadline is not None and time.perf_counter() >= self.deadline:
+            self.timed_out = True
+        return self.timed_out
+
+
+def certify(problem: SupervisorProblem, warm_paths: Sequence[np.ndarray] | None = None,
+            options: PathsOptions | dict | None = None, deadline: float | None = None,
+            progress: Callable[[dict], None] | None = None) -> CertifiedOutcome:
+    """Solve ``problem`` over path columns and prove a bound (see the module docstring).
+
+    ``warm_paths``: one path per robot (repaired if infeasible); ``deadline``: a
+    ``time.perf_counter()`` instant after which work stops (None: none, unless the
+    option ``time_limit_s`` is set); ``progress`` receives every trace entry.
+    """
+    opts = options if isinstance(options, PathsOptions) else PathsOptions.parse(options)
+    t0 = time.perf_counter()
+    if opts.time_limit_s is not None:
+        own = t0 + opts.time_limit_s
+        deadline = own if deadline is None else min(deadline, own)
+    with blas_threads(opts.threads):
+        return _certify(problem, warm_paths, opts, _Tracker(deadline, t0), progress)
+
+
+def _certify(problem: SupervisorProblem, warm_paths, opts: PathsOptions, tr: _Tracker,
+             progress) -> CertifiedOutcome:
+    n = problem.n_robots
+    rule = claim_rule(problem)
+    frames = [robot_frame(problem, i, rule) for i in range(n)]
+    const = constant_term(problem)
+    w2 = float(problem.w2)
+
+    given = None if warm_paths is None else [np.asarray(p, dtype=int).reshape(-1, 2)
+                                             for p in warm_paths]
+    inc = repair(problem, given) if given is not None else stay_paths(problem)
+    inc_j = evaluate(problem, inc).objective
+    inc_cols = [columns_of(frames[i], [inc[i]]) for i in range(n)]
+
+    pools = []
+    for i in range(n):
+        pools.append(enumerate_paths(problem, i, keep_top=opts.pool,
+                                     max_nodes=opts.max_prefixes, frame=frames[i]))
+        tr.work["prefixes"] += pools[-1].nodes
+    top = [p.value_bound for p in pools]
+    groups = interaction_groups(frames, rule)
+    multi = [g for g in groups if len(g) > 1]
+    tau = 0.99 * opts.gap_tol * max(abs(inc_j), 1e-9) / max(len(multi), 1)
+
+    # per group: current paths, value (sum a - penalty) and bound
+    paths = list(inc)
+    g_value: dict[int, float] = {}
+    g_bound: dict[int, float] = {}
+    for gi, g in enumerate(groups):
+        g_value[gi] = joint_value(problem, [inc_cols[i] for i in g], [0] * len(g))
+        g_bound[gi] = sum(top[i] for i in g)
+
+    def report(stage: str) -> None:
+        tr.note(stage, const + sum(g_value.values()), const + sum(g_bound.values()))
+        if progress is not None:
+            progress(tr.trace[-1])
+
+    report("pools")
+    info_groups = []
+    for gi, g in enumerate(groups):
+        if len(g) == 1:
+            i = g[0]
+            if pools[i].best_value > g_value[gi]:
+                paths[i] = pools[i].path(0)
+                g_value[gi] = pools[i].best_value
+            g_bound[gi] = pools[i].value_bound
+            info_groups.append({"robots": g, "method": "single", "finished": pools[i].complete})
+            continue
+        info = _solve_group(problem, g, gi, frames, pools, inc_cols, top, opts, tau, tr,
+                            paths, g_value, g_bound, report)
+        info_groups.append(info)
+    report("done")
+
+    ev = evaluate(problem, paths)
+    if ev.violations:
+        raise RuntimeError("paths backend produced infeasible paths: " + "; ".join(ev.violations))
+    j = ev.objective
+    bound = const + sum(g_bound.values())
+    model_j = const + sum(g_value.values())
+    if bound < j - BOUND_TOL * max(1.0, abs(j)):
+        raise BoundBelowObjective(f"bound {bound!r} is below the evaluator's J {j!r} "
+                                  f"(model value {model_j!r})")
+    gap = max(0.0, (bound - j) / max(abs(bound), 1e-9))
+    finished = all(x["finished"] for x in info_groups)
+    stats = {"trace": tr.trace, "groups": info_groups, "model_objective": model_j,
+             "warm_objective": inc_j, "timed_out": tr.timed_out, "finished": finished,
+             "time_s": time.perf_counter() - tr.t0}
+    return CertifiedOutcome(tuple(paths), float(j), float(bound), bool(gap <= opts.gap_tol),
+                            dict(tr.work), stats)
+
+
+def _solve_group(problem, g, gi, frames, pools, inc_cols, top, opts: PathsOptions, tau: float,
+                 tr: _Tracker, paths: list, g_value: dict, g_bound: dict, report) -> dict:
+    """Solve one group of interacting robots in place (``paths``, ``g_value``, ``g_bound``)."""
+    w2 = float(problem.w2)
+    k = len(g)
+    # heuristic: coordinate ascent over incumbent + pool columns, from the incumbent and the tops
+    cand = [concat_columns([inc_cols[i], pools[i]]) for i in g]
+    best_choice, best_v = [0] * k, g_value[gi]
+    for start in ([0] * k, [1] * k):
+        if any(len(c) <= s for c, s in zip(cand, start)) or not _feasible_choice(cand, start):
+            continue
+        ch = coordinate_ascent(problem, cand, start)
+        v = joint_value(problem, cand, ch)
+        if v > best_v + 1e-12:
+            best_choice, best_v = ch, v
+    if best_v > g_value[gi]:
+        for pos, i in enumerate(g):
+            paths[i] = cand[pos].path(best_choice[pos])
+        g_value[gi] = best_v
+    report("ascent")
+    known = g_value[gi]
+    # enumeration of the columns that pass the fixing test against known + tau
+    tops = [top[i] for i in g]
+    cols, cut_bounds = [], [known + tau]
+    for pos, i in enumerate(g):
+        thr = fixing_threshold(tops, pos, known + tau, 0.0)
+        cols.append(enumerate_paths(problem, i, threshold=thr, max_nodes=opts.max_prefixes,
+                                    frame=frames[i]))
+        tr.work["prefixes"] += cols[-1].nodes
+        if not cols[-1].complete:
+            cut_bounds.append(cols[-1].unexplored_bound + sum(tops) - tops[pos])
+    report("columns")
+    info = {"robots": list(g), "columns": [len(c) for c in cols]}
+    floor = max(cut_bounds)
+    if k == 2:
+        def on_band(pairs_done: int, bound: float) -> None:
+            tr.work["pairs"] = base_pairs + pairs_done
+            g_bound[gi] = min(g_bound[gi], max(bound, floor))
+            report("pairs")
+
+        base_pairs = tr.work["pairs"]
+        res = best_pair(cols[0], cols[1], w2, known=known, abs_tol=tau, max_pairs=opts.max_pairs,
+                        deadline=tr.deadline, on_band=on_band)
+        tr.work["pairs"] = base_pairs + res.pairs
+        if res.choice is not None and res.value > g_value[gi]:
+            for pos, i in enumerate(g):
+                paths[i] = cols[pos].path(res.choice[pos])
+            g_value[gi] = res.value
+        g_bound[gi] = max(res.bound, floor)
+        info.update(method="pairs", pairs=res.pairs, finished=bool(res.finished))
+    else:
+        mcols = [concat_columns([c, columns_of(frames[i], [paths[i]])]) for c, i in zip(cols, g)]
+        model = build_master(g, mcols, w2)
+        inc_flat = model.flat_choice([len(c) - 1 for c in mcols])
+
+        def on_round(nodes: int, bound: float) -> None:
+            tr.work["master_nodes"] = base_nodes + nodes
+            tr.work["master_rounds"] += 1
+            g_bound[gi] = min(g_bound[gi], max(bound, floor))
+            report("master")
+
+        base_nodes = tr.work["master_nodes"]
+        res = solve_master(model, inc_flat, known, abs_tol=tau, max_rounds=opts.max_rounds,
+                           max_nodes=opts.max_master_nodes, deadline=tr.deadline,
+                           master=opts.master, seed=opts.seed, threads=opts.threads,
+                           on_round=on_round)
+        tr.work["master_nodes"] = base_nodes + res.nodes
+        if res.choice is not None and res.value > g_value[gi]:
+            for pos, i in enumerate(g):
+                paths[i] = mcols[pos].path(res.choice[pos])
+            g_value[gi] = res.value
+        g_bound[gi] = max(res.bound, floor)
+        info.update(method=f"master-{opts.master}", rounds=res.rounds, nodes=res.nodes,
+                    shared_cells=model.n_cells, tangents=res.tangents,
+                    finished=bool(res.finished))
+    tr.expired()
+    return info
+
+
+class PathsSolver(Solver):
+    """Exact path-set formulation with a proven bound (see :mod:`saropt.solvers.paths`)."""
+
+    name: ClassVar[str] = "paths"
+    description: ClassVar[str] = ("path columns: pair search (2 robots) or HiGHS master with "
+                                  "tangent cuts; proves its bound")
+    requires: ClassVar[tuple[str, ...]] = ("highspy",)
+    gives_bound: ClassVar[bool] = True
+    exact: ClassVar[bool] = True
+    supports_chance: ClassVar[bool] = True
+    anytime: ClassVar[bool] = True
+
+    def __init__(self, **options) -> None:
+        super().__init__(**options)
+        self.settings = PathsOptions.parse(self.options)
+
+    def _solve(self, problem: SupervisorProblem, warm_start: Sequence[np.ndarray] | None,
+               time_limit_s: float, t0: float) -> SolveResult:
+        """:func:`certify` with the backend's options (``time_limit_s`` is not used)."""
+        out = certify(problem, warm_start, self.settings)
+        if out.proved:
+            status = SolveStatus.OPTIMAL
+        elif out.stats["timed_out"]:
+            status = SolveStatus.TIME_LIMIT
+        else:
+            status = SolveStatus.FEASIBLE
+        info = {"work": out.work, "groups": out.stats["groups"], "trace": out.stats["trace"],
+                "gap": out.gap, "warm_objective": out.stats["warm_objective"]}
+        msg = "" if out.proved else f"gap {out.gap:.3g} above gap_tol {self.settings.gap_tol:g}"
+        return SolveResult(status, out.paths, out.objective, out.bound,
+                           time.perf_counter() - t0, sum(out.work.values()), self.name, msg, info)

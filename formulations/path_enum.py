@@ -40,6 +40,7 @@ within H moves of p_0 plus the sensor's reach, with z = 0 outside the grid.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import scipy.sparse as sp
@@ -143,6 +144,58 @@ class RobotFrame:
         return (cells[:, 0] - self.origin[0]) * self.width + cells[:, 1] - self.origin[1]
 
 
+@dataclass(frozen=True, eq=False)
+class _SensorTables:
+    """What a frame needs of one sensor at one horizon (see :class:`RobotFrame`);
+    ``after_weight[s, k]`` is ``(1 - sigma(s)) sigma(s - move_k)``, the weight of a
+    stencil cell in a scan's gain right after a scan one move ``k`` away."""
+
+    moves: np.ndarray
+    offsets: np.ndarray
+    sigma: np.ndarray
+    log_sigma: np.ndarray
+    weight: np.ndarray
+    after_weight: np.ndarray
+    patch: np.ndarray
+    shifted_sigma: np.ndarray
+    move_weight: np.ndarray
+
+
+@lru_cache(maxsize=32)
+def _sensor_tables(radius: float, eta: float, h: int) -> _SensorTables:
+    """The sensor tables of a (radius, eta) sensor at horizon ``h`` (cached)."""
+    st = stencil(radius, eta)
+    margin = max(st.half, 1)
+    width = 2 * (h + margin) + 1
+    moves = (NEIGHBOURS[:, 0] * width + NEIGHBOURS[:, 1]).astype(np.int64)
+    offsets = (st.dx * width + st.dy).astype(np.int64)
+    sigma = np.array(st.sigma, dtype=float)
+    weight = 1.0 - sigma
+    pr = st.half + 1
+    pax = np.arange(-pr, pr + 1)
+    pux, puy = np.meshgrid(pax, pax, indexing="ij")
+    pux, puy = pux.ravel(), puy.ravel()
+    patch = (pux * width + puy).astype(np.int64)
+    c0 = 2 * h + pr + 1
+    sig2d = np.ones((2 * c0 + 1,) * 2)
+    sig2d[st.dx + c0, st.dy + c0] = st.sigma
+    after_weight = np.stack([weight * sig2d[st.dx - mx + c0, st.dy - my + c0]
+                             for mx, my in NEIGHBOURS], axis=1)
+    dax = np.arange(-2 * h, 2 * h + 1)
+    ddx, ddy = np.meshgrid(dax, dax, indexing="ij")
+    shifted_sigma = sig2d[(ddx.ravel()[:, None] + pux[None, :]) + c0,
+                          (ddy.ravel()[:, None] + puy[None, :]) + c0]
+    full_w = np.zeros_like(sig2d)
+    full_w[st.dx + c0, st.dy + c0] = weight
+    move_weight = np.stack([full_w[pux - mx + c0, puy - my + c0] for mx, my in NEIGHBOURS], axis=1)
+    out = _SensorTables(moves, offsets, sigma, np.log(sigma), weight, after_weight, patch,
+                        shifted_sigma, move_weight)
+    for a in (moves, offsets, sigma, out.log_sigma, weight, after_weight, patch, shifted_sigma,
+              move_weight):
+        a.setflags(write=False)
+    return out
+
+
 def robot_frame(problem: SupervisorProblem, robot: int, rule: ClaimRule | None = None) -> RobotFrame:
     """Robot ``robot``'s :class:`RobotFrame` (``rule`` defaults to :func:`claim_rule`)."""
     rule = claim_rule(problem) if rule is None else rule
@@ -166,23 +219,18 @@ def robot_frame(problem: SupervisorProblem, robot: int, rule: ClaimRule | None =
     in_box = (bx >= 0) & (bx <= 2 * h) & (by >= 0) & (by <= 2 * h)
     box_bit = np.where(in_box, bx * (2 * h + 1) + by, -1).ravel()
     box_words = -(-((2 * h + 1) ** 2) // 64)
-    moves = (NEIGHBOURS[:, 0] * width + NEIGHBOURS[:, 1]).astype(np.int64)
-    offsets = (st.dx * width + st.dy).astype(np.int64)
-    sigma = np.array(st.sigma, dtype=float)
-    weight = 1.0 - sigma
+    tab = _sensor_tables(float(problem.radius[robot]), float(problem.eta[robot]), h)
+    moves, offsets, sigma, weight = tab.moves, tab.offsets, tab.sigma, tab.weight
     size = width * width
-    # certainty one scan adds at each interior cell (cells near the window edge are never scanned)
+    # certainty one scan adds at each box cell, and the most it adds after a neighbour's scan
     g0 = np.zeros(size)
     interior = np.flatnonzero(box_bit >= 0)
-    g0[interior] = z[interior[:, None] + offsets[None, :]] @ weight
     zs = z[interior[:, None] + offsets[None, :]]
+    g0[interior] = zs @ weight
+    after = zs @ tab.after_weight  # (cells, 8): gain after a scan from each neighbour
+    nb_free = free.ravel()[interior[:, None] + moves[None, :]]
+    best1 = np.where(nb_free, after, -np.inf).max(axis=1)
     g1 = np.zeros(size)
-    lookup = {(int(a), int(b)): float(s) for a, b, s in zip(st.dx, st.dy, st.sigma)}
-    best1 = np.full(len(interior), -np.inf)
-    for mx, my in NEIGHBOURS:
-        after = np.array([lookup.get((int(a) - mx, int(b) - my), 1.0) for a, b in zip(st.dx, st.dy)])
-        nb_free = free.ravel()[interior + mx * width + my]
-        best1 = np.maximum(best1, np.where(nb_free, zs @ (weight * after), -np.inf))
     g1[interior] = np.where(np.isfinite(best1), best1, 0.0)
     victim_bits = np.zeros((size, rule.words), dtype=np.uint64)
     pi = None
@@ -197,24 +245,7 @@ def robot_frame(problem: SupervisorProblem, robot: int, rule: ClaimRule | None =
             bits = np.zeros((size, rule.n), dtype=bool)
             bits[(wx * width + wy)[ok], np.flatnonzero(ok)] = True
             victim_bits = pack_bits(bits, rule.words)
-    # the patch machinery (see the class docstring)
-    pr = st.half + 1
-    pax = np.arange(-pr, pr + 1)
-    pux, puy = np.meshgrid(pax, pax, indexing="ij")
-    pux, puy = pux.ravel(), puy.ravel()
-    patch = (pux * width + puy).astype(np.int64)
-    sig2d = np.ones((2 * (2 * h + pr) + 1,) * 2)
-    c0 = 2 * h + pr
-    sig2d[st.dx + c0, st.dy + c0] = st.sigma
-    dax = np.arange(-2 * h, 2 * h + 1)
-    ddx, ddy = np.meshgrid(dax, dax, indexing="ij")
-    shifted_sigma = sig2d[(ddx.ravel()[:, None] + pux[None, :]) + c0,
-                          (ddy.ravel()[:, None] + puy[None, :]) + c0]
-    move_weight = np.zeros((len(patch), 8))
-    full_w = np.zeros_like(sig2d)
-    full_w[st.dx + c0, st.dy + c0] = weight
-    for k, (mx, my) in enumerate(NEIGHBOURS):
-        move_weight[:, k] = full_w[pux - mx + c0, puy - my + c0]
+    patch, shifted_sigma, move_weight = tab.patch, tab.shifted_sigma, tab.move_weight
     z_patch = np.zeros((size, len(patch)))
     inner = np.flatnonzero(((np.abs(bx - h) < h) & (np.abs(by - h) < h)).ravel())
     z_patch[inner] = z[inner[:, None] + patch[None, :]]
@@ -225,10 +256,9 @@ def robot_frame(problem: SupervisorProblem, robot: int, rule: ClaimRule | None =
                             float(problem.w2), float(problem.c1), float(problem.c2),
                             float(problem.lam))
     box = np.flatnonzero(box_bit >= 0)
-    log_sig = np.log(sigma)
-    keep = log_sig != 0.0
+    keep = tab.log_sigma != 0.0
     scan_log = sp.csr_matrix(
-        (np.tile(log_sig[keep], len(box)),
+        (np.tile(tab.log_sigma[keep], len(box)),
          (np.repeat(box, int(keep.sum())), (box[:, None] + offsets[keep][None, :]).ravel())),
         shape=(size, size))
     for a in (free, z, rho, cell_of, box_bit, moves, offsets, sigma, weight, g0, g1, victim_bits,
@@ -237,7 +267,7 @@ def robot_frame(problem: SupervisorProblem, robot: int, rule: ClaimRule | None =
     return RobotFrame(
         robot=robot, horizon=h, origin=(ox, oy), width=width, start=int((sx - ox) * width + sy - oy),
         free=free.ravel(), z=z, rho=rho, cell_of=cell_of, box_bit=box_bit, box_words=box_words,
-        moves=moves, offsets=offsets, sigma=sigma, log_sigma=np.log(sigma), weight=weight, g0=g0, g1=g1,
+        moves=moves, offsets=offsets, sigma=sigma, log_sigma=tab.log_sigma, weight=weight, g0=g0, g1=g1,
         rule=rule, victim_bits=victim_bits, pi=pi, patch=patch, shifted_sigma=shifted_sigma,
         move_weight=move_weight, z_patch=z_patch, zobrist=zobrist, scan_log=scan_log,
         ext=ext, grade_weight=grade_weight,
@@ -283,8 +313,10 @@ class RobotPaths:
 
     @property
     def value_bound(self) -> float:
-        """An upper bound on the stand-alone value of any path of the robot."""
-        return max(self.best_value, self.unexplored_bound)
+        """An upper bound on the stand-alone value of any path of the robot (paths not
+        listed are below the threshold or, when incomplete, the unexplored bound)."""
+        below = self.threshold if not len(self.value) else -np.inf
+        return max(self.best_value, self.unexplored_bound, below)
 
     def path(self, k: int) -> np.ndarray:
         """Path ``k`` as global ``(l, 2)`` cells."""
@@ -489,8 +521,9 @@ def enumerate_paths(problem: SupervisorProblem, robot: int, threshold: float = -
     if not keep_top or beam is not None:
         return _enumerate(fr, threshold, keep_top, max_nodes, dominance, beam)
     probe = _enumerate(fr, threshold, None, None, dominance, 4 * keep_top)
-    if len(probe) >= keep_top:
-        threshold = max(float(threshold), float(probe.value[keep_top - 1]))
+    if len(probe) >= keep_top:  # (slack: the same path may round differently via another prefix)
+        v = float(probe.value[keep_top - 1])
+        threshold = max(float(threshold), v - 1e-12 * (1.0 + abs(v)))
     out = _enumerate(fr, threshold, keep_top, max_nodes, dominance, None)
     return RobotPaths(out.frame, out.cells, out.length, out.grade, out.gain, out.value,
                       out.claims, out.threshold, out.complete, out.unexplored_bound,

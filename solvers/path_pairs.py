@@ -28,23 +28,36 @@ from saropt.formulations.path_set import shared_cells
 
 __all__ = ["PairOutcome", "best_pair"]
 
-_BLOCK = 64  # rows of one matrix product
+_BLOCK = 128  # rows of one matrix product
 
 
 class _Rows:
-    """Footprint rows (times ``scale``) on the shared cells, computed on demand, in order."""
+    """Footprint rows (times ``scale``) on the shared cells, computed on demand, in order.
+
+    ``log F`` on the shared cells is a sum of rows of the frame's scan table (one
+    per scanned cell), so a block of rows costs one gather-and-add per move.
+    """
 
     def __init__(self, paths: RobotPaths, on: np.ndarray, scale: np.ndarray) -> None:
-        self.paths, self.on, self.scale = paths, on, scale
-        self.data = np.zeros((0, len(on)))
+        self.paths, self.scale = paths, scale
+        table = paths.frame.scan_log[:, on].toarray()
+        self.table = np.vstack([table, np.zeros((1, len(on)))])  # row W: the -1 padding
+        self.pad = paths.frame.size
+        self.data = np.empty((len(paths), len(on)))
+        self.have = 0
 
     def upto(self, n: int) -> np.ndarray:
-        """Rows 0..n-1 (more are computed, doubling, when needed)."""
-        have = len(self.data)
-        if n > have:
-            new = min(len(self.paths), max(n, 2 * have, 256))
-            more = self.paths.footprints(np.arange(have, new), self.on) * self.scale
-            self.data = np.concatenate([self.data, more])
+        """The array whose rows 0..n-1 are computed (more, doubling, when needed)."""
+        if n > self.have:
+            lo, hi = self.have, min(len(self.paths), max(n, 2 * self.have, 256))
+            cells = self.paths.cells[lo:hi, 1:]
+            cells = np.where(cells >= 0, cells, self.pad)
+            acc = self.table[cells[:, 0]].copy() if cells.shape[1] else \
+                np.zeros((hi - lo, self.table.shape[1]))
+            for j in range(1, cells.shape[1]):
+                acc += self.table[cells[:, j]]
+            self.data[lo:hi] = -np.expm1(acc) * self.scale
+            self.have = hi
         return self.data
 
 
@@ -108,12 +121,15 @@ def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -
         if _count(a, neg_b, lo_t).sum() <= target:
             t_new = lo_t
         else:
-            for _ in range(60):  # bisection on the band's lower threshold
+            for _ in range(40):  # bisection on the band's lower threshold
                 mid = 0.5 * (lo_t + hi_t)
-                if _count(a, neg_b, mid).sum() > target:
+                cnt = int(_count(a, neg_b, mid).sum())
+                if cnt > target:
                     lo_t = mid
                 else:
                     hi_t = mid
+                    if cnt >= target // 2:
+                        break
                 if hi_t - lo_t <= 1e-12 * max(1.0, abs(hi_t)):
                     break
             t_new = hi_t
@@ -121,21 +137,27 @@ def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -
                 t_new = lo_t
         hi = _count(a, neg_b, t_new)
         rows = np.flatnonzero(hi > done)
+        if rows.size:
+            g1 = rows1.upto(int(rows[-1]) + 1)
+            g2 = rows2.upto(int(hi[rows].max()))
         for k in range(0, len(rows), _BLOCK):
             blk = rows[k:k + _BLOCK]
             lo, up = int(done[blk].min()), int(hi[blk].max())
-            q = np.arange(lo, up)
-            g1 = rows1.upto(int(blk[-1]) + 1)
-            g2 = rows2.upto(up)
+            pairs += int((hi[blk] - done[blk]).sum())
             vals = a[blk, None] + b[None, lo:up] - g1[blk] @ g2[lo:up].T
-            ok = (q[None, :] >= done[blk, None]) & (q[None, :] < hi[blk, None])
-            ok &= masks_disjoint(c1[blk, None, :], c2[None, lo:up, :])
-            pairs += int(((q[None, :] >= done[blk, None]) & (q[None, :] < hi[blk, None])).sum())
-            vals = np.where(ok, vals, -np.inf)
-            arg = int(np.argmax(vals))
-            r, c = divmod(arg, vals.shape[1])
-            if vals[r, c] > best_v:
-                best_v, best = float(vals[r, c]), (int(blk[r]), int(q[c]))
+            q = np.arange(lo, up)
+            out = (q[None, :] < done[blk, None]) | (q[None, :] >= hi[blk, None])
+            vals[out] = -np.inf
+            # candidates better than the best so far, best first; the first feasible one wins
+            cand = np.flatnonzero(vals.ravel() > best_v)
+            if not cand.size:
+                continue
+            cand = cand[np.argsort(-vals.ravel()[cand], kind="stable")]
+            r, c = np.divmod(cand, vals.shape[1])
+            feas = masks_disjoint(c1[blk[r]], c2[lo + c])
+            if feas.any():
+                f = int(np.argmax(feas))
+                best_v, best = float(vals[r[f], c[f]]), (int(blk[r[f]]), int(lo + c[f]))
         done = np.maximum(done, hi)
         t_old = t_new
         bound = max(best_v, t_old)

@@ -42,6 +42,7 @@ A bound below the evaluator's J of the returned paths by more than 1e-7
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -49,7 +50,7 @@ from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
-from saropt.formulations.evaluator import evaluate
+from saropt.formulations.evaluator import evaluate, predicted_uncertainty
 from saropt.formulations.path_claims import ClaimRule, claim_rule, masks_disjoint
 from saropt.formulations.path_enum import (
     RobotFrame,
@@ -61,9 +62,12 @@ from saropt.formulations.path_enum import (
 )
 from saropt.formulations.path_master import build_master
 from saropt.formulations.path_set import (
+    FIX_TOL,
+    best_responses,
     constant_term,
     fixing_threshold,
     joint_value,
+    response_bounds,
     shared_cells,
 )
 from saropt.formulations.problem import SupervisorProblem
@@ -97,9 +101,12 @@ class PathsOptions(BaseModel):
     - ``gap_tol``: relative gap ``(bound - J) / |bound|`` at which the result is
       proven optimal (status OPTIMAL);
     - ``max_prefixes``: work budget of one robot's enumeration, in prefixes generated;
-    - ``max_pairs``: work budget of one pair search, in pairs evaluated;
+    - ``max_pairs``: work budget in pairs evaluated (pair search, and the pairwise
+      best responses of the fixing test for groups of three or more);
     - ``max_rounds``, ``max_master_nodes``: budget of one master program, in solves
-      (cut rounds) and branch-and-bound nodes in all;
+      (cut rounds) and branch-and-bound nodes in all; ``max_master_columns``: the
+      largest master built (more columns left after fixing: the group keeps the
+      fixing bound, unproven);
     - ``pool``: paths per robot kept by the first enumeration (heuristic pool);
     - ``master``: "highs" or "scip" (the cross-check);
     - ``seed``, ``threads``: the master's random seed and threads (BLAS threads too);
@@ -110,9 +117,10 @@ class PathsOptions(BaseModel):
 
     gap_tol: float = Field(1e-6, ge=0.0, lt=1.0)
     max_prefixes: int = Field(20_000_000, ge=1)
-    max_pairs: int = Field(100_000_000, ge=1)
+    max_pairs: int = Field(20_000_000, ge=1)
     max_rounds: int = Field(50, ge=1)
     max_master_nodes: int = Field(200_000, ge=1)
+    max_master_columns: int = Field(20_000, ge=1)
     pool: int = Field(16, ge=1)
     master: Literal["highs", "scip"] = "highs"
     seed: int = Field(0, ge=0)
@@ -216,6 +224,51 @@ def coordinate_ascent(problem: SupervisorProblem, columns: Sequence[RobotPaths],
         if not changed:
             break
     return choice
+
+
+def best_response_ascent(problem: SupervisorProblem, group: Sequence[int], paths: list[np.ndarray],
+                         rule: ClaimRule, frames: Sequence[RobotFrame], sweeps: int = 3,
+                         keep: int = 8) -> tuple[list[np.ndarray], int]:
+    """Best responses over *all* paths of one robot at a time, the others fixed.
+
+    Robot k's best response maximises its stand-alone value on the map the others
+    leave, ``z prod_{j != k} F_j`` (that value is J up to a constant), found by the
+    enumeration with ``keep_top=keep`` on that map, with the hard-exclusivity
+    victims the others claim blocked; the best of those paths compatible with the
+    others' claims is taken when it improves.  Returns the paths and the prefixes
+    generated.
+    """
+    paths = [np.asarray(p, dtype=int).reshape(-1, 2) for p in paths]
+    nodes = 0
+    cols = {k: columns_of(frames[k], [paths[k]]) for k in group}
+    for _ in range(sweeps):
+        changed = False
+        for k in group:
+            rest = [p if j != k else p[:1] for j, p in enumerate(paths)]
+            z_left = predicted_uncertainty(problem, rest)
+            blocked = np.array(problem.obstacles)
+            if rule.n and not rule.chance:
+                for r, cell in enumerate(rule.cells):
+                    if any(j != k and (paths[j][1:] == cell).all(axis=1).any() for j in group):
+                        blocked[cell[0], cell[1]] = True
+            sub = dataclasses.replace(problem, z=z_left, obstacles=blocked)
+            fr = robot_frame(sub, k, rule)
+            found = enumerate_paths(sub, k, keep_top=keep, frame=fr)
+            nodes += found.nodes
+            now = float(columns_of(fr, [paths[k]]).value[0])
+            for c in range(len(found)):
+                if found.value[c] <= now + 1e-12 * (1.0 + abs(now)):
+                    break
+                cand = found.path(c)
+                ck = columns_of(frames[k], [cand])
+                if all(bool(masks_disjoint(ck.claims[0], cols[j].claims[0]))
+                       for j in group if j != k):
+                    paths[k], cols[k] = cand, ck
+                    changed = True
+                    break
+        if not changed:
+            break
+    return paths, nodes
 
 
 def _feasible_choice(columns: Sequence[RobotPaths], choice: Sequence[int]) -> bool:
@@ -356,21 +409,69 @@ def _solve_group(problem, g, gi, frames, pools, inc_cols, top, opts: PathsOption
         for pos, i in enumerate(g):
             paths[i] = cand[pos].path(best_choice[pos])
         g_value[gi] = best_v
+    # best responses over every path of one robot at a time
+    rule = frames[g[0]].rule
+    trial, used = best_response_ascent(problem, g, list(paths), rule, frames)
+    tr.work["prefixes"] += used
+    v = joint_value(problem, [columns_of(frames[i], [trial[i]]) for i in g], [0] * k)
+    if v > g_value[gi] + 1e-12 * (1.0 + abs(v)):
+        for i in g:
+            paths[i] = trial[i]
+        g_value[gi] = v
     report("ascent")
     known = g_value[gi]
     # enumeration of the columns that pass the fixing test against known + tau
     tops = [top[i] for i in g]
     cols, cut_bounds = [], [known + tau]
     for pos, i in enumerate(g):
+        if tr.expired():
+            info = {"robots": list(g), "method": "stopped", "finished": False,
+                    "reason": "deadline"}
+            return info
         thr = fixing_threshold(tops, pos, known + tau, 0.0)
         cols.append(enumerate_paths(problem, i, threshold=thr, max_nodes=opts.max_prefixes,
                                     frame=frames[i]))
         tr.work["prefixes"] += cols[-1].nodes
         if not cols[-1].complete:
             cut_bounds.append(cols[-1].unexplored_bound + sum(tops) - tops[pos])
+    # response-bound fixing: J <= a_i(P) + sum_{j != i} (robot j's best response to P)
+    enumerated = [len(c) for c in cols]
+    target = known + tau
+    for pos in range(k):
+        if not len(cols[pos]):
+            continue
+        resp = sum(response_bounds(cols[pos], frames[j]) for j in g if j != g[pos])
+        reach = cols[pos].value + resp
+        keep = np.flatnonzero(reach >= target - FIX_TOL * (1.0 + abs(target)))
+        cols[pos] = cols[pos].subset(keep)
+    pairs_start = tr.work["pairs"]
+    if k >= 3:  # star relaxation with the other robots' exact pairwise best responses
+        for pos in range(k):
+            if not len(cols[pos]) or tr.expired():
+                continue
+            resp = np.zeros(len(cols[pos]))
+            for o in range(k):
+                if o != pos:
+                    left = max(opts.max_pairs - (tr.work["pairs"] - pairs_start), 0)
+                    br, used = best_responses(cols[pos], cols[o], w2, budget=left)
+                    tr.work["pairs"] += used
+                    resp += br
+            reach = cols[pos].value + resp
+            keep = np.flatnonzero(reach >= target - FIX_TOL * (1.0 + abs(target)))
+            cols[pos] = cols[pos].subset(keep)
     report("columns")
-    info = {"robots": list(g), "columns": [len(c) for c in cols]}
+    info = {"robots": list(g), "enumerated": enumerated, "columns": [len(c) for c in cols]}
     floor = max(cut_bounds)
+    if any(len(c) == 0 for c in cols):  # no choice can beat known + tau
+        g_bound[gi] = min(g_bound[gi], floor)
+        info.update(method="fixing", finished=True)
+        report("fixing")
+        tr.expired()
+        return info
+    if tr.expired() or (k >= 3 and sum(len(c) for c in cols) > opts.max_master_columns):
+        info.update(method="stopped", finished=False,
+                    reason="deadline" if tr.timed_out else "max_master_columns")
+        return info
     if k == 2:
         def on_band(pairs_done: int, bound: float) -> None:
             tr.work["pairs"] = base_pairs + pairs_done
@@ -385,7 +486,7 @@ def _solve_group(problem, g, gi, frames, pools, inc_cols, top, opts: PathsOption
             for pos, i in enumerate(g):
                 paths[i] = cols[pos].path(res.choice[pos])
             g_value[gi] = res.value
-        g_bound[gi] = max(res.bound, floor)
+        g_bound[gi] = min(g_bound[gi], max(res.bound, floor))
         info.update(method="pairs", pairs=res.pairs, finished=bool(res.finished))
     else:
         mcols = [concat_columns([c, columns_of(frames[i], [paths[i]])]) for c, i in zip(cols, g)]
@@ -408,7 +509,7 @@ def _solve_group(problem, g, gi, frames, pools, inc_cols, top, opts: PathsOption
             for pos, i in enumerate(g):
                 paths[i] = mcols[pos].path(res.choice[pos])
             g_value[gi] = res.value
-        g_bound[gi] = max(res.bound, floor)
+        g_bound[gi] = min(g_bound[gi], max(res.bound, floor))
         info.update(method=f"master-{opts.master}", rounds=res.rounds, nodes=res.nodes,
                     shared_cells=model.n_cells, tangents=res.tangents,
                     finished=bool(res.finished))

@@ -211,7 +211,8 @@ def test_repair_keeps_the_better_robot_on_a_shared_victim() -> None:
 
 
 @pytest.mark.parametrize("name,option",
-                         [("search", "max_iterations"), ("pattern", "max_evaluations")])
+                         [("search", "max_iterations"), ("pattern", "max_evaluations"),
+                          ("paths", "max_pairs")])
 def test_same_seed_same_result(name: str, option: str) -> None:
     problem = make_problem("medium", "chance", 5)
     runs = [make_solver(name, seed=7, **{option: 30}).solve(problem, None, 30.0) for _ in range(2)]

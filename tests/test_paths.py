@@ -1,0 +1,433 @@
+"""The path-set formulation and the "paths" backend against brute force and the evaluator.
+
+Brute force: every simple path of every robot is enumerated here (recursively,
+independently of :mod:`saropt.formulations.path_enum`), each path's sensing
+product and grade come from the evaluator's own functions, every combination of
+paths is scored at once from them, and the best few are re-scored by
+:func:`~saropt.formulations.evaluator.evaluate` itself.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from saropt.formulations.evaluator import (
+    check_feasible,
+    evaluate,
+    grade_scale,
+    meeting_probabilities,
+    predicted_uncertainty,
+)
+from saropt.formulations.path_claims import claim_rule
+from saropt.formulations.path_enum import columns_of, enumerate_paths, robot_frame
+from saropt.formulations.path_master import build_master
+from saropt.formulations.path_set import (
+    build_path_set,
+    constant_term,
+    fixing_threshold,
+    joint_value,
+    response_bounds,
+)
+from saropt.formulations.problem import SupervisorProblem
+from saropt.formulations.repair import stay_paths
+from saropt.formulations.victim_spread import NEIGHBOURS
+from saropt.sensor import stencil
+from saropt.solvers import make_solver
+from saropt.solvers.base import SolveStatus
+from saropt.solvers.path_cuts import solve_master
+from saropt.solvers.paths import (
+    BoundBelowObjective,
+    PathsOptions,
+    PathsSolver,
+    certify,
+    coordinate_ascent,
+)
+
+pytestmark = pytest.mark.solver
+
+RADII = (1.5, 2.0, 2.5, 3.0)  # 2.0 and 3.0: cells at exactly the radius get half the weight
+
+
+# ---------------------------------------------------------------- instances
+def tiny(seed: int) -> SupervisorProblem:
+    """A seeded tiny problem: 5 x 5 or 6 x 6, 2 or 3 robots, horizon 2-3, none/hard/chance."""
+    rng = np.random.default_rng(1000 + seed)
+    size = 5 + seed % 2
+    n = 2 if seed % 4 < 3 else 3
+    h = (2, 3)[seed % 3 == 0] if n == 2 else 2
+    excl = ("hard", "chance", "none")[seed % 3]
+    obstacles = rng.random((size, size)) < 0.12
+    free = np.argwhere(~obstacles)
+    starts = free[rng.choice(len(free), n, replace=False)]
+    near = free[np.abs(free[:, None, :] - starts[None]).max(axis=2).min(axis=1) <= 2]
+    nv = 0 if excl == "none" else int(rng.integers(1, 4))
+    victims = near[rng.choice(len(near), min(nv, len(near)), replace=False)] if nv else \
+        np.zeros((0, 2), int)
+    nv = len(victims)
+    prio = rng.uniform(0, 100, (n, size, size))
+    if nv:
+        prio[:, victims[:, 0], victims[:, 1]] = 100.0  # every robot wants the victims
+    return SupervisorProblem(
+        starts=starts, radius=np.array([RADII[(seed + k) % 4] for k in range(n)]),
+        eta=rng.uniform(0.1, 0.6, n), priority=prio, z=rng.uniform(0.05, 1.0, (size, size)),
+        obstacles=obstacles, victim_pos=victims, victim_age=rng.integers(0, 3, nv),
+        victim_health=rng.uniform(10, 100, nv), horizon=h,
+        chance_epsilon=float(rng.uniform(0.05, 0.3)) if excl == "chance" else None,
+        normalise=seed % 7 != 5)
+
+
+INSTANCES = list(range(48))
+
+
+def all_paths(problem: SupervisorProblem, robot: int) -> list[np.ndarray]:
+    """Every simple path of 0..H moves of ``robot`` (8-neighbourhood, off obstacles)."""
+    lx, ly = problem.shape
+    out: list[np.ndarray] = []
+
+    def grow(path: list[tuple[int, int]]) -> None:
+        out.append(np.array(path))
+        if len(path) - 1 == problem.horizon:
+            return
+        x, y = path[-1]
+        for dx, dy in NEIGHBOURS:
+            q = (x + dx, y + dy)
+            if 0 <= q[0] < lx and 0 <= q[1] < ly and not problem.obstacles[q] and q not in path:
+                grow(path + [q])
+
+    grow([tuple(int(v) for v in problem.starts[robot])])
+    return out
+
+
+def _pieces(problem: SupervisorProblem, robot: int, paths: list[np.ndarray]):
+    """Per path: grade, sensing product over the grid, claim bits -- from the evaluator."""
+    stay = stay_paths(problem)
+    grades, factors, claims = [], [], []
+    for p in paths:
+        trial = list(stay)
+        trial[robot] = p
+        grades.append(evaluate(problem, trial, check=False).grades[robot])
+        factors.append((predicted_uncertainty(problem, trial) / problem.z).ravel())
+        if problem.n_victims == 0:
+            claims.append(np.zeros(0, dtype=bool))
+        elif problem.chance_epsilon is None:
+            claims.append(np.array([(p[1:] == v).all(axis=1).any() for v in problem.victim_pos]))
+        else:
+            claims.append(meeting_probabilities(problem, trial)[robot]
+                          > problem.chance_epsilon + 1e-9)
+    return np.array(grades), np.array(factors), np.array(claims).reshape(len(paths), -1)
+
+
+def brute_force(problem: SupervisorProblem) -> tuple[float, tuple[np.ndarray, ...]]:
+    """The optimum over all feasible combinations, re-scored by the evaluator."""
+    n = problem.n_robots
+    per = [all_paths(problem, i) for i in range(n)]
+    pieces = [_pieces(problem, i, per[i]) for i in range(n)]
+    z = problem.z.ravel()
+    gw = problem.w1 / grade_scale(problem)
+    const = constant_term(problem)
+    g0, f0, c0 = pieces[0]
+    g1, f1, c1 = pieces[1]
+    scored = []
+    rest = [()] if n == 2 else [(k,) for k in range(len(per[2]))]
+    for tail in rest:
+        zz = z if not tail else z * pieces[2][1][tail[0]]
+        zpred = (f0 * zz) @ f1.T
+        grade = g0[:, None] + g1[None, :] + (pieces[2][0][tail[0]] if tail else 0.0)
+        j = const + gw * grade + problem.w2 * (z.sum() - zpred)
+        ok = ~(c0[:, None, :] & c1[None, :, :]).any(axis=2)
+        if tail:
+            c2 = pieces[2][2][tail[0]]
+            ok &= ~(c0 & c2).any(axis=1)[:, None] & ~(c1 & c2).any(axis=1)[None, :]
+        j = np.where(ok, j, -np.inf)
+        k = np.argmax(j)
+        a, b = np.unravel_index(k, j.shape)
+        scored.append((float(j[a, b]), (a, b) + tail))
+    scored.sort(key=lambda s: -s[0])
+    best_j, best = -np.inf, None
+    for _, idx in scored[:3]:
+        paths = tuple(per[i][k] for i, k in enumerate(idx))
+        ev = evaluate(problem, paths)
+        assert ev.feasible
+        if ev.objective > best_j:
+            best_j, best = ev.objective, paths
+    assert abs(best_j - scored[0][0]) <= 1e-9
+    return best_j, best
+
+
+_BRUTE: dict[int, tuple[float, tuple]] = {}
+
+
+def brute(seed: int):
+    if seed not in _BRUTE:
+        _BRUTE[seed] = brute_force(tiny(seed))
+    return _BRUTE[seed]
+
+
+# ---------------------------------------------------------------- backend vs brute force
+def test_instances_cover_the_requested_kinds() -> None:
+    kinds = {(tiny(s).shape[0], tiny(s).n_robots, tiny(s).horizon,
+              "chance" if tiny(s).chance_epsilon is not None else
+              ("hard" if tiny(s).n_victims else "none")) for s in INSTANCES}
+    assert {k[0] for k in kinds} == {5, 6} and {k[1] for k in kinds} == {2, 3}
+    assert {k[2] for k in kinds} == {2, 3} and {k[3] for k in kinds} == {"none", "hard", "chance"}
+    assert any(k[1] == 3 and k[3] == "hard" for k in kinds)
+    assert any(k[1] == 3 and k[3] == "chance" for k in kinds)
+    # radii 2 and 3 have cells exactly on the rim, at half weight (eq. 3 with sign(0) = 0)
+    for r in (2.0, 3.0):
+        st = stencil(r, 0.5)
+        rim = st.r == r
+        assert rim.any()
+        np.testing.assert_allclose(st.sigma[rim], 1 - 0.5 * np.exp(-r) / 2)
+
+
+@pytest.mark.parametrize("seed", INSTANCES)
+def test_backend_optimum_equals_brute_force(seed: int) -> None:
+    problem = tiny(seed)
+    best, _ = brute(seed)
+    res = make_solver("paths").solve(problem, None)
+    assert res.status is SolveStatus.OPTIMAL, res.message
+    assert check_feasible(problem, res.paths) == ()
+    assert res.objective == evaluate(problem, res.paths).objective
+    assert res.objective == pytest.approx(best, abs=1e-7)
+    assert res.bound >= best - 1e-9
+    assert res.gap <= 1e-6
+
+
+@pytest.mark.parametrize("seed", [3, 7, 11, 15, 19])
+def test_scip_master_agrees(seed: int) -> None:
+    problem = tiny(seed)
+    assert problem.n_robots == 3
+    best, _ = brute(seed)
+    out = certify(problem, None, {"master": "scip"})
+    assert out.proved
+    assert out.objective == pytest.approx(best, abs=1e-7)
+    assert out.bound >= best - 1e-9
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 4, 5, 6])
+def test_master_on_two_robots_equals_brute_force(seed: int) -> None:
+    """The master program (not only the pair search) solves two-robot groups exactly."""
+    problem = tiny(seed)
+    best, _ = brute(seed)
+    ps = build_path_set(problem)
+    model = build_master(range(problem.n_robots), ps.robots, problem.w2)
+    stay = model.flat_choice([int(np.flatnonzero(r.length == 1)[0]) for r in ps.robots])
+    out = solve_master(model, stay, model.exact_value(stay))
+    assert out.finished
+    value = max(out.value, model.exact_value(stay))
+    assert ps.constant + value == pytest.approx(best, abs=1e-7)
+    assert ps.constant + out.bound >= best - 1e-7
+
+
+@pytest.mark.parametrize("seed", [0, 3, 8, 13])
+def test_small_budget_keeps_a_valid_bound(seed: int) -> None:
+    problem = tiny(seed)
+    best, _ = brute(seed)
+    out = certify(problem, None, {"max_pairs": 1, "max_master_nodes": 1, "max_rounds": 1,
+                                  "pool": 1})
+    assert check_feasible(problem, out.paths) == ()
+    assert out.bound >= best - 1e-9
+    assert out.objective <= best + 1e-9
+
+
+# ---------------------------------------------------------------- formulation vs evaluator
+@pytest.mark.parametrize("seed", INSTANCES[::3])
+def test_j_from_pieces_equals_the_evaluator(seed: int) -> None:
+    problem = tiny(seed)
+    ps = build_path_set(problem)
+    rng = np.random.default_rng(seed)
+    for _ in range(60):
+        choice = [int(rng.integers(len(r))) for r in ps.robots]
+        paths = ps.paths(choice)
+        ev = evaluate(problem, paths)
+        assert ps.objective(choice) == pytest.approx(ev.objective, abs=1e-9)
+        assert ps.objective_from_values(choice) == pytest.approx(ev.objective, abs=1e-9)
+        assert ps.feasible(choice) == ev.feasible
+        for i, r in enumerate(ps.robots):
+            alone = list(stay_paths(problem))
+            alone[i] = paths[i]
+            solo = evaluate(problem, alone, check=False).objective
+            base = evaluate(problem, stay_paths(problem), check=False).objective
+            stay_value = ps.robots[i].frame.grade_weight * evaluate(
+                problem, stay_paths(problem), check=False).grades[i]
+            # a_i(P): J with robot i on P and the others staying, minus the others' stay grades
+            assert r.value[choice[i]] == pytest.approx(solo - base + stay_value, abs=1e-9)
+
+
+@pytest.mark.parametrize("seed", INSTANCES[::4])
+def test_enumeration_keeps_the_best_order_of_every_cell_set(seed: int) -> None:
+    problem = tiny(seed)
+    rule = claim_rule(problem)
+    for i in range(problem.n_robots):
+        brute_paths = all_paths(problem, i)
+        grades, _, claims = _pieces(problem, i, brute_paths)
+        rel = claims[:, rule.victims] if len(rule.victims) else claims[:, :0]
+        key_best: dict = {}
+        for p, g, c in zip(brute_paths, grades, rel):
+            key = (frozenset(map(tuple, p)), tuple(c) if rule.chance else ())
+            key_best[key] = max(key_best.get(key, -np.inf), g)
+        got = enumerate_paths(problem, i)
+        assert len(got) == len(key_best)
+        for k in range(len(got)):
+            p = got.path(k)
+            c = tuple(_pieces(problem, i, [p])[2][0][rule.victims]) if rule.chance else ()
+            assert got.grade[k] == pytest.approx(key_best[(frozenset(map(tuple, p)), c)],
+                                                 abs=1e-9)
+        plain = enumerate_paths(problem, i, dominance=False)
+        np.testing.assert_allclose(np.sort(plain.value), np.sort(got.value), atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", INSTANCES[::5])
+def test_threshold_and_top_k_lose_nothing_above_them(seed: int) -> None:
+    problem = tiny(seed)
+    for i in range(problem.n_robots):
+        full = enumerate_paths(problem, i)
+        for q in (0.0, 0.5, 0.9):
+            thr = float(np.quantile(full.value, q))
+            part = enumerate_paths(problem, i, threshold=thr)
+            assert part.complete
+            np.testing.assert_allclose(part.value, full.value[full.value >= thr], atol=1e-12)
+        for k in (1, 5):
+            top = enumerate_paths(problem, i, keep_top=k)
+            np.testing.assert_allclose(top.value[:k], full.value[:k], atol=1e-12)
+        beam = enumerate_paths(problem, i, beam=2)  # complete only when the beam cut nothing
+        assert len(beam) <= len(full) and beam.complete == (len(beam) == len(full))
+
+
+@pytest.mark.parametrize("seed", INSTANCES[::3])
+def test_fixing_test_never_drops_an_optimal_column(seed: int) -> None:
+    problem = tiny(seed)
+    best, paths = brute(seed)
+    ps = build_path_set(problem)
+    bounds = ps.value_bounds()
+    for i, r in enumerate(ps.robots):
+        col = columns_of(r.frame, [paths[i]])
+        # the optimum's path, and the representative of its cell set, pass the test
+        for incumbent in (best, best - 0.1):
+            thr = fixing_threshold(bounds, i, incumbent, ps.constant)
+            assert col.value[0] >= thr
+        keep = ps.fixing_keep(best)[i]
+        cells = {frozenset(map(tuple, r.path(k))) for k in keep}
+        assert frozenset(map(tuple, paths[i])) in cells
+
+
+@pytest.mark.parametrize("seed", INSTANCES[::6])
+def test_response_bound_bounds_every_best_response(seed: int) -> None:
+    problem = tiny(seed)
+    ps = build_path_set(problem)
+    a, b = ps.robots[0], ps.robots[1]
+    resp = response_bounds(a, b.frame)
+    for p in range(0, len(a), max(1, len(a) // 25)):
+        best = max(joint_value(problem, [a, b], [p, q]) for q in range(len(b))) - a.value[p]
+        assert resp[p] >= best - 1e-12
+
+
+@pytest.mark.parametrize("seed", INSTANCES[::6])
+def test_master_model_over_estimates_and_is_exact_at_its_tangents(seed: int) -> None:
+    problem = tiny(seed)
+    ps = build_path_set(problem)
+    model = build_master(range(problem.n_robots), ps.robots, problem.w2)
+    rng = np.random.default_rng(seed)
+    cells = np.arange(model.n_cells)
+    a, lo, up = model.base_rows()
+    for _ in range(40):
+        choice = [int(rng.integers(len(r))) for r in ps.robots]
+        flat = model.flat_choice(choice)
+        exact = model.exact_value(flat)
+        assert ps.constant + exact == pytest.approx(ps.objective(choice), abs=1e-9)
+        zero = (cells, np.zeros(model.n_cells))
+        assert model.model_value(flat, zero) >= exact - 1e-12
+        at = (cells, model.log_sums(flat))
+        assert model.model_value(flat, at) == pytest.approx(exact, abs=1e-12)
+        x = model.point(flat)
+        act = a @ x
+        rows_ok = np.all(act >= lo - 1e-9) and np.all(act <= up + 1e-9)
+        assert rows_ok == ps.feasible(choice)
+        ta, tlo, tup = model.tangent_rows(*at)
+        assert np.all(ta @ x <= tup + 1e-9)
+
+
+# ---------------------------------------------------------------- contract
+def test_a_wrong_bound_is_an_error(monkeypatch) -> None:
+    """A formulation that under-counts J (here: a wrong constant) must not pass as a proof."""
+    import saropt.solvers.paths as mod
+
+    problem = tiny(1)
+    monkeypatch.setattr(mod, "constant_term", lambda p: -1.0)
+    with pytest.raises(BoundBelowObjective):
+        certify(problem, None, {"pool": 1})
+    res = PathsSolver().solve(problem, None)
+    assert res.status is SolveStatus.FAILED and "BoundBelowObjective" in res.message
+
+
+def test_unknown_or_invalid_option_is_named() -> None:
+    with pytest.raises(ValueError, match="max_pair"):
+        PathsSolver(max_pair=3)
+    with pytest.raises(ValueError, match="gap_tol"):
+        PathsOptions.parse({"gap_tol": -1})
+    with pytest.raises(ValueError, match="master"):
+        PathsOptions.parse({"master": "cplex"})
+
+
+def test_same_problem_same_answer() -> None:
+    problem = tiny(3)
+    runs = [certify(problem, None) for _ in range(2)]
+    assert runs[0].objective == runs[1].objective and runs[0].bound == runs[1].bound
+    assert all(np.array_equal(p, q) for p, q in zip(runs[0].paths, runs[1].paths))
+    assert runs[0].work == runs[1].work
+
+
+def test_time_limit_option_stops_work() -> None:
+    problem = tiny(0)
+    out = certify(problem, None, {"time_limit_s": 1e-9})
+    assert check_feasible(problem, out.paths) == ()
+    assert out.bound >= brute(0)[0] - 1e-9
+
+
+def test_trace_is_anytime_and_bounds_never_cross() -> None:
+    problem = tiny(6)
+    seen = []
+    out = certify(problem, None, progress=seen.append)
+    assert seen == out.stats["trace"] and len(seen) >= 3
+    works = [t["work"] for t in seen]
+    assert works == sorted(works)
+    for t in seen:
+        assert t["bound"] >= t["value"] - 1e-9
+        assert t["bound"] >= brute(6)[0] - 1e-9
+
+
+def test_warm_start_is_kept_when_it_is_the_optimum() -> None:
+    best, paths = brute(2)
+    res = make_solver("paths").solve(tiny(2), paths)
+    assert res.objective >= best - 1e-12
+
+
+def test_coordinate_ascent_never_worsens() -> None:
+    problem = tiny(7)
+    ps = build_path_set(problem)
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        start = [int(rng.integers(len(r))) for r in ps.robots]
+        if not ps.feasible(start):
+            continue
+        end = coordinate_ascent(problem, ps.robots, start)
+        assert ps.feasible(end)
+        assert ps.objective(end) >= ps.objective(start) - 1e-12
+
+
+def test_far_apart_robots_split_into_groups() -> None:
+    problem = tiny(4)
+    far = dataclasses.replace(
+        problem, z=np.pad(problem.z, ((0, 14), (0, 0)), constant_values=0.5),
+        obstacles=np.pad(problem.obstacles, ((0, 14), (0, 0))),
+        priority=np.pad(problem.priority, ((0, 0), (0, 14), (0, 0)), constant_values=50.0),
+        starts=np.array([problem.starts[0], [18, 2]]), victim_pos=np.zeros((0, 2), int),
+        victim_age=np.zeros(0, int), victim_health=np.zeros(0), chance_epsilon=None)
+    out = certify(far, None)
+    assert [g["method"] for g in out.stats["groups"]] == ["single", "single"]
+    assert out.proved
+    frames = [robot_frame(far, i) for i in range(2)]
+    tops = [enumerate_paths(far, i, frame=frames[i]).best_value for i in range(2)]
+    assert out.objective == pytest.approx(constant_term(far) + sum(tops), abs=1e-9)

@@ -10,12 +10,18 @@ is the backend wrapped around it.  Steps (:mod:`~saropt.formulations.path_enum`,
 3. the robots fall into *groups* that cannot interact (no cell both can sense
    with z > 0, no victim both can claim): J is C plus a sum over groups, and each
    group is solved on its own.  A lone robot takes its best path.  In a group:
-   coordinate ascent over the pools and the incumbent (best response of one robot
-   at a time) improves the incumbent; then each robot's paths that pass the
-   fixing test against it are enumerated (prefix branch and bound); then
-   two robots: best-first pair search (:mod:`~saropt.solvers.path_pairs`);
-   three or more: the master program in HiGHS, or SCIP, refined with tangents
-   (:mod:`~saropt.solvers.path_cuts`);
+   coordinate ascent over the pools and the incumbent, then best responses over
+   *all* paths of one robot at a time (:func:`best_response_ascent`), improve the
+   incumbent; each robot's paths that pass the fixing test against it are
+   enumerated (prefix branch and bound); paths are dropped whose value plus a
+   bound on the other robots' best responses to them cannot beat the incumbent
+   (:func:`~saropt.formulations.path_set.response_bounds`, and for three or more
+   robots the star relaxation with exact pairwise best responses,
+   :func:`~saropt.formulations.path_set.best_responses`); then two robots:
+   best-first pair search (:mod:`~saropt.solvers.path_pairs`); three or more: the
+   master program in HiGHS, or SCIP, refined with tangents
+   (:mod:`~saropt.solvers.path_cuts`), when at most ``max_master_columns``
+   columns are left;
 4. the best paths are scored by the evaluator, and the bound is C plus the
    groups' bounds.  Each group's bound is the largest of: the search's bound over
    the enumerated columns, the value the fixing test was run against (every

@@ -212,17 +212,17 @@ def plot(rows: list[dict], path_png: Path) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--settings", default=",".join(SETTINGS))
-    ap.add_argument("--sample", default="3r-H6=24,10r-H6=10",
+    ap.add_argument("--sample", default="3r-H6=24,10r-H6=8",
                     help="problems per setting for paths (evenly spaced sample); settings "
                          "not named: every problem")
-    ap.add_argument("--milp-problems", type=int, default=3, help="problems per setting for milp/scip")
-    ap.add_argument("--milp-limits", default="1,5,20", help="time limits (s) for milp/scip")
+    ap.add_argument("--milp-problems", type=int, default=2, help="problems per setting for milp/scip")
+    ap.add_argument("--milp-limits", default="1,10", help="time limits (s) for milp/scip")
     ap.add_argument("--milp-settings", default="2r-H6,2r-H8,3r-H6")
-    ap.add_argument("--paths-cap", type=float, default=60.0,
+    ap.add_argument("--paths-cap", type=float, default=20.0,
                     help="wall-clock cap (s) of one paths run (its option time_limit_s)")
     ap.add_argument("--prove-problems", type=int, default=2,
                     help="2-robot H=6 problems that milp and scip solve to optimality")
-    ap.add_argument("--prove-limit", type=float, default=90.0, help="their time limit (s)")
+    ap.add_argument("--prove-limit", type=float, default=60.0, help="their time limit (s)")
     args = ap.parse_args()
     OUT.mkdir(parents=True, exist_ok=True)
     dump_all()

@@ -107,8 +107,9 @@ class PathsOptions(BaseModel):
     - ``gap_tol``: relative gap ``(bound - J) / |bound|`` at which the result is
       proven optimal (status OPTIMAL);
     - ``max_prefixes``: work budget of one robot's enumeration, in prefixes generated;
-    - ``max_pairs``: work budget in pairs evaluated (pair search, and the pairwise
-      best responses of the fixing test for groups of three or more);
+    - ``max_pairs``: work budget of one pair search, in pairs evaluated;
+    - ``max_response_pairs``: work budget of the pairwise best responses in the
+      fixing test of one group of three or more robots, in pairs evaluated;
     - ``max_rounds``, ``max_master_nodes``: budget of one master program, in solves
       (cut rounds) and branch-and-bound nodes in all; ``max_master_columns``: the
       largest master built (more columns left after fixing: the group keeps the
@@ -123,7 +124,8 @@ class PathsOptions(BaseModel):
 
     gap_tol: float = Field(1e-6, ge=0.0, lt=1.0)
     max_prefixes: int = Field(20_000_000, ge=1)
-    max_pairs: int = Field(20_000_000, ge=1)
+    max_pairs: int = Field(100_000_000, ge=1)
+    max_response_pairs: int = Field(20_000_000, ge=1)
     max_rounds: int = Field(50, ge=1)
     max_master_nodes: int = Field(200_000, ge=1)
     max_master_columns: int = Field(20_000, ge=1)
@@ -415,15 +417,25 @@ def _solve_group(problem, g, gi, frames, pools, inc_cols, top, opts: PathsOption
         for pos, i in enumerate(g):
             paths[i] = cand[pos].path(best_choice[pos])
         g_value[gi] = best_v
-    # best responses over every path of one robot at a time
+    # best responses over every path of one robot at a time, from the incumbent and from
+    # every robot's best path, in the group's order and reversed
     rule = frames[g[0]].rule
-    trial, used = best_response_ascent(problem, g, list(paths), rule, frames)
-    tr.work["prefixes"] += used
-    v = joint_value(problem, [columns_of(frames[i], [trial[i]]) for i in g], [0] * k)
-    if v > g_value[gi] + 1e-12 * (1.0 + abs(v)):
-        for i in g:
-            paths[i] = trial[i]
-        g_value[gi] = v
+    tops_start = list(paths)
+    for i in g:
+        tops_start[i] = pools[i].path(0)
+    current = list(paths)
+    for start, order in ((current, list(g)), (current, list(g)[::-1]),
+                         (tops_start, list(g)), (tops_start, list(g)[::-1])):
+        starts = [columns_of(frames[i], [start[i]]) for i in g]
+        if not _feasible_choice(starts, [0] * k):
+            continue
+        trial, used = best_response_ascent(problem, order, list(start), rule, frames)
+        tr.work["prefixes"] += used
+        v = joint_value(problem, [columns_of(frames[i], [trial[i]]) for i in g], [0] * k)
+        if v > g_value[gi] + 1e-12 * (1.0 + abs(v)):
+            for i in g:
+                paths[i] = trial[i]
+            g_value[gi] = v
     report("ascent")
     known = g_value[gi]
     # enumeration of the columns that pass the fixing test against known + tau
@@ -458,7 +470,7 @@ def _solve_group(problem, g, gi, frames, pools, inc_cols, top, opts: PathsOption
             resp = np.zeros(len(cols[pos]))
             for o in range(k):
                 if o != pos:
-                    left = max(opts.max_pairs - (tr.work["pairs"] - pairs_start), 0)
+                    left = max(opts.max_response_pairs - (tr.work["pairs"] - pairs_start), 0)
                     br, used = best_responses(cols[pos], cols[o], w2, budget=left)
                     tr.work["pairs"] += used
                     resp += br

@@ -39,6 +39,7 @@ within H moves of p_0 plus the sensor's reach, with z = 0 outside the grid.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -501,7 +502,7 @@ def _expand(fr: RobotFrame, lev: _Level, moves: int) -> _Level:
 def enumerate_paths(problem: SupervisorProblem, robot: int, threshold: float = -np.inf,
                     keep_top: int | None = None, max_nodes: int | None = None,
                     frame: RobotFrame | None = None, dominance: bool = True,
-                    beam: int | None = None) -> RobotPaths:
+                    beam: int | None = None, deadline: float | None = None) -> RobotPaths:
     """Robot ``robot``'s paths of stand-alone value >= ``threshold`` (see the module docstring).
 
     ``keep_top``: also raise the threshold to the ``keep_top``-th best value found;
@@ -509,7 +510,8 @@ def enumerate_paths(problem: SupervisorProblem, robot: int, threshold: float = -
     the work budget in generated prefixes (None: unlimited); when it would be
     exceeded the enumeration stops at a level boundary and reports an upper bound
     on what it did not explore.  ``dominance=False`` extends every prefix (for
-    tests: the result must not change).
+    tests: the result must not change).  ``deadline``: a ``time.perf_counter()``
+    instant after which no further level is expanded (as when the budget runs out).
 
     ``beam``: extend only the ``beam`` most promising prefixes of each level (by
     value plus prefix bound).  The result is then a heuristic sample (``complete``
@@ -519,19 +521,19 @@ def enumerate_paths(problem: SupervisorProblem, robot: int, threshold: float = -
     """
     fr = robot_frame(problem, robot) if frame is None else frame
     if not keep_top or beam is not None:
-        return _enumerate(fr, threshold, keep_top, max_nodes, dominance, beam)
-    probe = _enumerate(fr, threshold, None, None, dominance, 4 * keep_top)
+        return _enumerate(fr, threshold, keep_top, max_nodes, dominance, beam, deadline)
+    probe = _enumerate(fr, threshold, None, None, dominance, 4 * keep_top, deadline)
     if len(probe) >= keep_top:  # (slack: the same path may round differently via another prefix)
         v = float(probe.value[keep_top - 1])
         threshold = max(float(threshold), v - 1e-12 * (1.0 + abs(v)))
-    out = _enumerate(fr, threshold, keep_top, max_nodes, dominance, None)
+    out = _enumerate(fr, threshold, keep_top, max_nodes, dominance, None, deadline)
     return RobotPaths(out.frame, out.cells, out.length, out.grade, out.gain, out.value,
                       out.claims, out.threshold, out.complete, out.unexplored_bound,
                       out.nodes + probe.nodes)
 
 
 def _enumerate(fr: RobotFrame, threshold: float, keep_top: int | None, max_nodes: int | None,
-               dominance: bool, beam: int | None) -> RobotPaths:
+               dominance: bool, beam: int | None, deadline: float | None = None) -> RobotPaths:
     """The level-by-level branch and bound of :func:`enumerate_paths`."""
     h = fr.horizon
     ext = fr.ext
@@ -579,7 +581,8 @@ def _enumerate(fr: RobotFrame, threshold: float, keep_top: int | None, max_nodes
         if not grow.size:
             break
         lev = lev.take(grow)
-        if max_nodes is not None and nodes + 8 * len(lev) > max_nodes:
+        late = deadline is not None and time.perf_counter() >= deadline
+        if late or (max_nodes is not None and nodes + 8 * len(lev) > max_nodes):
             complete = False
             unexplored = float(np.max(lev.value + ext[moves][lev.cells[:, moves]]))
             break

@@ -245,12 +245,13 @@ def best_responses(columns: RobotPaths, other: RobotPaths, w2: float,
         gp = columns.footprints(sel, wi) * (w2 * zq)
         best = np.full(len(sel), -np.inf)
         for qlo in range(0, len(b), block):
-            if b[qlo] <= best.min():
+            active = np.flatnonzero(best < b[qlo])  # rows a further Q may still improve
+            if not active.size:
                 break
             if qlo not in gq_cache:
                 gq_cache[qlo] = other.footprints(np.arange(qlo, min(qlo + block, len(b))), wj)
-            vals = b[None, qlo:qlo + block] - gp @ gq_cache[qlo].T
+            vals = b[None, qlo:qlo + block] - gp[active] @ gq_cache[qlo].T
             pairs += vals.size
-            best = np.maximum(best, vals.max(axis=1))
+            best[active] = np.maximum(best[active], vals.max(axis=1))
         out[lo:lo + block] = best
     return out, pairs

@@ -236,7 +236,8 @@ def coordinate_ascent(problem: SupervisorProblem, columns: Sequence[RobotPaths],
 
 def best_response_ascent(problem: SupervisorProblem, group: Sequence[int], paths: list[np.ndarray],
                          rule: ClaimRule, frames: Sequence[RobotFrame], sweeps: int = 3,
-                         keep: int = 8) -> tuple[list[np.ndarray], int]:
+                         keep: int = 8, deadline: float | None = None
+                         ) -> tuple[list[np.ndarray], int]:
     """Best responses over *all* paths of one robot at a time, the others fixed.
 
     Robot k's best response maximises its stand-alone value on the map the others
@@ -244,7 +245,7 @@ def best_response_ascent(problem: SupervisorProblem, group: Sequence[int], paths
     enumeration with ``keep_top=keep`` on that map, with the hard-exclusivity
     victims the others claim blocked; the best of those paths compatible with the
     others' claims is taken when it improves.  Returns the paths and the prefixes
-    generated.
+    generated (it stops early at ``deadline``).
     """
     paths = [np.asarray(p, dtype=int).reshape(-1, 2) for p in paths]
     nodes = 0
@@ -252,6 +253,8 @@ def best_response_ascent(problem: SupervisorProblem, group: Sequence[int], paths
     for _ in range(sweeps):
         changed = False
         for k in group:
+            if deadline is not None and time.perf_counter() >= deadline:
+                return paths, nodes
             rest = [p if j != k else p[:1] for j, p in enumerate(paths)]
             z_left = predicted_uncertainty(problem, rest)
             blocked = np.array(problem.obstacles)
@@ -344,7 +347,8 @@ def _certify(problem: SupervisorProblem, warm_paths, opts: PathsOptions, tr: _Tr
     pools = []
     for i in range(n):
         pools.append(enumerate_paths(problem, i, keep_top=opts.pool,
-                                     max_nodes=opts.max_prefixes, frame=frames[i]))
+                                     max_nodes=opts.max_prefixes, frame=frames[i],
+                                     deadline=tr.deadline))
         tr.work["prefixes"] += pools[-1].nodes
     top = [p.value_bound for p in pools]
     groups = interaction_groups(frames, rule)
@@ -429,7 +433,8 @@ def _solve_group(problem, g, gi, frames, pools, inc_cols, top, opts: PathsOption
         starts = [columns_of(frames[i], [start[i]]) for i in g]
         if not _feasible_choice(starts, [0] * k):
             continue
-        trial, used = best_response_ascent(problem, order, list(start), rule, frames)
+        trial, used = best_response_ascent(problem, order, list(start), rule, frames,
+                                           deadline=tr.deadline)
         tr.work["prefixes"] += used
         v = joint_value(problem, [columns_of(frames[i], [trial[i]]) for i in g], [0] * k)
         if v > g_value[gi] + 1e-12 * (1.0 + abs(v)):
@@ -448,7 +453,7 @@ def _solve_group(problem, g, gi, frames, pools, inc_cols, top, opts: PathsOption
             return info
         thr = fixing_threshold(tops, pos, known + tau, 0.0)
         cols.append(enumerate_paths(problem, i, threshold=thr, max_nodes=opts.max_prefixes,
-                                    frame=frames[i]))
+                                    frame=frames[i], deadline=tr.deadline))
         tr.work["prefixes"] += cols[-1].nodes
         if not cols[-1].complete:
             cut_bounds.append(cols[-1].unexplored_bound + sum(tops) - tops[pos])
@@ -464,19 +469,22 @@ def _solve_group(problem, g, gi, frames, pools, inc_cols, top, opts: PathsOption
         cols[pos] = cols[pos].subset(keep)
     pairs_start = tr.work["pairs"]
     if k >= 3:  # star relaxation with the other robots' exact pairwise best responses
-        for pos in range(k):
-            if not len(cols[pos]) or tr.expired():
-                continue
-            resp = np.zeros(len(cols[pos]))
-            for o in range(k):
-                if o != pos:
+        for _sweep in range(2):  # smallest column sets first; a second sweep uses the cuts
+            before = [len(c) for c in cols]
+            for pos in sorted(range(k), key=lambda j: len(cols[j])):
+                if not len(cols[pos]) or tr.expired():
+                    continue
+                resp = np.zeros(len(cols[pos]))
+                for o in sorted((o for o in range(k) if o != pos), key=lambda j: len(cols[j])):
                     left = max(opts.max_response_pairs - (tr.work["pairs"] - pairs_start), 0)
                     br, used = best_responses(cols[pos], cols[o], w2, budget=left)
                     tr.work["pairs"] += used
                     resp += br
-            reach = cols[pos].value + resp
-            keep = np.flatnonzero(reach >= target - FIX_TOL * (1.0 + abs(target)))
-            cols[pos] = cols[pos].subset(keep)
+                reach = cols[pos].value + resp
+                keep = np.flatnonzero(reach >= target - FIX_TOL * (1.0 + abs(target)))
+                cols[pos] = cols[pos].subset(keep)
+            if [len(c) for c in cols] == before or any(not len(c) for c in cols):
+                break
     report("columns")
     info = {"robots": list(g), "enumerated": enumerated, "columns": [len(c) for c in cols]}
     floor = max(cut_bounds)

@@ -164,5 +164,4 @@ def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -
         trace.append((pairs, bound))
         if on_band is not None:
             on_band(pairs, bound)
-    bound = max(best_v, t_old) if not finished else max(best_v, min(t_old, max(known, best_v) + abs_tol))
-    return PairOutcome(best, best_v, bound, finished, pairs, trace)
+    return PairOutcome(best, best_v, max(best_v, t_old), finished, pairs, trace)

@@ -36,11 +36,13 @@ that cannot beat the incumbent by ``tau``), so the final gap is within
 ``gap_tol`` when every group finishes.
 
 Budgets are counted work: ``max_prefixes`` per enumeration, ``max_pairs`` per
-pair search, ``max_rounds`` and ``max_master_nodes`` per master; with the default
+pair search, ``max_response_pairs`` per group's star relaxation, ``max_rounds``,
+``max_master_nodes`` and ``max_master_columns`` per master; with the default
 options the result depends on the problem alone (BLAS on one thread, HiGHS on
 one thread with a fixed seed).  A wall-clock limit applies only with the option
-``time_limit_s`` (or a ``deadline``); the ``time_limit_s`` argument of
-:meth:`Solver.solve` is not used.
+``time_limit_s`` (or a ``deadline``); it is checked between enumeration levels,
+best responses, pair bands, master rounds and stages, so one long step can run
+past it.  The ``time_limit_s`` argument of :meth:`Solver.solve` is not used.
 
 A bound below the evaluator's J of the returned paths by more than 1e-7
 (relative) would be a wrong proof: :func:`certify` raises :class:`BoundBelowObjective`.

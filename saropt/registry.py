@@ -152,6 +152,7 @@ CONTROLLERS: Registry[Controller] = Registry(
 SOLVERS: Registry[Solver] = Registry(
     "solver", Solver,
     {
+        "paths": "saropt.solvers.paths:PathsSolver",
         "milp": "saropt.solvers.milp_highs:HighsMilpSolver",
         "scip": "saropt.solvers.milp_scip:ScipMilpSolver",
         "relax": "saropt.solvers.relax_cvxpy:ConvexRelaxationSolver",

@@ -1,0 +1,173 @@
+"""Best-first search over pairs of paths: the exact optimum for two interacting robots.
+
+For two robots with columns ``P`` (robot 1) and ``Q`` (robot 2), each sorted by
+stand-alone value, the program's value of a pair is
+
+    v(P, Q) = a_1(P) + a_2(Q) - w2 * sum_q z_q g_1(P)(q) g_2(Q)(q)
+
+(:mod:`~saropt.formulations.path_set`), feasible when the claim masks are
+disjoint.  The penalty is never negative, so ``a_1(P) + a_2(Q)`` bounds v(P, Q).
+The search evaluates the pairs in bands of decreasing ``a_1 + a_2`` (each band
+all pairs with ``T_new <= a_1 + a_2 < T_old``, chosen to hold about twice as many
+pairs as were evaluated before) with dense matrix products over the cells both
+robots can sense; after a band, every pair not evaluated is worth less than
+``T_new``, so ``max(best value found, T_new)`` bounds the best pair.  It stops when
+that bound is within ``abs_tol`` of the best value known, when the work budget
+(pairs evaluated) is spent, or at the deadline.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from saropt.formulations.path_claims import masks_disjoint
+from saropt.formulations.path_enum import RobotPaths
+from saropt.formulations.path_set import shared_cells
+
+__all__ = ["PairOutcome", "best_pair"]
+
+_BLOCK = 128  # rows of one matrix product
+
+
+class _Rows:
+    """Footprint rows (times ``scale``) on the shared cells, computed on demand, in order.
+
+    ``log F`` on the shared cells is a sum of rows of the frame's scan table (one
+    per scanned cell), so a block of rows costs one gather-and-add per move.
+    """
+
+    def __init__(self, paths: RobotPaths, on: np.ndarray, scale: np.ndarray) -> None:
+        self.paths, self.scale = paths, scale
+        table = paths.frame.scan_log[:, on].toarray()
+        self.table = np.vstack([table, np.zeros((1, len(on)))])  # row W: the -1 padding
+        self.pad = paths.frame.size
+        self.data = np.empty((len(paths), len(on)))
+        self.have = 0
+
+    def upto(self, n: int) -> np.ndarray:
+        """The array whose rows 0..n-1 are computed (more, doubling, when needed)."""
+        if n > self.have:
+            lo, hi = self.have, min(len(self.paths), max(n, 2 * self.have, 256))
+            cells = self.paths.cells[lo:hi, 1:]
+            cells = np.where(cells >= 0, cells, self.pad)
+            acc = self.table[cells[:, 0]].copy() if cells.shape[1] else \
+                np.zeros((hi - lo, self.table.shape[1]))
+            for j in range(1, cells.shape[1]):
+                acc += self.table[cells[:, j]]
+            self.data[lo:hi] = -np.expm1(acc) * self.scale
+            self.have = hi
+        return self.data
+
+
+@dataclass
+class PairOutcome:
+    """The best pair found (``choice`` indices into the two column lists, None if no
+    feasible pair was evaluated), its ``value``, an upper ``bound`` on every pair's
+    value, whether the search ``finished`` (bound within ``abs_tol`` of the best
+    value known), the ``pairs`` evaluated and the ``trace`` of (pairs, bound) after
+    each band."""
+
+    choice: tuple[int, int] | None
+    value: float
+    bound: float
+    finished: bool
+    pairs: int
+    trace: list[tuple[int, float]] = field(default_factory=list)
+
+
+def _count(a: np.ndarray, neg_b: np.ndarray, t: float) -> np.ndarray:
+    """Per row p: how many q have ``a[p] + b[q] >= t`` (``neg_b = -b``, ascending)."""
+    return np.searchsorted(neg_b, a - t, side="right")
+
+
+def _band_threshold(a: np.ndarray, neg_b: np.ndarray, floor: float, top: float, target: int,
+                    pairs: int) -> float:
+    """The lower value threshold of the next band: about ``target`` pairs of value above it
+    in all (bisection between ``floor`` and ``top``; a tied band is taken whole)."""
+    lo_t, hi_t = floor, top
+    if _count(a, neg_b, lo_t).sum() <= target:
+        return lo_t
+    for _ in range(40):
+        mid = 0.5 * (lo_t + hi_t)
+        cnt = int(_count(a, neg_b, mid).sum())
+        if cnt > target:
+            lo_t = mid
+        else:
+            hi_t = mid
+            if cnt >= target // 2:
+                break
+        if hi_t - lo_t <= 1e-12 * max(1.0, abs(hi_t)):
+            break
+    if _count(a, neg_b, hi_t).sum() <= pairs:  # ties: take the whole tied band
+        return lo_t
+    return hi_t
+
+
+def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -np.inf,
+              abs_tol: float = 0.0, max_pairs: int | None = None,
+              deadline: float | None = None, on_band=None) -> PairOutcome:
+    """Best feasible pair of ``first`` x ``second`` (both sorted by value, best first).
+
+    ``known``: a value already attained elsewhere (pairs must beat it to matter);
+    ``on_band(pairs, bound)`` is called after every band (anytime reporting).
+    """
+    a, b = first.value, second.value
+    n1, n2 = len(a), len(b)
+    if n1 == 0 or n2 == 0:
+        return PairOutcome(None, -np.inf, -np.inf, True, 0)
+    wa, wb, zq = shared_cells(first.frame, second.frame)
+    rows1 = _Rows(first, wa, np.ones(len(wa)))
+    rows2 = _Rows(second, wb, w2 * zq)
+    c1, c2 = first.claims, second.claims
+    neg_b = -b
+    done = np.zeros(n1, dtype=np.int64)
+    t_old = float(a[0] + b[0])
+    best_v, best = -np.inf, None
+    pairs = 0
+    trace: list[tuple[int, float]] = []
+    finished = False
+    while True:
+        floor = max(known, best_v) + abs_tol
+        if t_old <= floor:
+            finished = True
+            break
+        if max_pairs is not None and pairs >= max_pairs:
+            break
+        if deadline is not None and time.perf_counter() >= deadline:
+            break
+        target = max(2 * pairs, 4096)
+        if max_pairs is not None:
+            target = min(target, max(max_pairs - pairs, 1) + pairs)
+        t_new = _band_threshold(a, neg_b, floor, t_old, target, pairs)
+        hi = _count(a, neg_b, t_new)
+        rows = np.flatnonzero(hi > done)
+        if rows.size:
+            g1 = rows1.upto(int(rows[-1]) + 1)
+            g2 = rows2.upto(int(hi[rows].max()))
+        for k in range(0, len(rows), _BLOCK):
+            blk = rows[k:k + _BLOCK]
+            lo, up = int(done[blk].min()), int(hi[blk].max())
+            pairs += int((hi[blk] - done[blk]).sum())
+            vals = a[blk, None] + b[None, lo:up] - g1[blk] @ g2[lo:up].T
+            q = np.arange(lo, up)
+            out = (q[None, :] < done[blk, None]) | (q[None, :] >= hi[blk, None])
+            vals[out] = -np.inf
+            # candidates better than the best so far, best first; the first feasible one wins
+            cand = np.flatnonzero(vals.ravel() > best_v)
+            if not cand.size:
+                continue
+            cand = cand[np.argsort(-vals.ravel()[cand], kind="stable")]
+            r, c = np.divmod(cand, vals.shape[1])
+            feas = masks_disjoint(c1[blk[r]], c2[lo + c])
+            if feas.any():
+                f = int(np.argmax(feas))
+                best_v, best = float(vals[r[f], c[f]]), (int(blk[r[f]]), int(lo + c[f]))
+        done = np.maximum(done, hi)
+        t_old = t_new
+        bound = max(best_v, t_old)
+        trace.append((pairs, bound))
+        if on_band is not None:
+            on_band(pairs, bound)
+    return PairOutcome(best, best_v, max(best_v, t_old), finished, pairs, trace)

@@ -132,7 +132,8 @@ def main() -> None:
         r = bench(name, steps, 3 if args.quick else args.repeat)
         print(f"{r['case']:26s} {r['env_steps_per_s']:12,.0f} {r['agent_steps_per_s']:12,.0f} "
               f"{r['env_with_resets_per_s']:12,.0f} "
-              f"{r['reset_ms']:9.2f} {r['copies_steps_per_s']:9,.0f} {r['simulation_steps_per_s']:11,.0f}")
+              f"{r['reset_ms']:9.2f} {r['copies_steps_per_s']:9,.0f} "
+              f"{r['simulation_steps_per_s']:11,.0f}")
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ from saropt.world.grid import NEIGHBOURS
 from saropt.world.layout import Layout, build_layout
 from saropt.world.maps import Knowledge
 from saropt.world.scenario import Scenario
-from saropt.world.sensor import Sensor, ScanPlans
+from saropt.world.sensor import ScanPlans, Sensor
 from saropt.world.victims import ReferenceWalk, VictimWalk, health_step
 
 __all__ = [
@@ -123,11 +123,14 @@ class Simulation:
     5. records the victims inside each perception field in V and V_i.
 
     The controller's generator (``controller_rng``, the seed's third stream) is
-    handed out, never used here.  Read the state through the attributes
+    handed out, never used here; ``walk_rng`` belongs to the victims' walk, which
+    draws its numbers some steps ahead (:class:`VictimWalk`; the same numbers, in the
+    same order, as one draw per step).  Read the state through the attributes
     ``step_count``, ``positions`` ``(N, 2)``, ``victim_positions`` ``(V, 2)``,
     ``victim_health`` ``(V,)``, ``knowledge`` (the maps), ``detections``,
     ``found`` (victims detected so far), and the methods :meth:`view`,
-    :meth:`total_certainty`, :meth:`local_certainty`, :meth:`legal_moves`.
+    :meth:`total_certainty`, :meth:`local_certainty`, :meth:`legal_moves`
+    (:meth:`legal_masks`), and ``cells`` (the robots' cells, flat).
     The arrays are replaced, not modified, on every step, except the maps in
     ``knowledge``, which change in place.
 
@@ -139,13 +142,13 @@ class Simulation:
     tests compare the two.
     """
 
-    def __init__(self, scenario: Scenario, seed: int | None = None, reference: bool = False) -> None:
+    def __init__(self, scenario: Scenario, seed: int | None = None,
+                 reference: bool = False) -> None:
         self.scenario = scenario
         self.reference = bool(reference)
         self.sensors = tuple(Sensor(float(r.perception_radius), float(r.eta))
                              for r in scenario.robots)
         self.starts = np.array([r.start for r in scenario.robots], dtype=int)
-        self._robot_index = np.arange(len(self.sensors))
         self._plans: ScanPlans | None = None
         self.reset(seed)
 
@@ -202,9 +205,8 @@ class Simulation:
         self._legal_table = self._move_table()
         self._legal_flat = self._legal_table.reshape(lx * ly, 9)
         self._legal_int8 = self._legal_flat.view(np.int8)
-        self._next_cell = self._next_table()
         # by 9 * cell + move: the next cell, and whether the move is illegal (so: stay)
-        self._next_by_move = self._next_cell.reshape(-1)
+        self._next_by_move = self._next_table().reshape(-1)
         self._illegal_by_move = ~self._legal_flat.reshape(-1)
         self._legal_now: np.ndarray | None = None
         self._victim_positions = self.layout.victim_pos.copy()
@@ -270,7 +272,8 @@ class Simulation:
         return table
 
     def _next_table(self) -> np.ndarray:
-        """``(Lx * Ly, 9)`` int: the flat cell move j leads to from each flat cell (itself if illegal)."""
+        """``(Lx * Ly, 9)`` int: the flat cell that move j leads to from each flat cell
+        (the cell itself if the move is illegal)."""
         lx, ly = self.shape
         cells = np.arange(lx * ly)[:, None]
         table = np.where(self._legal_flat, cells + MOVES @ np.array([ly, 1]), cells)
@@ -336,7 +339,7 @@ class Simulation:
         return self._advance(cells[:, 0] * ly + cells[:, 1])
 
     def _advance(self, cells: np.ndarray) -> StepResult:
-        """Steps 1-5 of the class docstring for legal next cells (flat, ``x * Ly + y``, ``(N,)``)."""
+        """Steps 1-5 of the class docstring for legal next cells ``(N,)`` (flat, ``x * Ly + y``)."""
         self.step_count += 1
         self._cells = cells
         self._cell_list = cells.tolist()
@@ -360,8 +363,8 @@ class Simulation:
         """Steps 4-5: V and V_i from the perception fields; detections at shared cells."""
         k = self.step_count
         walk = self._walk
-        robots, victims = self.knowledge.perceive_cells(k, self._cells, walk.cells, self.victim_health,
-                                                        walk.occupied(self._cells))
+        robots, victims = self.knowledge.perceive_cells(
+            k, self._cells, walk.cells, self.victim_health, walk.occupied(self._cells))
         if not len(robots):
             return StepResult(k, (), ())
         new: list[Detection] = []

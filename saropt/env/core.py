@@ -161,7 +161,8 @@ class EnvCore:
         self._update()
         nv = len(sim.victim_health)
         terminated = bool(self._end_when_found and nv and len(sim.found) == nv)
-        return rewards, terminated, sim.step_count >= self.max_steps and not terminated, illegal, result
+        truncated = sim.step_count >= self.max_steps and not terminated
+        return rewards, terminated, truncated, illegal, result
 
     def terminated(self) -> bool:
         """Every victim has been found (if configured, and only for a scenario with victims)."""
@@ -175,7 +176,8 @@ class EnvCore:
     # ------------------------------------------------------------------ observations
     def observe(self, robot: int | None = None) -> np.ndarray:
         """Every robot's observation ``(N, C, Lx, Ly)``, or ``(C, Lx, Ly)`` of robot ``robot``
-        only: a read-only view of the buffer, or a new array with ``EnvConfig.copy_observations``."""
+        only: a read-only view of the buffer, or a new array with
+        ``EnvConfig.copy_observations``."""
         if self.reference:
             return self.observe_reference(robot)
         self._sync()
@@ -274,8 +276,9 @@ class EnvCore:
         nv = know.local_known.shape[1]
         if offsets is None or offsets[0] != nv:
             # per (robot, victim) entry: where its robot's victim / health channel starts
-            offsets = self._mark_offsets = (nv, *(None if off is None else np.repeat(off, nv)
-                                                  for off in (self._victim_offset, self._health_offset)))
+            offsets = self._mark_offsets = (nv, *(
+                None if off is None else np.repeat(off, nv)
+                for off in (self._victim_offset, self._health_offset)))
         _, v_off, h_off = offsets
         if v_off is not None or h_off is not None:       # (both: health at a fixed shift)
             records = self._records

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from saropt.world.sensor import Sensor, ScanPlans, scan_window
+from saropt.world.sensor import ScanPlans, Sensor, scan_window
 from saropt.world.views import KnownVictim, MissionView
 
 __all__ = ["Knowledge"]
@@ -198,7 +198,8 @@ class Knowledge:
         return np.nonzero(dist == 0)
 
     def perceive_cells(self, step: int, robot_cells: np.ndarray, victim_cells: np.ndarray,
-                       victim_health: np.ndarray, shared: bool = True) -> tuple[np.ndarray, np.ndarray]:
+                       victim_health: np.ndarray, shared: bool = True
+                       ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`perceive` after :meth:`scan` from the same cells, with the robots' and
         victims' flat cells ``x * Ly + y``: the fields are the cells that scan acted on.
         ``shared=False``: the caller knows that no robot shares a cell with a victim.
@@ -239,7 +240,8 @@ class Knowledge:
         else:
             idx = np.flatnonzero(self.local_known[robot])
             who = np.full(len(idx), robot)
-        cell, health, step = self.seen_cell[who, idx], self.seen_health[who, idx], self.seen_step[who, idx]
+        cell, health = self.seen_cell[who, idx], self.seen_health[who, idx]
+        step = self.seen_step[who, idx]
         ly = self._ly
         return tuple(KnownVictim(v, divmod(c, ly), h, s) for v, c, h, s in
                      zip(idx.tolist(), cell.tolist(), health.tolist(), step.tolist()))

@@ -20,8 +20,8 @@ from functools import lru_cache
 import numpy as np
 
 __all__ = [
-    "Sensor",
     "ScanPlans",
+    "Sensor",
     "Stencil",
     "Window",
     "apply_scan",

@@ -181,7 +181,8 @@ class VictimWalk:
         return False in self._free.take(cells).tolist()
 
     def step(self, alive: np.ndarray) -> None:
-        """One step of the walk of the victims ``alive`` (two draws per victim, as :func:`walk_step`)."""
+        """One step of the walk of the victims ``alive`` (two draws per victim, as
+        :func:`walk_step`)."""
         k = self._drawn
         if k == len(self._go):
             if not len(self.cells):
@@ -223,7 +224,8 @@ class VictimWalk:
             free[old[:settled]] = True
             free[new[:settled]] = False
             cells[movers[:settled]] = new[:settled]
-            movers, q, old, options = movers[settled:], q[settled:], old[settled:], options[settled:]
+            movers, q = movers[settled:], q[settled:]
+            old, options = old[settled:], options[settled:]
             m -= settled
 
 

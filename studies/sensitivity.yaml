@@ -14,7 +14,7 @@
 #                       normalised by c2 * rho_max                               C S P
 #   planner-yen         the paper's A* + Yen local planner                       C S
 #   supervisor-pattern  pattern search (the paper profile's backend and budget)  C P
-#   budget-quarter      the milp backend with a quarter of the budget (0.25 s)    C P
+#   budget-small        the default backend on its small work-budget preset      C P
 #   tau-int-15          conflict threshold tau_int 15 instead of 30               C
 #   obstacles-50        50 random obstacles instead of 100 (a new world)          all
 #   horizon-4           supervisor horizon 4 moves instead of 6                   C P
@@ -41,13 +41,12 @@ scenarios:
     overrides:
       solver: pattern
       supervisor:
-        time_limit_s: 600.0
         solver_options: {restarts: false, initial_step: 1.0, min_step: 1.0e-6, max_step: 1000.0,
                          expand: 2.0, contract: 0.5, max_evaluations: 600}
     controllers: [cooperative, pure_mpc]
     borrow: baseline
-  - name: budget-quarter
-    overrides: {supervisor: {time_limit_s: 0.25}}
+  - name: budget-small
+    overrides: {supervisor: {budget: small}}
     controllers: [cooperative, pure_mpc]
     borrow: baseline
   - name: tau-int-15

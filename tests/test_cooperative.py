@@ -188,6 +188,7 @@ class _Load:
 @pytest.mark.parametrize("controller,solver",
                          [("cooperative", s) for s in _closed_loop_solvers()]
                          + [("pure_mpc", "search"), ("selfish", "search")])
+@pytest.mark.slow
 def test_default_settings_repeat_byte_for_byte_under_load(tmp_path, controller, solver):
     """Default budget, no wall clock: the same output files, the second run next to a busy process."""
     data = coop(controller=controller, solver=solver, steps=8)

@@ -112,6 +112,7 @@ def _drive(env: SarParallelEnv, policy: ControllerPolicy) -> dict:
     return {k: np.array(v) for k, v in track.items()}
 
 
+@pytest.mark.slow
 def test_selfish_policy_on_the_env_reproduces_saropt_solve(tmp_path):
     """The default scenario, 300 steps: trajectories.csv of the CLI == the env's run, exactly."""
     scn = default_scenario()

@@ -41,7 +41,7 @@ def generated(seed: int, freeze: bool | None = None, controller: str = "selfish"
             "obstacles": {"random_count": int(rng.integers(0, 8))},
             "initial_certainty": {"default": float(rng.uniform(0, 0.5))}, "victims": victims,
             "robots": robots, "controller": controller, "solver": "local",
-            "supervisor": {"tau_int": 5, "horizon": 3, "time_limit_s": 0.05}}
+            "supervisor": {"tau_int": 5, "horizon": 3, "budget": "small"}}
 
 
 def model(h0: float, steps: int) -> np.ndarray:
@@ -134,6 +134,7 @@ def test_table6_follows_from_the_initial_health_only_with_the_freeze():
     assert len(moved) == 7
 
 
+@pytest.mark.slow
 def test_case5_paper_profile_reproduces_table6_where_the_story_matches(tmp_path):
     data = dict(read_yaml(REPO / "studies" / "cases" / "scenarios" / "case5.yaml"),
                 profile="paper", steps=35)

@@ -437,12 +437,19 @@ def test_escaping_names_write_nothing_outside(tmp_path, capsys, monkeypatch):
 
 
 def test_broken_pipe_exits_2_with_one_line(tmp_path):
-    """`saropt schema | head -1`: the reader goes away; exit 2, one line, no traceback."""
+    """`saropt schema | head -1`: the reader has gone away; exit 2, one line, no traceback.
+
+    The pipe's read end is closed before the process starts, so its first write fails
+    whatever the pipe buffer's size (no race with the reader).
+    """
     code = "import sys; from saropt.cli import main; sys.exit(main(sys.argv[1:]))"
-    proc = subprocess.Popen([sys.executable, "-c", code, "schema"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE)
-    proc.stdout.readline()
-    proc.stdout.close()
+    r, w = os.pipe()
+    os.close(r)
+    try:
+        proc = subprocess.Popen([sys.executable, "-c", code, "schema"], stdout=w,
+                                stderr=subprocess.PIPE)
+    finally:
+        os.close(w)
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=60) == 2, err
     lines = [line for line in err.splitlines() if line.strip()]

@@ -95,6 +95,7 @@ def test_scenario_json_is_the_scenario_as_run(stored):
 # ---------------------------------------------------------------- GIF / MP4
 
 
+@pytest.mark.slow
 def test_render_gif_has_one_frame_per_step_and_the_palette_frames(stored, tmp_path, capsys):
     run_dir = stored[0]
     out = tmp_path / "short.gif"
@@ -141,6 +142,7 @@ def test_frames_move_with_the_run(stored):
     np.testing.assert_array_equal(f0[row, col], np.round(np.array(to_rgb(OBSTACLE_COLOUR)) * 255))
 
 
+@pytest.mark.slow
 def test_render_is_deterministic(stored, tmp_path, capsys):
     a, b = tmp_path / "a.gif", tmp_path / "b.gif"
     for p in (a, b):

@@ -161,6 +161,7 @@ def test_a_single_seed_gets_no_verdict(tmp_path):
     assert not any(f"**{v}**" in md for v in ("agrees", "disagrees", "partly", "inconclusive"))
 
 
+@pytest.mark.slow
 def test_too_few_seeds_or_short_runs_are_not_tested(tmp_path):
     few = synthetic_study(tmp_path / "few", range(1, 5))
     write_report(few)
@@ -172,6 +173,7 @@ def test_too_few_seeds_or_short_runs_are_not_tested(tmp_path):
     assert {r["verdict"] for r in claims(short).values()} == {"not tested"}
 
 
+@pytest.mark.slow
 def test_variants_borrow_runs_and_claims_are_compared_across_scenarios(tmp_path):
     faulty = dict(DATA, faults={"solver_error_rate": 0.5})
     scenarios = {"base": (("cooperative", "selfish", "acs"), DATA),

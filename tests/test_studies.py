@@ -38,7 +38,7 @@ def tiny_study(**over) -> dict:
             "robots": [{"start": [1, 1], "perception_radius": 3, "eta": 0.1},
                        {"start": [3, 2], "perception_radius": 2.5, "eta": 0.3}],
             "solver": "local",
-            "supervisor": {"tau_int": 5, "horizon": 3, "time_limit_s": 0.05},
+            "supervisor": {"tau_int": 5, "horizon": 3, "budget": "small"},
         },
         "seeds": {"start": 1, "count": 2},
         "steps": 10,
@@ -122,7 +122,7 @@ def test_sensitivity_study_varies_one_thing_at_a_time():
     study = load_study(REPO / "studies" / "sensitivity.yaml")
     names = [n for n, _, _ in study.scenarios]
     assert names[0] == "baseline" and len(study.seeds) == 20 and study.steps == 300
-    assert {"ev-linear", "rho-unit", "planner-yen", "supervisor-pattern", "budget-quarter",
+    assert {"ev-linear", "rho-unit", "planner-yen", "supervisor-pattern", "budget-small",
             "tau-int-15", "obstacles-50", "horizon-4"} <= set(names)
     base = {n: d for n, _, d in study.scenarios}["baseline"]
     for name, scn, data in study.scenarios[1:]:
@@ -177,7 +177,7 @@ def test_plan_crosses_solvers_only_where_used(tmp_path):
     assert {t.seed for t in tasks} == {4, 7} and {t.steps for t in tasks} == {5}
     assert {t.solver for t in tasks if t.controller != "cooperative"} == {"-"}
     assert "tiny/cooperative-search/seed007" in names and "tiny/acs/seed004" in names
-    assert all(t.scenario_data["supervisor"]["time_limit_s"] == 0.05 for t in tasks)
+    assert all(t.scenario_data["supervisor"]["budget"] == "small" for t in tasks)
 
 
 # --- running -----------------------------------------------------------------------------------
@@ -196,6 +196,7 @@ def reference(tmp_path_factory):
     return study, out
 
 
+@pytest.mark.slow
 def test_every_run_exactly_once(reference):
     study, out = reference
     rows = read_results(out)
@@ -214,6 +215,7 @@ def test_every_run_exactly_once(reference):
     assert {r["victims_total"] for r in crowded} == {"7"}
 
 
+@pytest.mark.slow
 def test_jobs_two_gives_the_same_table(reference, tmp_path):
     study, out = reference
     out2 = tmp_path / "jobs2"
@@ -222,6 +224,7 @@ def test_jobs_two_gives_the_same_table(reference, tmp_path):
     assert table(out2) == table(out)
 
 
+@pytest.mark.slow
 def test_dask_executor_gives_the_same_table(reference, tmp_path):
     pytest.importorskip("dask.distributed")
     study, out = reference
@@ -275,6 +278,7 @@ def _stored(out: Path) -> set[Path]:
     return {p.parent for p in out.glob("*/*/*/run.json") if not p.parent.name.startswith(".")}
 
 
+@pytest.mark.slow
 def test_killed_study_resumes_cleanly(tmp_path):
     """SIGKILL a study process midway: no half-written run survives, --resume completes it."""
     data = tiny_study(controllers=["selfish", "acs", "exhaustive"], seeds={"start": 0, "count": 6},
@@ -327,6 +331,7 @@ def test_offline_section_dumps_problems(tmp_path):
 # --- report ------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_report_writes_tables_figures_and_markdown(reference, saropt_main):
     _, out = reference
     assert saropt_main(["report", str(out), "--quiet"]) == 0
@@ -347,6 +352,7 @@ def test_report_writes_tables_figures_and_markdown(reference, saropt_main):
     assert all(r["runs"] == "2" for r in rows)
 
 
+@pytest.mark.slow
 def test_report_of_a_case(tmp_path, saropt_main):
     base = tiny_study()["base"]
     base = dict(base, obstacles={"cells": [[4, 4]]},
@@ -457,6 +463,7 @@ def _damage_metrics(folder: Path, **values) -> None:
     write_manifest(folder)  # a consistent manifest: only the content check can tell
 
 
+@pytest.mark.slow
 def test_damaged_stored_runs_are_set_aside_and_run_again(tmp_path, saropt_main, capsys):
     path = write_study(tmp_path, tiny_study(controllers=["selfish", "acs"], plots=False))
     out = tmp_path / "out"
@@ -525,7 +532,7 @@ def test_report_of_a_paper_case_tells_its_story(tmp_path, saropt_main):
     """Case 1's file with a fast supervisor: the story's statements, seed by seed, and no verdicts."""
     data = {"name": "case1", "base": str(REPO / "studies" / "cases" / "scenarios" / "case1.yaml"),
             "scenarios": [{"name": "case1", "overrides": {"solver": "local",
-                                                          "supervisor": {"time_limit_s": 0.05}}}],
+                                                          "supervisor": {"budget": "small"}}}],
             "seeds": [0], "steps": 9, "controllers": ["selfish", "cooperative"], "plots": False}
     study = load_study(write_study(tmp_path, data))
     out = tmp_path / "out"

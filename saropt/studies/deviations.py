@@ -64,17 +64,17 @@ DEVIATIONS: tuple[Deviation, ...] = (
         "a plausible density that keeps the 40 x 25 grid connected", "obstacles-50"),
     Deviation(
         "backend", "supervisor and pure-MPC solver", "MATLAB pattern search, waypoints rounded to cells",
-        "milp: iterated local search, then the HiGHS MILP of the time-expanded program",
+        "paths: the exact path-set formulation, which returns the certified optimum",
         "pattern search with MATLAB's defaults (no restarts, mesh 1 to 1e-6, expansion 2, "
-        "contraction 0.5)", "the MILP finds better paths in the same time and reports a bound",
+        "contraction 0.5)", "an optimum proven at every call leaves no solver effect in the results",
         "supervisor-pattern"),
     Deviation(
         "budget", "supervisor budget", "'a limited time budget', not stated",
-        "1 s of wall-clock time per call", f"{PAPER_MAX_EVALUATIONS} pattern-search evaluations per "
+        "the backend's default work-budget preset (deterministic)", f"{PAPER_MAX_EVALUATIONS} pattern-search evaluations per "
         "call (deterministic), calibrated so that pure MPC decides in about 1.9 times the "
         "cooperative controller's time, as Table 5 (8.6 s vs 4.5 s)",
-        "a wall-clock budget makes runs depend on the machine; an evaluation budget does not",
-        "budget-quarter"),
+        "a wall-clock budget makes runs depend on the machine; a work budget does not",
+        "budget-small"),
     Deviation(
         "horizon", "prediction horizon", "N^p = the longest local path, max_i l(P_i)",
         "a fixed H moves per path, the largest perception radius (6 in the general case)", "the same",

@@ -7,7 +7,8 @@ sets take the schema's defaults.  docs/profiles.md gives the two side by side.
 
 - ``saropt``: the schema's own defaults, i.e. this toolkit's choices (exact
   branch-and-bound local planner, e_v terms on the compressed scale of
-  ``(1 - eta) exp(-r)``, the ``milp`` supervisor backend);
+  ``(1 - eta) exp(-r)``, the certified ``paths`` supervisor backend on its default
+  work budget);
 - ``paper``: as close to the paper's text as it allows -- the A* + Yen local
   planner (section 3.1.2), e_v terms spread linearly over [0, 1] like those of the
   other inputs (Fig. 4), pattern search without restarts as the supervisor and

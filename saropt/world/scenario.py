@@ -245,7 +245,7 @@ class Scenario(_Strict):
         "cooperative", description="the controller: cooperative | selfish | pure_mpc | acs | "
         "exhaustive, another registered name, or 'package.module:Class' (resolved when a run is built)")
     solver: Annotated[str, Strict()] = Field(
-        "search", description="the supervisor's solver backend: a name listed by `saropt solvers`, "
+        "paths", description="the supervisor's solver backend: a name listed by `saropt solvers`, "
         "another registered name, or 'package.module:Class' (used by the controllers that call a supervisor)")
     planner: Planner = Field(Planner(), description="the local planner (eq. 8-10)")
     supervisor: Supervisor = Field(Supervisor(), description="the supervisory MPC (eq. 11-12)")

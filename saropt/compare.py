@@ -16,7 +16,7 @@ from saropt.formulations.problem import SupervisorProblem
 from saropt.output import atomic_write_bytes
 from saropt.registry import make_solver
 
-__all__ = ["COMPARE_COLUMNS", "STATUS_CLASSES", "SUMMARY_COLUMNS", "check_problem_files",
+__all__ = ["COMPARE_COLUMNS", "STATUS_CLASSES", "SUMMARY_COLUMNS", "add_best", "check_problem_files",
            "check_solvers", "compare_problems", "problem_files", "status_class", "summarise",
            "write_csv"]
 
@@ -141,13 +141,14 @@ def compare_problems(files: Iterable[Path], solvers: list[str],
                          "work_unit": res.work_unit})
             if progress is not None:
                 progress()
-        _add_best(mine)
+        add_best(mine)
         rows.extend(mine)
     return rows
 
 
-def _add_best(rows: list[dict]) -> None:
-    """Per problem: the best bound and J over all solves, and each solve's gap to them."""
+def add_best(rows: list[dict]) -> None:
+    """Fill in, for the rows of one problem, the best bound and J over all its solves and each
+    solve's gap to them (replacing values there)."""
     bounds = [r["bound"] for r in rows if r["bound"] is not None]
     objs = [r["objective"] for r in rows if r["objective"] is not None]
     best_bound = min(bounds) if bounds else None

@@ -16,6 +16,7 @@ import yaml
 
 from saropt import cli
 from saropt.errors import InputError
+from saropt.registry import solver_names
 from saropt.world.scenario import parse_scenario, read_yaml
 from saropt.studies.cli import register_report, register_study
 from saropt.studies.results import TIMING_COLUMNS, read_results
@@ -83,6 +84,12 @@ def table(out: Path, timing: bool = False) -> list[tuple]:
     ({"steps": 0}, "steps"),
     ({"time_limit_s": -1}, "time_limit_s"),
     ({"offline": {"solvers": ["milp"], "time_limits_s": [1.0], "extra": 1}}, "offline.extra"),
+    ({"offline": {"solvers": ["local"], "budgets": ["huge"]}}, "offline.budgets"),
+    ({"offline": {"solvers": ["local"], "budgets": ["small", "small"]}}, "offline.budgets"),
+    ({"offline": {"solvers": ["local"], "max_per_run": 0}}, "offline.max_per_run"),
+    ({"offline": {"solvers": ["local"], "from_solver": "search"}}, "offline.from_solver"),
+    ({"solvers": ["local"], "scenarios": [{"name": "x", "solvers": ["search"]}]}, "scenarios.0.solvers"),
+    ({"scenarios": [{"name": "x", "solvers": ["local"]}]}, "scenarios.0.solvers"),
     ({"base": "no_such_scenario.yaml"}, "base"),
     ({"scenarios": [{"name": "x", "overrides": {"robots": [{"start": [20, 1], "perception_radius": 3,
                                                             "eta": 0.1}]}}]}, "robots.0.start"),
@@ -102,6 +109,8 @@ def test_shipped_study_files_are_valid():
                                        *(f"case{k}.yaml" for k in range(1, 6)),
                                        *(f"case{k}_seeds.yaml" for k in range(1, 6))}
     for f in files:
+        if f.name == "solvers.yaml" and not HAVE_PATHS:
+            continue  # it runs the `paths` backend (test_solver_study_crosses_backends_and_budgets)
         tasks = plan_runs(load_study(f))
         assert len({t.name for t in tasks}) == len(tasks)
     for f in sorted((REPO / "studies" / "cases" / "scenarios").glob("*.yaml")):
@@ -113,9 +122,28 @@ def test_shipped_study_files_are_valid():
     faults = [t for t in paper if t.scenario not in full]
     assert {t.controller for t in faults} == {"cooperative"} and len(faults) == 2 * 20
     assert {t.scenario_data.get("profile", "saropt") for t in paper} == {"saropt", "paper"}
-    solvers = plan_runs(load_study(REPO / "studies" / "solvers.yaml"))
-    assert {t.solver for t in solvers} == {"milp", "scip", "relax", "nlp", "pattern", "search", "local"}
-    assert {t.dump_dir for t in solvers if t.solver == "milp"} == {"problems"}
+
+
+BACKENDS = {"paths", "milp", "hybrid", "scip", "relax", "nlp", "pattern", "search", "local"}
+HAVE_PATHS = "paths" in solver_names()
+
+
+@pytest.mark.skipif(not HAVE_PATHS, reason="studies/solvers.yaml runs the `paths` backend, "
+                    "which is not registered in this tree")
+def test_solver_study_crosses_backends_and_budgets():
+    study = load_study(REPO / "studies" / "solvers.yaml")
+    tasks = plan_runs(study)
+    assert len(study.seeds) >= 10 and {t.controller for t in tasks} == {"cooperative"}
+    budgets = {t.scenario: parse_scenario(t.scenario_data).supervisor.budget for t in tasks}
+    assert budgets == {"small": "small", "default": "default", "large": "large"}
+    for scn in budgets:
+        ran = {t.solver for t in tasks if t.scenario == scn}
+        assert ran == (BACKENDS if scn == "default" else BACKENDS - {"local"}), scn
+    assert all("time_limit_s" not in (t.scenario_data.get("supervisor") or {}) for t in tasks)
+    assert {t.name.rsplit("/", 1)[0] for t in tasks if t.dump_dir} == {"default/cooperative-local"}
+    off = study.offline
+    assert set(off.solvers) == BACKENDS and off.budgets == ["small", "default", "large"]
+    assert off.time_limits_s is None
 
 
 def test_sensitivity_study_varies_one_thing_at_a_time():
@@ -312,16 +340,218 @@ def test_killed_study_resumes_cleanly(tmp_path):
 
 def test_offline_section_dumps_problems(tmp_path):
     data = tiny_study(controllers=["cooperative", "selfish"], seeds=[3], steps=6, plots=False,
-                      offline={"solvers": ["local"], "time_limits_s": [0.1, 0.5]})
+                      offline={"solvers": ["local"], "budgets": ["small", "large"],
+                               "time_limits_s": [0.1, 0.5]})
     study = load_study(write_study(tmp_path, data))
     out = tmp_path / "out"
-    assert run_study(study, out, progress=False).ok
+    res = run_study(study, out, progress=False)
+    assert res.ok
     plan = json.loads((out / "study.json").read_text())
     assert plan["offline"]["problem_dirs"] == ["tiny/cooperative-local/seed003/problems"]
     assert plan["offline"]["time_limits_s"] == [0.1, 0.5]
+    assert plan["offline"]["budgets"] == ["small", "large"]
     calls = int(read_results(out)[0]["supervisor_calls"])
+    assert calls > 0
     assert len(list((out / plan["offline"]["problem_dirs"][0]).glob("*.npz"))) == calls
     assert not (out / "tiny" / "selfish" / "seed003" / "problems").exists()
+    # the opt-in wall clocks are crossed with the budgets: 2 x 2 settings per problem
+    assert res.offline.computed and res.offline.problems == calls and res.offline.settings == 4
+    rows = _csv_rows(out / "offline" / "compare.csv")
+    assert len(rows) == 4 * calls
+    assert {(r["budget"], r["time_limit_s"]) for r in rows} == {
+        (b, t) for b in ("small", "large") for t in ("0.1", "0.5")}
+
+
+# --- the offline step --------------------------------------------------------------------------
+
+
+def _csv_rows(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="", encoding="utf-8") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _without(rows: list[dict[str, str]], columns) -> list[dict[str, str]]:
+    return [{k: v for k, v in r.items() if k not in columns} for r in rows]
+
+
+def budget_study(**over) -> dict:
+    """The tiny world, cooperative only, with search and pattern at budgets small and default
+    and local (no budget) in `default` only; local's problems solved offline."""
+    base = dict(tiny_study()["base"], supervisor={"tau_int": 5, "horizon": 3})
+    data = tiny_study(
+        name="budgets", base=base, controllers=["cooperative"], seeds=[1, 2], steps=8,
+        plots=False, solvers=["search", "pattern", "local"],
+        scenarios=[{"name": "small", "overrides": {"supervisor": {"budget": "small"}},
+                    "solvers": ["search", "pattern"]},
+                   {"name": "default", "overrides": {"supervisor": {"budget": "default"}}}],
+        offline={"from_solver": "local", "solvers": ["local", "search", "pattern"],
+                 "budgets": ["small", "default"], "max_per_run": 2})
+    data.update(over)
+    return data
+
+
+@pytest.fixture(scope="module")
+def budgets_run(tmp_path_factory):
+    """The budget study run once (one job): its file and output folder."""
+    folder = tmp_path_factory.mktemp("budgets")
+    path = write_study(folder, budget_study())
+    out = folder / "out"
+    res = run_study(load_study(path), out, progress=False)
+    assert res.ok, res.failures
+    assert res.offline is not None and res.offline.computed
+    return path, out
+
+
+def test_select_evenly_keeps_first_and_last():
+    from saropt.studies.offline import select_evenly
+
+    items = list(range(10))
+    assert select_evenly(items, None) == items and select_evenly(items, 12) == items
+    assert select_evenly(items, 2) == [0, 9] and select_evenly(items, 1) == [4]
+    assert select_evenly(items, 4) == [0, 3, 6, 9]
+    assert select_evenly([], 3) == []
+
+
+def test_offline_step_solves_the_dumped_problems(budgets_run):
+    from saropt.output import manifest_problems
+
+    _, out = budgets_run
+    plan = json.loads((out / "study.json").read_text())
+    assert plan["offline"]["problem_dirs"] == [f"default/cooperative-local/seed00{k}/problems"
+                                               for k in (1, 2)]
+    info = json.loads((out / "offline" / "offline.json").read_text())
+    problems = [p["file"] for p in info["problems"]]
+    for d in plan["offline"]["problem_dirs"]:  # at most 2 of each run: its first and last
+        dumped = sorted(p.name for p in (out / d).glob("problem_*.npz"))
+        assert dumped, d
+        mine = [p.rsplit("/", 1)[1] for p in problems if p.startswith(d + "/")]
+        assert mine == ([dumped[0], dumped[-1]] if len(dumped) > 1 else dumped)
+    assert manifest_problems(out / "offline") == []
+    rows = _csv_rows(out / "offline" / "compare.csv")
+    assert len(rows) == len(problems) * 3 * 2 and [r["problem"] for r in rows[::6]] == problems
+    for p in problems:
+        mine = [r for r in rows if r["problem"] == p]
+        assert {(r["solver"], r["budget"]) for r in mine} == {
+            (s, b) for s in ("local", "search", "pattern") for b in ("small", "default")}
+        best = max(float(r["objective"]) for r in mine)
+        assert all(float(r["best_objective"]) == best for r in mine)
+        assert {r["status"] for r in mine if r["solver"] == "local"} == {"feasible"}
+    summary = _csv_rows(out / "offline" / "compare_summary.csv")
+    assert len(summary) == 6 and all(int(r["problems"]) == len(problems) for r in summary)
+    local = [r for r in summary if r["solver"] == "local"]
+    assert local[0]["mean_fraction_of_best_J"] == local[1]["mean_fraction_of_best_J"]
+
+
+def test_offline_step_repeats_and_resume_keeps_it(budgets_run, tmp_path):
+    from saropt.studies.offline import SUMMARY_TIME_COLUMNS, TIME_COLUMNS
+
+    path, out = budgets_run
+    stamp = (out / "offline" / "compare.csv").stat().st_mtime_ns
+    res = run_study(load_study(path), out, resume=True, progress=False)
+    assert res.ok and res.ran == 0 and res.offline.kept and not res.offline.computed
+    assert (out / "offline" / "compare.csv").stat().st_mtime_ns == stamp
+    out2 = tmp_path / "again"  # the same study again, now on two worker processes
+    assert run_study(load_study(path), out2, jobs=2, progress=False).ok
+    for name, timing in (("compare.csv", TIME_COLUMNS), ("compare_summary.csv", SUMMARY_TIME_COLUMNS)):
+        a, b = _csv_rows(out / "offline" / name), _csv_rows(out2 / "offline" / name)
+        assert a and set(timing) <= set(a[0]) and _without(a, timing) == _without(b, timing), name
+    fp = [json.loads((d / "offline" / "offline.json").read_text())["fingerprint"] for d in (out, out2)]
+    assert fp[0] == fp[1]
+
+
+def test_offline_step_follows_the_runs_on_resume(tmp_path, capsys, saropt_main):
+    path = write_study(tmp_path, budget_study())
+    out = tmp_path / "out"
+    assert saropt_main(["study", str(path), "--out", str(out), "--seeds", "1", "--quiet"]) == 0
+    first = json.loads((out / "offline" / "offline.json").read_text())["problems"]
+    assert {p["file"].split("/")[2] for p in first} == {"seed001"}
+    # more seeds: the stored comparison covers fewer problems and is computed again
+    assert saropt_main(["study", str(path), "--out", str(out), "--resume"]) == 0
+    captured = capsys.readouterr()
+    assert "covers other problems" in captured.err and "solved now" in captured.out
+    now = json.loads((out / "offline" / "offline.json").read_text())["problems"]
+    assert now[:len(first)] == first and {p["file"].split("/")[2] for p in now} == {"seed001", "seed002"}
+    # a damaged comparison is set aside and computed again, identical
+    table_before = _csv_rows(out / "offline" / "compare.csv")
+    with open(out / "offline" / "compare.csv", "a", encoding="utf-8") as fh:
+        fh.write("garbage\n")
+    assert saropt_main(["study", str(path), "--out", str(out), "--resume", "--quiet"]) == 0
+    assert "offline comparison is damaged" in capsys.readouterr().err
+    assert len(list(out.glob(".damaged-offline-*"))) == 1
+    from saropt.studies.offline import TIME_COLUMNS
+
+    assert _without(_csv_rows(out / "offline" / "compare.csv"), TIME_COLUMNS) == \
+        _without(table_before, TIME_COLUMNS)
+    # other offline settings: refused, nothing changed
+    edited = write_study(tmp_path, budget_study(offline=dict(budget_study()["offline"],
+                                                             budgets=["default"])), "edited.yaml")
+    assert saropt_main(["study", str(edited), "--out", str(out), "--resume"]) == 2
+    assert "other offline settings" in capsys.readouterr().err
+    assert not list(out.glob(".tmp-*"))
+
+
+def test_offline_step_waits_for_failed_runs(tmp_path, monkeypatch):
+    """A study whose runs failed stores no offline comparison; --resume then makes it."""
+    from saropt.studies import execute
+
+    real = execute._simulate_into
+
+    def failing(task, tmp):
+        if task.name.endswith("seed002"):
+            raise RuntimeError("injected for the test")
+        return real(task, tmp)
+
+    path = write_study(tmp_path, budget_study())
+    out = tmp_path / "out"
+    monkeypatch.setattr(execute, "_simulate_into", failing)
+    res = run_study(load_study(path), out, progress=False)
+    assert not res.ok and not (out / "offline").exists()
+    assert not res.offline.computed and "not stored" in res.offline.reason
+    monkeypatch.setattr(execute, "_simulate_into", real)
+    res = run_study(load_study(path), out, resume=True, progress=False)
+    assert res.ok and res.offline.computed and (out / "offline" / "compare.csv").is_file()
+
+
+def test_report_joins_closed_loop_and_offline(budgets_run, saropt_main):
+    import numpy as np
+
+    _, out = budgets_run
+    assert saropt_main(["report", str(out), "--quiet"]) == 0
+    rep = out / "report"
+    md = (rep / "report.md").read_text()
+    section = md.split("## What a better supervisor buys", 1)[1].split("\n## ", 1)[0]
+    assert "### Budget `small` (scenario `small`)" in section
+    assert section.index("Budget `small`") < section.index("Budget `default`")
+    assert (rep / "supervisor_value.png").read_bytes()[:4] == b"\x89PNG"
+    summary = {(r["solver"], r["budget"]): r for r in _csv_rows(out / "offline" / "compare_summary.csv")}
+    results = read_results(out)
+    work = {scn: {r["solver"]: float(r["offline_median_work"])
+                  for r in _csv_rows(rep / f"supervisor_value_{scn}.csv")} for scn in ("small", "default")}
+    assert (work["small"]["search"], work["default"]["search"]) == (10, 100)  # each budget its own
+    for scn in ("small", "default"):
+        rows = {r["solver"]: r for r in _csv_rows(rep / f"supervisor_value_{scn}.csv")}
+        assert set(rows) == {"search", "pattern", "local"}
+        for solver, r in rows.items():
+            off = summary[(solver, scn)]
+            assert float(r["j_over_best_j"]) == pytest.approx(float(off["mean_fraction_of_best_J"]),
+                                                              rel=1e-5)
+            assert r["share_proved"] == f"{float(off['share_proved']):.6g}"
+            assert float(r["offline_median_work"]) == float(off["median_work"])
+            src = "default" if solver == "local" else scn
+            assert r["closed_loop_from"] == src
+            runs = [x for x in results if x["scenario"] == src and x["solver"] == solver]
+            final = [float(x["final_certainty_percent"]) for x in runs]
+            assert int(r["runs"]) == len(runs) == 2
+            assert float(r["final_certainty_mean"]) == pytest.approx(np.mean(final), rel=1e-5)
+            assert float(r["final_certainty_ci_low"]) <= float(r["final_certainty_mean"]) \
+                <= float(r["final_certainty_ci_high"])
+            assert int(r["supervisor_calls"]) == sum(int(x["supervisor_calls"]) for x in runs)
+            # the markdown row shows the joined numbers of the CSV
+            line = next(ln for ln in section.split("### Budget")[1 + (scn == "default")].splitlines()
+                        if ln.startswith(f"| {solver}"))
+            assert f"{float(off['mean_fraction_of_best_J']):.4f}" in line
+            assert f"{np.mean(final):.2f} [" in line
+            assert ("(runs of `default`)" in line) == (solver == "local" and scn == "small")
 
 
 # --- report ------------------------------------------------------------------------------------

@@ -32,6 +32,13 @@ def cmd_study(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(f"{study.name}: {res.planned} runs ({res.already_done} already stored, {res.ran} run now, "
               f"{len(res.failures)} failed) in {res.elapsed_s:.1f} s; results in {out}/results.csv")
+        off = res.offline
+        if off is not None and (off.computed or off.kept):
+            what = "solved now" if off.computed else "already stored"
+            print(f"offline: {off.problems} problems x {off.settings} settings ({what}, "
+                  f"{off.elapsed_s:.1f} s); tables in {out}/offline/")
+    if res.offline is not None and not (res.offline.computed or res.offline.kept):
+        print(f"saropt: offline comparison not run: {res.offline.reason}", file=sys.stderr)
     for f in res.failures:
         print(f"saropt: run {f.name} failed: {f.error}", file=sys.stderr)
     if res.failures:

@@ -26,6 +26,7 @@ import threading
 import time
 import traceback
 import uuid
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -38,6 +39,7 @@ __all__ = [
     "TMP_PREFIX",
     "RunOutcome",
     "execute_run",
+    "interruptible",
     "limit_threads",
     "outcome_dict",
     "store_run",
@@ -114,6 +116,19 @@ def watch_parent() -> None:
                      name="saropt-parent-watch").start()
 
 
+@contextmanager
+def interruptible():
+    """Inside a pool worker, let Ctrl-C (SIGINT) interrupt the enclosed work, as during a run;
+    idle workers ignore it again afterwards.  Outside a pool worker it changes nothing."""
+    if _IN_POOL_WORKER:
+        signal.signal(signal.SIGINT, _RUN_SIGINT)
+    try:
+        yield
+    finally:
+        if _IN_POOL_WORKER:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _write_marker(tmp: Path, task: RunTask, wall: float, started: str) -> None:
     from saropt import __version__
     from saropt.output import atomic_write_bytes
@@ -159,21 +174,18 @@ def execute_run(task: RunTask, out_root: str) -> RunOutcome:
         return RunOutcome(task.name, ok=True, skipped=True)
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = final.parent / f"{TMP_PREFIX}{final.name}-{uuid.uuid4().hex[:12]}"
-    if _IN_POOL_WORKER:
-        signal.signal(signal.SIGINT, _RUN_SIGINT)
     done = False
-    try:
-        wall = _simulate_into(task, tmp)
-        done = True
-        return RunOutcome(task.name, ok=True, wall_time_s=wall, staged=str(tmp))
-    except Exception as exc:  # noqa: BLE001 - a failed run is reported, the study goes on
-        return RunOutcome(task.name, ok=False, error=f"{exc.__class__.__name__}: {exc}",
-                          details=traceback.format_exc())
-    finally:
-        if not done:
-            shutil.rmtree(tmp, ignore_errors=True)
-        if _IN_POOL_WORKER:
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with interruptible():
+        try:
+            wall = _simulate_into(task, tmp)
+            done = True
+            return RunOutcome(task.name, ok=True, wall_time_s=wall, staged=str(tmp))
+        except Exception as exc:  # noqa: BLE001 - a failed run is reported, the study goes on
+            return RunOutcome(task.name, ok=False, error=f"{exc.__class__.__name__}: {exc}",
+                              details=traceback.format_exc())
+        finally:
+            if not done:
+                shutil.rmtree(tmp, ignore_errors=True)
 
 
 def store_run(outcome: RunOutcome, out_root: str | Path) -> RunOutcome:

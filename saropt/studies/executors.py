@@ -16,7 +16,7 @@ from __future__ import annotations
 import logging
 import os
 import signal
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
@@ -26,7 +26,7 @@ from saropt.errors import InputError
 from saropt.studies.execute import THREAD_VARIABLES, RunOutcome, execute_run, worker_init
 from saropt.studies.spec import RunTask
 
-__all__ = ["EXECUTORS", "WorkerDied", "check_executor", "run_tasks"]
+__all__ = ["EXECUTORS", "WorkerDied", "check_executor", "map_processes", "run_tasks"]
 
 EXECUTORS = ("local", "dask")
 
@@ -91,6 +91,54 @@ def _process_pool(tasks: list[RunTask], out_root: str, jobs: int) -> Iterator[Ru
             for fut in names:
                 fut.cancel()
             if not finished:  # interrupted (Ctrl-C, SIGTERM, closed): stop the runs in progress
+                _interrupt_workers(pool)
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+def map_processes(fn: Callable, args: Sequence[tuple], jobs: int) -> Iterator[tuple[int, object]]:
+    """``(k, fn(*args[k]))`` for every k, in the order they finish: in this process with one
+    job, else in a pool of ``jobs`` single-threaded ``spawn`` processes (as the runs).
+
+    ``fn`` must be importable by reference.  At most ``jobs`` calls are submitted at a
+    time; closing the generator or an interrupt cancels the rest and interrupts the
+    calls in progress (``fn`` should wrap its work in
+    :func:`~saropt.studies.execute.interruptible`).  An exception of ``fn`` propagates;
+    a worker that dies is :class:`WorkerDied`.
+    """
+    if jobs == 1 or len(args) <= 1:
+        for k, a in enumerate(args):
+            yield k, fn(*a)
+        return
+    queue = iter(enumerate(args))
+    with _single_threaded_children():
+        pool = ProcessPoolExecutor(max_workers=min(jobs, len(args)), mp_context=get_context("spawn"),
+                                   initializer=worker_init)
+        index: dict = {}
+
+        def submit_next() -> None:
+            item = next(queue, None)
+            if item is not None:
+                index[pool.submit(fn, *item[1])] = item[0]
+
+        for _ in range(jobs):
+            submit_next()
+        finished = False
+        try:
+            while index:
+                done, _ = wait(list(index), return_when=FIRST_COMPLETED)
+                for fut in done:
+                    k = index.pop(fut)
+                    try:
+                        res = fut.result()
+                    except BrokenProcessPool:
+                        raise WorkerDied("a worker process died before finishing its work") from None
+                    submit_next()
+                    yield k, res
+            finished = True
+        finally:
+            for fut in index:
+                fut.cancel()
+            if not finished:
                 _interrupt_workers(pool)
             pool.shutdown(wait=True, cancel_futures=True)
 

@@ -7,7 +7,11 @@ paths side by side), the cases' detection and story tables, ``claims.csv`` (the
 paper's claims beside the measured outcome, every paired comparison with its
 confidence interval and raw and Holm-corrected p-value) and ``report.md`` tying
 them together: the verdict rule at the top, the claims, the claims across
-scenarios (a sensitivity study), and the Deviations section.  Nothing is
+scenarios (a sensitivity study), and the Deviations section.  A study with an
+offline comparison (``offline/``) also gets "What a better supervisor buys"
+(:mod:`saropt.studies.supervisor_value`): per budget, each backend's closed-loop
+outcomes beside its offline quality and proof, with ``supervisor_value_<scenario>.csv``
+and ``supervisor_value.png``.  Nothing is
 simulated: the inputs are results.csv, study.json and the run folders.
 
 A scenario that a study ran with only some controllers and that ``borrow``-s the
@@ -44,7 +48,9 @@ from saropt.studies.figures import (
     victims_figure,
 )
 from saropt.studies.stats import RULE, VERDICTS, claim_verdict, comparison_verdict, with_holm
+from saropt.studies.offline import OFFLINE_DIR
 from saropt.studies.stories import case_claims, story_elements, story_rows, table6_rows
+from saropt.studies.supervisor_value import VALUE_COLUMNS, value_figure, value_markdown, value_tables
 
 __all__ = ["REPORT_DIR", "write_report"]
 
@@ -230,6 +236,10 @@ def write_report(study_dir: str | Path, with_status: bool = False):
             general_by_scn[scn] = gc
             claims += gc
             md += _table4_md(sg + lent)
+    value_csvs: list[str] = []
+    if info.get("offline") or (d / OFFLINE_DIR).exists():
+        md_value, value_csvs = _value_section(d, rep, groups, info)
+        md += md_value
     for scn in scenarios:
         faulty = _faulty(by_scn[scn])
         if faulty is None:
@@ -273,10 +283,26 @@ def write_report(study_dir: str | Path, with_status: bool = False):
     profiles = list(dict.fromkeys(g.profile for g in groups))
     md += deviations_markdown(profiles)
     md += ["## Files", "", "Tables: " + ", ".join(f"[`{n}.csv`]({n}.csv)" for n in tables) +
-           ", [`claims.csv`](claims.csv), [`comparisons.csv`](comparisons.csv).", ""]
+           ", [`claims.csv`](claims.csv), [`comparisons.csv`](comparisons.csv)" +
+           "".join(f", [`{n}`]({n})" for n in value_csvs) + ".", ""]
     path = rep / "report.md"
     atomic_write_bytes(path, "\n".join(head + md).encode())
     return (path, status) if with_status else path
+
+
+def _value_section(d: Path, rep: Path, groups: list[agg.Group], info: dict) -> tuple[list[str], list[str]]:
+    """"What a better supervisor buys" (:mod:`saropt.studies.supervisor_value`): its markdown,
+    and the CSV files written (one per table), plus ``supervisor_value.png``."""
+    tables = value_tables(d, groups, info)
+    names = {scn: f"supervisor_value_{scn}.csv" for scn in tables}
+    for scn, rows in tables.items():
+        agg.write_table(rep / names[scn], rows, VALUE_COLUMNS)
+    png = value_figure(tables)
+    figure = None
+    if png is not None:
+        figure = "supervisor_value.png"
+        atomic_write_bytes(rep / figure, png)
+    return value_markdown(tables, info, d, names, figure), list(names.values())
 
 
 COMPARISON_COLUMNS = ("key", "where", "comparison", "n", "mean_a", "mean_b", "kind", "expect", "delta",

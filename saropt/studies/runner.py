@@ -14,7 +14,9 @@ The guarantees (see :mod:`saropt.studies.execute` and :mod:`saropt.studies.resul
 - without ``resume`` an output folder that already holds anything is refused
   (never silently overwritten); with it, only the missing runs run, and a stored
   run made with other settings (another ``--steps``, an edited study) is an error;
-- one study process at a time may write into an output folder (a lock file).
+- one study process at a time may write into an output folder (a lock file);
+- a study with an ``offline`` section runs its offline comparison once every planned
+  run is stored, with the same all-or-nothing storage (:mod:`saropt.studies.offline`).
 """
 
 from __future__ import annotations
@@ -41,6 +43,13 @@ from saropt.studies.results import (
     stored_runs,
     write_results,
 )
+from saropt.studies.offline import (
+    OfflineOutcome,
+    check_offline,
+    check_stored_offline,
+    remove_stale_offline,
+    run_offline,
+)
 from saropt.studies.spec import RunTask, Study, plan_runs
 
 __all__ = ["FAILURES_FILE", "LOCK_FILE", "STUDY_FILE", "StudyOutcome", "preflight", "run_study"]
@@ -61,6 +70,7 @@ class StudyOutcome:
     failures: list[RunOutcome] = field(default_factory=list)
     elapsed_s: float = 0.0
     set_aside: list[tuple[str, str, Path]] = field(default_factory=list)
+    offline: OfflineOutcome | None = None
 
     @property
     def ok(self) -> bool:
@@ -220,7 +230,10 @@ def run_study(study: Study, out: str | Path, *, jobs: int = 1, executor: str = "
 
     Failed runs are reported in the outcome (and ``failures.json``), not stored, so
     a later ``resume`` retries them.  Damaged stored runs are set aside and run again;
-    ``report`` (a callable taking one line of text) hears of each.
+    ``report`` (a callable taking one line of text) hears of each.  When every planned
+    run is stored, a study with an ``offline`` section then runs its offline comparison
+    (:func:`saropt.studies.offline.run_offline`, ``jobs`` local processes), unless an
+    identical one is stored.
     """
     t0 = time.perf_counter()
     check_executor(jobs, executor, scheduler)
@@ -233,8 +246,12 @@ def run_study(study: Study, out: str | Path, *, jobs: int = 1, executor: str = "
         moved = _set_aside_damaged(out, tasks, report)
         stored = finished_runs(out)
         _check_stored(tasks, stored)
+        check_stored_offline(out, study.offline)
+        remove_stale_offline(out)
         todo = [t for t in tasks if t.name not in stored]
         preflight(todo, study.source)
+        if study.offline is not None:
+            check_offline(study.offline, study.source)
         _write_plan(out, study, tasks)
         table = _Table(out, tasks)
         table.reload()
@@ -261,6 +278,14 @@ def run_study(study: Study, out: str | Path, *, jobs: int = 1, executor: str = "
             table.reload()
         if not outcome.failures:
             (out / FAILURES_FILE).unlink(missing_ok=True)
+        if study.offline is not None:
+            missing = [t.name for t in tasks if not (out / t.name).is_dir()]
+            if missing:
+                outcome.offline = OfflineOutcome(reason=f"{len(missing)} planned runs are not "
+                                                 "stored; it runs when they are (--resume)")
+            else:
+                outcome.offline = run_offline(out, study.offline, tasks, jobs=jobs,
+                                              progress=progress, report=report)
     outcome.elapsed_s = time.perf_counter() - t0
     return outcome
 

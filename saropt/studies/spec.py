@@ -11,6 +11,7 @@ A study file is YAML with these keys (unknown keys are errors that name the key)
       - name: dense               # deep-merged overrides (mappings merge, lists and
         overrides: {victims: {random_count: 40}}   # scalars replace)
         controllers: [cooperative]   # optional: run only these of the study's controllers
+        solvers: [milp]           # optional: run only these of the study's solvers
         borrow: baseline          # optional: the report takes the other controllers'
                                   # runs from this scenario (for a change that does
                                   # not touch them)
@@ -20,11 +21,19 @@ A study file is YAML with these keys (unknown keys are errors that name the key)
     solvers: [milp]               # optional; default: the base scenario's solver
     time_limit_s: 1.0             # optional override of supervisor.time_limit_s
     plots: true                   # per-run PNGs of `saropt solve` (about 0.4 s a run)
-    offline:                      # optional: dump supervisor problems for `saropt compare`
+    offline:                      # optional: the offline comparison on dumped problems
       dump_dir: problems          # sub-folder of each dumping run's directory
-      from_solver: milp           # only runs with this solver dump (default: all that call one)
-      solvers: [milp, search]     # what `saropt compare` should run on the dumps
-      time_limits_s: [0.1, 1.0]
+      from_solver: local          # only runs with this solver dump (default: all that call one)
+      solvers: [milp, search]     # the backends that solve every dumped problem
+      budgets: [small, default, large]   # their work-budget presets (deterministic)
+      max_per_run: 2              # optional: solve only this many problems of each dumping
+                                  # run, evenly spaced over the run (default: all)
+      time_limits_s: [1.0]        # optional, opt-in: wall-clock limits crossed with the
+                                  # budgets (the results then depend on the machine)
+
+After the runs, ``saropt study`` solves the dumped problems with every offline
+backend at every setting (:mod:`saropt.studies.offline`) and stores the tables in
+``offline/`` of the output folder.
 
 A solver only matters for controllers that call one (``needs_solver``: cooperative
 and pure MPC); the other controllers run once per seed, recorded with solver ``-``.
@@ -36,7 +45,7 @@ import hashlib
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
@@ -85,6 +94,10 @@ class SeedRange(_Strict):
 class Variant(_Strict):
     """One scenario of a study: the base with ``overrides``, run with ``controllers`` (default all).
 
+    ``solvers`` (default all of the study's) are the backends its solver-calling
+    controllers run with: a backend whose result does not depend on the variant's
+    change (e.g. one without a work budget) need run in one variant only.
+
     ``borrow`` names an earlier scenario whose runs of the other controllers the report
     uses for this one: a sensitivity variant that changes only what some controllers
     use (e.g. the supervisor's backend) need not re-run the rest.
@@ -93,6 +106,7 @@ class Variant(_Strict):
     name: SafeName
     overrides: dict[str, Any] = Field(default_factory=dict, description="deep-merged into the base")
     controllers: Annotated[list[str], Field(min_length=1)] | None = None
+    solvers: Annotated[list[str], Field(min_length=1)] | None = None
     borrow: SafeName | None = None
 
     @field_validator("controllers")
@@ -100,17 +114,47 @@ class Variant(_Strict):
     def _known_controllers(cls, v):
         return v if v is None else _known_names(v, CONTROLLERS, "controller")
 
+    @field_validator("solvers")
+    @classmethod
+    def _known_solvers(cls, v):
+        return v if v is None else _known_names(v, SOLVERS, "solver")
+
+
+Budget = Literal["small", "default", "large"]
+
 
 class Offline(_Strict):
+    """The offline comparison: which runs dump their supervisor problems, and what solves them.
+
+    Every problem dumped by a run with solver ``from_solver`` (every run that calls a
+    solver if None) into its ``dump_dir`` is solved by each of ``solvers`` at each
+    work-budget preset of ``budgets`` (deterministic); ``max_per_run`` keeps that
+    many problems of each run, evenly spaced over it; ``time_limits_s`` (opt-in)
+    crosses the budgets with wall-clock limits.
+    """
+
     dump_dir: SafeName = "problems"
     from_solver: str | None = None
     solvers: Annotated[list[str], Field(min_length=1)]
-    time_limits_s: Annotated[list[Seconds], Field(min_length=1)]
+    budgets: Annotated[list[Budget], Field(min_length=1)] = ["default"]
+    max_per_run: Annotated[int, Strict(), Field(ge=1, le=100000)] | None = None
+    time_limits_s: Annotated[list[Seconds], Field(min_length=1)] | None = None
 
     @field_validator("solvers")
     @classmethod
     def _known(cls, v):
         return _known_names(v, SOLVERS, "solver")
+
+    @field_validator("budgets", "time_limits_s")
+    @classmethod
+    def _unique(cls, v):
+        if v is not None and len(set(v)) != len(v):
+            raise ValueError("values must not repeat")
+        return v
+
+    def limits(self) -> list[float | None]:
+        """The wall-clock settings: None (no clock) unless ``time_limits_s`` is given."""
+        return [None] if self.time_limits_s is None else list(self.time_limits_s)
 
     @field_validator("from_solver")
     @classmethod
@@ -178,6 +222,13 @@ class StudySpec(_Strict):
                 if extra:
                     raise ValueError(f"scenarios.{k}.controllers: {', '.join(extra)} not among "
                                      "the study's controllers")
+                if var.solvers is not None:
+                    if self.solvers is None:
+                        raise ValueError(f"scenarios.{k}.solvers: needs the study's solvers list")
+                    extra = sorted(set(var.solvers) - set(self.solvers))
+                    if extra:
+                        raise ValueError(f"scenarios.{k}.solvers: {', '.join(extra)} not among "
+                                         "the study's solvers")
                 if var.borrow is not None and var.borrow not in names[:k]:
                     raise ValueError(f"scenarios.{k}.borrow: {var.borrow!r} is not an earlier scenario")
         return self
@@ -219,10 +270,18 @@ class Study:
     plots: bool = True
     scenario_controllers: dict[str, tuple[str, ...]] = field(default_factory=dict)
     borrow: dict[str, str] = field(default_factory=dict)
+    scenario_solvers: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
     def controllers_of(self, scenario: str) -> tuple[str, ...]:
         """The controllers run in ``scenario`` (a variant may run a subset)."""
         return self.scenario_controllers.get(scenario, self.controllers)
+
+    def solvers_of(self, scenario: str, default: str) -> tuple[str, ...]:
+        """The solvers run in ``scenario`` (a variant may run a subset; ``default``: the
+        scenario's own solver when the study lists none)."""
+        if scenario in self.scenario_solvers:
+            return self.scenario_solvers[scenario]
+        return self.solvers if self.solvers is not None else (default,)
 
 
 @dataclass(frozen=True)
@@ -292,6 +351,13 @@ def parse_study(data: object, source: str = "study", folder: Path | None = None)
         merged["name"] = var.name
         scn = parse_scenario(merged, f"{source}: scenarios.{k}.overrides ({var.name})")
         scenarios.append((var.name, scn, merged))
+    off = spec.offline
+    if off is not None and off.from_solver is not None:
+        run_solvers = {s for v, (_, scn, _) in zip(variants, scenarios)
+                       for s in (v.solvers or spec.solvers or [scn.solver])}
+        if off.from_solver not in run_solvers:
+            raise InputError(f"{source}: offline.from_solver: {off.from_solver!r} is not among the "
+                             "study's solvers, so no run would dump a problem")
     return Study(
         name=spec.name, description=spec.description, source=source, scenarios=tuple(scenarios),
         seeds=tuple(spec.seed_list()), steps=spec.steps, controllers=tuple(spec.controllers),
@@ -299,6 +365,7 @@ def parse_study(data: object, source: str = "study", folder: Path | None = None)
         time_limit_s=spec.time_limit_s, offline=spec.offline, plots=spec.plots,
         scenario_controllers={v.name: tuple(v.controllers) for v in variants if v.controllers},
         borrow={v.name: v.borrow for v in variants if v.borrow},
+        scenario_solvers={v.name: tuple(v.solvers) for v in variants if v.solvers},
     )
 
 
@@ -332,7 +399,7 @@ def plan_runs(study: Study, n_seeds: int | None = None, steps: int | None = None
     tasks: list[RunTask] = []
     for scn_name, scn, base in study.scenarios:
         n_steps = steps if steps is not None else (study.steps if study.steps is not None else scn.steps)
-        solvers = study.solvers if study.solvers is not None else (scn.solver,)
+        solvers = study.solvers_of(scn_name, scn.solver)
         for ctrl in study.controllers_of(scn_name):
             uses_solver = CONTROLLERS.get_class(ctrl).needs_solver
             for solver in (solvers if uses_solver else (NO_SOLVER,)):

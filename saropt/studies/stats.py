@@ -57,6 +57,7 @@ __all__ = [
     "claim_verdict",
     "compare",
     "holm",
+    "mean_ci",
     "paired_arrays",
     "comparison_verdict",
     "with_holm",
@@ -159,6 +160,17 @@ def _mean_ci(d: np.ndarray) -> tuple[float, float]:
                                   method="percentile", rng=np.random.default_rng(SEED))
             lo, hi = res.confidence_interval
     return float(lo), float(hi)
+
+
+def mean_ci(values) -> tuple[float, float]:
+    """The 95 % bootstrap confidence interval of the mean of ``values`` (NaNs dropped), by the
+    same method as the comparisons' (BCa, 9999 resamples, the fixed seed); NaNs for fewer than
+    two values."""
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    if len(x) < 2:
+        return float("nan"), float("nan")
+    return _mean_ci(x)
 
 
 def _wilcoxon(d: np.ndarray) -> float:

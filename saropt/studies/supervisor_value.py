@@ -1,0 +1,293 @@
+"""The report's "What a better supervisor buys": closed-loop outcomes beside offline quality and proof.
+
+For a study that runs a solver-calling controller (cooperative, pure MPC) with several
+backends at several work budgets (scenario variants differing in
+``supervisor.budget``) and stores an offline comparison (``offline/``, see
+:mod:`saropt.studies.offline`), one table per scenario, i.e. per budget, with a row
+per backend:
+
+- closed loop, over the seeds: final total scan certainty (mean and 95 % bootstrap
+  interval, :func:`saropt.studies.stats.mean_ci`), victims found alive (the same),
+  mean decision time per step, supervisor calls and failures, and how many runs
+  called the supervisor at all (a run without a call is the same for every backend);
+- offline, on the dumped problems at the same budget (``offline/compare_summary.csv``;
+  the rows without a wall clock, else those of the largest limit): J / best J (mean
+  over the problems of J over the best J any backend found at any setting), the
+  share of solves proved optimal, the median proven gap (over the solves with a
+  bound of their own) and the share with such a bound (the CSV adds the median work per
+  solve, in the backend's unit).
+
+A backend without a work budget (all its presets equal, e.g. ``local``) may run in
+one variant only: a table of another budget then shows those runs, when the two
+scenarios differ in ``supervisor.budget`` alone, and says where they come from.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from saropt.studies.aggregate import Group
+from saropt.studies.offline import OFFLINE_DIR, SUMMARY_FILE, stored_offline
+from saropt.studies.stats import mean_ci
+
+__all__ = ["SECTION_TITLE", "VALUE_COLUMNS", "budget_free", "run_budget", "value_figure",
+           "value_markdown", "value_tables"]
+
+SECTION_TITLE = "What a better supervisor buys"
+
+VALUE_COLUMNS = (
+    "scenario", "budget", "controller", "solver", "closed_loop_from", "runs", "runs_with_calls",
+    "final_certainty_mean", "final_certainty_ci_low", "final_certainty_ci_high",
+    "found_alive_mean", "found_alive_ci_low", "found_alive_ci_high",
+    "mean_decision_time_s", "supervisor_calls", "supervisor_failures",
+    "offline_problems", "offline_time_limit_s", "j_over_best_j", "share_proved",
+    "median_own_gap", "own_gap_problems", "share_with_bound", "offline_median_work",
+)
+"""Columns of ``supervisor_value_<scenario>.csv`` (one file per table)."""
+
+_ORDER = {"small": 0, "default": 1, "large": 2}
+
+
+def run_budget(group: Group) -> str:
+    """The work-budget preset (``supervisor.budget``) the group's runs were made with."""
+    from saropt.world.scenario import parse_scenario
+
+    return parse_scenario(group.runs[0].scenario_data, group.label).supervisor.budget
+
+
+def budget_free(solver: str) -> bool:
+    """Whether the backend's budget presets are all equal (its runs do not depend on the budget)."""
+    from saropt.registry import SOLVERS, RegistryError
+
+    try:
+        presets = SOLVERS.get_class(solver).budgets
+    except (RegistryError, ImportError):
+        return False
+    return len({json.dumps(v, sort_keys=True) for v in presets.values()}) <= 1
+
+
+def _core(group: Group) -> str:
+    """The group's scenario without its name, seed, steps, controller, solver and budget."""
+    data = {k: v for k, v in group.runs[0].scenario_data.items()
+            if k not in ("name", "seed", "steps", "controller", "solver")}
+    sup = {k: v for k, v in (data.get("supervisor") or {}).items() if k != "budget"}
+    return json.dumps(dict(data, supervisor=sup), sort_keys=True)
+
+
+def read_summary(study_dir: Path) -> tuple[dict[tuple[str, str], dict], dict | None]:
+    """(solver, budget) -> its compare_summary.csv row (no wall clock, else the largest limit),
+    and offline.json; both empty / None when no complete offline result is stored."""
+    info, _ = stored_offline(study_dir)
+    if info is None:
+        return {}, None
+    with open(Path(study_dir) / OFFLINE_DIR / SUMMARY_FILE, encoding="utf-8", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    out: dict[tuple[str, str], dict] = {}
+    for r in rows:
+        key = (r["solver"], r["budget"])
+        limit = float(r["time_limit_s"]) if r["time_limit_s"] else float("inf")
+        have = out.get(key)
+        have_limit = (float(have["time_limit_s"]) if have and have["time_limit_s"] else float("inf"))
+        if have is None or limit >= have_limit:
+            out[key] = r
+    return out, info
+
+
+def _f(text: str | None) -> float | None:
+    return float(text) if text not in (None, "") else None
+
+
+def value_tables(study_dir: Path, groups: list[Group], info: dict) -> dict[str, list[dict]]:
+    """scenario -> the rows of its table (see the module docstring), for every scenario with a
+    solver-calling group; ordered by budget (small, default, large), then as run."""
+    summary, _ = read_summary(study_dir)
+    calling = [g for g in groups if g.solver != "-"]
+    scenarios = list(dict.fromkeys(g.scenario for g in calling))
+    budgets = {s: run_budget(next(g for g in calling if g.scenario == s)) for s in scenarios}
+    scenarios.sort(key=lambda s: _ORDER.get(budgets[s], 99))
+    off_solvers = list((info.get("offline") or {}).get("solvers") or [])
+    solvers = list(dict.fromkeys([*(info.get("solvers") or []), *(g.solver for g in calling),
+                                  *off_solvers]))
+    controllers = list(dict.fromkeys(g.controller for g in calling))
+    cores = {id(g): _core(g) for g in calling}
+    tables: dict[str, list[dict]] = {}
+    for scn in scenarios:
+        rows = []
+        for ctrl in controllers:
+            mine = {g.solver: g for g in calling if g.scenario == scn and g.controller == ctrl}
+            if not mine:
+                continue
+            core = cores[id(next(iter(mine.values())))]
+            for solver in solvers:
+                g, source = mine.get(solver), scn
+                if g is None and budget_free(solver):
+                    lent = [h for h in calling if h.controller == ctrl and h.solver == solver
+                            and cores[id(h)] == core]
+                    if lent:
+                        g, source = lent[0], lent[0].scenario
+                off = summary.get((solver, budgets[scn]))
+                if g is None and off is None:
+                    continue
+                rows.append(_row(scn, budgets[scn], ctrl, solver, g, source, off))
+        tables[scn] = rows
+    return tables
+
+
+def _row(scn: str, budget: str, ctrl: str, solver: str, g: Group | None, source: str,
+         off: dict | None) -> dict:
+    row: dict = {"scenario": scn, "budget": budget, "controller": ctrl, "solver": solver}
+    if g is not None:
+        final = g.values("final_certainty_percent")
+        alive = g.values("victims_found_alive")
+        calls = g.values("supervisor_calls")
+        lo, hi = mean_ci(final)
+        alo, ahi = mean_ci(alive)
+        row.update({
+            "closed_loop_from": source, "runs": len(g.runs),
+            "runs_with_calls": int(np.sum(calls > 0)),
+            "final_certainty_mean": float(np.nanmean(final)), "final_certainty_ci_low": lo,
+            "final_certainty_ci_high": hi,
+            "found_alive_mean": float(np.nanmean(alive)), "found_alive_ci_low": alo,
+            "found_alive_ci_high": ahi,
+            "mean_decision_time_s": float(np.nanmean(g.values("mean_decision_time_s"))),
+            "supervisor_calls": int(np.nansum(calls)),
+            "supervisor_failures": int(np.nansum(g.values("supervisor_failures"))),
+        })
+    if off is not None:
+        row.update({
+            "offline_problems": int(off["problems"]), "offline_time_limit_s": _f(off["time_limit_s"]),
+            "j_over_best_j": _f(off["mean_fraction_of_best_J"]),
+            "share_proved": _f(off["share_proved"]), "median_own_gap": _f(off["median_own_gap"]),
+            "own_gap_problems": int(off["own_gap_problems"]),
+            "share_with_bound": _f(off["share_with_bound"]),
+            "offline_median_work": _f(off["median_work"]),
+        })
+    return row
+
+
+def _n(v, fmt: str) -> str:
+    if v is None or (isinstance(v, float) and not np.isfinite(v)):
+        return "-"
+    return format(v, fmt)
+
+
+def _mean_ci_text(row: dict, key: str, fmt: str) -> str:
+    mean = row.get(f"{key}_mean")
+    if mean is None:
+        return "-"
+    lo, hi = row.get(f"{key}_ci_low"), row.get(f"{key}_ci_high")
+    if lo is None or not np.isfinite(lo):
+        return _n(mean, fmt)
+    return f"{_n(mean, fmt)} [{_n(lo, fmt)}, {_n(hi, fmt)}]"
+
+
+def value_markdown(tables: dict[str, list[dict]], info: dict, study_dir: Path,
+                   csv_names: dict[str, str], figure: str | None) -> list[str]:
+    """The section's markdown: what is joined, one table per budget, the figure."""
+    _, off_info = read_summary(study_dir)
+    offline = info.get("offline") or {}
+    md = [f"## {SECTION_TITLE}", ""]
+    if off_info is None:
+        what = ("the study has no offline section" if not offline else
+                "no complete offline comparison is stored (`saropt study ... --resume` computes it)")
+        md += [f"Offline columns are empty: {what}.", ""]
+    else:
+        settings = off_info["settings"]
+        clock = ("no wall clock" if not settings.get("time_limits_s") else
+                 f"wall-clock limits {settings['time_limits_s']} s (the largest is shown)")
+        src = offline.get("from_solver") or "every solver-calling run"
+        per_run = settings.get("max_per_run")
+        md += [(f"Offline: {len(off_info['problems'])} supervisor problems dumped by the runs with "
+                f"solver `{src}`" + (f" ({per_run} per run, evenly spaced over the run)" if per_run
+                                     else "") +
+                f", each solved by every backend at budgets {', '.join(settings['budgets'])} "
+                f"({clock}): [`offline/compare.csv`](../offline/compare.csv), "
+                "[`offline/compare_summary.csv`](../offline/compare_summary.csv)."), ""]
+    md += [("Closed loop: over the seeds, the final total scan certainty and the victims found "
+            "alive (mean and 95 % bootstrap interval), the mean decision time per step, "
+            "supervisor failures over calls, and how many runs called the supervisor at all (a "
+            "run without a call is the same for every backend). Offline, on the dumped problems at "
+            "the same budget: J / best J (mean over the problems of J over the best J any backend "
+            "found at any budget), the share of solves proved optimal (gap within the backend's "
+            "tolerance), the median of the gaps the backends prove (over the solves with a bound "
+            "of their own, n in brackets) and the share of solves with such a bound."), ""]
+    several = len({r["controller"] for rows in tables.values() for r in rows}) > 1
+    for scn, rows in tables.items():
+        if not rows:
+            continue
+        budget = rows[0]["budget"]
+        md += [f"### Budget `{budget}` (scenario `{scn}`)", ""]
+        body = []
+        for r in rows:
+            name = f"{r['controller']} / {r['solver']}" if several else r["solver"]
+            if r.get("closed_loop_from") not in (None, scn):
+                name += f" (runs of `{r['closed_loop_from']}`)"
+            calls = ("-" if r.get("runs") is None else
+                     f"{r['supervisor_failures']} / {r['supervisor_calls']}")
+            runs = "-" if r.get("runs") is None else f"{r['runs_with_calls']} / {r['runs']}"
+            body.append([
+                name, runs, _mean_ci_text(r, "final_certainty", ".2f"),
+                _mean_ci_text(r, "found_alive", ".2f"), _n(r.get("mean_decision_time_s"), ".3g"),
+                calls, _n(r.get("j_over_best_j"), ".4f"), _n(r.get("share_proved"), ".0%"),
+                (f"{_n(r.get('median_own_gap'), '.3%')} ({r['own_gap_problems']})"
+                 if r.get("offline_problems") is not None else "-"),
+                _n(r.get("share_with_bound"), ".0%"),
+            ])
+        head = ["backend", "runs with a call", "final certainty [%]", "found alive",
+                "decision time per step [s]", "failures / calls", "offline J / best J",
+                "proved optimal", "median proven gap (n)", "with a bound"]
+        md += ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+        md += ["| " + " | ".join(c) + " |" for c in body]
+        md += ["", f"Table: [`{csv_names[scn]}`]({csv_names[scn]}).", ""]
+    if figure:
+        md += [f"![closed loop vs offline]({figure})", "",
+               ("*Figure: closed-loop final certainty (mean over the seeds, bar: 95 % bootstrap "
+                "interval) against the offline J / best J, one point per backend (colour) and "
+                "budget (marker).*"), ""]
+    return md
+
+
+def value_figure(tables: dict[str, list[dict]]) -> bytes | None:
+    """Closed-loop final certainty against offline J / best J per backend and budget (PNG), or
+    None when no row has both."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from saropt.plots import figure_png
+
+    rows = [r for rs in tables.values() for r in rs
+            if r.get("final_certainty_mean") is not None and r.get("j_over_best_j") is not None]
+    if not rows:
+        return None
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    solvers = list(dict.fromkeys(r["solver"] for r in rows))
+    markers = {"small": "v", "default": "o", "large": "^"}
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    for r in rows:
+        colour = cycle[solvers.index(r["solver"]) % len(cycle)]
+        y, lo, hi = r["final_certainty_mean"], r["final_certainty_ci_low"], r["final_certainty_ci_high"]
+        err = None
+        if lo is not None and np.isfinite(lo):
+            err = [[y - lo], [hi - y]]
+        filled = r["budget"] == "default"  # open markers stay visible over a coinciding point
+        ax.errorbar([r["j_over_best_j"]], [y], yerr=err, fmt=markers.get(r["budget"], "s"),
+                    color=colour, ms=6 if filled else 10, mfc=colour if filled else "none",
+                    capsize=3, lw=1)
+    handles = [plt.Line2D([], [], color=cycle[k % len(cycle)], marker="o", ls="", label=s)
+               for k, s in enumerate(solvers)]
+    handles += [plt.Line2D([], [], color="grey", marker=m, ls="", label=f"budget {b}",
+                           mfc="grey" if b == "default" else "none")
+                for b, m in markers.items() if any(r["budget"] == b for r in rows)]
+    ax.legend(handles=handles, fontsize=8, loc="best", ncol=2)
+    ax.set_xlabel("offline J / best J (mean over the dumped problems)")
+    ax.set_ylabel("closed-loop final certainty [%]")
+    ax.set_title(SECTION_TITLE)
+    ax.grid(alpha=0.3)
+    return figure_png(fig)
+

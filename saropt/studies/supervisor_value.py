@@ -201,7 +201,8 @@ def value_markdown(tables: dict[str, list[dict]], info: dict, study_dir: Path,
                  f"wall-clock limits {settings['time_limits_s']} s (the largest is shown)")
         src = offline.get("from_solver") or "every solver-calling run"
         per_run = settings.get("max_per_run")
-        md += [(f"Offline: {len(off_info['problems'])} supervisor problems dumped by the runs with "
+        n = len(off_info["problems"])
+        md += [(f"Offline: {n} supervisor problem{'s' if n != 1 else ''} dumped by the runs with "
                 f"solver `{src}`" + (f" ({per_run} per run, evenly spaced over the run)" if per_run
                                      else "") +
                 f", each solved by every backend at budgets {', '.join(settings['budgets'])} "
@@ -281,8 +282,8 @@ def value_figure(tables: dict[str, list[dict]]) -> bytes | None:
                     capsize=3, lw=1)
     handles = [plt.Line2D([], [], color=cycle[k % len(cycle)], marker="o", ls="", label=s)
                for k, s in enumerate(solvers)]
-    handles += [plt.Line2D([], [], color="grey", marker=m, ls="", label=f"budget {b}",
-                           mfc="grey" if b == "default" else "none")
+    handles += [plt.Line2D([], [], color="black", marker=m, ls="", label=f"budget {b}",
+                           mfc="black" if b == "default" else "none")
                 for b, m in markers.items() if any(r["budget"] == b for r in rows)]
     ax.legend(handles=handles, fontsize=8, loc="best", ncol=2)
     ax.set_xlabel("offline J / best J (mean over the dumped problems)")

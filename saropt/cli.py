@@ -289,7 +289,7 @@ def cmd_compare(args) -> int:
               f"{f(s['mean_gap_to_best_bound'], '9.2%')} ({s['gap_problems']:>3d}) "
               f"{f(s['max_gap_to_best_bound'], '8.2%')} "
               f"{f(s['mean_fraction_of_best_J'], '9.4f')} ({s['fraction_problems']:>3d}) "
-              f"{f(s['max_overrun_s'], '7.3f')}s")
+              f"{'-' if s['max_overrun_s'] is None else format(s['max_overrun_s'], '7.3f') + 's':>8s}")
     return 0
 
 

@@ -24,7 +24,8 @@ TIMING = {"mean_decision_time_s", "wall_time_s"}
 CASES = [
     ("paper_random", "paper_random.yaml", "general-case/cooperative-paths/seed001"),
     ("paper_random", "paper_random.yaml", "general-case-paper/selfish/seed002"),
-] + [(f"cases/case{k}", f"cases/case{k}.yaml", None) for k in range(1, 6)]
+] + [(f"cases/case{k}{kind}", f"cases/case{k}{kind}.yaml", None)
+     for k in range(1, 6) for kind in ("", "_seeds")]
 
 
 def committed_rows(folder: str) -> dict[str, dict[str, str]]:

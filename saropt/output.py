@@ -41,6 +41,7 @@ __all__ = [
     "prepare_output",
     "prepare_output_file",
     "run_folder_problems",
+    "sha256_file",
     "write_manifest",
     "write_run",
 ]
@@ -90,7 +91,8 @@ def _unlink_quietly(path: Path) -> None:
 # --- manifests ---------------------------------------------------------------------------------
 
 
-def _sha256(path: Path) -> str:
+def sha256_file(path: Path) -> str:
+    """The SHA-256 hex digest of the file at ``path``, read in 1 MiB blocks."""
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
@@ -110,7 +112,7 @@ def write_manifest(folder: str | Path) -> dict:
     for p in sorted(folder.rglob("*")):
         rel = p.relative_to(folder).as_posix()
         if p.is_file() and rel != MANIFEST_FILE and not p.name.startswith("."):
-            files[rel] = {"bytes": p.stat().st_size, "sha256": _sha256(p)}
+            files[rel] = {"bytes": p.stat().st_size, "sha256": sha256_file(p)}
     manifest = {"format": 1, "saropt_version": __version__, "files": files}
     atomic_write_bytes(folder / MANIFEST_FILE, (json.dumps(manifest, indent=2) + "\n").encode())
     return manifest
@@ -137,7 +139,7 @@ def manifest_problems(folder: str | Path, check_sums: bool = True) -> list[str]:
             out.append(f"{rel} is missing")
         elif p.stat().st_size != size:
             out.append(f"{rel} has {p.stat().st_size} bytes, not {size}")
-        elif check_sums and _sha256(p) != digest:
+        elif check_sums and sha256_file(p) != digest:
             out.append(f"{rel} does not match its checksum")
     return out
 

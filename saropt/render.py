@@ -143,18 +143,15 @@ class Animator:
                  va="top")
 
         # colour scales of the map and of the victims' health (static)
-        cax = fig.add_axes(box(left + map_w + 16, top, 12, map_h))
-        sm = ScalarMappable(norm=BoundaryNorm(np.linspace(0, 1, CERTAINTY_BANDS + 1),
-                                                            CERTAINTY_BANDS), cmap=_CERT_CMAP)
-        cb = fig.colorbar(sm, cax=cax, ticks=np.linspace(0, 1, 6))
-        cb.set_label("scan certainty", fontsize=8, labelpad=2)
-        cax.tick_params(labelsize=7)
-        hax = fig.add_axes(box(left + map_w + 86, top, 12, map_h))
-        sm = ScalarMappable(norm=BoundaryNorm(np.linspace(0, 100, HEALTH_BANDS + 1),
-                                                            HEALTH_BANDS), cmap=_HEALTH_CMAP)
-        cb = fig.colorbar(sm, cax=hax, ticks=np.linspace(0, 100, 6))
-        cb.set_label("victim health", fontsize=8, labelpad=2)
-        hax.tick_params(labelsize=7)
+        for x, top_value, bands, cmap, label in (
+                (16, 1, CERTAINTY_BANDS, _CERT_CMAP, "scan certainty"),
+                (86, 100, HEALTH_BANDS, _HEALTH_CMAP, "victim health")):
+            cax = fig.add_axes(box(left + map_w + x, top, 12, map_h))
+            sm = ScalarMappable(norm=BoundaryNorm(np.linspace(0, top_value, bands + 1), bands),
+                                cmap=cmap)
+            cb = fig.colorbar(sm, cax=cax, ticks=np.linspace(0, top_value, 6))
+            cb.set_label(label, fontsize=8, labelpad=2)
+            cax.tick_params(labelsize=7)
 
         # the strip: S(k) over the whole run's time axis
         tl = self.tl = fig.add_axes(box(left, top + map_h + below_map, map_w, strip))

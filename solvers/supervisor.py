@@ -7,7 +7,6 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 from saropt.formulations.build import build_problem
-from saropt.formulations.evaluator import evaluate
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.repair import repair
 from saropt.solvers.base import InjectedFault, Solver
@@ -52,7 +51,6 @@ class Supervisor:
         """The backend's paths for ``problem`` (or ``fallback`` on failure) and the call record."""
         if self.problem_sink is not None:
             self.problem_sink(problem, warm)
-        warm_j = evaluate(problem, warm).objective
         fault = InjectedFault("injected solver error") if self.rng.random() < self.error_rate else None
         t0 = time.perf_counter()
         res = self.solver.solve(problem, warm_start=warm, fault=fault)
@@ -62,5 +60,6 @@ class Supervisor:
                 else tuple(fallback)), SupervisorCall(
             step=problem.step, solver=self.solver.name, status=res.status.value,
             objective=res.objective if ok else None, bound=res.bound, gap=res.gap if ok else None,
-            time_s=elapsed, failed=not ok, warm_objective=warm_j, message=res.message,
+            time_s=elapsed, failed=not ok, warm_objective=res.info["warm_objective"],
+            message=res.message,
             work=res.work)

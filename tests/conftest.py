@@ -2,9 +2,31 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
+from saropt.world.grid import NEIGHBOURS
 from saropt.world.scenario import parse_scenario
+
+
+def simple_paths(problem, robot: int) -> list[np.ndarray]:
+    """Every simple path of 0..H moves from the robot's start (8-neighbourhood, off obstacles),
+    by plain recursion: the brute-force reference of the solver tests."""
+    lx, ly = problem.shape
+    out: list[np.ndarray] = []
+
+    def grow(path: list[tuple[int, int]]) -> None:
+        out.append(np.array(path))
+        if len(path) - 1 == problem.horizon:
+            return
+        x, y = path[-1]
+        for dx, dy in NEIGHBOURS.tolist():
+            q = (x + dx, y + dy)
+            if 0 <= q[0] < lx and 0 <= q[1] < ly and not problem.obstacles[q] and q not in path:
+                grow(path + [q])
+
+    grow([tuple(int(v) for v in problem.starts[robot])])
+    return out
 
 
 def small_scenario(**over) -> dict:

@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 import pytest
+from conftest import simple_paths
 from saropt.formulations.evaluator import (
     check_feasible,
     evaluate,
@@ -56,25 +57,6 @@ def tiny_problem(seed: int, victim: bool = False, epsilon: float | None = None,
     return SupervisorProblem(starts=starts, radius=np.array([2.0, 1.5]), eta=np.array([0.1, 0.3]),
                              priority=priority, z=z, obstacles=obstacles, horizon=horizon,
                              chance_epsilon=epsilon, **kw)
-
-
-def simple_paths(problem: SupervisorProblem, robot: int) -> list[np.ndarray]:
-    """Every simple path of 0..H moves from the robot's start (8-neighbourhood, off obstacles)."""
-    lx, ly = problem.shape
-    out = []
-
-    def grow(path: list[tuple[int, int]]) -> None:
-        out.append(np.array(path))
-        if len(path) - 1 == problem.horizon:
-            return
-        x, y = path[-1]
-        for dx, dy in NEIGHBOURS:
-            q = (x + dx, y + dy)
-            if 0 <= q[0] < lx and 0 <= q[1] < ly and not problem.obstacles[q] and q not in path:
-                grow(path + [q])
-
-    grow([tuple(int(v) for v in problem.starts[robot])])
-    return out
 
 
 def brute_force(problem: SupervisorProblem) -> tuple[float, tuple[np.ndarray, ...]]:

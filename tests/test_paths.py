@@ -13,6 +13,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import simple_paths
 from saropt.formulations.evaluator import (
     check_feasible,
     evaluate,
@@ -32,7 +33,6 @@ from saropt.formulations.path_set import (
 )
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.repair import stay_paths
-from saropt.formulations.victim_spread import NEIGHBOURS
 from saropt.world.sensor import stencil
 from saropt.registry import make_solver
 from saropt.solvers.base import SolveStatus
@@ -81,25 +81,6 @@ def tiny(seed: int) -> SupervisorProblem:
 INSTANCES = list(range(48))
 
 
-def all_paths(problem: SupervisorProblem, robot: int) -> list[np.ndarray]:
-    """Every simple path of 0..H moves of ``robot`` (8-neighbourhood, off obstacles)."""
-    lx, ly = problem.shape
-    out: list[np.ndarray] = []
-
-    def grow(path: list[tuple[int, int]]) -> None:
-        out.append(np.array(path))
-        if len(path) - 1 == problem.horizon:
-            return
-        x, y = path[-1]
-        for dx, dy in NEIGHBOURS:
-            q = (x + dx, y + dy)
-            if 0 <= q[0] < lx and 0 <= q[1] < ly and not problem.obstacles[q] and q not in path:
-                grow(path + [q])
-
-    grow([tuple(int(v) for v in problem.starts[robot])])
-    return out
-
-
 def _pieces(problem: SupervisorProblem, robot: int, paths: list[np.ndarray]):
     """Per path: grade, sensing product over the grid, claim bits -- from the evaluator."""
     stay = stay_paths(problem)
@@ -122,7 +103,7 @@ def _pieces(problem: SupervisorProblem, robot: int, paths: list[np.ndarray]):
 def brute_force(problem: SupervisorProblem) -> tuple[float, tuple[np.ndarray, ...]]:
     """The optimum over all feasible combinations, re-scored by the evaluator."""
     n = problem.n_robots
-    per = [all_paths(problem, i) for i in range(n)]
+    per = [simple_paths(problem, i) for i in range(n)]
     pieces = [_pieces(problem, i, per[i]) for i in range(n)]
     z = problem.z.ravel()
     gw = problem.w1 / grade_scale(problem)
@@ -261,7 +242,7 @@ def test_enumeration_keeps_the_best_order_of_every_cell_set(seed: int) -> None:
     problem = tiny(seed)
     rule = claim_rule(problem)
     for i in range(problem.n_robots):
-        brute_paths = all_paths(problem, i)
+        brute_paths = simple_paths(problem, i)
         grades, _, claims = _pieces(problem, i, brute_paths)
         rel = claims[:, rule.victims] if len(rule.victims) else claims[:, :0]
         key_best: dict = {}

@@ -7,6 +7,7 @@ import warnings
 
 import numpy as np
 import pytest
+from conftest import simple_paths
 from saropt.formulations.evaluator import evaluate, grade_scale
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.relaxation import ConvexRelaxation
@@ -64,33 +65,13 @@ def tiny_problem(seed: int) -> SupervisorProblem:
         horizon=3)
 
 
-def _simple_paths(problem: SupervisorProblem, robot: int) -> list[np.ndarray]:
-    lx, ly = problem.shape
-    out: list[np.ndarray] = []
-
-    def rec(path: list[tuple[int, int]]) -> None:
-        out.append(np.array(path))
-        if len(path) > problem.horizon:
-            return
-        x, y = path[-1]
-        for dx in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                q = (x + dx, y + dy)
-                if (dx or dy) and 0 <= q[0] < lx and 0 <= q[1] < ly and not problem.obstacles[q] \
-                        and q not in path:
-                    rec(path + [q])
-
-    rec([tuple(int(v) for v in problem.starts[robot])])
-    return out
-
-
 def brute_force(problem: SupervisorProblem) -> float:
     """The best J over all feasible pairs of paths (2 robots, hard exclusivity), vectorised."""
     gw = problem.w1 / grade_scale(problem)
     const = problem.z.sum() if problem.normalise else problem.z.size
     fields, grades, on_victim = [], [], []
     for i in range(2):
-        paths = _simple_paths(problem, i)
+        paths = simple_paths(problem, i)
         sensor = Sensor(float(problem.radius[i]), float(problem.eta[i]))
         f = np.ones((len(paths), problem.z.size))
         for k, p in enumerate(paths):

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import simple_paths
 from saropt.formulations.evaluator import check_feasible, evaluate
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.repair import legal_prefix, repair, stay_paths
@@ -398,26 +399,6 @@ def test_same_seed_same_result(name: str, option: str) -> None:
     assert all((a == b).all() for a, b in zip(runs[0].paths, runs[1].paths))
 
 
-def _all_simple_paths(problem: SupervisorProblem, robot: int) -> list[np.ndarray]:
-    lx, ly = problem.shape
-    out: list[np.ndarray] = []
-
-    def rec(path: list[tuple[int, int]]) -> None:
-        out.append(np.array(path))
-        if len(path) > problem.horizon:
-            return
-        x, y = path[-1]
-        for dx in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                q = (x + dx, y + dy)
-                if (dx or dy) and 0 <= q[0] < lx and 0 <= q[1] < ly and not problem.obstacles[q] \
-                        and q not in path:
-                    rec(path + [q])
-
-    rec([tuple(int(v) for v in problem.starts[robot])])
-    return out
-
-
 def test_search_finds_the_optimum_of_tiny_problems() -> None:
     for seed in range(4):
         rng = np.random.default_rng(seed)
@@ -427,8 +408,8 @@ def test_search_finds_the_optimum_of_tiny_problems() -> None:
             obstacles=np.isin(np.arange(25).reshape(5, 5), [4, 20, 13 + seed]),
             victim_pos=[[2, 2]], victim_age=[0], victim_health=[40.0], horizon=2)
         best = -np.inf
-        for a in _all_simple_paths(problem, 0):
-            for b in _all_simple_paths(problem, 1):
+        for a in simple_paths(problem, 0):
+            for b in simple_paths(problem, 1):
                 ev = evaluate(problem, [a, b])
                 if ev.feasible:
                     best = max(best, ev.objective)

@@ -42,7 +42,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from saropt.errors import InputError
-from saropt.output import atomic_write_bytes, manifest_problems, write_manifest
+from saropt.output import atomic_write_bytes, manifest_problems, sha256_file, write_manifest
 from saropt.studies.execute import TMP_PREFIX, interruptible
 from saropt.studies.spec import Offline, RunTask
 
@@ -119,14 +119,6 @@ def offline_problems(out: Path, tasks: list[RunTask], offline: Offline) -> list[
         files = sorted(p.name for p in folder.glob("problem_*.npz")) if folder.is_dir() else []
         chosen += [f"{t.name}/{t.dump_dir}/{f}" for f in select_evenly(files, offline.max_per_run)]
     return chosen
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def _fingerprint(settings: dict, problems: list[dict]) -> str:
@@ -241,7 +233,7 @@ def run_offline(out: Path, offline: Offline, tasks: list[RunTask], *, jobs: int 
     remove_stale_offline(out)
     settings = offline_settings(offline)
     names = offline_problems(out, tasks, offline)
-    problems = [{"file": n, "sha256": _sha256(out / n)} for n in names]
+    problems = [{"file": n, "sha256": sha256_file(out / n)} for n in names]
     fingerprint = _fingerprint(settings, problems)
     n_settings = len(offline.solvers) * len(offline.budgets) * len(offline.limits())
     outcome = OfflineOutcome(problems=len(names), settings=n_settings)

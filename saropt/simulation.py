@@ -351,7 +351,7 @@ class Simulation:
         self._victim_positions = None
         hm = self.scenario.victims.health_model
         stepped = health_step(self.victim_health, hm.alpha, hm.beta, hm.gamma, hm.critical)  # eq. 5-6
-        self.victim_health = np.where(self._frozen, self.victim_health, stepped)
+        self.victim_health = np.where(self._frozen, self.victim_health, stepped) if self.found else stepped
         return self._detect_and_perceive()
 
     def _sense(self) -> StepResult:

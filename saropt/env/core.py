@@ -265,7 +265,7 @@ class EnvCore:
         if not marks_only:
             if self._loc is not None:
                 own, _, after, _ = know.last_scan
-                flat[self._loc.take(own)] = after
+                flat[self._loc.take(own)] = after.astype(np.float32)
             if self._obstacle_offset is not None and len(know.new_obstacles):
                 flat[self._obstacle_offset + know.new_obstacles] = 1.0
         marked_v, marked_h, marked_r = self._marked
@@ -294,7 +294,7 @@ class EnvCore:
             if h_off is not None:
                 marked_h = (h_off.take(known) + cells if v_off is None
                             else marked_v + self._health_shift)
-                flat[marked_h] = records[4].take(known) / 100.0
+                flat[marked_h] = (records[4].take(known) / 100.0).astype(np.float32)
         if self._robot_offset is not None:
             marked_r = self._robot_offset + sim.cells                   # (N, N)
             flat[marked_r] = 0.5

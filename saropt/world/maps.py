@@ -12,6 +12,7 @@ __all__ = ["Knowledge"]
 _NO_CELLS = np.zeros(0, dtype=np.intp)
 _NO_CELLS.setflags(write=False)
 _NO_PAIRS = (_NO_CELLS, _NO_CELLS)
+_FIRST = (0,)
 
 
 class Knowledge:
@@ -38,9 +39,9 @@ class Knowledge:
     :meth:`perceive` (the equations written out plainly; ``reference=True`` makes
     :meth:`scan` and :meth:`perceive_cells` call them); the tests check that they leave
     the same maps, bit for bit.  After :meth:`scan`: ``last_scan`` ``(own, before,
-    after, plans)`` (the robot-major cells ``i * Lx * Ly + cell`` of ``local_z`` it
-    changed, their values before and after, each robot's plan), :meth:`scan_changes`,
-    :meth:`scan_gain`, and ``new_obstacles`` (the obstacles inside the fields scanned
+    after, starts)`` (the robot-major cells ``i * Lx * Ly + cell`` of ``local_z`` it
+    changed, their values before and after, where each robot's part of them begins),
+    :meth:`scan_changes`, :meth:`scan_gain`, and ``new_obstacles`` (the obstacles inside the fields scanned
     from a cell for the first time in the episode, W True there; may repeat cells).
 
     The victim arrays are sized by the first perception (``(N, 0)`` before).
@@ -110,16 +111,20 @@ class Knowledge:
         plans, first = self._plans_now, []
         plans = [plans.get(key) or self._first_plan(key, first) for key in keys]
         if len(plans) == 1:
-            cells, own, sigma = plans[0]
-            sigmas = (sigma,)
+            cells, own, sigma, _ = plans[0]
+            starts = _FIRST
         else:
-            cells, own, sigmas = zip(*plans)
-            cells, own, sigma = np.concatenate(cells), np.concatenate(own), np.concatenate(sigmas)
+            _, _, sigmas, both = zip(*plans)
+            cells, own = np.concatenate(both, axis=1)
+            sigma = np.concatenate(sigmas)
+            starts = [0]
+            for s in sigmas[:-1]:
+                starts.append(starts[-1] + len(s))
         np.multiply.at(self._global_flat, cells, sigma)        # eq. 1-2, in robot order
         before = self._local_flat[own]
         after = before * sigma
         self._local_flat[own] = after
-        self.last_scan = (own, before, after, sigmas)
+        self.last_scan = (own, before, after, starts)
         field = self._field
         field[self._field_cells] = False
         field[own] = True
@@ -165,13 +170,9 @@ class Knowledge:
         scan = self.last_scan
         if scan is None:
             return None
-        _, before, after, sigmas = scan
-        if len(sigmas) == 1:
+        _, before, after, starts = scan
+        if len(starts) == 1:
             return (before - after).sum(keepdims=True)
-        start, starts = 0, [0]
-        for s in sigmas[:-1]:
-            start += len(s)
-            starts.append(start)
         return np.add.reduceat(before - after, starts)
 
     # ------------------------------------------------------------------ victims

@@ -173,12 +173,13 @@ class ScanPlans:
         self.sensors = tuple(sensors)
         lx, ly = self.shape = (int(shape[0]), int(shape[1]))
         self.size = lx * ly
-        self._plans: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._plans: dict[tuple[int, int], tuple[np.ndarray, ...]] = {}
         self._cached = 0
 
-    def plan(self, robot: int, cell: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(cells, own, sigma)``, each ``(k,)``: the field's flat cells, the same cells in the
-        robot-major stack of own maps, and their sigma_i."""
+    def plan(self, robot: int, cell: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(cells, own, sigma, both)``: the field's flat cells ``(k,)``, the same cells in the
+        robot-major stack of own maps ``(k,)``, their sigma_i ``(k,)``, and ``cells`` over
+        ``own`` ``(2, k)`` (``cells`` and ``own`` are its rows)."""
         key = (robot, cell)
         p = self._plans.get(key)
         if p is None:
@@ -187,14 +188,15 @@ class ScanPlans:
             lx, ly = self.shape
             x, y = divmod(cell, ly)
             fx, fy, ok = _clip(st, (x, y), self.shape)
-            cells = (fx * ly + fy).astype(np.intp)
-            own = cells + robot * self.size
+            both = np.empty((2, len(fx)), dtype=np.intp)
+            both[0] = fx * ly + fy
+            both[1] = both[0] + robot * self.size
+            both.setflags(write=False)
+            cells, own = both
             sigma = st.sigma if ok.all() else st.sigma[ok]
-            cells.setflags(write=False)
-            own.setflags(write=False)
             if self._cached > self.max_cached:
                 self._plans.clear()
                 self._cached = 0
             self._cached += 2 * len(cells)
-            p = self._plans[key] = (cells, own, sigma)
+            p = self._plans[key] = (cells, own, sigma, both)
         return p

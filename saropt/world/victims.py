@@ -121,6 +121,7 @@ def _pick_table() -> np.ndarray:
 
 
 _PICK = _pick_table()
+_BITS = (1 << np.arange(8)).astype(np.uint8)
 
 
 class VictimWalk:
@@ -153,12 +154,13 @@ class VictimWalk:
         self._xy = xy if xy is not None else np.stack([cells // ly, cells % ly], axis=1)
         # the 8 neighbours (-1: blocked) and, in column 8, the cell itself (to stay)
         self._options = np.concatenate([neighbour_table(obstacles), cells[:, None]], axis=1)
+        self._neighbours = np.ascontiguousarray(self._options[:, :8])
         pos = np.asarray(positions, dtype=int).reshape(-1, 2)
         self.cells = (pos[:, 0] * ly + pos[:, 1]).astype(np.intp)
-        # free[c]: no obstacle and no victim; free[-1] (the blocked neighbour) is False
-        self._free = np.zeros(size + 1, dtype=bool)
+        # free[c]: 1 where no obstacle and no victim; free[-1] (the blocked neighbour) is 0
+        self._free = np.zeros(size + 1, dtype=np.uint8)
         self._free[:size] = ~obstacles.reshape(-1)
-        self._free[self.cells] = False
+        self._free[self.cells] = 0
         # mark[c] >= 0: the rank of the earliest mover of the round that changed cell c
         self._mark = np.full(size + 1, -1, dtype=np.intp)
         nv = len(self.cells)
@@ -178,7 +180,7 @@ class VictimWalk:
 
     def occupied(self, cells: np.ndarray) -> bool:
         """Whether a victim stands in one of the (obstacle-free) flat ``cells``."""
-        return False in self._free.take(cells).tolist()
+        return 0 in self._free.take(cells).tolist()
 
     def step(self, alive: np.ndarray) -> None:
         """One step of the walk of the victims ``alive`` (two draws per victim, as
@@ -200,8 +202,9 @@ class VictimWalk:
         free, mark, cells = self._free, self._mark, self.cells
         old = cells[movers]
         options = self._options.take(old, axis=0)          # (m, 9)
+        neighbours = self._neighbours.take(old, axis=0)    # (m, 8)
         while True:
-            pattern = np.packbits(free[options], axis=1, bitorder="little")[:, 0]
+            pattern = free[neighbours].dot(_BITS)           # bit j: neighbour j free
             new = old + self._step.take(q + pattern)        # the chosen neighbour, or stay
             settled = m
             if m > 1:
@@ -225,7 +228,7 @@ class VictimWalk:
             free[new[:settled]] = False
             cells[movers[:settled]] = new[:settled]
             movers, q = movers[settled:], q[settled:]
-            old, options = old[settled:], options[settled:]
+            old, options, neighbours = old[settled:], options[settled:], neighbours[settled:]
             m -= settled
 
 

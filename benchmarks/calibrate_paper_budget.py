@@ -35,9 +35,9 @@ _EVALS = re.compile(r"(\d+) evaluations")
 
 
 def _run(controller: str, seed: int, steps: int, budget: int | None) -> dict:
-    over = {"profile": "paper", "controller": controller, "seed": seed, "steps": steps}
-    if budget is not None:
-        over["supervisor"] = {"solver_options": {"max_evaluations": budget}}
+    over = {"profile": "paper", "controller": controller, "seed": seed, "steps": steps,
+            # None: no cap (the search stops at its mesh tolerance)
+            "supervisor": {"solver_options": {"max_evaluations": budget or 10**9}}}
     scn = parse_scenario(deep_merge(dict(read_yaml(DEFAULT_SCENARIO_PATH)), over))
     ctrl = build_controller(scn, seed_streams(seed)["controller"], controller)
     decide, cpu = ctrl.decide, [0.0]

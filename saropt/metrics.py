@@ -110,5 +110,7 @@ def run_metrics(rec: RunRecord) -> dict:
         "supervisor_calls": len(rec.supervisor_calls),
         "supervisor_failures": int(sum(c.failed for c in rec.supervisor_calls)),
         "mean_decision_time_s": float(decided.mean()) if len(decided) else 0.0,
+        "mean_decision_cpu_s": (float(rec.decision_cpu[1:].mean()) if rec.decision_cpu is not None
+                                and len(decided) else None),
         "solver_stats": stats,
     }

@@ -74,7 +74,9 @@ class RunRecord:
 
     Per-step arrays have ``steps + 1`` rows (step 0 = the start, after the first scan):
     ``positions`` ``(T+1, N, 2)``, ``certainty`` (S(k)), ``found``, ``deceased``,
-    ``decision_time`` (seconds; 0 at step 0), ``conflict`` (a search conflict was
+    ``decision_time`` (wall-clock seconds; 0 at step 0), ``decision_cpu`` (the same in
+    CPU seconds of this process, ``time.process_time``: the time it waited for a core
+    on a loaded machine does not count), ``conflict`` (a search conflict was
     present when this step's moves were decided), ``victim_track`` ``(T+1, V, 2)``
     and ``health_track`` ``(T+1, V)``: the victims' true cells and health.
     """
@@ -94,6 +96,7 @@ class RunRecord:
     victim_positions: np.ndarray
     victim_track: np.ndarray
     health_track: np.ndarray
+    decision_cpu: np.ndarray | None = None
 
     @property
     def n_cells(self) -> int:
@@ -411,6 +414,7 @@ def simulate(
     found = np.zeros(steps + 1, dtype=int)
     dead = np.zeros(steps + 1, dtype=int)
     dtime = np.zeros(steps + 1)
+    dcpu = np.zeros(steps + 1)
     conflict = np.zeros(steps + 1, dtype=bool)
     vtrack = np.zeros((steps + 1, nv, 2), dtype=int)
     htrack = np.zeros((steps + 1, nv))
@@ -428,9 +432,10 @@ def simulate(
     for k in range(1, steps + 1):
         view = sim.view()
         conflict[k] = view.conflict
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         decision = controller.decide(view)
         dtime[k] = time.perf_counter() - t0
+        dcpu[k] = time.process_time() - c0
         if decision.supervisor is not None:
             calls.append(decision.supervisor)
         sim.step_paths(decision.paths, controller.name)
@@ -442,5 +447,5 @@ def simulate(
         deceased=dead, decision_time=dtime, conflict=conflict, detections=list(sim.detections),
         supervisor_calls=calls, final_z=sim.knowledge.global_z.copy(),
         final_health=sim.victim_health, victim_positions=sim.victim_positions,
-        victim_track=vtrack, health_track=htrack,
+        victim_track=vtrack, health_track=htrack, decision_cpu=dcpu,
     )

@@ -18,7 +18,7 @@ from saropt.studies.spec import load_study, plan_runs
 
 REPO = Path(__file__).resolve().parent.parent
 RESULTS = REPO / "studies" / "results"
-TIMING = {"mean_decision_time_s", "wall_time_s"}
+TIMING = {"mean_decision_time_s", "mean_decision_cpu_s", "wall_time_s"}
 
 # (committed folder, study file, a run of it: cheap ones, one per profile where there are two)
 CASES = [

@@ -164,6 +164,7 @@ def _outputs_without_timing(out):
     series = [",".join(v for k, v in enumerate(line.split(",")) if k != col) for line in lines]
     metrics = json.loads((out / "metrics.json").read_text())
     metrics.pop("mean_decision_time_s")
+    metrics.pop("mean_decision_cpu_s")
     for call in metrics["solver_stats"]:
         call.pop("time_s")
     return traj, series, metrics

@@ -80,7 +80,7 @@ def write_run(folder: Path, scenario: str, ctrl: str, seed: int, steps: int, dat
                "detections": [{"victim": v, "robot": v % 2, "step": det_steps[v], "health": health[v]}
                               for v in range(victims)],
                "conflict_steps": o["conflicts"], "supervisor_calls": 0, "supervisor_failures": 0,
-               "mean_decision_time_s": o["dt"], "solver_stats": []}
+               "mean_decision_time_s": o["dt"], "mean_decision_cpu_s": o["dt"], "solver_stats": []}
     (folder / "metrics.json").write_text(json.dumps(metrics))
     (folder / "run.json").write_text(json.dumps({
         "name": str(folder), "scenario": scenario, "controller": ctrl, "solver": "-", "seed": seed,
@@ -90,7 +90,8 @@ def write_run(folder: Path, scenario: str, ctrl: str, seed: int, steps: int, dat
            "final_certainty_percent": o["final"], "victims_total": victims, "victims_found": o["found"],
            "victims_found_alive": o["found"], "victims_found_dead": 0, "victims_deceased": 0,
            "victims_deceased_before_found": 0, "conflict_steps": o["conflicts"], "supervisor_calls": 0,
-           "supervisor_failures": 0, "mean_decision_time_s": o["dt"], "wall_time_s": 1.0}
+           "supervisor_failures": 0, "mean_decision_time_s": o["dt"], "mean_decision_cpu_s": o["dt"],
+           "wall_time_s": 1.0}
     row.update({f"r{k}": v for k, v in rise.items()})
     return row
 
@@ -253,3 +254,17 @@ def test_no_box_plot_for_a_single_run():
     _boxes(ax, [five, five], ["one run", "four runs"], ["C0", "C1"], "step", runs=[1, 4])
     assert len([p for p in ax.patches if isinstance(p, PathPatch)]) == 1  # only the 4-run label
     plt.close(fig)
+
+
+def test_decision_times_compare_in_cpu_seconds_when_every_run_has_them(tmp_path):
+    """The comparisons take the CPU column when every run recorded it, else the wall clock."""
+    from saropt.studies.aggregate import Group, RunData, decision_column
+
+    def group(cpu):
+        rows = [{"scenario": "s", "controller": "c", "solver": "-", "seed": str(k),
+                 "mean_decision_time_s": "0.5", "mean_decision_cpu_s": v} for k, v in enumerate(cpu)]
+        return Group("s", "c", "c", "-", [RunData(r, tmp_path) for r in rows])
+
+    assert decision_column([group(["0.1", "0.2"]), group(["0.3"])]) == "mean_decision_cpu_s"
+    assert decision_column([group(["0.1", ""]), group(["0.3"])]) == "mean_decision_time_s"
+    assert group(["0.1", "0.2"]).values(decision_column([group(["0.1"])])).tolist() == [0.1, 0.2]

@@ -259,7 +259,8 @@ TABLES: dict[str, tuple[str, ...]] = {
     "detection_summary": ("scenario", "label", "runs", "victims_detected", "step_mean",
                           "step_median", "step_max", "health_mean", "health_median", "health_min"),
     "decision_time": ("scenario", "label", "runs", "mean_decision_time_s", "std_decision_time_s",
-                      "max_decision_time_s", "supervisor_calls_mean", "wall_time_s_mean"),
+                      "max_decision_time_s", "mean_decision_cpu_s", "supervisor_calls_mean",
+                      "wall_time_s_mean"),
     "conflicts": ("scenario", "label", "runs", "conflict_steps_mean", "conflict_steps_var",
                   "conflict_steps_min", "conflict_steps_max", "supervisor_calls_mean"),
     "supervisor": ("scenario", "label", "calls", "failures", "failure_rate", "solve_time_mean_s",
@@ -350,13 +351,24 @@ def detection_summary_rows(groups: list[Group]) -> list[dict]:
     return rows
 
 
+def decision_column(groups: list[Group]) -> str:
+    """The decision-time column the comparisons use: ``mean_decision_cpu_s`` (CPU seconds of
+    the run's process, which do not grow while it waits for a core) when every run has it,
+    else the wall-clock ``mean_decision_time_s`` (results written before it was recorded)."""
+    if all(np.isfinite(g.values("mean_decision_cpu_s")).all() for g in groups):
+        return "mean_decision_cpu_s"
+    return "mean_decision_time_s"
+
+
 def decision_rows(groups: list[Group]) -> list[dict]:
     rows = []
     for g in groups:
         t = g.values("mean_decision_time_s")
+        cpu = g.values("mean_decision_cpu_s")
         rows.append({"scenario": g.scenario, "label": g.label, "runs": len(g.runs),
                      "mean_decision_time_s": _mean(t), "std_decision_time_s": _std(t),
                      "max_decision_time_s": float(np.nanmax(t)),
+                     "mean_decision_cpu_s": _mean(cpu) if np.isfinite(cpu).all() else None,
                      "supervisor_calls_mean": _mean(g.values("supervisor_calls")),
                      "wall_time_s_mean": _mean(g.values("wall_time_s"))})
     return rows

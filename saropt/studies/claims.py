@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from saropt.studies.aggregate import Group, RunData
+from saropt.studies.aggregate import Group, RunData, decision_column
 from saropt.studies.stats import Comparison, compare
 
 __all__ = [
@@ -342,27 +342,29 @@ def general_claims(groups: list[Group]) -> list[Claim]:
             f"{_mean(det_health['pure_mpc']):.1f}, C {hc:.1f}"))
 
     # decision time (Table 5) and conflicts (Fig. 7)
-    dt = {k: g.by_seed("mean_decision_time_s") for k, g in c.items()}
+    dcol = decision_column(list(c.values()))
+    unit = "CPU s/step" if dcol == "mean_decision_cpu_s" else "s/step"
+    dt = {k: g.by_seed(dcol) for k, g in c.items()}
     if {"cooperative", "pure_mpc"} <= has:
         tc, tp = _mean(dt["cooperative"]), _mean(dt["pure_mpc"])
         out.append(Claim(
             "time_pure", "general",
             "cooperative decides in about half the time of pure MPC (4.5 s vs 8.6 s per step, ratio 0.52)",
-            [cmp("decision time [s/step]: C vs P", dt["cooperative"], dt["pure_mpc"], -1)],
+            [cmp(f"decision time [{unit}]: C vs P", dt["cooperative"], dt["pure_mpc"], -1)],
             f"C {tc:.3g} s, P {tp:.3g} s: ratio {tc / tp:.2f}"))
     if {"cooperative", "selfish"} <= has:
         tc, ts = _mean(dt["cooperative"]), _mean(dt["selfish"])
         out.append(Claim(
             "time_selfish", "general",
             "cooperative decides slower than selfish (4.5 s vs 3.2 s per step, ratio 1.41)",
-            [cmp("decision time [s/step]: C vs S", dt["cooperative"], dt["selfish"], +1)],
+            [cmp(f"decision time [{unit}]: C vs S", dt["cooperative"], dt["selfish"], +1)],
             f"C {tc:.3g} s, S {ts:.3g} s: ratio {tc / ts:.2f}",
             "Table 5 gives selfish 3.2 s, the text 3.5 s"))
     fast = [k for k in ("acs", "exhaustive") if k in has]
     if fast and "selfish" in has:
         out.append(Claim(
             "time_fast", "general", "ACS and exhaustive decide in about 0 s",
-            [cmp(f"decision time [s/step]: {NAMES[k]} vs S", dt[k], dt["selfish"], -1) for k in fast],
+            [cmp(f"decision time [{unit}]: {NAMES[k]} vs S", dt[k], dt["selfish"], -1) for k in fast],
             ", ".join(f"{NAMES[k]} {_mean(dt[k]):.3g} s" for k in c)))
     if {"cooperative", "selfish"} <= has:
         conf = {k: c[k].by_seed("conflict_steps") for k in ("cooperative", "selfish")}

@@ -19,7 +19,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from saropt.plots import figure_png
-from saropt.studies.aggregate import Group, first_detections
+from saropt.studies.aggregate import Group, decision_column, first_detections
 
 __all__ = [
     "BAND_CAPTION",
@@ -150,12 +150,14 @@ def decision_figure(groups: list[Group], colours: dict[str, str], title: str) ->
 
 
 def decision_plot(groups: list[Group], colours: dict[str, str], title: str):
-    """Mean decision time per step, one row per label: bar = mean over runs, points = the runs.
+    """Mean decision time per step, one row per label: bar = mean over runs, points = the runs;
+    CPU seconds where every run recorded them (:func:`decision_column`).
 
     Horizontal bars on a log axis, the mean written at the end of its own bar, so
     that labels of nearby values never collide.  Returns the matplotlib figure.
     """
-    vals = [g.values("mean_decision_time_s") for g in groups]
+    column = decision_column(groups)
+    vals = [g.values(column) for g in groups]
     fig, ax = plt.subplots(figsize=(7, 0.55 * len(groups) + 1.6))
     y = np.arange(len(groups))[::-1]
     means = np.array([float(np.nanmean(v)) for v in vals])
@@ -176,7 +178,8 @@ def decision_plot(groups: list[Group], colours: dict[str, str], title: str):
                     textcoords="offset points", xytext=(6, 0), va="center", fontsize=8)
     ax.set_yticks(y)
     ax.set_yticklabels([g.label for g in groups], fontsize=8)
-    ax.set_xlabel("mean decision time per step [s] (log scale)")
+    ax.set_xlabel("mean decision time per step ["
+                  + ("CPU s" if column == "mean_decision_cpu_s" else "s") + "] (log scale)")
     ax.grid(alpha=0.3, axis="x")
     ax.set_title(title)
     fig.text(0.01, 0.005, "bar: mean over the runs; points: one per run", fontsize=6.5)

@@ -376,6 +376,7 @@ def _table4_md(groups: list[agg.Group]) -> list[str]:
         return []
     head = ["controller"] + [f"{lvl} %: paper / mean curve / median (reached)" for lvl in RISE_LEVELS]
     head += ["decision time [s]: paper / here"]
+    dcol = agg.decision_column(groups)
     body = []
     for ctrl, paper in PAPER_TABLE4.items():
         g = by.get(ctrl)
@@ -390,13 +391,15 @@ def _table4_md(groups: list[agg.Group]) -> list[str]:
             med = f"{np.median(reached):.0f}" if len(reached) else "-"
             cells.append(f"{'-' if paper[j] is None else paper[j]} / {_num(curve, 'd')} / {med} "
                          f"({len(reached)}/{len(t)})")
-        cells.append(f"{PAPER_TABLE5[ctrl]:.1f} / {np.nanmean(g.values('mean_decision_time_s')):.3g}")
+        cells.append(f"{PAPER_TABLE5[ctrl]:.1f} / {np.nanmean(g.values(dcol)):.3g}")
         body.append(cells)
     return ["### Table 4 and Table 5 beside the paper", "",
             ("Steps to reach each level of total scan certainty: the paper's Table 4, the step at "
              "which the mean curve over the runs reaches it, and the median over the runs that "
              "reached it (how many of all did). '-': not within the run. Decision times: Table 5 "
-             "(MATLAB, the authors' PC) and the mean here (this machine; only ratios compare)."), ""
+             "(MATLAB, the authors' PC) and the mean here (this machine, "
+             + ("CPU seconds" if dcol == "mean_decision_cpu_s" else "wall-clock seconds")
+             + "; only ratios compare)."), ""
             ] + _md_table(head, body)
 
 
@@ -519,14 +522,15 @@ def _scenario_section(rep: Path, scn: str, sg: list[agg.Group], colours: dict[st
          for r in rows("victims")])
     md += ["### Decision time and conflicts", "", f"![decision time](decision_time_{scn}.png)",
            f"![conflicts](conflicts_{scn}.png)", "",
-           ("*Figures: mean decision time per step (bar: mean over the runs, points: the runs, log "
+           ("*Figures: mean decision time per step (CPU seconds where every run recorded them; "
+            "bar: mean over the runs, points: the runs, log "
             "scale); steps with a search conflict per run (points: the runs, box from 3 runs, red "
             "line: mean).*"), ""]
     conf = {r["label"]: r for r in rows("conflicts")}
     md += _md_table(
-        ["label", "mean decision time per step [s]", "conflict steps (mean, var)",
+        ["label", "mean decision time per step [s]", "CPU [s]", "conflict steps (mean, var)",
          "supervisor calls (mean)", "wall time per run [s]"],
-        [[r["label"], _num(r["mean_decision_time_s"], ".4g"),
+        [[r["label"], _num(r["mean_decision_time_s"], ".4g"), _num(r["mean_decision_cpu_s"], ".4g"),
           f"{_num(conf[r['label']]['conflict_steps_mean'])}, "
           f"{_num(conf[r['label']]['conflict_steps_var'], '.3g')}",
           _num(r["supervisor_calls_mean"]), _num(r["wall_time_s_mean"], ".3g")]

@@ -49,7 +49,7 @@ __all__ = [
 DAMAGED_PREFIX = ".damaged-"
 
 RESULTS_FILE = "results.csv"
-TIMING_COLUMNS = ("mean_decision_time_s", "wall_time_s")
+TIMING_COLUMNS = ("mean_decision_time_s", "mean_decision_cpu_s", "wall_time_s")
 RESULT_COLUMNS = (
     "scenario", "controller", "solver", "seed", "steps", "run_dir",
     "final_certainty_percent", *(f"r{lvl}" for lvl in RISE_LEVELS),
@@ -181,7 +181,8 @@ def read_row(out: Path, name: str, info: dict | None = None) -> dict:
         "victims_deceased_before_found": m.get("victims_deceased_before_found"),
         "conflict_steps": m["conflict_steps"],
         "supervisor_calls": m["supervisor_calls"], "supervisor_failures": m["supervisor_failures"],
-        "mean_decision_time_s": m["mean_decision_time_s"], "wall_time_s": info["wall_time_s"],
+        "mean_decision_time_s": m["mean_decision_time_s"],
+        "mean_decision_cpu_s": m.get("mean_decision_cpu_s"), "wall_time_s": info["wall_time_s"],
     }
     for lvl in RISE_LEVELS:
         row[f"r{lvl}"] = m["rise_times"].get(str(lvl))

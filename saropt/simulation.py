@@ -208,6 +208,7 @@ class Simulation:
         self._legal_table = self._move_table()
         self._legal_flat = self._legal_table.reshape(lx * ly, 9)
         self._legal_int8 = self._legal_flat.view(np.int8)
+        self._mask_rows: dict[int, np.ndarray] = {}
         # by 9 * cell + move: the next cell, and whether the move is illegal (so: stay)
         self._next_by_move = self._next_table().reshape(-1)
         self._illegal_by_move = ~self._legal_flat.reshape(-1)
@@ -259,9 +260,16 @@ class Simulation:
         return self._legal_now
 
     def legal_masks(self) -> list[np.ndarray]:
-        """Per robot, :meth:`legal_moves` as an int8 ``(9,)`` read-only array (1 = legal)."""
-        table = self._legal_int8
-        return [table[c] for c in self._cell_list]
+        """Per robot, :meth:`legal_moves` as an int8 ``(9,)`` read-only array (1 = legal; one
+        array per cell, handed out again whenever a robot stands there)."""
+        rows = self._mask_rows
+        masks = []
+        for c in self._cell_list:
+            m = rows.get(c)
+            if m is None:
+                m = rows[c] = self._legal_int8[c]
+            masks.append(m)
+        return masks
 
     def _move_table(self) -> np.ndarray:
         """``(Lx, Ly, 9)`` bool: move j from cell (x, y) stays inside the grid and off obstacles."""

@@ -148,10 +148,13 @@ def run_paths(f: Path, gap: float, cap: float | None) -> dict:
 def run_backend(name: str, f: Path, gap: float, limit: float, exact: bool = False) -> dict:
     p = SupervisorProblem.load(f)
     warm = SupervisorProblem.load_warm_start(f)
-    opts = {"mip_rel_gap": gap, "presearch": 0.0} if name in ("milp", "scip") else {}
+    # the wall clock is the budget here: the work budgets are lifted
+    opts = {"gap_tol": gap, "time_limit_s": limit}
+    if name in ("milp", "scip"):
+        opts["node_limit"] = 10**9
     if exact:  # the settings under which tests/test_milp.py proves optima
         opts.update(refine_rounds=30, refine_tol=1e-7)
-    res = make_solver(name, **opts).solve(p, warm, limit)
+    res = make_solver(name, opts).solve(p, warm)
     gap_now = res.gap
     return {"problem": str(f.relative_to(OUT)), "solver": name, "limit_s": limit,
             "objective": res.objective, "bound": res.bound, "gap": gap_now,

@@ -5,7 +5,7 @@
 
 1. Dumps supervisor problems with ``saropt solve SCENARIO --solver local
    --dump-problems DIR`` (the local controllers' paths leave many conflicts): the
-   default scenario at horizons 6 and 8 (``supervisor.horizon``), the paper's cases
+   default scenario (seeds 1-3) at horizons 6 and 8 (``supervisor.horizon``), the paper's cases
    in ``studies/cases/`` (cooperative controller, horizon 6), and the scenarios
    ``benchmarks/scenarios/three_robots.yaml`` and ``ten_robots_100x100.yaml``.
    Dumps are kept in ``benchmarks/out/certified/`` and reused.
@@ -55,6 +55,7 @@ OUT = HERE / "out" / "certified"
 CASES = HERE.parent / "studies" / "cases"
 SAROPT = [sys.executable, "-m", "saropt.cli"]
 
+DEFAULT_SEEDS = (1, 2, 3)
 SETTINGS = {  # name: (dump folders, gap, target median s, target max s or None, label)
     "2r-H6": (["default_H6", "cases_H6"], 1e-6, 0.25, 1.0, "2 robots, horizon 6"),
     "2r-H8": (["default_H8"], 1e-2, 1.0, None, "2 robots, horizon 8"),
@@ -63,18 +64,19 @@ SETTINGS = {  # name: (dump folders, gap, target median s, target max s or None,
 }
 
 
-def _cli_dump(scenario: Path, folder: Path) -> None:
-    """``saropt solve scenario --solver local --dump-problems folder``."""
+def _cli_dump(scenario: Path, folder: Path, run_dir: Path) -> None:
+    """``saropt solve scenario --solver local --dump-problems folder --out run_dir``."""
     folder.mkdir(parents=True, exist_ok=True)
     subprocess.run(SAROPT + ["solve", str(scenario), "--solver", "local", "--quiet",
                              "--no-plots", "--dump-problems", str(folder),
-                             "--out", str(OUT / "runs" / folder.name)], check=True)
+                             "--out", str(run_dir), "--force"], check=True)
 
 
-def _with_horizon(src: dict, h: int, name: str) -> Path:
+def _with_horizon(src: dict, h: int, name: str, seed: int) -> Path:
     data = dict(src)
     data["supervisor"] = dict(data.get("supervisor", {}), horizon=h)
     data["controller"] = "cooperative"
+    data["seed"] = seed
     path = OUT / "scenarios" / f"{name}.yaml"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(yaml.safe_dump(data, sort_keys=False))
@@ -84,8 +86,9 @@ def _with_horizon(src: dict, h: int, name: str) -> Path:
 def dump_all() -> None:
     """The problem dumps of every setting (reused when present)."""
     default = yaml.safe_load(DEFAULT_SCENARIO_PATH.read_text())
-    jobs = {"default_H6": lambda: [_with_horizon(default, 6, "default_H6")],
-            "default_H8": lambda: [_with_horizon(default, 8, "default_H8")],
+    # seeds 1-3: the default scenario's own seed 0 happens to have no search conflict
+    jobs = {"default_H6": lambda: [_with_horizon(default, 6, f"default_H6_seed{s}", s) for s in DEFAULT_SEEDS],
+            "default_H8": lambda: [_with_horizon(default, 8, f"default_H8_seed{s}", s) for s in DEFAULT_SEEDS],
             "three_H6": lambda: [HERE / "scenarios" / "three_robots.yaml"],
             "ten_H6": lambda: [HERE / "scenarios" / "ten_robots_100x100.yaml"],
             "cases_H6": _case_scenarios}
@@ -94,7 +97,7 @@ def dump_all() -> None:
         if folder.is_dir() and any(folder.rglob("problem_*.npz")):
             continue
         for k, scn in enumerate(make()):
-            _cli_dump(scn, folder / f"part{k}" if name == "cases_H6" else folder)
+            _cli_dump(scn, folder / f"part{k}", OUT / "runs" / f"{name}_part{k}")
 
 
 def _case_scenarios() -> list[Path]:

@@ -154,15 +154,16 @@ def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -
             q = np.arange(lo, up)
             out = (q[None, :] < done[blk, None]) | (q[None, :] >= hi[blk, None])
             vals[out] = -np.inf
-            # candidates better than the best so far, best first; the first feasible one wins
-            cand = np.flatnonzero(vals.ravel() > best_v)
+            # candidates better than the best so far; the best feasible one wins (the first
+            # in row-major order among equal values)
+            flat = vals.ravel()
+            cand = np.flatnonzero(flat > best_v)
             if not cand.size:
                 continue
-            cand = cand[np.argsort(-vals.ravel()[cand], kind="stable")]
             r, c = np.divmod(cand, vals.shape[1])
             feas = masks_disjoint(c1[blk[r]], c2[lo + c])
             if feas.any():
-                f = int(np.argmax(feas))
+                f = int(np.argmax(np.where(feas, flat[cand], -np.inf)))
                 best_v, best = float(vals[r[f], c[f]]), (int(blk[r[f]]), int(lo + c[f]))
         done = np.maximum(done, hi)
         t_old = t_new

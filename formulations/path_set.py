@@ -37,6 +37,7 @@ __all__ = [
     "fixing_threshold",
     "joint_value",
     "response_bounds",
+    "separable_overlap_bounds",
     "shared_cells",
 ]
 
@@ -155,6 +156,25 @@ def build_path_set(problem: SupervisorProblem, thresholds: Sequence[float] | Non
         robots.append(enumerate_paths(problem, i, threshold=thr, max_nodes=max_nodes, frame=fr,
                                       dominance=dominance))
     return PathSet(problem, rule, tuple(robots), constant_term(problem))
+
+
+def separable_overlap_bounds(g1: np.ndarray, g2: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Lower bounds on the overlap penalty of two robots' paths that separate into a term per path.
+
+    ``g1`` ``(n1, k)``: the detection probabilities of robot 1's paths on the k cells
+    both robots sense; ``g2`` ``(n2, k)``: robot 2's, each cell's column times
+    ``w2 z_q``.  The penalty of a pair is ``pen(P, Q) = g1[P] . g2[Q]`` (the overlap
+    term of J, :func:`joint_value`).  With ``m1``, ``m2`` the column minima over the
+    paths, ``(g1 - m1)(g2 - m2) >= 0`` cell by cell, so
+
+        pen(P, Q) >= c1[P] + c2[Q] - c0,  c1 = g1 m2,  c2 = g2 m1,  c0 = m1 . m2,
+
+    and ``v(P, Q) <= (a_1(P) - c1[P]) + (a_2(Q) - c2[Q]) + c0``: a bound of the same
+    form as ``a_1 + a_2``, tighter by what every pair of the two sets must share.
+    Returns ``(c1, c2, c0)``.
+    """
+    m1, m2 = g1.min(axis=0), g2.min(axis=0)
+    return g1 @ m2, g2 @ m1, float(m1 @ m2)
 
 
 def response_bounds(columns: RobotPaths, other: RobotFrame, idx: np.ndarray | None = None,

@@ -14,6 +14,12 @@ robots can sense; after a band, every pair not evaluated is worth less than
 ``T_new``, so ``max(best value found, T_new)`` bounds the best pair.  It stops when
 that bound is within ``abs_tol`` of the best value known, when the work budget
 (pairs evaluated) is spent, or at the deadline.
+
+When more than :data:`SEPARATE_MIN_PAIRS` pairs have ``a_1 + a_2`` above the value
+to beat, the bands follow the tighter separable bound of
+:func:`~saropt.formulations.path_set.separable_overlap_bounds` instead
+(``a_1 - c_1`` and ``a_2 - c_2 + c_0``, each sorted anew): the same search over
+fewer pairs, at the cost of every path's footprint computed up front.
 """
 
 from __future__ import annotations
@@ -24,11 +30,25 @@ from dataclasses import dataclass, field
 import numpy as np
 from saropt.formulations.path_claims import masks_disjoint
 from saropt.formulations.path_enum import RobotPaths
-from saropt.formulations.path_set import shared_cells
+from saropt.formulations.path_set import separable_overlap_bounds, shared_cells
 
-__all__ = ["PairOutcome", "best_pair"]
+__all__ = ["SEPARATE_MIN_PAIRS", "PairOutcome", "best_pair"]
 
 _BLOCK = 128  # rows of one matrix product
+#: Pairs above the value to beat from which the bands follow the separable bound.
+SEPARATE_MIN_PAIRS = 1 << 20
+#: ... if both footprint matrices hold at most this many entries each.
+_SEPARATE_MAX_ENTRIES = 1 << 24
+
+
+class _Fixed:
+    """Footprint rows computed up front (the :class:`_Rows` interface)."""
+
+    def __init__(self, data: np.ndarray) -> None:
+        self.data = data
+
+    def upto(self, n: int) -> np.ndarray:
+        return self.data
 
 
 class _Rows:
@@ -121,9 +141,21 @@ def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -
     rows1 = _Rows(first, wa, np.ones(len(wa)))
     rows2 = _Rows(second, wb, w2 * zq)
     c1, c2 = first.claims, second.claims
-    neg_b = -b
+    # the bands run over bounds ua[p] + ub[q] >= v(p, q), both sorted descending
+    ua, ub, order = a, b, None
+    big = max(n1, n2) * len(wa) <= _SEPARATE_MAX_ENTRIES
+    if len(wa) and big and _count(a, -b, known + abs_tol).sum() > SEPARATE_MIN_PAIRS:
+        g1, g2 = rows1.upto(n1), rows2.upto(n2)
+        s1, s2, s0 = separable_overlap_bounds(g1, g2)
+        o1 = np.argsort(s1 - a, kind="stable")
+        o2 = np.argsort(s2 - b, kind="stable")
+        order = (o1, o2)
+        ua, ub = (a - s1)[o1], (b - s2 + s0)[o2]
+        a, b, c1, c2 = a[o1], b[o2], c1[o1], c2[o2]
+        rows1, rows2 = _Fixed(g1[o1]), _Fixed(g2[o2])
+    neg_b = -ub
     done = np.zeros(n1, dtype=np.int64)
-    t_old = float(a[0] + b[0])
+    t_old = float(ua[0] + ub[0])
     best_v, best = -np.inf, None
     pairs = 0
     trace: list[tuple[int, float]] = []
@@ -140,8 +172,8 @@ def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -
         target = max(2 * pairs, 4096)
         if max_pairs is not None:
             target = min(target, max(max_pairs - pairs, 1) + pairs)
-        t_new = _band_threshold(a, neg_b, floor, t_old, target, pairs)
-        hi = _count(a, neg_b, t_new)
+        t_new = _band_threshold(ua, neg_b, floor, t_old, target, pairs)
+        hi = _count(ua, neg_b, t_new)
         rows = np.flatnonzero(hi > done)
         if rows.size:
             g1 = rows1.upto(int(rows[-1]) + 1)
@@ -171,4 +203,6 @@ def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -
         trace.append((pairs, bound))
         if on_band is not None:
             on_band(pairs, bound)
+    if best is not None and order is not None:
+        best = (int(order[0][best[0]]), int(order[1][best[1]]))
     return PairOutcome(best, best_v, max(best_v, t_old), finished, pairs, trace)

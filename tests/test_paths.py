@@ -30,12 +30,15 @@ from saropt.formulations.path_set import (
     fixing_threshold,
     joint_value,
     response_bounds,
+    separable_overlap_bounds,
+    shared_cells,
 )
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.repair import stay_paths
 from saropt.world.sensor import stencil
 from saropt.registry import make_solver
 from saropt.solvers.base import SolveStatus
+from saropt.solvers import path_pairs
 from saropt.solvers.path_cuts import solve_master
 from saropt.solvers.paths import (
     BoundBelowObjective,
@@ -412,3 +415,38 @@ def test_far_apart_robots_split_into_groups() -> None:
     frames = [robot_frame(far, i) for i in range(2)]
     tops = [enumerate_paths(far, i, frame=frames[i]).best_value for i in range(2)]
     assert out.objective == pytest.approx(constant_term(far) + sum(tops), abs=1e-9)
+
+
+@pytest.mark.parametrize("seed", INSTANCES[::6])
+def test_separable_overlap_bound_bounds_every_pair(seed: int) -> None:
+    """v(P, Q) <= (a_1(P) - c_1(P)) + (a_2(Q) - c_2(Q)) + c_0 for every pair (claims ignored)."""
+    problem = tiny(seed)
+    ps = build_path_set(problem)
+    a, b = ps.robots[0], ps.robots[1]
+    wa, wb, zq = shared_cells(a.frame, b.frame)
+    g1 = a.footprints(np.arange(len(a)), wa)
+    g2 = b.footprints(np.arange(len(b)), wb) * (problem.w2 * zq)
+    c1, c2, c0 = separable_overlap_bounds(g1, g2)
+    np.testing.assert_array_less(c1[:, None] + c2[None, :] - c0, g1 @ g2.T + 1e-12)
+    for p in range(0, len(a), max(1, len(a) // 12)):
+        for q in range(0, len(b), max(1, len(b) // 12)):
+            v = joint_value(problem, [a, b], [p, q]) - ps.constant
+            assert v <= a.value[p] - c1[p] + b.value[q] - c2[q] + c0 + 1e-12
+
+
+@pytest.mark.parametrize("seed", [s for s in INSTANCES if tiny(s).n_robots == 2][:12])
+def test_pair_search_on_separable_bands_equals_brute_force(seed: int, monkeypatch) -> None:
+    """The bands over the separable bound (forced on) reach the brute-force optimum."""
+    monkeypatch.setattr(path_pairs, "SEPARATE_MIN_PAIRS", -1)
+    used = []
+    monkeypatch.setattr(path_pairs, "separable_overlap_bounds",
+                        lambda g1, g2: used.append(1) or separable_overlap_bounds(g1, g2))
+    problem = tiny(seed)
+    best, _ = brute(seed)
+    out = certify(problem, None, {})
+    ps = build_path_set(problem)
+    assert used or not len(shared_cells(ps.robots[0].frame, ps.robots[1].frame)[0]) or \
+        out.stats["groups"][0].get("method") != "pairs"
+    assert out.proved
+    assert out.objective == pytest.approx(best, abs=1e-7)
+    assert out.bound >= best - 1e-9

@@ -43,8 +43,8 @@ def test_victim_walk_equals_walk_step_on_crowded_grids(lx, ly, seed, stay, n_vic
     table = neighbour_table(obstacles)
     p_ref, p_one = pos, pos
     for k in range(2 * BLOCK):   # victims block each other: the walk needs several rounds
-        if k == BLOCK:
-            alive = ~alive       # the living change (as when health reaches 0)
+        if k in (BLOCK // 2 + 1, BLOCK, BLOCK + 3):
+            alive = ~alive       # the living change (as when health reaches 0), mid-block too
         p_ref = reference_walk(p_ref, alive, obstacles, stay, a)
         p_one = walk_step(p_one, alive, obstacles, stay, b, table)
         walk.step(alive)

@@ -118,6 +118,9 @@ class PathsOptions(SolverOptions):
     - ``max_pairs``: work budget of one pair search, in pairs evaluated;
     - ``max_response_pairs``: work budget of the pairwise best responses in the
       fixing test of one group of three or more robots, in pairs evaluated;
+    - ``max_response_bounds``: work budget of the response bounds of one group's
+      fixing test, in (column, other robot) bounds; past it a column counts the other
+      robot's best stand-alone value instead (valid, weaker);
     - ``max_rounds``, ``max_master_nodes``: budget of one master program, in solves
       (cut rounds) and branch-and-bound nodes in all; ``max_master_columns``: the
       largest master built (more columns left after fixing: the group keeps the
@@ -131,6 +134,7 @@ class PathsOptions(SolverOptions):
     max_prefixes: int = Field(20_000_000, ge=1)
     max_pairs: int = Field(100_000_000, ge=1)
     max_response_pairs: int = Field(20_000_000, ge=1)
+    max_response_bounds: int = Field(1_000_000, ge=0)
     max_rounds: int = Field(50, ge=1)
     max_master_nodes: int = Field(200_000, ge=1)
     max_master_columns: int = Field(20_000, ge=1)
@@ -296,7 +300,8 @@ class _Tracker:
     def __init__(self, deadline: float | None, t0: float) -> None:
         self.deadline = deadline
         self.t0 = t0
-        self.work = {"prefixes": 0, "pairs": 0, "master_nodes": 0, "master_rounds": 0}
+        self.work = {"prefixes": 0, "pairs": 0, "response_bounds": 0, "master_nodes": 0,
+                     "master_rounds": 0}
         self.trace: list[dict] = []
         self.timed_out = False
 
@@ -466,10 +471,21 @@ def _fixed_columns(problem, g, frames, top, opts: PathsOptions, target: float, t
         if not cols[-1].complete:
             cut_bounds.append(cols[-1].unexplored_bound + sum(tops) - tops[pos])
     enumerated = [len(c) for c in cols]
+    bounds_start = tr.work["response_bounds"]
     for pos in range(k):  # J <= a_i(P) + sum_{j != i} (robot j's best response to P)
-        if len(cols[pos]):
-            resp = sum(response_bounds(cols[pos], frames[j]) for j in g if j != g[pos])
-            cols[pos] = _keep_reaching(cols, pos, resp, target)
+        n = len(cols[pos])
+        if not n:
+            continue
+        resp = np.zeros(n)
+        for j in g:
+            if j == g[pos]:
+                continue
+            if tr.work["response_bounds"] - bounds_start + n <= opts.max_response_bounds:
+                resp += response_bounds(cols[pos], frames[j])
+                tr.work["response_bounds"] += n
+            else:                       # past the budget: j's best response <= max a_j
+                resp += top[j]
+        cols[pos] = _keep_reaching(cols, pos, resp, target)
     pairs_start = tr.work["pairs"]
     w2 = float(problem.w2)
     if k >= 3:
@@ -586,13 +602,15 @@ class PathsSolver(Solver):
     supports_chance: ClassVar[bool] = True
     anytime: ClassVar[bool] = True
     Options: ClassVar[type[SolverOptions]] = PathsOptions
-    work_unit: ClassVar[str] = "prefixes + pairs + master nodes + cut rounds"
+    work_unit: ClassVar[str] = "prefixes + pairs + response bounds + master nodes + cut rounds"
     budgets: ClassVar[dict[str, dict]] = {
         "small": {"max_prefixes": 2_000_000, "max_pairs": 2_000_000, "max_response_pairs": 1_000_000,
-                  "max_rounds": 10, "max_master_nodes": 20_000, "max_master_columns": 5_000},
+                  "max_response_bounds": 500_000, "max_rounds": 10, "max_master_nodes": 20_000,
+                  "max_master_columns": 5_000},
         "default": {},
         "large": {"max_prefixes": 200_000_000, "max_pairs": 1_000_000_000,
-                  "max_response_pairs": 200_000_000, "max_rounds": 200,
+                  "max_response_pairs": 200_000_000, "max_response_bounds": 20_000_000,
+                  "max_rounds": 200,
                   "max_master_nodes": 2_000_000, "max_master_columns": 100_000},
     }
 

@@ -450,3 +450,19 @@ def test_pair_search_on_separable_bands_equals_brute_force(seed: int, monkeypatc
     assert out.proved
     assert out.objective == pytest.approx(best, abs=1e-7)
     assert out.bound >= best - 1e-9
+
+
+@pytest.mark.parametrize("seed", INSTANCES[::5])
+def test_response_bound_budget_spent_keeps_the_optimum(seed: int) -> None:
+    """With no response bounds allowed the fixing test falls back to max a_j: more columns,
+    the same optimum, a valid bound, and no response bound counted."""
+    problem = tiny(seed)
+    best, _ = brute(seed)
+    out = certify(problem, None, {"max_response_bounds": 0})
+    assert out.work["response_bounds"] == 0
+    assert out.proved and out.objective == pytest.approx(best, abs=1e-7)
+    assert out.bound >= best - 1e-9
+    full = certify(problem, None, {})
+    assert full.objective == pytest.approx(best, abs=1e-7)
+    for weak, strong in zip(out.stats["groups"], full.stats["groups"]):
+        assert sum(weak.get("columns", [])) >= sum(strong.get("columns", []))

@@ -24,6 +24,10 @@ TIMING = {"mean_decision_time_s", "mean_decision_cpu_s", "wall_time_s"}
 CASES = [
     ("paper_random", "paper_random.yaml", "general-case/cooperative-paths/seed001"),
     ("paper_random", "paper_random.yaml", "general-case-paper/selfish/seed002"),
+    ("solvers", "solvers.yaml", "default/cooperative-paths/seed004"),
+    ("solvers", "solvers.yaml", "small/cooperative-pattern/seed008"),
+    ("sensitivity", "sensitivity.yaml", "ev-linear/selfish/seed003"),
+    ("sensitivity", "sensitivity.yaml", "horizon-4/cooperative-paths/seed001"),
 ] + [(f"cases/case{k}{kind}", f"cases/case{k}{kind}.yaml", None)
      for k in range(1, 6) for kind in ("", "_seeds")]
 

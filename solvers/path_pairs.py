@@ -125,6 +125,17 @@ def _band_threshold(a: np.ndarray, neg_b: np.ndarray, floor: float, top: float, 
     return hi_t
 
 
+def _separable(a, b, c1, c2, rows1: _Rows, rows2: _Rows) -> tuple:
+    """Both column sets reordered by the separable bound: ``(order, ua, ub, (a, b, c1, c2,
+    rows1, rows2))``, ``ua[p] + ub[q] >= v(p, q)`` both descending, the rest permuted alike."""
+    g1, g2 = rows1.upto(len(a)), rows2.upto(len(b))
+    s1, s2, s0 = separable_overlap_bounds(g1, g2)
+    o1 = np.argsort(s1 - a, kind="stable")
+    o2 = np.argsort(s2 - b, kind="stable")
+    return ((o1, o2), (a - s1)[o1], (b - s2 + s0)[o2],
+            (a[o1], b[o2], c1[o1], c2[o2], _Fixed(g1[o1]), _Fixed(g2[o2])))
+
+
 def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -np.inf,
               abs_tol: float = 0.0, max_pairs: int | None = None,
               deadline: float | None = None, on_band=None) -> PairOutcome:
@@ -145,14 +156,7 @@ def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -
     ua, ub, order = a, b, None
     big = max(n1, n2) * len(wa) <= _SEPARATE_MAX_ENTRIES
     if len(wa) and big and _count(a, -b, known + abs_tol).sum() > SEPARATE_MIN_PAIRS:
-        g1, g2 = rows1.upto(n1), rows2.upto(n2)
-        s1, s2, s0 = separable_overlap_bounds(g1, g2)
-        o1 = np.argsort(s1 - a, kind="stable")
-        o2 = np.argsort(s2 - b, kind="stable")
-        order = (o1, o2)
-        ua, ub = (a - s1)[o1], (b - s2 + s0)[o2]
-        a, b, c1, c2 = a[o1], b[o2], c1[o1], c2[o2]
-        rows1, rows2 = _Fixed(g1[o1]), _Fixed(g2[o2])
+        order, ua, ub, (a, b, c1, c2, rows1, rows2) = _separable(a, b, c1, c2, rows1, rows2)
     neg_b = -ub
     done = np.zeros(n1, dtype=np.int64)
     t_old = float(ua[0] + ub[0])

@@ -21,6 +21,8 @@ from saropt import output
 from saropt.cli import main
 
 point, sig = os.environ["KILL_AT"], getattr(signal, os.environ["KILL_SIGNAL"])
+# a shell starting jobs in the background without job control ignores SIGINT in them
+signal.signal(signal.SIGINT, signal.default_int_handler)
 count = {"n": 0}
 real_write, real_exchange = output.atomic_write_bytes, output._exchange
 

@@ -15,11 +15,11 @@ robots can sense; after a band, every pair not evaluated is worth less than
 that bound is within ``abs_tol`` of the best value known, when the work budget
 (pairs evaluated) is spent, or at the deadline.
 
-When more than :data:`SEPARATE_MIN_PAIRS` pairs have ``a_1 + a_2`` above the value
-to beat, the bands follow the tighter separable bound of
-:func:`~saropt.formulations.path_set.separable_overlap_bounds` instead
-(``a_1 - c_1`` and ``a_2 - c_2 + c_0``, each sorted anew): the same search over
-fewer pairs, at the cost of every path's footprint computed up front.
+When :data:`SEPARATE_MIN_PAIRS` pairs evaluated in that order do not finish the
+search, it goes on over the tighter separable bound of
+:func:`~saropt.formulations.path_set.separable_overlap_bounds` (``a_1 - c_1`` and
+``a_2 - c_2 + c_0``, each sorted anew), with the best value found so far to beat: the
+same search over fewer pairs, at the cost of every path's footprint computed up front.
 """
 
 from __future__ import annotations
@@ -35,8 +35,8 @@ from saropt.formulations.path_set import separable_overlap_bounds, shared_cells
 __all__ = ["SEPARATE_MIN_PAIRS", "PairOutcome", "best_pair"]
 
 _BLOCK = 128  # rows of one matrix product
-#: Pairs above the value to beat from which the bands follow the separable bound.
-SEPARATE_MIN_PAIRS = 1 << 20
+#: Pairs evaluated in the ``a_1 + a_2`` order before the bands go on over the separable bound.
+SEPARATE_MIN_PAIRS = 1 << 18
 #: ... if both footprint matrices hold at most this many entries each.
 _SEPARATE_MAX_ENTRIES = 1 << 24
 
@@ -144,19 +144,44 @@ def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -
     ``known``: a value already attained elsewhere (pairs must beat it to matter);
     ``on_band(pairs, bound)`` is called after every band (anytime reporting).
     """
-    a, b = first.value, second.value
-    n1, n2 = len(a), len(b)
+    n1, n2 = len(first), len(second)
     if n1 == 0 or n2 == 0:
         return PairOutcome(None, -np.inf, -np.inf, True, 0)
     wa, wb, zq = shared_cells(first.frame, second.frame)
-    rows1 = _Rows(first, wa, np.ones(len(wa)))
-    rows2 = _Rows(second, wb, w2 * zq)
+    rows = (_Rows(first, wa, np.ones(len(wa))), _Rows(second, wb, w2 * zq))
+    switch = bool(len(wa)) and max(n1, n2) * len(wa) <= _SEPARATE_MAX_ENTRIES
+    probe = SEPARATE_MIN_PAIRS if max_pairs is None else min(SEPARATE_MIN_PAIRS, max_pairs)
+    out = _bands(first, second, rows, known, abs_tol, probe if switch else max_pairs, deadline,
+                 on_band, separable=False)
+    if (not switch or out.finished or (max_pairs is not None and out.pairs >= max_pairs)
+            or (deadline is not None and time.perf_counter() >= deadline)):
+        return out
+    base = out.pairs
+
+    def shifted(pairs_done: int, bound: float) -> None:
+        on_band(base + pairs_done, bound)
+
+    rest = _bands(first, second, rows, max(known, out.value), abs_tol,
+                  None if max_pairs is None else max_pairs - base, deadline,
+                  None if on_band is None else shifted, separable=True)
+    better = rest.choice is not None and rest.value > out.value
+    return PairOutcome(rest.choice if better else out.choice, max(out.value, rest.value),
+                       max(rest.bound, out.value), rest.finished, base + rest.pairs,
+                       out.trace + [(base + p, bd) for p, bd in rest.trace])
+
+
+def _bands(first: RobotPaths, second: RobotPaths, rows: tuple, known: float, abs_tol: float,
+           max_pairs: int | None, deadline: float | None, on_band, separable: bool) -> PairOutcome:
+    """The band search of :func:`best_pair` in the ``a_1 + a_2`` order or, ``separable``,
+    over the separable bound."""
+    a, b = first.value, second.value
+    rows1, rows2 = rows
     c1, c2 = first.claims, second.claims
     # the bands run over bounds ua[p] + ub[q] >= v(p, q), both sorted descending
     ua, ub, order = a, b, None
-    big = max(n1, n2) * len(wa) <= _SEPARATE_MAX_ENTRIES
-    if len(wa) and big and _count(a, -b, known + abs_tol).sum() > SEPARATE_MIN_PAIRS:
+    if separable:
         order, ua, ub, (a, b, c1, c2, rows1, rows2) = _separable(a, b, c1, c2, rows1, rows2)
+    n1 = len(a)
     neg_b = -ub
     done = np.zeros(n1, dtype=np.int64)
     t_old = float(ua[0] + ub[0])

@@ -15,7 +15,7 @@ import pytest
 from conftest import small_scenario
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from test_stepper import reference_walk
+from test_stepper import crowded_walk, reference_walk
 
 from saropt.simulation import Simulation
 from saropt.world import victims as victims_module
@@ -32,12 +32,7 @@ BLOCK = 4
 @given(st.integers(3, 9), st.integers(3, 9), st.integers(0, 10_000), st.floats(0, 1),
        st.integers(1, 40))
 def test_victim_walk_equals_walk_step_on_crowded_grids(lx, ly, seed, stay, n_vic):
-    rng = np.random.default_rng(seed)
-    obstacles = rng.random((lx, ly)) < 0.25
-    free = np.flatnonzero(~obstacles.ravel())
-    n_vic = min(n_vic, len(free))
-    pos = np.column_stack(np.unravel_index(rng.choice(free, n_vic, replace=False), (lx, ly)))
-    alive = rng.random(n_vic) < 0.8
+    obstacles, pos, alive = crowded_walk(lx, ly, seed, n_vic)
     a, b, c = (np.random.default_rng(seed + 1) for _ in range(3))
     walk = VictimWalk(obstacles, pos, stay, c, block=BLOCK)
     table = neighbour_table(obstacles)

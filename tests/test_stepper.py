@@ -70,16 +70,23 @@ def reference_walk(pos, alive, obstacles, stay, rng):
     return pos
 
 
-@settings(max_examples=60, deadline=None)
-@given(st.integers(3, 9), st.integers(3, 9), st.integers(0, 10_000), st.floats(0, 1),
-       st.integers(1, 30))
-def test_walk_step_equals_the_one_victim_at_a_time_walk(lx, ly, seed, stay, n_vic):
+def crowded_walk(lx: int, ly: int, seed: int, n_vic: int) -> tuple:
+    """A random ``lx`` x ``ly`` grid (a quarter obstacles) with up to ``n_vic`` victims on
+    distinct free cells, about 80 % alive: ``(obstacles, positions, alive)``."""
     rng = np.random.default_rng(seed)
     obstacles = rng.random((lx, ly)) < 0.25
     free = np.flatnonzero(~obstacles.ravel())
     n_vic = min(n_vic, len(free))
     pos = np.column_stack(np.unravel_index(rng.choice(free, n_vic, replace=False), (lx, ly)))
     alive = rng.random(n_vic) < 0.8
+    return obstacles, pos, alive
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(3, 9), st.integers(3, 9), st.integers(0, 10_000), st.floats(0, 1),
+       st.integers(1, 30))
+def test_walk_step_equals_the_one_victim_at_a_time_walk(lx, ly, seed, stay, n_vic):
+    obstacles, pos, alive = crowded_walk(lx, ly, seed, n_vic)
     table = neighbour_table(obstacles)
     a, b, c = (np.random.default_rng(seed + 1) for _ in range(3))
     p_ref, p_one, p_tab = pos, pos, pos

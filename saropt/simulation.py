@@ -153,6 +153,8 @@ class Simulation:
                              for r in scenario.robots)
         self.starts = np.array([r.start for r in scenario.robots], dtype=int)
         self._plans: ScanPlans | None = None
+        hm = scenario.victims.health_model
+        self._health_model = tuple(float(v) for v in (hm.alpha, hm.beta, hm.gamma, hm.critical))
         self.reset(seed)
 
     # ------------------------------------------------------------------ state
@@ -316,14 +318,15 @@ class Simulation:
         ValueError for an index outside ``0..8`` (``check=False``: the caller has
         checked that every index is an int in ``0..8``).
         """
-        m = np.asarray(moves, dtype=np.intp)
         if check:
+            m = np.asarray(moves, dtype=np.intp)
             if m.shape != (self.n_robots,):
                 raise ValueError(f"one move per robot needed ({self.n_robots}), got shape {m.shape}")
             if m.min() < 0 or m.max() > 8:
                 raise ValueError(f"moves must be integers in 0..8, got {m.tolist()}")
-        at = self._cells * 9 + m
-        return self._advance(self._next_by_move.take(at)), self._illegal_by_move.take(at)
+            moves = m.tolist()
+        at = np.array([9 * c + j for c, j in zip(self._cell_list, moves)], dtype=np.intp)
+        return self._advance(self._next_by_move[at]), self._illegal_by_move[at]
 
     def step_paths(self, paths: Sequence[np.ndarray], name: str = "controller") -> StepResult:
         """Advance one step with a controller's paths: robot i goes to ``paths[i][1]``.
@@ -357,12 +360,13 @@ class Simulation:
         self._positions = None
         self._legal_now = None
         self.knowledge.scan(self._cell_list, self.obstacles)                          # eq. 1-4
-        alive = self.victim_health > 0
-        self._walk.step(alive)                                                        # section 2.3
+        health = self.victim_health
+        self._walk.step(health > 0.0)                                                 # section 2.3
         self._victim_positions = None
-        hm = self.scenario.victims.health_model
-        stepped = health_step(self.victim_health, hm.alpha, hm.beta, hm.gamma, hm.critical)  # eq. 5-6
-        self.victim_health = np.where(self._frozen, self.victim_health, stepped) if self.found else stepped
+        stepped = health_step(health, *self._health_model)                            # eq. 5-6
+        if self.found:
+            np.copyto(stepped, health, where=self._frozen)
+        self.victim_health = stepped
         return self._detect_and_perceive()
 
     def _sense(self) -> StepResult:

@@ -28,13 +28,20 @@ BLOCK = 4
 
 
 # ------------------------------------------------------------------ the walk
+class ShortRanksWalk(VictimWalk):
+    """A walk whose conflict marks start again after every few rounds."""
+
+    _RANKS = 1
+
+
+@pytest.mark.parametrize("walk_class", [VictimWalk, ShortRanksWalk])
 @settings(max_examples=80, deadline=None)
 @given(st.integers(3, 9), st.integers(3, 9), st.integers(0, 10_000), st.floats(0, 1),
        st.integers(1, 40))
-def test_victim_walk_equals_walk_step_on_crowded_grids(lx, ly, seed, stay, n_vic):
+def test_victim_walk_equals_walk_step_on_crowded_grids(walk_class, lx, ly, seed, stay, n_vic):
     obstacles, pos, alive = crowded_walk(lx, ly, seed, n_vic)
     a, b, c = (np.random.default_rng(seed + 1) for _ in range(3))
-    walk = VictimWalk(obstacles, pos, stay, c, block=BLOCK)
+    walk = walk_class(obstacles, pos, stay, c, block=BLOCK)
     table = neighbour_table(obstacles)
     p_ref, p_one = pos, pos
     for k in range(2 * BLOCK):   # victims block each other: the walk needs several rounds

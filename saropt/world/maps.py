@@ -15,6 +15,22 @@ _NO_PAIRS = (_NO_CELLS, _NO_CELLS)
 _FIRST = (0,)
 
 
+class _EpisodePlans(dict):
+    """Robot ``robot``'s scan plans by flat cell for one episode (:meth:`ScanPlans.plan`),
+    fetched on the first scan from a cell, whose field cells are then appended to ``first``."""
+
+    __slots__ = ("plans", "robot", "first")
+
+    def __init__(self, plans: ScanPlans, robot: int, first: list) -> None:
+        super().__init__()
+        self.plans, self.robot, self.first = plans, robot, first
+
+    def __missing__(self, cell: int) -> np.ndarray:
+        p = self[cell] = self.plans.plan(self.robot, cell)
+        self.first.append(p[0])
+        return p
+
+
 class Knowledge:
     """The maps of section 2, updated by :meth:`scan`, :meth:`perceive` and :meth:`visit`.
 
@@ -39,9 +55,10 @@ class Knowledge:
     :meth:`perceive` (the equations written out plainly; ``reference=True`` makes
     :meth:`scan` and :meth:`perceive_cells` call them); the tests check that they leave
     the same maps, bit for bit.  After :meth:`scan`: ``last_scan`` ``(own, before,
-    after, starts)`` (the robot-major cells ``i * Lx * Ly + cell`` of ``local_z`` it
-    changed, their values before and after, where each robot's part of them begins),
-    :meth:`scan_changes`, :meth:`scan_gain`, and ``new_obstacles`` (the obstacles inside the fields scanned
+    after, plans)`` (the robot-major cells ``i * Lx * Ly + cell`` of ``local_z`` it
+    changed, their values before and after, and each robot's :meth:`ScanPlans.plan`, in
+    robot order, whose lengths say where each robot's part begins), :meth:`scan_changes`,
+    :meth:`scan_gain`, and ``new_obstacles`` (the obstacles inside the fields scanned
     from a cell for the first time in the episode, W True there; may repeat cells).
 
     The victim arrays are sized by the first perception (``(N, 0)`` before).
@@ -68,7 +85,8 @@ class Knowledge:
         self.visited: list[set[int]] = [set() for _ in sensors]
         self._obstacles: np.ndarray | None = None
         self._obstacles_flat: np.ndarray | None = None
-        self._plans_now: dict[tuple[int, int], tuple] = {}   # the plans of this episode so far
+        self._first: list[np.ndarray] = []      # the fields scanned from a cell for the first time
+        self._plans_now = [_EpisodePlans(self.plans, i, self._first) for i in range(n)]
         # field[i, cell]: cell in robot i's perception field at its last scan (robot-major)
         self._field = np.zeros(n * self._size, dtype=bool)
         self._fields = self._field.reshape(n, self._size)
@@ -107,41 +125,28 @@ class Knowledge:
             return self.scan_reference(positions, obstacles)
         if isinstance(positions, np.ndarray):
             positions = (positions[:, 0] * self._ly + positions[:, 1]).tolist()
-        keys = list(enumerate(positions))
-        plans, first = self._plans_now, []
-        plans = [plans.get(key) or self._first_plan(key, first) for key in keys]
-        if len(plans) == 1:
-            cells, own, sigma, _ = plans[0]
-            starts = _FIRST
-        else:
-            _, _, sigmas, both = zip(*plans)
-            cells, own = np.concatenate(both, axis=1)
-            sigma = np.concatenate(sigmas)
-            starts = [0]
-            for s in sigmas[:-1]:
-                starts.append(starts[-1] + len(s))
+        packs = [plans[cell] for plans, cell in zip(self._plans_now, positions)]
+        plan = packs[0] if len(packs) == 1 else np.concatenate(packs, axis=1)
+        cells, own, sigma = plan
+        sigma = sigma.view(np.float64)
         np.multiply.at(self._global_flat, cells, sigma)        # eq. 1-2, in robot order
         before = self._local_flat[own]
         after = before * sigma
         self._local_flat[own] = after
-        self.last_scan = (own, before, after, starts)
+        self.last_scan = (own, before, after, packs)
         field = self._field
         field[self._field_cells] = False
         field[own] = True
         self._field_cells = own
+        first = self._first
         if first:                        # W learns the obstacles of a field once
             seen = first[0] if len(first) == 1 else np.concatenate(first)
+            first.clear()
             new = seen[self._obstacles_flat[seen]]
             self._occupancy_flat[new] = True
             self.new_obstacles = new
         else:
             self.new_obstacles = _NO_CELLS
-
-    def _first_plan(self, key: tuple[int, int], first: list) -> tuple:
-        """The plan of a (robot, cell) the episode scans from for the first time."""
-        p = self._plans_now[key] = self.plans.plan(*key)
-        first.append(p[0])
-        return p
 
     def scan_reference(self, positions: np.ndarray, obstacles: np.ndarray) -> None:
         """:meth:`scan` written out: for each robot in turn, its window times sigma_i (eq. 1-3)."""
@@ -170,9 +175,12 @@ class Knowledge:
         scan = self.last_scan
         if scan is None:
             return None
-        _, before, after, starts = scan
-        if len(starts) == 1:
+        _, before, after, packs = scan
+        if len(packs) == 1:
             return (before - after).sum(keepdims=True)
+        starts = [0]
+        for p in packs[:-1]:
+            starts.append(starts[-1] + p.shape[1])
         return np.add.reduceat(before - after, starts)
 
     # ------------------------------------------------------------------ victims

@@ -160,11 +160,12 @@ class ScanPlans:
     :meth:`plan` ``(i, cell)`` (``cell`` flat, ``x * Ly + y``): the flat cells of robot
     i's perception field E_i from ``cell``, clipped to the grid, the same cells in the
     robot-major stack of the robots' own maps (``i * Lx * Ly + cell``), and their
-    sigma_i (eq. 3).  The cells of the window outside the field have sigma_i exactly 1,
-    so leaving them out changes no bit; the field is the stencil's ``np.hypot(dx, dy)
-    <= r_p``, the test of :meth:`saropt.world.maps.Knowledge.perceive`.  Depends on
-    the sensors and the grid's shape only; cached (:attr:`max_cached` indices at most,
-    the cache is emptied when full).
+    sigma_i (eq. 3), as the rows of one array (so that a step joins the robots' plans by
+    one ``concatenate``).  The cells of the window outside the field have sigma_i
+    exactly 1, so leaving them out changes no bit; the field is the stencil's
+    ``np.hypot(dx, dy) <= r_p``, the test of :meth:`saropt.world.maps.Knowledge.perceive`.
+    Depends on the sensors and the grid's shape only; cached (:attr:`max_cached` indices
+    at most, the cache is emptied when full).
     """
 
     max_cached = 1 << 22
@@ -173,13 +174,13 @@ class ScanPlans:
         self.sensors = tuple(sensors)
         lx, ly = self.shape = (int(shape[0]), int(shape[1]))
         self.size = lx * ly
-        self._plans: dict[tuple[int, int], tuple[np.ndarray, ...]] = {}
+        self._plans: dict[tuple[int, int], np.ndarray] = {}
         self._cached = 0
 
-    def plan(self, robot: int, cell: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(cells, own, sigma, both)``: the field's flat cells ``(k,)``, the same cells in the
-        robot-major stack of own maps ``(k,)``, their sigma_i ``(k,)``, and ``cells`` over
-        ``own`` ``(2, k)`` (``cells`` and ``own`` are its rows)."""
+    def plan(self, robot: int, cell: int) -> np.ndarray:
+        """``(3, k)`` int64 (read-only): row 0 the field's flat cells, row 1 the same cells in
+        the robot-major stack of own maps, row 2 their sigma_i as the bits of float64
+        (``plan[2].view(np.float64)``)."""
         key = (robot, cell)
         p = self._plans.get(key)
         if p is None:
@@ -188,15 +189,14 @@ class ScanPlans:
             lx, ly = self.shape
             x, y = divmod(cell, ly)
             fx, fy, ok = _clip(st, (x, y), self.shape)
-            both = np.empty((2, len(fx)), dtype=np.intp)
-            both[0] = fx * ly + fy
-            both[1] = both[0] + robot * self.size
-            both.setflags(write=False)
-            cells, own = both
-            sigma = st.sigma if ok.all() else st.sigma[ok]
+            p = np.empty((3, len(fx)), dtype=np.int64)
+            p[0] = fx * ly + fy
+            p[1] = p[0] + robot * self.size
+            p[2] = (st.sigma if ok.all() else st.sigma[ok]).view(np.int64)
+            p.setflags(write=False)
             if self._cached > self.max_cached:
                 self._plans.clear()
                 self._cached = 0
-            self._cached += 2 * len(cells)
-            p = self._plans[key] = (cells, own, sigma, both)
+            self._cached += 3 * len(fx)
+            self._plans[key] = p
         return p

@@ -14,8 +14,13 @@ _STEPS = tuple(map(tuple, NEIGHBOURS.tolist()))
 def health_step(h: np.ndarray, alpha: float, beta: float, gamma: float, critical: float) -> np.ndarray:
     """h(k+1) = max(h + dh, 0) with dh = -alpha if h >= h_crit else beta*h - gamma (eq. 5-6)."""
     h = np.asarray(h, dtype=float)
-    dh = np.where(h >= critical, -alpha, beta * h - gamma)  # eq. 5
-    return np.maximum(h + dh, 0.0)  # eq. 6
+    if h.ndim == 0:
+        return health_step(h.reshape(1), alpha, beta, gamma, critical)[0]
+    dh = h * beta                                       # eq. 5: beta * h - gamma below h_crit,
+    dh -= gamma
+    np.copyto(dh, -alpha, where=h >= critical)          # -alpha from h_crit up
+    dh += h
+    return np.maximum(dh, 0.0, out=dh)                  # eq. 6
 
 
 def neighbour_table(obstacles: np.ndarray) -> np.ndarray:
@@ -121,7 +126,8 @@ def _pick_table() -> np.ndarray:
 
 
 _PICK = _pick_table()
-_BITS = (1 << np.arange(8)).astype(np.uint8)
+#: The weights of a cell's 9 options (8 neighbours, then the cell itself) in its pattern.
+_BITS = np.append(1 << np.arange(8), 0).astype(np.uint8)
 
 
 class VictimWalk:
@@ -143,8 +149,12 @@ class VictimWalk:
     :data:`_PICK`).  A mover's choice can only be wrong if an earlier mover of the
     round left or entered one of its neighbour cells; the first such mover and every
     later one go to the next round, with the earlier ones' moves applied.  Each round
-    settles at least one mover; usually one round settles all.
+    settles at least one mover; usually one round settles all.  The cells a round's
+    movers left or entered are marked with the movers' ranks, which grow from round to
+    round, so the marks of earlier rounds (all lower) need no clearing.
     """
+
+    _RANKS = 1 << 16                        # ranks handed out before the marks start again
 
     def __init__(self, obstacles: np.ndarray, positions: np.ndarray, stay: float,
                  rng: np.random.Generator, xy: np.ndarray | None = None, block: int = 32) -> None:
@@ -154,17 +164,18 @@ class VictimWalk:
         self._xy = xy if xy is not None else np.stack([cells // ly, cells % ly], axis=1)
         # the 8 neighbours (-1: blocked) and, in column 8, the cell itself (to stay)
         self._options = np.concatenate([neighbour_table(obstacles), cells[:, None]], axis=1)
-        self._neighbours = np.ascontiguousarray(self._options[:, :8])
         pos = np.asarray(positions, dtype=int).reshape(-1, 2)
         self.cells = (pos[:, 0] * ly + pos[:, 1]).astype(np.intp)
         # free[c]: 1 where no obstacle and no victim; free[-1] (the blocked neighbour) is 0
         self._free = np.zeros(size + 1, dtype=np.uint8)
         self._free[:size] = ~obstacles.reshape(-1)
         self._free[self.cells] = 0
-        # mark[c] >= 0: the rank of the earliest mover of the round that changed cell c
-        self._mark = np.full(size + 1, -1, dtype=np.intp)
         nv = len(self.cells)
-        self._rank = np.arange(nv)[::-1]
+        # mark[c]: the highest rank of a mover that left or entered cell c (-1: none yet);
+        # the movers of a round take the next ranks, descending in victim order
+        self._mark = np.full(size + 1, -1, dtype=np.intp)
+        self._ranks = np.arange(max(self._RANKS, nv))[::-1]
+        self._ranked = 0                   # ranks handed out since the marks were cleared
         # the step (flat) to the column _PICK chooses, by q * 256 + pattern
         steps = np.append(NEIGHBOURS @ np.array([ly, 1]), 0)
         self._step = steps[_PICK.T.reshape(-1)]
@@ -180,7 +191,7 @@ class VictimWalk:
 
     def occupied(self, cells: np.ndarray) -> bool:
         """Whether a victim stands in one of the (obstacle-free) flat ``cells``."""
-        return 0 in self._free.take(cells).tolist()
+        return 0 in self._free[cells].tolist()
 
     def step(self, alive: np.ndarray) -> None:
         """One step of the walk of the victims ``alive`` (two draws per victim, as
@@ -198,27 +209,14 @@ class VictimWalk:
         m = len(movers)
         if not m:
             return
-        q = self._q[k].take(movers)
-        free, mark, cells = self._free, self._mark, self.cells
+        q = self._q[k][movers]
+        free, cells = self._free, self.cells
         old = cells[movers]
         options = self._options.take(old, axis=0)          # (m, 9)
-        neighbours = self._neighbours.take(old, axis=0)    # (m, 8)
         while True:
-            pattern = free[neighbours].dot(_BITS)           # bit j: neighbour j free
-            new = old + self._step.take(q + pattern)        # the chosen neighbour, or stay
-            settled = m
-            if m > 1:
-                # mover j has rank m - 1 - j; it is late if a cell among its options was
-                # left or entered by an earlier mover (a higher rank)
-                rank = self._rank[-m:]
-                mark[old] = rank
-                np.maximum.at(mark, new, rank)
-                late = mark[options] > rank[:, None]
-                mark[old] = -1
-                mark[new] = -1
-                first = int(late.argmax())                     # flat: the first late mover's row
-                if late.item(first):
-                    settled = first // 9
+            pattern = free[options].dot(_BITS)             # bit j: neighbour j free
+            new = old + self._step[q + pattern]            # the chosen neighbour, or stay
+            settled = self._settled(old, new, options) if m > 1 else m
             if settled == m:
                 free[old] = True
                 free[new] = False
@@ -228,8 +226,25 @@ class VictimWalk:
             free[new[:settled]] = False
             cells[movers[:settled]] = new[:settled]
             movers, q = movers[settled:], q[settled:]
-            old, options, neighbours = old[settled:], options[settled:], neighbours[settled:]
+            old, options = old[settled:], options[settled:]
             m -= settled
+
+    def _settled(self, old: np.ndarray, new: np.ndarray, options: np.ndarray) -> int:
+        """How many of a round's ``m`` movers (in victim order) chose right: those before
+        the first whose ``options`` include a cell an earlier mover left or entered."""
+        m, mark = len(old), self._mark
+        ranked = self._ranked
+        if ranked + m > len(self._ranks):
+            mark.fill(-1)
+            ranked = 0
+        end = len(self._ranks) - ranked
+        rank = self._ranks[end - m:end]                     # mover j: rank ranked + m - 1 - j
+        self._ranked = ranked + m
+        mark[old] = rank
+        np.maximum.at(mark, new, rank)
+        late = mark[options] > rank[:, None]
+        first = int(late.argmax())                          # flat: the first late mover's row
+        return first // 9 if late.item(first) else m
 
 
 class ReferenceWalk:

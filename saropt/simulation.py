@@ -110,6 +110,21 @@ def seed_streams(seed: int) -> dict[str, np.random.Generator]:
             "controller": np.random.default_rng(controller)}
 
 
+class _MaskRows(dict):
+    """Row ``cell`` of an ``(Lx * Ly, 9)`` int8 table of legal moves, by flat cell, each
+    taken from the table once."""
+
+    __slots__ = ("table",)
+
+    def __init__(self, table: np.ndarray) -> None:
+        super().__init__()
+        self.table = table
+
+    def __missing__(self, cell: int) -> np.ndarray:
+        row = self[cell] = self.table[cell]
+        return row
+
+
 class Simulation:
     """The world of one run, advanced one step at a time; the only copy of the physics.
 
@@ -133,7 +148,7 @@ class Simulation:
     ``victim_health`` ``(V,)``, ``knowledge`` (the maps), ``detections``,
     ``found`` (victims detected so far), and the methods :meth:`view`,
     :meth:`total_certainty`, :meth:`local_certainty`, :meth:`legal_moves`
-    (:meth:`legal_masks`), and ``cells`` (the robots' cells, flat).
+    (:meth:`legal_masks`), and ``cells`` (the robots' cells, flat; ``cell_list`` as ints).
     The arrays are replaced, not modified, on every step, except the maps in
     ``knowledge``, which change in place.
 
@@ -176,6 +191,11 @@ class Simulation:
         return self._cells
 
     @property
+    def cell_list(self) -> list[int]:
+        """:attr:`cells` as a list of Python ints (replaced on every step)."""
+        return self._cell_list
+
+    @property
     def positions(self) -> np.ndarray:
         """``(N, 2)``: the robots' cells (replaced on every step)."""
         if self._positions is None:
@@ -210,7 +230,7 @@ class Simulation:
         self._legal_table = self._move_table()
         self._legal_flat = self._legal_table.reshape(lx * ly, 9)
         self._legal_int8 = self._legal_flat.view(np.int8)
-        self._mask_rows: dict[int, np.ndarray] = {}
+        self._mask_rows = _MaskRows(self._legal_int8)
         # by 9 * cell + move: the next cell, and whether the move is illegal (so: stay)
         self._next_by_move = self._next_table().reshape(-1)
         self._illegal_by_move = ~self._legal_flat.reshape(-1)
@@ -265,13 +285,7 @@ class Simulation:
         """Per robot, :meth:`legal_moves` as an int8 ``(9,)`` read-only array (1 = legal; one
         array per cell, handed out again whenever a robot stands there)."""
         rows = self._mask_rows
-        masks = []
-        for c in self._cell_list:
-            m = rows.get(c)
-            if m is None:
-                m = rows[c] = self._legal_int8[c]
-            masks.append(m)
-        return masks
+        return [rows[c] for c in self._cell_list]
 
     def _move_table(self) -> np.ndarray:
         """``(Lx, Ly, 9)`` bool: move j from cell (x, y) stays inside the grid and off obstacles."""

@@ -91,7 +91,10 @@ class EnvCore:
         self.episode = 0
         self._end_when_found = self.config.terminate_when_all_found
         self._copy = self.config.copy_observations
-        self._reward = self.config.reward
+        self._reward = r = self.config.reward
+        self._own_scope = r.certainty_scope == "own"
+        self._unit_weight = r.certainty_weight == 1.0
+        self._penalty = bool(r.illegal_move_penalty)
         self._arange = np.arange(self.n)
         self._buffers()
         self._start_episode()
@@ -116,6 +119,9 @@ class EnvCore:
         self._mark_offsets: tuple | None = None
         self._records: tuple = (None, None)       # flat views of the victim records
         self._robot_offset = at.get("robots")
+        # robot j's mark in robot i's observation when no two robots share a cell
+        self._robot_marks = np.full((n, n), 0.5, dtype=np.float32)
+        np.fill_diagonal(self._robot_marks, 1.0)
         self._obs_know, self._obs_step = None, -1          # the knowledge and step the buffer shows
         none = np.zeros(0, dtype=np.intp)
         self._marked = (none, none, none)                   # victim, health, robot marks set now
@@ -141,7 +147,7 @@ class EnvCore:
         sim = self.sim
         result, illegal = sim.step_moves(moves, check)
         r = self._reward
-        if r.certainty_scope == "own":
+        if self._own_scope:
             gain = sim.knowledge.scan_gain()            # C_i gained, from the scanned cells
             if gain is None:                            # reference: the maps' sums
                 own = sim.local_certainty()
@@ -151,12 +157,12 @@ class EnvCore:
             team = sim.total_certainty()
             gain = np.full(self.n, team - self._team)
             self._team = team
-        rewards = gain if r.certainty_weight == 1.0 else r.certainty_weight * gain
+        rewards = gain if self._unit_weight else r.certainty_weight * gain
         if result.newly_found and r.victim_bonus:
             for d in result.detections:
                 if d.victim in result.newly_found and d.health > 0:
                     rewards[d.robot] += r.victim_bonus
-        if r.illegal_move_penalty:
+        if self._penalty:
             rewards -= r.illegal_move_penalty * illegal
         self._update()
         nv = len(sim.victim_health)
@@ -265,7 +271,7 @@ class EnvCore:
         if not marks_only:
             if self._loc is not None:
                 own, _, after, _ = know.last_scan
-                flat[self._loc.take(own)] = after.astype(np.float32)
+                flat[self._loc[own]] = after.astype(np.float32)
             if self._obstacle_offset is not None and len(know.new_obstacles):
                 flat[self._obstacle_offset + know.new_obstacles] = 1.0
         marked_v, marked_h, marked_r = self._marked
@@ -287,18 +293,20 @@ class EnvCore:
                                            know.local_known.reshape(-1), know.seen_cell.reshape(-1),
                                            know.seen_health.reshape(-1))
             known = records[2].nonzero()[0]                             # robot-major
-            cells = records[3].take(known)
             if v_off is not None:
-                marked_v = v_off.take(known) + cells
+                marked_v = (v_off + records[3])[known]
                 flat[marked_v] = 1.0
             if h_off is not None:
-                marked_h = (h_off.take(known) + cells if v_off is None
+                marked_h = ((h_off + records[3])[known] if v_off is None
                             else marked_v + self._health_shift)
-                flat[marked_h] = (records[4].take(known) / 100.0).astype(np.float32)
+                flat[marked_h] = (records[4][known] / 100.0).astype(np.float32)
         if self._robot_offset is not None:
             marked_r = self._robot_offset + sim.cells                   # (N, N)
-            flat[marked_r] = 0.5
-            flat[marked_r.diagonal()] = 1.0                            # each robot's own cell
+            if len(set(sim.cell_list)) == self.n:                      # one write per entry
+                flat[marked_r] = self._robot_marks
+            else:
+                flat[marked_r] = 0.5
+                flat[marked_r.diagonal()] = 1.0                        # each robot's own cell
         self._marked = (marked_v, marked_h, marked_r)
         self._obs_know, self._obs_step = know, sim.step_count
 

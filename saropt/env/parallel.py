@@ -16,6 +16,10 @@ from saropt.world.scenario import Scenario
 __all__ = ["SarParallelEnv", "parallel_env"]
 
 
+#: An action equal to a move index (an int, or a numpy integer) -> that index.
+_MOVE_OF = {a: a for a in range(9)}
+
+
 class SarParallelEnv(ParallelEnv):
     """Search and rescue with imperfect, non-identical sensors as a PettingZoo ``ParallelEnv``.
 
@@ -62,6 +66,8 @@ class SarParallelEnv(ParallelEnv):
         self.observation_spaces = {a: box for a in self.possible_agents}
         self.action_spaces = {a: spaces.Discrete(9) for a in self.possible_agents}
         self._seeds = EpisodeSeeds(self.scenario.seed)
+        self._masks = self.config.action_mask
+        self._shown: tuple = (None, {})             # the observations tuple and its dict
         self.np_random_seed: int | None = None
 
     def observation_space(self, agent: str) -> spaces.Box:
@@ -89,15 +95,15 @@ class SarParallelEnv(ParallelEnv):
         if not self.agents:
             raise RuntimeError("the episode is over: call reset() first")
         agents = self.possible_agents
-        try:                                     # every agent acts (the usual case)
-            moves = [int(actions[a]) for a in agents]
-            every = len(actions) == len(agents) and 0 <= min(moves) and max(moves) <= 8
-        except KeyError:
-            every = False
-        if not every:
+        try:                                     # every agent acts with a move 0..8 (the usual case)
+            moves = [_MOVE_OF[actions[a]] for a in agents]
+        except (KeyError, TypeError):            # an agent left out, or another kind of action
             moves = self._moves(actions)
+        else:
+            if len(actions) != len(agents):
+                moves = self._moves(actions)
         rewards, term, trunc, illegal, _ = self.core.step(moves, check=False)
-        obs = dict(zip(agents, self.core.observations()))
+        obs = self._observations()
         infos = self._infos(illegal)
         rew = dict(zip(agents, rewards.tolist()))
         terminations = dict.fromkeys(agents, term)
@@ -121,13 +127,18 @@ class SarParallelEnv(ParallelEnv):
         return moves
 
     def _observations(self) -> dict[str, np.ndarray]:
-        return dict(zip(self.possible_agents, self.core.observations()))
+        """A new dict of every agent's observation (the views of the buffer, or copies)."""
+        views = self.core.observations()
+        if views is not self._shown[0]:                # a new buffer, or copies
+            self._shown = (views, dict(zip(self.possible_agents, views)))
+        return self._shown[1].copy()
 
     def _infos(self, illegal: np.ndarray | None) -> dict[str, dict]:
-        k = self.core.sim.step_count
+        sim = self.core.sim
+        k = sim.step_count
         agents = self.possible_agents
-        if self.config.action_mask:
-            masks = self.core.sim.legal_masks()
+        if self._masks:
+            masks = sim.legal_masks()
             if illegal is not None:
                 return {a: {"step": k, "action_mask": m, "illegal_move": b}
                         for a, m, b in zip(agents, masks, illegal.tolist())}

@@ -127,8 +127,7 @@ class Knowledge:
             positions = (positions[:, 0] * self._ly + positions[:, 1]).tolist()
         packs = [plans[cell] for plans, cell in zip(self._plans_now, positions)]
         plan = packs[0] if len(packs) == 1 else np.concatenate(packs, axis=1)
-        cells, own, sigma = plan
-        sigma = sigma.view(np.float64)
+        cells, own, sigma = plan[0], plan[1], plan[2].view(np.float64)
         np.multiply.at(self._global_flat, cells, sigma)        # eq. 1-2, in robot order
         before = self._local_flat[own]
         after = before * sigma

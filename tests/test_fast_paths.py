@@ -31,7 +31,7 @@ BLOCK = 4
 class ShortRanksWalk(VictimWalk):
     """A walk whose conflict marks start again after every few rounds."""
 
-    _RANKS = 1
+    _ROUNDS = 1
 
 
 @pytest.mark.parametrize("walk_class", [VictimWalk, ShortRanksWalk])

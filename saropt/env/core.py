@@ -116,8 +116,7 @@ class EnvCore:
         self._health_offset = at["health"][:, 0] if "health" in ch else None
         if "health" in ch and "victims" in ch:
             self._health_shift = np.intp((ch["health"] - ch["victims"]) * size)
-        self._mark_offsets: tuple | None = None
-        self._records: tuple = (None, None)       # flat views of the victim records
+        self._records: tuple | None = None     # the victim records the marks come from
         self._robot_offset = at.get("robots")
         # robot j's mark in robot i's observation when no two robots share a cell
         self._robot_marks = np.full((n, n), 0.5, dtype=np.float32)
@@ -250,56 +249,62 @@ class EnvCore:
         self._views = tuple(self._all)
         none = self._marked[0][:0]
         self._marked = (none, none, none)
-        self._update(marks_only=True)                  # the same marks: where they are
+        self._records = self._victim_records(sim.knowledge)
+        self._mark(self._flat, sim)                    # the same marks: where they are
+        self._obs_know, self._obs_step = sim.knowledge, sim.step_count
 
-    def _update(self, marks_only: bool = False) -> None:
-        """The buffer after one step of the simulation: only what the step changed.
+    def _victim_records(self, know) -> tuple | None:
+        """What the victim and health marks are read from: ``(local_known, known flat, seen
+        cells flat, seen health flat, victim channel offsets, health channel offsets)``,
+        the offsets per (robot, victim) entry (None for a channel not observed); None
+        without either channel."""
+        if self._victim_offset is None and self._health_offset is None:
+            return None
+        nv = know.local_known.shape[1]
+        v_off, h_off = (None if off is None else np.repeat(off, nv)
+                        for off in (self._victim_offset, self._health_offset))
+        return (know.local_known, know.local_known.reshape(-1), know.seen_cell.reshape(-1),
+                know.seen_health.reshape(-1), v_off, h_off)
 
-        The victim, health and robot marks of the last step are cleared and set anew
-        (flat indices: ``(N, V)`` entries of the known victims; ``(N, N)``, robot j's
-        cell in robot i's observation).
-        """
+    def _update(self) -> None:
+        """The buffer after one step of the simulation: only what the step changed (the
+        scanned cells, the obstacles first seen, the marks); a step it cannot follow
+        leaves it to be rebuilt when observed."""
         sim = self.sim
         know = sim.knowledge
-        if marks_only:
-            pass
-        elif (self.reference or know is not self._obs_know or sim.step_count != self._obs_step + 1
-              or know.last_scan is None):
+        if (self.reference or know is not self._obs_know or sim.step_count != self._obs_step + 1
+                or know.last_scan is None
+                or (self._records is not None and self._records[0] is not know.local_known)):
             self._obs_know = None                      # rebuilt when observed
             return
         flat = self._flat
-        if not marks_only:
-            if self._loc is not None:
-                own, _, after, _ = know.last_scan
-                flat[self._loc[own]] = after.astype(np.float32)
-            if self._obstacle_offset is not None and len(know.new_obstacles):
-                flat[self._obstacle_offset + know.new_obstacles] = 1.0
+        if self._loc is not None:
+            own, _, after, _ = know.last_scan
+            flat[self._loc[own]] = after.astype(np.float32)
+        if self._obstacle_offset is not None and len(know.new_obstacles):
+            flat[self._obstacle_offset + know.new_obstacles] = 1.0
+        self._mark(flat, sim)
+        self._obs_step = sim.step_count
+
+    def _mark(self, flat: np.ndarray, sim: Simulation) -> None:
+        """The victim, health and robot marks of the last step cleared and set anew (flat
+        indices: ``(N, V)`` entries of the known victims; ``(N, N)``, robot j's cell in robot
+        i's observation)."""
         marked_v, marked_h, marked_r = self._marked
         flat[marked_v] = 0.0
         flat[marked_h] = 0.0
         flat[marked_r] = 0.0
-        offsets = self._mark_offsets
-        nv = know.local_known.shape[1]
-        if offsets is None or offsets[0] != nv:
-            # per (robot, victim) entry: where its robot's victim / health channel starts
-            offsets = self._mark_offsets = (nv, *(
-                None if off is None else np.repeat(off, nv)
-                for off in (self._victim_offset, self._health_offset)))
-        _, v_off, h_off = offsets
-        if v_off is not None or h_off is not None:       # (both: health at a fixed shift)
-            records = self._records
-            if records[0] is not know.local_known or records[1] is not know.seen_cell:
-                records = self._records = (know.local_known, know.seen_cell,
-                                           know.local_known.reshape(-1), know.seen_cell.reshape(-1),
-                                           know.seen_health.reshape(-1))
-            known = records[2].nonzero()[0]                             # robot-major
+        records = self._records
+        if records is not None:
+            _, known, cells, health, v_off, h_off = records
+            known = known.nonzero()[0]                                  # robot-major
             if v_off is not None:
-                marked_v = (v_off + records[3])[known]
+                marked_v = (v_off + cells)[known]
                 flat[marked_v] = 1.0
-            if h_off is not None:
-                marked_h = ((h_off + records[3])[known] if v_off is None
+            if h_off is not None:                                       # (both: a fixed shift)
+                marked_h = ((h_off + cells)[known] if v_off is None
                             else marked_v + self._health_shift)
-                flat[marked_h] = (records[4][known] / 100.0).astype(np.float32)
+                flat[marked_h] = (health[known] / 100.0).astype(np.float32)
         if self._robot_offset is not None:
             marked_r = self._robot_offset + sim.cells                   # (N, N)
             if len(set(sim.cell_list)) == self.n:                      # one write per entry
@@ -308,7 +313,6 @@ class EnvCore:
                 flat[marked_r] = 0.5
                 flat[marked_r.diagonal()] = 1.0                        # each robot's own cell
         self._marked = (marked_v, marked_h, marked_r)
-        self._obs_know, self._obs_step = know, sim.step_count
 
     def action_masks(self) -> np.ndarray:
         """``(N, 9)`` int8: 1 where a move of :data:`saropt.simulation.MOVES` is legal now

@@ -154,7 +154,7 @@ class VictimWalk:
     round, so the marks of earlier rounds (all lower) need no clearing.
     """
 
-    _RANKS = 1 << 16                        # ranks handed out before the marks start again
+    _ROUNDS = 64            # rounds of all the victims' ranks before the marks start again
 
     def __init__(self, obstacles: np.ndarray, positions: np.ndarray, stay: float,
                  rng: np.random.Generator, xy: np.ndarray | None = None, block: int = 32) -> None:
@@ -174,7 +174,7 @@ class VictimWalk:
         # mark[c]: the highest rank of a mover that left or entered cell c (-1: none yet);
         # the movers of a round take the next ranks, descending in victim order
         self._mark = np.full(size + 1, -1, dtype=np.intp)
-        self._ranks = np.arange(max(self._RANKS, nv))[::-1]
+        self._ranks = np.arange(self._ROUNDS * max(nv, 16))[::-1]
         self._ranked = 0                   # ranks handed out since the marks were cleared
         # the step (flat) to the column _PICK chooses, by q * 256 + pattern
         steps = np.append(NEIGHBOURS @ np.array([ly, 1]), 0)

@@ -339,7 +339,7 @@ class Simulation:
             if m.min() < 0 or m.max() > 8:
                 raise ValueError(f"moves must be integers in 0..8, got {m.tolist()}")
             moves = m.tolist()
-        at = np.array([9 * c + j for c, j in zip(self._cell_list, moves)], dtype=np.intp)
+        at = np.array([9 * c + j for c, j in zip(self._cell_list, moves)])
         return self._advance(self._next_by_move[at]), self._illegal_by_move[at]
 
     def step_paths(self, paths: Sequence[np.ndarray], name: str = "controller") -> StepResult:
@@ -375,11 +375,11 @@ class Simulation:
         self._legal_now = None
         self.knowledge.scan(self._cell_list, self.obstacles)                          # eq. 1-4
         health = self.victim_health
-        self._walk.step(health > 0.0)                                                 # section 2.3
+        self._walk.step(health.astype(bool))          # section 2.3; alive: health > 0 (never < 0)
         self._victim_positions = None
         stepped = health_step(health, *self._health_model)                            # eq. 5-6
         if self.found:
-            np.copyto(stepped, health, where=self._frozen)
+            np.putmask(stepped, self._frozen, health)
         self.victim_health = stepped
         return self._detect_and_perceive()
 

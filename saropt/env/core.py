@@ -112,10 +112,13 @@ class EnvCore:
         # flat index of (robot i, channel, cell 0), (N, 1)
         at = {name: (self._row + k * size)[:, None] for name, k in ch.items()}
         self._obstacle_offset = at.get("obstacles")
-        self._victim_offset = at["victims"][:, 0] if "victims" in ch else None
-        self._health_offset = at["health"][:, 0] if "health" in ch else None
-        if "health" in ch and "victims" in ch:
-            self._health_shift = np.intp((ch["health"] - ch["victims"]) * size)
+        # the victim and health marks: flat index of (robot i, the first of the two channels
+        # observed, cell 0), and how far each of them lies after that one (None: not observed)
+        marks = {name: ch[name] for name in ("victims", "health") if name in ch}
+        first = min(marks.values(), default=None)
+        self._mark_offset = None if first is None else self._row + first * size
+        self._mark_shifts = tuple(None if name not in marks else (marks[name] - first) * size
+                                  for name in ("victims", "health"))
         self._records: tuple | None = None     # the victim records the marks come from
         self._robot_offset = at.get("robots")
         # robot j's mark in robot i's observation when no two robots share a cell
@@ -123,7 +126,7 @@ class EnvCore:
         np.fill_diagonal(self._robot_marks, 1.0)
         self._obs_know, self._obs_step = None, -1          # the knowledge and step the buffer shows
         none = np.zeros(0, dtype=np.intp)
-        self._marked = (none, none, none)                   # victim, health, robot marks set now
+        self._marked = (none, none)                         # victim / health, robot marks set now
 
     # ------------------------------------------------------------------ episode
     def reset(self, seed: int) -> None:
@@ -248,23 +251,23 @@ class EnvCore:
         self._all.setflags(write=False)
         self._views = tuple(self._all)
         none = self._marked[0][:0]
-        self._marked = (none, none, none)
+        self._marked = (none, none)
         self._records = self._victim_records(sim.knowledge)
         self._mark(self._flat, sim)                    # the same marks: where they are
         self._obs_know, self._obs_step = sim.knowledge, sim.step_count
 
     def _victim_records(self, know) -> tuple | None:
-        """What the victim and health marks are read from: ``(local_known, known flat, seen
-        cells flat, seen health flat, victim channel offsets, health channel offsets)``,
-        the offsets per (robot, victim) entry (None for a channel not observed); None
+        """What the victim and health marks are made of: ``(local_known, known flat, seen
+        cells flat, seen health flat, offsets, victims, health)``: the offset per (robot,
+        victim) entry of the first observed channel of the two, and the flat buffer from
+        the place of each channel's offset on (None for a channel not observed); None
         without either channel."""
-        if self._victim_offset is None and self._health_offset is None:
+        if self._mark_offset is None:
             return None
-        nv = know.local_known.shape[1]
-        v_off, h_off = (None if off is None else np.repeat(off, nv)
-                        for off in (self._victim_offset, self._health_offset))
+        offsets = np.repeat(self._mark_offset, know.local_known.shape[1])
+        targets = (None if shift is None else self._flat[shift:] for shift in self._mark_shifts)
         return (know.local_known, know.local_known.reshape(-1), know.seen_cell.reshape(-1),
-                know.seen_health.reshape(-1), v_off, h_off)
+                know.seen_health.reshape(-1), offsets, *targets)
 
     def _update(self) -> None:
         """The buffer after one step of the simulation: only what the step changed (the
@@ -290,21 +293,21 @@ class EnvCore:
         """The victim, health and robot marks of the last step cleared and set anew (flat
         indices: ``(N, V)`` entries of the known victims; ``(N, N)``, robot j's cell in robot
         i's observation)."""
-        marked_v, marked_h, marked_r = self._marked
-        flat[marked_v] = 0.0
-        flat[marked_h] = 0.0
+        marked, marked_r = self._marked
         flat[marked_r] = 0.0
         records = self._records
         if records is not None:
-            _, known, cells, health, v_off, h_off = records
+            _, known, cells, health, offsets, victims, healths = records
+            if victims is not None:
+                victims[marked] = 0.0
+            if healths is not None:
+                healths[marked] = 0.0
             known = known.nonzero()[0]                                  # robot-major
-            if v_off is not None:
-                marked_v = (v_off + cells)[known]
-                flat[marked_v] = 1.0
-            if h_off is not None:                                       # (both: a fixed shift)
-                marked_h = ((h_off + cells)[known] if v_off is None
-                            else marked_v + self._health_shift)
-                flat[marked_h] = (health[known] / 100.0).astype(np.float32)
+            marked = (offsets + cells)[known]
+            if victims is not None:
+                victims[marked] = 1.0
+            if healths is not None:
+                healths[marked] = (health[known] / 100.0).astype(np.float32)
         if self._robot_offset is not None:
             marked_r = self._robot_offset + sim.cells                   # (N, N)
             if len(set(sim.cell_list)) == self.n:                      # one write per entry
@@ -312,7 +315,7 @@ class EnvCore:
             else:
                 flat[marked_r] = 0.5
                 flat[marked_r.diagonal()] = 1.0                        # each robot's own cell
-        self._marked = (marked_v, marked_h, marked_r)
+        self._marked = (marked, marked_r)
 
     def action_masks(self) -> np.ndarray:
         """``(N, 9)`` int8: 1 where a move of :data:`saropt.simulation.MOVES` is legal now

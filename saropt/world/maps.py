@@ -225,9 +225,9 @@ class Knowledge:
         if nv != self.local_known.shape[1]:
             self._size_victims(nv)
         inside = self._fields.take(victim_cells, axis=1)
-        np.copyto(self.seen_cell, victim_cells, where=inside)
-        np.copyto(self.seen_health, victim_health, where=inside)
-        np.copyto(self.seen_step, step, where=inside)
+        np.putmask(self.seen_cell, inside, victim_cells)          # (V,) repeats over the robots
+        np.putmask(self.seen_health, inside, victim_health)
+        np.putmask(self.seen_step, inside, step)
         np.bitwise_or(inside, self.visited_mask, out=self.local_known)     # in place
         if not shared:
             return _NO_PAIRS

@@ -18,7 +18,7 @@ def health_step(h: np.ndarray, alpha: float, beta: float, gamma: float, critical
         return health_step(h.reshape(1), alpha, beta, gamma, critical)[0]
     dh = h * beta                                       # eq. 5: beta * h - gamma below h_crit,
     dh -= gamma
-    np.copyto(dh, -alpha, where=h >= critical)          # -alpha from h_crit up
+    np.putmask(dh, h >= critical, -alpha)               # -alpha from h_crit up
     dh += h
     return np.maximum(dh, 0.0, out=dh)                  # eq. 6
 

@@ -22,7 +22,7 @@ from saropt.world.layout import Layout, build_layout
 from saropt.world.maps import Knowledge
 from saropt.world.scenario import Scenario
 from saropt.world.sensor import ScanPlans, Sensor
-from saropt.world.victims import ReferenceWalk, VictimWalk, health_step
+from saropt.world.victims import HealthTrajectory, ReferenceWalk, VictimWalk, health_step
 
 __all__ = [
     "MOVES",
@@ -154,10 +154,11 @@ class Simulation:
 
     Internally cells are also flat indices ``x * Ly + y``, and steps 2, 3 and 5 run
     vectorised (:meth:`Knowledge.scan`, :class:`VictimWalk`,
-    :meth:`Knowledge.perceive_cells`).  ``reference=True`` runs the plain versions
-    instead (:meth:`Knowledge.scan_reference`, :func:`walk_step` by
-    :class:`ReferenceWalk`, :meth:`Knowledge.perceive`): the same numbers, slower; the
-    tests compare the two.
+    :meth:`Knowledge.perceive_cells`), the health of step 3 by
+    :class:`HealthTrajectory` (some steps ahead).  ``reference=True`` runs the plain
+    versions instead (:meth:`Knowledge.scan_reference`, :func:`walk_step` by
+    :class:`ReferenceWalk`, :func:`health_step` once a step, :meth:`Knowledge.perceive`):
+    the same numbers, slower; the tests compare the two.
     """
 
     def __init__(self, scenario: Scenario, seed: int | None = None,
@@ -237,6 +238,7 @@ class Simulation:
         self._legal_now: np.ndarray | None = None
         self._victim_positions = self.layout.victim_pos.copy()
         self.victim_health = self.layout.victim_health.copy()
+        self._health = HealthTrajectory(self.victim_health, *self._health_model)
         walk = ReferenceWalk if self.reference else VictimWalk
         self._walk = walk(self.obstacles, self._victim_positions,
                           self.scenario.victims.stay_probability, self.walk_rng, self._xy)
@@ -377,7 +379,10 @@ class Simulation:
         health = self.victim_health
         self._walk.step(health.astype(bool))          # section 2.3; alive: health > 0 (never < 0)
         self._victim_positions = None
-        stepped = health_step(health, *self._health_model)                            # eq. 5-6
+        if self.reference:
+            stepped = health_step(health, *self._health_model)                        # eq. 5-6
+        else:
+            stepped = self._health.next()
         if self.found:
             np.putmask(stepped, self._frozen, health)
         self.victim_health = stepped

@@ -22,7 +22,8 @@ from saropt.world import victims as victims_module
 from saropt.world.maps import Knowledge
 from saropt.world.scenario import default_scenario, parse_scenario
 from saropt.world.sensor import Sensor
-from saropt.world.victims import VictimWalk, neighbour_table, walk_step
+from saropt.world.victims import (HealthTrajectory, VictimWalk, health_step, neighbour_table,
+                                  walk_step)
 
 BLOCK = 4
 
@@ -78,6 +79,21 @@ def test_draw_intervals_give_int_w_times_n():
         expect = [cols[min(int(w * n), n - 1)] for w in ws]
         assert victims_module._PICK[pattern, q].tolist() == expect
     assert (victims_module._PICK[0] == 8).all()      # no free neighbour: stay
+
+
+# ------------------------------------------------------------------ the health
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.one_of(st.floats(0, 100), st.sampled_from([0.0, 30.0, 0.25, 100.0])),
+                max_size=12),
+       st.floats(0.01, 40), st.floats(0.001, 0.5), st.floats(0.01, 5), st.floats(0.5, 99),
+       st.integers(1, 7))
+def test_health_trajectory_equals_health_step_each_step(health, alpha, beta, gamma, critical,
+                                                        block):
+    h = np.array(health, dtype=float)
+    track = HealthTrajectory(h, alpha, beta, gamma, critical, block=block)
+    for _ in range(3 * block + 40):
+        h = health_step(h, alpha, beta, gamma, critical)
+        assert track.next().tobytes() == h.tobytes()
 
 
 # ------------------------------------------------------------------ the stepper

@@ -6,7 +6,8 @@ import numpy as np
 
 from saropt.world.grid import NEIGHBOURS
 
-__all__ = ["ReferenceWalk", "VictimWalk", "health_step", "neighbour_table", "walk_step"]
+__all__ = ["HealthTrajectory", "ReferenceWalk", "VictimWalk", "health_step", "neighbour_table",
+           "walk_step"]
 
 _STEPS = tuple(map(tuple, NEIGHBOURS.tolist()))
 
@@ -21,6 +22,79 @@ def health_step(h: np.ndarray, alpha: float, beta: float, gamma: float, critical
     np.putmask(dh, h >= critical, -alpha)               # -alpha from h_crit up
     dh += h
     return np.maximum(dh, 0.0, out=dh)                  # eq. 6
+
+
+class HealthTrajectory:
+    """Every victim's health by eq. 5-6 step after step, without the freeze: what
+    :func:`health_step` applied once a step gives, bit for bit, computed ``block`` steps
+    at a time (``critical > 0``).
+
+    Without the freeze a victim's health depends on its initial health only.  While it
+    is at least ``critical``, each step subtracts ``alpha``: one ``np.subtract.accumulate``
+    over the block for every victim.  From the first step below it, the victim follows
+    eq. 5-6 in Python floats (the IEEE operations of :func:`health_step`, in its order)
+    until a step leaves its health as it is (0, once deceased), which then holds for the
+    rest of the block; a health that is such a fixed point at the start of a block (a
+    deceased victim) is copied without a loop.  :meth:`next` returns the next step's
+    health: a row of the block, the caller's to change in place.
+    """
+
+    def __init__(self, health: np.ndarray, alpha: float, beta: float, gamma: float,
+                 critical: float, block: int = 32) -> None:
+        if not critical > 0:
+            raise ValueError(f"critical must be > 0, got {critical}")
+        self.model = (float(alpha), float(beta), float(gamma), float(critical))
+        self._last = np.array(health, dtype=float).reshape(-1)     # the health at the last row
+        self._block = int(block)
+        self._rows = np.empty((0, len(self._last)))
+        self._k = 0
+
+    def next(self) -> np.ndarray:
+        """``(V,)``: every victim's health one step after the last call's (a new row)."""
+        k = self._k
+        if k == len(self._rows):
+            self._rows = self._next_block()
+            k = 0
+        self._k = k + 1
+        return self._rows[k]
+
+    def _next_block(self) -> np.ndarray:
+        """``(block, V)``: the health in the next ``block`` steps."""
+        alpha, _, _, critical = self.model
+        n, start = self._block, self._last
+        rows = np.empty((n + 1, len(start)))
+        rows[0] = start
+        rows[1:] = alpha
+        rows = np.subtract.accumulate(rows, axis=0)        # h - alpha, step after step
+        below = rows < critical
+        first = below.argmax(axis=0)                        # the first row below h_crit
+        later = below.any(axis=0)                           # ... if any: eq. 5-6 after it
+        if later.any():
+            stepped = health_step(start, *self.model)
+            fixed = below[0] & (stepped == start)           # a fixed point from the start
+            rows[1:, fixed] = stepped[fixed]
+            for v in np.flatnonzero(later & ~fixed).tolist():
+                f = int(first[v])
+                h = float(rows[f, v])
+                if f:                                       # eq. 6 on the last subtraction
+                    rows[f, v] = h = h if h >= 0.0 else 0.0
+                rows[f + 1:, v] = self._steps(h, n - f)
+        self._last = rows[n].copy()
+        return rows[1:]
+
+    def _steps(self, h: float, count: int) -> list[float]:
+        """Eq. 5-6 ``count`` times from ``h``, in Python floats (the order of :func:`health_step`:
+        ``h + (h * beta - gamma)`` below h_crit, ``h + -alpha`` from it up, then ``max(., 0)``)."""
+        alpha, beta, gamma, critical = self.model
+        out: list[float] = []
+        while len(out) < count:
+            new = h + -alpha if h >= critical else h + (h * beta - gamma)
+            new = new if new >= 0.0 else 0.0
+            if new == h:                                    # g(new) = g(h) = new from here on
+                return out + [new] * (count - len(out))
+            out.append(new)
+            h = new
+        return out
 
 
 def neighbour_table(obstacles: np.ndarray) -> np.ndarray:

@@ -12,7 +12,6 @@ __all__ = ["Knowledge"]
 _NO_CELLS = np.zeros(0, dtype=np.intp)
 _NO_CELLS.setflags(write=False)
 _NO_PAIRS = (_NO_CELLS, _NO_CELLS)
-_FIRST = (0,)
 
 
 class _EpisodePlans(dict):

@@ -83,8 +83,8 @@ def _with_horizon(src: dict, h: int, name: str, seed: int) -> Path:
     return path
 
 
-def dump_all() -> None:
-    """The problem dumps of every setting (reused when present)."""
+def dump_all(settings: list[str]) -> None:
+    """The problem dumps of the settings named (reused when present)."""
     default = yaml.safe_load(DEFAULT_SCENARIO_PATH.read_text())
     # seeds 1-3: the default scenario's own seed 0 happens to have no search conflict
     jobs = {"default_H6": lambda: [_with_horizon(default, 6, f"default_H6_seed{s}", s) for s in DEFAULT_SEEDS],
@@ -92,7 +92,10 @@ def dump_all() -> None:
             "three_H6": lambda: [HERE / "scenarios" / "three_robots.yaml"],
             "ten_H6": lambda: [HERE / "scenarios" / "ten_robots_100x100.yaml"],
             "cases_H6": _case_scenarios}
+    wanted = {d for s in settings for d in SETTINGS[s][0]}
     for name, make in jobs.items():
+        if name not in wanted:
+            continue
         folder = OUT / name
         if folder.is_dir() and any(folder.rglob("problem_*.npz")):
             continue
@@ -231,8 +234,11 @@ def main() -> None:
     ap.add_argument("--prove-limit", type=float, default=60.0, help="their time limit (s)")
     args = ap.parse_args()
     OUT.mkdir(parents=True, exist_ok=True)
-    dump_all()
     settings = [s for s in args.settings.split(",") if s]
+    unknown = [s for s in settings if s not in SETTINGS]
+    if unknown:
+        ap.error(f"unknown setting(s) {', '.join(unknown)}; known: {', '.join(SETTINGS)}")
+    dump_all(settings)
     limits = [float(x) for x in args.milp_limits.split(",") if x]
     rows: list[dict] = []
     sample = dict(kv.split("=") for kv in args.sample.split(",") if kv)

@@ -52,7 +52,7 @@ class MasterModel:
     ``columns[k]`` are robot ``robots[k]``'s columns; the flat column c is
     ``columns[col_robot[c]]`` index ``col_index[c]``.  ``cells`` are the shared
     cells' global ids, ``z`` their uncertainty, ``log_coef`` and ``det_coef``
-    ``(cells, columns)`` sparse ``log F_c(q)`` and ``g_c(q)``; ``claim_rows``
+    ``(cells, columns)`` sparse (column-major) ``log F_c(q)`` and ``g_c(q)``; ``claim_rows``
     ``(victims, columns)`` 0/1; ``w2`` the certainty weight.
     """
 
@@ -63,8 +63,8 @@ class MasterModel:
     cost: np.ndarray
     cells: np.ndarray
     z: np.ndarray
-    log_coef: sp.csr_matrix
-    det_coef: sp.csr_matrix
+    log_coef: sp.csc_matrix
+    det_coef: sp.csc_matrix
     l_lower: np.ndarray
     claim_rows: sp.csr_matrix
     w2: float
@@ -172,76 +172,86 @@ class MasterModel:
         return out
 
 
+def _sensed_cells(c: RobotPaths) -> np.ndarray:
+    """Window ids of the cells with z > 0 that some column of ``c`` senses."""
+    fr = c.frame
+    scanned = np.unique(c.cells[:, 1:][c.cells[:, 1:] >= 0])
+    table = fr.scan_log[scanned]
+    hit = np.zeros(fr.size, dtype=bool)
+    hit[table.indices[table.data < 0]] = True
+    return np.flatnonzero(hit & (fr.cell_of >= 0) & (fr.z > 0))
+
+
+def _log_factors_on(c: RobotPaths, cells: np.ndarray) -> sp.csr_matrix:
+    """``(columns, len(cells))`` sparse ``log F_i(P)`` of every column of ``c`` on the
+    window cells ``cells``, zeros dropped."""
+    logs = sp.csr_matrix(c.scans(np.arange(len(c))) @ c.frame.scan_log[:, cells])
+    logs.data[logs.data > 0.0] = 0.0
+    logs.eliminate_zeros()
+    return logs
+
+
+def _claim_matrix(columns: Sequence[RobotPaths], offs: np.ndarray, n: int) -> sp.csr_matrix:
+    """``(victims claimed by columns of two or more robots, columns)`` 0/1 rows."""
+    rule = columns[0].frame.rule if columns else None
+    if rule is None or not rule.n:
+        return sp.csr_matrix((0, n))
+    bits = np.arange(rule.n)
+    word, bit = bits // 64, (bits % 64).astype(np.uint64)
+    per_robot = []
+    for c in columns:  # (columns of the robot, victims) claimed
+        per_robot.append(((c.claims[:, word] >> bit) & np.uint64(1)).astype(bool))
+    robots_claiming = sum(b.any(axis=0).astype(int) for b in per_robot)
+    rows = np.flatnonzero(robots_claiming >= 2)
+    if not rows.size:
+        return sp.csr_matrix((0, n))
+    blocks = [sp.csr_matrix(b[:, rows].T.astype(float)) for b in per_robot]
+    return sp.csr_matrix(sp.hstack(blocks, format="csr"))
+
+
 def build_master(robots: Sequence[int], columns: Sequence[RobotPaths], w2: float) -> MasterModel:
     """The master program of ``robots`` over ``columns`` (one :class:`RobotPaths` per robot)."""
     robots = tuple(int(r) for r in robots)
     columns = tuple(columns)
-    fps = [c.footprints(np.arange(len(c))) for c in columns]
-    logs = [c.log_factors(np.arange(len(c))) for c in columns]
-    # global cells each robot's columns can sense (z > 0)
-    sensed = []
-    for c, g in zip(columns, fps):
-        fr = c.frame
-        on = (g > 0).any(axis=0) & (fr.cell_of >= 0) & (fr.z > 0)
-        sensed.append(np.flatnonzero(on))
+    sensed = [_sensed_cells(c) for c in columns]
     ids = np.concatenate([columns[k].frame.cell_of[s] for k, s in enumerate(sensed)]) \
         if sensed else np.zeros(0, dtype=int)
     uniq, counts = np.unique(ids, return_counts=True)
     shared = uniq[counts >= 2]
     n_cols = [len(c) for c in columns]
-    offs = np.concatenate([[0], np.cumsum(n_cols)])
-    cost_parts, rows_l, cols_l, log_v, det_v = [], [], [], [], []
-    z = np.zeros(len(shared))
-    for k, (c, g, s) in enumerate(zip(columns, fps, sensed)):
+    offs = np.concatenate([[0], np.cumsum(n_cols)]).astype(int)
+    n, m = int(offs[-1]), len(shared)
+    cost_parts, data, dets, indices, counts = [], [], [], [], []
+    z = np.zeros(m)
+    l_lower = np.zeros(m)
+    for c, s in zip(columns, sensed):
         fr = c.frame
         mine = s[np.isin(fr.cell_of[s], shared)]
         qidx = np.searchsorted(shared, fr.cell_of[mine])
-        if len(mine):
-            z[qidx] = fr.z[mine]
-        gm = g[:, mine] if len(mine) else np.zeros((len(c), 0))
-        cost_parts.append(c.value - w2 * gm @ (fr.z[mine] if len(mine) else np.zeros(0)))
-        r, q = np.nonzero(gm > 0)
-        rows_l.append(qidx[q])
-        cols_l.append(offs[k] + r)
-        det_v.append(gm[r, q])
-        log_v.append(logs[k][:, mine][r, q])
-    n = int(offs[-1])
-    m = len(shared)
-    rr = np.concatenate(rows_l) if rows_l else np.zeros(0, dtype=int)
-    cc = np.concatenate(cols_l) if cols_l else np.zeros(0, dtype=int)
-    log_coef = sp.csr_matrix((np.concatenate(log_v) if log_v else np.zeros(0), (rr, cc)),
-                             shape=(m, n))
-    det_coef = sp.csr_matrix((np.concatenate(det_v) if det_v else np.zeros(0), (rr, cc)),
-                             shape=(m, n))
+        z[qidx] = fr.z[mine]
+        on = _log_factors_on(c, mine)
+        cells = qidx.astype(np.int32)[on.indices]
+        det = -np.expm1(on.data)
+        det_z = sp.csr_matrix((det, cells, on.indptr), shape=(len(c), m)) @ z
+        cost_parts.append(c.value - w2 * det_z)
+        low = np.zeros(m)
+        np.minimum.at(low, cells, on.data)
+        l_lower += low
+        data.append(on.data)
+        dets.append(det)
+        indices.append(cells)
+        counts.append(np.diff(on.indptr))
+    index = np.int32 if n * max(m, 1) < 2**31 else np.int64
+    indptr = np.zeros(n + 1, dtype=index)
+    if counts:
+        np.cumsum(np.concatenate(counts), out=indptr[1:])
+    parts = (np.concatenate(indices).astype(index, copy=False) if indices
+             else np.zeros(0, dtype=index), indptr)
+    log_coef = sp.csc_matrix((np.concatenate(data) if data else np.zeros(0), *parts), shape=(m, n))
+    det_coef = sp.csc_matrix((np.concatenate(dets) if dets else np.zeros(0), *parts), shape=(m, n))
     col_robot = np.repeat(np.arange(len(columns)), n_cols)
     col_index = np.concatenate([np.arange(k) for k in n_cols]) if n_cols else np.zeros(0, int)
-    l_lower = np.zeros(m)
-    lc = log_coef.tocsc()
-    for k in range(len(columns)):
-        blk = lc[:, offs[k]:offs[k + 1]]
-        if blk.shape[1]:
-            l_lower += np.asarray(blk.min(axis=1).todense()).ravel()
-    rule = columns[0].frame.rule if columns else None
-    claim_r, claim_c = [], []
-    n_rows = 0
-    if rule is not None and rule.n:
-        for v in range(rule.n):
-            word, bit = divmod(v, 64)
-            who = []
-            for k, c in enumerate(columns):
-                hit = np.flatnonzero((c.claims[:, word] >> np.uint64(bit)) & np.uint64(1))
-                if hit.size:
-                    who.append(offs[k] + hit)
-            if len(who) >= 2:
-                cols = np.concatenate(who)
-                claim_r.append(np.full(len(cols), n_rows))
-                claim_c.append(cols)
-                n_rows += 1
-    claim_rows = sp.csr_matrix(
-        (np.ones(sum(len(c) for c in claim_c)),
-         (np.concatenate(claim_r) if claim_r else np.zeros(0, int),
-          np.concatenate(claim_c) if claim_c else np.zeros(0, int))), shape=(n_rows, n))
     return MasterModel(robots=robots, columns=columns, col_robot=col_robot, col_index=col_index,
                        cost=np.concatenate(cost_parts) if cost_parts else np.zeros(0),
                        cells=shared, z=z, log_coef=log_coef, det_coef=det_coef, l_lower=l_lower,
-                       claim_rows=claim_rows, w2=float(w2))
+                       claim_rows=_claim_matrix(columns, offs, n), w2=float(w2))

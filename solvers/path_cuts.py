@@ -6,7 +6,10 @@ cell where the program's certainty exceeds the exact one, and solves again,
 until the program's dual bound is within ``abs_tol`` of the best exact value
 known, the program is exact at its own optimum, or a budget is spent.  Every
 round's dual bound is an upper bound on the group's best value (the program
-over-estimates J at every binary point), and so is the smallest of them.
+over-estimates J at every binary point), and so is the smallest of them.  Each
+solve itself stops once its dual bound is within ``abs_tol`` of its own best
+solution (HiGHS's ``mip_abs_gap``, SCIP's ``limits/absgap``): the loop then judges
+that solution by its exact value.
 
 Budgets are counted, not timed: ``max_rounds`` solves and ``max_nodes``
 branch-and-bound nodes in all (the remaining nodes are each round's node limit);
@@ -83,7 +86,8 @@ def _new_highs():
 class _HighsMaster:
     """The program in HiGHS (minimising minus the objective)."""
 
-    def __init__(self, model: MasterModel, rows, seed: int, threads: int) -> None:
+    def __init__(self, model: MasterModel, rows, seed: int, threads: int,
+                 abs_gap: float = 0.0) -> None:
         import highspy
 
         self.hs = highspy
@@ -91,7 +95,7 @@ class _HighsMaster:
         h.setOptionValue("threads", int(threads))
         h.setOptionValue("random_seed", int(seed))
         h.setOptionValue("mip_rel_gap", 0.0)
-        h.setOptionValue("mip_abs_gap", 0.0)
+        h.setOptionValue("mip_abs_gap", float(abs_gap))
         a, lo, up = rows
         a = sp.csc_matrix(a)
         a.sort_indices()
@@ -107,6 +111,7 @@ class _HighsMaster:
         if status == highspy.HighsStatus.kError:
             raise RuntimeError("HiGHS rejected the master program")
         self.h = h
+        self.cost = -model.objective().astype(float)
 
     def add_rows(self, rows) -> None:
         a, lo, up = rows
@@ -132,6 +137,14 @@ class _HighsMaster:
         x = None
         if info.primal_solution_status == 2:
             x = np.asarray(h.getSolution().col_value, dtype=float)
+            obj = info.objective_function_value
+            if start is not None and abs(self.cost @ x - obj) > 1e-9 * (1.0 + abs(obj)):
+                # HiGHS can hand back the start it was given with the objective of another
+                # solution; solve again without the start
+                nodes = int(info.mip_node_count)
+                h.clearSolver()
+                x, bound, used, optimal = self.solve(None, max_nodes, time_left)
+                return x, bound, used + nodes, optimal
         dual = info.mip_dual_bound
         bound = -dual if np.isfinite(dual) and abs(dual) < 1e30 else np.inf
         optimal = h.getModelStatus() == self.hs.HighsModelStatus.kOptimal
@@ -144,7 +157,8 @@ class _HighsMaster:
 class _ScipMaster:
     """The program in SCIP (maximising), rebuilt row by row on each solve's new rows."""
 
-    def __init__(self, model: MasterModel, rows, seed: int, threads: int) -> None:
+    def __init__(self, model: MasterModel, rows, seed: int, threads: int,
+                 abs_gap: float = 0.0) -> None:
         import pyscipopt
 
         s = pyscipopt.Model("saropt-paths-master")
@@ -152,7 +166,7 @@ class _ScipMaster:
         s.setParam("lp/threads", int(threads))
         s.setParam("randomization/randomseedshift", int(seed))
         s.setParam("limits/gap", 0.0)
-        s.setParam("limits/absgap", 0.0)
+        s.setParam("limits/absgap", float(abs_gap))
         cl, cu = model.bounds()
         obj = model.objective()
         integ = model.integrality()
@@ -213,7 +227,7 @@ def solve_master(model: MasterModel, incumbent: np.ndarray | None, known: float,
     ta, tlo, tup = model.tangent_rows(*tangents)
     rows = (sp.vstack([a, ta], format="csr"), np.concatenate([lo, tlo]), np.concatenate([up, tup]))
     cls = _HighsMaster if master == "highs" else _ScipMaster
-    solver = cls(model, rows, seed, threads)
+    solver = cls(model, rows, seed, threads, abs_gap=abs_tol)
     best_v, best_flat = -np.inf, None
     bound = np.inf
     nodes = rounds = 0

@@ -68,6 +68,7 @@ from saropt.formulations.path_enum import (
     enumerate_paths,
     robot_frame,
 )
+from saropt.formulations.path_lagrange import reduced_cost_keep
 from saropt.formulations.path_master import build_master
 from saropt.formulations.path_set import (
     FIX_TOL,
@@ -88,6 +89,7 @@ from saropt.solvers.base import (
     SolverOptions,
 )
 from saropt.solvers.blas_threads import blas_threads
+from saropt.solvers.path_colgen import column_generation
 from saropt.solvers.path_cuts import solve_master
 from saropt.solvers.path_pairs import best_pair
 
@@ -125,6 +127,10 @@ class PathsOptions(SolverOptions):
       (cut rounds) and branch-and-bound nodes in all; ``max_master_columns``: the
       largest master built (more columns left after fixing: the group keeps the
       fixing bound, unproven);
+    - ``dual_above``, ``max_dual_rounds``: a group of three or more robots with more
+      than ``dual_above`` columns left is first bounded by column generation, in at
+      most ``max_dual_rounds`` LPs (0: never);
+      ``dual_columns``: columns priced into that LP per robot and round;
     - ``pool``: paths per robot kept by the first enumeration (heuristic pool);
     - ``master``: "highs" or "scip" (the cross-check);
     - ``seed``, ``threads``: the master's random seed and threads (BLAS threads too);
@@ -138,6 +144,9 @@ class PathsOptions(SolverOptions):
     max_rounds: int = Field(50, ge=1)
     max_master_nodes: int = Field(200_000, ge=1)
     max_master_columns: int = Field(20_000, ge=1)
+    dual_above: int = Field(20_000, ge=0)
+    max_dual_rounds: int = Field(20, ge=0)
+    dual_columns: int = Field(50, ge=1)
     pool: int = Field(16, ge=1)
     master: Literal["highs", "scip"] = "highs"
 
@@ -301,7 +310,7 @@ class _Tracker:
         self.deadline = deadline
         self.t0 = t0
         self.work = {"prefixes": 0, "pairs": 0, "response_bounds": 0, "master_nodes": 0,
-                     "master_rounds": 0}
+                     "master_rounds": 0, "dual_rounds": 0}
         self.trace: list[dict] = []
         self.timed_out = False
 
@@ -455,9 +464,10 @@ def _keep_reaching(cols, pos: int, resp: np.ndarray, target: float):
 
 def _fixed_columns(problem, g, frames, top, opts: PathsOptions, target: float, tr: _Tracker):
     """The columns of each robot of ``g`` that can still beat ``target``: enumerated past the
-    fixing test, then cut by the response bounds (and, for three or more robots, the star
-    relaxation with exact pairwise best responses).  Returns ``(cols, cut_bounds,
-    enumerated)``, or None when the deadline passed during the enumeration."""
+    fixing test, then cut by the response bounds (unless the group has three or more
+    robots and more than ``dual_above`` columns: column generation bounds it instead).
+    Returns ``(cols, cut_bounds, enumerated)``, or None when the deadline passed during
+    the enumeration."""
     k = len(g)
     tops = [top[i] for i in g]
     cols, cut_bounds = [], [target]
@@ -471,6 +481,8 @@ def _fixed_columns(problem, g, frames, top, opts: PathsOptions, target: float, t
         if not cols[-1].complete:
             cut_bounds.append(cols[-1].unexplored_bound + sum(tops) - tops[pos])
     enumerated = [len(c) for c in cols]
+    if k >= 3 and opts.max_dual_rounds and sum(enumerated) > opts.dual_above:
+        return cols, cut_bounds, enumerated  # the column generation bounds the group
     bounds_start = tr.work["response_bounds"]
     for pos in range(k):  # J <= a_i(P) + sum_{j != i} (robot j's best response to P)
         n = len(cols[pos])
@@ -486,24 +498,30 @@ def _fixed_columns(problem, g, frames, top, opts: PathsOptions, target: float, t
             else:                       # past the budget: j's best response <= max a_j
                 resp += top[j]
         cols[pos] = _keep_reaching(cols, pos, resp, target)
+    return cols, cut_bounds, enumerated
+
+
+def _star_cut(problem, cols: list, opts: PathsOptions, target: float, tr: _Tracker) -> list:
+    """The star relaxation of a group of three or more robots: a column is kept when its
+    value plus the exact best responses of every other robot to it reaches ``target``."""
+    k = len(cols)
     pairs_start = tr.work["pairs"]
     w2 = float(problem.w2)
-    if k >= 3:
-        for _sweep in range(2):  # smallest column sets first; a second sweep uses the cuts
-            before = [len(c) for c in cols]
-            for pos in sorted(range(k), key=lambda j: len(cols[j])):
-                if not len(cols[pos]) or tr.expired():
-                    continue
-                resp = np.zeros(len(cols[pos]))
-                for o in sorted((o for o in range(k) if o != pos), key=lambda j: len(cols[j])):
-                    left = max(opts.max_response_pairs - (tr.work["pairs"] - pairs_start), 0)
-                    br, used = best_responses(cols[pos], cols[o], w2, budget=left)
-                    tr.work["pairs"] += used
-                    resp += br
-                cols[pos] = _keep_reaching(cols, pos, resp, target)
-            if [len(c) for c in cols] == before or any(not len(c) for c in cols):
-                break
-    return cols, cut_bounds, enumerated
+    for _sweep in range(2):  # smallest column sets first; a second sweep uses the cuts
+        before = [len(c) for c in cols]
+        for pos in sorted(range(k), key=lambda j: len(cols[j])):
+            if not len(cols[pos]) or tr.expired():
+                continue
+            resp = np.zeros(len(cols[pos]))
+            for o in sorted((o for o in range(k) if o != pos), key=lambda j: len(cols[j])):
+                left = max(opts.max_response_pairs - (tr.work["pairs"] - pairs_start), 0)
+                br, used = best_responses(cols[pos], cols[o], w2, budget=left)
+                tr.work["pairs"] += used
+                resp += br
+            cols[pos] = _keep_reaching(cols, pos, resp, target)
+        if [len(c) for c in cols] == before or any(not len(c) for c in cols):
+            break
+    return cols
 
 
 def _adopt(g, gi, cols, res, paths: list, g_value: dict) -> None:
@@ -557,6 +575,53 @@ def _master_stage(problem, g, gi, frames, cols, known, tau, floor, opts: PathsOp
             "finished": bool(res.finished)}
 
 
+def _dual_stage(problem, g, gi, frames, cols, known, tau, floor, opts: PathsOptions,
+                tr: _Tracker, paths: list, g_value: dict, g_bound: dict, report):
+    """Column generation on the master's LP relaxation over every column of a large group
+    (:mod:`~saropt.solvers.path_colgen`): its Lagrangian bound bounds the group, the master
+    over the columns it generated improves the incumbent, and reduced-cost fixing drops
+    the columns that cannot beat it.  Returns ``(cols, floor, info)``."""
+    mcols = [concat_columns([c, columns_of(frames[i], [paths[i]])]) for c, i in zip(cols, g)]
+    model = build_master(g, mcols, float(problem.w2))
+    inc_flat = model.flat_choice([len(c) - 1 for c in mcols])
+
+    def on_round(_rounds: int, bound: float) -> None:
+        tr.work["dual_rounds"] += 1
+        g_bound[gi] = min(g_bound[gi], max(bound, floor))
+        report("dual")
+
+    out = column_generation(model, inc_flat, known + tau, max_rounds=opts.max_dual_rounds,
+                            per_round=opts.dual_columns, seed=opts.seed, threads=opts.threads,
+                            deadline=tr.deadline, on_round=on_round)
+    info = {"dual_rounds": out.rounds, "dual_bound": out.best.bound,
+            "dual_converged": out.converged, "generated": len(out.columns)}
+    if out.rounds and g_bound[gi] > g_value[gi] + tau:  # ascent over the generated columns
+        gen = out.columns
+        own = [model.col_robot[gen] == k for k in range(len(g))]
+        sub = [mcols[k].subset(model.col_index[gen[o]]) for k, o in enumerate(own)]
+        starts = [[int(np.flatnonzero(model.col_index[gen[o]] == len(mcols[k]) - 1)[0])
+                   for k, o in enumerate(own)],           # the incumbent (in the first LP)
+                  [int(np.argmax(out.weights[o])) for o in own]]  # the last LP's heaviest
+        for start in starts:
+            if not _feasible_choice(sub, start):
+                continue
+            ch = coordinate_ascent(problem, sub, start)
+            v = joint_value(problem, sub, ch)
+            if v > g_value[gi] + 1e-12 * (1.0 + abs(v)):
+                for pos, i in enumerate(g):
+                    paths[i] = sub[pos].path(ch[pos])
+                g_value[gi] = v
+        report("restricted")
+    target = g_value[gi] + tau
+    keep = reduced_cost_keep(out.best, model.col_robot, target)
+    kept = []
+    for k, c in enumerate(cols):  # the incumbent's column (last of mcols) is left out
+        idx = model.col_index[keep & (model.col_robot == k)]
+        kept.append(c.subset(idx[idx < len(c)]))
+    info["columns_after_dual"] = [len(c) for c in kept]
+    return kept, max(floor, target), info
+
+
 def _solve_group(problem, g, gi, frames, pools, inc_cols, top, opts: PathsOptions, tau: float,
                  tr: _Tracker, paths: list, g_value: dict, g_bound: dict, report) -> dict:
     """Solve one group of interacting robots in place (``paths``, ``g_value``, ``g_bound``)."""
@@ -576,6 +641,27 @@ def _solve_group(problem, g, gi, frames, pools, inc_cols, top, opts: PathsOption
         report("fixing")
         tr.expired()
         return info
+    if len(g) >= 3 and sum(len(c) for c in cols) > opts.dual_above \
+            and opts.max_dual_rounds and not tr.expired():
+        cols, floor, dual_info = _dual_stage(problem, g, gi, frames, cols, known, tau, floor, opts,
+                                             tr, paths, g_value, g_bound, report)
+        info.update(dual_info)
+        known = g_value[gi]
+        if any(len(c) == 0 for c in cols):  # reduced-cost fixing: nothing beats the incumbent
+            g_bound[gi] = min(g_bound[gi], floor)
+            info.update(method="dual", finished=True)
+            report("fixing")
+            tr.expired()
+            return info
+    if len(g) >= 3 and not tr.expired():
+        cols = _star_cut(problem, cols, opts, known + tau, tr)
+        info["columns"] = [len(c) for c in cols]
+        if any(len(c) == 0 for c in cols):
+            g_bound[gi] = min(g_bound[gi], floor)
+            info.update(method="fixing", finished=True)
+            report("fixing")
+            tr.expired()
+            return info
     if tr.expired() or (len(g) >= 3 and sum(len(c) for c in cols) > opts.max_master_columns):
         info.update(method="stopped", finished=False,
                     reason="deadline" if tr.timed_out else "max_master_columns")
@@ -602,15 +688,16 @@ class PathsSolver(Solver):
     supports_chance: ClassVar[bool] = True
     anytime: ClassVar[bool] = True
     Options: ClassVar[type[SolverOptions]] = PathsOptions
-    work_unit: ClassVar[str] = "prefixes + pairs + response bounds + master nodes + cut rounds"
+    work_unit: ClassVar[str] = ("prefixes + pairs + response bounds + master nodes + cut rounds"
+                                " + column-generation LPs")
     budgets: ClassVar[dict[str, dict]] = {
         "small": {"max_prefixes": 2_000_000, "max_pairs": 2_000_000, "max_response_pairs": 1_000_000,
                   "max_response_bounds": 500_000, "max_rounds": 10, "max_master_nodes": 20_000,
-                  "max_master_columns": 5_000},
+                  "max_master_columns": 5_000, "dual_above": 5_000, "max_dual_rounds": 5},
         "default": {},
         "large": {"max_prefixes": 200_000_000, "max_pairs": 1_000_000_000,
                   "max_response_pairs": 200_000_000, "max_response_bounds": 20_000_000,
-                  "max_rounds": 200,
+                  "max_rounds": 200, "dual_above": 100_000, "max_dual_rounds": 60,
                   "max_master_nodes": 2_000_000, "max_master_columns": 100_000},
     }
 

@@ -75,7 +75,7 @@ class _RestrictedLP:
         cl = np.concatenate([model.l_lower, np.zeros(m)])
         cu = np.concatenate([np.zeros(m), np.ones(m)])
         cost = np.concatenate([np.zeros(m), -model.w2 * model.z])
-        status = h.passModel(int(2 * m), int(len(lo)), int(a.nnz), 1, 1, 0.0, cost, cl, cu,
+        status = h.passModel(2 * m, len(lo), int(a.nnz), 1, 1, 0.0, cost, cl, cu,
                              lo, up, a.indptr.astype(np.int32), a.indices.astype(np.int32),
                              a.data.astype(float), np.zeros(2 * m, dtype=np.int32))
         if status == highspy.HighsStatus.kError:
@@ -90,7 +90,7 @@ class _RestrictedLP:
         flat = np.asarray(flat, dtype=int)
         if not flat.size:
             return
-        md, k, nv, m = self.model, self.k, self.nv, self.m
+        md, k = self.model, self.k
         n = len(flat)
         assign = sp.csc_matrix((np.ones(n), (md.col_robot[flat], np.arange(n))), shape=(k, n))
         block = sp.csc_matrix(sp.vstack([assign, self._claims[:, flat], -self._log[:, flat],

@@ -352,7 +352,6 @@ def _certify(problem: SupervisorProblem, warm_paths, opts: PathsOptions, tr: _Tr
     rule = claim_rule(problem)
     frames = [robot_frame(problem, i, rule) for i in range(n)]
     const = constant_term(problem)
-    w2 = float(problem.w2)
 
     given = None if warm_paths is None else [np.asarray(p, dtype=int).reshape(-1, 2)
                                              for p in warm_paths]

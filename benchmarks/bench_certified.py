@@ -72,11 +72,14 @@ def _cli_dump(scenario: Path, folder: Path, run_dir: Path) -> None:
                              "--out", str(run_dir), "--force"], check=True)
 
 
-def _with_horizon(src: dict, h: int, name: str, seed: int) -> Path:
+def _with_horizon(src: dict, h: int, name: str, seed: int | None = None) -> Path:
+    """``src`` with horizon ``h`` and the cooperative controller (and ``seed`` if given),
+    written as ``OUT/scenarios/NAME.yaml``."""
     data = dict(src)
     data["supervisor"] = dict(data.get("supervisor", {}), horizon=h)
     data["controller"] = "cooperative"
-    data["seed"] = seed
+    if seed is not None:
+        data["seed"] = seed
     path = OUT / "scenarios" / f"{name}.yaml"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(yaml.safe_dump(data, sort_keys=False))

@@ -143,3 +143,20 @@ def test_backend_with_the_dual_stage_forced_equals_brute_force(seed: int) -> Non
     assert out.bound >= best - 1e-9
     for g in groups:
         assert sum(g["columns_after_dual"]) <= sum(g["enumerated"])
+
+
+@pytest.mark.parametrize("seed", [s for s in INSTANCES if tiny(s).n_robots == 3][:4])
+def test_dual_stage_trace_is_anytime_and_can_be_switched_off(seed: int) -> None:
+    problem = tiny(seed)
+    best, _ = brute(seed)
+    out = certify(problem, None, {"dual_above": 0})
+    bounds = [t["bound"] for t in out.stats["trace"]]
+    values = [t["value"] for t in out.stats["trace"]]
+    assert all(b2 <= b1 + 1e-12 for b1, b2 in zip(bounds, bounds[1:]))
+    assert all(v2 >= v1 - 1e-12 for v1, v2 in zip(values, values[1:]))
+    assert all(b >= best - 1e-9 for b in bounds)
+    assert any(t["stage"] == "dual" for t in out.stats["trace"])
+    off = certify(problem, None, {"dual_above": 0, "max_dual_rounds": 0})
+    assert off.work["dual_rounds"] == 0
+    assert not any(t["stage"] == "dual" for t in off.stats["trace"])
+    assert off.proved and off.objective == pytest.approx(best, abs=1e-7)

@@ -2,7 +2,9 @@
 # 4 x 3 block of cells near a corner, so their perception fields overlap heavily at
 # first and the fleet has to spread out.  Sensors as in the paper's Table 3 (radius
 # 4-6, eta 0.1-0.3).  Used by benchmarks/bench_certified.py for the "10 robots,
-# 100 x 100, clustered starts, horizon 6" setting.
+# 100 x 100, clustered starts, horizon 6" setting (dumped with --solver local).  With
+# --solver paths, give it supervisor.solver_options {gap_tol: 0.01}: at the default
+# 1e-6 a call on the ten-robot group runs for minutes, to its work budgets.
 name: ten-robots-100x100
 seed: 0
 steps: 120
@@ -30,4 +32,4 @@ robots:
 controller: cooperative
 solver: local
 planner: {lambda: 0.6, c1: 2.0, c2: 5.0}
-supervisor: {tau_int: 30, w1: 1.0, w2: 0.05, horizon: 6, time_limit_s: 1.0}
+supervisor: {tau_int: 30, w1: 1.0, w2: 0.05, horizon: 6}

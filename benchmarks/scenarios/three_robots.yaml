@@ -21,4 +21,4 @@ robots:
 controller: cooperative
 solver: local
 planner: {lambda: 0.6, c1: 2.0, c2: 5.0}
-supervisor: {tau_int: 30, w1: 1.0, w2: 0.05, horizon: 6, time_limit_s: 1.0}
+supervisor: {tau_int: 30, w1: 1.0, w2: 0.05, horizon: 6}

@@ -27,7 +27,7 @@ import scipy.sparse as sp
 from saropt.formulations.path_lagrange import LagrangianBound, lagrangian_bound
 from saropt.formulations.path_master import MasterModel
 from saropt.solvers.base import SolverError
-from saropt.solvers.path_cuts import _new_highs
+from saropt.solvers.highs_engine import new_highs
 
 __all__ = ["ColgenOutcome", "column_generation"]
 
@@ -59,7 +59,7 @@ class _RestrictedLP:
         import highspy
 
         self.hs, self.model = highspy, model
-        h = _new_highs()
+        h = new_highs(verbose=False)
         h.setOptionValue("threads", int(threads))
         h.setOptionValue("random_seed", int(seed))
         h.setOptionValue("solver", "simplex")

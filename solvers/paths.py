@@ -417,6 +417,25 @@ def _certify(problem: SupervisorProblem, warm_paths, opts: PathsOptions, tr: _Tr
                             dict(tr.work), stats)
 
 
+def _ascend(problem, g, gi, cand: Sequence[RobotPaths], starts, paths: list,
+            g_value: dict) -> None:
+    """Coordinate ascent over the columns ``cand`` (one set per robot of ``g``) from each
+    feasible choice in ``starts``; the best result is adopted, in place, if it beats the
+    group's value."""
+    best_choice, best_v = None, g_value[gi]
+    for start in starts:
+        if any(len(c) <= s for c, s in zip(cand, start)) or not _feasible_choice(cand, start):
+            continue
+        ch = coordinate_ascent(problem, cand, start)
+        v = joint_value(problem, cand, ch)
+        if v > best_v + 1e-12:
+            best_choice, best_v = ch, v
+    if best_choice is not None and best_v > g_value[gi]:
+        for pos, i in enumerate(g):
+            paths[i] = cand[pos].path(best_choice[pos])
+        g_value[gi] = best_v
+
+
 def _improve_incumbent(problem, g, gi, frames, pools, inc_cols, tr: _Tracker, paths: list,
                        g_value: dict) -> None:
     """Heuristics on one group, in place: coordinate ascent over the incumbent and pool
@@ -424,18 +443,7 @@ def _improve_incumbent(problem, g, gi, frames, pools, inc_cols, tr: _Tracker, pa
     incumbent and from every robot's best path, in the group's order and reversed)."""
     k = len(g)
     cand = [concat_columns([inc_cols[i], pools[i]]) for i in g]
-    best_choice, best_v = [0] * k, g_value[gi]
-    for start in ([0] * k, [1] * k):
-        if any(len(c) <= s for c, s in zip(cand, start)) or not _feasible_choice(cand, start):
-            continue
-        ch = coordinate_ascent(problem, cand, start)
-        v = joint_value(problem, cand, ch)
-        if v > best_v + 1e-12:
-            best_choice, best_v = ch, v
-    if best_v > g_value[gi]:
-        for pos, i in enumerate(g):
-            paths[i] = cand[pos].path(best_choice[pos])
-        g_value[gi] = best_v
+    _ascend(problem, g, gi, cand, ([0] * k, [1] * k), paths, g_value)
     rule = frames[g[0]].rule
     tops_start = list(paths)
     for i in g:
@@ -601,15 +609,7 @@ def _dual_stage(problem, g, gi, frames, cols, known, tau, floor, opts: PathsOpti
         starts = [[int(np.flatnonzero(model.col_index[gen[o]] == len(mcols[k]) - 1)[0])
                    for k, o in enumerate(own)],           # the incumbent (in the first LP)
                   [int(np.argmax(out.weights[o])) for o in own]]  # the last LP's heaviest
-        for start in starts:
-            if not _feasible_choice(sub, start):
-                continue
-            ch = coordinate_ascent(problem, sub, start)
-            v = joint_value(problem, sub, ch)
-            if v > g_value[gi] + 1e-12 * (1.0 + abs(v)):
-                for pos, i in enumerate(g):
-                    paths[i] = sub[pos].path(ch[pos])
-                g_value[gi] = v
+        _ascend(problem, g, gi, sub, starts, paths, g_value)
         report("restricted")
     target = g_value[gi] + tau
     keep = reduced_cost_keep(out.best, model.col_robot, target)
@@ -619,6 +619,17 @@ def _dual_stage(problem, g, gi, frames, cols, known, tau, floor, opts: PathsOpti
         kept.append(c.subset(idx[idx < len(c)]))
     info["columns_after_dual"] = [len(c) for c in kept]
     return kept, max(floor, target), info
+
+
+def _closed(info: dict, method: str, floor: float, gi: int, g_bound: dict, tr: _Tracker,
+            report) -> dict:
+    """A group some robot of which has no column left: no choice beats the target, so its
+    bound is ``floor``."""
+    g_bound[gi] = min(g_bound[gi], floor)
+    info.update(method=method, finished=True)
+    report("fixing")
+    tr.expired()
+    return info
 
 
 def _solve_group(problem, g, gi, frames, pools, inc_cols, top, opts: PathsOptions, tau: float,
@@ -635,11 +646,7 @@ def _solve_group(problem, g, gi, frames, pools, inc_cols, top, opts: PathsOption
     info = {"robots": list(g), "enumerated": enumerated, "columns": [len(c) for c in cols]}
     floor = max(cut_bounds)
     if any(len(c) == 0 for c in cols):  # no choice can beat known + tau
-        g_bound[gi] = min(g_bound[gi], floor)
-        info.update(method="fixing", finished=True)
-        report("fixing")
-        tr.expired()
-        return info
+        return _closed(info, "fixing", floor, gi, g_bound, tr, report)
     if len(g) >= 3 and sum(len(c) for c in cols) > opts.dual_above \
             and opts.max_dual_rounds and not tr.expired():
         cols, floor, dual_info = _dual_stage(problem, g, gi, frames, cols, known, tau, floor, opts,
@@ -647,20 +654,12 @@ def _solve_group(problem, g, gi, frames, pools, inc_cols, top, opts: PathsOption
         info.update(dual_info)
         known = g_value[gi]
         if any(len(c) == 0 for c in cols):  # reduced-cost fixing: nothing beats the incumbent
-            g_bound[gi] = min(g_bound[gi], floor)
-            info.update(method="dual", finished=True)
-            report("fixing")
-            tr.expired()
-            return info
+            return _closed(info, "dual", floor, gi, g_bound, tr, report)
     if len(g) >= 3 and not tr.expired():
         cols = _star_cut(problem, cols, opts, known + tau, tr)
         info["columns"] = [len(c) for c in cols]
         if any(len(c) == 0 for c in cols):
-            g_bound[gi] = min(g_bound[gi], floor)
-            info.update(method="fixing", finished=True)
-            report("fixing")
-            tr.expired()
-            return info
+            return _closed(info, "fixing", floor, gi, g_bound, tr, report)
     if tr.expired() or (len(g) >= 3 and sum(len(c) for c in cols) > opts.max_master_columns):
         info.update(method="stopped", finished=False,
                     reason="deadline" if tr.timed_out else "max_master_columns")

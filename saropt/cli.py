@@ -387,6 +387,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     for register in _EXTRA_COMMANDS:
         register(sub)
+    for name in ("solve", "validate", "compare", "study", "report"):
+        if name in sub.choices:
+            sub.choices[name].add_argument(
+                "--allow-plugin-imports", action="store_true",
+                help="let 'module:Class' names in scenario and study files import their module "
+                "(this runs code; default: only built-in, registered and entry-point names)")
     return p
 
 
@@ -445,7 +451,13 @@ def main(argv: list[str] | None = None) -> int:
         if not getattr(args, "command", None):
             parser.print_help()
             return 2
-        code = int(args.func(args) or 0)
+        if getattr(args, "allow_plugin_imports", False):
+            from saropt.registry import allow_plugin_imports
+
+            with allow_plugin_imports():
+                code = int(args.func(args) or 0)
+        else:
+            code = int(args.func(args) or 0)
         sys.stdout.flush()
         return code
     except InputError as exc:

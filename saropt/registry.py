@@ -6,20 +6,30 @@ A name resolves, in this order, to
 - a built-in name (``"cooperative"``, ``"paths"``, ...);
 - a name published by an installed distribution under the entry-point group
   ``saropt.solvers`` or ``saropt.controllers``;
-- ``"package.module:Class"``: any importable class.
+- ``"package.module:Class"``: an importable class, **only** when importing code named
+  by data was allowed (:func:`allow_plugin_imports`, the environment variable
+  ``SAROPT_ALLOW_CODE_FROM_DATA=1`` or the command-line flag ``--allow-plugin-imports``).
+  Importing a module runs its code, so by default such a string is refused before
+  anything is imported: a scenario, study or problem file is data and never makes
+  saropt run code.
 
 A class or an instance may be given wherever a name may.  Built-ins and entry
 points are imported only when used, so a missing library costs nothing until then.
+An abstract class (such as ``Controller`` or ``Solver`` themselves) is refused.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import importlib.metadata
+import inspect
+import os
 from collections.abc import Callable
 from typing import Any, Generic, TypeVar
 
 import numpy as np
+from pydantic import ValidationError
 
 from saropt.controllers.base import Controller
 from saropt.errors import InputError
@@ -30,7 +40,11 @@ __all__ = [
     "CONTROLLERS",
     "SOLVERS",
     "Registry",
+    "ALLOW_IMPORTS_VARIABLE",
+    "PluginImportRefused",
     "RegistryError",
+    "allow_plugin_imports",
+    "plugin_imports_allowed",
     "build_controller",
     "available_solvers",
     "make_solver",
@@ -47,6 +61,41 @@ class RegistryError(InputError):
     """A controller or solver name that resolves to nothing usable."""
 
 
+class PluginImportRefused(RegistryError):
+    """A ``"module:Class"`` name while importing code named by data is not allowed."""
+
+
+ALLOW_IMPORTS_VARIABLE = "SAROPT_ALLOW_CODE_FROM_DATA"
+"""Set to ``1`` to let ``"module:Class"`` names import (and so run) the module they name."""
+
+_REGISTER_HINT = ("register it as an entry point in the group {group} (or with saropt.{func} "
+                  f"in Python), or opt in with {ALLOW_IMPORTS_VARIABLE}=1 or "
+                  "--allow-plugin-imports (this runs code)")
+
+
+def plugin_imports_allowed() -> bool:
+    """Whether ``"module:Class"`` names may import their module (the opt-in is set)."""
+    return os.environ.get(ALLOW_IMPORTS_VARIABLE, "").strip().lower() in {"1", "true", "yes"}
+
+
+@contextlib.contextmanager
+def allow_plugin_imports(allowed: bool = True):
+    """Within the block, ``"module:Class"`` names import their module (``allowed``) or are
+    refused.  Sets :data:`ALLOW_IMPORTS_VARIABLE`, so worker processes started inside inherit it."""
+    old = os.environ.get(ALLOW_IMPORTS_VARIABLE)
+    if allowed:
+        os.environ[ALLOW_IMPORTS_VARIABLE] = "1"
+    else:
+        os.environ.pop(ALLOW_IMPORTS_VARIABLE, None)
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop(ALLOW_IMPORTS_VARIABLE, None)
+        else:
+            os.environ[ALLOW_IMPORTS_VARIABLE] = old
+
+
 def _import_target(target: str) -> Any:
     """The object ``"package.module:Attr"`` names; ImportError/AttributeError if absent."""
     module, _, attr = target.partition(":")
@@ -54,6 +103,13 @@ def _import_target(target: str) -> Any:
     for part in attr.split("."):
         obj = getattr(obj, part)
     return obj
+
+
+def _short(value: object, limit: int = 80, quote: bool = True) -> str:
+    """``repr(value)`` (or ``str`` without ``quote``) cut to ``limit`` characters, so that an
+    error line stays one short line."""
+    text = repr(value) if quote else " ".join(str(value).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 class Registry(Generic[T]):
@@ -109,8 +165,17 @@ class Registry(Generic[T]):
     def _check_class(self, obj: object, spec: object) -> type[T]:
         if not (isinstance(obj, type) and issubclass(obj, self.base)):
             raise RegistryError(
-                f"{self.kind} {spec!r} is not a subclass of {self.base.__module__}.{self.base.__name__}")
+                f"{self.kind} {_short(spec)} is not a subclass of {self.base.__module__}.{self.base.__name__}")
+        if inspect.isabstract(obj) or obj is self.base:
+            raise RegistryError(f"{self.kind} {_short(spec)} is an abstract class; name a concrete "
+                                f"subclass of {self.base.__name__}")
         return obj
+
+    def _refuse_import(self, spec: str) -> None:
+        func = "register_solver" if self.kind == "solver" else "register_controller"
+        raise PluginImportRefused(f"{self.kind} {_short(spec, 60)}: a 'module:Class' name is not "
+                                  "imported (importing runs code); "
+                                  + _REGISTER_HINT.format(group=self.group, func=func))
 
     def get_class(self, spec: str | type[T] | T) -> type[T]:
         """The class ``spec`` names (or is, or is an instance of)."""
@@ -129,11 +194,15 @@ class Registry(Generic[T]):
             elif spec in (eps := self._entry_points()):
                 obj = eps[spec].load()
             elif ":" in spec:
+                if not plugin_imports_allowed():
+                    self._refuse_import(spec)
                 obj = _import_target(spec)
             else:
-                raise RegistryError(f"unknown {self.kind} {spec!r}; known {self.kind}s: {', '.join(self.names())}")
+                raise RegistryError(f"unknown {self.kind} {_short(spec)}; known {self.kind}s: "
+                                    f"{', '.join(self.names())}")
         except (ImportError, AttributeError) as exc:
-            raise RegistryError(f"{self.kind} {spec!r} cannot be loaded: {type(exc).__name__}: {exc}") from None
+            raise RegistryError(f"{self.kind} {_short(spec)} cannot be loaded: {type(exc).__name__}: "
+                                f"{_short(exc, 120, quote=False)}") from None
         return self._check_class(obj, spec)
 
 
@@ -201,10 +270,10 @@ def make_solver(spec: str | type[Solver] | Solver, options: dict | None = None,
                                 "which is not installed")
     try:
         return cls(budget=budget, **options)
-    except InputError:
-        raise
-    except (TypeError, ValueError) as exc:  # the backend's options model refused an option
-        raise InputError(f"supervisor.solver_options: {' '.join(str(exc).split())}") from None
+    except ValidationError as exc:  # a backend's own options model refused an option
+        raise InputError(f"supervisor.solver_options: {_short(exc, 200, quote=False)}") from None
+    # Any other exception of the constructor (TypeError, ValueError, ...) is the backend's
+    # bug and propagates: the base class reports bad options as SolverOptionError.
 
 
 def scenario_solver_options(scn: Scenario) -> dict:

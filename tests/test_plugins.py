@@ -14,7 +14,7 @@ import yaml
 
 import saropt
 from saropt.errors import InputError
-from saropt.registry import CONTROLLERS, SOLVERS, RegistryError
+from saropt.registry import CONTROLLERS, SOLVERS, RegistryError, allow_plugin_imports
 from conftest import small_scenario
 
 PLUGIN = textwrap.dedent('''
@@ -82,8 +82,16 @@ def coop(**over) -> dict:
                           **over)
 
 
+def test_module_class_names_are_refused_without_the_opt_in(plugin_dir, monkeypatch):
+    monkeypatch.delenv("SAROPT_ALLOW_CODE_FROM_DATA", raising=False)
+    with pytest.raises(InputError, match="SAROPT_ALLOW_CODE_FROM_DATA"):
+        saropt.run(coop(solver="saropt_demo_plugin:StaySolver"))
+    assert "saropt_demo_plugin" not in sys.modules
+
+
 def test_module_class_solver_runs_in_the_closed_loop(plugin_dir):
-    r = saropt.run(coop(solver="saropt_demo_plugin:StaySolver"))
+    with allow_plugin_imports():
+        r = saropt.run(coop(solver="saropt_demo_plugin:StaySolver"))
     assert r.metrics["solver"] == "saropt_demo_plugin:StaySolver"
     assert r.supervisor_calls > 0 and r.supervisor_failures == 0
     assert {s["solver"] for s in r.metrics["solver_stats"]} == {"stay_plugin"}
@@ -119,13 +127,15 @@ def test_a_class_of_the_wrong_kind_is_refused(plugin_dir):
         saropt.register_solver("wrong", "saropt_demo_plugin:StillController")
         SOLVERS.get_class("wrong")
     SOLVERS.unregister("wrong")
-    with pytest.raises(InputError, match="cannot be loaded"):
+    with allow_plugin_imports(), pytest.raises(InputError, match="cannot be loaded"):
         saropt.run(coop(), solver="saropt_demo_plugin:NoSuchClass")
 
 
 def test_a_bug_in_a_plugin_propagates(plugin_dir):
+    import saropt_demo_plugin as plug
+
     with pytest.raises(AttributeError, match="no_such_attribute"):
-        saropt.run(coop(solver="saropt_demo_plugin:BrokenSolver"))
+        saropt.run(coop(), solver=plug.BrokenSolver)
 
 
 def _cli(args, site: Path, cwd: Path) -> subprocess.CompletedProcess:
@@ -143,7 +153,7 @@ def test_plugins_run_in_saropt_solve_and_compare(plugin_dir, tmp_path):
         out = tmp_path / f"out-{solver.replace(':', '-')}"
         dump = tmp_path / f"dump-{solver.replace(':', '-')}"
         p = _cli(["solve", str(f), "--quiet", "--no-plots", "--out", str(out),
-                  "--dump-problems", str(dump)], plugin_dir, tmp_path)
+                  "--dump-problems", str(dump), "--allow-plugin-imports"], plugin_dir, tmp_path)
         assert p.returncode == 0, p.stderr
         m = json.loads((out / "metrics.json").read_text())
         assert m["solver"] == solver and m["supervisor_calls"] > 0

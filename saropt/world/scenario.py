@@ -243,10 +243,12 @@ class Scenario(_Strict):
                                          description="the robots (1..50): start cell and sensor")]
     controller: Annotated[str, Strict()] = Field(
         "cooperative", description="the controller: cooperative | selfish | pure_mpc | acs | "
-        "exhaustive, another registered name, or 'package.module:Class' (resolved when a run is built)")
+        "exhaustive, or another registered or entry-point name; 'package.module:Class' only with "
+        "--allow-plugin-imports or SAROPT_ALLOW_CODE_FROM_DATA=1 (this runs code)")
     solver: Annotated[str, Strict()] = Field(
         "paths", description="the supervisor's solver backend: a name listed by `saropt solvers`, "
-        "another registered name, or 'package.module:Class' (used by the controllers that call a supervisor)")
+        "another registered or entry-point name; 'package.module:Class' only with --allow-plugin-imports "
+        "or SAROPT_ALLOW_CODE_FROM_DATA=1 (this runs code); used by the controllers that call a supervisor")
     planner: Planner = Field(Planner(), description="the local planner (eq. 8-10)")
     supervisor: Supervisor = Field(Supervisor(), description="the supervisory MPC (eq. 11-12)")
     fuzzy: FuzzyConfig = Field(FuzzyConfig(), description="membership functions of the local fuzzy "

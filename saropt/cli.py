@@ -24,7 +24,8 @@ from saropt import __version__
 from saropt.errors import InputError
 from saropt.studies.cli import register_report, register_study
 
-__all__ = ["OUTPUT_ROOT", "Terminated", "build_parser", "float_list_arg", "int_arg", "main"]
+__all__ = ["MAX_LINE", "OUTPUT_ROOT", "Terminated", "build_parser", "cut_line", "float_list_arg",
+           "int_arg", "main"]
 
 OUTPUT_ROOT = Path("saropt-out")
 """Where ``solve`` and ``study`` write without ``--out``: OUTPUT_ROOT/<name>."""
@@ -197,7 +198,7 @@ def cmd_validate(args) -> int:
     if problems:
         for key, reason in problems:
             where = f"{key}: " if key else ""
-            print(f"saropt: error: {args.scenario}: {where}{reason}", file=sys.stderr)
+            print(cut_line(f"saropt: error: {args.scenario}: {where}{reason}"), file=sys.stderr)
         if len(problems) > 1:
             print(f"saropt: {args.scenario}: {len(problems)} problems", file=sys.stderr)
         return 2
@@ -424,6 +425,42 @@ def _os_error_line(exc: OSError) -> str:
     return f"{where}{reason}" + (f" ({name})" if name and name not in reason else "")
 
 
+MAX_LINE = 300
+"""The longest error line printed: longer ones (a huge value quoted back) are cut."""
+
+
+def cut_line(text: str, limit: int = MAX_LINE) -> str:
+    """``text`` as one line (whitespace runs collapsed) of at most ``limit`` characters."""
+    line = " ".join(str(text).split())
+    return line if len(line) <= limit else line[: limit - 5] + " ..."
+
+
+class _ClosedStream:
+    """Stands for a standard stream the process was started without (``>&-``): writing
+    to it is an OSError (EBADF), reported as an environment problem (exit 2)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def write(self, text: str) -> int:
+        if not text:
+            return 0
+        raise OSError(errno.EBADF, f"{self.name} is closed (started with {self.name} shut)")
+
+    def flush(self) -> None:
+        pass
+
+    def isatty(self) -> bool:
+        return False
+
+
+def _error(text: str) -> None:
+    try:
+        print(cut_line(f"saropt: {text}"), file=sys.stderr)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
 def _on_sigterm(signum, frame):
     raise Terminated()
 
@@ -445,6 +482,10 @@ def main(argv: list[str] | None = None) -> int:
         old_term = signal.signal(signal.SIGTERM, _on_sigterm)
     except ValueError:  # not the main thread
         pass
+    if sys.stdout is None:
+        sys.stdout = _ClosedStream("stdout")
+    if sys.stderr is None:
+        sys.stderr = _ClosedStream("stderr")
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
@@ -461,31 +502,41 @@ def main(argv: list[str] | None = None) -> int:
         sys.stdout.flush()
         return code
     except InputError as exc:
-        print(f"saropt: error: {exc}", file=sys.stderr)
+        _error(f"error: {exc}")
         return 2
     except BrokenPipeError:
         _silence_stdout()
-        print("saropt: error: stdout: broken pipe (the reading end was closed)", file=sys.stderr)
+        _error("error: stdout: broken pipe (the reading end was closed)")
         return 2
     except Terminated:
-        print("saropt: terminated", file=sys.stderr)
+        _error("terminated")
         return 143
     except KeyboardInterrupt:
-        print("saropt: interrupted", file=sys.stderr)
+        _error("interrupted")
         return 130
+    except UnicodeEncodeError as exc:
+        _silence_stdout()
+        _error(f"error: the output's encoding ({exc.encoding}) cannot write a character of it "
+               f"({exc.object[exc.start:exc.end]!a}); set PYTHONIOENCODING=utf-8")
+        return 2
     except OSError as exc:
-        print(f"saropt: error: {_os_error_line(exc)}", file=sys.stderr)
+        if exc.errno in (errno.EBADF, errno.ENOSPC, errno.EIO) and exc.filename is None:
+            _silence_stdout()
+        _error(f"error: {_os_error_line(exc)}")
         return 2
     except MemoryError:
-        print("saropt: error: out of memory", file=sys.stderr)
+        _error("error: out of memory")
+        return 2
+    except RecursionError:
+        _error("error: the input is nested too deeply")
         return 2
     except Exception as exc:
         if os.environ.get("SAROPT_DEBUG"):
             raise
         log = _crash_log(exc)
         where = f"; the traceback is in {log}" if log else ""
-        print(f"saropt: internal error: {exc.__class__.__name__}: {' '.join(str(exc).split())}"
-              f"{where} (a bug: please report it)", file=sys.stderr)
+        _error(f"internal error: {exc.__class__.__name__}: {cut_line(exc, 160)}{where} "
+               "(a bug: please report it)")
         return 1
     finally:
         if old_term is not None:

@@ -5,8 +5,10 @@ block, ``/dev/zero`` never ends) and files larger than :func:`max_input_bytes`
 (parsing a multi-megabyte YAML file takes minutes).  :func:`load_yaml_text` is a
 YAML 1.2 safe loader (ruamel.yaml): no Python objects, no base-60 numbers
 (``1:10`` is the string ``"1:10"``, not 70), no ``yes``/``no`` booleans, duplicate
-keys refused, a document whose aliases expand to more than :data:`MAX_YAML_NODES`
-values refused (a "billion laughs" file).  Every failure is an
+keys refused, merge keys (``<<``) refused, a document whose aliases expand to more
+than :data:`MAX_YAML_NODES` values refused (a "billion laughs" file).  Line ends
+(``\r\n``, a bare ``\r``, and the Unicode line separators) are normalised to ``\n``
+before the ``%YAML`` version directive is looked for, so no line-end trick hides one.  Every failure is an
 :class:`~saropt.errors.InputError` of one line that names the file.
 """
 
@@ -15,12 +17,13 @@ from __future__ import annotations
 import os
 import re
 import stat
+import sys
 from pathlib import Path
 
 from saropt.errors import InputError
 
 __all__ = ["DEFAULT_MAX_INPUT_BYTES", "MAX_YAML_NODES", "SIZE_VARIABLE", "load_yaml_text",
-           "max_input_bytes", "read_input_bytes", "read_input_yaml"]
+           "max_input_bytes", "normalise_line_ends", "read_input_bytes", "read_input_yaml"]
 
 DEFAULT_MAX_INPUT_BYTES = 512 * 1024
 """The largest input file read (scenario and study files), unless SAROPT_MAX_INPUT_BYTES says."""
@@ -32,6 +35,35 @@ MAX_YAML_NODES = 1_000_000
 """The most values a YAML document may hold once its aliases are expanded."""
 
 _DIRECTIVE = re.compile(r"^%YAML[ \t]+(\S+)", re.MULTILINE)
+_LINE_ENDS = re.compile("\r\n|[\r\x85\u2028\u2029]")
+
+
+class _MergeKey(Exception):
+    """A ``<<`` merge key met while constructing a mapping (carries its line)."""
+
+    def __init__(self, line: int, column: int) -> None:
+        super().__init__(line, column)
+        self.line, self.column = line, column
+
+
+def _constructor():
+    """ruamel.yaml's safe constructor without merge keys (``<<``: a YAML 1.1 type)."""
+    from ruamel.yaml.constructor import SafeConstructor
+
+    class NoMergeConstructor(SafeConstructor):
+        def flatten_mapping(self, node):
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    mark = key_node.start_mark
+                    raise _MergeKey(mark.line + 1, mark.column + 1)
+            return super().flatten_mapping(node)
+
+    return NoMergeConstructor
+
+
+def normalise_line_ends(text: str) -> str:
+    """``text`` with every line end (``\r\n``, ``\r``, NEL, LS, PS) written as ``\n``."""
+    return _LINE_ENDS.sub("\n", text)
 
 
 def max_input_bytes() -> int:
@@ -133,13 +165,18 @@ def load_yaml_text(text: str, source: str) -> object:
     from ruamel.yaml import YAML
     from ruamel.yaml.error import MarkedYAMLError, YAMLError
 
+    text = normalise_line_ends(text)
     for version in _DIRECTIVE.findall(text):
         if version != "1.2":
             raise InputError(f"{source}: `%YAML {version}` directive: saropt reads YAML 1.2 only; "
                              "remove the directive")
     loader = YAML(typ="safe", pure=True)
+    loader.Constructor = _constructor()
     try:
         data = loader.load(text)
+    except _MergeKey as exc:
+        raise InputError(f"{source}: merge key `<<` at line {exc.line}, column {exc.column}: "
+                         "saropt reads YAML 1.2, which has no merge keys; write the keys out") from None
     except MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
@@ -151,6 +188,11 @@ def load_yaml_text(text: str, source: str) -> object:
         raise InputError(f"{source}: broken YAML: {' '.join(str(exc).split())}") from None
     except RecursionError:
         raise InputError(f"{source}: broken YAML: nested too deeply") from None
+    except ValueError as exc:  # an integer of more digits than Python converts (4300)
+        if "digits" not in str(exc):
+            raise
+        raise InputError(f"{source}: a number has more digits than saropt reads "
+                         f"({sys.get_int_max_str_digits()}); no key takes such a number") from None
     if _count_nodes(data, MAX_YAML_NODES) > MAX_YAML_NODES:
         raise InputError(f"{source}: the YAML document expands to more than {MAX_YAML_NODES:,} "
                          "values (aliases repeated too often)")

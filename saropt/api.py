@@ -89,7 +89,7 @@ class RunResult:
         """
         directory = Path(directory)
         prepare_output(directory, force, "directory")
-        stage = StagedFolder(directory)
+        stage = StagedFolder(directory, replace=force, flag="directory")
         try:
             write_run(self.record, stage.path, plots=plots)
             stage.commit()
@@ -148,10 +148,14 @@ def solve(problem: Any, solver: Any = "milp", warm_start: Sequence[np.ndarray] |
     from saropt.registry import make_solver
 
     if isinstance(problem, (str, Path)):
-        path = problem
-        problem = SupervisorProblem.load(path)
+        from saropt.problem_files import load_problem_file
+
+        problem, stored_warm = load_problem_file(problem)
         if warm_start is None:
-            warm_start = SupervisorProblem.load_warm_start(path)
+            warm_start = stored_warm
+    elif not isinstance(problem, SupervisorProblem):
+        raise InputError(f"problem: expected a SupervisorProblem or the path of a saved one, not "
+                         f"{type(problem).__name__}")
     return make_solver(solver, options).solve(problem, warm_start)
 
 
@@ -228,7 +232,7 @@ def solve_to_folder(scn: Scenario, out: str | Path | None = None, progress=None,
         out_dir = dump_dir = None
         if out_p is not None:
             if staged:
-                stages.append(StagedFolder(out_p))
+                stages.append(StagedFolder(out_p, replace=force, flag="--out"))
                 out_dir = stages[-1].path
             else:
                 out_dir = check_output_dir(out_p)
@@ -237,7 +241,7 @@ def solve_to_folder(scn: Scenario, out: str | Path | None = None, progress=None,
             if nested is not None:
                 dump_dir = out_dir / nested
             elif staged:
-                stages.insert(0, StagedFolder(dump_p))
+                stages.insert(0, StagedFolder(dump_p, replace=force, flag="--dump-problems"))
                 dump_dir = stages[0].path
             else:
                 dump_dir = check_output_dir(dump_p, "--dump-problems")

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from saropt.errors import InputError, Problem, format_problems
 
-__all__ = ["check_runnable", "runnable_problems", "uses_solver"]
+__all__ = ["check_runnable", "runnable_problems", "size_problems", "uses_solver"]
 
 
 def uses_solver(controller) -> bool:
@@ -57,7 +57,26 @@ def runnable_problems(scn, controller=None, solver=None) -> list[Problem]:
     except InputError as exc:
         key, _, reason = str(exc).partition(": ")
         problems.append((key, reason) if reason else ("", str(exc)))
+    problems += size_problems(scn, controller)
     return problems
+
+
+def size_problems(scn, controller=None) -> list[Problem]:
+    """The bounds of :mod:`saropt.limits` that one run of ``scn`` would exceed, as ``(key, reason)``
+    (the key ``supervisor`` for a supervisor call, else ``steps``).  ``controller`` replaces
+    the scenario's (a controller without a supervisor has no supervisor call to bound)."""
+    from saropt.limits import check_run_size
+
+    try:
+        needs = uses_solver(scn.controller if controller is None else controller)
+    except InputError:
+        needs = True  # a name that does not resolve is reported by runnable_problems
+    try:
+        check_run_size(scn, "", needs_solver=needs)
+    except InputError as exc:
+        reason = str(exc).removeprefix(": ")
+        return [("supervisor" if "supervisor call" in reason else "steps", reason)]
+    return []
 
 
 def check_runnable(scn, source: str = "scenario", controller=None, solver=None) -> None:

@@ -174,11 +174,11 @@ def cmd_render(args) -> int:
     from saropt.stored import load_run
 
     fps = _fps(args.fps)
-    out, fmt = resolve_output(args.run_dir, args.out, args.format)
+    out, fmt = resolve_output(args.run_dir, args.out, args.format, args.force)
     run = load_run(args.run_dir)
     tick, close = _progress(run.steps + 1, args.quiet, "render")
     try:
-        path = write_animation(run, out, fmt=fmt, fps=fps, progress=tick)
+        path = write_animation(run, out, fmt=fmt, fps=fps, progress=tick, force=args.force)
     finally:
         close()
     if not args.quiet:
@@ -242,6 +242,7 @@ def cmd_compare(args) -> int:
     from saropt.compare import (
         COMPARE_COLUMNS,
         SUMMARY_COLUMNS,
+        check_compare_output,
         check_problem_files,
         check_solvers,
         compare_problems,
@@ -260,6 +261,7 @@ def cmd_compare(args) -> int:
         raise InputError(f"--budgets: {bad[0]!r} is not one of {', '.join(BUDGETS)}")
     limits: list[float | None] = [None] if args.time_limit is None else list(args.time_limit)
     out = prepare_output_file(Path(args.out) if args.out else Path(args.directory[0]) / "compare.csv")
+    check_compare_output(out, args.directory, files, args.force)
     check_solvers(solvers, budgets, limits)
     check_problem_files(files)
     tick, close = _progress(len(files) * len(solvers) * len(budgets) * len(limits), args.quiet,
@@ -269,9 +271,10 @@ def cmd_compare(args) -> int:
                                 progress=(lambda: tick(1)) if tick else None)
     finally:
         close()
-    write_csv(out, rows, COMPARE_COLUMNS)
     summary = summarise(rows)
-    write_csv(out.with_name(out.stem + "_summary.csv"), summary, SUMMARY_COLUMNS)
+    write_csv(out.with_name(out.stem + "_summary.csv"), summary, SUMMARY_COLUMNS,
+              replace=args.force)
+    write_csv(out, rows, COMPARE_COLUMNS, replace=args.force)
     print(f"{len(files)} problems; table: {out}")
     print("statuses: opt = proven optimal, feas = a solution without proof, budget = stopped "
           "by its work budget (or wall clock) with a solution, fail = a declared failure; "
@@ -356,6 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", metavar="FILE",
                    help="output file (default: RUN_DIR/animation.gif or .mp4)")
     r.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    r.add_argument("--force", action="store_true", help="replace an existing output file")
     r.set_defaults(func=cmd_render)
 
     v = sub.add_parser("validate", help="check a scenario file", epilog=_EXAMPLES["validate"],
@@ -384,6 +388,7 @@ def build_parser() -> argparse.ArgumentParser:
                          "(default: none, so results repeat exactly)")
     cp.add_argument("--out", help="CSV table (default: compare.csv in the first DIRECTORY)")
     cp.add_argument("--quiet", action="store_true", help="no progress bar")
+    cp.add_argument("--force", action="store_true", help="replace existing --out tables")
     cp.set_defaults(func=cmd_compare)
 
     for register in _EXTRA_COMMANDS:

@@ -4,19 +4,18 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 import time
-import zipfile
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from saropt.errors import InputError
-from saropt.formulations.problem import SupervisorProblem
 from saropt.output import atomic_write_bytes
 from saropt.registry import make_solver
 
-__all__ = ["COMPARE_COLUMNS", "STATUS_CLASSES", "SUMMARY_COLUMNS", "add_best", "check_problem_files",
+__all__ = ["COMPARE_COLUMNS", "STATUS_CLASSES", "SUMMARY_COLUMNS", "add_best", "check_compare_output", "check_problem_files",
            "check_solvers", "compare_problems", "problem_files", "status_class", "summarise",
            "write_csv"]
 
@@ -40,7 +39,6 @@ STATUS_CLASSES = ("optimal", "feasible", "budget_reached", "failed")
 """How a solve ended, for the summary: proven optimal; a solution without proof; stopped by its
 work budget or wall clock with a solution; no solution (a declared failure)."""
 
-_LOAD_ERRORS = (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile, TypeError)
 
 
 def status_class(status: str) -> str:
@@ -86,11 +84,10 @@ def check_solvers(solvers: Sequence[str], budgets: Sequence[str] = ("default",),
 
 
 def _load(f: Path):
-    try:
-        return SupervisorProblem.load(f), SupervisorProblem.load_warm_start(f)
-    except _LOAD_ERRORS as exc:
-        raise InputError(f"{f}: not a saved supervisor problem (truncated or corrupt: "
-                         f"{exc.__class__.__name__})") from None
+    """The problem and warm start saved in ``f``, checked as an input (:mod:`saropt.problem_files`)."""
+    from saropt.problem_files import load_problem_file
+
+    return load_problem_file(f)
 
 
 def check_problem_files(files: Iterable[Path]) -> None:
@@ -207,11 +204,40 @@ def summarise(rows: list[dict]) -> list[dict]:
     return out
 
 
-def write_csv(path: Path, rows: list[dict], columns) -> None:
+def check_compare_output(out: Path, directories: Sequence[str | Path], files: Sequence[Path],
+                         force: bool = False) -> Path:
+    """``out`` (and its ``_summary`` sibling) checked as the tables to write, before any solve:
+    InputError naming ``--out`` if one is an input file of the comparison, would be read as
+    one (a problem file or a manifest inside an input folder, or not a ``.csv`` there), is
+    not a regular file, or already exists (unless ``force``)."""
+    from saropt.output import check_file_target
+
+    out = Path(out)
+    summary = out.with_name(out.stem + "_summary.csv")
+    inputs = {Path(f).resolve() for f in files}
+    folders = [Path(d).resolve() for d in directories]
+    for target in (out, summary):
+        resolved = target.resolve()
+        if resolved in inputs:
+            raise InputError(f"--out {target}: is an input of this comparison; choose another file")
+        inside = next((d for d in folders if resolved.is_relative_to(d)), None)
+        if inside is not None and (target.suffix.lower() != ".csv" or target.name == "manifest.json"
+                                   or (target.name.startswith("problem_")
+                                       and target.name.endswith(".npz"))):
+            raise InputError(f"--out {target}: lies in the input folder {inside} and is not a "
+                             ".csv table; choose a .csv file or another folder")
+        check_file_target(target)
+        if os.path.lexists(target) and not force:
+            raise InputError(f"--out {target}: already exists; pass --force to replace it, or "
+                             "choose another file")
+    return out
+
+
+def write_csv(path: Path, rows: list[dict], columns, replace: bool = True) -> None:
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=list(columns), extrasaction="ignore", lineterminator="\n")
     w.writeheader()
     for r in rows:
         w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in columns})
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(path, buf.getvalue().encode())
+    atomic_write_bytes(path, buf.getvalue().encode(), replace=replace)

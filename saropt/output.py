@@ -21,6 +21,7 @@ import io
 import json
 import os
 import shutil
+import stat
 import uuid
 from pathlib import Path
 
@@ -35,7 +36,12 @@ __all__ = [
     "RUN_FILES",
     "TIMESERIES_COLUMNS",
     "StagedFolder",
+    "TargetAppeared",
     "atomic_write_bytes",
+    "check_file_target",
+    "commit_file",
+    "new_temp_file",
+    "remove_stale_temps",
     "check_folder_path",
     "manifest_problems",
     "prepare_output",
@@ -50,27 +56,108 @@ MANIFEST_FILE = "manifest.json"
 RUN_FILES = ("metrics.json", "timeseries.csv", "trajectories.csv", "victims.csv", "final_state.npz")
 """The files every run folder holds (the PNGs only when plots are on)."""
 
+RENDER_FILES = ("animation.gif", "animation.mp4")
+"""What ``saropt render`` writes into a run folder by default (``solve --force`` replaces them)."""
+
 TIMESERIES_COLUMNS = ("step", "total_certainty", "certainty_percent", "victims_found",
                       "victims_deceased", "decision_time_s", "conflict")
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
+def _temp_name(path: Path, suffix: str = "") -> Path:
+    """A temporary sibling of ``path`` that names this process: ``.<name>.tmp-<pid>-<random>``
+    (one a killed process left is recognised and removed by :func:`remove_stale_temps`)."""
+    return path.parent / f".{path.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}{suffix}"
+
+
+def remove_stale_temps(path: Path) -> None:
+    """Remove the temporary siblings of ``path`` whose process is no longer alive (files a
+    kill left behind; folders are left to :class:`StagedFolder`)."""
+    try:
+        siblings = list(Path(path).parent.glob(f".{Path(path).name}.tmp-*"))
+    except OSError:
+        return
+    for p in siblings:
+        pid_text = p.name.rsplit(".tmp-", 1)[-1].split("-", 1)[0]
+        if pid_text.isdigit() and int(pid_text) != os.getpid() and not _alive(int(pid_text)) \
+                and p.is_file() and not p.is_symlink():
+            _unlink_quietly(p)
+
+
+def new_temp_file(path: Path, suffix: str = "") -> tuple[int, Path]:
+    """An open descriptor and the name of a new temporary sibling of ``path`` (ending in
+    ``suffix``), created with mode 0666 less the umask (so the finished file follows the
+    umask too)."""
+    path = Path(path)
+    remove_stale_temps(path)
+    tmp = _temp_name(path, suffix)
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666)
+    return fd, tmp
+
+
+def check_file_target(path: Path, flag: str = "--out") -> None:
+    """InputError naming ``flag`` if ``path`` exists and is not a regular file (a device node,
+    a FIFO, a folder, a link to one): saropt never replaces such a thing."""
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise InputError(f"{flag} {path}: cannot be checked ({exc.strerror})") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise InputError(f"{flag} {path}: exists and is not a regular file; saropt does not "
+                         "replace it; choose another file")
+
+
+def commit_file(tmp: Path, path: Path, replace: bool = True, flag: str = "--out") -> None:
+    """Move the finished temporary file ``tmp`` to ``path`` in one step.
+
+    With ``replace`` an existing regular file is replaced (``os.replace``); without, the
+    move fails if ``path`` exists, however late it appeared (a hard link, then the
+    temporary name removed): :class:`TargetAppeared`, the other file kept."""
+    path = Path(path)
+    check_file_target(path, flag)
+    if replace:
+        os.replace(tmp, path)
+        return
+    try:
+        os.link(tmp, path)
+    except FileExistsError:
+        _unlink_quietly(tmp)
+        raise TargetAppeared(f"{flag} {path}: another file appeared there while this one was "
+                             "written; it is kept and this one discarded (pass --force to "
+                             "replace it)") from None
+    except OSError as exc:  # a file system without hard links: check, then rename
+        if exc.errno not in (errno.EPERM, errno.EOPNOTSUPP, errno.ENOTSUP, errno.EXDEV,
+                             errno.EMLINK):
+            raise
+        if os.path.lexists(path):
+            _unlink_quietly(tmp)
+            raise TargetAppeared(f"{flag} {path}: another file appeared there while this one "
+                                 "was written; it is kept (pass --force to replace it)") from None
+        os.rename(tmp, path)
+        return
+    _unlink_quietly(tmp)
+
+
+def atomic_write_bytes(path: Path, data: bytes, replace: bool = True, flag: str = "--out") -> None:
     """Write ``data`` to ``path`` atomically (temporary file in the same folder, then rename).
 
     The file is created with mode 0666 less the process umask.  An OSError (a full
-    disk, a read-only folder) names ``path``.
+    disk, a read-only folder) names ``path``.  Without ``replace`` an existing file is
+    kept (:class:`TargetAppeared`); a device node or other non-regular file is never
+    replaced (InputError).
     """
     path = Path(path)
-    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex[:12]}"
+    tmp = path.parent / ".unset"
     try:
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666)
+        fd, tmp = new_temp_file(path)
         try:
             view = memoryview(data)
             while view:
                 view = view[os.write(fd, view):]
         finally:
             os.close(fd)
-        os.replace(tmp, path)
+        commit_file(tmp, path, replace, flag)
     except OSError as exc:
         _unlink_quietly(tmp)
         if exc.filename is None:
@@ -193,9 +280,11 @@ def _is_saropt_output(folder: Path, names: set[str]) -> bool:
                 listed = {str(rel).split("/", 1)[0] for rel in json.load(fh)["files"]}
         except (OSError, ValueError, KeyError, TypeError, AttributeError):
             return False
-        return all(n in listed or n == MANIFEST_FILE or _problem_file(n) for n in names)
+        return all(n in listed or n == MANIFEST_FILE or _problem_file(n) or n in RENDER_FILES
+                   for n in names)
     if "metrics.json" in names:
-        return names <= {*RUN_FILES, "certainty.png", "paths.png", "run.json"}
+        return names <= {*RUN_FILES, "scenario.json", "certainty.png", "paths.png", "run.json",
+                         *RENDER_FILES}
     return all(_problem_file(n) for n in names)
 
 
@@ -260,16 +349,28 @@ def _exchange(a: Path, b: Path) -> bool:
     raise OSError(err, os.strerror(err), str(b))
 
 
+class TargetAppeared(InputError):
+    """An output folder or file that was free when the work started holds a result now
+    (another process finished first): it is kept, and this result is discarded."""
+
+
 class StagedFolder:
     """An output folder written all or nothing: files go to :attr:`path`, a temporary sibling
-    of ``target``; :meth:`commit` writes the manifest and puts the folder in place of ``target``
-    (replacing an existing one whole); :meth:`discard` removes it.
+    of ``target``; :meth:`commit` writes the manifest and renames the folder into place;
+    :meth:`discard` removes it.
+
+    Without ``replace`` the commit is a plain ``rename``, which the system refuses when
+    ``target`` has meanwhile become a non-empty folder (another process committed first):
+    :class:`TargetAppeared`, the other result kept.  With ``replace`` (``--force``) an
+    existing folder is swapped out whole in one step where the system can.
 
     Use as a context manager: leaving the block by an exception discards the folder.
     """
 
-    def __init__(self, target: str | Path) -> None:
+    def __init__(self, target: str | Path, replace: bool = False, flag: str = "--out") -> None:
         self.target = Path(target)
+        self.replace = replace
+        self.flag = flag
         self.target.parent.mkdir(parents=True, exist_ok=True)
         _remove_stale_stages(self.target)
         self.path = self.target.parent / f".{self.target.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}"
@@ -277,13 +378,18 @@ class StagedFolder:
         self.committed = False
 
     def commit(self) -> Path:
-        """Write the manifest, then swap the folder into place; returns ``target``."""
+        """Write the manifest, then rename the folder into place; returns ``target``."""
         write_manifest(self.path)
         try:
             os.rename(self.path, self.target)  # no target, or an empty one
         except OSError as exc:
-            if exc.errno not in (errno.ENOTEMPTY, errno.EEXIST):
+            if exc.errno not in (errno.ENOTEMPTY, errno.EEXIST, errno.ENOTDIR, errno.EISDIR):
                 raise
+            if not self.replace or exc.errno in (errno.ENOTDIR, errno.EISDIR):
+                raise TargetAppeared(
+                    f"{self.flag} {self.target}: another result appeared there while this one was "
+                    "computed; it is kept and this result is discarded (pass --force to replace, "
+                    "or choose another folder)") from None
             if _exchange(self.path, self.target):
                 self.committed = True
                 shutil.rmtree(self.path, ignore_errors=True)  # the old folder, now under our name

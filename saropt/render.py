@@ -21,7 +21,6 @@ Everything is computed from the files of the run directory
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -415,12 +414,17 @@ def check_fps(fps) -> int:
 
 
 def write_animation(run: StoredRun, path: str | Path, fmt: str = "gif", fps: int = 10,
-                    progress: Callable[[int], None] | None = None) -> Path:
+                    progress: Callable[[int], None] | None = None, force: bool = False) -> Path:
     """Write the animation of ``run`` to ``path`` (atomically: a temporary file, then rename).
 
     ``fmt`` is ``gif`` or ``mp4`` (MP4 needs imageio-ffmpeg); ``progress`` is called
-    with each written frame's step.
+    with each written frame's step.  An existing file is replaced only with ``force``
+    (else :class:`~saropt.output.TargetAppeared`, the file kept); a device node or other
+    non-regular file never.  The file follows the umask; a temporary file a kill
+    leaves behind is removed by the next render to the same path.
     """
+    from saropt.output import check_file_target, commit_file, new_temp_file
+
     import imageio.v3 as iio
 
     fps = check_fps(fps)
@@ -429,7 +433,8 @@ def write_animation(run: StoredRun, path: str | Path, fmt: str = "gif", fps: int
     if fmt == "mp4" and not ffmpeg_available():
         raise InputError("--format mp4: needs imageio-ffmpeg (pip install 'saropt[video]')")
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".{fmt}", dir=path.parent)
+    check_file_target(path)
+    fd, tmp = new_temp_file(path, f".{fmt}")
     os.close(fd)
     anim = Animator(run)
     try:
@@ -457,7 +462,7 @@ def write_animation(run: StoredRun, path: str | Path, fmt: str = "gif", fps: int
                         progress(k)
             finally:
                 writer.close()
-        os.replace(tmp, path)
+        commit_file(tmp, path, replace=force)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
@@ -473,7 +478,7 @@ def default_output(run_dir: str | Path, fmt: str) -> Path:
 
 
 def resolve_output(run_dir: str | Path, out: str | Path | None = None,
-                   fmt: str | None = None) -> tuple[Path, str]:
+                   fmt: str | None = None, force: bool = False) -> tuple[Path, str]:
     """The file and format to write: ``fmt`` defaults to the suffix of ``out`` (``.gif`` /
     ``.mp4``), else ``gif``; ``out`` defaults to ``RUN_DIR/animation.<fmt>``.
 
@@ -506,14 +511,36 @@ def resolve_output(run_dir: str | Path, out: str | Path | None = None,
         out = default_output(run_dir, fmt)
         if Path(run_dir).is_dir() and not os.access(run_dir, os.W_OK):
             raise InputError(f"{run_dir}: not writable (give --out)")
+    from saropt.output import check_file_target
+
+    check_file_target(out)
+    if os.path.lexists(out) and not force:
+        raise InputError(f"--out {out}: already exists; pass --force to replace it, or give "
+                         "another --out")
+    _check_not_an_input(run_dir, out)
     return out, fmt
 
 
+def _check_not_an_input(run_dir: str | Path, out: Path) -> None:
+    """InputError if ``out`` is one of the files of the run folder that render reads."""
+    inputs = ("metrics.json", "timeseries.csv", "trajectories.csv", "victims.csv",
+              "final_state.npz", "scenario.json", "run.json", "manifest.json")
+    try:
+        target = out.resolve()
+        if any(target == (Path(run_dir) / n).resolve() for n in inputs):
+            raise InputError(f"--out {out}: is a file of the run it animates; give another file")
+    except OSError:
+        pass
+
+
 def render_run(run_dir: str | Path, out: str | Path | None = None, fmt: str | None = None,
-               fps: int = 10, progress: Callable[[int], None] | None = None) -> Path:
+               fps: int = 10, progress: Callable[[int], None] | None = None,
+               force: bool = False) -> Path:
     """Animate the run stored in ``run_dir`` (see :func:`resolve_output` for ``out`` and
-    ``fmt``); returns the written file.  Bad input raises InputError naming the path or flag.
+    ``fmt``); returns the written file.  Bad input raises InputError naming the path or flag;
+    an existing file is replaced only with ``force``.
     """
     fps = check_fps(fps)
-    out, fmt = resolve_output(run_dir, out, fmt)
-    return write_animation(load_run(run_dir), out, fmt=fmt, fps=fps, progress=progress)
+    out, fmt = resolve_output(run_dir, out, fmt, force)
+    return write_animation(load_run(run_dir), out, fmt=fmt, fps=fps, progress=progress,
+                           force=force)

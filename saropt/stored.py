@@ -27,6 +27,7 @@ import numpy as np
 
 from saropt.world.views import SupervisorCall
 from saropt.errors import InputError
+from saropt.limits import MAX_SENSOR_RADIUS, check_render_size
 from saropt.metrics import rise_times
 from saropt.world.sensor import Sensor, apply_scan
 from saropt.simulation import Detection, RunRecord
@@ -203,8 +204,9 @@ def _sensors(run_dir: Path, n: int) -> tuple[Sensor, ...]:
         except (TypeError, KeyError, ValueError):
             raise InputError(f"{path}: robots[{i}] needs numbers perception_radius and "
                              "eta") from None
-        if not (math.isfinite(radius) and radius > 0 and 0 < eta <= 1):
-            raise InputError(f"{path}: robots[{i}]: perception_radius > 0 and eta in (0, 1] needed")
+        if not (math.isfinite(radius) and 0 < radius <= MAX_SENSOR_RADIUS and 0 < eta <= 1):
+            raise InputError(f"{path}: robots[{i}]: perception_radius in (0, {MAX_SENSOR_RADIUS:g}] "
+                             "and eta in (0, 1] needed")
         out.append(Sensor(radius, eta))
     return tuple(out)
 
@@ -226,6 +228,27 @@ def _records(path: Path, key: str, items, cls) -> tuple:
     return tuple(out)
 
 
+MAX_STEPS = 100_000
+"""The most steps a stored run may have (the scenario schema's limit)."""
+
+
+def _check_file_sizes(run_dir: Path) -> None:
+    """InputError if a file of the run is larger than the memory one run may take
+    (:mod:`saropt.limits`, ``run_bytes``): it is not read."""
+    from saropt.limits import LIMITS, limit_value
+
+    cap = limit_value("run_bytes")
+    for name in ("metrics.json", "timeseries.csv", "trajectories.csv", "victims.csv",
+                 "final_state.npz", SCENARIO_FILE, "run.json"):
+        try:
+            size = (run_dir / name).stat().st_size
+        except OSError:
+            continue
+        if size > cap:
+            raise InputError(f"{run_dir / name}: {size} bytes, more than the limit {cap} "
+                             f"({LIMITS['run_bytes'].variable})")
+
+
 def load_run(run_dir: str | Path) -> StoredRun:
     """The run stored in ``run_dir`` (the output directory of ``saropt solve``).
 
@@ -245,8 +268,9 @@ def load_run(run_dir: str | Path) -> StoredRun:
         solver, seed = str(m.get("solver", "")), int(m.get("seed", 0))
     except (KeyError, TypeError, ValueError):
         raise InputError(f"{mpath}: needs scenario, controller and steps") from None
-    if steps < 0:
-        raise InputError(f"{mpath}: steps must be >= 0")
+    if not 0 <= steps <= MAX_STEPS:
+        raise InputError(f"{mpath}: steps must be in 0..{MAX_STEPS}")
+    _check_file_sizes(run_dir)
 
     fpath = run_dir / "final_state.npz"
     if not fpath.is_file():
@@ -283,6 +307,7 @@ def load_run(run_dir: str | Path) -> StoredRun:
         raise InputError(f"{spath}: needs one row per step 0..{steps}")
 
     sensors = _sensors(run_dir, pos.shape[1])
+    check_render_size(steps, (lx, ly), [s.radius for s in sensors], str(run_dir))
     detections = _records(mpath, "detections", m.get("detections", []), Detection)
     calls = _records(mpath, "solver_stats", m.get("solver_stats", []), SupervisorCall)
     run = StoredRun(

@@ -15,6 +15,7 @@ import numpy as np
 from pydantic import Field
 from saropt.formulations.milp import MilpFormulation
 from saropt.solvers.base import SolverError
+from saropt.solvers.interrupt import run_highs
 from saropt.solvers.quiet import quiet_stdout
 from saropt.solvers.tangent_milp import MilpEngine, MilpParameters, RoundResult
 
@@ -114,7 +115,7 @@ class HighsEngine(MilpEngine):
         _set(h, "solver", "ipm")
         _set(h, "run_crossover", "off")
         self._time_limit(h, time_left)
-        h.run()
+        run_highs(h)
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
             return np.inf
         return float(-h.getInfo().objective_function_value)
@@ -141,7 +142,7 @@ class HighsEngine(MilpEngine):
             sol = highspy.HighsSolution()
             sol.col_value = list(map(float, warm_cols))
             h.setSolution(sol)
-        h.run()
+        run_highs(h)
         ms = h.getModelStatus()
         info = h.getInfo()
         st = highspy.HighsModelStatus

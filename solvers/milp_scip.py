@@ -16,6 +16,7 @@ from typing import Any, ClassVar
 import numpy as np
 from saropt.formulations.milp import MilpFormulation
 from saropt.formulations.problem import SupervisorProblem
+from saropt.solvers.interrupt import optimize_scip
 from saropt.solvers.base import SearchContext, SearchOutcome, Solver, SolverOptions
 from saropt.solvers.tangent_milp import MilpEngine, MilpParameters, RoundResult, solve_tangent_milp
 
@@ -87,7 +88,7 @@ class ScipEngine(MilpEngine):
             for var, val in zip(self.cols, warm_cols.tolist()):
                 s.setSolVal(sol, var, val)
             s.addSol(sol, free=True)
-        s.optimize()
+        optimize_scip(s)
         status = s.getStatus()
         y = None
         if s.getNSols() > 0:

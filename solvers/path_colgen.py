@@ -28,6 +28,7 @@ from saropt.formulations.path_lagrange import LagrangianBound, lagrangian_bound
 from saropt.formulations.path_master import MasterModel
 from saropt.solvers.base import SolverError
 from saropt.solvers.highs_engine import new_highs
+from saropt.solvers.interrupt import run_highs
 
 __all__ = ["ColgenOutcome", "column_generation"]
 
@@ -113,7 +114,7 @@ class _RestrictedLP:
 
     def solve(self) -> tuple[np.ndarray, np.ndarray]:
         """(primal values, max-form row duals); SolverError unless the LP is optimal."""
-        self.h.run()
+        run_highs(self.h)
         if self.h.getModelStatus() != self.hs.HighsModelStatus.kOptimal:
             raise SolverError("restricted master LP: HiGHS status "
                               + self.h.modelStatusToString(self.h.getModelStatus()))

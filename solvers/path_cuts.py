@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 from saropt.formulations.path_master import MasterModel
+from saropt.solvers.interrupt import optimize_scip, run_highs
 
 __all__ = ["MASTERS", "MasterOutcome", "solve_master"]
 
@@ -132,7 +133,7 @@ class _HighsMaster:
             sol = self.hs.HighsSolution()
             sol.col_value = list(map(float, start))
             h.setSolution(sol)
-        h.run()
+        run_highs(h)
         info = h.getInfo()
         x = None
         if info.primal_solution_status == 2:
@@ -201,7 +202,7 @@ class _ScipMaster:
             for var, val in zip(self.vars, start.tolist()):
                 s.setSolVal(sol, var, val)
             s.addSol(sol, free=True)
-        s.optimize()
+        optimize_scip(s)
         x = None
         if s.getNSols() > 0:
             best = s.getBestSol()

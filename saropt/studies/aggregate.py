@@ -176,13 +176,26 @@ class Group:
         return np.stack([s[:n] for s in series])
 
 
+def _inside_study(d: Path, run_dir: str) -> Path:
+    """``d / run_dir`` if it names a folder inside the study ``d`` (symbolic links resolved);
+    InputError otherwise: a report never reads a run from outside its study."""
+    rel = Path(str(run_dir))
+    folder = d / rel
+    if (not str(run_dir) or rel.is_absolute() or ".." in rel.parts
+            or not folder.resolve().is_relative_to(d.resolve())):
+        shown = str(run_dir) if len(str(run_dir)) <= 80 else str(run_dir)[:77] + "..."
+        raise InputError(f"{d}/{RESULTS_FILE}: run_dir {shown!r} lies outside the study folder")
+    return folder
+
+
 def load_runs(study_dir: str | Path, rows: list[dict[str, str]] | None = None) -> list[RunData]:
     """Every run listed in ``study_dir/results.csv`` (or in ``rows``, rows of that table),
     labelled; InputError if there is none."""
     d = Path(study_dir)
     if not (d / RESULTS_FILE).is_file():
         raise InputError(f"{d}: no {RESULTS_FILE} (not a study output; run `saropt study` first)")
-    runs = [RunData(row, d / row["run_dir"]) for row in (read_results(d) if rows is None else rows)]
+    runs = [RunData(row, _inside_study(d, row.get("run_dir", "")))
+            for row in (read_results(d) if rows is None else rows)]
     if not runs:
         raise InputError(f"{d}/{RESULTS_FILE}: no finished runs yet")
     solvers: dict[tuple[str, str], set[str]] = {}

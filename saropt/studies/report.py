@@ -33,7 +33,7 @@ import numpy as np
 
 from saropt.errors import InputError
 from saropt.metrics import RISE_LEVELS
-from saropt.output import atomic_write_bytes
+from saropt.output import StagedFolder, atomic_write_bytes
 from saropt.studies import aggregate as agg
 from saropt.studies.cases import CASE_COLUMNS, case_number, case_paths_figure, case_rows, is_case
 from saropt.studies.claims import PAPER_TABLE4, PAPER_TABLE5, Claim, general_claims, robustness_claims
@@ -160,15 +160,27 @@ def _status_md(status: StudyStatus) -> list[str]:
 
 
 def write_report(study_dir: str | Path, with_status: bool = False):
-    """Write DIR/report/ (tables, figures, report.md); returns the path of report.md
-    (and the :class:`~saropt.studies.results.StudyStatus` with ``with_status``)."""
+    """Write DIR/report/ (tables, figures, report.md) all or nothing: into a temporary
+    sibling, renamed into place when complete (an old report is replaced whole; one that
+    appeared meanwhile is kept, :class:`~saropt.output.TargetAppeared`).  Returns the path
+    of report.md (and the :class:`~saropt.studies.results.StudyStatus` with ``with_status``)."""
     d = Path(study_dir)
+    final = d / REPORT_DIR
+    if final.exists() and (final.is_symlink() or not final.is_dir()):
+        raise InputError(f"{final}: is not a folder saropt wrote; move it away")
+    with StagedFolder(final, replace=final.is_dir(), flag="report") as stage:
+        path, status = _write_report(d, stage.path)
+        stage.commit()
+    path = final / path.name
+    return (path, status) if with_status else path
+
+
+def _write_report(d: Path, rep: Path):
+    """Write the report of the study ``d`` into the folder ``rep``: (report.md, status)."""
     status = study_status(d)
     runs = agg.load_runs(d, _good_rows(d, status))
     info = _study_info(d)
     study_name = info.get("name", d.name)
-    rep = d / REPORT_DIR
-    rep.mkdir(exist_ok=True)
     groups = agg.group_runs(runs)
     colours = label_colours(groups)
     tables = {
@@ -287,7 +299,7 @@ def write_report(study_dir: str | Path, with_status: bool = False):
            "".join(f", [`{n}`]({n})" for n in value_csvs) + ".", ""]
     path = rep / "report.md"
     atomic_write_bytes(path, "\n".join(head + md).encode())
-    return (path, status) if with_status else path
+    return path, status
 
 
 def _value_section(d: Path, rep: Path, groups: list[agg.Group], info: dict) -> tuple[list[str], list[str]]:

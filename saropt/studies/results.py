@@ -63,8 +63,10 @@ _RUN_GLOB = f"*/*/*/{RUN_FILE}"
 
 def run_folders(out: Path) -> list[Path]:
     """The finished run folders under ``out`` (those with run.json, under a final name)."""
+    root = Path(out).resolve()
     return sorted(p.parent for p in Path(out).glob(_RUN_GLOB)
-                  if not any(part.startswith(".") for part in p.relative_to(out).parts))
+                  if not any(part.startswith(".") for part in p.relative_to(out).parts)
+                  and p.resolve().is_relative_to(root))  # a link out of the study is no run of it
 
 
 _RUN_KEYS = ("name", "scenario", "controller", "solver", "seed", "steps", "fingerprint", "wall_time_s")

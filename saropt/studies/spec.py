@@ -57,6 +57,7 @@ from pydantic import (
     model_validator,
 )
 
+from saropt.limits import check_run_size, check_study_size
 from saropt.registry import CONTROLLERS, SOLVERS, RegistryError
 from saropt.errors import InputError, format_problems, format_validation_error, validation_problems
 from saropt.world.scenario import DEFAULT_SCENARIO_PATH, Scenario, parse_scenario, read_yaml
@@ -345,11 +346,14 @@ def parse_study(data: object, source: str = "study", folder: Path | None = None)
     base, base_label = _base_data(spec, source, folder or Path("."))
     base_scn = parse_scenario(base, base_label)
     variants = spec.scenarios or [Variant(name=_safe(base_scn.name))]
+    check_study_size(_planned_upper(spec, variants), source)
     scenarios = []
     for k, var in enumerate(variants):
         merged = _deep_merge(base, var.overrides)
         merged["name"] = var.name
-        scn = parse_scenario(merged, f"{source}: scenarios.{k}.overrides ({var.name})")
+        label = f"{source}: scenarios.{k}.overrides ({var.name})"
+        scn = parse_scenario(merged, label)
+        check_run_size(scn, label, spec.steps)
         scenarios.append((var.name, scn, merged))
     off = spec.offline
     if off is not None and off.from_solver is not None:
@@ -367,6 +371,17 @@ def parse_study(data: object, source: str = "study", folder: Path | None = None)
         borrow={v.name: v.borrow for v in variants if v.borrow},
         scenario_solvers={v.name: tuple(v.solvers) for v in variants if v.solvers},
     )
+
+
+def _planned_upper(spec: StudySpec, variants: list[Variant]) -> int:
+    """An upper bound of the runs the study plans (counted, not listed): per scenario its
+    controllers, times its solvers, times the seeds."""
+    total = 0
+    for var in variants:
+        controllers = len(var.controllers or spec.controllers)
+        solvers = len(var.solvers or spec.solvers or [None])
+        total += controllers * solvers * len(spec.seeds)
+    return total
 
 
 def _safe(name: str) -> str:
@@ -415,7 +430,8 @@ def plan_runs(study: Study, n_seeds: int | None = None, steps: int | None = None
                         data["supervisor"] = dict(data.get("supervisor") or {},
                                                   time_limit_s=study.time_limit_s)
                     if j == 0:  # the steps can clash with the scenario (fault windows)
-                        parse_scenario(data, f"{study.source}: {scn_name}/{folder}")
+                        label = f"{study.source}: {scn_name}/{folder}"
+                        check_run_size(parse_scenario(data, label), label, needs_solver=uses_solver)
                     tasks.append(RunTask(
                         name=f"{scn_name}/{folder}/seed{seed:03d}", scenario=scn_name,
                         controller=ctrl, solver=solver, seed=seed, steps=n_steps,

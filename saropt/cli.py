@@ -261,8 +261,8 @@ def cmd_compare(args) -> int:
         raise InputError(f"--budgets: {bad[0]!r} is not one of {', '.join(BUDGETS)}")
     limits: list[float | None] = [None] if args.time_limit is None else list(args.time_limit)
     out = prepare_output_file(Path(args.out) if args.out else Path(args.directory[0]) / "compare.csv")
-    check_compare_output(out, args.directory, files, args.force)
     check_solvers(solvers, budgets, limits)
+    check_compare_output(out, args.directory, files, args.force)
     check_problem_files(files)
     tick, close = _progress(len(files) * len(solvers) * len(budgets) * len(limits), args.quiet,
                             "compare")
@@ -435,9 +435,14 @@ MAX_LINE = 300
 
 
 def cut_line(text: str, limit: int = MAX_LINE) -> str:
-    """``text`` as one line (whitespace runs collapsed) of at most ``limit`` characters."""
+    """``text`` as one line (whitespace runs collapsed) of at most ``limit`` characters: a
+    longer one keeps its start (where and what) and its end (the advice), and loses the
+    middle, where a long value quoted back sits."""
     line = " ".join(str(text).split())
-    return line if len(line) <= limit else line[: limit - 5] + " ..."
+    if len(line) <= limit:
+        return line
+    head = limit // 2
+    return line[:head] + " ... " + line[len(line) - (limit - head - 5):]
 
 
 class _ClosedStream:

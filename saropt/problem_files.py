@@ -37,7 +37,7 @@ from saropt.errors import InputError
 __all__ = ["DEFAULT_MAX_PROBLEM_BYTES", "PROBLEM_SIZE_VARIABLE", "load_problem_file",
            "max_problem_bytes"]
 
-DEFAULT_MAX_PROBLEM_BYTES = 256 * 1024 * 1024
+DEFAULT_MAX_PROBLEM_BYTES = 1024 ** 3
 """The largest problem file, and the largest total its arrays may declare, unless overridden."""
 
 PROBLEM_SIZE_VARIABLE = "SAROPT_MAX_PROBLEM_BYTES"
@@ -50,7 +50,7 @@ _SCALARS = {"horizon": "int", "w1": "float", "w2": "float", "lam": "float", "c1"
 
 
 def max_problem_bytes() -> int:
-    """The problem-file size cap: SAROPT_MAX_PROBLEM_BYTES if set (a positive integer), else 256 MiB."""
+    """The problem-file size cap: SAROPT_MAX_PROBLEM_BYTES if set (a positive integer), else 1 GiB."""
     text = os.environ.get(PROBLEM_SIZE_VARIABLE)
     if text is None:
         return DEFAULT_MAX_PROBLEM_BYTES

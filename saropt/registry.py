@@ -68,9 +68,8 @@ class PluginImportRefused(RegistryError):
 ALLOW_IMPORTS_VARIABLE = "SAROPT_ALLOW_CODE_FROM_DATA"
 """Set to ``1`` to let ``"module:Class"`` names import (and so run) the module they name."""
 
-_REGISTER_HINT = ("register it as an entry point in the group {group} (or with saropt.{func} "
-                  f"in Python), or opt in with {ALLOW_IMPORTS_VARIABLE}=1 or "
-                  "--allow-plugin-imports (this runs code)")
+_REGISTER_HINT = ("use an entry point ({group}) or saropt.{func}, or opt in: "
+                  f"{ALLOW_IMPORTS_VARIABLE}=1 / --allow-plugin-imports")
 
 
 def plugin_imports_allowed() -> bool:
@@ -173,8 +172,8 @@ class Registry(Generic[T]):
 
     def _refuse_import(self, spec: str) -> None:
         func = "register_solver" if self.kind == "solver" else "register_controller"
-        raise PluginImportRefused(f"{self.kind} {_short(spec, 60)}: a 'module:Class' name is not "
-                                  "imported (importing runs code); "
+        raise PluginImportRefused(f"{self.kind} {_short(spec, 60)} not imported: a module name in "
+                                  "data runs code; "
                                   + _REGISTER_HINT.format(group=self.group, func=func))
 
     def get_class(self, spec: str | type[T] | T) -> type[T]:

@@ -2,8 +2,10 @@
 
 Every row of :data:`CASES` names an input or condition, the exit code it must give and
 the text its message must contain (the key, flag or path to blame, and where it
-matters the reason).  Each runs through ``saropt.cli.main`` under a 10 s hang guard
-(a SIGALRM that fails the test; the guard bounds a hang, it does not time anything).
+matters the reason).  Each runs through ``saropt.cli.main`` under a hang guard of
+:data:`GUARD_S` seconds (a SIGALRM that fails the test).  The guard only catches a
+hang: it is far above what any case needs on a loaded machine, and no test here
+asserts how long anything takes.
 """
 
 from __future__ import annotations
@@ -27,15 +29,20 @@ from conftest import small_scenario
 from saropt.cli import main
 from saropt.output import write_manifest
 
-GUARD_S = 10
+GUARD_S = 600
+
+
+class Hang(BaseException):
+    """Raised by the hang guard; a BaseException, so that no ``except OSError`` (TimeoutError
+    is one) or ``except Exception`` of the code under test can swallow it."""
 
 
 @contextmanager
 def hang_guard(seconds: int = GUARD_S):
-    """Fail (TimeoutError) if the block takes longer than ``seconds``."""
+    """Fail (:class:`Hang`) if the block has not returned after ``seconds`` (a hang)."""
 
     def on_alarm(signum, frame):
-        raise TimeoutError(f"not refused within {seconds} s")
+        raise Hang(f"still running after {seconds} s: a hang")
 
     old = signal.signal(signal.SIGALRM, on_alarm)
     signal.alarm(seconds)
@@ -451,7 +458,7 @@ def test_broken_pipe_exits_2_with_one_line(tmp_path):
     finally:
         os.close(w)
     err = proc.stderr.read().decode()
-    assert proc.wait(timeout=60) == 2, err
+    assert proc.wait(timeout=600) == 2, err
     lines = [line for line in err.splitlines() if line.strip()]
     assert len(lines) == 1 and "broken pipe" in lines[0] and "Traceback" not in err
 

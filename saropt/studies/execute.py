@@ -97,6 +97,8 @@ def worker_init() -> None:
     import saropt.api
     import saropt.plots  # noqa: F401
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # idle workers ignore Ctrl-C (no noise)
+    if hasattr(signal, "pthread_sigmask"):  # started with SIGINT blocked (executors)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 PARENT_POLL_S = 0.5

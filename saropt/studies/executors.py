@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import os
 import signal
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -51,6 +52,23 @@ def _single_threaded_children():
                 os.environ[v] = old
 
 
+@contextmanager
+def _children_start_deaf():
+    """Worker processes started inside begin with SIGINT blocked (the mask is inherited
+    through exec): a Ctrl-C while they import cannot print a traceback from them; their
+    initializer (:func:`~saropt.studies.execute.worker_init`) ignores it, then unblocks it.
+    In this process the signal stays pending and is handled when the block ends."""
+    if threading.current_thread() is not threading.main_thread() or \
+            not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 def _in_process(tasks: list[RunTask], out_root: str) -> Iterator[RunOutcome]:
     for task in tasks:
         yield execute_run(task, out_root)
@@ -68,7 +86,8 @@ def _process_pool(tasks: list[RunTask], out_root: str, jobs: int) -> Iterator[Ru
         def submit_next() -> None:
             task = next(queue, None)
             if task is not None:
-                names[pool.submit(execute_run, task, out_root)] = task.name
+                with _children_start_deaf():
+                    names[pool.submit(execute_run, task, out_root)] = task.name
 
         for _ in range(jobs):
             submit_next()
@@ -118,7 +137,8 @@ def map_processes(fn: Callable, args: Sequence[tuple], jobs: int) -> Iterator[tu
         def submit_next() -> None:
             item = next(queue, None)
             if item is not None:
-                index[pool.submit(fn, *item[1])] = item[0]
+                with _children_start_deaf():
+                    index[pool.submit(fn, *item[1])] = item[0]
 
         for _ in range(jobs):
             submit_next()

@@ -76,6 +76,10 @@ def run_highs(h) -> None:
 
 def optimize_scip(model) -> None:
     """``model.optimize()`` for a PySCIPOpt model, stoppable by SIGINT / SIGTERM."""
+    try:  # SCIP's own Ctrl-C handler would swallow the signal (and print to stdout)
+        model.setParam("misc/catchctrlc", False)
+    except (KeyError, LookupError, ValueError):  # pragma: no cover - older SCIP
+        pass
     if threading.current_thread() is not threading.main_thread() or \
             not hasattr(model, "optimizeNogil"):
         model.optimize()

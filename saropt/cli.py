@@ -502,6 +502,10 @@ def main(argv: list[str] | None = None) -> int:
         if not getattr(args, "command", None):
             parser.print_help()
             return 2
+        if getattr(args, "quiet", False):  # e.g. an unusable MPLCONFIGDIR: matplotlib copes, quietly
+            import logging
+
+            logging.getLogger("matplotlib").setLevel(logging.ERROR)
         if getattr(args, "allow_plugin_imports", False):
             from saropt.registry import allow_plugin_imports
 

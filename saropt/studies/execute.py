@@ -94,6 +94,9 @@ def worker_init() -> None:
     _RUN_SIGINT = signal.getsignal(signal.SIGINT)
     watch_parent()
     limit_threads()
+    import logging
+
+    logging.getLogger("matplotlib").setLevel(logging.ERROR)  # its cache-folder advice: said once, by the main process
     import saropt.api
     import saropt.plots  # noqa: F401
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # idle workers ignore Ctrl-C (no noise)

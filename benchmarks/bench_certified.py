@@ -1,4 +1,4 @@
-"""Time to a certified gap: the "paths" backend against the MILP backends (issue 7's targets).
+"""Time to a certified gap: the "paths" backend against the MILP backends.
 
     python benchmarks/bench_certified.py                      # everything, a few minutes
     python benchmarks/bench_certified.py --settings 2r-H6 --milp-problems 0
@@ -47,8 +47,8 @@ import yaml  # noqa: E402
 from saropt.formulations.evaluator import evaluate  # noqa: E402
 from saropt.formulations.problem import SupervisorProblem  # noqa: E402
 from saropt.world.scenario import DEFAULT_SCENARIO_PATH  # noqa: E402
+import saropt  # noqa: E402
 from saropt.registry import make_solver  # noqa: E402
-from saropt.solvers.paths import certify  # noqa: E402
 
 HERE = Path(__file__).parent
 OUT = HERE / "out" / "certified"
@@ -142,15 +142,17 @@ def run_paths(f: Path, gap: float, cap: float | None) -> dict:
     opts = {"gap_tol": gap}
     if cap:
         opts["time_limit_s"] = cap
-    out = certify(p, warm, opts)
+    out = saropt.solve(p, "paths", warm, **opts)
     wall = time.perf_counter() - t0
+    proved = out.status is saropt.SolveStatus.OPTIMAL
+    trace = out.info.get("trace", [])
     return {"problem": str(f.relative_to(OUT)), "solver": "paths", "limit_s": cap,
             "objective": out.objective, "bound": out.bound, "gap": out.gap,
-            "proved": out.proved, "time_s": wall, "time_to_gap_s": time_to_gap(
-                out.stats["trace"], gap) if out.proved else None,
-            "work": int(sum(out.work.values())), "robots": p.n_robots,
+            "proved": proved, "status": out.status.value, "time_s": wall,
+            "time_to_gap_s": time_to_gap(trace, gap) if proved else None,
+            "work": out.work, "robots": p.n_robots,
             "trace": [(t["work"], t["time_s"], (t["bound"] - t["value"]) / max(abs(t["bound"]), 1e-9))
-                      for t in out.stats["trace"]],
+                      for t in trace],
             "warm": evaluate(p, warm).objective if warm is not None else None}
 
 
@@ -221,6 +223,98 @@ def plot(rows: list[dict], path_png: Path) -> None:
         plt.close(fig)
 
 
+def _solve_setting(s: str, args, limits: list[float], sample: dict, rows: list[dict]) -> None:
+    """Every problem of setting ``s`` with paths (and search), then milp/scip where asked."""
+    _, gap, _, _, label = SETTINGS[s]
+    files = problems(s, int(sample.get(s, 0)) or None)
+    print(f"\n{label}: {len(files)} problems, gap {gap:g}", flush=True)
+    for f in files:
+        r = run_paths(f, gap, args.paths_cap)
+        r["setting"] = s
+        rows.append(r)
+        print(f"  paths  {r['problem']:48s} J={r['objective']:.6f} bound={r['bound']:.6f} "
+              f"gap={r['gap']:.1e} t={r['time_s']:.3f}s to-gap={_fmt(r['time_to_gap_s'], '.3f')}",
+              flush=True)
+        x = run_backend("search", f, gap, 0.5)
+        x["setting"] = s
+        rows.append(x)
+    if s == "2r-H6" and args.prove_problems:  # long budgets: proven optima to compare
+        for f in files[:args.prove_problems]:
+            for name in ("milp", "scip"):
+                r = run_backend(name, f, 1e-7, args.prove_limit, exact=True)
+                r["setting"] = s
+                r["proof_run"] = True
+                rows.append(r)
+                print(f"  {name:6s} {r['problem']:48s} limit {args.prove_limit:5.1f}s "
+                      f"J={r['objective']:.6f} bound={_fmt(r['bound'], '.6f')} "
+                      f"status={r['status']} t={r['time_s']:.2f}s", flush=True)
+    if s in args.milp_settings.split(",") and args.milp_problems:
+        picks = [files[int(k)] for k in np.linspace(0, len(files) - 1,
+                                                    min(args.milp_problems, len(files))).round()]
+        for f in picks:
+            for name in ("milp", "scip"):
+                for lim in limits:
+                    r = run_backend(name, f, gap, lim)
+                    r["setting"] = s
+                    rows.append(r)
+                    print(f"  {name:6s} {r['problem']:48s} limit {lim:5.1f}s J={r['objective']:.6f} "
+                          f"bound={_fmt(r['bound'], '.6f')} gap={_fmt(r['gap'], '.1e')} "
+                          f"t={r['time_s']:.2f}s", flush=True)
+                    if r["proved"]:
+                        break
+
+
+def _cross_check(rows: list[dict]) -> tuple[list, list, list, int]:
+    """``(bad bounds, disagreeing optima, proofs compared, problems seen)``."""
+    problems_seen = sorted({(r["setting"], r["problem"]) for r in rows})
+    bad, disagree, proofs = [], [], []
+    for s, prob in problems_seen:
+        rs = [r for r in rows if r["problem"] == prob and r["setting"] == s]
+        mine = next(r for r in rs if r["solver"] == "paths")
+        best_j = max([r["objective"] for r in rs if r["objective"] is not None]
+                     + ([mine["warm"]] if mine["warm"] is not None else []))
+        if mine["bound"] < best_j - 1e-7 * max(1.0, abs(best_j)):
+            bad.append((prob, mine["bound"], best_j))
+        for r in rs:
+            if r["solver"] in ("milp", "scip") and r.get("status") == "optimal" \
+                    and SETTINGS[s][1] <= 1e-6 and mine["proved"]:
+                proofs.append((prob, r["solver"], r["objective"], mine["objective"]))
+                if abs(r["objective"] - mine["objective"]) > 1e-6:
+                    disagree.append((prob, r["solver"], r["objective"], mine["objective"]))
+    return bad, disagree, proofs, len(problems_seen)
+
+
+def _summary_row(s: str, backend: str, rows: list[dict]) -> dict | None:
+    """The table row of one setting and backend (None if it has no runs)."""
+    _, gap, t_med, t_max, label = SETTINGS[s]
+    rs = [r for r in rows if r["setting"] == s and r["solver"] == backend
+          and not r.get("proof_run")]
+    if not rs:
+        return None
+    per: dict[str, dict] = {}
+    for r in rs:  # milp/scip: the first limit that certified, else the last
+        cur = per.get(r["problem"])
+        if cur is None or (not cur["proved"] and (r["proved"] or r["limit_s"] > cur["limit_s"])):
+            per[r["problem"]] = r
+    rs = list(per.values())
+    times = [r["time_to_gap_s"] for r in rs if r["time_to_gap_s"] is not None]
+    n_ok = len(times)
+    all_times = [r["time_to_gap_s"] if r["time_to_gap_s"] is not None else np.inf for r in rs]
+    med = float(np.median(all_times))
+    mx = float(np.max(all_times))
+    gaps = [r["gap"] for r in rs if r["gap"] is not None]
+    target = f"<= {t_med:g}" + (f", max {t_max:g}" if t_max else "")
+    met = "" if backend != "paths" else (" MET" if n_ok == len(rs) and med <= t_med and
+                                         (t_max is None or mx <= t_max) else
+                                         (" median met" if med <= t_med else " missed"))
+    print(f"{label:34s} {backend:7s} {len(rs):5d} {n_ok:4d}/{len(rs):<4d} "
+          f"{_fmt(med if np.isfinite(med) else None, '8.3f'):>8s} "
+          f"{_fmt(mx if np.isfinite(mx) else None, '8.3f'):>8s} "
+          f"{_fmt(float(np.median(gaps)) if gaps else None, '9.1e'):>9s} {target:>16s}{met}")
+    return {"setting": s, "backend": backend, "problems": len(rs), "certified": n_ok,
+            "median_s": med, "max_s": mx, "median_gap": float(np.median(gaps)) if gaps else None}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--settings", default=",".join(SETTINGS))
@@ -246,95 +340,14 @@ def main() -> None:
     rows: list[dict] = []
     sample = dict(kv.split("=") for kv in args.sample.split(",") if kv)
     for s in settings:
-        _, gap, _, _, label = SETTINGS[s]
-        files = problems(s, int(sample.get(s, 0)) or None)
-        print(f"\n{label}: {len(files)} problems, gap {gap:g}", flush=True)
-        for f in files:
-            r = run_paths(f, gap, args.paths_cap)
-            r["setting"] = s
-            rows.append(r)
-            print(f"  paths  {r['problem']:48s} J={r['objective']:.6f} bound={r['bound']:.6f} "
-                  f"gap={r['gap']:.1e} t={r['time_s']:.3f}s to-gap={_fmt(r['time_to_gap_s'], '.3f')}",
-                  flush=True)
-            s_rows = [run_backend("search", f, gap, 0.5)]
-            for x in s_rows:
-                x["setting"] = s
-            rows.extend(s_rows)
-        if s == "2r-H6" and args.prove_problems:  # long budgets: proven optima to compare
-            for f in files[:args.prove_problems]:
-                for name in ("milp", "scip"):
-                    r = run_backend(name, f, 1e-7, args.prove_limit, exact=True)
-                    r["setting"] = s
-                    r["proof_run"] = True
-                    rows.append(r)
-                    print(f"  {name:6s} {r['problem']:48s} limit {args.prove_limit:5.1f}s "
-                          f"J={r['objective']:.6f} bound={_fmt(r['bound'], '.6f')} "
-                          f"status={r['status']} t={r['time_s']:.2f}s", flush=True)
-        if s in args.milp_settings.split(",") and args.milp_problems:
-            picks = [files[int(k)] for k in np.linspace(0, len(files) - 1,
-                                                        min(args.milp_problems, len(files))).round()]
-            for f in picks:
-                for name in ("milp", "scip"):
-                    for lim in limits:
-                        r = run_backend(name, f, gap, lim)
-                        r["setting"] = s
-                        rows.append(r)
-                        print(f"  {name:6s} {r['problem']:48s} limit {lim:5.1f}s J={r['objective']:.6f} "
-                              f"bound={_fmt(r['bound'], '.6f')} gap={_fmt(r['gap'], '.1e')} "
-                              f"t={r['time_s']:.2f}s", flush=True)
-                        if r["proved"]:
-                            break
-    # cross-checks
-    problems_seen = sorted({(r["setting"], r["problem"]) for r in rows})
-    bad, disagree, proofs = [], [], []
-    for s, prob in problems_seen:
-        rs = [r for r in rows if r["problem"] == prob and r["setting"] == s]
-        mine = next(r for r in rs if r["solver"] == "paths")
-        best_j = max([r["objective"] for r in rs if r["objective"] is not None]
-                     + ([mine["warm"]] if mine["warm"] is not None else []))
-        if mine["bound"] < best_j - 1e-7 * max(1.0, abs(best_j)):
-            bad.append((prob, mine["bound"], best_j))
-        for r in rs:
-            if r["solver"] in ("milp", "scip") and r.get("status") == "optimal" \
-                    and SETTINGS[s][1] <= 1e-6 and mine["proved"]:
-                proofs.append((prob, r["solver"], r["objective"], mine["objective"]))
-                if abs(r["objective"] - mine["objective"]) > 1e-6:
-                    disagree.append((prob, r["solver"], r["objective"], mine["objective"]))
+        _solve_setting(s, args, limits, sample, rows)
+    bad, disagree, proofs, n_seen = _cross_check(rows)
     print("\ntime to certified gap (s), per setting and backend")
     print(f"{'setting':34s} {'backend':7s} {'probs':>5s} {'certified':>9s} {'median':>8s} "
           f"{'max':>8s} {'med. gap':>9s} {'target':>16s}")
-    summary = []
-    for s in settings:
-        _, gap, t_med, t_max, label = SETTINGS[s]
-        for backend in ("paths", "milp", "scip"):
-            rs = [r for r in rows if r["setting"] == s and r["solver"] == backend
-                  and not r.get("proof_run")]
-            if not rs:
-                continue
-            per: dict[str, dict] = {}
-            for r in rs:  # milp/scip: the first limit that certified, else the last
-                cur = per.get(r["problem"])
-                if cur is None or (not cur["proved"] and (r["proved"] or r["limit_s"] > cur["limit_s"])):
-                    per[r["problem"]] = r
-            rs = list(per.values())
-            times = [r["time_to_gap_s"] for r in rs if r["time_to_gap_s"] is not None]
-            n_ok = len(times)
-            all_times = [r["time_to_gap_s"] if r["time_to_gap_s"] is not None else np.inf for r in rs]
-            med = float(np.median(all_times)) if rs else None
-            mx = float(np.max(all_times)) if rs else None
-            gaps = [r["gap"] for r in rs if r["gap"] is not None]
-            target = f"<= {t_med:g}" + (f", max {t_max:g}" if t_max else "")
-            met = "" if backend != "paths" else (" MET" if n_ok == len(rs) and med <= t_med and
-                                                 (t_max is None or mx <= t_max) else
-                                                 (" median met" if med <= t_med else " missed"))
-            print(f"{label:34s} {backend:7s} {len(rs):5d} {n_ok:4d}/{len(rs):<4d} "
-                  f"{_fmt(med if np.isfinite(med) else None, '8.3f'):>8s} "
-                  f"{_fmt(mx if np.isfinite(mx) else None, '8.3f'):>8s} "
-                  f"{_fmt(float(np.median(gaps)) if gaps else None, '9.1e'):>9s} {target:>16s}{met}")
-            summary.append({"setting": s, "backend": backend, "problems": len(rs),
-                            "certified": n_ok, "median_s": med, "max_s": mx,
-                            "median_gap": float(np.median(gaps)) if gaps else None})
-    print(f"\ncross-check, {len(problems_seen)} problems: paths' bound below the best J any "
+    summary = [row for s in settings for backend in ("paths", "milp", "scip")
+               if (row := _summary_row(s, backend, rows)) is not None]
+    print(f"\ncross-check, {n_seen} problems: paths' bound below the best J any "
           f"backend found on {len(bad)}; proven optima disagreeing with paths by > 1e-6: "
           f"{len(disagree)}")
     for b in bad + disagree:
@@ -343,7 +356,7 @@ def main() -> None:
         print(f"    {name} proved {j_other:.9f} on {prob}; paths {j_paths:.9f} "
               f"(difference {abs(j_other - j_paths):.1e})")
     cols = ("setting", "problem", "solver", "limit_s", "objective", "bound", "gap", "proved",
-            "time_s", "time_to_gap_s", "work", "robots")
+            "status", "time_s", "time_to_gap_s", "work", "robots")
     with open(OUT / "results.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
         w.writeheader()
@@ -353,7 +366,6 @@ def main() -> None:
     print(f"wrote {OUT / 'results.csv'}, {OUT / 'summary.json'} and gap_vs_work_*.png")
     if bad or disagree:
         sys.exit(1)
-
 
 if __name__ == "__main__":
     main()

@@ -1,6 +1,6 @@
 """The multi-robot master program over path columns, as matrices (no solver involved).
 
-Given columns (paths with their stand-alone values, :mod:`path_enum`) for the
+Given columns (paths with their stand-alone values, :mod:`path_columns`) for the
 robots of one group, choose one column per robot.  Variables, in this order:
 
 - ``x_c`` in {0, 1}, one per column c (robot ``col_robot[c]``'s path ``col_index[c]``);
@@ -40,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from saropt.formulations.path_enum import RobotPaths
+from saropt.formulations.path_columns import RobotPaths
 
 __all__ = ["MasterModel", "build_master"]
 
@@ -162,14 +162,6 @@ class MasterModel:
             tan = 1.0 - np.exp(t) * (1.0 + logsum[cells] - t)
             np.minimum.at(u, cells, tan)
         return float(self.cost[flat].sum() + self.w2 * self.z @ u)
-
-    def choice_of(self, x: np.ndarray) -> list[int]:
-        """Per robot the column index selected by a (near-)binary x."""
-        out = []
-        for k in range(len(self.robots)):
-            own = np.flatnonzero(self.col_robot == k)
-            out.append(int(self.col_index[own[int(np.argmax(x[own]))]]))
-        return out
 
 
 def _sensed_cells(c: RobotPaths) -> np.ndarray:

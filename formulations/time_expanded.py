@@ -70,7 +70,7 @@ adds ``truncation_error`` to keep the bound valid.
 Other attributes: ``distance`` (N, Lx, Ly) moves from each start (-1 beyond H);
 ``x_visit`` (visit row of every x column); ``meeting`` / ``meeting_pairs`` (the
 ``m_iv`` rows over x for every (robot, victim) pair, chance version);
-``chance_mbig``, ``chance_rhs``; ``col_lower, col_upper, integrality`` of y;
+``chance_rhs``; ``col_lower, col_upper, integrality`` of y;
 ``n_x, n_vars, n_visit, n_sensed, n_rows``.  Methods: ``x_col, encode, decode,
 visits, log_certainty, certainty_gain, objective, predicted_uncertainty,
 violations, is_feasible, arc_pairs`` (moves for an arc-flow formulation, which
@@ -333,23 +333,11 @@ class TimeExpandedModel:
             np.full(multi.size, -np.inf), np.ones(multi.size))
 
         self.chance_pairs: list[tuple[int, int]] = []
-        self.chance_mbig = np.zeros(0)
         self.chance_rhs = 0.0
         self.meeting = sp.csr_matrix((0, self.n_x))
         self.meeting_pairs: list[tuple[int, int]] = []
         if p.n_victims and p.chance_epsilon is None:
-            cells = np.unique(p.victim_pos[:, 0] * ly + p.victim_pos[:, 1])
-            r_l, c_l = [], []
-            k = 0
-            for q in cells:
-                cols = np.flatnonzero(self.x_cell == q)
-                if np.unique(self.x_robot[cols]).size >= 2:
-                    r_l.append(np.full(cols.size, k))
-                    c_l.append(cols)
-                    k += 1
-            if k:
-                rr, cc = np.concatenate(r_l), np.concatenate(c_l)
-                add("victim", rr, cc, np.ones(cc.size), np.full(k, -np.inf), np.ones(k))
+            self._build_victims(add)
         self.n_vars = self.n_x
         if p.n_victims and p.chance_epsilon is not None:
             self._build_chance(add)
@@ -378,6 +366,24 @@ class TimeExpandedModel:
             (np.ones(self.n_x), (s_rows, np.arange(self.n_x))), shape=(self.n_visit, self.n_vars)
         )
         self.sensing = (self.sensing_visit @ self.visit_matrix).tocsr()
+
+    def _build_victims(self, add) -> None:
+        """Hard victim exclusivity (12c): at most one x on a victim's cell that two or more
+        robots can reach."""
+        p = self.problem
+        ly = self.shape[1]
+        cells = np.unique(p.victim_pos[:, 0] * ly + p.victim_pos[:, 1])
+        r_l, c_l = [], []
+        k = 0
+        for q in cells:
+            cols = np.flatnonzero(self.x_cell == q)
+            if np.unique(self.x_robot[cols]).size >= 2:
+                r_l.append(np.full(cols.size, k))
+                c_l.append(cols)
+                k += 1
+        if k:
+            rr, cc = np.concatenate(r_l), np.concatenate(c_l)
+            add("victim", rr, cc, np.ones(cc.size), np.full(k, -np.inf), np.ones(k))
 
     def _build_chance(self, add) -> None:
         p = self.problem
@@ -419,7 +425,6 @@ class TimeExpandedModel:
                     chance_pairs.append(pairs[k])
                     big.append(mbig[k])
         self.chance_pairs = chance_pairs
-        self.chance_mbig = np.array(big)
         nb = len(chance_pairs)
         self.n_vars = self.n_x + nb
         if nb == 0:

@@ -32,9 +32,15 @@ propagates out of :meth:`Solver.solve`.
 
 Budgets: every backend stops on a deterministic work budget (iterations, nodes,
 evaluations, ...: option fields of its own) chosen by the presets "small",
-"default" and "large"; options given explicitly override the preset.  A wall-clock
+"default" and "large"; options given explicitly override the preset (a nested
+options model, given as a dict, is merged with the preset's key by key).  A wall-clock
 limit exists only when ``time_limit_s`` is set; then ``ctx.deadline`` is the
 moment the search must stop and the status TIME_LIMIT says that it did.
+
+Progress: an anytime backend calls ``ctx.progress(stage, value, bound, work)`` as
+its incumbent value or bound changes; the entries are the result's
+``info["trace"]``, and a ``progress`` callback given to :meth:`Solver.solve` sees
+each one as it is made.
 """
 
 from __future__ import annotations
@@ -44,7 +50,7 @@ import importlib
 import importlib.util
 import time
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -186,6 +192,8 @@ class SearchContext:
     ``warm_objective`` its exact J; ``warm_given`` / ``warm_repaired`` say whether a
     warm start was passed and whether repair changed it.  ``deadline`` is a
     ``time.perf_counter()`` value, set only when the user set ``time_limit_s``.
+    ``trace`` holds the progress entries (:meth:`progress`), ``on_progress`` the
+    caller's callback.
     """
 
     problem: SupervisorProblem
@@ -197,6 +205,8 @@ class SearchContext:
     started: float
     deadline: float | None = None
     notes: list[str] = field(default_factory=list)
+    trace: list[dict] = field(default_factory=list)
+    on_progress: Callable[[dict], None] | None = None
 
     def elapsed(self) -> float:
         """Seconds since the solve started."""
@@ -213,6 +223,15 @@ class SearchContext:
     def note(self, text: str) -> None:
         """Add a line to the result's message."""
         self.notes.append(text)
+
+    def progress(self, stage: str, value: float, bound: float | None, work: int) -> None:
+        """Record the search's state after ``stage``: its best ``value`` (the backend's own
+        model value), its ``bound`` (None: none yet) and the ``work`` done so far."""
+        entry = {"stage": stage, "work": int(work), "time_s": self.elapsed(),
+                 "value": float(value), "bound": None if bound is None else float(bound)}
+        self.trace.append(entry)
+        if self.on_progress is not None:
+            self.on_progress(entry)
 
 
 @dataclass
@@ -235,6 +254,28 @@ class SearchOutcome:
     timed_out: bool = False
     iterations: int = 0
     info: dict = field(default_factory=dict)
+
+
+def _merge(preset: dict[str, Any], given: dict[str, Any]) -> dict[str, Any]:
+    """``given`` over ``preset``; where both give a dict (a nested options model), key by key."""
+    out = dict(preset)
+    for key, value in given.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _model_at(model: type[BaseModel], loc: Sequence[Any]) -> type[BaseModel]:
+    """The nested options model at ``loc`` (field names) of ``model``, as far as it goes."""
+    for part in loc:
+        field_info = model.model_fields.get(str(part))
+        ann = getattr(field_info, "annotation", None)
+        if not (isinstance(ann, type) and issubclass(ann, BaseModel)):
+            break
+        model = ann
+    return model
 
 
 def _as_paths(paths: Sequence[np.ndarray]) -> Paths:
@@ -283,7 +324,7 @@ class Solver(ABC):
             raise SolverOptionError(f"supervisor.budget: {budget!r} is not one of "
                                     f"{', '.join(self.budgets)} (solver {self.name!r})")
         self.budget = budget
-        self.options = self.make_options({**self.budgets[budget], **options})
+        self.options = self.make_options(_merge(self.budgets[budget], options))
 
     @classmethod
     def make_options(cls, values: dict[str, Any]) -> SolverOptions:
@@ -294,7 +335,8 @@ class Solver(ABC):
             err = exc.errors()[0]
             loc = ".".join(str(p) for p in err.get("loc", ()))
             if err.get("type") == "extra_forbidden":
-                known = ", ".join(sorted(cls.Options.model_fields))
+                known = ", ".join(sorted(_model_at(cls.Options, err.get("loc", ())[:-1])
+                                         .model_fields))
                 msg = f"unknown option of solver {cls.name!r}; known: {known}"
             else:
                 msg = f"{err.get('msg', 'invalid value').removeprefix('Value error, ')} " \
@@ -313,11 +355,13 @@ class Solver(ABC):
 
     # ------------------------------------------------------------------ the template
     def solve(self, problem: SupervisorProblem, warm_start: Sequence[np.ndarray] | None = None,
-              *, fault: SolverError | None = None) -> SolveResult:
+              *, fault: SolverError | None = None,
+              progress: Callable[[dict], None] | None = None) -> SolveResult:
         """Solve ``problem`` from ``warm_start`` (one path per robot, repaired if needed).
 
         Returns FAILED for a declared failure (``fault``, the backend's declared
         errors, nothing feasible found, an invalid bound); raises for anything else.
+        ``progress`` receives every progress entry of an anytime backend as it is made.
         """
         t0 = time.perf_counter()
         if not isinstance(problem, SupervisorProblem):
@@ -334,7 +378,8 @@ class Solver(ABC):
         limit = self.options.time_limit_s
         ctx = SearchContext(problem, warm, ev.objective, given is not None, repaired,
                             self.options, t0,
-                            None if limit is None else t0 + 0.97 * limit - 0.002)
+                            None if limit is None else t0 + 0.97 * limit - 0.002,
+                            on_progress=progress)
         if fault is not None:
             return self._failed(ctx, fault)
         if problem.chance_epsilon is not None and not self.supports_chance:
@@ -358,7 +403,8 @@ class Solver(ABC):
         return SolveResult(status=status, paths=paths, objective=float(objective), bound=bound,
                            wall_time_s=ctx.elapsed(), iterations=int(out.iterations),
                            solver=self.name, message=message,
-                           info={**out.info, **(info or {}), "warm_objective": ctx.warm_objective},
+                           info={**out.info, **(info or {}), "warm_objective": ctx.warm_objective,
+                                 **({"trace": ctx.trace} if ctx.trace else {})},
                            work=int(out.work), work_unit=self.work_unit, budget=self.budget)
 
     def _failed(self, ctx: SearchContext, exc: BaseException,

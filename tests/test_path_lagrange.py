@@ -11,11 +11,10 @@ from saropt.formulations.path_lagrange import (
     reduced_cost_keep,
     reduced_values,
 )
+from path_reference import build_path_set
 from saropt.formulations.path_master import build_master
-from saropt.formulations.path_set import build_path_set
-from saropt.solvers.path_colgen import column_generation
-from saropt.solvers.paths import certify
-from test_paths import INSTANCES, brute, tiny
+from saropt.solvers.paths.colgen import column_generation
+from test_paths import INSTANCES, brute, proved, solve, tiny
 
 pytestmark = pytest.mark.solver
 
@@ -134,11 +133,11 @@ def test_backend_with_the_dual_stage_forced_equals_brute_force(seed: int) -> Non
     the proof stay."""
     problem = tiny(seed)
     best, _ = brute(seed)
-    out = certify(problem, None, {"dual_above": 0})
-    groups = [g for g in out.stats["groups"] if len(g["robots"]) == 3]
+    out = solve(problem, {"advanced": {"dual_above": 0}})
+    groups = [g for g in out.info["groups"] if len(g["robots"]) == 3]
     assert groups and all("dual_rounds" in g for g in groups)
-    assert out.work["dual_rounds"] >= 1
-    assert out.proved
+    assert out.info["work"]["dual_rounds"] >= 1
+    assert proved(out)
     assert out.objective == pytest.approx(best, abs=1e-7)
     assert out.bound >= best - 1e-9
     for g in groups:
@@ -149,14 +148,14 @@ def test_backend_with_the_dual_stage_forced_equals_brute_force(seed: int) -> Non
 def test_dual_stage_trace_is_anytime_and_can_be_switched_off(seed: int) -> None:
     problem = tiny(seed)
     best, _ = brute(seed)
-    out = certify(problem, None, {"dual_above": 0})
-    bounds = [t["bound"] for t in out.stats["trace"]]
-    values = [t["value"] for t in out.stats["trace"]]
+    out = solve(problem, {"advanced": {"dual_above": 0}})
+    bounds = [t["bound"] for t in out.info["trace"]]
+    values = [t["value"] for t in out.info["trace"]]
     assert all(b2 <= b1 + 1e-12 for b1, b2 in zip(bounds, bounds[1:]))
     assert all(v2 >= v1 - 1e-12 for v1, v2 in zip(values, values[1:]))
     assert all(b >= best - 1e-9 for b in bounds)
-    assert any(t["stage"] == "dual" for t in out.stats["trace"])
-    off = certify(problem, None, {"dual_above": 0, "max_dual_rounds": 0})
-    assert off.work["dual_rounds"] == 0
-    assert not any(t["stage"] == "dual" for t in off.stats["trace"])
-    assert off.proved and off.objective == pytest.approx(best, abs=1e-7)
+    assert any(t["stage"] == "dual" for t in out.info["trace"])
+    off = solve(problem, {"advanced": {"dual_above": 0, "max_dual_rounds": 0}})
+    assert off.info["work"]["dual_rounds"] == 0
+    assert not any(t["stage"] == "dual" for t in off.info["trace"])
+    assert proved(off) and off.objective == pytest.approx(best, abs=1e-7)

@@ -1,7 +1,7 @@
 """The path-set formulation and the "paths" backend against brute force and the evaluator.
 
 Brute force: every simple path of every robot is enumerated here (recursively,
-independently of :mod:`saropt.formulations.path_enum`), each path's sensing
+independently of the backend's enumeration), each path's sensing
 product and grade come from the evaluator's own functions, every combination of
 paths is scored at once from them, and the best few are re-scored by
 :func:`~saropt.formulations.evaluator.evaluate` itself.
@@ -21,15 +21,15 @@ from saropt.formulations.evaluator import (
     meeting_probabilities,
     predicted_uncertainty,
 )
+from path_reference import build_path_set
+from saropt.errors import InputError
 from saropt.formulations.path_claims import claim_rule
-from saropt.formulations.path_enum import columns_of, enumerate_paths, robot_frame
+from saropt.formulations.path_columns import columns_of
 from saropt.formulations.path_master import build_master
 from saropt.formulations.path_set import (
-    build_path_set,
     constant_term,
     fixing_threshold,
     joint_value,
-    response_bounds,
     separable_overlap_bounds,
     shared_cells,
 )
@@ -37,16 +37,13 @@ from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.repair import stay_paths
 from saropt.world.sensor import stencil
 from saropt.registry import make_solver
-from saropt.solvers.base import SolveStatus
-from saropt.solvers import path_pairs
-from saropt.solvers.path_cuts import solve_master
-from saropt.solvers.paths import (
-    BoundBelowObjective,
-    PathsOptions,
-    PathsSolver,
-    certify,
-    coordinate_ascent,
-)
+from saropt.solvers.base import SolveResult, SolveStatus
+from saropt.solvers.paths import PathsSolver, pairs
+from saropt.solvers.paths.enumerate import enumerate_paths
+from saropt.solvers.paths.fixing import response_bounds
+from saropt.solvers.paths.frame import robot_frame
+from saropt.solvers.paths.heuristics import coordinate_ascent
+from saropt.solvers.paths.master import solve_master
 
 pytestmark = pytest.mark.solver
 
@@ -82,6 +79,15 @@ def tiny(seed: int) -> SupervisorProblem:
 
 
 INSTANCES = list(range(48))
+
+
+def solve(problem: SupervisorProblem, options: dict | None = None, **kw) -> SolveResult:
+    """The ``paths`` backend on ``problem`` from the stay paths."""
+    return make_solver("paths", options).solve(problem, None, **kw)
+
+
+def proved(res: SolveResult) -> bool:
+    return res.status is SolveStatus.OPTIMAL
 
 
 def _pieces(problem: SupervisorProblem, robot: int, paths: list[np.ndarray]):
@@ -184,8 +190,8 @@ def test_scip_master_agrees(seed: int) -> None:
     problem = tiny(seed)
     assert problem.n_robots == 3
     best, _ = brute(seed)
-    out = certify(problem, None, {"master": "scip"})
-    assert out.proved
+    out = solve(problem, {"advanced": {"master": "scip"}})
+    assert proved(out)
     assert out.objective == pytest.approx(best, abs=1e-7)
     assert out.bound >= best - 1e-9
 
@@ -209,8 +215,8 @@ def test_master_on_two_robots_equals_brute_force(seed: int) -> None:
 def test_small_budget_keeps_a_valid_bound(seed: int) -> None:
     problem = tiny(seed)
     best, _ = brute(seed)
-    out = certify(problem, None, {"max_pairs": 1, "max_master_nodes": 1, "max_rounds": 1,
-                                  "pool": 1})
+    out = solve(problem, {"advanced": {"max_pairs": 1, "max_master_nodes": 1, "max_rounds": 1,
+                                       "pool": 1}})
     assert check_feasible(problem, out.paths) == ()
     assert out.bound >= best - 1e-9
     assert out.objective <= best + 1e-9
@@ -336,36 +342,79 @@ def test_master_model_over_estimates_and_is_exact_at_its_tangents(seed: int) -> 
 # ---------------------------------------------------------------- contract
 def test_a_wrong_bound_is_an_error(monkeypatch) -> None:
     """A formulation that under-counts J (here: a wrong constant) must not pass as a proof."""
-    import saropt.solvers.paths as mod
+    import saropt.solvers.paths.search as mod
 
     problem = tiny(1)
     monkeypatch.setattr(mod, "constant_term", lambda p: -1.0)
-    with pytest.raises(BoundBelowObjective):
-        certify(problem, None, {"pool": 1})
     res = PathsSolver().solve(problem, None)
-    assert res.status is SolveStatus.FAILED and "BoundBelowObjective" in res.message
+    assert res.status is SolveStatus.FAILED and "InvalidBound" in res.message
 
 
 def test_unknown_or_invalid_option_is_named() -> None:
-    with pytest.raises(ValueError, match="max_pair"):
+    with pytest.raises(InputError, match="max_pair"):
         PathsSolver(max_pair=3)
-    with pytest.raises(ValueError, match="gap_tol"):
-        PathsOptions.parse({"gap_tol": -1})
-    with pytest.raises(ValueError, match="master"):
-        PathsOptions.parse({"master": "cplex"})
+    with pytest.raises(InputError, match=r"advanced\.max_pair.*known: .*max_pairs"):
+        PathsSolver(advanced={"max_pair": 3})
+    with pytest.raises(InputError, match="gap_tol"):
+        PathsSolver(gap_tol=-1)
+    with pytest.raises(InputError, match=r"advanced\.master"):
+        PathsSolver(advanced={"master": "cplex"})
+
+
+def test_work_budget_is_shared_out_by_the_rule_and_presets_keep_their_budgets() -> None:
+    b = PathsSolver(work=1000).options.stage_budgets()
+    assert (b.prefixes, b.pairs, b.response_pairs, b.response_bounds, b.master_nodes) == \
+        (200, 1000, 200, 10, 2)
+    mine = PathsSolver(work=1000, advanced={"max_pairs": 7}).options.stage_budgets()
+    assert mine.pairs == 7 and mine.prefixes == 200
+    small = PathsSolver(budget="small", advanced={"pool": 3}).options
+    assert small.advanced.pool == 3 and small.advanced.max_rounds == 10  # merged with the preset
+    sb = small.stage_budgets()
+    assert (sb.prefixes, sb.pairs, sb.response_pairs, sb.response_bounds, sb.master_nodes) == \
+        (2_000_000, 2_000_000, 1_000_000, 500_000, 20_000)
+    lb = PathsSolver(budget="large").options.stage_budgets()
+    assert (lb.prefixes, lb.pairs, lb.response_pairs, lb.response_bounds, lb.master_nodes) == \
+        (200_000_000, 1_000_000_000, 200_000_000, 20_000_000, 2_000_000)
+
+
+def test_a_highs_rejection_is_a_declared_failure(monkeypatch) -> None:
+    """HiGHS refusing the master program makes the solve FAILED (the local paths stay)."""
+    import highspy
+    import saropt.solvers.paths.master as master
+
+    real = master.new_highs
+
+    class Rejecting:
+        def __init__(self, h) -> None:
+            self._h = h
+
+        def __getattr__(self, key):
+            return getattr(self._h, key)
+
+        def passModel(self, *args):
+            return highspy.HighsStatus.kError
+
+    three = [s for s in INSTANCES if tiny(s).n_robots == 3]
+    hit = [s for s in three if any(str(g.get("method", "")).startswith("master")
+                                    for g in solve(tiny(s)).info["groups"])]
+    assert hit
+    monkeypatch.setattr(master, "new_highs", lambda verbose: Rejecting(real(verbose)))
+    res = solve(tiny(hit[0]))
+    assert res.status is SolveStatus.FAILED and res.info["error"] == "HighsFailure"
 
 
 def test_same_problem_same_answer() -> None:
     problem = tiny(3)
-    runs = [certify(problem, None) for _ in range(2)]
+    runs = [solve(problem) for _ in range(2)]
     assert runs[0].objective == runs[1].objective and runs[0].bound == runs[1].bound
     assert all(np.array_equal(p, q) for p, q in zip(runs[0].paths, runs[1].paths))
-    assert runs[0].work == runs[1].work
+    assert runs[0].info["work"] == runs[1].info["work"]
 
 
 def test_time_limit_option_stops_work() -> None:
     problem = tiny(0)
-    out = certify(problem, None, {"time_limit_s": 1e-9})
+    out = solve(problem, {"time_limit_s": 1e-9})
+    assert out.status in (SolveStatus.TIME_LIMIT, SolveStatus.OPTIMAL)
     assert check_feasible(problem, out.paths) == ()
     assert out.bound >= brute(0)[0] - 1e-9
 
@@ -373,8 +422,8 @@ def test_time_limit_option_stops_work() -> None:
 def test_trace_is_anytime_and_bounds_never_cross() -> None:
     problem = tiny(6)
     seen = []
-    out = certify(problem, None, progress=seen.append)
-    assert seen == out.stats["trace"] and len(seen) >= 3
+    out = solve(problem, progress=seen.append)
+    assert seen == out.info["trace"] and len(seen) >= 3
     works = [t["work"] for t in seen]
     assert works == sorted(works)
     for t in seen:
@@ -409,9 +458,9 @@ def test_far_apart_robots_split_into_groups() -> None:
         priority=np.pad(problem.priority, ((0, 0), (0, 14), (0, 0)), constant_values=50.0),
         starts=np.array([problem.starts[0], [18, 2]]), victim_pos=np.zeros((0, 2), int),
         victim_age=np.zeros(0, int), victim_health=np.zeros(0), chance_epsilon=None)
-    out = certify(far, None)
-    assert [g["method"] for g in out.stats["groups"]] == ["single", "single"]
-    assert out.proved
+    out = solve(far)
+    assert [g["method"] for g in out.info["groups"]] == ["single", "single"]
+    assert proved(out)
     frames = [robot_frame(far, i) for i in range(2)]
     tops = [enumerate_paths(far, i, frame=frames[i]).best_value for i in range(2)]
     assert out.objective == pytest.approx(constant_term(far) + sum(tops), abs=1e-9)
@@ -437,17 +486,17 @@ def test_separable_overlap_bound_bounds_every_pair(seed: int) -> None:
 @pytest.mark.parametrize("seed", [s for s in INSTANCES if tiny(s).n_robots == 2][:12])
 def test_pair_search_on_separable_bands_equals_brute_force(seed: int, monkeypatch) -> None:
     """The bands over the separable bound (forced on) reach the brute-force optimum."""
-    monkeypatch.setattr(path_pairs, "SEPARATE_MIN_PAIRS", -1)
+    monkeypatch.setattr(pairs, "SEPARATE_MIN_PAIRS", -1)
     used = []
-    monkeypatch.setattr(path_pairs, "separable_overlap_bounds",
+    monkeypatch.setattr(pairs, "separable_overlap_bounds",
                         lambda g1, g2: used.append(1) or separable_overlap_bounds(g1, g2))
     problem = tiny(seed)
     best, _ = brute(seed)
-    out = certify(problem, None, {})
+    out = solve(problem)
     ps = build_path_set(problem)
     assert used or not len(shared_cells(ps.robots[0].frame, ps.robots[1].frame)[0]) or \
-        out.stats["groups"][0].get("method") != "pairs"
-    assert out.proved
+        out.info["groups"][0].get("method") != "pairs"
+    assert proved(out)
     assert out.objective == pytest.approx(best, abs=1e-7)
     assert out.bound >= best - 1e-9
 
@@ -458,11 +507,11 @@ def test_response_bound_budget_spent_keeps_the_optimum(seed: int) -> None:
     the same optimum, a valid bound, and no response bound counted."""
     problem = tiny(seed)
     best, _ = brute(seed)
-    out = certify(problem, None, {"max_response_bounds": 0})
-    assert out.work["response_bounds"] == 0
-    assert out.proved and out.objective == pytest.approx(best, abs=1e-7)
+    out = solve(problem, {"advanced": {"max_response_bounds": 0}})
+    assert out.info["work"]["response_bounds"] == 0
+    assert proved(out) and out.objective == pytest.approx(best, abs=1e-7)
     assert out.bound >= best - 1e-9
-    full = certify(problem, None, {})
+    full = solve(problem)
     assert full.objective == pytest.approx(best, abs=1e-7)
-    for weak, strong in zip(out.stats["groups"], full.stats["groups"]):
+    for weak, strong in zip(out.info["groups"], full.info["groups"]):
         assert sum(weak.get("columns", [])) >= sum(strong.get("columns", []))

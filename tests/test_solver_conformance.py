@@ -228,8 +228,10 @@ def test_options_are_validated(name: str) -> None:
         assert "time_limit_s" not in preset  # a preset is a work budget, never a wall clock
         solver = make_solver(name, budget=budget)
         assert solver.budget == budget and solver.options.time_limit_s is None
-        for key, value in preset.items():
-            assert getattr(solver.options, key) == value
+        got = solver.options.model_dump()
+        for key, value in preset.items():  # a nested options model: the keys the preset sets
+            assert ({k: got[key][k] for k in value} if isinstance(value, dict)
+                    else got[key]) == value
     assert make_solver(name, {"seed": 3}).options.seed == 3
 
 
@@ -391,7 +393,7 @@ def test_repair_keeps_the_better_robot_on_a_shared_victim() -> None:
 
 @pytest.mark.parametrize("name,option",
                          [("search", "max_iterations"), ("pattern", "max_evaluations"),
-                          ("paths", "max_pairs")])
+                          ("paths", "work")])
 def test_same_seed_same_result(name: str, option: str) -> None:
     problem = make_problem("medium", "chance", 5)
     runs = [make_solver(name, seed=7, **{option: 30}).solve(problem) for _ in range(2)]

@@ -44,14 +44,25 @@ def test_formulations_import_no_solver_library_and_no_solver(path: Path) -> None
         assert not module.startswith("saropt.solvers"), f"{path.name} imports {module}"
 
 
+def _backend_files(module: str) -> list[Path]:
+    """The source files of a backend: its module, or every module of its package."""
+    stem = module.rsplit(".", 1)[1]
+    package = SOLVERS_DIR / stem
+    return sorted(package.rglob("*.py")) if package.is_dir() else [SOLVERS_DIR / f"{stem}.py"]
+
+
+def _in(module: str, backends: set[str]) -> bool:
+    return any(module == b or module.startswith(b + ".") for b in backends)
+
+
 def test_backends_do_not_import_each_other() -> None:
     backends = _backend_modules()
     assert len(backends) >= 8
     for module, name in backends.items():
-        path = SOLVERS_DIR / (module.rsplit(".", 1)[1] + ".py")
         others = {m for m in backends if m != module}
-        bad = sorted(m for m in _imports(path) if m in others or m.rsplit(".", 1)[0] in others)
-        assert not bad, f"backend {name!r} ({path.name}) imports another backend: {bad}"
+        for path in _backend_files(module):
+            bad = sorted(m for m in _imports(path) if _in(m, others))
+            assert not bad, f"backend {name!r} ({path.name}) imports another backend: {bad}"
 
 
 def test_shared_solver_modules_import_no_backend() -> None:
@@ -64,7 +75,8 @@ def test_shared_solver_modules_import_no_backend() -> None:
         assert not bad, f"shared module {path.name} imports a backend: {bad}"
 
 
-@pytest.mark.parametrize("path", sorted(SOLVERS_DIR.glob("*.py")), ids=lambda p: p.name)
+@pytest.mark.parametrize("path", sorted(SOLVERS_DIR.rglob("*.py")),
+                         ids=lambda p: str(p.relative_to(SOLVERS_DIR)))
 def test_no_long_functions_in_solvers(path: Path) -> None:
     for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):

@@ -13,21 +13,22 @@ relaxation's), the bound reaches ``target``, or ``max_rounds`` LPs are solved.
 
 The smallest bound of all rounds is returned with its reduced values (for
 reduced-cost fixing) and the columns generated (a restricted master for the
-incumbent).  Budgets are counted (rounds); a wall-clock ``deadline`` applies
-only when given.
+incumbent).  Budgets are counted (rounds); the opt-in wall clock (``clock``) is
+checked before each LP.  A HiGHS rejection or failure is a
+:class:`~saropt.solvers.paths.failures.HighsFailure`.
 """
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
 from saropt.formulations.path_lagrange import LagrangianBound, lagrangian_bound
 from saropt.formulations.path_master import MasterModel
-from saropt.solvers.base import SolverError
 from saropt.solvers.highs_engine import new_highs
+from saropt.solvers.paths.failures import HighsFailure
+from saropt.solvers.paths.work import Clock
 
 __all__ = ["ColgenOutcome", "column_generation"]
 
@@ -79,7 +80,7 @@ class _RestrictedLP:
                              lo, up, a.indptr.astype(np.int32), a.indices.astype(np.int32),
                              a.data.astype(float), np.zeros(2 * m, dtype=np.int32))
         if status == highspy.HighsStatus.kError:
-            raise SolverError("HiGHS rejected the restricted master LP")
+            raise HighsFailure("HiGHS rejected the restricted master LP")
         self.h = h
         self.cols = np.zeros(0, dtype=int)
         self._log = model.log_coef.tocsc()
@@ -112,10 +113,10 @@ class _RestrictedLP:
                        int(2 * r), (2 * np.arange(r)).astype(np.int32), idx, vals)
 
     def solve(self) -> tuple[np.ndarray, np.ndarray]:
-        """(primal values, max-form row duals); SolverError unless the LP is optimal."""
+        """(primal values, max-form row duals); HighsFailure unless the LP is optimal."""
         self.h.run()
         if self.h.getModelStatus() != self.hs.HighsModelStatus.kOptimal:
-            raise SolverError("restricted master LP: HiGHS status "
+            raise HighsFailure("restricted master LP: HiGHS status "
                               + self.h.modelStatusToString(self.h.getModelStatus()))
         sol = self.h.getSolution()
         return np.asarray(sol.col_value, dtype=float), -np.asarray(sol.row_dual, dtype=float)
@@ -145,7 +146,7 @@ def _priced(model: MasterModel, lb: LagrangianBound, mu: np.ndarray, have: np.nd
 
 def column_generation(model: MasterModel, start: np.ndarray, target: float,
                       max_rounds: int = 30, per_round: int = 50, initial: int = 50,
-                      seed: int = 0, threads: int = 1, deadline: float | None = None,
+                      seed: int = 0, threads: int = 1, clock: Clock | None = None,
                       on_round=None) -> ColgenOutcome:
     """Lagrangian bounds of ``model`` by column generation (see the module docstring).
 
@@ -165,7 +166,7 @@ def column_generation(model: MasterModel, start: np.ndarray, target: float,
     converged = False
     rounds = 0
     while rounds < max_rounds:
-        if deadline is not None and time.perf_counter() >= deadline:
+        if clock is not None and clock.out_of_time():
             break
         lp.add_columns(new)
         have[new] = True

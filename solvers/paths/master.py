@@ -13,20 +13,21 @@ that solution by its exact value.
 
 Budgets are counted, not timed: ``max_rounds`` solves and ``max_nodes``
 branch-and-bound nodes in all (the remaining nodes are each round's node limit);
-a wall-clock ``deadline`` applies only when given.  HiGHS runs on one thread
+the opt-in wall clock (``clock``) applies only when it has a deadline.  A HiGHS
+rejection or failure is a :class:`~saropt.solvers.paths.failures.HighsFailure`.  HiGHS runs on one thread
 with a fixed random seed, so a run is reproducible.
 """
 
 from __future__ import annotations
 
-import os
-import sys
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
 from saropt.formulations.path_master import MasterModel
+from saropt.solvers.highs_engine import new_highs
+from saropt.solvers.paths.failures import HighsFailure
+from saropt.solvers.paths.work import Clock
 
 __all__ = ["MASTERS", "MasterOutcome", "solve_master"]
 
@@ -66,23 +67,6 @@ def _initial_tangents(model: MasterModel, incumbent: np.ndarray | None
     return c[np.sort(key)], t[np.sort(key)]
 
 
-def _new_highs():
-    """A silent ``highspy.Highs`` (its banner on stdout swallowed)."""
-    import highspy
-
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
-            h = highspy.Highs()
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-    h.setOptionValue("output_flag", False)
-    return h
-
-
 class _HighsMaster:
     """The program in HiGHS (minimising minus the objective)."""
 
@@ -91,7 +75,7 @@ class _HighsMaster:
         import highspy
 
         self.hs = highspy
-        h = _new_highs()
+        h = new_highs(verbose=False)
         h.setOptionValue("threads", int(threads))
         h.setOptionValue("random_seed", int(seed))
         h.setOptionValue("mip_rel_gap", 0.0)
@@ -109,7 +93,7 @@ class _HighsMaster:
             a.indptr.astype(np.int32), a.indices.astype(np.int32), a.data.astype(float),
             model.integrality())
         if status == highspy.HighsStatus.kError:
-            raise RuntimeError("HiGHS rejected the master program")
+            raise HighsFailure("HiGHS rejected the master program")
         self.h = h
         self.cost = -model.objective().astype(float)
 
@@ -132,7 +116,9 @@ class _HighsMaster:
             sol = self.hs.HighsSolution()
             sol.col_value = list(map(float, start))
             h.setSolution(sol)
-        h.run()
+        if h.run() == self.hs.HighsStatus.kError:
+            raise HighsFailure("HiGHS failed on the master program: "
+                               + h.modelStatusToString(h.getModelStatus()))
         info = h.getInfo()
         x = None
         if info.primal_solution_status == 2:
@@ -213,7 +199,7 @@ class _ScipMaster:
 
 def solve_master(model: MasterModel, incumbent: np.ndarray | None, known: float,
                  abs_tol: float = 0.0, max_rounds: int = 50, max_nodes: int = 100_000,
-                 deadline: float | None = None, master: str = "highs", seed: int = 0,
+                 clock: Clock | None = None, master: str = "highs", seed: int = 0,
                  threads: int = 1, on_round=None) -> MasterOutcome:
     """Solve the master program of one group (see the module docstring).
 
@@ -237,8 +223,8 @@ def solve_master(model: MasterModel, incumbent: np.ndarray | None, known: float,
     t_cells, t_pts = [tangents[0]], [tangents[1]]
     while rounds < max_rounds and nodes < max_nodes:
         left = None
-        if deadline is not None:
-            left = deadline - time.perf_counter()
+        if clock is not None and clock.deadline is not None:
+            left = clock.time_left()
             if left <= 0:
                 break
         x, b, used, optimal = solver.solve(start, max_nodes - nodes, left)

@@ -13,7 +13,7 @@ pairs as were evaluated before) with dense matrix products over the cells both
 robots can sense; after a band, every pair not evaluated is worth less than
 ``T_new``, so ``max(best value found, T_new)`` bounds the best pair.  It stops when
 that bound is within ``abs_tol`` of the best value known, when the work budget
-(pairs evaluated) is spent, or at the deadline.
+(pairs evaluated) is spent, or when the opt-in wall clock runs out.
 
 When :data:`SEPARATE_MIN_PAIRS` pairs evaluated in that order do not finish the
 search, it goes on over the tighter separable bound of
@@ -24,13 +24,13 @@ same search over fewer pairs, at the cost of every path's footprint computed up 
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 from saropt.formulations.path_claims import masks_disjoint
-from saropt.formulations.path_enum import RobotPaths
+from saropt.formulations.path_columns import RobotPaths
 from saropt.formulations.path_set import separable_overlap_bounds, shared_cells
+from saropt.solvers.paths.work import Clock
 
 __all__ = ["SEPARATE_MIN_PAIRS", "PairOutcome", "best_pair"]
 
@@ -138,7 +138,7 @@ def _separable(a, b, c1, c2, rows1: _Rows, rows2: _Rows) -> tuple:
 
 def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -np.inf,
               abs_tol: float = 0.0, max_pairs: int | None = None,
-              deadline: float | None = None, on_band=None) -> PairOutcome:
+              clock: Clock | None = None, on_band=None) -> PairOutcome:
     """Best feasible pair of ``first`` x ``second`` (both sorted by value, best first).
 
     ``known``: a value already attained elsewhere (pairs must beat it to matter);
@@ -151,10 +151,10 @@ def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -
     rows = (_Rows(first, wa, np.ones(len(wa))), _Rows(second, wb, w2 * zq))
     switch = bool(len(wa)) and max(n1, n2) * len(wa) <= _SEPARATE_MAX_ENTRIES
     probe = SEPARATE_MIN_PAIRS if max_pairs is None else min(SEPARATE_MIN_PAIRS, max_pairs)
-    out = _bands(first, second, rows, known, abs_tol, probe if switch else max_pairs, deadline,
+    out = _bands(first, second, rows, known, abs_tol, probe if switch else max_pairs, clock,
                  on_band, separable=False)
     if (not switch or out.finished or (max_pairs is not None and out.pairs >= max_pairs)
-            or (deadline is not None and time.perf_counter() >= deadline)):
+            or (clock is not None and clock.out_of_time())):
         return out
     base = out.pairs
 
@@ -162,7 +162,7 @@ def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -
         on_band(base + pairs_done, bound)
 
     rest = _bands(first, second, rows, max(known, out.value), abs_tol,
-                  None if max_pairs is None else max_pairs - base, deadline,
+                  None if max_pairs is None else max_pairs - base, clock,
                   None if on_band is None else shifted, separable=True)
     better = rest.choice is not None and rest.value > out.value
     return PairOutcome(rest.choice if better else out.choice, max(out.value, rest.value),
@@ -171,7 +171,7 @@ def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -
 
 
 def _bands(first: RobotPaths, second: RobotPaths, rows: tuple, known: float, abs_tol: float,
-           max_pairs: int | None, deadline: float | None, on_band, separable: bool) -> PairOutcome:
+           max_pairs: int | None, clock: Clock | None, on_band, separable: bool) -> PairOutcome:
     """The band search of :func:`best_pair` in the ``a_1 + a_2`` order or, ``separable``,
     over the separable bound."""
     a, b = first.value, second.value
@@ -196,7 +196,7 @@ def _bands(first: RobotPaths, second: RobotPaths, rows: tuple, known: float, abs
             break
         if max_pairs is not None and pairs >= max_pairs:
             break
-        if deadline is not None and time.perf_counter() >= deadline:
+        if clock is not None and clock.out_of_time():
             break
         target = max(2 * pairs, 4096)
         if max_pairs is not None:

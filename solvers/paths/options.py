@@ -1,0 +1,122 @@
+"""Options of the ``paths`` backend: one work budget shared out between the stages, and the rest.
+
+``work`` (W) is the backend's work budget in work units (prefixes, pairs, response
+bounds, branch-and-bound nodes).  The share rule gives every stage a fixed part of
+W for each time it runs:
+
+=========================================  ==========  ==========================
+stage (per run)                            share of W  unit
+=========================================  ==========  ==========================
+one robot's enumeration                    W / 5       prefixes generated
+one two-robot group's pair search          W           pairs evaluated
+one group's star relaxation (3+ robots)    W / 5       pairs evaluated
+one group's response bounds                W / 100     (column, other robot) bounds
+one group's master program (3+ robots)     W / 500     branch-and-bound nodes
+=========================================  ==========  ==========================
+
+With the default W = 10^8 these are 2*10^7 prefixes, 10^8 pairs, 2*10^7 pairs,
+10^6 response bounds and 2*10^5 nodes.  A stage's budget given in ``advanced``
+(``max_prefixes``, ``max_pairs``, ``max_response_pairs``, ``max_response_bounds``,
+``max_master_nodes``) replaces its share.  The other settings in ``advanced`` are
+counts that shape the search rather than budget it (pool size, cut rounds, the
+largest master, when the dual stage runs, the master's solver).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+from saropt.solvers.base import SolverOptions
+
+__all__ = ["PRESETS", "PathsAdvanced", "PathsOptions", "StageBudgets"]
+
+DEFAULT_WORK = 100_000_000
+
+
+class PathsAdvanced(BaseModel):
+    """Settings of the ``paths`` search beyond the work budget (defaults suit most problems)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    pool: int = Field(16, ge=1, description="Paths per robot kept by the first enumeration "
+                      "(the pool the incumbent heuristics combine).")
+    max_prefixes: int | None = Field(None, ge=1, description="Prefixes one robot's "
+                                     "enumeration may generate (None: W / 5).")
+    max_pairs: int | None = Field(None, ge=1, description="Pairs one two-robot pair search "
+                                  "may evaluate (None: W).")
+    max_response_pairs: int | None = Field(None, ge=1, description="Pairs the star "
+                                           "relaxation of one group of three or more robots "
+                                           "may evaluate (None: W / 5).")
+    max_response_bounds: int | None = Field(None, ge=0, description="Response bounds of one "
+                                            "group's fixing test, in (column, other robot) "
+                                            "bounds; past it a column counts the other robot's "
+                                            "best stand-alone value instead (None: W / 100).")
+    max_master_nodes: int | None = Field(None, ge=1, description="Branch-and-bound nodes of "
+                                         "one group's master program, over all its cut rounds "
+                                         "(None: W / 500).")
+    max_rounds: int = Field(50, ge=1, description="Cut rounds (master solves) of one group's "
+                            "master program.")
+    max_master_columns: int = Field(20_000, ge=1, description="The largest master program "
+                                    "built, in columns; a group with more columns left after "
+                                    "fixing keeps the fixing bound, unproven.")
+    dual_above: int = Field(20_000, ge=0, description="A group of three or more robots with "
+                            "more columns than this left after the fixing test is first "
+                            "bounded by column generation.")
+    max_dual_rounds: int = Field(20, ge=0, description="LPs of that column generation "
+                                 "(0: the dual stage never runs).")
+    dual_columns: int = Field(50, ge=1, description="Columns priced into the column "
+                              "generation's LP per robot and round.")
+    master: Literal["highs", "scip"] = Field("highs", description="The master program's "
+                                             "solver: HiGHS, or SCIP as a cross-check.")
+
+
+class PathsOptions(SolverOptions):
+    """Options of the ``paths`` backend (see :mod:`saropt.solvers.paths.options` for the share
+    rule); ``gap_tol``, ``time_limit_s``, ``threads`` and ``seed`` as every backend has them
+    (``seed`` and ``threads`` go to the master's solver; BLAS runs on ``threads`` too)."""
+
+    work: int = Field(DEFAULT_WORK, ge=1, description="Work budget W in work units, shared "
+                      "out between the stages by the share rule.")
+    advanced: PathsAdvanced = Field(default_factory=PathsAdvanced,
+                                    description="Settings beyond the work budget.")
+
+    def stage_budgets(self) -> StageBudgets:
+        """Every stage's budget: its share of ``work`` unless ``advanced`` gives it."""
+        adv, w = self.advanced, self.work
+
+        def pick(given: int | None, share: int) -> int:
+            return share if given is None else given
+
+        return StageBudgets(prefixes=pick(adv.max_prefixes, w // 5),
+                            pairs=pick(adv.max_pairs, w),
+                            response_pairs=pick(adv.max_response_pairs, w // 5),
+                            response_bounds=pick(adv.max_response_bounds, w // 100),
+                            master_nodes=pick(adv.max_master_nodes, w // 500))
+
+
+@dataclass(frozen=True)
+class StageBudgets:
+    """The work budget of each stage, per run of the stage (see the module docstring)."""
+
+    prefixes: int
+    pairs: int
+    response_pairs: int
+    response_bounds: int
+    master_nodes: int
+
+
+#: The budget presets: ``small`` and ``large`` scale W and keep their own stage budgets.
+PRESETS: dict[str, dict] = {
+    "small": {"work": 2_000_000,
+              "advanced": {"max_prefixes": 2_000_000, "max_response_pairs": 1_000_000,
+                           "max_response_bounds": 500_000, "max_master_nodes": 20_000,
+                           "max_rounds": 10, "max_master_columns": 5_000, "dual_above": 5_000,
+                           "max_dual_rounds": 5}},
+    "default": {},
+    "large": {"work": 1_000_000_000,
+              "advanced": {"max_response_bounds": 20_000_000, "max_rounds": 200,
+                           "dual_above": 100_000, "max_dual_rounds": 60,
+                           "max_master_columns": 100_000}},
+}

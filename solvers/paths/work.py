@@ -1,0 +1,50 @@
+"""The work the ``paths`` search counts, and the clock it reads.
+
+:class:`Work` holds the counters of every stage (prefixes, pairs, response bounds,
+master nodes, master rounds, column-generation LPs: their sum is the backend's work)
+and the opt-in wall clock: the search's :class:`~saropt.solvers.base.SearchContext`,
+whose ``out_of_time()`` is never true without ``time_limit_s``.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+__all__ = ["Clock", "Work"]
+
+COUNTERS = ("prefixes", "pairs", "response_bounds", "master_nodes", "master_rounds",
+            "dual_rounds")
+
+
+class Clock(Protocol):
+    """What the searches read of the opt-in wall clock (a ``SearchContext`` is one)."""
+
+    deadline: float | None
+
+    def out_of_time(self) -> bool: ...
+
+    def time_left(self) -> float: ...
+
+
+class Work:
+    """Work counters and whether the wall clock stopped the search (``timed_out``)."""
+
+    def __init__(self, clock: Clock | None) -> None:
+        self.clock = clock
+        self.count = dict.fromkeys(COUNTERS, 0)
+        self.timed_out = False
+
+    def __getitem__(self, key: str) -> int:
+        return self.count[key]
+
+    def __setitem__(self, key: str, value: int) -> None:
+        self.count[key] = value
+
+    def total(self) -> int:
+        return int(sum(self.count.values()))
+
+    def expired(self) -> bool:
+        """Whether the wall clock has run out (remembered in ``timed_out``)."""
+        if self.clock is not None and self.clock.out_of_time():
+            self.timed_out = True
+        return self.timed_out

@@ -61,7 +61,8 @@ class PathsSearch:
 
     def __init__(self, problem: SupervisorProblem, ctx: SearchContext) -> None:
         opts: PathsOptions = ctx.options
-        self.problem, self.ctx, self.clock, self.options = problem, ctx, ctx, opts
+        self.problem, self.ctx, self.options = problem, ctx, opts
+        self.clock = ctx  # the opt-in wall clock the stages read
         self.budgets = opts.stage_budgets()
         self.work = Work(ctx)
         n = problem.n_robots
@@ -102,12 +103,6 @@ class PathsSearch:
         self.report("done")
         return infos
 
-    def gap(self) -> float:
-        """The relative gap of the model's value to the bound."""
-        return max(0.0, (self.bound - self.value) / max(abs(self.bound), 1e-9))
-
-    def finished(self) -> bool:
-        return all(g.info.get("finished", False) for g in self.groups)
-
     def best_paths(self) -> list[np.ndarray]:
+        """The current paths, one per robot (each group's best)."""
         return list(self.paths)

@@ -34,12 +34,13 @@ def _join(thread: threading.Thread, stop) -> None:
         raise
 
 
-def _run_in_thread(target, stop) -> None:
+def _run_in_thread(target, stop):
+    """``target()`` in a helper thread (see the module docstring); its return value."""
     box: dict = {}
 
     def work() -> None:
         try:
-            target()
+            box["value"] = target()
         except BaseException as exc:  # noqa: BLE001 - handed to the caller below
             box["error"] = exc
 
@@ -48,13 +49,13 @@ def _run_in_thread(target, stop) -> None:
     _join(thread, stop)
     if "error" in box:
         raise box["error"]
+    return box.get("value")
 
 
-def run_highs(h) -> None:
-    """``h.run()`` for a ``highspy.Highs`` instance, stoppable by SIGINT / SIGTERM."""
+def run_highs(h):
+    """``h.run()`` for a ``highspy.Highs`` instance, stoppable by SIGINT / SIGTERM; its status."""
     if threading.current_thread() is not threading.main_thread():
-        h.run()  # no signal reaches another thread: nothing to wait for
-        return
+        return h.run()  # no signal reaches another thread: nothing to wait for
     flag = threading.Event()
 
     def on_interrupt(event) -> None:
@@ -68,7 +69,7 @@ def run_highs(h) -> None:
             cb += on_interrupt
             subscribed.append(cb)
     try:
-        _run_in_thread(h.run, flag.set)
+        return _run_in_thread(h.run, flag.set)
     finally:
         for cb in subscribed:
             cb -= on_interrupt

@@ -471,6 +471,17 @@ def _error(text: str) -> None:
         pass
 
 
+def _internal_error(exc: BaseException) -> int:
+    """Report a bug (exit 1): one line naming the log file that holds the traceback."""
+    if os.environ.get("SAROPT_DEBUG"):
+        raise exc
+    log = _crash_log(exc)
+    where = f"; the traceback is in {log}" if log else ""
+    _error(f"internal error: {exc.__class__.__name__}: {cut_line(exc, 160)}{where} "
+           "(a bug: please report it)")
+    return 1
+
+
 def _on_sigterm(signum, frame):
     raise Terminated()
 
@@ -544,14 +555,14 @@ def main(argv: list[str] | None = None) -> int:
     except RecursionError:
         _error("error: the input is nested too deeply")
         return 2
+    except ValueError as exc:
+        if "integer string conversion" not in str(exc):  # not a number too long to read: a bug
+            return _internal_error(exc)
+        _error(f"error: an input holds an integer of more than {sys.get_int_max_str_digits()} "
+               "digits; no value saropt reads is that long")
+        return 2
     except Exception as exc:
-        if os.environ.get("SAROPT_DEBUG"):
-            raise
-        log = _crash_log(exc)
-        where = f"; the traceback is in {log}" if log else ""
-        _error(f"internal error: {exc.__class__.__name__}: {cut_line(exc, 160)}{where} "
-               "(a bug: please report it)")
-        return 1
+        return _internal_error(exc)
     finally:
         if old_term is not None:
             try:

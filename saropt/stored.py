@@ -140,7 +140,7 @@ def _read_json(path: Path) -> dict:
     try:
         with open(path, encoding="utf-8") as fh:
             data = json.load(fh)
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except (OSError, ValueError) as exc:  # UnicodeDecodeError, JSONDecodeError, a 5000-digit number
         raise InputError(f"{path}: unreadable JSON ({exc.__class__.__name__}: {exc})") from None
     if not isinstance(data, dict):
         raise InputError(f"{path}: expected a JSON object")

@@ -222,3 +222,14 @@ def test_native_solvers_stop_on_a_signal(tmp_path, kind, module, sig):
         proc.kill()
     assert out.strip() == "interrupted", (out, err)
     assert "Traceback" not in err
+
+
+def test_a_5000_digit_number_in_a_run_file_is_exit_2(stored_run, tmp_path, capsys):
+    run = tmp_path / "run"
+    shutil.copytree(stored_run, run)
+    text = (run / "metrics.json").read_text()
+    steps = json.loads(text)["steps"]
+    (run / "metrics.json").write_text(text.replace(f'"steps": {steps}', '"steps": ' + "9" * 5000, 1))
+    assert main(["render", str(run), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "metrics.json" in err and len(err.strip().splitlines()) == 1

@@ -18,19 +18,26 @@ from __future__ import annotations
 
 import importlib
 
-from saropt.env.config import CHANNELS, EnvConfig, RewardConfig
-from saropt.env.policy import ControllerPolicy, paths_to_moves
-from saropt.simulation import MOVES
+__all__ = ["CHANNELS", "GYM_ID", "MOVES", "ControllerPolicy", "EnvConfig", "RewardConfig",
+           "SarBatchedParallelEnv", "SarGymEnv", "SarParallelEnv", "SarVectorEnv", "parallel_env",
+           "paths_to_moves"]
 
-__all__ = ["CHANNELS", "MOVES", "ControllerPolicy", "EnvConfig", "RewardConfig", "SarGymEnv",
-           "SarParallelEnv", "parallel_env", "paths_to_moves"]
-
+#: name -> (module, the optional packages it needs)
 _LAZY = {
+    "CHANNELS": ("saropt.env.config", ()),
+    "EnvConfig": ("saropt.env.config", ()),
+    "RewardConfig": ("saropt.env.config", ()),
+    "ControllerPolicy": ("saropt.env.policy", ()),
+    "paths_to_moves": ("saropt.env.policy", ()),
+    "MOVES": ("saropt.simulation", ()),
     "SarParallelEnv": ("saropt.env.parallel", ("pettingzoo", "gymnasium")),
     "parallel_env": ("saropt.env.parallel", ("pettingzoo", "gymnasium")),
     "SarGymEnv": ("saropt.env.single", ("gymnasium",)),
+    "SarVectorEnv": ("saropt.env.vector", ("gymnasium",)),
+    "SarBatchedParallelEnv": ("saropt.env.vector", ("gymnasium",)),
 }
 
+#: The Gymnasium id of :class:`SarGymEnv`, registered by importing :mod:`saropt.env.registration`.
 GYM_ID = "saropt/SearchAndRescue-v0"
 
 
@@ -54,14 +61,5 @@ def __getattr__(name: str):
     raise AttributeError(f"module 'saropt.env' has no attribute {name!r}")
 
 
-def _register() -> None:
-    """Register :class:`SarGymEnv` with Gymnasium as ``saropt/SearchAndRescue-v0`` (if installed)."""
-    try:
-        import gymnasium
-    except ImportError:
-        return
-    if GYM_ID not in gymnasium.registry:
-        gymnasium.register(id=GYM_ID, entry_point="saropt.env.single:SarGymEnv")
-
-
-_register()
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -57,6 +57,12 @@ class EnvConfig(_Strict):
       * ``obstacles``: 1 at the obstacles seen so far by any robot (W), else 0;
       * ``robots``: 1 at the robot's own cell, 0.5 at the other robots' cells, else 0.
 
+    - ``obs_radius``: None (default): each robot observes the whole map,
+      ``Box(0, 1, (C, Lx, Ly))``; an integer r >= 1: the egocentric window of radius r
+      around the robot, ``Box(0, 1, (C, 2r + 1, 2r + 1))``, entry ``[c, r + dx, r + dy]``
+      the channel at cell ``(x + dx, y + dy)``; a window cell outside the grid reads
+      ``obstacles`` 1 and 0 in every other channel (:mod:`saropt.env.egocentric`).
+      Egocentric observations are new arrays on every step.
     - ``max_steps``: the episode is truncated after this many steps (default: the
       scenario's ``steps``).
     - ``terminate_when_all_found``: the episode terminates once every victim has been
@@ -73,6 +79,7 @@ class EnvConfig(_Strict):
 
     reward: RewardConfig = RewardConfig()
     channels: tuple[Channel, ...] = CHANNELS
+    obs_radius: Annotated[int, Field(ge=1, le=64)] | None = None
     max_steps: Annotated[int, Field(ge=1)] | None = None
     terminate_when_all_found: bool = True
     action_mask: bool = True

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from saropt.env.config import CHANNELS, EnvConfig
+from saropt.env.egocentric import EgoWindow
 from saropt.env.render import render_rgb
 from saropt.world.scenario import Scenario, default_scenario, load_scenario
 from saropt.simulation import Simulation, StepResult
@@ -84,7 +85,9 @@ class EnvCore:
         self.n = self.sim.n_robots
         self.agents = agent_names(self.n)
         lx, ly = self.sim.shape
-        self.obs_shape = (len(self.config.channels), lx, ly)
+        self.ego = (None if self.config.obs_radius is None
+                    else EgoWindow((lx, ly), self.config.obs_radius, self.config.channels))
+        self.obs_shape = (len(self.config.channels), lx, ly) if self.ego is None else self.ego.obs_shape
         self._chan = {name: self.config.channels.index(name) for name in CHANNELS
                       if name in self.config.channels}
         self._sparse = [self._chan[c] for c in ("victims", "health", "robots") if c in self._chan]
@@ -186,7 +189,7 @@ class EnvCore:
         """Every robot's observation ``(N, C, Lx, Ly)``, or ``(C, Lx, Ly)`` of robot ``robot``
         only: a read-only view of the buffer, or a new array with
         ``EnvConfig.copy_observations``."""
-        if self.reference:
+        if self.reference or self.ego is not None:
             return self.observe_reference(robot)
         self._sync()
         if self.config.copy_observations:
@@ -195,7 +198,7 @@ class EnvCore:
 
     def observations(self) -> tuple[np.ndarray, ...]:
         """Every robot's observation ``(C, Lx, Ly)``, in robot order (as :meth:`observe`)."""
-        if self.reference:
+        if self.reference or self.ego is not None:
             return tuple(self.observe_reference())
         sim = self.sim
         if sim.knowledge is not self._obs_know or sim.step_count != self._obs_step:
@@ -211,7 +214,10 @@ class EnvCore:
 
     def observe_reference(self, robot: int | None = None) -> np.ndarray:
         """A new float32 array: every robot's observation ``(N, C, Lx, Ly)``, or ``(C, Lx, Ly)``
-        of robot ``robot`` only, built from the maps (the reference of :meth:`observe`)."""
+        of robot ``robot`` only, built from the maps (the reference of :meth:`observe`; with
+        ``EnvConfig.obs_radius``, the egocentric windows of :mod:`saropt.env.egocentric`)."""
+        if self.ego is not None:
+            return self._observe_window(robot)
         sim, know, ch = self.sim, self.sim.knowledge, self._chan
         if robot is None:
             rows, z, known = self._arange, know.local_z, know.local_known
@@ -241,10 +247,20 @@ class EnvCore:
             out[np.arange(len(rows)), c, px[rows], py[rows]] = 1.0
         return out if robot is None else out[0]
 
+    def _observe_window(self, robot: int | None) -> np.ndarray:
+        """The egocentric windows ``(N, C, W, W)`` (or ``(C, W, W)`` of robot ``robot``)."""
+        sim, know = self.sim, self.sim.knowledge
+        out = self.ego.observe(sim.cells[None], know.local_z.reshape(1, self.n, -1),
+                               know.occupancy.reshape(1, -1), know.local_known[None],
+                               know.seen_cell[None], know.seen_health[None], padded=False)[0]
+        return out if robot is None else out[robot]
+
     def _rebuild(self) -> None:
         """A new buffer, from scratch (a new episode, or a step the buffer did not follow);
         the views handed out before keep the old one."""
         sim = self.sim
+        if self.ego is not None:
+            return
         self._buf = self.observe_reference()
         self._flat = self._buf.reshape(-1)
         self._all = self._buf.view()
@@ -275,6 +291,8 @@ class EnvCore:
         leaves it to be rebuilt when observed."""
         sim = self.sim
         know = sim.knowledge
+        if self.ego is not None:
+            return
         if (self.reference or know is not self._obs_know or sim.step_count != self._obs_step + 1
                 or know.last_scan is None
                 or (self._records is not None and self._records[0] is not know.local_known)):

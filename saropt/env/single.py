@@ -77,7 +77,9 @@ class SarGymEnv(gym.Env):
         """The agent's observation, a new array (Gymnasium's checker requires new data on every
         call, whatever ``EnvConfig.copy_observations`` says)."""
         obs = self.core.observe(self.robot)
-        return obs if self.core.reference or self.core.config.copy_observations else obs.copy()
+        core = self.core
+        fresh = core.reference or core.ego is not None or core.config.copy_observations
+        return obs if fresh else obs.copy()
 
     def _info(self, illegal: bool | None) -> dict[str, Any]:
         info: dict[str, Any] = {"step": self.core.sim.step_count}

@@ -1,0 +1,295 @@
+"""``B`` worlds of one scenario stepped together in numpy: the physics of a vector env.
+
+:class:`BatchWorld` holds the state of ``B`` independent runs of one scenario (each
+world its own seed: layout, victims' walk) as arrays with a leading world axis and
+advances all of them by one step with a handful of numpy calls on ``(B, ...)`` arrays:
+the moves, every robot's scan (eq. 1-4), the victims' walk (section 2.3), their health
+(eq. 5-6), detection and the victim maps.  It gives, world by world, the same numbers
+as :class:`saropt.simulation.Simulation` (the tests compare them bit for bit):
+
+- a world is (re)started by :meth:`reset_worlds`, which builds it with a
+  ``Simulation`` at step 0 and copies its state in;
+- the scans multiply the robots' factors into C in robot order (``np.multiply.at``),
+  over the same field cells in the same order as :class:`saropt.world.sensor.ScanPlans`;
+- the walk draws, per world, the numbers :class:`saropt.world.victims.VictimWalk` draws
+  (``block`` steps at a time from the world's own generator) and settles the movers in
+  rounds as it does, all worlds in each round;
+- the health is :func:`saropt.world.victims.health_step` on ``(B, V)``.
+
+Flat cells are ``x * Ly + y``; every per-cell array carries one more entry, the
+sentinel ``S = Lx * Ly`` (uncertainty 0, an obstacle), where a window or a field leaves
+the grid.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from saropt.simulation import Simulation
+from saropt.world.scenario import Scenario
+from saropt.world.sensor import stencil
+from saropt.world.victims import _BITS, _PICK, _THRESHOLDS, health_step
+from saropt.world.grid import NEIGHBOURS
+
+__all__ = ["BatchWorld", "StepArrays"]
+
+
+class StepArrays:
+    """What one :meth:`BatchWorld.step` did: ``illegal`` ``(B, N)`` (the move was replaced by
+    staying), ``gain`` ``(B, N)`` (the certainty C_i each robot's scan added), ``bonus``
+    ``(B, N)`` (victims found alive for the first time at the robot's cell)."""
+
+    __slots__ = ("illegal", "gain", "bonus")
+
+    def __init__(self, illegal: np.ndarray, gain: np.ndarray, bonus: np.ndarray) -> None:
+        self.illegal, self.gain, self.bonus = illegal, gain, bonus
+
+
+def _field_tables(sim: Simulation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(N, S, K)`` the field cells of robot i scanning from each cell, in stencil order,
+    the sentinel S where the stencil leaves the grid or is shorter than K; ``(N, K)``
+    their sigma_i (1 in the unused slots); ``(N, S)`` how many cells each field has."""
+    lx, ly = sim.shape
+    size = lx * ly
+    sts = [stencil(float(s.radius), float(s.eta)) for s in sim.sensors]
+    k = max(len(st.dx) for st in sts)
+    n = len(sts)
+    table = np.full((n, size, k), size, dtype=np.intp)
+    sigma = np.ones((n, k))
+    cells = np.arange(size)
+    for i, st in enumerate(sts):               # once per robot, at construction
+        x = (cells // ly)[:, None] + st.dx
+        y = (cells % ly)[:, None] + st.dy
+        ok = (x >= 0) & (x < lx) & (y >= 0) & (y < ly)
+        table[i, :, :len(st.dx)] = np.where(ok, x * ly + y, size)
+        sigma[i, :len(st.dx)] = st.sigma
+    return table, sigma, (table < size).sum(axis=2)
+
+
+class BatchWorld:
+    """``n_worlds`` runs of ``scenario``, stepped together (see the module docstring).
+
+    State (world-major, flat cells): ``cells`` ``(B, N)`` the robots' cells, ``step`` ``(B,)``,
+    ``global_z`` ``(B, S + 1)`` and ``local_z`` ``(B, N, S + 1)`` (1 - C and 1 - C_i),
+    ``occupancy`` ``(B, S + 1)`` (W), ``victim_cells`` ``(B, V)``, ``health`` ``(B, V)``,
+    ``found`` ``(B, V)``, ``visited``, ``known`` (V_i), ``seen_cell``, ``seen_health``,
+    ``seen_step`` ``(B, N, V)``.  Worlds are independent; a world's arrays change only
+    through :meth:`step` and :meth:`reset_worlds`.
+    """
+
+    def __init__(self, scenario: Scenario, n_worlds: int) -> None:
+        if n_worlds < 1:
+            raise ValueError(f"n_worlds must be >= 1, got {n_worlds}")
+        self.scenario = scenario
+        self.sim = Simulation(scenario)            # builds each world's step 0
+        self.b = b = int(n_worlds)
+        self.n = n = self.sim.n_robots
+        self.v = v = self.sim.n_victims
+        self.shape = lx, ly = self.sim.shape
+        self.size = size = lx * ly
+        s1 = size + 1
+        self._field, self._sigma, self._count = _field_tables(self.sim)
+        self._radii = np.array([s.radius for s in self.sim.sensors])[:, None]
+        self._robot_rows = np.arange(n)[None, :]
+        self._xy = np.divmod(np.arange(s1), ly)
+        self._woff = (np.arange(b) * s1)[:, None]                   # world offsets, flat cells
+        self._goff = self._woff[:, :, None]
+        self._loff = ((np.arange(b)[:, None] * n + np.arange(n)) * s1)[:, :, None]
+        hm = scenario.victims.health_model
+        self._health_model = tuple(float(x) for x in (hm.alpha, hm.beta, hm.gamma, hm.critical))
+        self._freeze = bool(scenario.victims.health_freezes_on_detection)
+        self._stay = float(scenario.victims.stay_probability)
+        self._block = 32
+        self._walk_step = np.append(NEIGHBOURS @ np.array([ly, 1]), 0)[_PICK.T.reshape(-1)]
+        self.cells = np.zeros((b, n), dtype=np.intp)
+        self.step = np.zeros(b, dtype=np.int64)
+        self.global_z = np.zeros((b, s1))
+        self.local_z = np.zeros((b, n, s1))
+        self.occupancy = np.ones((b, s1), dtype=bool)
+        self.obstacles = np.ones((b, s1), dtype=bool)
+        self.legal = np.zeros((b, size, 9), dtype=bool)
+        self._next = np.zeros((b, size * 9), dtype=np.intp)
+        self._illegal = np.zeros((b, size * 9), dtype=bool)
+        self._options = np.full((b, s1, 9), size, dtype=np.intp)     # + world offset: global
+        self._free = np.zeros(b * s1, dtype=np.uint8)
+        self._mark = np.full(b * s1, -1, dtype=np.int64)
+        self._ranked = 0
+        self.victim_cells = np.zeros((b, v), dtype=np.intp)
+        self.health = np.zeros((b, v))
+        self.found = np.zeros((b, v), dtype=bool)
+        self._frozen = np.zeros((b, v), dtype=bool)
+        self.visited = np.zeros((b, n, v), dtype=bool)
+        self.known = np.zeros((b, n, v), dtype=bool)
+        self.seen_cell = np.zeros((b, n, v), dtype=np.intp)
+        self.seen_health = np.zeros((b, n, v))
+        self.seen_step = np.full((b, n, v), -1, dtype=np.int64)
+        self._rngs: list[np.random.Generator | None] = [None] * b
+        self._go = np.zeros((b, self._block, v), dtype=bool)
+        self._q = np.zeros((b, self._block, v), dtype=np.intp)
+        self._drawn = np.full(b, self._block)
+        self.seeds = np.zeros(b, dtype=np.int64)
+
+    # ------------------------------------------------------------------ worlds at step 0
+    def reset_worlds(self, worlds, seeds) -> None:
+        """Start the worlds ``worlds`` again at step 0, world ``worlds[j]`` from ``seeds[j]``
+        (each built by :class:`saropt.simulation.Simulation`, so exactly its step 0)."""
+        for w, seed in zip(np.asarray(worlds).tolist(), np.asarray(seeds).tolist()):
+            self._load(int(w), int(seed))
+
+    def _load(self, w: int, seed: int) -> None:
+        sim = self.sim
+        sim.reset(seed)
+        size, know = self.size, sim.knowledge
+        self.seeds[w] = seed
+        self.cells[w] = sim.cells
+        self.step[w] = 0
+        self.global_z[w, :size] = know.global_z.reshape(-1)
+        self.local_z[w, :, :size] = know.local_z.reshape(self.n, size)
+        self.occupancy[w, :size] = know.occupancy.reshape(-1)
+        self.obstacles[w, :size] = sim.obstacles.reshape(-1)
+        self.legal[w] = sim._legal_flat
+        self._next[w] = sim._next_by_move
+        self._illegal[w] = sim._illegal_by_move
+        opts = sim._walk._options if sim.n_victims else np.zeros((size, 9), dtype=np.intp)
+        self._options[w, :size] = np.where(opts < 0, size, opts)
+        self._options[w, size] = size
+        s1 = size + 1
+        free = self._free[w * s1:(w + 1) * s1]
+        free[:size] = ~sim.obstacles.reshape(-1)
+        free[size] = 0
+        self.victim_cells[w] = sim._walk.cells if sim.n_victims else []
+        free[self.victim_cells[w]] = 0
+        self.health[w] = sim.victim_health
+        found = np.zeros(self.v, dtype=bool)
+        found[list(sim.found)] = True
+        self.found[w] = found
+        self._frozen[w] = found & self._freeze
+        self.visited[w] = know.visited_mask
+        self.known[w] = know.local_known
+        self.seen_cell[w] = know.seen_cell
+        self.seen_health[w] = know.seen_health
+        self.seen_step[w] = know.seen_step
+        self._rngs[w] = sim.walk_rng                 # a new generator per reset
+        self._drawn[w] = self._block
+
+    # ------------------------------------------------------------------ one step of every world
+    def step_all(self, moves: np.ndarray) -> StepArrays:
+        """Every world one step with ``moves`` ``(B, N)`` (indices into
+        :data:`saropt.simulation.MOVES`, checked by the caller)."""
+        at = 9 * self.cells + moves
+        illegal = np.take_along_axis(self._illegal, at, axis=1)
+        self.cells = np.take_along_axis(self._next, at, axis=1)
+        self.step += 1
+        gain = self._scan()                                       # eq. 1-4
+        if self.v:
+            self._walk(self.health.astype(bool))                  # section 2.3
+            stepped = health_step(self.health, *self._health_model)   # eq. 5-6
+            np.putmask(stepped, self._frozen, self.health)
+            self.health = stepped
+            bonus = self._perceive()
+        else:
+            bonus = np.zeros((self.b, self.n), dtype=np.int64)
+        return StepArrays(illegal, gain, bonus)
+
+    def _scan(self) -> np.ndarray:
+        """Eq. 1-2 on C and C_i from the robots' cells; W learns the obstacles in the fields.
+        Returns ``(B, N)`` the uncertainty each robot's scan removed from its own map."""
+        size = self.size
+        field = self._field[self._robot_rows, self.cells]                # (B, N, K)
+        sigma = np.broadcast_to(self._sigma, field.shape)
+        g = (field + self._goff).reshape(-1)
+        np.multiply.at(self.global_z.reshape(-1), g, sigma.reshape(-1))  # robot order
+        own = (field + self._loff).reshape(-1)
+        lz = self.local_z.reshape(-1)
+        before = lz[own]
+        after = before * sigma.reshape(-1)
+        lz[own] = after
+        seen = g[self.obstacles.reshape(-1)[g]]
+        self.occupancy.reshape(-1)[seen] = True
+        valid = (field < size).reshape(-1)
+        counts = self._count[self._robot_rows, self.cells].reshape(-1)
+        starts = np.zeros(len(counts), dtype=np.intp)
+        np.cumsum(counts[:-1], out=starts[1:])
+        return np.add.reduceat((before - after)[valid], starts).reshape(self.b, self.n)
+
+    def _draw(self) -> None:
+        """New blocks of walk numbers for the worlds that used theirs up (one generator each)."""
+        for w in np.flatnonzero(self._drawn == self._block).tolist():
+            draws = self._rngs[w].random((self._block, self.v, 2))
+            self._go[w] = draws[..., 0] >= self._stay
+            self._q[w] = _THRESHOLDS.searchsorted(draws[..., 1], "right") * 256
+            self._drawn[w] = 0
+
+    def _walk(self, alive: np.ndarray) -> None:
+        """One step of every world's victims' walk, as :meth:`saropt.world.victims.VictimWalk.step`."""
+        self._draw()
+        rows = np.arange(self.b)
+        k = self._drawn
+        go = self._go[rows, k] & alive
+        self._drawn = k + 1
+        movers = go.reshape(-1).nonzero()[0]                # world-major, victim order
+        if not len(movers):
+            return
+        q = self._q[rows, k].reshape(-1)[movers]
+        world = movers // self.v
+        s1 = self.size + 1
+        vc = self.victim_cells.reshape(-1)
+        old = vc[movers] + world * s1
+        options = (self._options.reshape(-1, 9)[old] + (world * s1)[:, None])
+        free = self._free
+        while True:
+            pattern = free[options].dot(_BITS)
+            new = old + self._walk_step[q + pattern]
+            late = self._late(old, new, options, world)
+            if not late.any():
+                free[old] = 1
+                free[new] = 0
+                vc[movers] = new - world * s1
+                return
+            ok = ~late
+            free[old[ok]] = 1
+            free[new[ok]] = 0
+            vc[movers[ok]] = (new - world * s1)[ok]
+            movers, q, old, new = movers[late], q[late], old[late], new[late]
+            options, world = options[late], world[late]
+
+    def _late(self, old: np.ndarray, new: np.ndarray, options: np.ndarray,
+              world: np.ndarray) -> np.ndarray:
+        """Which of a round's movers must wait for the next round: from the first mover of
+        its world whose options include a cell an earlier mover of the round left or
+        entered on (the rule of :meth:`VictimWalk._settled`, world by world)."""
+        m, mark = len(old), self._mark
+        rank = self._ranked + m - 1 - np.arange(m)          # higher for earlier movers
+        self._ranked += m
+        mark[old] = rank
+        np.maximum.at(mark, new, rank)
+        late = (mark[options] > rank[:, None]).any(axis=1)
+        if not late.any():
+            return late
+        seen = np.cumsum(late)
+        start = np.searchsorted(world, world)               # each mover's world's first mover
+        return (seen - seen[start] + late[start]) > 0
+
+    def _perceive(self) -> np.ndarray:
+        """V and V_i from the fields (distance <= r_p, as the stencil), detections at shared
+        cells; ``(B, N)`` the victims each robot found alive for the first time."""
+        xs, ys = self._xy
+        rc, vc = self.cells, self.victim_cells
+        dx = xs[vc][:, None, :] - xs[rc][:, :, None]
+        dy = ys[vc][:, None, :] - ys[rc][:, :, None]
+        inside = np.hypot(dx, dy) <= self._radii                 # (B, N, V)
+        np.copyto(self.seen_cell, vc[:, None, :], where=inside)
+        np.copyto(self.seen_health, self.health[:, None, :], where=inside)
+        np.copyto(self.seen_step, self.step[:, None, None], where=inside)
+        shared = vc[:, None, :] == rc[:, :, None]
+        if not shared.any():
+            np.bitwise_or(inside, self.visited, out=self.known)
+            return np.zeros((self.b, self.n), dtype=np.int64)
+        self.visited |= shared
+        np.bitwise_or(inside, self.visited, out=self.known)
+        newly = shared.any(axis=1) & ~self.found
+        self.found |= newly
+        if self._freeze:
+            self._frozen |= newly
+        alive_new = newly & (self.health > 0)
+        return (shared & alive_new[:, None, :]).sum(axis=2)

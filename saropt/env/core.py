@@ -103,15 +103,33 @@ class EnvCore:
         self._start_episode()
 
     def _buffers(self) -> None:
-        """The index tables of the observation buffer's updates (flat indices into it)."""
-        n, (c, lx, ly), ch = self.n, self.obs_shape, self._chan
-        size = lx * ly
+        """The index tables of the observation buffer's updates (flat indices into it).
+
+        The buffer holds every robot's full maps ``(N, C, Lx + 2p, Ly + 2p)``, with a
+        border of ``p`` cells (the window's radius for egocentric observations, else 0)
+        that reads as outside the grid; ``_pad[cell]`` is the place of a flat grid cell
+        in one channel's plane, and an egocentric window is one ``take`` of it."""
+        n, ch = self.n, self._chan
+        c = len(self.config.channels)
+        lx, ly = self.sim.shape
+        p = self.config.obs_radius or 0
+        size = (lx + 2 * p) * (ly + 2 * p)
+        self._plane = size
+        cells = np.arange(lx * ly)
+        self._pad = ((cells // ly + p) * (ly + 2 * p) + cells % ly + p) if p else None
         self._row = np.arange(n) * (c * size)               # where robot i's observation starts
         self._loc = None
         if "uncertainty" in ch:
             # robot-major cell i * Lx * Ly + cell of local_z -> its place in the buffer
-            cells = np.arange(n * size)
-            self._loc = (cells // size) * ((c - 1) * size) + cells + ch["uncertainty"] * size
+            robot = np.repeat(np.arange(n), lx * ly)
+            place = np.tile(cells if not p else self._pad, n)
+            self._loc = robot * (c * size) + ch["uncertainty"] * size + place
+        if p:
+            w = 2 * p + 1
+            d = (np.arange(w) - p)
+            window = (d[:, None] * (ly + 2 * p) + d[None, :]).reshape(-1)      # (W * W,)
+            self._window = (self._row[:, None, None] + (np.arange(c) * size)[None, :, None]
+                            + window[None, None, :]).reshape(n, -1)
         # flat index of (robot i, channel, cell 0), (N, 1)
         at = {name: (self._row + k * size)[:, None] for name, k in ch.items()}
         self._obstacle_offset = at.get("obstacles")
@@ -188,24 +206,35 @@ class EnvCore:
     def observe(self, robot: int | None = None) -> np.ndarray:
         """Every robot's observation ``(N, C, Lx, Ly)``, or ``(C, Lx, Ly)`` of robot ``robot``
         only: a read-only view of the buffer, or a new array with
-        ``EnvConfig.copy_observations``."""
-        if self.reference or self.ego is not None:
+        ``EnvConfig.copy_observations``; with ``EnvConfig.obs_radius``, the egocentric
+        windows ``(N, C, W, W)`` (``(C, W, W)``), a new array."""
+        if self.reference:
             return self.observe_reference(robot)
         self._sync()
+        if self.ego is not None:
+            windows = self._windows()
+            return windows if robot is None else windows[robot]
         if self.config.copy_observations:
             return (self._buf if robot is None else self._buf[robot]).copy()
         return self._all if robot is None else self._views[robot]
 
     def observations(self) -> tuple[np.ndarray, ...]:
         """Every robot's observation ``(C, Lx, Ly)``, in robot order (as :meth:`observe`)."""
-        if self.reference or self.ego is not None:
+        if self.reference:
             return tuple(self.observe_reference())
         sim = self.sim
         if sim.knowledge is not self._obs_know or sim.step_count != self._obs_step:
             self._rebuild()
+        if self.ego is not None:
+            return tuple(self._windows())
         if self._copy:
             return tuple(self._buf.copy())
         return self._views
+
+    def _windows(self) -> np.ndarray:
+        """The egocentric windows ``(N, C, W, W)`` cut from the bordered buffer (a new array)."""
+        at = self._window + self._pad[self.sim.cells][:, None]
+        return self._flat.take(at).reshape(self.n, *self.obs_shape)
 
     def _sync(self) -> None:
         sim = self.sim
@@ -218,13 +247,17 @@ class EnvCore:
         ``EnvConfig.obs_radius``, the egocentric windows of :mod:`saropt.env.egocentric`)."""
         if self.ego is not None:
             return self._observe_window(robot)
+        return self._full_maps(robot)
+
+    def _full_maps(self, robot: int | None = None) -> np.ndarray:
+        """A new float32 array: the full maps ``(N, C, Lx, Ly)`` (``(C, Lx, Ly)`` of ``robot``)."""
         sim, know, ch = self.sim, self.sim.knowledge, self._chan
         if robot is None:
             rows, z, known = self._arange, know.local_z, know.local_known
         else:
             rows = np.array([robot])
             z, known = know.local_z[rows], know.local_known[rows]
-        out = np.empty((len(rows), *self.obs_shape), dtype=np.float32)
+        out = np.empty((len(rows), len(self.config.channels), *sim.shape), dtype=np.float32)
         for c in self._sparse:           # every channel is written once: zeros, then the marks
             out[:, c] = 0.0
         if "uncertainty" in ch:
@@ -259,9 +292,16 @@ class EnvCore:
         """A new buffer, from scratch (a new episode, or a step the buffer did not follow);
         the views handed out before keep the old one."""
         sim = self.sim
-        if self.ego is not None:
-            return
-        self._buf = self.observe_reference()
+        p = self.config.obs_radius
+        if p:
+            lx, ly = sim.shape
+            self._buf = np.zeros((self.n, len(self.config.channels), lx + 2 * p, ly + 2 * p),
+                                 dtype=np.float32)
+            if "obstacles" in self._chan:
+                self._buf[:, self._chan["obstacles"]] = 1.0        # the border: outside the grid
+            self._buf[:, :, p:p + lx, p:p + ly] = self._full_maps()
+        else:
+            self._buf = self._full_maps()
         self._flat = self._buf.reshape(-1)
         self._all = self._buf.view()
         self._all.setflags(write=False)
@@ -291,8 +331,6 @@ class EnvCore:
         leaves it to be rebuilt when observed."""
         sim = self.sim
         know = sim.knowledge
-        if self.ego is not None:
-            return
         if (self.reference or know is not self._obs_know or sim.step_count != self._obs_step + 1
                 or know.last_scan is None
                 or (self._records is not None and self._records[0] is not know.local_known)):
@@ -303,7 +341,8 @@ class EnvCore:
             own, _, after, _ = know.last_scan
             flat[self._loc[own]] = after.astype(np.float32)
         if self._obstacle_offset is not None and len(know.new_obstacles):
-            flat[self._obstacle_offset + know.new_obstacles] = 1.0
+            new = know.new_obstacles if self._pad is None else self._pad[know.new_obstacles]
+            flat[self._obstacle_offset + new] = 1.0
         self._mark(flat, sim)
         self._obs_step = sim.step_count
 
@@ -321,13 +360,17 @@ class EnvCore:
             if healths is not None:
                 healths[marked] = 0.0
             known = known.nonzero()[0]                                  # robot-major
-            marked = (offsets + cells)[known]
+            if self._pad is None:
+                marked = (offsets + cells)[known]
+            else:
+                marked = offsets[known] + self._pad[cells[known]]
             if victims is not None:
                 victims[marked] = 1.0
             if healths is not None:
                 healths[marked] = (health[known] / 100.0).astype(np.float32)
         if self._robot_offset is not None:
-            marked_r = self._robot_offset + sim.cells                   # (N, N)
+            cells = sim.cells if self._pad is None else self._pad[sim.cells]
+            marked_r = self._robot_offset + cells                       # (N, N)
             if len(set(sim.cell_list)) == self.n:                      # one write per entry
                 flat[marked_r] = self._robot_marks
             else:

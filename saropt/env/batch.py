@@ -45,6 +45,20 @@ class StepArrays:
         self.illegal, self.gain, self.bonus = illegal, gain, bonus
 
 
+def _field_lookup(sim: Simulation) -> tuple[np.ndarray, int]:
+    """``(N, (2H + 3)^2)`` bool: entry ``(dx + H + 1) * (2H + 3) + dy + H + 1`` is True where the
+    offset ``(dx, dy)`` is in robot i's perception field (its stencil, so the test of
+    :meth:`saropt.world.maps.Knowledge.perceive`), False in the border; and ``H``, the
+    largest stencil half-width.  Offsets clipped to ``[-H - 1, H + 1]`` stay outside."""
+    sts = [stencil(float(s.radius), float(s.eta)) for s in sim.sensors]
+    h = max(st.half for st in sts)
+    w = 2 * h + 3
+    table = np.zeros((len(sts), w, w), dtype=bool)
+    for i, st in enumerate(sts):                # once per robot, at construction
+        table[i, st.dx + h + 1, st.dy + h + 1] = True
+    return table.reshape(len(sts), w * w), h
+
+
 def _field_tables(sim: Simulation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(N, S, K)`` the field cells of robot i scanning from each cell, in stencil order,
     the sentinel S where the stencil leaves the grid or is shorter than K; ``(N, K)``
@@ -88,8 +102,10 @@ class BatchWorld:
         self.shape = lx, ly = self.sim.shape
         self.size = size = lx * ly
         s1 = size + 1
-        self._field, self._sigma, self._count = _field_tables(self.sim)
-        self._radii = np.array([s.radius for s in self.sim.sensors])[:, None]
+        self._field, sigma, self._count = _field_tables(self.sim)
+        self._sigmas = np.tile(sigma, (b, 1)).reshape(-1)          # (B * N * K,)
+        self._inside, self._reach = _field_lookup(self.sim)
+        self._inside_rows = (np.arange(n) * self._inside.shape[1])[None, :, None]
         self._robot_rows = np.arange(n)[None, :]
         self._xy = np.divmod(np.arange(s1), ly)
         self._woff = (np.arange(b) * s1)[:, None]                   # world offsets, flat cells
@@ -110,7 +126,9 @@ class BatchWorld:
         self.legal = np.zeros((b, size, 9), dtype=bool)
         self._next = np.zeros((b, size * 9), dtype=np.intp)
         self._illegal = np.zeros((b, size * 9), dtype=bool)
-        self._options = np.full((b, s1, 9), size, dtype=np.intp)     # + world offset: global
+        # the victims' 9 options (8 neighbours, the cell itself) from each world's cells, as
+        # global cells w * (S + 1) + cell (a blocked neighbour: the world's sentinel)
+        self._options = np.zeros((9, b * s1), dtype=np.intp)
         self._free = np.zeros(b * s1, dtype=np.uint8)
         self._mark = np.full(b * s1, -1, dtype=np.int64)
         self._ranked = 0
@@ -127,6 +145,7 @@ class BatchWorld:
         self._go = np.zeros((b, self._block, v), dtype=bool)
         self._q = np.zeros((b, self._block, v), dtype=np.intp)
         self._drawn = np.full(b, self._block)
+        self._draws = np.empty((b, self._block, v, 2))
         self.seeds = np.zeros(b, dtype=np.int64)
 
     # ------------------------------------------------------------------ worlds at step 0
@@ -150,10 +169,10 @@ class BatchWorld:
         self.legal[w] = sim._legal_flat
         self._next[w] = sim._next_by_move
         self._illegal[w] = sim._illegal_by_move
-        opts = sim._walk._options if sim.n_victims else np.zeros((size, 9), dtype=np.intp)
-        self._options[w, :size] = np.where(opts < 0, size, opts)
-        self._options[w, size] = size
         s1 = size + 1
+        opts = sim._walk._options if sim.n_victims else np.zeros((size, 9), dtype=np.intp)
+        self._options[:, w * s1:w * s1 + size] = np.where(opts < 0, size, opts).T + w * s1
+        self._options[:, w * s1 + size] = w * s1 + size
         free = self._free[w * s1:(w + 1) * s1]
         free[:size] = ~sim.obstacles.reshape(-1)
         free[size] = 0
@@ -196,13 +215,13 @@ class BatchWorld:
         Returns ``(B, N)`` the uncertainty each robot's scan removed from its own map."""
         size = self.size
         field = self._field[self._robot_rows, self.cells]                # (B, N, K)
-        sigma = np.broadcast_to(self._sigma, field.shape)
+        sigma = self._sigmas
         g = (field + self._goff).reshape(-1)
-        np.multiply.at(self.global_z.reshape(-1), g, sigma.reshape(-1))  # robot order
+        np.multiply.at(self.global_z.reshape(-1), g, sigma)              # robot order
         own = (field + self._loff).reshape(-1)
         lz = self.local_z.reshape(-1)
         before = lz[own]
-        after = before * sigma.reshape(-1)
+        after = before * sigma
         lz[own] = after
         seen = g[self.obstacles.reshape(-1)[g]]
         self.occupancy.reshape(-1)[seen] = True
@@ -214,11 +233,15 @@ class BatchWorld:
 
     def _draw(self) -> None:
         """New blocks of walk numbers for the worlds that used theirs up (one generator each)."""
-        for w in np.flatnonzero(self._drawn == self._block).tolist():
-            draws = self._rngs[w].random((self._block, self.v, 2))
-            self._go[w] = draws[..., 0] >= self._stay
-            self._q[w] = _THRESHOLDS.searchsorted(draws[..., 1], "right") * 256
-            self._drawn[w] = 0
+        due = np.flatnonzero(self._drawn == self._block)
+        if not len(due):
+            return
+        draws = self._draws[:len(due)]
+        for j, w in enumerate(due.tolist()):
+            self._rngs[w].random(out=draws[j])             # rng.random((block, V, 2)), in place
+        self._go[due] = draws[..., 0] >= self._stay
+        self._q[due] = _THRESHOLDS.searchsorted(draws[..., 1], "right") * 256
+        self._drawn[due] = 0
 
     def _walk(self, alive: np.ndarray) -> None:
         """One step of every world's victims' walk, as :meth:`saropt.world.victims.VictimWalk.step`."""
@@ -235,10 +258,10 @@ class BatchWorld:
         s1 = self.size + 1
         vc = self.victim_cells.reshape(-1)
         old = vc[movers] + world * s1
-        options = (self._options.reshape(-1, 9)[old] + (world * s1)[:, None])
+        options = self._options[:, old]                      # (9, m)
         free = self._free
         while True:
-            pattern = free[options].dot(_BITS)
+            pattern = _BITS @ free[options]
             new = old + self._walk_step[q + pattern]
             late = self._late(old, new, options, world)
             if not late.any():
@@ -251,7 +274,7 @@ class BatchWorld:
             free[new[ok]] = 0
             vc[movers[ok]] = (new - world * s1)[ok]
             movers, q, old, new = movers[late], q[late], old[late], new[late]
-            options, world = options[late], world[late]
+            options, world = options[:, late], world[late]
 
     def _late(self, old: np.ndarray, new: np.ndarray, options: np.ndarray,
               world: np.ndarray) -> np.ndarray:
@@ -263,7 +286,7 @@ class BatchWorld:
         self._ranked += m
         mark[old] = rank
         np.maximum.at(mark, new, rank)
-        late = (mark[options] > rank[:, None]).any(axis=1)
+        late = (mark[options] > rank).any(axis=0)
         if not late.any():
             return late
         seen = np.cumsum(late)
@@ -275,9 +298,16 @@ class BatchWorld:
         cells; ``(B, N)`` the victims each robot found alive for the first time."""
         xs, ys = self._xy
         rc, vc = self.cells, self.victim_cells
+        h = self._reach + 1
         dx = xs[vc][:, None, :] - xs[rc][:, :, None]
         dy = ys[vc][:, None, :] - ys[rc][:, :, None]
-        inside = np.hypot(dx, dy) <= self._radii                 # (B, N, V)
+        np.clip(dx, -h, h, out=dx)
+        np.clip(dy, -h, h, out=dy)
+        dx += h
+        dx *= 2 * h + 1
+        dx += dy
+        dx += h + self._inside_rows
+        inside = self._inside.reshape(-1)[dx]                       # (B, N, V)
         np.copyto(self.seen_cell, vc[:, None, :], where=inside)
         np.copyto(self.seen_health, self.health[:, None, :], where=inside)
         np.copyto(self.seen_step, self.step[:, None, None], where=inside)

@@ -1,0 +1,268 @@
+"""saropt's environments beside POGEMA and DSSE, in one process: env steps/s and agent-steps/s.
+
+    OMP_NUM_THREADS=1 python benchmarks/bench_peers.py [--steps 5000] [--repeat 3] [--quick]
+
+Every environment gets pre-drawn random actions; resets are not timed; each case reports
+the best of ``--repeat`` rounds of ``--steps`` steps, in CPU time of this process
+(``time.process_time``: the time spent waiting for a core on a shared machine does not
+count).  The cases:
+
+1. 2 agents, about 32 x 32, observation radius 5: saropt's ``SarParallelEnv`` with the
+   egocentric window ``EnvConfig(obs_radius=5)`` on ``scenarios/peers_32x32.yaml`` (and,
+   for reference, the same with full-map observations), POGEMA 32 x 32 with 2 agents
+   and ``obs_radius=5``, DSSE on a 32 x 32 grid with 2 drones;
+2. 10 agents: saropt 100 x 100 with 10 robots (``scenarios/ten_robots_100x100_env.yaml``,
+   window radius 5), POGEMA 64 x 64 with 10 agents, DSSE 40 x 40 with 10 drones;
+3. the vector environments with B = 64 worlds of case 1 (``SarBatchedParallelEnv.step_arrays``
+   and the Gymnasium ``SarVectorEnv``) against the single environment of case 1; a round
+   is ``--vector-steps`` batched steps after an untimed reset (no world's episode ends
+   within it, so no autoreset is timed).
+
+The peers are optional (``pip install -e '.[bench]'``); a missing one is reported as
+missing and its rows are left out.  POGEMA 1.4 pins ``pydantic<=1.9`` and Gymnasium 0.28:
+install it beside saropt with ``pip install --no-deps pogema==1.4.0``; this benchmark
+imports it against ``pydantic.v1`` (part of pydantic 2) and runs its environment class
+``pogema.envs.Pogema`` without the gym wrappers of ``pogema_v0`` (time limit and metrics,
+which need attribute forwarding that Gymnasium >= 1.0 removed), resetting every
+256 steps itself -- so POGEMA's numbers here are, if anything, flattering.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import importlib
+import io
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from saropt.env import EnvConfig, SarBatchedParallelEnv, SarParallelEnv, SarVectorEnv
+from saropt.world.scenario import load_scenario
+
+HERE = Path(__file__).parent
+PEERS = HERE / "scenarios" / "peers_32x32.yaml"
+TEN = HERE / "scenarios" / "ten_robots_100x100_env.yaml"
+
+
+# ------------------------------------------------------------------ timing
+def best_rate(make_round, repeat: int) -> float:
+    """The best steps per CPU second over ``repeat`` rounds; ``make_round()`` returns
+    ``(steps, cpu seconds)`` of one round (resets excluded by the round itself)."""
+    return max(steps / seconds for steps, seconds in (make_round() for _ in range(repeat)))
+
+
+def _timed_loop(step, actions, done, reset) -> tuple[int, float]:
+    """Steps ``actions`` through ``step``; ``done(result)`` -> call ``reset`` (untimed)."""
+    spent = 0.0
+    t0 = time.process_time()
+    for a in actions:
+        result = step(a)
+        if done(result):
+            spent += time.process_time() - t0
+            reset()
+            t0 = time.process_time()
+    return len(actions), spent + time.process_time() - t0
+
+
+# ------------------------------------------------------------------ saropt
+def saropt_single(scenario, config: EnvConfig, steps: int, repeat: int) -> float:
+    env = SarParallelEnv(scenario, config)
+    env.reset(seed=0)
+    agents = env.possible_agents
+    rng = np.random.default_rng(0)
+
+    def one_round():
+        moves = rng.integers(0, 9, (steps, len(agents))).tolist()
+        actions = [dict(zip(agents, m)) for m in moves]
+        return _timed_loop(env.step, actions, lambda r: not env.agents, env.reset)
+
+    return best_rate(one_round, repeat)
+
+
+def saropt_vector(scenario, config: EnvConfig, n_worlds: int, steps: int, repeat: int,
+                  gym_api: bool) -> float:
+    """World-steps per CPU second of the batched env (``gym_api``: the Gymnasium VectorEnv)."""
+    env = (SarVectorEnv if gym_api else SarBatchedParallelEnv)(scenario, n_worlds, config)
+    n = env.core.n
+    steps = min(steps, env.core.max_steps - 1)
+    rng = np.random.default_rng(0)
+    step = env.step if gym_api else env.step_arrays
+    seed = [0]
+
+    def one_round():
+        moves = rng.integers(0, 9, (steps, n_worlds * n) if gym_api else (steps, n_worlds, n))
+        env.reset(seed=seed[0])
+        seed[0] += n_worlds
+        t0 = time.process_time()
+        for m in moves:
+            step(m)
+        return steps * n_worlds, time.process_time() - t0
+
+    return best_rate(one_round, repeat)
+
+
+# ------------------------------------------------------------------ peers
+def import_pogema():
+    """``(pogema module, Pogema class, GridConfig)`` or a string saying why not."""
+    def load():
+        mod = importlib.import_module("pogema")
+        from pogema.envs import Pogema
+        return mod, Pogema, mod.GridConfig
+
+    try:
+        return load()
+    except ImportError as e:
+        if "pogema" in str(e):
+            return f"missing ({e}); pip install --no-deps pogema==1.4.0"
+        reason = e
+    except Exception as e:          # pydantic 2 against POGEMA's pydantic 1 models
+        reason = e
+    for name in [m for m in sys.modules if m == "pogema" or m.startswith("pogema.")]:
+        del sys.modules[name]
+    import pydantic
+    import pydantic.v1
+    sys.modules["pydantic"] = pydantic.v1
+    try:
+        return load()
+    except Exception as e:
+        return f"not importable ({reason!r}; with pydantic.v1: {e!r})"
+    finally:
+        sys.modules["pydantic"] = pydantic
+
+
+def pogema_rate(pg, agents: int, size: int, steps: int, repeat: int) -> float:
+    _, Pogema, GridConfig = pg
+    env = Pogema(grid_config=GridConfig(num_agents=agents, size=size, obs_radius=5, density=0.3,
+                                        seed=0, max_episode_steps=256))
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    count = [0]
+    seed = [0]
+
+    def done(result) -> bool:
+        count[0] += 1
+        return count[0] % 256 == 0 or all(result[2]) or all(result[3])
+
+    def reset():
+        seed[0] += 1
+        env.reset(seed=seed[0])
+
+    def one_round():
+        actions = rng.integers(0, 5, (steps, agents)).tolist()
+        return _timed_loop(env.step, actions, done, reset)
+
+    return best_rate(one_round, repeat)
+
+
+def import_dsse():
+    try:
+        import DSSE
+        return DSSE
+    except ImportError as e:
+        return f"missing ({e}); pip install dsse"
+
+
+def dsse_rate(dsse, agents: int, size: int, steps: int, repeat: int) -> float:
+    with contextlib.redirect_stdout(io.StringIO()):          # DSSE prints on every reset
+        env = dsse.DroneSwarmSearch(grid_size=size, drone_amount=agents, timestep_limit=256,
+                                    render_mode="ansi")
+        env.reset()
+    names = list(env.possible_agents)
+    rng = np.random.default_rng(0)
+
+    def done(result) -> bool:
+        return any(result[2].values()) or any(result[3].values())
+
+    def reset():
+        with contextlib.redirect_stdout(io.StringIO()):
+            env.reset()
+
+    def one_round():
+        moves = rng.integers(0, 9, (steps, agents)).tolist()
+        actions = [dict(zip(names, m)) for m in moves]
+        return _timed_loop(env.step, actions, done, reset)
+
+    return best_rate(one_round, repeat)
+
+
+# ------------------------------------------------------------------ the table
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=5000, help="steps per round (single envs)")
+    parser.add_argument("--vector-steps", type=int, default=200,
+                        help="batched steps per round of the vector envs (< the episode length)")
+    parser.add_argument("--worlds", type=int, default=64, help="B, the vector envs' worlds")
+    parser.add_argument("--repeat", type=int, default=3, help="rounds; the best is reported")
+    parser.add_argument("--quick", action="store_true", help="1000 steps, 50 batched steps")
+    args = parser.parse_args()
+    steps = 1000 if args.quick else args.steps
+    vsteps = 50 if args.quick else args.vector_steps
+    rep, b = args.repeat, args.worlds
+    pg, dsse = import_pogema(), import_dsse()
+    print(f"numpy {np.__version__}; POGEMA: {pg if isinstance(pg, str) else pg[0].__version__}; "
+          f"DSSE: {dsse if isinstance(dsse, str) else 'DSSE 1.x (' + dsse.__name__ + ')'}")
+    print(f"CPU time, best of {rep} x {steps} steps (vector envs: {rep} x {vsteps} x B = {b}), "
+          "pre-drawn random actions, resets not timed")
+    peers, ten = load_scenario(PEERS), load_scenario(TEN)
+    ego = EnvConfig(obs_radius=5)
+    rows: list[tuple] = []          # (case, env, agents, grid, obs, env steps/s, ratio base)
+
+    def add(case, name, agents, grid, obs, rate, base=None):
+        rows.append((case, name, agents, grid, obs, rate, base))
+        return rate
+
+    single = add(1, "saropt SarParallelEnv", 2, "32 x 32", "window r=5",
+                 saropt_single(peers, ego, steps, rep))
+    add(1, "saropt SarParallelEnv", 2, "32 x 32", "full maps",
+        saropt_single(peers, EnvConfig(), steps, rep), single)
+    if not isinstance(pg, str):
+        add(1, "POGEMA", 2, "32 x 32", "window r=5", pogema_rate(pg, 2, 32, steps, rep), single)
+    if not isinstance(dsse, str):
+        add(1, "DSSE", 2, "32 x 32", "position + map", dsse_rate(dsse, 2, 32, steps, rep), single)
+    tens = add(2, "saropt SarParallelEnv", 10, "100 x 100", "window r=5",
+               saropt_single(ten, ego, max(steps // 5, 200), rep))
+    if not isinstance(pg, str):
+        add(2, "POGEMA", 10, "64 x 64", "window r=5", pogema_rate(pg, 10, 64, steps, rep), tens)
+    if not isinstance(dsse, str):
+        add(2, "DSSE", 10, "40 x 40", "position + map", dsse_rate(dsse, 10, 40, steps, rep), tens)
+    vec = add(3, f"saropt SarBatchedParallelEnv B={b}", 2, "32 x 32", "window r=5",
+              saropt_vector(peers, ego, b, vsteps, rep, gym_api=False), single)
+    gym = add(3, f"saropt SarVectorEnv B={b}", 2, "32 x 32", "window r=5",
+              saropt_vector(peers, ego, b, vsteps, rep, gym_api=True), single)
+    print_table(rows)
+    print_targets(rows, single, vec, gym)
+
+
+def print_table(rows) -> None:
+    print(f"\n| case | env | agents | grid | observation | env steps/s | agent-steps/s | saropt / peer |")
+    print("|---|---|---:|---|---|---:|---:|---:|")
+    for case, name, agents, grid, obs, rate, base in rows:
+        if base is None:
+            ratio = ""
+        elif name.startswith("saropt"):
+            ratio = f"{rate / base:.2f} (this / single)" if case == 3 else f"{base / rate:.2f} (window / this)"
+        else:
+            ratio = f"{base / rate:.2f}"
+        print(f"| {case} | {name} | {agents} | {grid} | {obs} | {rate:,.0f} | {rate * agents:,.0f} | {ratio} |")
+
+
+def print_targets(rows, single: float, vec: float, gym: float) -> None:
+    pogema = [r[5] for r in rows if r[0] == 1 and r[1] == "POGEMA"]
+    if pogema:
+        ratio = single / pogema[0]
+        verdict = "met" if ratio >= 1.0 else "MISSED"
+        print(f"\ntarget: saropt window r=5 >= POGEMA env steps/s (2 agents, 32 x 32): "
+              f"{single:,.0f} / {pogema[0]:,.0f} = {ratio:.2f} -> {verdict}")
+    else:
+        print("\ntarget: saropt vs POGEMA not measured (POGEMA missing)")
+    for name, rate in (("SarBatchedParallelEnv", vec), ("SarVectorEnv", gym)):
+        ratio = rate / single
+        verdict = "met" if ratio >= 10.0 else "MISSED"
+        print(f"target: {name} agent-steps/s >= 10 x the single env's: {ratio:.1f} x -> {verdict}")
+
+
+if __name__ == "__main__":
+    main()

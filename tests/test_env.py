@@ -76,7 +76,7 @@ def test_pettingzoo_aec_api_and_seed_tests_on_the_converted_env():
 
 
 def test_gymnasium_check_env_on_the_registered_env():
-    env = gymnasium.make("saropt/SearchAndRescue-v0", scenario=parse_scenario(small_scenario()),
+    env = gymnasium.make("saropt.env.registration:saropt/SearchAndRescue-v0", scenario=parse_scenario(small_scenario()),
                          render_mode="rgb_array")
     with warnings.catch_warnings():
         warnings.simplefilter("error")       # check_env reports problems as warnings too

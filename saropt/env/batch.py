@@ -88,13 +88,16 @@ class BatchWorld:
     ``occupancy`` ``(B, S + 1)`` (W), ``victim_cells`` ``(B, V)``, ``health`` ``(B, V)``,
     ``found`` ``(B, V)``, ``visited``, ``known`` (V_i), ``seen_cell``, ``seen_health``,
     ``seen_step`` ``(B, N, V)``.  Worlds are independent; a world's arrays change only
-    through :meth:`step` and :meth:`reset_worlds`.
+    through :meth:`step` and :meth:`reset_worlds`.  ``track_global=False`` leaves C
+    (``global_z``) at step 0 of each episode: nothing but the team reward reads it, and the
+    scans then skip it.
     """
 
-    def __init__(self, scenario: Scenario, n_worlds: int) -> None:
+    def __init__(self, scenario: Scenario, n_worlds: int, track_global: bool = True) -> None:
         if n_worlds < 1:
             raise ValueError(f"n_worlds must be >= 1, got {n_worlds}")
         self.scenario = scenario
+        self.track_global = bool(track_global)
         self.sim = Simulation(scenario)            # builds each world's step 0
         self.b = b = int(n_worlds)
         self.n = n = self.sim.n_robots
@@ -142,8 +145,6 @@ class BatchWorld:
         self.seen_health = np.zeros((b, n, v))
         self.seen_step = np.full((b, n, v), -1, dtype=np.int64)
         self._rngs: list[np.random.Generator | None] = [None] * b
-        self._go = np.zeros((b, self._block, v), dtype=bool)
-        self._q = np.zeros((b, self._block, v), dtype=np.intp)
         self._drawn = np.full(b, self._block)
         self._draws = np.empty((b, self._block, v, 2))
         self.seeds = np.zeros(b, dtype=np.int64)
@@ -217,7 +218,8 @@ class BatchWorld:
         field = self._field[self._robot_rows, self.cells]                # (B, N, K)
         sigma = self._sigmas
         g = (field + self._goff).reshape(-1)
-        np.multiply.at(self.global_z.reshape(-1), g, sigma)              # robot order
+        if self.track_global:
+            np.multiply.at(self.global_z.reshape(-1), g, sigma)          # robot order
         own = (field + self._loff).reshape(-1)
         lz = self.local_z.reshape(-1)
         before = lz[own]
@@ -236,11 +238,8 @@ class BatchWorld:
         due = np.flatnonzero(self._drawn == self._block)
         if not len(due):
             return
-        draws = self._draws[:len(due)]
-        for j, w in enumerate(due.tolist()):
-            self._rngs[w].random(out=draws[j])             # rng.random((block, V, 2)), in place
-        self._go[due] = draws[..., 0] >= self._stay
-        self._q[due] = _THRESHOLDS.searchsorted(draws[..., 1], "right") * 256
+        for w in due.tolist():
+            self._rngs[w].random(out=self._draws[w])       # rng.random((block, V, 2)), in place
         self._drawn[due] = 0
 
     def _walk(self, alive: np.ndarray) -> None:
@@ -248,12 +247,13 @@ class BatchWorld:
         self._draw()
         rows = np.arange(self.b)
         k = self._drawn
-        go = self._go[rows, k] & alive
+        now = self._draws[rows, k]                          # (B, V, 2)
+        go = (now[..., 0] >= self._stay) & alive
         self._drawn = k + 1
         movers = go.reshape(-1).nonzero()[0]                # world-major, victim order
         if not len(movers):
             return
-        q = self._q[rows, k].reshape(-1)[movers]
+        q = _THRESHOLDS.searchsorted(now[..., 1].reshape(-1)[movers], "right") * 256
         world = movers // self.v
         s1 = self.size + 1
         vc = self.victim_cells.reshape(-1)

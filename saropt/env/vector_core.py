@@ -47,7 +47,8 @@ class VectorCore:
         if self.max_steps < 1:
             raise ValueError("the environment needs at least one step: the scenario has steps: 0 "
                              "and EnvConfig.max_steps is not set")
-        self.world = BatchWorld(self.scenario, n_worlds)
+        self.world = BatchWorld(self.scenario, n_worlds,
+                                track_global=self.config.reward.certainty_scope == "team")
         self.b, self.n = self.world.b, self.world.n
         self.agents = agent_names(self.n)
         lx, ly = self.world.shape

@@ -266,3 +266,15 @@ def test_import_saropt_env_registers_nothing_and_the_module_id_does():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO,
                          check=True).stdout
     assert out.split() == ["SarGymEnv", "True"]
+
+
+def test_every_example_in_docs_env_md_runs(capsys):
+    import re
+
+    text = (REPO / "docs" / "env.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
+    assert len(blocks) >= 3
+    for k, code in enumerate(blocks):
+        exec(compile(code, f"docs/env.md block {k}", "exec"), {})
+    printed = capsys.readouterr().out
+    assert "(5, 11, 11)" in printed and "128 (128, 5, 11, 11)" in printed

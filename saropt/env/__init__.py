@@ -1,17 +1,22 @@
-"""Step-by-step environments on saropt's simulator: PettingZoo ``ParallelEnv`` and Gymnasium ``Env``.
+"""Step-by-step environments on saropt's simulator: PettingZoo ``ParallelEnv``, Gymnasium ``Env``
+and ``VectorEnv``.
 
 - :class:`SarParallelEnv` (PettingZoo, needs ``pettingzoo`` and ``gymnasium``): one
   agent per robot.
 - :class:`SarGymEnv` (Gymnasium, needs ``gymnasium``): one robot, the others driven
-  by a saropt controller; registered as ``saropt/SearchAndRescue-v0``.
-- :class:`ControllerPolicy`: a saropt controller as a policy on either.
-- :class:`EnvConfig`, :class:`RewardConfig`: observation channels, reward terms,
-  episode end, rendering.
+  by a saropt controller; its id ``saropt/SearchAndRescue-v0`` is registered by
+  importing :mod:`saropt.env.registration`.
+- :class:`SarVectorEnv` (a Gymnasium ``VectorEnv``) and :class:`SarBatchedParallelEnv`
+  (the PettingZoo API with a world axis): ``B`` worlds stepped together in numpy.
+- :class:`ControllerPolicy`: a saropt controller as a policy on the single envs.
+- :class:`EnvConfig`, :class:`RewardConfig`: observation (full maps or the egocentric
+  window), reward terms, episode end, rendering.
 
-Both environments step one :class:`saropt.simulation.Simulation`, the simulator of
-``saropt solve``.  Install the optional packages with ``pip install 'saropt[env]'``;
-``import saropt`` never needs them, and this package imports them only when an
-environment class is first used.
+The single environments step one :class:`saropt.simulation.Simulation`, the simulator
+of ``saropt solve``; the vector environments a :class:`saropt.env.batch.BatchWorld`,
+world by world the same numbers.  Install the optional packages with
+``pip install 'saropt[env]'``.  Importing this package imports nothing else and
+registers nothing: each name is imported on first use.
 """
 
 from __future__ import annotations

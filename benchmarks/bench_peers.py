@@ -14,9 +14,10 @@ count).  The cases:
 2. 10 agents: saropt 100 x 100 with 10 robots (``scenarios/ten_robots_100x100_env.yaml``,
    window radius 5), POGEMA 64 x 64 with 10 agents, DSSE 40 x 40 with 10 drones;
 3. the vector environments with B = 64 worlds of case 1 (``SarBatchedParallelEnv.step_arrays``
-   and the Gymnasium ``SarVectorEnv``) against the single environment of case 1; a round
-   is ``--vector-steps`` batched steps after an untimed reset (no world's episode ends
-   within it, so no autoreset is timed).
+   and the Gymnasium ``SarVectorEnv``) against the single environment of case 1, and B = 64
+   worlds of case 2 against its single environment; a round is ``--vector-steps``
+   batched steps (a quarter of them for case 2) after an untimed reset (no world's
+   episode ends within it, so no autoreset is timed).
 
 The peers are optional (``pip install -e '.[bench]'``); a missing one is reported as
 missing and its rows are left out.  POGEMA 1.4 pins ``pydantic<=1.9`` and Gymnasium 0.28:
@@ -232,6 +233,8 @@ def main() -> None:
               saropt_vector(peers, ego, b, vsteps, rep, gym_api=False), single)
     gym = add(3, f"saropt SarVectorEnv B={b}", 2, "32 x 32", "window r=5",
               saropt_vector(peers, ego, b, vsteps, rep, gym_api=True), single)
+    add(3, f"saropt SarBatchedParallelEnv B={b}", 10, "100 x 100", "window r=5",
+        saropt_vector(ten, ego, b, max(vsteps // 4, 10), rep, gym_api=False), tens)
     print_table(rows)
     print_targets(rows, single, vec, gym)
 

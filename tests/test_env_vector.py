@@ -255,6 +255,12 @@ def test_vector_reset_seeds():
     assert fresh.core.world.seeds.tolist() == [scn.seed, scn.seed + 1]
     with pytest.raises(ValueError):
         env.step({"robot_9": np.zeros(3, dtype=int)})
+    with pytest.raises(ValueError):
+        env.step({"robot_0": np.zeros(3)})                 # floats
+    with pytest.raises(ValueError):
+        env.step({"robot_0": np.full(3, -1)})
+    with pytest.raises(ValueError):
+        SarBatchedParallelEnv(scn, 0)
 
 
 # ------------------------------------------------------------------ registration

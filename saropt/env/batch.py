@@ -28,7 +28,7 @@ import numpy as np
 from saropt.simulation import Simulation
 from saropt.world.scenario import Scenario
 from saropt.world.sensor import stencil
-from saropt.world.victims import _BITS, _PICK, _THRESHOLDS, health_step
+from saropt.world.victims import _BITS, _PICK, _THRESHOLDS, health_step, neighbour_table
 from saropt.world.grid import NEIGHBOURS
 
 __all__ = ["BatchWorld", "StepArrays"]
@@ -167,17 +167,12 @@ class BatchWorld:
         self.local_z[w, :, :size] = know.local_z.reshape(self.n, size)
         self.occupancy[w, :size] = know.occupancy.reshape(-1)
         self.obstacles[w, :size] = sim.obstacles.reshape(-1)
-        self.legal[w] = sim._legal_flat
-        self._next[w] = sim._next_by_move
-        self._illegal[w] = sim._illegal_by_move
-        s1 = size + 1
-        opts = sim._walk._options if sim.n_victims else np.zeros((size, 9), dtype=np.intp)
-        self._options[:, w * s1:w * s1 + size] = np.where(opts < 0, size, opts).T + w * s1
-        self._options[:, w * s1 + size] = w * s1 + size
-        free = self._free[w * s1:(w + 1) * s1]
+        self._moves_of(w, neighbour_table(sim.obstacles))
+        free = self._free[w * (size + 1):(w + 1) * (size + 1)]
         free[:size] = ~sim.obstacles.reshape(-1)
         free[size] = 0
-        self.victim_cells[w] = sim._walk.cells if sim.n_victims else []
+        pos = sim.victim_positions
+        self.victim_cells[w] = pos[:, 0] * self.shape[1] + pos[:, 1]
         free[self.victim_cells[w]] = 0
         self.health[w] = sim.victim_health
         found = np.zeros(self.v, dtype=bool)
@@ -191,6 +186,29 @@ class BatchWorld:
         self.seen_step[w] = know.seen_step
         self._rngs[w] = sim.walk_rng                 # a new generator per reset
         self._drawn[w] = self._block
+
+    def _moves_of(self, w: int, neighbours: np.ndarray) -> None:
+        """World ``w``'s move tables from its :func:`neighbour_table` (``(S, 8)``, -1 where a
+        neighbour is off the grid or an obstacle): the robots' legal moves (stay, then the
+        8 neighbours: the order of :data:`saropt.simulation.MOVES`), their next cells (the
+        cell itself for an illegal move), and the victims' 9 options (the 8 neighbours,
+        blocked ones at the sentinel, then the cell itself)."""
+        size, s1 = self.size, self.size + 1
+        cells = np.arange(size)
+        legal = np.empty((size, 9), dtype=bool)
+        legal[:, 0] = True
+        legal[:, 1:] = neighbours >= 0
+        self.legal[w] = legal
+        nxt = np.empty((size, 9), dtype=np.intp)
+        nxt[:, 0] = cells
+        nxt[:, 1:] = np.where(legal[:, 1:], neighbours, cells[:, None])
+        self._next[w] = nxt.reshape(-1)
+        self._illegal[w] = ~legal.reshape(-1)
+        options = np.empty((9, s1), dtype=np.intp)
+        options[:8, :size] = np.where(neighbours < 0, size, neighbours).T
+        options[8, :size] = cells
+        options[:, size] = size
+        self._options[:, w * s1:(w + 1) * s1] = options + w * s1
 
     # ------------------------------------------------------------------ one step of every world
     def step_all(self, moves: np.ndarray) -> StepArrays:

@@ -56,6 +56,9 @@ class SarVectorEnv(VectorEnv):
 
     World ``b`` follows, step for step, an :class:`saropt.env.SarParallelEnv` with the
     same scenario and config reset with the same seeds (the tests check it).
+
+    ValueError (the Gymnasium convention for a bad call) for actions that are not
+    ``B * N`` integers in 0..8, a seed list of the wrong length, or ``n_worlds < 1``.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -107,8 +110,8 @@ class SarBatchedParallelEnv:
     the ``B`` worlds: observations ``(B, C, ...)`` float32, rewards ``(B,)`` float,
     terminations / truncations ``(B,)`` bool, infos ``{"step": (B,), "action_mask": (B, 9),
     "illegal_move": (B,)}``.  ``actions`` maps each agent to ``(B,)`` moves (an agent left
-    out stays).  Seeds and the next-step autoreset as in :class:`SarVectorEnv`;
-    :meth:`step_arrays` takes and gives the arrays without dicts.
+    out stays).  Seeds, the next-step autoreset and the ValueErrors as in
+    :class:`SarVectorEnv`; :meth:`step_arrays` takes and gives the arrays without dicts.
     """
 
     metadata = {"name": "saropt_sar_batched_v0", "autoreset_mode": "next_step"}
@@ -158,7 +161,11 @@ class SarBatchedParallelEnv:
         for agent, a in actions.items():
             if agent not in index:
                 raise ValueError(f"action for unknown agent {agent!r}; agents: {self.agents}")
-            moves[:, index[agent]] = np.asarray(a).reshape(-1) if np.ndim(a) else a
+            a = np.asarray(a)
+            if not np.issubdtype(a.dtype, np.integer) or a.size not in (1, self.n_worlds):
+                raise ValueError(f"action of {agent}: an integer or {self.n_worlds} integers in 0..8, "
+                                 f"got {a.dtype} of shape {a.shape}")
+            moves[:, index[agent]] = a.reshape(-1)
         obs, rewards, term, trunc, illegal = self.step_arrays(moves)
         agents = self.possible_agents
         return (dict(zip(agents, obs.swapaxes(0, 1))), dict(zip(agents, rewards.T)),

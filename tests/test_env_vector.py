@@ -169,6 +169,18 @@ def test_vector_worlds_follow_single_envs(config):
     assert _compare(small_scenario(), config)[1] >= 8             # truncations and autoresets
 
 
+@pytest.mark.parametrize("scenario,config,worlds", [
+    (small_scenario(victims={"placed": [], "random_count": 0}), EnvConfig(obs_radius=2), 3),
+    (small_scenario(victims={"placed": [], "random_count": 0}), EnvConfig(), 1),
+    (small_scenario(robots=[{"start": [1, 1], "perception_radius": 3, "eta": 0.1}]),
+     EnvConfig(obs_radius=20), 2),
+    (small_scenario(robots=[{"start": [1, 1], "perception_radius": 3, "eta": 0.1}]),
+     EnvConfig(reward=RewardConfig(certainty_scope="team")), 2),
+], ids=["no-victims", "one-world", "one-robot-window-beyond-the-grid", "one-robot-team"])
+def test_vector_worlds_follow_single_envs_in_corner_cases(scenario, config, worlds):
+    assert _compare(scenario, config, worlds=worlds, steps=60)[1] >= worlds
+
+
 def test_vector_worlds_follow_single_envs_through_crowded_walks(monkeypatch):
     """Crowded victims that all try to move: the walk's rounds settle conflicts world by world."""
     from saropt.env.batch import BatchWorld

@@ -19,6 +19,8 @@ from saropt.simulation import Simulation, StepResult
 
 __all__ = ["EnvCore", "EpisodeSeeds", "agent_names", "as_scenario"]
 
+_FIRST = np.zeros(1, dtype=np.intp)         # one segment from index 0, for np.add.reduceat
+
 
 def as_scenario(scenario: Scenario | str | Path | None) -> Scenario:
     """A Scenario, a scenario file, or None for the built-in default (40 x 25, 2 robots)."""
@@ -171,7 +173,11 @@ class EnvCore:
         result, illegal = sim.step_moves(moves, check)
         r = self._reward
         if self._own_scope:
-            gain = sim.knowledge.scan_gain()            # C_i gained, from the scanned cells
+            scan = sim.knowledge.last_scan
+            if scan is not None and self.n == 1:       # summed as for N > 1 (and the vector envs)
+                gain = np.add.reduceat(scan[1] - scan[2], _FIRST)
+            else:
+                gain = sim.knowledge.scan_gain()        # C_i gained, from the scanned cells
             if gain is None:                            # reference: the maps' sums
                 own = sim.local_certainty()
                 gain = own - self._own

@@ -25,10 +25,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from saropt.simulation import Simulation
+from saropt.simulation import MOVES, Simulation
 from saropt.world.scenario import Scenario
 from saropt.world.sensor import stencil
-from saropt.world.victims import _BITS, _PICK, _THRESHOLDS, health_step, neighbour_table
+from saropt.world.victims import _BITS, _PICK, _THRESHOLDS, health_step
 from saropt.world.grid import NEIGHBOURS
 
 __all__ = ["BatchWorld", "StepArrays"]
@@ -43,6 +43,20 @@ class StepArrays:
 
     def __init__(self, illegal: np.ndarray, gain: np.ndarray, bonus: np.ndarray) -> None:
         self.illegal, self.gain, self.bonus = illegal, gain, bonus
+
+
+def _geometry(shape: tuple[int, int]) -> np.ndarray:
+    """``(S + 1, 9)`` int32: the flat cell each move of :data:`saropt.simulation.MOVES` leads
+    to from each cell (``S``, the sentinel, off the grid; the sentinel's row is all ``S``)."""
+    lx, ly = shape
+    size = lx * ly
+    cells = np.arange(size)
+    x = (cells // ly)[:, None] + MOVES[:, 0]
+    y = (cells % ly)[:, None] + MOVES[:, 1]
+    inside = (x >= 0) & (x < lx) & (y >= 0) & (y < ly)
+    table = np.full((size + 1, 9), size, dtype=np.int32)
+    table[:size] = np.where(inside, x * ly + y, size)
+    return table
 
 
 def _field_lookup(sim: Simulation) -> tuple[np.ndarray, int]:
@@ -68,7 +82,7 @@ def _field_tables(sim: Simulation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     sts = [stencil(float(s.radius), float(s.eta)) for s in sim.sensors]
     k = max(len(st.dx) for st in sts)
     n = len(sts)
-    table = np.full((n, size, k), size, dtype=np.intp)
+    table = np.full((n, size, k), size, dtype=np.int32)
     sigma = np.ones((n, k))
     cells = np.arange(size)
     for i, st in enumerate(sts):               # once per robot, at construction
@@ -126,14 +140,15 @@ class BatchWorld:
         self.local_z = np.zeros((b, n, s1))
         self.occupancy = np.ones((b, s1), dtype=bool)
         self.obstacles = np.ones((b, s1), dtype=bool)
-        self.legal = np.zeros((b, size, 9), dtype=bool)
-        self._next = np.zeros((b, size * 9), dtype=np.intp)
-        self._illegal = np.zeros((b, size * 9), dtype=bool)
-        # the victims' 9 options (8 neighbours, the cell itself) from each world's cells, as
-        # global cells w * (S + 1) + cell (a blocked neighbour: the world's sentinel)
-        self._options = np.zeros((9, b * s1), dtype=np.intp)
+        # the grid's geometry, the same in every world: the cell each of the 9 moves leads
+        # to (stay, then the 8 neighbours: the order of MOVES), the sentinel off the grid;
+        # an obstacle (of the world) there makes the move illegal, and for the walk its
+        # cell is never free
+        self._geo = _geometry(self.shape)                                # (S + 1, 9)
+        # the victims' 9 options: the 8 neighbours and the cell itself (the walk's order)
+        self._options = np.ascontiguousarray(np.roll(self._geo, -1, axis=1))
         self._free = np.zeros(b * s1, dtype=np.uint8)
-        self._mark = np.full(b * s1, -1, dtype=np.int64)
+        self._mark = np.full(b * s1, -1, dtype=np.int32)
         self._ranked = 0
         self.victim_cells = np.zeros((b, v), dtype=np.intp)
         self.health = np.zeros((b, v))
@@ -167,7 +182,6 @@ class BatchWorld:
         self.local_z[w, :, :size] = know.local_z.reshape(self.n, size)
         self.occupancy[w, :size] = know.occupancy.reshape(-1)
         self.obstacles[w, :size] = sim.obstacles.reshape(-1)
-        self._moves_of(w, neighbour_table(sim.obstacles))
         free = self._free[w * (size + 1):(w + 1) * (size + 1)]
         free[:size] = ~sim.obstacles.reshape(-1)
         free[size] = 0
@@ -187,36 +201,18 @@ class BatchWorld:
         self._rngs[w] = sim.walk_rng                 # a new generator per reset
         self._drawn[w] = self._block
 
-    def _moves_of(self, w: int, neighbours: np.ndarray) -> None:
-        """World ``w``'s move tables from its :func:`neighbour_table` (``(S, 8)``, -1 where a
-        neighbour is off the grid or an obstacle): the robots' legal moves (stay, then the
-        8 neighbours: the order of :data:`saropt.simulation.MOVES`), their next cells (the
-        cell itself for an illegal move), and the victims' 9 options (the 8 neighbours,
-        blocked ones at the sentinel, then the cell itself)."""
-        size, s1 = self.size, self.size + 1
-        cells = np.arange(size)
-        legal = np.empty((size, 9), dtype=bool)
-        legal[:, 0] = True
-        legal[:, 1:] = neighbours >= 0
-        self.legal[w] = legal
-        nxt = np.empty((size, 9), dtype=np.intp)
-        nxt[:, 0] = cells
-        nxt[:, 1:] = np.where(legal[:, 1:], neighbours, cells[:, None])
-        self._next[w] = nxt.reshape(-1)
-        self._illegal[w] = ~legal.reshape(-1)
-        options = np.empty((9, s1), dtype=np.intp)
-        options[:8, :size] = np.where(neighbours < 0, size, neighbours).T
-        options[8, :size] = cells
-        options[:, size] = size
-        self._options[:, w * s1:(w + 1) * s1] = options + w * s1
+    def legal_moves(self) -> np.ndarray:
+        """``(B, N, 9)`` bool: which of :data:`saropt.simulation.MOVES` each robot may take now
+        (inside the grid, no obstacle; staying always)."""
+        return ~self.obstacles.reshape(-1)[self._geo[self.cells] + self._goff]
 
     # ------------------------------------------------------------------ one step of every world
     def step_all(self, moves: np.ndarray) -> StepArrays:
         """Every world one step with ``moves`` ``(B, N)`` (indices into
         :data:`saropt.simulation.MOVES`, checked by the caller)."""
-        at = 9 * self.cells + moves
-        illegal = np.take_along_axis(self._illegal, at, axis=1)
-        self.cells = np.take_along_axis(self._next, at, axis=1)
+        nxt = self._geo[self.cells, moves]                            # (B, N)
+        illegal = self.obstacles.reshape(-1)[nxt + self._woff]
+        self.cells = np.where(illegal, self.cells, nxt)
         self.step += 1
         gain = self._scan()                                       # eq. 1-4
         if self.v:
@@ -275,8 +271,10 @@ class BatchWorld:
         world = movers // self.v
         s1 = self.size + 1
         vc = self.victim_cells.reshape(-1)
-        old = vc[movers] + world * s1
-        options = self._options[:, old]                      # (9, m)
+        at = vc[movers]
+        offset = world * s1
+        old = at + offset
+        options = (self._options[at] + offset[:, None]).T              # (9, m)
         free = self._free
         while True:
             pattern = _BITS @ free[options]
@@ -300,7 +298,10 @@ class BatchWorld:
         its world whose options include a cell an earlier mover of the round left or
         entered on (the rule of :meth:`VictimWalk._settled`, world by world)."""
         m, mark = len(old), self._mark
-        rank = self._ranked + m - 1 - np.arange(m)          # higher for earlier movers
+        if self._ranked + m >= 2**31 - 1:                   # the ranks start again
+            mark.fill(-1)
+            self._ranked = 0
+        rank = (self._ranked + m - 1 - np.arange(m)).astype(np.int32)   # higher for earlier movers
         self._ranked += m
         mark[old] = rank
         np.maximum.at(mark, new, rank)

@@ -40,7 +40,7 @@ class EgoWindow:
         x = (cells // ly)[:, None, None] + d[None, :, None]
         y = (cells % ly)[:, None, None] + d[None, None, :]
         out = (x < 0) | (x >= lx) | (y < 0) | (y >= ly)
-        index = np.where(out, size, x * ly + y).reshape(size, w * w)
+        index = np.where(out, size, x * ly + y).reshape(size, w * w).astype(np.int32)
         self.index = index
         self.outside = out.reshape(size, w * w)
         self.index.setflags(write=False)

@@ -124,7 +124,7 @@ class VectorCore:
     def action_masks(self) -> np.ndarray:
         """``(B, N, 9)`` int8: 1 where a move is legal now."""
         w = self.world
-        return w.legal[np.arange(self.b)[:, None], w.cells].view(np.int8)
+        return w.legal_moves().view(np.int8)
 
     def observe(self) -> np.ndarray:
         """``(B, N, C, ...)`` float32: every robot's observation (a new array)."""

@@ -2,9 +2,11 @@
 
 :class:`BatchWorld` holds the state of ``B`` independent runs of one scenario (each
 world its own seed: layout, victims' walk) as arrays with a leading world axis and
-advances all of them by one step with a handful of numpy calls on ``(B, ...)`` arrays:
-the moves, every robot's scan (eq. 1-4), the victims' walk (section 2.3), their health
-(eq. 5-6), detection and the victim maps.  It gives, world by world, the same numbers
+advances all of them by one step with numpy calls on ``(B, ...)`` arrays, their number
+independent of B and of the numbers of robots, victims and cells (only the walk's
+generators are called once per world, every 32 steps): the moves, every robot's scan
+(eq. 1-4), the victims' walk (section 2.3), their health (eq. 5-6), detection and the
+victim maps.  It gives, world by world, the same numbers
 as :class:`saropt.simulation.Simulation` (the tests compare them bit for bit):
 
 - a world is (re)started by :meth:`reset_worlds`, which builds it with a
@@ -35,7 +37,7 @@ __all__ = ["BatchWorld", "StepArrays"]
 
 
 class StepArrays:
-    """What one :meth:`BatchWorld.step` did: ``illegal`` ``(B, N)`` (the move was replaced by
+    """What one :meth:`BatchWorld.step_all` did: ``illegal`` ``(B, N)`` (the move was replaced by
     staying), ``gain`` ``(B, N)`` (the certainty C_i each robot's scan added), ``bonus``
     ``(B, N)`` (victims found alive for the first time at the robot's cell)."""
 
@@ -102,7 +104,7 @@ class BatchWorld:
     ``occupancy`` ``(B, S + 1)`` (W), ``victim_cells`` ``(B, V)``, ``health`` ``(B, V)``,
     ``found`` ``(B, V)``, ``visited``, ``known`` (V_i), ``seen_cell``, ``seen_health``,
     ``seen_step`` ``(B, N, V)``.  Worlds are independent; a world's arrays change only
-    through :meth:`step` and :meth:`reset_worlds`.  ``track_global=False`` leaves C
+    through :meth:`step_all` and :meth:`reset_worlds`.  ``track_global=False`` leaves C
     (``global_z``) at step 0 of each episode: nothing but the team reward reads it, and the
     scans then skip it.
     """

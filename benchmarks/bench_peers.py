@@ -15,9 +15,11 @@ count).  The cases:
    window radius 5), POGEMA 64 x 64 with 10 agents, DSSE 40 x 40 with 10 drones;
 3. the vector environments with B = 64 worlds of case 1 (``SarBatchedParallelEnv.step_arrays``
    and the Gymnasium ``SarVectorEnv``) against the single environment of case 1, and B = 64
-   worlds of case 2 against its single environment; a round is ``--vector-steps``
-   batched steps (a quarter of them for case 2) after an untimed reset (no world's
-   episode ends within it, so no autoreset is timed).
+   worlds of case 2 against its single environment, each single environment measured
+   again with its rounds interleaved with the vector envs' (so that both see the same
+   load); a vector round is ``--vector-steps`` batched steps (a quarter of them for case
+   2) after an untimed reset (no world's episode ends within it, so no autoreset is
+   timed).
 
 The peers are optional (``pip install -e '.[bench]'``); a missing one is reported as
 missing and its rows are left out.  POGEMA 1.4 pins ``pydantic<=1.9`` and Gymnasium 0.28:
@@ -52,7 +54,18 @@ TEN = HERE / "scenarios" / "ten_robots_100x100_env.yaml"
 def best_rate(make_round, repeat: int) -> float:
     """The best steps per CPU second over ``repeat`` rounds; ``make_round()`` returns
     ``(steps, cpu seconds)`` of one round (resets excluded by the round itself)."""
-    return max(steps / seconds for steps, seconds in (make_round() for _ in range(repeat)))
+    return best_rates([make_round], repeat)[0]
+
+
+def best_rates(make_rounds, repeat: int) -> list[float]:
+    """:func:`best_rate` of several environments, their rounds interleaved (so that a
+    change of the machine's load hits all of them alike)."""
+    best = [0.0] * len(make_rounds)
+    for _ in range(repeat):
+        for k, make_round in enumerate(make_rounds):
+            steps, seconds = make_round()
+            best[k] = max(best[k], steps / seconds)
+    return best
 
 
 def _timed_loop(step, actions, done, reset) -> tuple[int, float]:
@@ -70,6 +83,11 @@ def _timed_loop(step, actions, done, reset) -> tuple[int, float]:
 
 # ------------------------------------------------------------------ saropt
 def saropt_single(scenario, config: EnvConfig, steps: int, repeat: int) -> float:
+    return best_rate(single_rounds(scenario, config, steps), repeat)
+
+
+def single_rounds(scenario, config: EnvConfig, steps: int):
+    """A round maker of the single env (see :func:`best_rate`)."""
     env = SarParallelEnv(scenario, config)
     env.reset(seed=0)
     agents = env.possible_agents
@@ -80,12 +98,11 @@ def saropt_single(scenario, config: EnvConfig, steps: int, repeat: int) -> float
         actions = [dict(zip(agents, m)) for m in moves]
         return _timed_loop(env.step, actions, lambda r: not env.agents, env.reset)
 
-    return best_rate(one_round, repeat)
+    return one_round
 
 
-def saropt_vector(scenario, config: EnvConfig, n_worlds: int, steps: int, repeat: int,
-                  gym_api: bool) -> float:
-    """World-steps per CPU second of the batched env (``gym_api``: the Gymnasium VectorEnv)."""
+def vector_rounds(scenario, config: EnvConfig, n_worlds: int, steps: int, gym_api: bool):
+    """A round maker of the batched env (``gym_api``: the Gymnasium VectorEnv), in world-steps."""
     env = (SarVectorEnv if gym_api else SarBatchedParallelEnv)(scenario, n_worlds, config)
     n = env.core.n
     steps = min(steps, env.core.max_steps - 1)
@@ -102,7 +119,7 @@ def saropt_vector(scenario, config: EnvConfig, n_worlds: int, steps: int, repeat
             step(m)
         return steps * n_worlds, time.process_time() - t0
 
-    return best_rate(one_round, repeat)
+    return one_round
 
 
 # ------------------------------------------------------------------ peers
@@ -229,14 +246,19 @@ def main() -> None:
         add(2, "POGEMA", 10, "64 x 64", "window r=5", pogema_rate(pg, 10, 64, steps, rep), tens)
     if not isinstance(dsse, str):
         add(2, "DSSE", 10, "40 x 40", "position + map", dsse_rate(dsse, 10, 40, steps, rep), tens)
-    vec = add(3, f"saropt SarBatchedParallelEnv B={b}", 2, "32 x 32", "window r=5",
-              saropt_vector(peers, ego, b, vsteps, rep, gym_api=False), single)
-    gym = add(3, f"saropt SarVectorEnv B={b}", 2, "32 x 32", "window r=5",
-              saropt_vector(peers, ego, b, vsteps, rep, gym_api=True), single)
-    add(3, f"saropt SarBatchedParallelEnv B={b}", 10, "100 x 100", "window r=5",
-        saropt_vector(ten, ego, b, max(vsteps // 4, 10), rep, gym_api=False), tens)
+    # the vector envs and their single env, rounds interleaved: the ratio in one load
+    single3, vec, gym = best_rates([single_rounds(peers, ego, steps),
+                                    vector_rounds(peers, ego, b, vsteps, gym_api=False),
+                                    vector_rounds(peers, ego, b, vsteps, gym_api=True)], rep)
+    add(3, "saropt SarParallelEnv", 2, "32 x 32", "window r=5", single3)
+    add(3, f"saropt SarBatchedParallelEnv B={b}", 2, "32 x 32", "window r=5", vec, single3)
+    add(3, f"saropt SarVectorEnv B={b}", 2, "32 x 32", "window r=5", gym, single3)
+    tens3, vec10 = best_rates([single_rounds(ten, ego, max(steps // 5, 200)),
+                               vector_rounds(ten, ego, b, max(vsteps // 4, 10), gym_api=False)], rep)
+    add(3, "saropt SarParallelEnv", 10, "100 x 100", "window r=5", tens3)
+    add(3, f"saropt SarBatchedParallelEnv B={b}", 10, "100 x 100", "window r=5", vec10, tens3)
     print_table(rows)
-    print_targets(rows, single, vec, gym)
+    print_targets(rows, single, single3, vec, gym)
 
 
 def print_table(rows) -> None:
@@ -252,7 +274,7 @@ def print_table(rows) -> None:
         print(f"| {case} | {name} | {agents} | {grid} | {obs} | {rate:,.0f} | {rate * agents:,.0f} | {ratio} |")
 
 
-def print_targets(rows, single: float, vec: float, gym: float) -> None:
+def print_targets(rows, single: float, single3: float, vec: float, gym: float) -> None:
     pogema = [r[5] for r in rows if r[0] == 1 and r[1] == "POGEMA"]
     if pogema:
         ratio = single / pogema[0]
@@ -262,7 +284,7 @@ def print_targets(rows, single: float, vec: float, gym: float) -> None:
     else:
         print("\ntarget: saropt vs POGEMA not measured (POGEMA missing)")
     for name, rate in (("SarBatchedParallelEnv", vec), ("SarVectorEnv", gym)):
-        ratio = rate / single
+        ratio = rate / single3
         verdict = "met" if ratio >= 10.0 else "MISSED"
         print(f"target: {name} agent-steps/s >= 10 x the single env's: {ratio:.1f} x -> {verdict}")
 

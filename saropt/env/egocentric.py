@@ -46,6 +46,15 @@ class EgoWindow:
         self.index.setflags(write=False)
         self.outside.setflags(write=False)
         self.obs_shape = (len(self.channels), w, w)
+        # cells in a grid with a border of r: (x + r) * (Ly + 2r) + y + r; the difference of
+        # two such cells decides (dx, dy) whenever |dy| <= r (the border keeps |dy| of two
+        # grid cells below Ly + 2r - r), and _entry maps it to the window entry, -1 outside
+        wide = ly + 2 * r
+        self._bordered = (cells // ly + r) * wide + cells % ly + r
+        span = (lx + 2 * r) * wide
+        # (a negative difference indexes from the end: |difference| < span, no overlap)
+        self._entry = np.full(2 * span + 1, -1, dtype=np.intp)
+        self._entry[(d[:, None] * wide + d[None, :]).reshape(-1)] = np.arange(w * w)
 
     def observe(self, robot_cells: np.ndarray, own_z: np.ndarray, occupancy: np.ndarray,
                 known: np.ndarray, seen_cell: np.ndarray, seen_health: np.ndarray,
@@ -71,25 +80,22 @@ class EgoWindow:
                                                       padded, True)
         flat = out.reshape(-1)
         base = (np.arange(b * n) * (len(self.channels) * ww)).reshape(b, n)
-        ly, r = self.shape[1], self.radius
-        rx, ry = np.divmod(robot_cells, ly)                             # (B, N)
+        here = self._bordered[robot_cells]                              # (B, N)
         if ("victims" in ch or "health" in ch) and known.size:
-            sx, sy = np.divmod(seen_cell, ly)                           # (B, N, V)
-            dx = sx - rx[:, :, None] + r
-            dy = sy - ry[:, :, None] + r
-            show = known & (dx >= 0) & (dx < w) & (dy >= 0) & (dy < w)
-            at = (base[:, :, None] + dx * w + dy)[show]                 # (b, i, v) order
+            # the window entry of each record's cell: by the difference of bordered cells
+            entry = self._entry[self._bordered[seen_cell] - here[:, :, None]]   # (B, N, V)
+            show = known & (entry >= 0)
+            at = (base[:, :, None] + entry)[show]                        # (b, i, v) order
             if "victims" in ch:
                 flat[at + ch["victims"] * ww] = 1.0
             if "health" in ch:
                 flat[at + ch["health"] * ww] = (seen_health[show] / 100.0).astype(np.float32)
         if "robots" in ch:
             c = ch["robots"] * ww
-            dx = rx[:, None, :] - rx[:, :, None] + r                    # (B, N, N): j seen by i
-            dy = ry[:, None, :] - ry[:, :, None] + r
-            show = (dx >= 0) & (dx < w) & (dy >= 0) & (dy < w)
-            flat[(base[:, :, None] + c + dx * w + dy)[show]] = 0.5
-            flat[base.reshape(-1) + c + r * w + r] = 1.0                 # the robot itself
+            entry = self._entry[here[:, None, :] - here[:, :, None]]    # (B, N, N): j seen by i
+            show = entry >= 0
+            flat[(base[:, :, None] + c + entry)[show]] = 0.5
+            flat[base.reshape(-1) + c + self.radius * w + self.radius] = 1.0   # the robot itself
         return out.reshape(b, n, len(self.channels), w, w)
 
     def _gather(self, maps: np.ndarray, idx: np.ndarray, robot_cells: np.ndarray, padded: bool,

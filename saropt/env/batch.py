@@ -148,7 +148,7 @@ class BatchWorld:
         # cell is never free
         self._geo = _geometry(self.shape)                                # (S + 1, 9)
         # the victims' 9 options: the 8 neighbours and the cell itself (the walk's order)
-        self._options = np.ascontiguousarray(np.roll(self._geo, -1, axis=1))
+        self._options = np.ascontiguousarray(np.roll(self._geo, -1, axis=1).T)    # (9, S + 1)
         self._free = np.zeros(b * s1, dtype=np.uint8)
         self._mark = np.full(b * s1, -1, dtype=np.int32)
         self._ranked = 0
@@ -276,7 +276,7 @@ class BatchWorld:
         at = vc[movers]
         offset = world * s1
         old = at + offset
-        options = (self._options[at] + offset[:, None]).T              # (9, m)
+        options = self._options[:, at] + offset                         # (9, m)
         free = self._free
         while True:
             pattern = _BITS @ free[options]

@@ -94,9 +94,14 @@ def worker_init() -> None:
     _RUN_SIGINT = signal.getsignal(signal.SIGINT)
     watch_parent()
     limit_threads()
+    import logging
+
+    logging.getLogger("matplotlib").setLevel(logging.ERROR)  # its cache-folder advice: said once, by the main process
     import saropt.api
     import saropt.plots  # noqa: F401
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # idle workers ignore Ctrl-C (no noise)
+    if hasattr(signal, "pthread_sigmask"):  # started with SIGINT blocked (executors)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 PARENT_POLL_S = 0.5

@@ -27,6 +27,7 @@ import scipy.sparse as sp
 from saropt.formulations.path_lagrange import LagrangianBound, lagrangian_bound
 from saropt.formulations.path_master import MasterModel
 from saropt.solvers.highs_engine import new_highs
+from saropt.solvers.interrupt import run_highs
 from saropt.solvers.paths.failures import HighsFailure
 from saropt.solvers.paths.work import Clock
 
@@ -114,7 +115,7 @@ class _RestrictedLP:
 
     def solve(self) -> tuple[np.ndarray, np.ndarray]:
         """(primal values, max-form row duals); HighsFailure unless the LP is optimal."""
-        self.h.run()
+        run_highs(self.h)
         if self.h.getModelStatus() != self.hs.HighsModelStatus.kOptimal:
             raise HighsFailure("restricted master LP: HiGHS status "
                               + self.h.modelStatusToString(self.h.getModelStatus()))

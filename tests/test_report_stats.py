@@ -133,8 +133,10 @@ def test_verdicts_follow_the_rule_on_designed_effects(tmp_path):
     assert c["cov_acs"]["verdict"] == "disagrees"             # the paper: A > C; here A < C
     assert c["conflicts"]["verdict"] == "disagrees"           # the paper: C < S; here C > S
     assert c["found_equal"]["verdict"] == "agrees"            # identical counts, inside 1 victim
-    assert c["time_selfish"]["verdict"] == "agrees"
-    assert c["rise80"]["verdict"] == "agrees"
+    # the right direction, but a ratio of about 5 against the paper's 1.41, and 10 steps
+    # against the paper's 30: the paper's effect lies outside the interval
+    assert c["time_selfish"]["verdict"] == "agrees in direction only"
+    assert c["rise80"]["verdict"] == "agrees in direction only"
     assert c["cov_above_80"]["verdict"] == "agrees"
     # the paper's 14.4 % is marked as its own inconsistency
     assert "30/208" in c["rise80"]["note"]
@@ -143,10 +145,18 @@ def test_verdicts_follow_the_rule_on_designed_effects(tmp_path):
         if r["p"]:
             assert float(r["p_holm"]) >= float(r["p"]) - 1e-12
             assert float(r["ci_low"]) <= float(r["diff"]) + 1e-9 <= float(r["ci_high"]) + 2e-9
-    # Holm over every comparison of the report: the smallest raw p times their number
-    finite = sorted(float(r["p"]) for r in rows if r["p"])
-    top = [float(r["p_holm"]) for r in rows if r["p"] and float(r["p"]) == finite[0]]
-    assert top[0] == pytest.approx(min(1.0, len(finite) * finite[0]))
+    # Holm within each family: the smallest raw p of a family times the family's distinct tests
+    fams = {}
+    for r in rows:
+        if r["p"] and r["duplicate"] == "0":
+            fams.setdefault(r["family"], []).append(r)
+    assert "constants" in fams and "table4" in fams
+    for fam in fams.values():
+        low = min(fam, key=lambda r: float(r["p"]))
+        assert float(low["p_holm"]) == pytest.approx(min(1.0, len(fam) * float(low["p"])), rel=1e-5)
+    # a test repeated by a later claim is not counted again and keeps its first family
+    dup = [r for r in rows if r["duplicate"] == "1"]
+    assert dup and all(r["family"] != r["key"] for r in dup)
     assert RULE[:40] in md and "Holm" in md and "p = " in md
     assert "## Deviations from the paper" in md
     assert all(d.topic in md for d in DEVIATIONS)
@@ -192,7 +202,8 @@ def test_variants_borrow_runs_and_claims_are_compared_across_scenarios(tmp_path)
     assert "## Claims across scenarios" in md and "**variant**: survive:" in md
     # the faulty cooperative runs are compared with the intact scenario's
     robust = [r for r in c.values() if r["key"] == "robustness"]
-    assert robust and "base-faults" in robust[0]["where"] and "solver error rate 0.5" in robust[0]["measured"]
+    assert robust and "(base)" in robust[0]["where"] and "C with faults" in robust[0]["comparisons"]
+    assert "the cooperative runs of scenario `base-faults`" in md
 
 
 # --- figures ----------------------------------------------------------------------------------

@@ -5,15 +5,25 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from scipy import stats as sps
+
 from saropt.studies.stats import (
     MIN_PAIRS,
     Comparison,
+    adjust,
     claim_verdict,
     compare,
     comparison_verdict,
+    detectable,
     holm,
-    with_holm,
+    proportion,
+    story_verdict,
+    tost,
 )
+
+
+def with_holm(parts):
+    return adjust(parts)
 
 
 def test_holm_against_hand_computed_values():
@@ -70,15 +80,15 @@ def test_identical_values_give_p_one_and_a_point_interval():
     assert c.p == 1.0 and c.ci == (0.0, 0.0) and c.diff == 0.0
 
 
-def _cmp(diff, expect, p_holm, delta=None, ci=None):
+def _cmp(diff, expect, p_adj, margin=None, ci=None, paper=None):
     ci = ci if ci is not None else (diff - 0.1, diff + 0.1)
-    return Comparison("x", 20, 1.0, 1.0, diff, ci, p_holm, expect, delta, p_holm=p_holm)
+    return Comparison("x", 20, 1.0, 1.0, diff, ci, p_adj, expect, margin, paper, p_adj=p_adj)
 
 
 @pytest.mark.parametrize("diff, expect, p, verdict", [
     (+1.0, +1, 0.01, "agrees"),
     (-1.0, -1, 0.01, "agrees"),
-    (-1.0, +1, 0.01, "disagrees"),      # the main part reversed and significant
+    (-1.0, +1, 0.01, "disagrees"),      # significant the other way
     (+1.0, -1, 0.001, "disagrees"),
     (+1.0, +1, 0.2, "inconclusive"),    # the paper's direction, not significant
     (-1.0, +1, 0.2, "inconclusive"),    # reversed, not significant
@@ -88,25 +98,71 @@ def test_directional_verdicts(diff, expect, p, verdict):
     assert comparison_verdict(_cmp(diff, expect, p)) == verdict
 
 
-def test_comparability_verdicts():
-    inside = _cmp(0.1, 0, 0.3, delta=1.0, ci=(-0.4, 0.6))
+def test_verdicts_use_the_papers_effect():
+    # significant, the paper's effect inside [0.9, 1.1]: agrees; outside: direction only
+    assert comparison_verdict(_cmp(1.0, +1, 0.01, paper=1.05)) == "agrees"
+    assert comparison_verdict(_cmp(1.0, +1, 0.01, paper=3.0)) == "agrees in direction only"
+    # ... unless within the paper's margin of the interval
+    assert comparison_verdict(_cmp(1.0, +1, 0.01, paper=1.5, margin=0.5)) == "agrees"
+    # not significant, interval [-1, 3] holds 0 and the paper's 2: inconclusive
+    assert comparison_verdict(_cmp(1.0, +1, 0.3, ci=(-1.0, 3.0), paper=2.0)) == "inconclusive"
+    # not significant, the interval excludes the paper's -30: the paper's effect is excluded
+    assert comparison_verdict(_cmp(2.0, -1, 0.9, ci=(-6.0, 14.0), paper=-30.0)) == "disagrees"
+
+
+def test_comparability_is_an_equivalence_test():
+    inside = _cmp(0.1, 0, 0.01, margin=1.0, ci=(-0.4, 0.6))
     assert comparison_verdict(inside) == "agrees"
-    wide = _cmp(0.1, 0, 0.3, delta=1.0, ci=(-1.5, 1.7))
+    wide = _cmp(0.1, 0, 0.3, margin=1.0, ci=(-1.5, 1.7))
     assert comparison_verdict(wide) == "inconclusive"
-    far = _cmp(3.0, 0, 0.001, delta=1.0, ci=(2.5, 3.5))
+    far = _cmp(3.0, 0, 1.0, margin=1.0, ci=(2.5, 3.5))
     assert comparison_verdict(far) == "disagrees"
-    small = _cmp(0.5, 0, 0.001, delta=1.0, ci=(0.2, 1.3))  # significant but within the margin
-    assert comparison_verdict(small) == "inconclusive"
     with pytest.raises(ValueError):
         compare("x", {1: 1.0}, {1: 1.0}, 0)
+
+
+def test_tost_is_the_larger_of_two_one_sided_wilcoxon_tests():
+    d = np.array([0.3, -0.2, 0.1, 0.4, -0.1, 0.2, 0.05, -0.3, 0.15, 0.25])
+    lo = sps.wilcoxon(d + 1.0, alternative="greater").pvalue
+    hi = sps.wilcoxon(d - 1.0, alternative="less").pvalue
+    assert tost(d, 1.0) == pytest.approx(max(lo, hi))
+    # all ten shifted differences positive: the exact one-sided p is 1 / 2**10
+    assert lo == pytest.approx(1 / 1024)
+    c = compare("x", _seeds(d), _seeds(np.zeros(10)), 0, margin=1.0)
+    assert c.p == pytest.approx(max(lo, hi))
+
+
+def test_detectable_effect_has_80_percent_power():
+    d = np.random.default_rng(5).normal(0.0, 2.0, 20)
+    mde = detectable(d)
+    n, sd = len(d), d.std(ddof=1)
+    crit = sps.t.ppf(0.975, n - 1)
+    nc = mde * np.sqrt(n) / sd
+    power = sps.nct.sf(crit, n - 1, nc) + sps.nct.cdf(-crit, n - 1, nc)
+    assert power == pytest.approx(0.8, abs=1e-6)
+    # close to the normal approximation (z_0.975 + z_0.8) sd / sqrt(n), a little larger
+    assert 1.0 < mde / ((1.959964 + 0.841621) * sd / np.sqrt(n)) < 1.1
+
+
+def test_wilson_interval_and_story_verdict():
+    p = proportion(0, 20)
+    # Wilson for 0/20: upper bound z^2 / (n + z^2) = 3.8415 / 23.8415
+    assert p.lo == pytest.approx(0.0, abs=1e-12) and p.hi == pytest.approx(3.8415 / 23.8415, rel=1e-4)
+    assert story_verdict(p, True) == "disagrees" and story_verdict(p, False) == "agrees"
+    assert story_verdict(proportion(10, 20), True) == "inconclusive"
+    assert story_verdict(proportion(19, 20), True) == "agrees"
+    assert story_verdict(proportion(1, 1), True) == "not tested"  # one run counts nothing
+    assert story_verdict(proportion(5, 20), None) == "not tested"
 
 
 def test_claim_verdict_from_its_parts():
     agree, rev = _cmp(1.0, +1, 0.01), _cmp(-1.0, +1, 0.01)
     weak = _cmp(1.0, +1, 0.5)
+    direction = _cmp(1.0, +1, 0.01, paper=5.0)
     untested = compare("x", {1: 1.0}, {1: 0.0}, +1)
     assert claim_verdict([agree, agree]) == "agrees"
     assert claim_verdict([agree, untested]) == "agrees"       # untested parts do not count
+    assert claim_verdict([agree, direction]) == "agrees in direction only"
     assert claim_verdict([agree, weak]) == "partly"
     assert claim_verdict([agree, rev]) == "partly"
     assert claim_verdict([rev, agree]) == "disagrees"        # a reversed main part
@@ -127,9 +183,17 @@ def test_variance_comparison_is_paired_and_reproducible():
     assert comparison_verdict(with_holm([c])[0]) == "agrees"
 
 
-def test_holm_is_applied_across_all_comparisons():
+def test_holm_runs_within_each_family():
     a = _seeds(np.arange(1.0, 13.0))
     b = _seeds(np.zeros(12))
-    parts = [compare(f"x{k}", a, b, +1) for k in range(4)]
-    fixed = with_holm(parts)
-    assert all(f.p_holm == pytest.approx(min(1.0, 4 * parts[0].p)) for f in fixed)
+    parts = [compare(f"x{k}", a, b, +1, family="f1" if k < 3 else "f2") for k in range(4)]
+    fixed = adjust(parts)
+    assert all(f.p_adj == pytest.approx(min(1.0, 3 * parts[0].p)) for f in fixed[:3])
+    assert fixed[3].p_adj == pytest.approx(parts[3].p)
+
+
+def test_log_ratio_is_the_geometric_mean_ratio():
+    a = _seeds([1.0, 2.0, 4.0, 1.0, 2.0, 4.0])
+    b = _seeds([2.0, 4.0, 8.0, 2.0, 4.0, 8.0])
+    c = compare("t", a, b, -1, kind="log_ratio", paper=np.log(0.5))
+    assert np.exp(c.diff) == pytest.approx(0.5) and c.text().startswith("ratio x0.5")

@@ -1,83 +1,60 @@
-"""The paper's claims (section 4) beside what a study measured, with paired statistics.
+"""The paper's claims (package data in ``claims/*.yaml``) judged on a study's per-seed outcomes.
 
-A :class:`Claim` is one statement of the paper, split into parts, each a paired
-per-seed :class:`~saropt.studies.stats.Comparison` (the first is the main part).
-The report corrects the p-values of all comparisons of a report together (Holm)
-and then gives every claim its verdict by the one rule of
-:data:`saropt.studies.stats.RULE`.  How close a measured number is to the paper's
-(``14.4 %``, ``half the time``) is written beside the claim, not judged.
+The claims are data: ``claims/general.yaml`` (section 4.2) and ``claims/cases.yaml``
+(section 4.3) give each claim's quote, section, its comparisons (metric, controllers,
+the paper's direction, effect and margin) and the story elements of the cases.  This
+module reads them and evaluates them on a :class:`~saropt.studies.outcomes.Scene` with
+the statistics of :mod:`saropt.studies.stats`:
 
-General case (section 4.2; C cooperative, S selfish, P pure MPC, A ACS, E
-exhaustive): coverage (Fig. 5), Table 4 in full (every controller against the
-cooperative one at every level), victims (Fig. 6), decision times (Table 5),
-conflicts (Fig. 7), the overall ranking and the robustness to a failing
-supervisor.  The cases (section 4.3) are in :mod:`saropt.studies.stories`.
-
-Readings fixed here (docs/model.md gives the reasons):
-
-- a run that never reaches a certainty level gets the rise time ``T + 1`` (it is
-  censored: it needs more than the run's T steps), so that it ranks behind every
-  run that reached it;
-- "victims deceased" is the count with health 0 at the end of the run; with the
-  health frozen at detection (the default) this is the number of victims who
-  died before any robot found them; with ``health_freezes_on_detection: false``
-  it does not depend on the controller and the death claims are not tested;
-- the overall ranking ranks the controllers within each seed on final
-  certainty, victims found and victims deceased (1 best, ties share the mean
-  rank) and averages the three ranks: the per-seed mean rank is compared;
-- "comparable" is tested against a margin stated in the claim (10 % of the
-  reference controller's mean, 5 % of the paper's step count for Table 4).
+- every distinct test once: a comparison already made for an earlier claim (the same
+  metric, the same two controllers, in either order) is reused and keeps its family;
+- families: one per claim, one for Table 4, one for the tests against constants;
+  Holm within each (:func:`judge`);
+- a story element is a proportion of runs with its Wilson interval, against the
+  paper's yes/no for the controller the paper speaks of (the other's rate beside);
+- a scene whose runs do not vary tests nothing (effective n = 1).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from functools import cache
+from importlib import resources
 
 import numpy as np
+import yaml
 
-from saropt.studies.aggregate import Group, RunData, decision_column
-from saropt.studies.stats import Comparison, compare
+from saropt.studies.outcomes import Scene
+from saropt.studies.stats import (
+    Comparison,
+    Proportion,
+    adjust,
+    claim_verdict,
+    compare,
+    proportion,
+    story_verdict,
+)
 
-__all__ = [
-    "PAPER_STEPS",
-    "PAPER_TABLE4",
-    "PAPER_TABLE5",
-    "Claim",
-    "general_claims",
-    "robustness_claims",
-]
+__all__ = ["Claim", "case_claims", "claims_data", "general_claims", "judge"]
 
-PAPER_STEPS = 300
-"""Length of the paper's general-case runs."""
+NAMES = {"cooperative": "C", "selfish": "S", "pure_mpc": "P", "acs": "A", "exhaustive": "E",
+         "cooperative_faults": "C with faults"}
+EXPECT = {">": +1, "<": -1, "~": 0}
+CONSTANTS = "constants"
+TABLE4 = "table4"
 
-LEVELS = (50, 70, 80, 85, 90)
 
-PAPER_TABLE4: dict[str, tuple[int | None, ...]] = {
-    "cooperative": (97, 157, 208, 291, None),
-    "selfish": (104, 167, 238, None, None),
-    "acs": (97, 159, 218, 249, 292),
-    "pure_mpc": (112, 229, None, None, None),
-    "exhaustive": (None, None, None, None, None),
-}
-"""Table 4: steps to reach 50/70/80/85/90 % total scan certainty (None: not within 300)."""
-
-PAPER_TABLE5: dict[str, float] = {"cooperative": 4.5, "selfish": 3.2, "acs": 0.0, "pure_mpc": 8.6,
-                                  "exhaustive": 0.0}
-"""Table 5: mean decision time per step [s] (ACS and exhaustive "~0")."""
-
-NAMES = {"cooperative": "C", "selfish": "S", "pure_mpc": "P", "acs": "A", "exhaustive": "E"}
+@cache
+def claims_data(name: str) -> dict:
+    """The claims file ``name`` (``general`` or ``cases``) of the package."""
+    text = resources.files("saropt.studies").joinpath("claims", f"{name}.yaml").read_text("utf-8")
+    return yaml.safe_load(text)
 
 
 @dataclass
 class Claim:
-    """One claim of the paper: where, what it says, its comparisons and the verdict.
-
-    ``parts[0]`` is the main part.  ``measured`` holds descriptive numbers (means,
-    the measured counterpart of the paper's number), ``note`` a remark on the
-    paper's own text (an inconsistency, a reading).  ``verdict`` is set by the report
-    after the Holm correction.
-    """
+    """One claim of the paper, its comparisons (``parts[0]`` the main one) or its story
+    proportions, and the verdict (set by :func:`judge`)."""
 
     key: str
     where: str
@@ -86,40 +63,8 @@ class Claim:
     measured: str = ""
     note: str = ""
     verdict: str = ""
-
-
-# --- per-seed values --------------------------------------------------------------------------
-
-
-def _final(g: Group) -> dict[int, float]:
-    return g.by_seed("final_certainty_percent")
-
-
-def _rise(g: Group, level: int) -> dict[int, float]:
-    """Rise time per seed; a run that never reaches ``level`` counts as ``T + 1``."""
-    out = {}
-    for r in g.runs:
-        t = r.value(f"r{level}")
-        out[r.seed] = t if np.isfinite(t) else float(int(r.row["steps"]) + 1)
-    return out
-
-
-def _first_detections(run: RunData) -> tuple[np.ndarray, np.ndarray]:
-    seen: dict[int, dict] = {}
-    for d in sorted(run.metrics["detections"], key=lambda d: (d["step"], d["robot"])):
-        seen.setdefault(d["victim"], d)
-    return (np.array([d["step"] for d in seen.values()], dtype=float),
-            np.array([d["health"] for d in seen.values()], dtype=float))
-
-
-def _mean_detection_step(run: RunData) -> float:
-    steps, _ = _first_detections(run)
-    return float(steps.mean()) if len(steps) else float("nan")
-
-
-def _mean_detection_health(run: RunData) -> float:
-    _, health = _first_detections(run)
-    return float(health.mean()) if len(health) else float("nan")
+    section: str = ""
+    story: tuple[Proportion, Proportion, bool | None, bool | None] | None = None
 
 
 def _mean(d: dict[int, float]) -> float:
@@ -127,343 +72,182 @@ def _mean(d: dict[int, float]) -> float:
     return float(v.mean()) if len(v) else float("nan")
 
 
-def _var(d: dict[int, float]) -> float:
-    v = np.array([x for x in d.values() if np.isfinite(x)])
-    return float(v.var(ddof=1)) if len(v) > 1 else float("nan")
+def _effect(paper: dict | None, kind: str, mean_b: float) -> float | None:
+    """The paper's effect on the test's scale (see claims/general.yaml)."""
+    if not paper:
+        return None
+    if "ratio" in paper:
+        return float(np.log(paper["ratio"]))
+    if "relative" in paper:
+        return float(paper["relative"]) * mean_b
+    if "diff" in paper:
+        return float(paper["diff"])
+    return float(paper["a"]) - float(paper["b"])
 
 
-def mean_ranks(groups: dict[str, Group]) -> dict[str, dict[int, float]]:
-    """controller -> seed -> its mean rank over final certainty, victims found, deceased.
+def _margin(margin, kind: str, mean_b: float) -> float | None:
+    if margin is None:
+        return None
+    if isinstance(margin, dict):
+        if "ratio" in margin:
+            return float(np.log(margin["ratio"]))
+        return float(margin["relative"]) * abs(mean_b)
+    return float(margin)
 
-    Only seeds that every controller ran count.  Rank 1 is best; ties share the
-    mean of their ranks.
+
+class Evaluator:
+    """Makes the comparisons of one scene, each distinct test once."""
+
+    def __init__(self, scene: Scene, need: int):
+        self.scene = scene
+        short = f"runs of {scene.steps} steps, the paper's are {need}" if scene.steps < need else ""
+        still = "" if scene.varies() or scene.n_seeds <= 1 else (
+            f"the {scene.n_seeds} seeds give identical runs: effective n = 1")
+        self.reason = short or still
+        self.seen: dict[tuple, str] = {}
+
+    def part(self, spec: dict, family: str) -> Comparison | None:
+        """The comparison of ``spec`` (a part of a claims file), None if a controller is absent."""
+        sc, metric, a, b = self.scene, spec["metric"], spec["a"], spec["b"]
+        const = not isinstance(b, str)
+        if a not in sc.values or (not const and b not in sc.values):
+            return None
+        kind, expect = spec.get("kind", "mean"), EXPECT[spec["expect"]]
+        va, vb = sc.of(a, metric), (float(b) if const else sc.of(b, metric))
+        mean_b = float(b) if const else _mean(vb)
+        reason = self.reason
+        if spec.get("needs") == "freeze" and not sc.freezes:
+            reason = "health does not freeze at detection: deaths do not depend on the controller"
+        ident = (metric, kind, expect == 0, frozenset((a, str(b))))
+        fam = CONSTANTS if const else self.seen.setdefault(ident, family)
+        label = f"{metric}: {NAMES.get(a, a)} vs {b if const else NAMES.get(b, b)}"
+        c = compare(label, va, vb, expect, margin=_margin(spec.get("margin"), kind, mean_b),
+                    paper=_effect(spec.get("paper"), kind, mean_b), kind=kind, family=fam,
+                    reason=reason)
+        return replace(c, ident=(sc.name, *ident), duplicate=fam != family and not const)
+
+
+def _where(base: str, scene: Scene, tag: bool) -> str:
+    return f"{base} ({scene.name})" if tag else base
+
+
+def _measured(scene: Scene, parts: list[dict]) -> str:
+    seen = dict.fromkeys((p["metric"], c) for p in parts for c in (p["a"], p["b"])
+                         if isinstance(c, str) and c in scene.values)
+    return ", ".join(f"{m} {NAMES.get(c, c)} {_mean(scene.of(c, m)):.3g}" for m, c in seen)
+
+
+def general_claims(scene: Scene, tag: bool = False) -> list[Claim]:
+    """The claims of claims/general.yaml that the controllers of ``scene`` allow to check
+    (the parts whose controllers are present; the first of them is the main part)."""
+    data = claims_data("general")
+    ev = Evaluator(scene, int(data["steps"]))
+    out = []
+    for spec in data["claims"]:
+        parts = [c for p in spec["parts"] if (c := ev.part(p, spec["key"])) is not None]
+        if not parts:
+            continue
+        out.append(Claim(spec["key"], _where("general", scene, tag), spec["quote"], parts,
+                         _measured(scene, spec["parts"]), spec.get("note", ""),
+                         section=spec.get("section", "")))
+    return out + table4_claims(scene, ev, data["table4"], tag)
+
+
+def table4_claims(scene: Scene, ev: Evaluator, t4: dict, tag: bool) -> list[Claim]:
+    """Table 4 in full: cooperative against each other controller at each level, one family.
+
+    Both of the paper's numbers within 2 steps: comparable (margin 5 % of the cooperative
+    controller's steps); otherwise the paper's order, its effect their difference where
+    the paper gives both; neither reached within 300 steps: no claim.
     """
-    from scipy.stats import rankdata
-
-    names = list(groups)
-    seeds = set.intersection(*({r.seed for r in g.runs} for g in groups.values()))
-    out: dict[str, dict[int, float]] = {n: {} for n in names}
-    cols = (("final_certainty_percent", -1.0), ("victims_found", -1.0), ("victims_deceased", 1.0))
-    for s in sorted(seeds):
-        total = np.zeros(len(names))
-        for col, sign in cols:
-            vals = np.array([sign * groups[n].by_seed(col)[s] for n in names])
-            total += rankdata(vals, method="average")
-        for n, t in zip(names, total / len(cols)):
-            out[n][s] = float(t)
-    return out
-
-
-# --- helpers ----------------------------------------------------------------------------------
-
-
-def _by_controller(groups: list[Group]) -> dict[str, Group]:
-    """controller -> its group, for controllers that ran with a single label."""
-    seen: dict[str, list[Group]] = {}
-    for g in groups:
-        seen.setdefault(g.controller, []).append(g)
-    return {c: gs[0] for c, gs in seen.items() if len(gs) == 1}
-
-
-def _short(groups: list[Group], need: int) -> str:
-    """Why runs of ``groups`` are too short for a claim about ``need`` steps, or ''."""
-    steps = min(g.steps for g in groups)
-    return f"runs of {steps} steps, the paper's are {need}" if steps < need else ""
-
-
-def _freezes(groups: list[Group]) -> bool:
-    """Whether the runs froze a victim's health at detection (the default)."""
-    for g in groups:
-        for r in g.runs:
-            vic = r.scenario_data.get("victims", {}) or {}
-            if vic.get("health_freezes_on_detection", True) is False:
-                return False
-    return True
-
-
-def _rel(a: float, b: float) -> str:
-    return f"{100.0 * (a / b - 1.0):+.1f} %" if b else "n/a"
-
-
-Maker = Callable[..., Comparison]
-
-
-def _maker(reason: str) -> Maker:
-    def make(label: str, a, b, expect: int, delta: float | None = None, kind: str = "mean",
-             why: str = "") -> Comparison:
-        return compare(label, a, b, expect, delta=delta, kind=kind, reason=why or reason)
-    return make
-
-
-# --- the general case -------------------------------------------------------------------------
-
-
-def general_claims(groups: list[Group]) -> list[Claim]:
-    """The claims of section 4.2 that the controllers present in ``groups`` allow to check."""
-    c = _by_controller(groups)
-    if not c:
-        return []
-    has = set(c)
-    cmp = _maker(_short(list(c.values()), PAPER_STEPS))
-    out: list[Claim] = []
-    fin = {k: _final(g) for k, g in c.items()}
-    mf = {k: _mean(v) for k, v in fin.items()}
-
-    # coverage (Fig. 5, section 4.2)
-    if {"cooperative", "selfish"} <= has:
-        out.append(Claim(
-            "cov_above_80", "general", "selfish and cooperative end above 80 % total scan certainty",
-            [cmp("final certainty [%]: C vs 80", fin["cooperative"], 80.0, +1),
-             cmp("final certainty [%]: S vs 80", fin["selfish"], 80.0, +1)],
-            f"C {mf['cooperative']:.1f} %, S {mf['selfish']:.1f} %"))
-        out.append(Claim(
-            "cov_coop_selfish", "general",
-            "cooperative ends slightly higher than selfish (about 85 %)",
-            [cmp("final certainty [%]: C vs S", fin["cooperative"], fin["selfish"], +1)],
-            f"C {mf['cooperative']:.1f} %, S {mf['selfish']:.1f} %"))
-        rc, rs = _rise(c["cooperative"], 80), _rise(c["selfish"], 80)
-        mc, ms = _mean(rc), _mean(rs)
-        out.append(Claim(
-            "rise80", "general",
-            "cooperative needs 14.4 % less time than selfish to reach 80 % (208 vs 238 steps)",
-            [cmp("steps to 80 %: C vs S", rc, rs, -1)],
-            f"mean steps C {mc:.1f}, S {ms:.1f}: C needs {100 * (1 - mc / ms):.1f} % fewer, "
-            f"S {100 * (ms / mc - 1):.1f} % more",
-            "the paper's 14.4 % is 30/208 (selfish needs 14.4 % more time); 'less time' would be "
-            "30/238 = 12.6 %"))
-    if {"acs", "cooperative"} <= has:
-        out.append(Claim(
-            "cov_acs", "general", "ACS reaches a 6.71 % higher final certainty than cooperative",
-            [cmp("final certainty [%]: A vs C", fin["acs"], fin["cooperative"], +1)],
-            f"A {mf['acs']:.1f} %, C {mf['cooperative']:.1f} %: {_rel(mf['acs'], mf['cooperative'])}"))
-        r50a, r50c = _rise(c["acs"], 50), _rise(c["cooperative"], 50)
-        r70a, r70c = _rise(c["acs"], 70), _rise(c["cooperative"], 70)
-        out.append(Claim(
-            "rise_acs_early", "general",
-            "ACS has a rise time comparable to cooperative's in the earlier stages (97 vs 97 steps "
-            "to 50 %, 159 vs 157 to 70 %; margin here 5 % of the paper's steps)",
-            [cmp("steps to 50 %: A vs C", r50a, r50c, 0, delta=0.05 * 97),
-             cmp("steps to 70 %: A vs C", r70a, r70c, 0, delta=0.05 * 157)],
-            f"mean steps to 50 %: A {_mean(r50a):.1f}, C {_mean(r50c):.1f}; to 70 %: "
-            f"A {_mean(r70a):.1f}, C {_mean(r70c):.1f}"))
-    if "pure_mpc" in has and has & {"cooperative", "selfish", "acs", "exhaustive"}:
-        parts = [cmp(f"final certainty [%]: P vs {NAMES[k]}", fin["pure_mpc"], fin[k], -1)
-                 for k in ("cooperative", "selfish", "acs") if k in has]
-        if "exhaustive" in has:
-            parts.append(cmp("final certainty [%]: P vs E", fin["pure_mpc"], fin["exhaustive"], +1))
-        out.append(Claim(
-            "cov_pure", "general",
-            "pure MPC covers less than cooperative, selfish and ACS, and much more than exhaustive",
-            parts, ", ".join(f"{NAMES[k]} {mf[k]:.1f} %" for k in c)))
-    if "exhaustive" in has and len(has) > 1:
-        out.append(Claim(
-            "cov_exh_worst", "general", "exhaustive has the worst coverage",
-            [cmp(f"final certainty [%]: E vs {NAMES[k]}", fin["exhaustive"], fin[k], -1)
-             for k in c if k != "exhaustive"],
-            ", ".join(f"{NAMES[k]} {mf[k]:.1f} %" for k in c)))
-    out += table4_claims(c, cmp)
-
-    # victims (Fig. 6)
-    found = {k: g.by_seed("victims_found") for k, g in c.items()}
-    dead = {k: g.by_seed("victims_deceased") for k, g in c.items()}
-    no_deaths = "" if _freezes(list(c.values())) else (
-        "health does not freeze at detection: deaths do not depend on the controller")
-    top = [k for k in ("cooperative", "selfish") if k in has]
-    rest = [k for k in ("pure_mpc", "acs", "exhaustive") if k in has]
-    desc_found = ", ".join(f"{NAMES[k]} {_mean(found[k]):.2f}" for k in c)
-    desc_dead = ", ".join(f"{NAMES[k]} {_mean(dead[k]):.2f}" for k in c)
-    if {"cooperative", "selfish"} <= has:
-        out.append(Claim(
-            "found_equal", "general",
-            "cooperative and selfish find a similar number of victims (25 of 25; margin here: 1 victim)",
-            [cmp("victims found: C vs S", found["cooperative"], found["selfish"], 0, delta=1.0)],
-            f"found {desc_found}"))
-    if top and rest:
-        out.append(Claim(
-            "found_top", "general",
-            "cooperative and selfish find more victims than pure MPC, ACS and exhaustive",
-            [cmp(f"victims found: {NAMES[t]} vs {NAMES[r]}", found[t], found[r], +1)
-             for t in top for r in rest], f"found {desc_found}"))
-        out.append(Claim(
-            "dead_top", "general",
-            "cooperative and selfish have the fewest deceased victims",
-            [cmp(f"victims deceased: {NAMES[t]} vs {NAMES[r]}", dead[t], dead[r], -1, why=no_deaths)
-             for t in top for r in rest], f"deceased {desc_dead}"))
-    if {"cooperative", "selfish"} <= has:
-        out.append(Claim(
-            "variance", "general",
-            "cooperative has lower variances of victims found (0.134 vs 3.10) and deceased "
-            "(0.345 vs 2.22) than selfish",
-            [cmp("variance of victims found: C vs S", found["cooperative"], found["selfish"], -1,
-                 kind="variance"),
-             cmp("variance of victims deceased: C vs S", dead["cooperative"], dead["selfish"], -1,
-                 kind="variance", why=no_deaths)],
-            f"variance found C {_var(found['cooperative']):.3g}, S {_var(found['selfish']):.3g}; "
-            f"deceased C {_var(dead['cooperative']):.3g}, S {_var(dead['selfish']):.3g}"))
-    if {"acs", "exhaustive"} <= has:
-        out.append(Claim(
-            "found_acs_exh", "general", "ACS finds more victims than exhaustive",
-            [cmp("victims found: A vs E", found["acs"], found["exhaustive"], +1)], f"found {desc_found}"))
-    if "pure_mpc" in has and (top or rest):
-        parts = [cmp(f"victims found: P vs {NAMES[k]}", found["pure_mpc"], found[k], -1) for k in top]
-        parts += [cmp(f"victims deceased: P vs {NAMES[k]}", dead["pure_mpc"], dead[k], +1, why=no_deaths)
-                  for k in top]
-        parts += [cmp(f"victims found: P vs {NAMES[k]}", found["pure_mpc"], found[k], +1)
-                  for k in ("acs", "exhaustive") if k in has]
-        out.append(Claim(
-            "pure_victims", "general",
-            "pure MPC finds fewer victims than cooperative and selfish and has more deceased, but "
-            "finds more than ACS and exhaustive", parts, f"found {desc_found}; deceased {desc_dead}"))
-    det_step = {k: g.per_seed(_mean_detection_step) for k, g in c.items()}
-    det_health = {k: g.per_seed(_mean_detection_health) for k, g in c.items()}
-    if {"cooperative", "selfish"} <= has:
-        ds, hs = _mean(det_step["selfish"]), _mean(det_health["selfish"])
-        out.append(Claim(
-            "detection_equal", "general",
-            "cooperative and selfish perform equally well on detection time and health at detection "
-            "(margin here: 10 % of selfish's mean)",
-            [cmp("mean detection step: C vs S", det_step["cooperative"], det_step["selfish"], 0,
-                 delta=0.1 * ds),
-             cmp("mean health at detection: C vs S", det_health["cooperative"], det_health["selfish"],
-                 0, delta=0.1 * hs)],
-            f"mean detection step C {_mean(det_step['cooperative']):.1f}, S {ds:.1f}; mean health at "
-            f"detection C {_mean(det_health['cooperative']):.1f}, S {hs:.1f}"))
-    if {"cooperative", "pure_mpc"} <= has:
-        dc, hc = _mean(det_step["cooperative"]), _mean(det_health["cooperative"])
-        out.append(Claim(
-            "detection_pure", "general",
-            "pure MPC's detection time and health at detection are comparable to (slightly worse "
-            "than) cooperative's (margin here: 10 % of cooperative's mean)",
-            [cmp("mean detection step: P vs C", det_step["pure_mpc"], det_step["cooperative"], 0,
-                 delta=0.1 * dc),
-             cmp("mean health at detection: P vs C", det_health["pure_mpc"],
-                 det_health["cooperative"], 0, delta=0.1 * hc)],
-            f"mean detection step P {_mean(det_step['pure_mpc']):.1f}, C {dc:.1f}; mean health P "
-            f"{_mean(det_health['pure_mpc']):.1f}, C {hc:.1f}"))
-
-    # decision time (Table 5) and conflicts (Fig. 7)
-    dcol = decision_column(list(c.values()))
-    unit = "CPU s/step" if dcol == "mean_decision_cpu_s" else "s/step"
-    dt = {k: g.by_seed(dcol) for k, g in c.items()}
-    if {"cooperative", "pure_mpc"} <= has:
-        tc, tp = _mean(dt["cooperative"]), _mean(dt["pure_mpc"])
-        out.append(Claim(
-            "time_pure", "general",
-            "cooperative decides in about half the time of pure MPC (4.5 s vs 8.6 s per step, ratio 0.52)",
-            [cmp(f"decision time [{unit}]: C vs P", dt["cooperative"], dt["pure_mpc"], -1)],
-            f"C {tc:.3g} s, P {tp:.3g} s: ratio {tc / tp:.2f}"))
-    if {"cooperative", "selfish"} <= has:
-        tc, ts = _mean(dt["cooperative"]), _mean(dt["selfish"])
-        out.append(Claim(
-            "time_selfish", "general",
-            "cooperative decides slower than selfish (4.5 s vs 3.2 s per step, ratio 1.41)",
-            [cmp(f"decision time [{unit}]: C vs S", dt["cooperative"], dt["selfish"], +1)],
-            f"C {tc:.3g} s, S {ts:.3g} s: ratio {tc / ts:.2f}",
-            "Table 5 gives selfish 3.2 s, the text 3.5 s"))
-    fast = [k for k in ("acs", "exhaustive") if k in has]
-    if fast and "selfish" in has:
-        out.append(Claim(
-            "time_fast", "general", "ACS and exhaustive decide in about 0 s",
-            [cmp(f"decision time [{unit}]: {NAMES[k]} vs S", dt[k], dt["selfish"], -1) for k in fast],
-            ", ".join(f"{NAMES[k]} {_mean(dt[k]):.3g} s" for k in c)))
-    if {"cooperative", "selfish"} <= has:
-        conf = {k: c[k].by_seed("conflict_steps") for k in ("cooperative", "selfish")}
-        out.append(Claim(
-            "conflicts", "general", "search conflicts happen less often with cooperative than selfish",
-            [cmp("conflict steps: C vs S", conf["cooperative"], conf["selfish"], -1)],
-            f"mean conflict steps C {_mean(conf['cooperative']):.1f}, S {_mean(conf['selfish']):.1f}"))
-
-    # overall ranking (end of section 4.2)
-    if {"cooperative", "selfish"} <= has and len(has) >= 3:
-        ranks = mean_ranks(c)
-        parts = [cmp("mean rank: C vs S", ranks["cooperative"], ranks["selfish"], -1)]
-        parts += [cmp(f"mean rank: C vs {NAMES[k]}", ranks["cooperative"], ranks[k], -1) for k in rest]
-        parts += [cmp(f"mean rank: S vs {NAMES[k]}", ranks["selfish"], ranks[k], -1) for k in rest]
-        out.append(Claim(
-            "ranking", "general",
-            "the cooperative controller is the best of all, the selfish controller the next best",
-            parts, "mean rank over final certainty, victims found and deceased (1 best): "
-            + ", ".join(f"{NAMES[k]} {_mean(v):.2f}" for k, v in ranks.items())))
-    return out
-
-
-def table4_claims(c: dict[str, Group], cmp: Maker) -> list[Claim]:
-    """Table 4 in full: the cooperative controller against each other one at each level.
-
-    The paper's relation at a level: both reached, within 2 steps -> comparable
-    (margin 5 % of the paper's steps); otherwise the paper's order; one reached,
-    the other not within 300 steps -> the first is faster; neither -> no claim.
-    """
-    if "cooperative" not in c:
+    steps = t4["steps"]
+    if "cooperative" not in scene.values:
         return []
     out = []
-    pc = PAPER_TABLE4["cooperative"]
     for other in ("selfish", "acs", "pure_mpc", "exhaustive"):
-        if other not in c:
+        if other not in scene.values:
             continue
-        po = PAPER_TABLE4[other]
-        for j, lvl in enumerate(LEVELS):
-            a, b = pc[j], po[j]
+        for lvl, a, b in zip(t4["levels"], steps["cooperative"], steps[other]):
             if a is None and b is None:
                 continue
-            ra, rb = _rise(c["cooperative"], lvl), _rise(c[other], lvl)
-            label = f"steps to {lvl} %: C vs {NAMES[other]}"
-            txt = lambda v: "-" if v is None else str(v)  # noqa: E731
+            spec = {"metric": f"r{lvl}", "a": "cooperative", "b": other}
             if a is not None and b is not None and abs(a - b) <= 2:
-                part = cmp(label, ra, rb, 0, delta=0.05 * a)
-                says = f"comparable ({txt(a)} vs {txt(b)})"
+                spec |= {"expect": "~", "margin": 0.05 * a}
+                says = f"comparable ({a} vs {b})"
             else:
                 faster = b is None or (a is not None and a < b)
-                part = cmp(label, ra, rb, -1 if faster else +1)
-                says = f"{'C' if faster else NAMES[other]} first ({txt(a)} vs {txt(b)})"
-            reach = lambda g: sum(np.isfinite(r.value(f"r{lvl}")) for r in g.runs)  # noqa: E731
+                spec["expect"] = "<" if faster else ">"
+                if a is not None and b is not None:
+                    spec["paper"] = {"a": a, "b": b}
+                says = f"{'C' if faster else NAMES[other]} first ({a or '-'} vs {b or '-'})"
+            part = ev.part(spec, TABLE4)
+            reach = [sum(v < scene.steps + 1 for v in scene.of(k, f"r{lvl}").values())
+                     for k in ("cooperative", other)]
             out.append(Claim(
-                f"table4_{other}_{lvl}", "general (Table 4)",
+                f"table4_{other}_{lvl}", _where("general (Table 4)", scene, tag),
                 f"{lvl} %: cooperative vs {other}: {says}", [part],
-                f"mean steps C {_mean(ra):.1f} ({reach(c['cooperative'])}/{len(c['cooperative'].runs)} "
-                f"reached), {NAMES[other]} {_mean(rb):.1f} ({reach(c[other])}/{len(c[other].runs)})"))
+                f"mean steps C {_mean(scene.of('cooperative', f'r{lvl}')):.1f} ({reach[0]} reached), "
+                f"{NAMES[other]} {_mean(scene.of(other, f'r{lvl}')):.1f} ({reach[1]} reached)",
+                section=t4["section"]))
     return out
 
 
-# --- robustness to a failing supervisor (section 4.2, last paragraph) ---------------------------
+def _story(scene: Scene, ev: Evaluator, spec: dict, tag: bool, case: int) -> Claim:
+    n_eff = scene.n_eff
+    props = []
+    for ctrl in ("cooperative", "selfish"):
+        vals = [v for v in scene.of(ctrl, spec["key"]).values() if np.isfinite(v)]
+        if n_eff == 1 and vals:
+            vals = vals[:1]
+        props.append(proportion(int(sum(vals)), len(vals)))
+    pc, ps, yc, ys = props[0], props[1], spec.get("cooperative"), spec.get("selfish")
+    judged = (pc, yc) if yc is not None else (ps, ys)
+    verdict = "not tested" if ev.reason else story_verdict(*judged)
+    said = lambda v: "not said" if v is None else "yes" if v else "no"  # noqa: E731
+    return Claim(
+        f"case{case}_{spec['key']}", _where(f"case {case}", scene, tag),
+        f"{spec['text']} (selfish: {said(ys)}, cooperative: {said(yc)})", [],
+        f"holds in cooperative {pc.text()}, selfish {ps.text()} (Wilson 95 %)"
+        + (f"; {ev.reason}" if ev.reason else ""),
+        spec.get("note", ""), verdict, section="4.3", story=(pc, ps, yc, ys))
 
 
-def _fault_text(data: dict) -> str:
-    f = data.get("faults", {}) or {}
-    parts = []
-    if f.get("supervisor_down"):
-        parts.append("supervisor down in steps " + ", ".join(f"{a}-{b}" for a, b in f["supervisor_down"]))
-    if f.get("solver_error_rate"):
-        parts.append(f"solver error rate {f['solver_error_rate']}")
-    return "; ".join(parts) or "no faults"
-
-
-def robustness_claims(faulty: Group, intact: list[Group]) -> list[Claim]:
-    """Cooperative runs with faults against their intact counterparts (same seeds).
-
-    The paper: with the supervisory MPC excluded, the performance degrades, but the
-    team is still better than the other methods (pure MPC, ACS, exhaustive).  The
-    main part is "still better than pure MPC" (coverage), the degradation the last.
-    """
-    c = _by_controller(intact)
-    if "cooperative" not in c:
+def case_claims(case: int, scene: Scene, tag: bool = False) -> list[Claim]:
+    """The claims of one structured case: certainty and every story element."""
+    spec = claims_data("cases")["cases"].get(case)
+    if spec is None or not {"cooperative", "selfish"} <= set(scene.values):
         return []
-    cmp = _maker(_short([faulty, *c.values()], PAPER_STEPS))
-    ff, fv = _final(faulty), faulty.by_seed("victims_found")
-    what = _fault_text(faulty.runs[0].scenario_data)
-    others = [k for k in ("pure_mpc", "acs", "exhaustive") if k in c]
-    parts = [cmp(f"final certainty [%]: C with faults vs {NAMES[k]}", ff, _final(c[k]), +1)
-             for k in others]
-    parts += [cmp(f"victims found: C with faults vs {NAMES[k]}", fv, c[k].by_seed("victims_found"), +1)
-              for k in others]
-    parts.append(cmp("final certainty [%]: C with faults vs C", ff, _final(c["cooperative"]), -1))
-    calls = sum(int(r.value("supervisor_calls")) for r in faulty.runs)
-    return [Claim(
-        "robustness", f"general ({faulty.scenario})",
-        "robust to a failure of the supervisory MPC: performance degrades, but the team still "
-        "beats pure MPC, ACS and exhaustive", parts,
-        f"{what}; all {len(faulty.runs)} runs completed ({calls} supervisor calls in all); "
-        f"final certainty with faults {_mean(ff):.1f} % vs {_mean(_final(c['cooperative'])):.1f} % "
-        f"intact; victims found {_mean(fv):.2f}",
-        "the paper argues this from the selfish controller (the supervisor excluded throughout); "
-        "here the supervisor fails during a window of the mission")]
+    ev = Evaluator(scene, int(spec["steps"]))
+    cert = spec["certainty"]
+    family = f"case{case}_certainty"
+    parts = [ev.part({"metric": "final", "a": "cooperative", "b": "selfish", "expect": ">",
+                      "paper": {"relative": cert["relative"]}}, family)]
+    if cert.get("gained"):
+        parts.append(ev.part({"metric": "gained", "a": "cooperative", "b": "selfish",
+                              "expect": ">", "paper": {"relative": cert["relative"]}}, family))
+    where = _where(f"case {case}", scene, tag)
+    out = [Claim(family, where, f"cooperative's final total scan certainty {cert['quote']} over "
+                 "selfish's", parts, _measured(scene, [{"metric": "final", "a": "cooperative",
+                                                        "b": "selfish"}]),
+                 spec.get("note", ""), section="4.3")]
+    out += [_story(scene, ev, s, tag, case) for s in spec.get("stories", [])]
+    for pe in spec.get("pairs", []):
+        vals = [v for v in scene.of("cooperative", pe["key"]).values() if np.isfinite(v)]
+        out.append(Claim(f"case{case}_{pe['key']}", where, pe["text"], [],
+                         f"holds in {int(sum(vals))}/{len(vals)} seeds", verdict="frequency only",
+                         section="4.3"))
+    return out
+
+
+def judge(claims: list[Claim]) -> list[Claim]:
+    """Holm within each family over the distinct tests, then every claim's verdict."""
+    flat = [p for c in claims for p in c.parts]
+    owners = adjust([p for p in flat if not p.duplicate])
+    by_ident = {p.ident: p.p_adj for p in owners}
+    fixed = iter(owners)
+    for c in claims:
+        c.parts = [replace(p, p_adj=by_ident.get(p.ident, float("nan"))) if p.duplicate
+                   else next(fixed) for p in c.parts]
+        if c.parts:
+            c.verdict = claim_verdict(c.parts)
+    return claims

@@ -55,7 +55,10 @@ def cmd_report(args: argparse.Namespace) -> int:
     for name, why in status.damaged.items():
         print(f"saropt: report: run {name} is damaged and left out ({why})", file=sys.stderr)
     missing = [n for n in status.missing if n not in status.damaged]
-    if missing:
+    if not status.finished and missing and path.parent.joinpath("outcomes.csv").is_file():
+        print(f"saropt: report: no run folders; the claims were judged again from the stored "
+              f"tables of {path.parent}", file=sys.stderr)
+    elif missing:
         failed = sum(n in status.failed for n in missing)
         print(f"saropt: report: {len(missing)} of {len(status.planned)} planned runs are not "
               f"finished ({failed} failed); listed at the top of {path}", file=sys.stderr)

@@ -36,7 +36,7 @@ from saropt.metrics import RISE_LEVELS
 from saropt.output import atomic_write_bytes
 from saropt.studies import aggregate as agg
 from saropt.studies.cases import CASE_COLUMNS, case_number, case_paths_figure, case_rows, is_case
-from saropt.studies.claims import PAPER_TABLE4, PAPER_TABLE5, Claim, general_claims, robustness_claims
+from saropt.studies.claims import Claim, case_claims, claims_data, general_claims, judge
 from saropt.studies.deviations import deviations_markdown
 from saropt.studies.results import RESULT_COLUMNS, StudyStatus, read_row, study_status
 from saropt.studies.figures import (
@@ -47,9 +47,11 @@ from saropt.studies.figures import (
     label_colours,
     victims_figure,
 )
-from saropt.studies.stats import RULE, VERDICTS, claim_verdict, comparison_verdict, with_holm
+from saropt.studies.rejudge import rejudge, stored_report
+from saropt.studies.outcomes import Scene, outcome_rows, scene_from_groups, scenes_from_tables
+from saropt.studies.stats import RULE, VERDICTS, comparison_verdict, why
 from saropt.studies.offline import OFFLINE_DIR
-from saropt.studies.stories import case_claims, story_elements, story_rows, table6_rows
+from saropt.studies.stories import story_keys, story_predicates, story_rows, table6_rows
 from saropt.studies.supervisor_value import VALUE_COLUMNS, value_figure, value_markdown, value_tables
 
 __all__ = ["REPORT_DIR", "write_report"]
@@ -164,8 +166,11 @@ def write_report(study_dir: str | Path, with_status: bool = False):
     (and the :class:`~saropt.studies.results.StudyStatus` with ``with_status``)."""
     d = Path(study_dir)
     status = study_status(d)
-    runs = agg.load_runs(d, _good_rows(d, status))
     info = _study_info(d)
+    if not status.finished and (d / "results.csv").is_file() and stored_report(d) is not None:
+        path = rejudge(d, info)
+        return (path, status) if with_status else path
+    runs = agg.load_runs(d, _good_rows(d, status))
     study_name = info.get("name", d.name)
     rep = d / REPORT_DIR
     rep.mkdir(exist_ok=True)
@@ -202,8 +207,7 @@ def write_report(study_dir: str | Path, with_status: bool = False):
     comparison_rows: list[dict] = []
     borrow = info.get("borrow") or {}
     by_scn = {scn: [g for g in groups if g.scenario == scn] for scn in scenarios}
-    claims: list[Claim] = []
-    general_by_scn: dict[str, list[Claim]] = {}
+    scenes: dict[str, Scene] = {}
     for scn in scenarios:
         sg = by_scn[scn]
         case = is_case(study_name, scn, sg)
@@ -223,8 +227,7 @@ def write_report(study_dir: str | Path, with_status: bool = False):
                     f"[`case_detections_{scn}.csv`](case_detections_{scn}.csv)"), ""]
             md += _case_md(rows)
             if n is not None:
-                cc = case_claims(n, sg)
-                claims += [_tag(c, scn, len(scenarios)) for c in cc]
+                scenes[scn] = _case_scene(scn, n, sg)
                 md += _story_md(rep, scn, n, sg)
         else:
             own = {g.controller for g in sg}
@@ -232,9 +235,7 @@ def write_report(study_dir: str | Path, with_status: bool = False):
             if lent:
                 md += [(f"Runs of {', '.join(g.label for g in lent)} are those of scenario "
                         f"`{borrow[scn]}` (this variant does not change them)."), ""]
-            gc = [_tag(c, scn, len(scenarios)) for c in general_claims(sg + lent)]
-            general_by_scn[scn] = gc
-            claims += gc
+            scenes[scn] = scene_from_groups(scn, list(_by_controller(sg + lent).values()))
             md += _table4_md(sg + lent)
     value_csvs: list[str] = []
     if info.get("offline") or (d / OFFLINE_DIR).exists():
@@ -242,48 +243,21 @@ def write_report(study_dir: str | Path, with_status: bool = False):
         md += md_value
     for scn in scenarios:
         faulty = _faulty(by_scn[scn])
-        if faulty is None:
-            continue
-        base = _intact_counterpart(scn, by_scn)
-        if base is not None:
-            claims += [_tag(c, scn, 2) for c in robustness_claims(faulty, by_scn[base])]
-    claims = _judge(claims)
-    claim_rows = []
-    for c in claims:
-        claim_rows.append({"key": c.key, "where": c.where, "paper": c.paper, "measured": c.measured,
-                           "comparisons": " | ".join(_part_text(p) for p in c.parts),
-                           "verdict": c.verdict, "note": c.note})
-        for p in c.parts:
-            comparison_rows.append({"key": c.key, "where": c.where, "comparison": p.label, "n": p.n,
-                                    "mean_a": p.mean_a, "mean_b": p.mean_b, "kind": p.kind,
-                                    "expect": p.expect, "delta": p.delta, "diff": p.diff,
-                                    "ci_low": p.ci[0], "ci_high": p.ci[1], "p": p.p,
-                                    "p_holm": p.p_holm, "verdict": comparison_verdict(p),
-                                    "not_tested": p.reason})
-    agg.write_table(rep / "claims.csv", claim_rows,
-                    ("key", "where", "paper", "measured", "comparisons", "verdict", "note"))
-    agg.write_table(rep / "comparisons.csv", comparison_rows, COMPARISON_COLUMNS)
+        base = _intact_counterpart(scn, by_scn) if faulty is not None else None
+        if base is not None and base in scenes:
+            scenes[base] = _with_faults(scenes[base], scene_from_groups(scn, [faulty]), scn)
+            scenes.pop(scn, None)
+    claims, general_by_scn = _all_claims(scenes)
+    _write_claim_tables(rep, claims, scenes.values())
     head += [RULE, ""]
     head += _glance(claims, seeds)
-    md += ["## The paper's claims and what this study measured", ""]
-    if claims:
-        md += [("Each row: the paper's claim, the measured means (C cooperative, S selfish, P pure "
-                "MPC, A ACS, E exhaustive), every paired comparison (a vs b: mean difference a - b "
-                "with its 95 % confidence interval, raw and Holm-corrected p-value, number of seeds) "
-                "and the verdict by the rule at the top. *frequency only*: the paper does not "
-                "contrast the controllers there, so only how often the statement holds is given. "
-                "All comparisons with intervals: [`comparisons.csv`](comparisons.csv)."), ""]
-        md += _md_table(["where", "paper says", "measured here", "comparisons", "verdict", "note"],
-                        [[c.where, c.paper, c.measured,
-                          "<br>".join(_part_text(p) for p in c.parts) or "-",
-                          f"**{c.verdict}**", c.note or "-"] for c in claims])
-    else:
-        md += ["No claim of the paper applies to the controllers of this study.", ""]
+    md += _claims_md(claims, scenes)
     md += _across_md(general_by_scn)
     profiles = list(dict.fromkeys(g.profile for g in groups))
     md += deviations_markdown(profiles)
     md += ["## Files", "", "Tables: " + ", ".join(f"[`{n}.csv`]({n}.csv)" for n in tables) +
-           ", [`claims.csv`](claims.csv), [`comparisons.csv`](comparisons.csv)" +
+           ", [`claims.csv`](claims.csv), [`comparisons.csv`](comparisons.csv), "
+           "[`outcomes.csv`](outcomes.csv)" +
            "".join(f", [`{n}`]({n})" for n in value_csvs) + ".", ""]
     path = rep / "report.md"
     atomic_write_bytes(path, "\n".join(head + md).encode())
@@ -305,32 +279,119 @@ def _value_section(d: Path, rep: Path, groups: list[agg.Group], info: dict) -> t
     return value_markdown(tables, info, d, names, figure), list(names.values())
 
 
-COMPARISON_COLUMNS = ("key", "where", "comparison", "n", "mean_a", "mean_b", "kind", "expect", "delta",
-                      "diff", "ci_low", "ci_high", "p", "p_holm", "verdict", "not_tested")
+COMPARISON_COLUMNS = ("key", "where", "comparison", "family", "duplicate", "n", "mean_a", "mean_b",
+                      "kind", "expect", "margin", "paper_effect", "diff", "ci_low", "ci_high", "p",
+                      "p_holm", "detectable_80", "verdict", "why", "not_tested")
+CLAIM_COLUMNS = ("key", "where", "section", "paper", "measured", "comparisons", "verdict", "note")
 
 
-def _tag(c: Claim, scn: str, n_scenarios: int) -> Claim:
-    """``c`` with its scenario in ``where`` when a report holds several scenarios."""
-    if n_scenarios > 1 and scn not in c.where:
-        c.where = f"{c.where} ({scn})"
-    return c
+def _by_controller(groups: list[agg.Group]) -> dict[str, agg.Group]:
+    """controller -> its group, for controllers that ran with a single label."""
+    seen: dict[str, list[agg.Group]] = {}
+    for g in groups:
+        seen.setdefault(g.controller, []).append(g)
+    return {c: gs[0] for c, gs in seen.items() if len(gs) == 1}
 
 
-def _judge(claims: list[Claim]) -> list[Claim]:
-    """Holm-correct every comparison of the report together, then give each claim its verdict."""
-    flat = [p for c in claims for p in c.parts]
-    fixed = iter(with_holm(flat))
+def _case_scene(scn: str, n: int, sg: list[agg.Group]) -> Scene:
+    by = _by_controller(sg)
+    sel = {r.seed: r for r in by["selfish"].runs} if "selfish" in by else {}
+    return scene_from_groups(scn, list(by.values()), n, story_predicates(n, sel))
+
+
+def _with_faults(base: Scene, faulty: Scene, name: str) -> Scene:
+    """``base`` with the cooperative runs of ``faulty`` as controller ``cooperative_faults``."""
+    values = dict(base.values)
+    values["cooperative_faults"] = faulty.values["cooperative"]
+    notes = [*base.notes, f"`cooperative_faults`: the cooperative runs of scenario `{name}`"]
+    return Scene(base.name, values, min(base.steps, faulty.steps), base.freezes, base.case,
+                 base.profile, notes)
+
+
+def _all_claims(scenes: dict[str, Scene]) -> tuple[list[Claim], dict[str, list[Claim]]]:
+    """Every scene's claims, judged; and the general claims per scenario."""
+    tag = len(scenes) > 1
+    claims: list[Claim] = []
+    general: dict[str, list[Claim]] = {}
+    for name, sc in scenes.items():
+        if sc.case is not None:
+            claims += case_claims(sc.case, sc, tag)
+        else:
+            general[name] = general_claims(sc, tag)
+            claims += general[name]
+    return judge(claims), general
+
+
+def _write_claim_tables(rep: Path, claims: list[Claim], scenes) -> None:
+    claim_rows, comparison_rows = [], []
     for c in claims:
-        c.parts = [next(fixed) for _ in c.parts]
-        if c.parts or not c.verdict:
-            c.verdict = claim_verdict(c.parts)
-    return claims
+        claim_rows.append({"key": c.key, "where": c.where, "section": c.section, "paper": c.paper,
+                           "measured": c.measured, "verdict": c.verdict, "note": c.note,
+                           "comparisons": " | ".join(_part_text(p) for p in c.parts)})
+        for p in c.parts:
+            comparison_rows.append({
+                "key": c.key, "where": c.where, "comparison": p.label, "family": p.family,
+                "duplicate": int(p.duplicate), "n": p.n, "mean_a": p.mean_a, "mean_b": p.mean_b,
+                "kind": p.kind, "expect": p.expect, "margin": p.margin, "paper_effect": p.paper,
+                "diff": p.diff, "ci_low": p.ci[0], "ci_high": p.ci[1], "p": p.p, "p_holm": p.p_adj,
+                "detectable_80": p.mde, "verdict": comparison_verdict(p), "why": why(p),
+                "not_tested": p.reason})
+    agg.write_table(rep / "claims.csv", claim_rows, CLAIM_COLUMNS)
+    agg.write_table(rep / "comparisons.csv", comparison_rows, COMPARISON_COLUMNS)
+    rows, cols = outcome_rows(scenes)
+    agg.write_table(rep / "outcomes.csv", rows, cols)
 
 
 def _part_text(p) -> str:
     """One comparison as the claims table shows it."""
     text = f"{p.label}: {_num(p.mean_a, '.3g')} vs {_num(p.mean_b, '.3g')}; {p.text()}"
-    return text if not p.tested else f"{text} → {comparison_verdict(p)}"
+    if p.duplicate:
+        text += " (the same test as in that family, not counted again)"
+    if not p.tested:
+        return text
+    w = why(p)
+    return f"{text} → {comparison_verdict(p)}" + (f" ({w})" if w else "")
+
+
+def _families_md(claims: list[Claim]) -> list[str]:
+    """How many distinct tests each family holds."""
+    fams: dict[str, int] = {}
+    for c in claims:
+        for p in c.parts:
+            if p.tested and not p.duplicate:
+                fams[f"{p.family} ({p.ident[0]})" if p.ident else p.family] = fams.get(
+                    f"{p.family} ({p.ident[0]})" if p.ident else p.family, 0) + 1
+    if not fams:
+        return []
+    dup = sum(p.duplicate for c in claims for p in c.parts)
+    return [("**Test families** (Holm within each; distinct tests per family): "
+             + ", ".join(f"{k}: {v}" for k, v in fams.items())
+             + f". {dup} comparisons repeat a test of an earlier family and reuse its p-value."), ""]
+
+
+def _claims_md(claims: list[Claim], scenes: dict[str, Scene]) -> list[str]:
+    md = ["## The paper's claims and what this study measured", ""]
+    if not claims:
+        return md + ["No claim of the paper applies to the controllers of this study.", ""]
+    for sc in scenes.values():
+        if sc.n_seeds > 1 and sc.n_eff == 1:
+            md += [(f"**Scenario `{sc.name}`: the {sc.n_seeds} seeds give identical runs** (nothing "
+                    "random changes between them): effective n = 1, nothing is tested and the story "
+                    "proportions count one run."), ""]
+        md += [f"Scenario `{sc.name}`: {note}." for note in sc.notes]
+    md += [("Each row: the paper's claim (its words and section), the measured means (C "
+            "cooperative, S selfish, P pure MPC, A ACS, E exhaustive), every comparison (a vs b: "
+            "the effect with its 95 % interval, the paper's effect on the same scale, raw p-value "
+            "and Holm p-value within the named family, the smallest effect detectable with 80 % "
+            "power) and the verdict by the rule at the top. Per seed: "
+            "[`outcomes.csv`](outcomes.csv); every comparison: [`comparisons.csv`](comparisons.csv)."),
+           ""]
+    md += _families_md(claims)
+    md += _md_table(["where", "paper says", "measured here", "comparisons", "verdict", "note"],
+                    [[c.where, f"{c.paper} ({c.section})" if c.section else c.paper, c.measured,
+                      "<br>".join(_part_text(p) for p in c.parts) or "-", f"**{c.verdict}**",
+                      c.note or "-"] for c in claims])
+    return md
 
 
 def _glance(claims: list[Claim], seeds: list[int]) -> list[str]:
@@ -372,13 +433,14 @@ def _intact_counterpart(scn: str, by_scn: dict[str, list[agg.Group]]) -> str | N
 def _table4_md(groups: list[agg.Group]) -> list[str]:
     """Table 4 side by side: the paper's steps and the measured ones, every controller and level."""
     by = {g.controller: g for g in groups}
-    if not set(by) & set(PAPER_TABLE4):
+    t4, t5 = claims_data("general")["table4"]["steps"], claims_data("general")["table5"]
+    if not set(by) & set(t4):
         return []
     head = ["controller"] + [f"{lvl} %: paper / mean curve / median (reached)" for lvl in RISE_LEVELS]
     head += ["decision time [s]: paper / here"]
     dcol = agg.decision_column(groups)
     body = []
-    for ctrl, paper in PAPER_TABLE4.items():
+    for ctrl, paper in t4.items():
         g = by.get(ctrl)
         if g is None:
             continue
@@ -391,7 +453,7 @@ def _table4_md(groups: list[agg.Group]) -> list[str]:
             med = f"{np.median(reached):.0f}" if len(reached) else "-"
             cells.append(f"{'-' if paper[j] is None else paper[j]} / {_num(curve, 'd')} / {med} "
                          f"({len(reached)}/{len(t)})")
-        cells.append(f"{PAPER_TABLE5[ctrl]:.1f} / {np.nanmean(g.values(dcol)):.3g}")
+        cells.append(f"{t5[ctrl]:.1f} / {np.nanmean(g.values(dcol)):.3g}")
         body.append(cells)
     return ["### Table 4 and Table 5 beside the paper", "",
             ("Steps to reach each level of total scan certainty: the paper's Table 4, the step at "
@@ -405,23 +467,24 @@ def _table4_md(groups: list[agg.Group]) -> list[str]:
 
 def _story_md(rep: Path, scn: str, case: int, sg: list[agg.Group]) -> list[str]:
     rows = story_rows(scn, case, sg)
-    elements, _ = story_elements(case)
+    elements = (claims_data("cases")["cases"].get(case) or {}).get("stories", [])
     if not rows:
         return []
-    cols = ("scenario", "label", "seed", *(e.key for e in elements), "narrative")
+    cols = ("scenario", "label", "seed", *story_keys(case), "narrative")
     agg.write_table(rep / f"case_stories_{scn}.csv", rows, cols)
     out = [f"### The paper's story, seed by seed ({scn})", "",
            ("Each statement of the paper's narrative checked in every run: in how many seeds it "
-            "holds per controller, beside what the paper says (the claims table tests the ones where "
-            "the paper contrasts the controllers). Per seed: "
+            "holds per controller, beside what the paper says (the claims table judges the share "
+            "with its Wilson interval). Per seed: "
             f"[`case_stories_{scn}.csv`](case_stories_{scn}.csv)."),
            ""]
     body = []
     for e in elements:
-        cells = [e.text]
-        for lab, paper in (("selfish", e.selfish), ("cooperative", e.cooperative)):
+        cells = [e["text"]]
+        for lab in ("selfish", "cooperative"):
             mine = [r for r in rows if r["label"] == lab]
-            k = sum(r[e.key] for r in mine)
+            k = sum(r[e["key"]] for r in mine)
+            paper = e.get(lab)
             said = "yes" if paper else "no" if paper is not None else "not said"
             cells.append(f"{k}/{len(mine)} (paper: {said})")
         body.append(cells)
@@ -464,7 +527,7 @@ def _across_md(general: dict[str, list[Claim]]) -> list[str]:
     out = ["## Claims across scenarios", "",
            (f"The verdict of each claim in each scenario (the first, `{base}`, is the reference). A "
             "conclusion *survives* a change when it agrees both in the reference and under the "
-            "change. All comparisons of this report are Holm-corrected together."), ""]
+            "change. Holm within each family, as stated above."), ""]
     out += _md_table(["claim", *scns], body)
     for s in scns[1:]:
         kept = [k for k in keys if verdict[base].get(k) == "agrees" and verdict[s].get(k) == "agrees"]

@@ -1,42 +1,48 @@
-"""Paired statistics of the report: per-seed comparisons, Holm's correction, the verdict rule.
+"""Paired statistics of the report: comparisons, test families, effect-size verdicts, power.
 
-Two controllers run on the same seed see the same world (the seed places the
-obstacles and victims and drives the victims' walk), so they are compared seed by
-seed.  For per-seed values ``a_s`` and ``b_s`` (``b`` may be a constant, e.g. a
+Two controllers run on the same seed see the same world, so they are compared seed
+by seed.  For per-seed values ``a_s`` and ``b_s`` (``b`` may be a constant, e.g. a
 level of 80 %):
 
-- the *difference* is ``mean_s (a_s - b_s)``, with a 95 % bootstrap confidence
-  interval (:func:`scipy.stats.bootstrap`, BCa, 9999 resamples, a fixed seed;
-  the percentile method where BCa is undefined);
-- its p-value is the two-sided Wilcoxon signed-rank test of the differences
-  (:func:`scipy.stats.wilcoxon`; zero differences are dropped; the exact
-  distribution without ties, the normal approximation with the tie correction
-  where absolute differences tie; all differences zero gives p = 1);
-- for a claim about spread (the variance of a metric across seeds) the statistic
-  is ``var(a) - var(b)`` (ddof 1), the interval a paired bootstrap, the p-value a
-  paired permutation test (:func:`scipy.stats.permutation_test`, the two values of
-  a seed swapped at random, 9999 resamples, a fixed seed).
+- ``kind="mean"``: the effect is ``mean_s (a_s - b_s)`` with a 95 % bootstrap interval
+  (:func:`scipy.stats.bootstrap`, BCa, 9999 resamples, a fixed seed; percentile where
+  BCa is undefined) and the two-sided Wilcoxon signed-rank p-value
+  (:func:`scipy.stats.wilcoxon`; zero differences dropped; exact without ties, the
+  normal approximation with the tie correction otherwise; all zero gives p = 1);
+- ``kind="log_ratio"``: the same on ``log(a_s / b_s)``; the effect is shown as the
+  geometric-mean ratio ``exp(mean log(a_s / b_s))``;
+- ``kind="variance"``: ``var(a) - var(b)`` (ddof 1), a paired bootstrap interval and a
+  paired permutation test (:func:`scipy.stats.permutation_test`, 9999 resamples).
 
-Every p-value of a report is then corrected for the number of tests with Holm's
-step-down method (:func:`holm`).  A comparison needs at least :data:`MIN_PAIRS`
-seeds: with fewer, no two-sided Wilcoxon test can reach p < 0.05
-(its smallest p-value is ``2 / 2**n``), and the comparison is *not tested*.
+A claim of comparability (``expect = 0``) is tested for equivalence with the margin
+stated beside it: TOST, two one-sided Wilcoxon tests of the differences shifted by the
+margin (``d + margin > 0`` and ``d - margin < 0``); its p-value is the larger.
 
-The verdict of one comparison (:func:`comparison_verdict`), against the paper's
-expectation ``expect``:
+Multiplicity: every distinct test belongs to one *family* and Holm's step-down
+correction (:func:`holm`) runs within each family (:func:`adjust`).  The report
+declares the families (one per claim, one for Table 4, one for the tests against
+constants) and names each p-value's family.
 
-- ``+1`` / ``-1`` (the paper says ``a > b`` / ``a < b``): ``agrees`` if the Holm
-  p-value is below :data:`ALPHA` and the difference has the paper's sign,
-  ``disagrees`` if it is below and the sign is reversed, else ``inconclusive``;
-- ``0`` (the paper says "comparable", within a stated margin ``delta``):
-  ``agrees`` if the confidence interval lies inside ``[-delta, delta]``,
-  ``disagrees`` if the Holm p-value is below ALPHA and ``|difference| > delta``,
-  else ``inconclusive``.
+A comparison's verdict (:func:`comparison_verdict`), with ``p`` its Holm p-value,
+``[lo, hi]`` the interval, ``e`` the paper's effect on the same scale and ``m`` its
+margin (0 when the paper states none):
 
-A claim's verdict (:func:`claim_verdict`) follows from its parts, the first being
-its main part: ``not tested`` if the main part is; ``disagrees`` if the main part
-disagrees; ``agrees`` if every tested part agrees; ``partly`` if the main part
-agrees and another does not; else ``inconclusive``.
+- *agrees*: p < 0.05, the paper's direction, and ``e`` in ``[lo - m, hi + m]`` (or the
+  paper states only a direction);
+- *agrees in direction only*: p < 0.05, the paper's direction, ``e`` outside;
+- *disagrees*: p < 0.05 the other way; or ``e`` outside ``[lo, hi]`` while the test is
+  not significant ("the paper's effect is excluded");
+- *inconclusive*: otherwise (the interval holds both no effect and the paper's);
+- comparability: *agrees* when the TOST p-value (Holm) is below 0.05, *disagrees* when
+  the interval lies wholly outside ``[-m, m]``, else *inconclusive*.
+
+Power (:func:`detectable`): the smallest effect a two-sided paired t-test at level
+0.05 detects with 80 % power, for the measured spread of the differences and the
+number of seeds (:func:`scipy.stats.nct`; the Wilcoxon test needs about 5 % more
+seeds under normality).
+
+Proportions (:func:`proportion`): ``k`` of ``n`` runs, with the Wilson interval
+(:meth:`scipy.stats.binomtest.proportion_ci`).
 """
 
 from __future__ import annotations
@@ -46,7 +52,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy import stats
+from scipy import optimize, stats
 
 __all__ = [
     "ALPHA",
@@ -54,17 +60,23 @@ __all__ = [
     "RULE",
     "VERDICTS",
     "Comparison",
+    "Proportion",
+    "adjust",
     "claim_verdict",
     "compare",
+    "comparison_verdict",
+    "detectable",
     "holm",
     "mean_ci",
     "paired_arrays",
-    "comparison_verdict",
-    "with_holm",
+    "proportion",
 ]
 
 ALPHA = 0.05
-"""Significance level, applied to Holm-corrected p-values."""
+"""Significance level, applied to Holm-corrected p-values within a family."""
+
+POWER = 0.8
+"""Power of the smallest detectable effect."""
 
 MIN_PAIRS = 6
 """Fewest paired seeds for a test: 2 / 2**6 = 0.031 is the first Wilcoxon p-value below 0.05."""
@@ -73,36 +85,22 @@ N_RESAMPLES = 9999
 SEED = 20240521
 """Seed of the bootstrap and permutation resampling (results are reproducible)."""
 
-VERDICTS = ("agrees", "partly", "inconclusive", "disagrees", "not tested")
-
-RULE = (
-    "**How the verdicts are given (one rule for every claim).** Runs are compared seed by seed "
-    "(both controllers see the same world). Each comparison gives the mean paired difference "
-    "with a 95 % bootstrap confidence interval (BCa, 9999 resamples, fixed seed) and a two-sided "
-    "Wilcoxon signed-rank p-value (for a claim about spread: the difference of the variances, a "
-    "paired bootstrap interval and a paired permutation test); all p-values of this report are "
-    "Holm-corrected together. A comparison *agrees* when the corrected p-value is below 0.05 and "
-    "the difference goes the paper's way, *disagrees* when it is below 0.05 and goes the other "
-    "way, and is *inconclusive* otherwise; a claim that two things are comparable agrees when the "
-    "confidence interval lies inside the stated margin and disagrees when the difference is "
-    "significant and larger than the margin. A claim's first comparison is its main part: the "
-    "claim *disagrees* when its main part does, *agrees* when every part does, is *partly* right "
-    "when the main part agrees and another part does not, and *inconclusive* otherwise. With "
-    f"fewer than {MIN_PAIRS} seeds (no Wilcoxon test can then reach p < 0.05), or runs shorter "
-    "than the paper's, a claim is *not tested* and gets no verdict. How close a measured number "
-    "is to the paper's is shown beside it but does not enter the verdict."
-)
-"""The rule, as the report states it at the top."""
+VERDICTS = ("agrees", "agrees in direction only", "partly", "inconclusive", "disagrees",
+            "not tested")
 
 
 @dataclass(frozen=True)
 class Comparison:
-    """One paired comparison: ``a`` against ``b`` over seeds, with the paper's expectation.
+    """One distinct paired test: ``a`` against ``b`` over seeds, with the paper's expectation.
 
     ``expect`` is +1 (the paper says a > b), -1 (a < b) or 0 (comparable within
-    ``delta``).  ``diff`` is mean(a - b) (or var(a) - var(b) for ``kind="variance"``),
-    ``ci`` its 95 % interval, ``p`` the raw p-value and ``p_holm`` the corrected one
-    (NaN until :func:`with_holm`).  ``reason`` says why it was not tested.
+    ``margin``).  ``diff`` is the effect on the test's scale (mean difference, mean log
+    ratio, variance difference), ``ci`` its 95 % interval, ``paper`` the paper's effect
+    on that scale (None: the paper states a direction only), ``p`` the raw p-value (the
+    TOST p-value for ``expect = 0``), ``p_adj`` the Holm p-value within ``family``,
+    ``mde`` the smallest effect detectable at 80 % power, ``reason`` why it was not tested;
+    ``ident`` names the test, ``duplicate`` marks a test already made in another family
+    (it reuses that family's Holm p-value and is not counted again).
     """
 
     label: str
@@ -113,22 +111,43 @@ class Comparison:
     ci: tuple[float, float]
     p: float
     expect: int
-    delta: float | None = None
+    margin: float | None = None
+    paper: float | None = None
     kind: str = "mean"
-    p_holm: float = float("nan")
+    family: str = ""
+    p_adj: float = float("nan")
+    mde: float = float("nan")
     reason: str = ""
+    ident: tuple = ()
+    duplicate: bool = False
 
     @property
     def tested(self) -> bool:
         return not self.reason
 
+    def show(self, v: float, fmt: str = ".3g") -> str:
+        """A value of this test's scale as the report writes it (ratios for log ratios)."""
+        if not np.isfinite(v):
+            return "-"
+        return f"x{np.exp(v):{fmt}}" if self.kind == "log_ratio" else f"{v:+{fmt}}"
+
     def text(self, fmt: str = ".3g") -> str:
-        """``diff [lo, hi], p = .. (Holm ..), n = ..`` or why it was not tested."""
+        """Effect, interval, paper's effect, p-values, family, power; or why not tested."""
         if not self.tested:
             return f"not tested ({self.reason})"
-        what = "var diff" if self.kind == "variance" else "diff"
-        return (f"{what} {self.diff:+{fmt}} [{self.ci[0]:+{fmt}}, {self.ci[1]:+{fmt}}], "
-                f"p = {_p(self.p)} (Holm {_p(self.p_holm)}), n = {self.n}")
+        what = {"variance": "var diff", "log_ratio": "ratio"}.get(self.kind, "diff")
+        out = f"{what} {self.show(self.diff, fmt)} [{self.show(self.ci[0], fmt)}, {self.show(self.ci[1], fmt)}]"
+        if self.paper is not None:
+            out += f", paper {self.show(self.paper, fmt)}"
+        if self.expect == 0:
+            out += f", margin ±{self.margin:{fmt}}, TOST p = {_p(self.p)}"
+        else:
+            out += f", p = {_p(self.p)}"
+        out += f" (Holm {_p(self.p_adj)} in family {self.family}), n = {self.n}"
+        if np.isfinite(self.mde):
+            out += f", detectable at 80 %: ±{self.mde:{fmt}}" if self.kind != "log_ratio" else (
+                f", detectable at 80 %: x{np.exp(-self.mde):{fmt}}..x{np.exp(self.mde):{fmt}}")
+        return out
 
 
 def _p(p: float) -> str:
@@ -147,25 +166,27 @@ def paired_arrays(a: dict[int, float], b: dict[int, float] | float) -> tuple[np.
     return np.array([a[s] for s in seeds], dtype=float), np.full(len(seeds), float(b))
 
 
-def _mean_ci(d: np.ndarray) -> tuple[float, float]:
-    if np.ptp(d) == 0:
-        return float(d[0]), float(d[0])
+def _bootstrap(data: tuple, statistic, **kw) -> tuple[float, float]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        res = stats.bootstrap((d,), np.mean, confidence_level=0.95, n_resamples=N_RESAMPLES,
-                              method="BCa", rng=np.random.default_rng(SEED))
-        lo, hi = res.confidence_interval
-        if not (np.isfinite(lo) and np.isfinite(hi)):
-            res = stats.bootstrap((d,), np.mean, confidence_level=0.95, n_resamples=N_RESAMPLES,
-                                  method="percentile", rng=np.random.default_rng(SEED))
+        for method in ("BCa", "percentile"):
+            res = stats.bootstrap(data, statistic, confidence_level=0.95, n_resamples=N_RESAMPLES,
+                                  method=method, rng=np.random.default_rng(SEED), **kw)
             lo, hi = res.confidence_interval
+            if np.isfinite(lo) and np.isfinite(hi):
+                break
     return float(lo), float(hi)
 
 
+def _mean_ci(d: np.ndarray) -> tuple[float, float]:
+    if np.ptp(d) == 0:
+        return float(d[0]), float(d[0])
+    return _bootstrap((d,), np.mean)
+
+
 def mean_ci(values) -> tuple[float, float]:
-    """The 95 % bootstrap confidence interval of the mean of ``values`` (NaNs dropped), by the
-    same method as the comparisons' (BCa, 9999 resamples, the fixed seed); NaNs for fewer than
-    two values."""
+    """The 95 % bootstrap interval of the mean of ``values`` (NaNs dropped), by the method of
+    the comparisons; NaNs for fewer than two values."""
     x = np.asarray(values, dtype=float)
     x = x[np.isfinite(x)]
     if len(x) < 2:
@@ -173,66 +194,96 @@ def mean_ci(values) -> tuple[float, float]:
     return _mean_ci(x)
 
 
-def _wilcoxon(d: np.ndarray) -> float:
-    """Two-sided Wilcoxon signed-rank p-value: exact without ties (n <= 50), else normal approx."""
+def _wilcoxon(d: np.ndarray, alternative: str = "two-sided") -> float:
+    """Wilcoxon signed-rank p-value of ``d``: exact without ties (n <= 50), else normal approx."""
     nz = d[d != 0]
     if len(nz) == 0:
         return 1.0
     exact = len(nz) <= 50 and len(np.unique(np.abs(nz))) == len(nz)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return float(stats.wilcoxon(nz, alternative="two-sided",
+        return float(stats.wilcoxon(nz, alternative=alternative,
                                     method="exact" if exact else "approx").pvalue)
+
+
+def tost(d: np.ndarray, margin: float) -> float:
+    """TOST p-value that the mean of ``d`` lies inside ``(-margin, margin)``: two one-sided
+    Wilcoxon tests of ``d + margin > 0`` and ``d - margin < 0``, the larger p-value."""
+    return max(_wilcoxon(d + margin, "greater"), _wilcoxon(d - margin, "less"))
+
+
+def detectable(d: np.ndarray, alpha: float = ALPHA, power: float = POWER) -> float:
+    """Smallest |mean difference| a two-sided paired t-test detects with ``power``, for the
+    spread of ``d`` (NaN for fewer than 2 values or no spread)."""
+    n = len(d)
+    sd = float(np.std(d, ddof=1)) if n > 1 else float("nan")
+    if not (np.isfinite(sd) and sd > 0):
+        return float("nan")
+    df = n - 1
+    crit = stats.t.ppf(1 - alpha / 2, df)
+
+    def gap(nc: float) -> float:
+        lower = float(stats.nct.cdf(-crit, df, nc))  # NaN where it underflows
+        return float(stats.nct.sf(crit, df, nc)) + (lower if np.isfinite(lower) else 0.0) - power
+
+    nc = optimize.brentq(gap, 0.0, 10.0)
+    return nc * sd / np.sqrt(n)
 
 
 def _var_diff(x, y, axis=-1):
     return np.var(x, axis=axis, ddof=1) - np.var(y, axis=axis, ddof=1)
 
 
+def _variance_test(x: np.ndarray, y: np.ndarray) -> tuple[float, tuple[float, float], float]:
+    diff = float(_var_diff(x, y))
+    if np.ptp(x) == 0 and np.ptp(y) == 0:
+        return diff, (diff, diff), 1.0
+    ci = _bootstrap((x, y), _var_diff, paired=True, vectorized=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        perm = stats.permutation_test((x, y), _var_diff, permutation_type="samples", vectorized=True,
+                                      n_resamples=N_RESAMPLES, alternative="two-sided",
+                                      rng=np.random.default_rng(SEED))
+    return diff, ci, float(perm.pvalue)
+
+
 def compare(label: str, a: dict[int, float], b: dict[int, float] | float, expect: int,
-            delta: float | None = None, kind: str = "mean", reason: str = "") -> Comparison:
+            margin: float | None = None, paper: float | None = None, kind: str = "mean",
+            family: str = "", reason: str = "") -> Comparison:
     """The paired comparison of per-seed values ``a`` and ``b`` (see the module docstring).
 
-    ``reason`` (non-empty) marks it as not tested whatever the data, e.g. runs too short.
+    ``reason`` (non-empty) marks it as not tested whatever the data (runs too short,
+    runs that do not vary).
     """
     if expect not in (-1, 0, 1):
         raise ValueError(f"expect must be -1, 0 or +1, got {expect!r}")
-    if expect == 0 and (delta is None or delta < 0):
-        raise ValueError("a comparability claim (expect 0) needs a margin delta >= 0")
+    if expect == 0 and (margin is None or margin < 0):
+        raise ValueError("a comparability claim (expect 0) needs a margin >= 0")
+    if kind not in ("mean", "log_ratio", "variance"):
+        raise ValueError(f"unknown kind {kind!r}")
     x, y = paired_arrays(a, b)
+    if kind == "log_ratio":
+        keep = (x > 0) & (y > 0)
+        x, y = x[keep], y[keep]
     n = len(x)
     nan = float("nan")
-    mean_a = float(x.mean()) if n else nan
-    mean_b = float(y.mean()) if n else nan
+    mean_a, mean_b = (float(x.mean()), float(y.mean())) if n else (nan, nan)
     if not reason and n < MIN_PAIRS:
         reason = f"{n} paired seed{'s' if n != 1 else ''}, a test needs {MIN_PAIRS}"
+    base = dict(label=label, n=n, mean_a=mean_a, mean_b=mean_b, expect=expect, margin=margin,
+                paper=paper, kind=kind, family=family)
+    if kind == "variance":
+        if reason:
+            return Comparison(diff=float(_var_diff(x, y)) if n > 1 else nan, ci=(nan, nan), p=nan,
+                              reason=reason, **base)
+        diff, ci, p = _variance_test(x, y)
+        return Comparison(diff=diff, ci=ci, p=p, **base)
+    d = np.log(x / y) if kind == "log_ratio" else x - y
     if reason:
-        diff = (float(_var_diff(x, y)) if kind == "variance" and n > 1 else
-                float((x - y).mean()) if n and kind == "mean" else nan)
-        return Comparison(label, n, mean_a, mean_b, diff, (nan, nan), nan, expect, delta, kind,
-                          reason=reason)
-    if kind == "mean":
-        d = x - y
-        diff, ci, p = float(d.mean()), _mean_ci(d), _wilcoxon(d)
-    elif kind == "variance":
-        diff = float(_var_diff(x, y))
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            if np.ptp(x) == 0 and np.ptp(y) == 0:
-                ci, p = (diff, diff), 1.0
-            else:
-                boot = stats.bootstrap((x, y), _var_diff, paired=True, vectorized=True,
-                                       confidence_level=0.95, n_resamples=N_RESAMPLES,
-                                       method="percentile", rng=np.random.default_rng(SEED))
-                ci = (float(boot.confidence_interval[0]), float(boot.confidence_interval[1]))
-                perm = stats.permutation_test((x, y), _var_diff, permutation_type="samples",
-                                              vectorized=True, n_resamples=N_RESAMPLES,
-                                              alternative="two-sided",
-                                              rng=np.random.default_rng(SEED))
-                p = float(perm.pvalue)
-    else:
-        raise ValueError(f"unknown kind {kind!r}")
-    return Comparison(label, n, mean_a, mean_b, diff, ci, p, expect, delta, kind)
+        return Comparison(diff=float(d.mean()) if n else nan, ci=(nan, nan), p=nan, reason=reason,
+                          **base)
+    p = tost(d, margin) if expect == 0 else _wilcoxon(d)
+    return Comparison(diff=float(d.mean()), ci=_mean_ci(d), p=p, mde=detectable(d), **base)
 
 
 def holm(pvalues: Sequence[float]) -> np.ndarray:
@@ -255,43 +306,135 @@ def holm(pvalues: Sequence[float]) -> np.ndarray:
     return out
 
 
-def with_holm(comparisons: Sequence[Comparison]) -> list[Comparison]:
-    """The comparisons with ``p_holm`` filled in, corrected together."""
-    adj = holm([c.p for c in comparisons])
-    return [replace(c, p_holm=float(q)) for c, q in zip(comparisons, adj)]
+def adjust(comparisons: Sequence[Comparison]) -> list[Comparison]:
+    """The comparisons with ``p_adj`` filled in: Holm within each ``family``."""
+    out = list(comparisons)
+    for fam in dict.fromkeys(c.family for c in out):
+        idx = [i for i, c in enumerate(out) if c.family == fam]
+        for i, q in zip(idx, holm([out[i].p for i in idx])):
+            out[i] = replace(out[i], p_adj=float(q))
+    return out
 
 
 def comparison_verdict(c: Comparison, alpha: float = ALPHA) -> str:
-    """``agrees``, ``disagrees``, ``inconclusive`` or ``not tested`` for one comparison."""
+    """The verdict of one comparison by the rule of the module docstring."""
     if not c.tested:
         return "not tested"
-    significant = np.isfinite(c.p_holm) and c.p_holm < alpha
+    significant = np.isfinite(c.p_adj) and c.p_adj < alpha
+    lo, hi = c.ci
+    m = c.margin or 0.0
     if c.expect == 0:
-        if c.delta is not None and -c.delta <= c.ci[0] and c.ci[1] <= c.delta:
+        if significant:
             return "agrees"
-        if significant and abs(c.diff) > (c.delta or 0.0):
-            return "disagrees"
-        return "inconclusive"
-    if significant and np.sign(c.diff) == c.expect:
-        return "agrees"
-    if significant and np.sign(c.diff) == -c.expect:
+        return "disagrees" if lo > m or hi < -m else "inconclusive"
+    wilcoxon_sig = significant
+    if wilcoxon_sig and np.sign(c.diff) == c.expect:
+        if c.paper is None or lo - m <= c.paper <= hi + m:
+            return "agrees"
+        return "agrees in direction only"
+    if wilcoxon_sig:
+        return "disagrees"
+    if c.paper is not None and not lo - m <= c.paper <= hi + m:
         return "disagrees"
     return "inconclusive"
 
 
+def why(c: Comparison, alpha: float = ALPHA) -> str:
+    """A few words on a disagreement: which way it goes."""
+    v = comparison_verdict(c, alpha)
+    if v != "disagrees" or c.expect == 0:
+        return ""
+    if np.isfinite(c.p_adj) and c.p_adj < alpha:
+        return "significant the other way"
+    return "the paper's effect is excluded"
+
+
 def claim_verdict(parts: Sequence[Comparison], alpha: float = ALPHA) -> str:
-    """The verdict of a claim whose main part is ``parts[0]`` (see the module docstring)."""
+    """The verdict of a claim whose main part is ``parts[0]``: its main part's verdict,
+    *agrees* only if every tested part agrees, *partly* when the main part agrees (in
+    direction at least) and another part does not, *not tested* without a tested main part."""
     if not parts:
         return "not tested"
     verdicts = [comparison_verdict(c, alpha) for c in parts]
     main = verdicts[0]
-    if main == "not tested":
-        return "not tested"
-    if main == "disagrees":
-        return "disagrees"
-    tested = [v for v in verdicts if v != "not tested"]
-    if all(v == "agrees" for v in tested):
+    if main in ("not tested", "disagrees", "inconclusive"):
+        return main
+    tested = {v for v in verdicts if v != "not tested"}
+    if tested == {"agrees"}:
         return "agrees"
-    if main == "agrees":
-        return "partly"
+    if tested <= {"agrees", "agrees in direction only"}:
+        return "agrees in direction only"
+    return "partly"
+
+
+@dataclass(frozen=True)
+class Proportion:
+    """``k`` of ``n`` runs, with the 95 % Wilson interval."""
+
+    k: int
+    n: int
+    lo: float
+    hi: float
+
+    def text(self) -> str:
+        if self.n == 0:
+            return "no runs"
+        return f"{self.k}/{self.n} = {self.k / self.n:.2f} [{self.lo:.2f}, {self.hi:.2f}]"
+
+
+def proportion(k: int, n: int) -> Proportion:
+    """``k`` of ``n`` with the Wilson interval (NaNs for n = 0)."""
+    if n == 0:
+        return Proportion(0, 0, float("nan"), float("nan"))
+    ci = stats.binomtest(int(k), int(n)).proportion_ci(confidence_level=0.95, method="wilson")
+    return Proportion(int(k), int(n), float(ci.low), float(ci.high))
+
+
+TYPICAL = 0.5
+"""A story element "happens" when it holds in more than this share of the runs."""
+
+
+def story_verdict(p: Proportion, paper: bool | None) -> str:
+    """A story element against the paper's yes/no: *agrees* when the Wilson interval lies on
+    the paper's side of :data:`TYPICAL` (it is what typically happens, or typically does
+    not), *disagrees* when it lies on the other side, else *inconclusive*."""
+    if paper is None or p.n == 0:
+        return "not tested"
+    if p.n < MIN_PAIRS:
+        return "not tested"
+    above, below = p.lo > TYPICAL, p.hi < TYPICAL
+    if (above and paper) or (below and not paper):
+        return "agrees"
+    if above or below:
+        return "disagrees"
     return "inconclusive"
+
+
+RULE = (
+    "**How the verdicts are given (one rule for every claim).** Runs are compared seed by seed "
+    "(both controllers see the same world). Each comparison gives the mean paired difference (or "
+    "the geometric-mean ratio, or the difference of variances) with a 95 % bootstrap confidence "
+    "interval (BCa, 9999 resamples, fixed seed), the paper's effect on the same scale where the "
+    "paper gives numbers, and a two-sided Wilcoxon signed-rank p-value (variances: a paired "
+    "permutation test). Each distinct test is made once and belongs to one family: one family per "
+    "claim, one for Table 4, one for the tests against constants; p-values are Holm-corrected "
+    "within their family, and the family is named beside each. A comparison *agrees* when the "
+    "corrected p-value is below 0.05, the difference goes the paper's way and the paper's effect "
+    "lies inside the interval (widened by the paper's margin where it states one); it *agrees in "
+    "direction only* when significant the paper's way with the paper's effect outside the "
+    "interval; it *disagrees* when significant the other way, or when the interval excludes the "
+    "paper's effect without being significant (the paper's effect is excluded); it is "
+    "*inconclusive* when the interval holds both no effect and the paper's effect. A claim that "
+    "two things are comparable is tested for equivalence (TOST: two one-sided Wilcoxon tests "
+    "against the stated margin): it agrees when the corrected TOST p-value is below 0.05 and "
+    "disagrees when the interval lies wholly outside the margin. Each comparison also gives the "
+    "smallest effect detectable with 80 % power (paired t-test, level 0.05, the measured spread). "
+    "A claim's verdict is its main (first) comparison's; it *agrees* only if every tested part "
+    "agrees, and is *partly* right when the main part agrees and another part does not. A story "
+    "element of a case (\"X happens\") is judged by the share of runs of the controller the paper "
+    "speaks of in which it holds, with a 95 % Wilson interval: it agrees when the interval lies "
+    f"on the paper's side of {TYPICAL:.0%} (what typically happens), disagrees when it lies on "
+    f"the other side. With fewer than {MIN_PAIRS} seeds, runs shorter than the paper's, or seeds "
+    "that give identical runs (effective n = 1), nothing is tested."
+)
+"""The rule, as the report states it at the top."""

@@ -1,16 +1,11 @@
-"""The structured cases' narratives (section 4.3) as checkable statements, run by run.
+"""The structured cases' narratives (section 4.3) as predicates on a run.
 
 Each case's text says who detects whom at which step, which sub-area each robot
-goes to, which victims are visited twice and who dies.  Here each such statement
-is a :class:`StoryElement`: a predicate on one run, with what the paper says it
-is under the selfish and under the cooperative controller (``None``: the paper
-does not say).  A study of a case gives, per element and controller, in how many
-seeds it holds ("a1 detects v2: cooperative 17/20, selfish 2/20"); where the
-paper contrasts the controllers (true for one, false for the other) the per-seed
-indicators are compared as any other paired claim (see
-:mod:`saropt.studies.stats`), and where it does not, only the frequencies are
-given.  Elements that need two runs of the same seed (``v1 is detected equally
-fast with both controllers``) are :class:`PairElement`.
+goes to, which victims are visited twice and who dies.  Each such statement is a
+predicate here (:data:`PREDICATES`), named by the key that ``claims/cases.yaml``
+gives it beside the paper's words and its yes/no per controller; the claims module
+judges how often it holds.  Statements about the selfish and the cooperative run of
+one seed are :data:`PAIR_PREDICATES`.
 
 Robots are a1, a2 (indices 0, 1) and victims v1, v2, ... (indices 0, 1, ...), as
 in the paper; sub-area E'k is the k-th region of ``initial_certainty.regions``
@@ -20,35 +15,21 @@ in the case file (the case files list them in the paper's order).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
-
 import numpy as np
 
 from saropt.studies.aggregate import Group, RunData
-from saropt.studies.claims import Claim, _by_controller, _short
-from saropt.studies.stats import compare
+from saropt.studies.claims import claims_data
 
 __all__ = [
-    "CASE_CERTAINTY",
-    "CASE_STEPS",
+    "PAIR_PREDICATES",
     "PAPER_TABLE6",
-    "PairElement",
-    "StoryElement",
-    "case_claims",
+    "PREDICATES",
     "narrative",
-    "story_elements",
+    "story_keys",
+    "story_predicates",
     "story_rows",
     "table6_rows",
 ]
-
-CASE_STEPS = {1: 9, 2: 9, 3: 10, 4: 10, 5: 35}
-"""Steps the paper shows for each case."""
-
-CASE_CERTAINTY: dict[int, tuple[float, str]] = {
-    1: (17.2, "+17.2 %"), 2: (300.0, "almost 4 times (+300 %)"), 3: (18.7, "+18.7 %"),
-    4: (29.8, "+29.8 %"), 5: (27.6, "+27.6 %"),
-}
-"""case -> the paper's increase of cooperative's final total scan certainty over selfish's."""
 
 PAPER_TABLE6: dict[str, dict[str, tuple[float, int, int | None]]] = {
     "selfish": {"v1": (6.94, 0, None), "v2": (24.9, 2, 10), "v3": (17.97, 2, 3), "v4": (0.0, 0, None),
@@ -121,95 +102,68 @@ def _same_path_after_both_visit(run: RunData, victim: int) -> bool:
 # --- the elements -----------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class StoryElement:
-    """A statement of a case's narrative: ``holds(run)``, and what the paper says of it."""
-
-    key: str
-    text: str
-    selfish: bool | None
-    cooperative: bool | None
-    holds: Callable[[RunData], bool]
-
-    @property
-    def contrast(self) -> bool:
-        """True where the paper says it holds for one controller and not the other."""
-        return None not in (self.selfish, self.cooperative) and self.selfish != self.cooperative
+def _n_undetected(r: RunData) -> list[int]:
+    return [v for v in range(len(final_health(r))) if det(r, v) is None]
 
 
-@dataclass(frozen=True)
-class PairElement:
-    """A statement about the selfish and the cooperative run of one seed."""
+PREDICATES: dict[str, Callable[[RunData], bool]] = {
+    # case 1
+    "v1_both_at_3": lambda r: det(r, 0, 0) == 3 and det(r, 0, 1) == 3,
+    "a2_v1_at_3": lambda r: det(r, 0, 1) == 3,
+    "a1_v2": lambda r: det(r, 1, 0) is not None,
+    "a1_v2_at_5": lambda r: det(r, 1, 0) == 5,
+    "v2_found": lambda r: det(r, 1) is not None,
+    # case 2
+    "both_v1_at_4": lambda r: det(r, 0, 0) == 4 and det(r, 0, 1) == 4,
+    "a2_v1_at_4": lambda r: det(r, 0, 1) == 4,
+    "a1_skips_v1": lambda r: det(r, 0, 0) is None,
+    "a1_in_E": lambda r: steps_in(r, 0, 0) > 0,
+    "same_paths": lambda r: _same_path_after_both_visit(r, 0),
+    # case 3
+    "a1_v1_at_2": lambda r: det(r, 0, 0) == 2,
+    "a2_v1_at_5": lambda r: det(r, 0, 1) == 5,
+    "a1_v2_at_10": lambda r: det(r, 1, 0) == 10,
+    # case 4
+    "a1_E1": lambda r: steps_in(r, 0, 0) > 0,
+    "a2_E1": lambda r: steps_in(r, 1, 0) > 0,
+    "a2_E2": lambda r: steps_in(r, 1, 1) > 0,
+    "a2_mostly_E2": lambda r: steps_in(r, 1, 1) > steps_in(r, 1, 0),
+    # case 5
+    "both_v3": lambda r: det(r, 2, 0) is not None and det(r, 2, 1) is not None,
+    "both_v2": lambda r: det(r, 1, 0) is not None and det(r, 1, 1) is not None,
+    "two_double": lambda r: int((visits(r) >= 2).sum()) == 2,
+    "none_double": lambda r: int((visits(r) >= 2).sum()) == 0,
+    "four_undetected": lambda r: len(_n_undetected(r)) == 4,
+    "only_v1_undetected": lambda r: _n_undetected(r) == [0],
+    "v4_dies": lambda r: final_health(r)[3] <= 0,
+    "none_dies": lambda r: bool((final_health(r) > 0).all()),
+    "a1_v4": lambda r: det(r, 3, 0) is not None,
+    "a2_v3": lambda r: det(r, 2, 1) is not None,
+    "v5_v6_found": lambda r: det(r, 4) is not None and det(r, 5) is not None,
+}
+"""Story predicates by the keys of claims/cases.yaml (the paper's yes/no are there)."""
 
-    key: str
-    text: str
-    holds: Callable[[RunData, RunData], bool]
+PAIR_PREDICATES: dict[str, Callable[[RunData, RunData], bool]] = {
+    "v1_equally_fast": lambda s, c: det(s, 0) is not None and det(s, 0) == det(c, 0),
+}
+"""Statements about the selfish (first) and cooperative run of one seed."""
 
 
-def _e(key, text, s, c, fn) -> StoryElement:
-    return StoryElement(key, text, s, c, fn)
+def story_keys(case: int) -> list[str]:
+    """The story elements of ``case`` in the order of claims/cases.yaml."""
+    spec = claims_data("cases")["cases"].get(case) or {}
+    return [e["key"] for e in spec.get("stories", [])]
 
 
-def story_elements(case: int) -> tuple[list[StoryElement], list[PairElement]]:
-    """The narrative of ``case`` (1-5) as elements (see the module docstring)."""
-    if case == 1:
-        return [
-            _e("v1_both_at_3", "v1 detected by both robots at step 3", True, False,
-               lambda r: det(r, 0, 0) == 3 and det(r, 0, 1) == 3),
-            _e("a2_v1_at_3", "a2 detects v1 at step 3", True, True, lambda r: det(r, 0, 1) == 3),
-            _e("a1_v2", "a1 detects v2 (is redirected to v2)", False, True,
-               lambda r: det(r, 1, 0) is not None),
-            _e("a1_v2_at_5", "a1 detects v2 at step 5", False, True, lambda r: det(r, 1, 0) == 5),
-            _e("v2_found", "v2 is detected", False, True, lambda r: det(r, 1) is not None),
-        ], []
-    if case == 2:
-        return [
-            _e("both_v1_at_4", "both robots visit v1 at step 4", True, False,
-               lambda r: det(r, 0, 0) == 4 and det(r, 0, 1) == 4),
-            _e("a2_v1_at_4", "a2 visits v1 at step 4", True, True, lambda r: det(r, 0, 1) == 4),
-            _e("a1_skips_v1", "a1 never visits v1", False, True, lambda r: det(r, 0, 0) is None),
-            _e("a1_in_E", "a1 enters E'", None, True, lambda r: steps_in(r, 0, 0) > 0),
-            _e("same_paths", "after both visited v1 the robots follow identical paths", True, False,
-               lambda r: _same_path_after_both_visit(r, 0)),
-        ], [PairElement("v1_equally_fast", "v1 is first detected at the same step with both "
-                        "controllers", lambda s, c: det(s, 0) is not None and det(s, 0) == det(c, 0))]
-    if case == 3:
-        return [
-            _e("a1_v1_at_2", "a1 detects v1 at step 2", True, False, lambda r: det(r, 0, 0) == 2),
-            _e("a2_v1_at_5", "a2 detects v1 at step 5", True, True, lambda r: det(r, 0, 1) == 5),
-            _e("v2_found", "v2 is detected", False, True, lambda r: det(r, 1) is not None),
-            _e("a1_v2_at_10", "a1 detects v2 at step 10", False, True, lambda r: det(r, 1, 0) == 10),
-        ], []
-    if case == 4:
-        return [
-            _e("a1_E1", "a1 enters E'1", True, True, lambda r: steps_in(r, 0, 0) > 0),
-            _e("a2_E1", "a2 enters E'1", True, None, lambda r: steps_in(r, 1, 0) > 0),
-            _e("a2_E2", "a2 enters E'2", False, True, lambda r: steps_in(r, 1, 1) > 0),
-            _e("a2_mostly_E2", "a2 spends more steps in E'2 than in E'1", False, True,
-               lambda r: steps_in(r, 1, 1) > steps_in(r, 1, 0)),
-        ], []
-    if case == 5:
-        return [
-            _e("both_v3", "both robots visit v3", True, False,
-               lambda r: det(r, 2, 0) is not None and det(r, 2, 1) is not None),
-            _e("both_v2", "both robots visit v2", True, False,
-               lambda r: det(r, 1, 0) is not None and det(r, 1, 1) is not None),
-            _e("two_double", "exactly 2 victims visited twice or more", True, False,
-               lambda r: int((visits(r) >= 2).sum()) == 2),
-            _e("none_double", "no victim visited twice", False, True,
-               lambda r: int((visits(r) >= 2).sum()) == 0),
-            _e("four_undetected", "exactly 4 victims undetected", True, False,
-               lambda r: sum(det(r, v) is None for v in range(len(final_health(r)))) == 4),
-            _e("only_v1_undetected", "v1 is the only undetected victim", False, True,
-               lambda r: [v for v in range(len(final_health(r))) if det(r, v) is None] == [0]),
-            _e("v4_dies", "v4 dies", True, False, lambda r: final_health(r)[3] <= 0),
-            _e("none_dies", "no victim dies", False, True, lambda r: bool((final_health(r) > 0).all())),
-            _e("a1_v4", "a1 detects v4", False, True, lambda r: det(r, 3, 0) is not None),
-            _e("a2_v3", "a2 detects v3", True, True, lambda r: det(r, 2, 1) is not None),
-            _e("v5_v6_found", "v5 and v6 are detected", False, True,
-               lambda r: det(r, 4) is not None and det(r, 5) is not None),
-        ], []
-    return [], []
+def story_predicates(case: int, pair_with: dict[int, RunData] | None = None) -> dict:
+    """key -> predicate on a run for the elements of ``case`` (pair elements need the
+    selfish run of the same seed, ``pair_with``: seed -> run)."""
+    out = {k: PREDICATES[k] for k in story_keys(case)}
+    spec = claims_data("cases")["cases"].get(case) or {}
+    for pe in spec.get("pairs", []):
+        fn = PAIR_PREDICATES[pe["key"]]
+        out[pe["key"]] = (lambda r, fn=fn: r.seed in (pair_with or {}) and fn(pair_with[r.seed], r))
+    return out
 
 
 # --- narrative and tables ---------------------------------------------------------------------
@@ -238,24 +192,17 @@ def narrative(run: RunData) -> str:
     return out
 
 
-def _pairs(groups: list[Group]) -> tuple[dict[int, RunData], dict[int, RunData]] | None:
-    c = _by_controller(groups)
-    if not {"cooperative", "selfish"} <= c.keys():
-        return None
-    return ({r.seed: r for r in c["selfish"].runs}, {r.seed: r for r in c["cooperative"].runs})
-
-
 def story_rows(scenario: str, case: int, groups: list[Group]) -> list[dict]:
     """One row per (controller, seed): every element's value and the narrative."""
-    elements, _ = story_elements(case)
+    keys = story_keys(case)
     rows = []
     for g in groups:
         if g.controller not in ("selfish", "cooperative"):
             continue
         for r in sorted(g.runs, key=lambda r: r.seed):
             row = {"scenario": scenario, "label": g.label, "seed": r.seed}
-            for e in elements:
-                row[e.key] = int(bool(e.holds(r)))
+            for k in keys:
+                row[k] = int(bool(PREDICATES[k](r)))
             row["narrative"] = narrative(r)
             rows.append(row)
     return rows
@@ -263,7 +210,7 @@ def story_rows(scenario: str, case: int, groups: list[Group]) -> list[dict]:
 
 def table6_rows(groups: list[Group]) -> list[dict]:
     """Case 5: Table 6 beside each seed's run (health at the end, visits, detection step)."""
-    c = _by_controller(groups)
+    c = {g.controller: g for g in groups}
     rows = []
     for ctrl in ("selfish", "cooperative"):
         if ctrl not in c:
@@ -284,74 +231,3 @@ def table6_rows(groups: list[Group]) -> list[dict]:
     return rows
 
 
-# --- claims -----------------------------------------------------------------------------------
-
-
-def _said(value: bool | None) -> str:
-    return "not said" if value is None else "yes" if value else "no"
-
-
-def case_claims(case: int, groups: list[Group]) -> list[Claim]:
-    """The claims of one structured case: certainty, every story element, Table 6 (case 5)."""
-    pair = _pairs(groups)
-    if pair is None:
-        return []
-    sel, coop = pair
-    seeds = sorted(set(sel) & set(coop))
-    need = CASE_STEPS.get(case, 0)
-    c = _by_controller(groups)
-    reason = _short([c["selfish"], c["cooperative"]], need)
-    where = f"case {case}"
-    out: list[Claim] = []
-    if case in CASE_CERTAINTY:
-        target, text = CASE_CERTAINTY[case]
-        fs = {s: float(sel[s].timeseries["total_certainty"][-1]) for s in seeds}
-        fc = {s: float(coop[s].timeseries["total_certainty"][-1]) for s in seeds}
-        gs = {s: fs[s] - float(sel[s].timeseries["total_certainty"][0]) for s in seeds}
-        gc = {s: fc[s] - float(coop[s].timeseries["total_certainty"][0]) for s in seeds}
-        rel = 100.0 * (np.mean(list(fc.values())) / np.mean(list(fs.values())) - 1.0)
-        gain = np.mean(list(gs.values()))
-        out.append(Claim(
-            f"case{case}_certainty", where, f"cooperative's final total scan certainty {text} "
-            "over selfish's",
-            [compare("final total scan certainty S(T): C vs S", fc, fs, +1, reason=reason)],
-            f"mean S(T) C {np.mean(list(fc.values())):.1f}, S {np.mean(list(fs.values())):.1f}: "
-            f"{rel:+.1f} %; certainty gained C {np.mean(list(gc.values())):.1f}, S {gain:.1f}: "
-            + (f"{np.mean(list(gc.values())) / gain:.2f}x" if gain > 0 else "n/a"),
-            "with 200 of 225 cells certain at the start, S(T) cannot grow 4-fold: the text's "
-            "'almost 4 times' fits the certainty gained, not the total" if case == 2 else ""))
-    elements, pairs = story_elements(case)
-    n = len(seeds)
-    for e in elements:
-        ks = sum(bool(e.holds(sel[s])) for s in seeds)
-        kc = sum(bool(e.holds(coop[s])) for s in seeds)
-        paper = f"selfish: {_said(e.selfish)}, cooperative: {_said(e.cooperative)}"
-        parts = []
-        if e.contrast:
-            ic = {s: float(e.holds(coop[s])) for s in seeds}
-            is_ = {s: float(e.holds(sel[s])) for s in seeds}
-            parts = [compare(f"'{e.text}' (1/0 per seed): C vs S", ic, is_,
-                             +1 if e.cooperative else -1, reason=reason)]
-        note = ""
-        if case == 5 and e.key == "none_double":
-            note = ("Table 6 shows v3 visited twice under the cooperative controller, the text says "
-                    "no victim is visited twice")
-        out.append(Claim(f"case{case}_{e.key}", where, f"{e.text} ({paper})", parts,
-                         f"holds in selfish {ks}/{n}, cooperative {kc}/{n}", note,
-                         verdict="" if parts else "frequency only"))
-    for pe in pairs:
-        k = sum(bool(pe.holds(sel[s], coop[s])) for s in seeds)
-        out.append(Claim(f"case{case}_{pe.key}", where, pe.text, [], f"holds in {k}/{n} seeds",
-                         verdict="frequency only"))
-    if case == 5:
-        rows = table6_rows(groups)
-        story = [r for r in rows if r["story_matches"]]
-        ok = sum(r["health_matches"] for r in story)
-        out.append(Claim(
-            "case5_table6", where, "Table 6: health state of each victim at the end (the health at "
-            "detection, frozen) where the detection step is the paper's", [],
-            f"{len(story)} of {len(rows)} (victim, controller, seed) entries have the paper's "
-            f"detection step (or both undetected); of these, {ok} have the paper's health state "
-            "(within 0.01)", "Table 6 lists v3 with 2 visits under the cooperative controller, "
-            "against 'no victim is visited twice' in the text", verdict="frequency only"))
-    return out

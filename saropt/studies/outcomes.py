@@ -1,0 +1,199 @@
+"""Per-seed outcomes: the numbers the claims are judged on, one row per run.
+
+A :class:`Scene` holds, for one scenario, controller -> seed -> metric -> value (the
+metrics of :data:`METRICS`, and for a structured case every story element as 0/1).
+It is built from the run folders (:func:`scene_from_groups`) or, where the run folders
+are not kept, from the tables a report wrote (:func:`scenes_from_tables`: results.csv,
+detections.csv and the case_stories CSVs); both give the same values.  The report
+writes them to ``outcomes.csv``.
+
+A scene whose runs do not vary (every seed gives every controller the same outcome)
+is a set of replicates: its effective number of seeds is 1 (:attr:`Scene.n_eff`).
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import rankdata
+
+from saropt.metrics import RISE_LEVELS
+
+__all__ = ["METRICS", "Scene", "outcome_rows", "run_values", "scene_from_groups", "scenes_from_tables"]
+
+METRICS = ("final", *(f"r{lvl}" for lvl in RISE_LEVELS), "found", "deceased", "conflicts",
+           "decision_time", "detection_step", "detection_health", "rank")
+"""The metrics a claim can name (claims/general.yaml explains each)."""
+
+TIMING = {"decision_time"}
+"""Metrics that depend on the machine: left out when asking whether runs vary."""
+
+RANKED = ("cooperative", "selfish", "pure_mpc", "acs", "exhaustive")
+
+
+def _num(text) -> float:
+    return float(text) if text not in ("", None) else float("nan")
+
+
+def run_values(row: dict, first_detections: Iterable[tuple[float, float]], cpu: bool) -> dict[str, float]:
+    """The metrics of one run from its results.csv ``row`` and its first detections
+    ``(step, health)``; ``cpu``: decision time in CPU seconds."""
+    steps = int(row["steps"])
+    out = {"final": _num(row["final_certainty_percent"])}
+    for lvl in RISE_LEVELS:
+        t = _num(row.get(f"r{lvl}"))
+        out[f"r{lvl}"] = t if np.isfinite(t) else float(steps + 1)
+    out["found"] = _num(row["victims_found"])
+    out["deceased"] = _num(row["victims_deceased"])
+    out["conflicts"] = _num(row["conflict_steps"])
+    out["decision_time"] = _num(row["mean_decision_cpu_s" if cpu else "mean_decision_time_s"])
+    det = np.array(list(first_detections), dtype=float).reshape(-1, 2)
+    out["detection_step"] = float(det[:, 0].mean()) if len(det) else float("nan")
+    out["detection_health"] = float(det[:, 1].mean()) if len(det) else float("nan")
+    return out
+
+
+@dataclass
+class Scene:
+    """One scenario's per-seed values: ``values[controller][seed][metric]``."""
+
+    name: str
+    values: dict[str, dict[int, dict[str, float]]]
+    steps: int
+    freezes: bool = True
+    case: int | None = None
+    profile: str = "saropt"
+    notes: list[str] = field(default_factory=list)
+
+    def of(self, controller: str, metric: str) -> dict[int, float]:
+        return {s: v.get(metric, float("nan")) for s, v in self.values.get(controller, {}).items()}
+
+    @property
+    def controllers(self) -> list[str]:
+        return list(self.values)
+
+    def varies(self, controllers: Iterable[str] | None = None) -> bool:
+        """Whether any of ``controllers`` (default: all) has runs that differ between seeds."""
+        for c in controllers or self.values:
+            seen = {tuple(sorted((k, round(v, 9)) for k, v in row.items()
+                                 if k not in TIMING and np.isfinite(v)))
+                    for row in self.values.get(c, {}).values()}
+            if len(seen) > 1:
+                return True
+        return False
+
+    @property
+    def n_seeds(self) -> int:
+        return len({s for rows in self.values.values() for s in rows})
+
+    @property
+    def n_eff(self) -> int:
+        """Seeds that count: 1 when no run differs from another, else the number of seeds."""
+        return self.n_seeds if self.varies() or self.n_seeds <= 1 else 1
+
+
+def add_ranks(values: dict[str, dict[int, dict[str, float]]]) -> None:
+    """Fill metric ``rank``: per seed, the mean over final, found, deceased of each
+    controller's rank among those of :data:`RANKED` present (1 best, ties share)."""
+    names = [c for c in RANKED if c in values]
+    if len(names) < 2:
+        return
+    seeds = set.intersection(*(set(values[c]) for c in names))
+    for s in seeds:
+        total = np.zeros(len(names))
+        for metric, sign in (("final", -1.0), ("found", -1.0), ("deceased", 1.0)):
+            total += rankdata([sign * values[c][s][metric] for c in names], method="average")
+        for c, t in zip(names, total / 3):
+            values[c][s]["rank"] = float(t)
+
+
+def _first(detections: Iterable[dict]) -> list[tuple[float, float]]:
+    seen: dict[int, tuple[float, float]] = {}
+    for d in sorted(detections, key=lambda d: (d["step"], d["robot"])):
+        seen.setdefault(int(d["victim"]), (float(d["step"]), float(d["health"])))
+    return list(seen.values())
+
+
+def scene_from_groups(name: str, groups: list, case: int | None = None,
+                      stories: dict | None = None) -> Scene:
+    """The scene of ``groups`` (one per controller; see :mod:`saropt.studies.aggregate`);
+    ``stories``: story key -> predicate on a run, for a case."""
+    cpu = all(np.isfinite(r.value("mean_decision_cpu_s")) for g in groups for r in g.runs)
+    values: dict[str, dict[int, dict[str, float]]] = {}
+    freezes = True
+    for g in groups:
+        for r in g.runs:
+            row = run_values(r.row, _first(r.metrics["detections"]), cpu)
+            if case is not None:
+                row["gained"] = row["final"] - float(r.timeseries["certainty_percent"][0])
+            for key, holds in (stories or {}).items():
+                row[key] = float(bool(holds(r)))
+            values.setdefault(g.controller, {})[r.seed] = row
+            vic = r.scenario_data.get("victims", {}) or {}
+            freezes &= vic.get("health_freezes_on_detection", True) is not False
+    add_ranks(values)
+    steps = min(int(r.row["steps"]) for g in groups for r in g.runs)
+    return Scene(name, values, steps, freezes, case, groups[0].profile if groups else "saropt")
+
+
+def _read(path: Path) -> list[dict[str, str]]:
+    if not path.is_file():
+        return []
+    with open(path, newline="", encoding="utf-8") as fh:
+        return list(csv.DictReader(fh))
+
+
+def scenes_from_tables(d: Path, report: Path, rows: list[dict[str, str]],
+                       cases: dict[str, int | None], freezes: dict[str, bool],
+                       profiles: dict[str, str]) -> dict[str, Scene]:
+    """Scenes from the stored tables of ``d`` (results ``rows``) and of its report folder
+    ``report`` (detections.csv, case_stories_<scenario>.csv)."""
+    dets: dict[tuple[str, str, int], list[dict]] = {}
+    for r in _read(report / "detections.csv"):
+        dets.setdefault((r["scenario"], r["controller"], int(r["seed"])), []).append(
+            {"victim": int(r["victim"]), "robot": int(r["robot"]), "step": float(r["step"]),
+             "health": float(r["health"])})
+    start = {(r["scenario"], r["label"]): float(r["mean"])
+             for r in _read(report / "certainty_over_time.csv") if r["step"] == "0"}
+    solvers: dict[tuple[str, str], set[str]] = {}
+    for r in rows:
+        solvers.setdefault((r["scenario"], r["controller"]), set()).add(r["solver"])
+    out: dict[str, Scene] = {}
+    for scn in dict.fromkeys(r["scenario"] for r in rows):
+        mine = [r for r in rows if r["scenario"] == scn and len(solvers[(scn, r["controller"])]) == 1]
+        if not mine:
+            continue
+        cpu = all(r.get("mean_decision_cpu_s") not in ("", None) for r in mine)
+        story = {(s["label"], int(s["seed"])): s for s in _read(report / f"case_stories_{scn}.csv")}
+        values: dict[str, dict[int, dict[str, float]]] = {}
+        for r in mine:
+            seed = int(r["seed"])
+            row = run_values(r, _first(dets.get((scn, r["controller"], seed), [])), cpu)
+            if cases.get(scn) is not None and (scn, r["controller"]) in start:
+                row["gained"] = row["final"] - start[(scn, r["controller"])]
+            for k, v in story.get((r["controller"], seed), {}).items():
+                if k not in ("scenario", "label", "seed", "narrative"):
+                    row[k] = float(v)
+            values.setdefault(r["controller"], {})[seed] = row
+        add_ranks(values)
+        out[scn] = Scene(scn, values, min(int(r["steps"]) for r in mine), freezes.get(scn, True),
+                         cases.get(scn), profiles.get(scn, "saropt"))
+    return out
+
+
+OUTCOME_COLUMNS = ("scenario", "controller", "seed")
+
+
+def outcome_rows(scenes: Iterable[Scene]) -> tuple[list[dict], tuple[str, ...]]:
+    """Every scene's per-seed values as table rows, and the columns."""
+    rows, cols = [], list(OUTCOME_COLUMNS)
+    for sc in scenes:
+        for ctrl, seeds in sc.values.items():
+            for seed, vals in sorted(seeds.items()):
+                rows.append({"scenario": sc.name, "controller": ctrl, "seed": seed, **vals})
+                cols += [k for k in vals if k not in cols]
+    return rows, tuple(cols)

@@ -279,3 +279,35 @@ def test_decision_times_compare_in_cpu_seconds_when_every_run_has_them(tmp_path)
     assert decision_column([group(["0.1", "0.2"]), group(["0.3"])]) == "mean_decision_cpu_s"
     assert decision_column([group(["0.1", ""]), group(["0.3"])]) == "mean_decision_time_s"
     assert group(["0.1", "0.2"]).values(decision_column([group(["0.1"])])).tolist() == [0.1, 0.2]
+
+
+@pytest.mark.slow
+def test_claims_judged_from_stored_tables_equal_those_from_the_run_folders(tmp_path):
+    import shutil
+
+    out = synthetic_study(tmp_path / "s", range(1, 9))
+    write_report(out)
+    first = {(r["key"], r["comparison"]): r for r in comparisons(out)}
+    for d in [p for p in out.iterdir() if p.is_dir() and p.name != "report"]:
+        shutil.rmtree(d)  # the run folders are not kept, the tables are
+    md = write_report(out).read_text()
+    again = {(r["key"], r["comparison"]): r for r in comparisons(out)}
+    assert first.keys() == again.keys()
+    for k, r in first.items():
+        for col in ("diff", "ci_low", "ci_high", "p", "p_holm", "verdict", "family"):
+            assert r[col] == again[k][col], (k, col)
+    assert "judged again from the stored tables" in md and "## Scenario general" in md
+
+
+def test_seeds_that_give_identical_runs_test_nothing():
+    from saropt.studies.claims import general_claims, judge
+    from saropt.studies.outcomes import Scene
+
+    row = {"final": 90.0, "found": 4.0, "deceased": 0.0, "conflicts": 3.0, "r80": 200.0}
+    values = {c: {s: dict(row, final=row["final"] + (1.0 if c == "cooperative" else 0.0))
+                  for s in range(1, 21)} for c in ("cooperative", "selfish")}
+    scene = Scene("still", values, 300)
+    assert not scene.varies() and scene.n_eff == 1
+    claims = judge(general_claims(scene))
+    assert claims and all(c.verdict == "not tested" for c in claims)
+    assert all("effective n = 1" in p.reason for c in claims for p in c.parts)

@@ -81,3 +81,10 @@ def test_nothing_cites_the_design_note_outside_the_repository():
     needle = "design" + ".md"
     hits = [str(rel) for rel, text in text_files() if needle in text.lower()]
     assert hits == []
+
+
+def test_deviations_table_of_the_docs_is_rendered_from_the_data_file():
+    from saropt.studies.deviations import docs_table
+
+    assert docs_table() in (DOCS / "deviations.md").read_text(), (
+        "run: python -m saropt.studies.deviations docs/deviations.md")

@@ -233,6 +233,8 @@ def case_claims(case: int, scene: Scene, tag: bool = False) -> list[Claim]:
     out += [_story(scene, ev, s, tag, case) for s in spec.get("stories", [])]
     for pe in spec.get("pairs", []):
         vals = [v for v in scene.of("cooperative", pe["key"]).values() if np.isfinite(v)]
+        if not vals:  # not in the stored tables
+            continue
         out.append(Claim(f"case{case}_{pe['key']}", where, pe["text"], [],
                          f"holds in {int(sum(vals))}/{len(vals)} seeds", verdict="frequency only",
                          section="4.3"))

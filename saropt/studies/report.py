@@ -359,8 +359,8 @@ def _families_md(claims: list[Claim]) -> list[str]:
     for c in claims:
         for p in c.parts:
             if p.tested and not p.duplicate:
-                fams[f"{p.family} ({p.ident[0]})" if p.ident else p.family] = fams.get(
-                    f"{p.family} ({p.ident[0]})" if p.ident else p.family, 0) + 1
+                name = f"{p.family} ({p.ident[0]})" if p.ident else p.family
+                fams[name] = fams.get(name, 0) + 1
     if not fams:
         return []
     dup = sum(p.duplicate for c in claims for p in c.parts)

@@ -307,10 +307,15 @@ def holm(pvalues: Sequence[float]) -> np.ndarray:
 
 
 def adjust(comparisons: Sequence[Comparison]) -> list[Comparison]:
-    """The comparisons with ``p_adj`` filled in: Holm within each ``family``."""
+    """The comparisons with ``p_adj`` filled in: Holm within each ``family`` (of each
+    scenario: a family is named per scenario by the first element of ``ident``)."""
     out = list(comparisons)
-    for fam in dict.fromkeys(c.family for c in out):
-        idx = [i for i, c in enumerate(out) if c.family == fam]
+
+    def key(c: Comparison) -> tuple:
+        return (c.ident[0] if c.ident else "", c.family)
+
+    for fam in dict.fromkeys(key(c) for c in out):
+        idx = [i for i, c in enumerate(out) if key(c) == fam]
         for i, q in zip(idx, holm([out[i].p for i in idx])):
             out[i] = replace(out[i], p_adj=float(q))
     return out

@@ -56,61 +56,14 @@ def _in_process(tasks: list[RunTask], out_root: str) -> Iterator[RunOutcome]:
         yield execute_run(task, out_root)
 
 
-def _process_pool(tasks: list[RunTask], out_root: str, jobs: int) -> Iterator[RunOutcome]:
-    """At most ``jobs`` runs are submitted at a time, so nothing waits in the pool's queue
-    and after an interrupt no further run starts."""
-    queue = iter(tasks)
-    with _single_threaded_children():  # spawn starts workers at submit time
-        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
-                                   initializer=worker_init)
-        names: dict = {}
-
-        def submit_next() -> None:
-            task = next(queue, None)
-            if task is not None:
-                names[pool.submit(execute_run, task, out_root)] = task.name
-
-        for _ in range(jobs):
-            submit_next()
-        finished = False
-        try:
-            while names:
-                done, _ = wait(list(names), return_when=FIRST_COMPLETED)
-                for fut in done:
-                    name = names.pop(fut)
-                    try:
-                        res = fut.result()
-                    except BrokenProcessPool:
-                        raise WorkerDied("a worker process died before finishing its run") from None
-                    except KeyboardInterrupt:  # only that worker was interrupted
-                        res = RunOutcome(name, ok=False, error="KeyboardInterrupt: run interrupted")
-                    submit_next()
-                    yield res
-            finished = True
-        finally:
-            for fut in names:
-                fut.cancel()
-            if not finished:  # interrupted (Ctrl-C, SIGTERM, closed): stop the runs in progress
-                _interrupt_workers(pool)
-            pool.shutdown(wait=True, cancel_futures=True)
-
-
-def map_processes(fn: Callable, args: Sequence[tuple], jobs: int) -> Iterator[tuple[int, object]]:
-    """``(k, fn(*args[k]))`` for every k, in the order they finish: in this process with one
-    job, else in a pool of ``jobs`` single-threaded ``spawn`` processes (as the runs).
-
-    ``fn`` must be importable by reference.  At most ``jobs`` calls are submitted at a
-    time; closing the generator or an interrupt cancels the rest and interrupts the
-    calls in progress (``fn`` should wrap its work in
-    :func:`~saropt.studies.execute.interruptible`).  An exception of ``fn`` propagates;
-    a worker that dies is :class:`WorkerDied`.
-    """
-    if jobs == 1 or len(args) <= 1:
-        for k, a in enumerate(args):
-            yield k, fn(*a)
-        return
+def _pool(fn: Callable, args: Sequence[tuple], jobs: int,
+          interrupted: Callable[[int], object] | None = None) -> Iterator[tuple[int, object]]:
+    """``(k, fn(*args[k]))`` in the order they finish, in a pool of ``jobs`` single-threaded
+    ``spawn`` processes, at most ``jobs`` calls submitted at a time (nothing waits in the
+    pool's queue, and after an interrupt no further call starts).  A call interrupted in
+    its worker gives ``interrupted(k)`` (without: the KeyboardInterrupt propagates)."""
     queue = iter(enumerate(args))
-    with _single_threaded_children():
+    with _single_threaded_children():  # spawn starts workers at submit time
         pool = ProcessPoolExecutor(max_workers=min(jobs, len(args)), mp_context=get_context("spawn"),
                                    initializer=worker_init)
         index: dict = {}
@@ -132,15 +85,43 @@ def map_processes(fn: Callable, args: Sequence[tuple], jobs: int) -> Iterator[tu
                         res = fut.result()
                     except BrokenProcessPool:
                         raise WorkerDied("a worker process died before finishing its work") from None
+                    except KeyboardInterrupt:  # only that worker was interrupted
+                        if interrupted is None:
+                            raise
+                        res = interrupted(k)
                     submit_next()
                     yield k, res
             finished = True
         finally:
             for fut in index:
                 fut.cancel()
-            if not finished:
+            if not finished:  # interrupted (Ctrl-C, SIGTERM, closed): stop the calls in progress
                 _interrupt_workers(pool)
             pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _process_pool(tasks: list[RunTask], out_root: str, jobs: int) -> Iterator[RunOutcome]:
+    def interrupted(k: int) -> RunOutcome:
+        return RunOutcome(tasks[k].name, ok=False, error="KeyboardInterrupt: run interrupted")
+
+    for _, res in _pool(execute_run, [(t, out_root) for t in tasks], jobs, interrupted):
+        yield res
+
+
+def map_processes(fn: Callable, args: Sequence[tuple], jobs: int) -> Iterator[tuple[int, object]]:
+    """``(k, fn(*args[k]))`` for every k, in the order they finish: in this process with one
+    job, else in a pool of ``jobs`` single-threaded ``spawn`` processes (as the runs).
+
+    ``fn`` must be importable by reference.  Closing the generator or an interrupt cancels
+    the rest and interrupts the calls in progress (``fn`` should wrap its work in
+    :func:`~saropt.studies.execute.interruptible`).  An exception of ``fn`` propagates;
+    a worker that dies is :class:`WorkerDied`.
+    """
+    if jobs == 1 or len(args) <= 1:
+        for k, a in enumerate(args):
+            yield k, fn(*a)
+        return
+    yield from _pool(fn, args, jobs)
 
 
 def _interrupt_workers(pool: ProcessPoolExecutor) -> None:

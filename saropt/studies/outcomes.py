@@ -136,7 +136,7 @@ def scene_from_groups(name: str, groups: list, case: int | None = None,
             vic = r.scenario_data.get("victims", {}) or {}
             freezes &= vic.get("health_freezes_on_detection", True) is not False
     add_ranks(values)
-    steps = min(int(r.row["steps"]) for g in groups for r in g.runs)
+    steps = min((int(r.row["steps"]) for g in groups for r in g.runs), default=0)
     return Scene(name, values, steps, freezes, case, groups[0].profile if groups else "saropt")
 
 

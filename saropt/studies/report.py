@@ -203,50 +203,13 @@ def write_report(study_dir: str | Path, with_status: bool = False):
            ("Everything below is measured from the stored runs (`results.csv` and the run folders); "
            "the paper's numbers appear only in the Table 4/5 comparison and the claims table. "
            "Variances are sample variances (ddof = 1) across runs."), ""]
-    md: list[str] = []
-    comparison_rows: list[dict] = []
-    borrow = info.get("borrow") or {}
-    by_scn = {scn: [g for g in groups if g.scenario == scn] for scn in scenarios}
-    scenes: dict[str, Scene] = {}
-    for scn in scenarios:
-        sg = by_scn[scn]
-        case = is_case(study_name, scn, sg)
-        md += _scenario_section(rep, scn, sg, colours, tables, case)
-        if case:
-            n = case_number(scn, study_name)
-            rows = case_rows(scn, sg)
-            agg.write_table(rep / f"case_detections_{scn}.csv", rows, CASE_COLUMNS)
-            atomic_write_bytes(rep / f"case_paths_{scn}.png", case_paths_figure(scn, sg))
-            md += [f"### Paths and detections ({scn})", "",
-                   f"![paths](case_paths_{scn}.png)", "",
-                   ("Detection table (like the paper's Table 6) for the smallest seed: health at the end "
-                    "of the run, number of visits (a robot coming to share the victim's cell), "
-                    "detections as robot@step (first one first), health at the first detection. With "
-                    "the health frozen at detection (the default) the health at the end of a detected "
-                    "victim is its health at detection, as in the paper's Table 6. "
-                    f"[`case_detections_{scn}.csv`](case_detections_{scn}.csv)"), ""]
-            md += _case_md(rows)
-            if n is not None:
-                scenes[scn] = _case_scene(scn, n, sg)
-                md += _story_md(rep, scn, n, sg)
-        else:
-            own = {g.controller for g in sg}
-            lent = [g for g in by_scn.get(borrow.get(scn, ""), []) if g.controller not in own]
-            if lent:
-                md += [(f"Runs of {', '.join(g.label for g in lent)} are those of scenario "
-                        f"`{borrow[scn]}` (this variant does not change them)."), ""]
-            scenes[scn] = scene_from_groups(scn, list(_by_controller(sg + lent).values()))
-            md += _table4_md(sg + lent)
+    md, scenes, by_scn = _scenarios_md(rep, study_name, groups, colours, tables,
+                                       info.get("borrow") or {})
     value_csvs: list[str] = []
     if info.get("offline") or (d / OFFLINE_DIR).exists():
         md_value, value_csvs = _value_section(d, rep, groups, info)
         md += md_value
-    for scn in scenarios:
-        faulty = _faulty(by_scn[scn])
-        base = _intact_counterpart(scn, by_scn) if faulty is not None else None
-        if base is not None and base in scenes:
-            scenes[base] = _with_faults(scenes[base], scene_from_groups(scn, [faulty]), scn)
-            scenes.pop(scn, None)
+    _fold_faults(scenes, by_scn)
     claims, general_by_scn = _all_claims(scenes)
     _write_claim_tables(rep, claims, scenes.values())
     head += [RULE, ""]
@@ -262,6 +225,59 @@ def write_report(study_dir: str | Path, with_status: bool = False):
     path = rep / "report.md"
     atomic_write_bytes(path, "\n".join(head + md).encode())
     return (path, status) if with_status else path
+
+
+def _scenarios_md(rep: Path, study_name: str, groups: list[agg.Group], colours: dict[str, str],
+                  tables: dict[str, list[dict]], borrow: dict[str, str]):
+    """Every scenario's section of report.md (figures, tables, case paths and stories), the
+    scenes the claims are judged on, and the groups per scenario."""
+    scenarios = list(dict.fromkeys(g.scenario for g in groups))
+    md: list[str] = []
+    by_scn = {scn: [g for g in groups if g.scenario == scn] for scn in scenarios}
+    scenes: dict[str, Scene] = {}
+    for scn in scenarios:
+        sg = by_scn[scn]
+        case = is_case(study_name, scn, sg)
+        md += _scenario_section(rep, scn, sg, colours, tables, case)
+        if case:
+            n = case_number(scn, study_name)
+            md += _case_paths_md(rep, scn, sg)
+            if n is not None:
+                scenes[scn] = _case_scene(scn, n, sg)
+                md += _story_md(rep, scn, n, sg)
+        else:
+            own = {g.controller for g in sg}
+            lent = [g for g in by_scn.get(borrow.get(scn, ""), []) if g.controller not in own]
+            if lent:
+                md += [(f"Runs of {', '.join(g.label for g in lent)} are those of scenario "
+                        f"`{borrow[scn]}` (this variant does not change them)."), ""]
+            scenes[scn] = scene_from_groups(scn, list(_by_controller(sg + lent).values()))
+            md += _table4_md(sg + lent)
+    return md, scenes, by_scn
+
+
+def _case_paths_md(rep: Path, scn: str, sg: list[agg.Group]) -> list[str]:
+    rows = case_rows(scn, sg)
+    agg.write_table(rep / f"case_detections_{scn}.csv", rows, CASE_COLUMNS)
+    atomic_write_bytes(rep / f"case_paths_{scn}.png", case_paths_figure(scn, sg))
+    return [f"### Paths and detections ({scn})", "", f"![paths](case_paths_{scn}.png)", "",
+            ("Detection table (like the paper's Table 6) for the smallest seed: health at the end "
+             "of the run, number of visits (a robot coming to share the victim's cell), "
+             "detections as robot@step (first one first), health at the first detection. With "
+             "the health frozen at detection (the default) the health at the end of a detected "
+             "victim is its health at detection, as in the paper's Table 6. "
+             f"[`case_detections_{scn}.csv`](case_detections_{scn}.csv)"), "",
+            *_case_md(rows)]
+
+
+def _fold_faults(scenes: dict[str, Scene], by_scn: dict[str, list[agg.Group]]) -> None:
+    """A faulty cooperative-only scenario joins its intact counterpart as ``cooperative_faults``."""
+    for scn, sg in by_scn.items():
+        faulty = _faulty(sg)
+        base = _intact_counterpart(scn, by_scn) if faulty is not None else None
+        if base is not None and base in scenes:
+            scenes[base] = _with_faults(scenes[base], scene_from_groups(scn, [faulty]), scn)
+            scenes.pop(scn, None)
 
 
 def _value_section(d: Path, rep: Path, groups: list[agg.Group], info: dict) -> tuple[list[str], list[str]]:

@@ -29,7 +29,8 @@ CASES = [
     ("sensitivity", "sensitivity.yaml", "ev-linear/selfish/seed003"),
     ("sensitivity", "sensitivity.yaml", "horizon-4/cooperative-paths/seed001"),
 ] + [(f"cases/case{k}{kind}", f"cases/case{k}{kind}.yaml", None)
-     for k in range(1, 6) for kind in ("", "_seeds")]
+     for k in range(1, 6) for kind in ("", "_seeds")] + [
+    ("cases/case4_layouts", "cases/layouts/case4_layouts.yaml", None)]
 
 
 def committed_rows(folder: str) -> dict[str, dict[str, str]]:

@@ -18,7 +18,6 @@ import numpy as np
 import pytest
 
 from saropt.output import write_manifest
-
 from saropt.studies.deviations import DEVIATIONS
 from saropt.studies.report import write_report
 from saropt.studies.results import RESULT_COLUMNS, write_results
@@ -311,3 +310,26 @@ def test_seeds_that_give_identical_runs_test_nothing():
     claims = judge(general_claims(scene))
     assert claims and all(c.verdict == "not tested" for c in claims)
     assert all("effective n = 1" in p.reason for c in claims for p in c.parts)
+
+
+def test_layouts_of_a_case_pool_with_the_layout_as_the_unit():
+    from saropt.studies.claims import case_claims, judge
+    from saropt.studies.outcomes import Scene, pool_layouts
+
+    scenes = {}
+    for k in range(1, 7):
+        values = {"selfish": {1: {"final": 50.0 + k, "gained": 10.0, "a2_E2": 0.0},
+                              2: {"final": 52.0 + k, "gained": 12.0, "a2_E2": 1.0}},
+                  "cooperative": {1: {"final": 60.0 + k, "gained": 20.0, "a2_E2": 1.0},
+                                  2: {"final": 60.0 + k, "gained": 20.0, "a2_E2": 1.0}}}
+        scenes[f"case4-L{k}"] = Scene(f"case4-L{k}", values, 10, case=4)
+    pooled = pool_layouts(scenes)
+    assert list(pooled) == ["case4-layouts"]
+    p = pooled["case4-layouts"]
+    assert p.values["selfish"][3]["final"] == pytest.approx(54.0)     # mean of 53 and 55
+    assert p.values["selfish"][3]["a2_E2"] == 0.0                     # holds in 1 of 2 runs
+    assert p.values["cooperative"][3]["a2_E2"] == 1.0
+    claims = {c.key: c for c in judge(case_claims(4, p))}
+    cert = claims["case4_certainty"].parts[0]
+    assert cert.n == 6 and cert.tested and cert.diff == pytest.approx(9.0)
+    assert claims["case4_a2_E2"].story[0].n == 6 and claims["case4_a2_E2"].verdict == "agrees"

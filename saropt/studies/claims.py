@@ -203,7 +203,7 @@ def _story(scene: Scene, ev: Evaluator, spec: dict, tag: bool, case: int) -> Cla
     pc, ps, yc, ys = props[0], props[1], spec.get("cooperative"), spec.get("selfish")
     judged = (pc, yc) if yc is not None else (ps, ys)
     verdict = "not tested" if ev.reason else story_verdict(*judged)
-    said = lambda v: "not said" if v is None else "yes" if v else "no"  # noqa: E731
+    said = lambda v: "not said" if v is None else "yes" if v else "no"
     return Claim(
         f"case{case}_{spec['key']}", _where(f"case {case}", scene, tag),
         f"{spec['text']} (selfish: {said(ys)}, cooperative: {said(yc)})", [],

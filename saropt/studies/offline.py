@@ -152,7 +152,7 @@ def stored_offline(out: Path) -> tuple[dict | None, str]:
     try:
         with open(folder / INFO_FILE, encoding="utf-8") as fh:
             info = json.load(fh)
-        info["fingerprint"], info["settings"], info["problems"]  # noqa: B018 - must be there
+        info["fingerprint"], info["settings"], info["problems"]
     except (OSError, ValueError, KeyError, TypeError) as exc:
         return None, f"{INFO_FILE} is unreadable ({exc.__class__.__name__})"
     return info, ""

@@ -4,7 +4,8 @@ A :class:`Scene` holds, for one scenario, controller -> seed -> metric -> value 
 metrics of :data:`METRICS`, and for a structured case every story element as 0/1).
 It is built from the run folders (:func:`scene_from_groups`) or, where the run folders
 are not kept, from the tables a report wrote (:func:`scenes_from_tables`: results.csv,
-detections.csv and the case_stories CSVs); both give the same values.  The report
+detections.csv and the case_stories CSVs); both give the same values, to the
+precision of the stored tables (six significant digits).  The report
 writes them to ``outcomes.csv``.
 
 A scene whose runs do not vary (every seed gives every controller the same outcome)
@@ -14,6 +15,7 @@ is a set of replicates: its effective number of seeds is 1 (:attr:`Scene.n_eff`)
 from __future__ import annotations
 
 import csv
+import re
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,7 +25,8 @@ from scipy.stats import rankdata
 
 from saropt.metrics import RISE_LEVELS
 
-__all__ = ["METRICS", "Scene", "outcome_rows", "run_values", "scene_from_groups", "scenes_from_tables"]
+__all__ = ["METRICS", "Scene", "outcome_rows", "pool_layouts", "run_values", "scene_from_groups",
+           "scenes_from_tables"]
 
 METRICS = ("final", *(f"r{lvl}" for lvl in RISE_LEVELS), "found", "deceased", "conflicts",
            "decision_time", "detection_step", "detection_health", "rank")
@@ -197,3 +200,38 @@ def outcome_rows(scenes: Iterable[Scene]) -> tuple[list[dict], tuple[str, ...]]:
                 rows.append({"scenario": sc.name, "controller": ctrl, "seed": seed, **vals})
                 cols += [k for k in vals if k not in cols]
     return rows, tuple(cols)
+
+
+LAYOUT = re.compile(r"^(?P<case>.+?)-L(?P<k>\d+)(?P<rest>.*)$")
+"""Scenario names of one case's layouts: ``case4-L3``, ``case4-L3-paper-restarts``."""
+
+
+def pool_layouts(scenes: dict[str, Scene]) -> dict[str, Scene]:
+    """One scene per case and variant pooling its layouts (``<case>-L<k><rest>``), with the
+    layout as the unit: a metric's value for a layout is its mean over the layout's seeds,
+    a story element holds in a layout where it holds in more than half of its runs."""
+    groups: dict[str, list[tuple[int, Scene]]] = {}
+    for name, sc in scenes.items():
+        m = LAYOUT.match(name)
+        if m and sc.case is not None:
+            groups.setdefault(f"{m['case']}-layouts{m['rest']}", []).append((int(m["k"]), sc))
+    out = {}
+    for name, members in groups.items():
+        if len(members) < 2:
+            continue
+        values: dict[str, dict[int, dict[str, float]]] = {}
+        for k, sc in members:
+            for ctrl, seeds in sc.values.items():
+                keys = {key for row in seeds.values() for key in row}
+                row = {}
+                for key in keys:
+                    v = np.array([r.get(key, np.nan) for r in seeds.values()], dtype=float)
+                    v = v[np.isfinite(v)]
+                    mean = float(v.mean()) if len(v) else float("nan")
+                    row[key] = mean if key in METRICS or key == "gained" else float(mean > 0.5)
+                values.setdefault(ctrl, {})[k] = row
+        first = members[0][1]
+        out[name] = Scene(name, values, min(sc.steps for _, sc in members), first.freezes,
+                          first.case, first.profile,
+                          [f"{len(members)} layouts pooled, the layout as the unit"])
+    return out

@@ -86,6 +86,8 @@ def scenes_of(d: Path, rep: Path, info: dict) -> dict[str, Scene]:
 
 def rejudge(d: Path, info: dict) -> Path:
     """Rewrite the claims of the stored report of ``d`` (see the module docstring)."""
+    from saropt.studies.deviations import deviations_markdown
+    from saropt.studies.outcomes import add_ranks
     from saropt.studies.report import (
         _across_md,
         _all_claims,
@@ -93,8 +95,6 @@ def rejudge(d: Path, info: dict) -> Path:
         _glance,
         _write_claim_tables,
     )
-    from saropt.studies.deviations import deviations_markdown
-    from saropt.studies.outcomes import add_ranks
     from saropt.studies.stats import RULE
 
     rep = stored_report(d)

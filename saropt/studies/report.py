@@ -38,7 +38,6 @@ from saropt.studies import aggregate as agg
 from saropt.studies.cases import CASE_COLUMNS, case_number, case_paths_figure, case_rows, is_case
 from saropt.studies.claims import Claim, case_claims, claims_data, general_claims, judge
 from saropt.studies.deviations import deviations_markdown
-from saropt.studies.results import RESULT_COLUMNS, StudyStatus, read_row, study_status
 from saropt.studies.figures import (
     BAND_CAPTION,
     certainty_figure,
@@ -47,12 +46,24 @@ from saropt.studies.figures import (
     label_colours,
     victims_figure,
 )
-from saropt.studies.rejudge import rejudge, stored_report
-from saropt.studies.outcomes import Scene, outcome_rows, scene_from_groups, scenes_from_tables
-from saropt.studies.stats import RULE, VERDICTS, comparison_verdict, why
 from saropt.studies.offline import OFFLINE_DIR
+from saropt.studies.outcomes import (
+    Scene,
+    outcome_rows,
+    pool_layouts,
+    scene_from_groups,
+)
+from saropt.studies.rejudge import rejudge, stored_report
+from saropt.studies.results import RESULT_COLUMNS, StudyStatus, read_row, study_status
+from saropt.studies.stats import RULE, VERDICTS, comparison_verdict
+from saropt.studies.stats import why as disagreement
 from saropt.studies.stories import story_keys, story_predicates, story_rows, table6_rows
-from saropt.studies.supervisor_value import VALUE_COLUMNS, value_figure, value_markdown, value_tables
+from saropt.studies.supervisor_value import (
+    VALUE_COLUMNS,
+    value_figure,
+    value_markdown,
+    value_tables,
+)
 
 __all__ = ["REPORT_DIR", "write_report"]
 
@@ -325,7 +336,9 @@ def _with_faults(base: Scene, faulty: Scene, name: str) -> Scene:
 
 
 def _all_claims(scenes: dict[str, Scene]) -> tuple[list[Claim], dict[str, list[Claim]]]:
-    """Every scene's claims, judged; and the general claims per scenario."""
+    """Every scene's claims, judged, with the pooled layouts of a case (one scene per case
+    and variant, the layout as the unit); and the general claims per scenario."""
+    scenes = {**scenes, **pool_layouts(scenes)}
     tag = len(scenes) > 1
     claims: list[Claim] = []
     general: dict[str, list[Claim]] = {}
@@ -350,7 +363,7 @@ def _write_claim_tables(rep: Path, claims: list[Claim], scenes) -> None:
                 "duplicate": int(p.duplicate), "n": p.n, "mean_a": p.mean_a, "mean_b": p.mean_b,
                 "kind": p.kind, "expect": p.expect, "margin": p.margin, "paper_effect": p.paper,
                 "diff": p.diff, "ci_low": p.ci[0], "ci_high": p.ci[1], "p": p.p, "p_holm": p.p_adj,
-                "detectable_80": p.mde, "verdict": comparison_verdict(p), "why": why(p),
+                "detectable_80": p.mde, "verdict": comparison_verdict(p), "why": disagreement(p),
                 "not_tested": p.reason})
     agg.write_table(rep / "claims.csv", claim_rows, CLAIM_COLUMNS)
     agg.write_table(rep / "comparisons.csv", comparison_rows, COMPARISON_COLUMNS)
@@ -365,7 +378,7 @@ def _part_text(p) -> str:
         text += " (the same test as in that family, not counted again)"
     if not p.tested:
         return text
-    w = why(p)
+    w = disagreement(p)
     return f"{text} → {comparison_verdict(p)}" + (f" ({w})" if w else "")
 
 

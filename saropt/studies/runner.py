@@ -35,6 +35,13 @@ from saropt.errors import InputError
 from saropt.output import atomic_write_bytes
 from saropt.studies.execute import RUN_FILE, RunOutcome, outcome_dict, store_run
 from saropt.studies.executors import check_executor, run_tasks
+from saropt.studies.offline import (
+    OfflineOutcome,
+    check_offline,
+    check_stored_offline,
+    remove_stale_offline,
+    run_offline,
+)
 from saropt.studies.results import (
     finished_runs,
     read_row,
@@ -42,13 +49,6 @@ from saropt.studies.results import (
     set_aside,
     stored_runs,
     write_results,
-)
-from saropt.studies.offline import (
-    OfflineOutcome,
-    check_offline,
-    check_stored_offline,
-    remove_stale_offline,
-    run_offline,
 )
 from saropt.studies.spec import RunTask, Study, plan_runs
 
@@ -107,12 +107,11 @@ def _check_out(out: Path, resume: bool) -> None:
 def preflight(tasks: list[RunTask], source: str) -> None:
     """Fail early (InputError) on a missing solver library, solver options the backend refuses,
     or an impossible random layout (:func:`saropt.checks.check_runnable`)."""
+    from saropt.checks import check_runnable
+    from saropt.registry import SOLVERS, RegistryError
+    from saropt.simulation import seed_streams
     from saropt.world.layout import build_layout
     from saropt.world.scenario import parse_scenario
-    from saropt.simulation import seed_streams
-    from saropt.registry import SOLVERS, RegistryError
-
-    from saropt.checks import check_runnable
 
     checked_solvers: set[str] = set()
     checked_layouts: set[tuple[str, int]] = set()

@@ -57,8 +57,8 @@ from pydantic import (
     model_validator,
 )
 
-from saropt.registry import CONTROLLERS, SOLVERS, RegistryError
 from saropt.errors import InputError, format_problems, format_validation_error, validation_problems
+from saropt.registry import CONTROLLERS, SOLVERS, RegistryError
 from saropt.world.scenario import DEFAULT_SCENARIO_PATH, Scenario, parse_scenario, read_yaml
 
 __all__ = [

@@ -332,12 +332,11 @@ def comparison_verdict(c: Comparison, alpha: float = ALPHA) -> str:
         if significant:
             return "agrees"
         return "disagrees" if lo > m or hi < -m else "inconclusive"
-    wilcoxon_sig = significant
-    if wilcoxon_sig and np.sign(c.diff) == c.expect:
+    if significant and np.sign(c.diff) == c.expect:
         if c.paper is None or lo - m <= c.paper <= hi + m:
             return "agrees"
         return "agrees in direction only"
-    if wilcoxon_sig:
+    if significant:
         return "disagrees"
     if c.paper is not None and not lo - m <= c.paper <= hi + m:
         return "disagrees"

@@ -15,6 +15,7 @@ in the case file (the case files list them in the paper's order).
 from __future__ import annotations
 
 from collections.abc import Callable
+
 import numpy as np
 
 from saropt.studies.aggregate import Group, RunData

@@ -22,7 +22,7 @@ cases:
   2:
     steps: 9
     certainty: {quote: "almost 4 times (+300 %)", relative: 3.0, gained: true}
-    note: "the paper does not give the layout; in this reproduction's layout (the one of the case file) the known cells cap S(T), so the 4-fold reading is tested on the certainty gained as well"
+    note: "v1 is 4 moves from a2 and closer to the robots than E': with closer counted in moves, 81 cells are certain at the start in any layout that fits the text and the ratio of the totals is at most 2.8 (Euclidean: 4.6); the certainty gained is tested as well"
     stories:
       - {key: both_v1_at_4, text: "both robots visit v1 at step 4", selfish: true, cooperative: false}
       - {key: a2_v1_at_4, text: "a2 visits v1 at step 4", selfish: true, cooperative: true}

@@ -157,6 +157,9 @@ def test_verdicts_follow_the_rule_on_designed_effects(tmp_path):
     dup = [r for r in rows if r["duplicate"] == "1"]
     assert dup and all(r["family"] != r["key"] for r in dup)
     assert RULE[:40] in md and "Holm" in md and "p = " in md
+    # the findings against the paper are listed at the top, each test once
+    top = md[md.index("## Verdicts at a glance"):md.index("## Scenario")]
+    assert "**Significant against the paper**" in top and "final: A vs C" in top
     assert "## Deviations from the paper" in md
     assert all(d.topic in md for d in DEVIATIONS)
     assert "### Table 4 and Table 5 beside the paper" in md

@@ -431,6 +431,15 @@ def _glance(claims: list[Claim], seeds: list[int]) -> list[str]:
                  "several seeds); the measured numbers and the story elements are shown for "
                  "reading, not judged."), ""]
     out += [", ".join(f"{v}: {n}" for v, n in counts.items() if n) or "no claims", ""]
+    against = {(c.where, p.label): p for c in claims for p in c.parts
+               if disagreement(p) == "significant the other way"}
+    if against:
+        out += [("**Significant against the paper** (the study's own findings; each test "
+                 "once, Holm within its family):"), ""]
+        out += [f"- {where}: {p.label}: {p.show(p.diff)} [{p.show(p.ci[0])}, {p.show(p.ci[1])}], "
+                f"Holm p = {p.p_adj:.2g} ({p.family})" for (where, _), p in against.items()
+                if not p.duplicate]
+        out += [""]
     return out
 
 

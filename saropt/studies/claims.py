@@ -118,13 +118,14 @@ class Evaluator:
         reason = self.reason
         if spec.get("needs") == "freeze" and not sc.freezes:
             reason = "health does not freeze at detection: deaths do not depend on the controller"
-        ident = (metric, kind, expect == 0, frozenset((a, str(b))))
+        ident = (spec.get("test_of", metric), kind, expect == 0, frozenset((a, str(b))))
+        dup = ident in self.seen
         fam = CONSTANTS if const else self.seen.setdefault(ident, family)
         label = f"{metric}: {NAMES.get(a, a)} vs {b if const else NAMES.get(b, b)}"
         c = compare(label, va, vb, expect, margin=_margin(spec.get("margin"), kind, mean_b),
                     paper=_effect(spec.get("paper"), kind, mean_b), kind=kind, family=fam,
                     reason=reason)
-        return replace(c, ident=(sc.name, *ident), duplicate=fam != family and not const)
+        return replace(c, ident=(sc.name, *ident), duplicate=dup and not const)
 
 
 def _where(base: str, scene: Scene, tag: bool) -> str:
@@ -223,8 +224,11 @@ def case_claims(case: int, scene: Scene, tag: bool = False) -> list[Claim]:
     parts = [ev.part({"metric": "final", "a": "cooperative", "b": "selfish", "expect": ">",
                       "paper": {"relative": cert["relative"]}}, family)]
     if cert.get("gained"):
+        # S(0) is the same for both controllers: the gain's differences are the total's,
+        # the same test (counted once), against the paper's effect on the gain
         parts.append(ev.part({"metric": "gained", "a": "cooperative", "b": "selfish",
-                              "expect": ">", "paper": {"relative": cert["relative"]}}, family))
+                              "expect": ">", "paper": {"relative": cert["relative"]},
+                              "test_of": "final"}, family))
     where = _where(f"case {case}", scene, tag)
     out = [Claim(family, where, f"cooperative's final total scan certainty {cert['quote']} over "
                  "selfish's", parts, _measured(scene, [{"metric": "final", "a": "cooperative",
@@ -235,8 +239,9 @@ def case_claims(case: int, scene: Scene, tag: bool = False) -> list[Claim]:
         vals = [v for v in scene.of("cooperative", pe["key"]).values() if np.isfinite(v)]
         if not vals:  # not in the stored tables
             continue
+        unit = "layouts" if scene.notes else "seeds"
         out.append(Claim(f"case{case}_{pe['key']}", where, pe["text"], [],
-                         f"holds in {int(sum(vals))}/{len(vals)} seeds", verdict="frequency only",
+                         f"holds in {int(sum(vals))}/{len(vals)} {unit}", verdict="frequency only",
                          section="4.3"))
     return out
 

@@ -57,9 +57,9 @@ from pydantic import (
     model_validator,
 )
 
+from saropt.errors import InputError, format_problems, format_validation_error, validation_problems
 from saropt.limits import check_run_size, check_study_size
 from saropt.registry import CONTROLLERS, SOLVERS, RegistryError
-from saropt.errors import InputError, format_problems, format_validation_error, validation_problems
 from saropt.world.scenario import DEFAULT_SCENARIO_PATH, Scenario, parse_scenario, read_yaml
 
 __all__ = [

@@ -21,14 +21,16 @@ def reach_mask(shape: tuple[int, int], pos: np.ndarray, horizon: int) -> np.ndar
     return m
 
 
-def build_problem(view: MissionView, scn: Scenario) -> SupervisorProblem:
+def build_problem(view: MissionView, scn: Scenario, horizon: int | None = None) -> SupervisorProblem:
     """The SupervisorProblem at ``view.step``: global maps, per-robot priority maps, known victims.
+
+    ``horizon``: H of this call (None: ``scn.horizon``, the fixed horizon).
 
     Robot i's priority map is its fuzzy controller evaluated on the *global* maps:
     the global certainty C and every victim of the global map V (those robot i has
     visited excluded), within the cells its paths can reach.
     """
-    h = scn.horizon
+    h = scn.horizon if horizon is None else int(horizon)
     sup = scn.supervisor
     shape = view.shape
     prio = np.zeros((view.n_robots, *shape))

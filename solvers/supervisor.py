@@ -10,7 +10,7 @@ from saropt.formulations.build import build_problem
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.repair import repair
 from saropt.solvers.base import InjectedFault, Solver
-from saropt.world.scenario import Scenario
+from saropt.world.scenario import MAX_HORIZON, Scenario
 from saropt.world.views import MissionView, SupervisorCall
 
 __all__ = ["Supervisor"]
@@ -36,13 +36,21 @@ class Supervisor:
     def is_down(self, step: int) -> bool:
         return any(k0 <= step <= k1 for k0, k1 in self.down)
 
+    def horizon(self, warm: Sequence[np.ndarray]) -> int | None:
+        """H of a call warm-started with ``warm``: with ``supervisor.horizon: local`` the
+        longest of the paths (the paper's ``N^p = max_i l(P_i)``, at least 1, at most
+        ``MAX_HORIZON``); otherwise None (the scenario's fixed horizon)."""
+        if self.scn.supervisor.horizon != "local":
+            return None
+        return min(max([len(p) - 1 for p in warm] + [1]), MAX_HORIZON)
+
     def repaired(self, view: MissionView, warm: Sequence[np.ndarray]) -> tuple[np.ndarray, ...]:
-        return tuple(repair(build_problem(view, self.scn), warm))
+        return tuple(repair(build_problem(view, self.scn, self.horizon(warm)), warm))
 
     def plan(self, view: MissionView, warm: Sequence[np.ndarray],
              fallback: Sequence[np.ndarray] | None = None
              ) -> tuple[tuple[np.ndarray, ...], SupervisorCall]:
-        problem = build_problem(view, self.scn)
+        problem = build_problem(view, self.scn, self.horizon(warm))
         warm = repair(problem, warm)
         return self.solve(problem, warm, tuple(warm) if fallback is None else tuple(fallback))
 

@@ -64,3 +64,69 @@ def test_case2_layouts_fit_the_text(name, data):
     assert dist(a2, v1) == 4.0  # the text leaves v1 on a2's rim
     # at least the 81 cells within 4 moves of a2 are certain: the totals differ < 2.8-fold
     assert 225 - len(e) >= 81
+
+
+def grid_moves(data, start) -> np.ndarray:
+    """Moves from ``start`` to every cell round the layout's obstacles (8 neighbours,
+    corner cutting allowed as in the model), -1 where unreachable."""
+    from collections import deque
+
+    w, h = data["grid"]["width"], data["grid"]["height"]
+    blocked = np.zeros((w, h), dtype=bool)
+    for x, y in data.get("obstacles", {}).get("cells", []):
+        blocked[x, y] = True
+    for x0, y0, x1, y1 in data.get("obstacles", {}).get("rectangles", []):
+        blocked[x0:x1 + 1, y0:y1 + 1] = True
+    out = np.full((w, h), -1)
+    out[tuple(start)] = 0
+    todo = deque([tuple(start)])
+    while todo:
+        x, y = todo.popleft()
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                u, v = x + dx, y + dy
+                if 0 <= u < w and 0 <= v < h and not blocked[u, v] and out[u, v] < 0:
+                    out[u, v] = out[x, y] + 1
+                    todo.append((u, v))
+    assert (out[~blocked] >= 0).all()  # every free cell reachable
+    return out
+
+
+def test_grid_moves_round_a_wall():
+    data = {"grid": {"width": 5, "height": 3}, "obstacles": {"rectangles": [[2, 0, 2, 1]]}}
+    d = grid_moves(data, [0, 0])
+    assert d[4, 0] == 4 and d[2, 2] == 2 and d[1, 1] == 1
+
+
+@pytest.mark.parametrize("name, data", scenarios("case1_layouts.yaml"))
+def test_case1_layouts_fit_the_text(name, data):
+    assert LAYOUT.match(name)
+    (a1, r1), (a2, r2) = ((np.array(r["start"]), r["perception_radius"]) for r in data["robots"])
+    assert list(a1) == [9, 7] and list(a2) == [9, 5] and (r1, r2) == (6, 4)  # Table 3, 0-based
+    assert data["initial_certainty"] == {"default": 0.2} and not data.get("obstacles")
+    (v1, h1), (v2, h2) = ((np.array(v["position"]), v["health"]) for v in data["victims"]["placed"])
+    assert (h1, h2) == (10, 50)
+    # v1: both robots detect it at step 3, inside both fields, half a cell off the rims
+    assert moves(a1, v1) == 3 and moves(a2, v1) == 3
+    assert dist(a1, v1) <= r1 - 0.5 and dist(a2, v1) <= r2 - 0.5
+    # v2: seen by a1 only, 5 moves from a1 (detected at step 5), out of sight from v1
+    assert moves(a1, v2) == 5 and dist(a1, v2) <= r1 - 0.5 and dist(a2, v2) > r2
+    assert dist(v1, v2) > r1
+    assert moves(a1, v1) < moves(a1, v2) and moves(a2, v1) < moves(a2, v2)
+
+
+@pytest.mark.parametrize("name, data", scenarios("case3_layouts.yaml"))
+def test_case3_layouts_fit_the_text(name, data):
+    assert LAYOUT.match(name)
+    (a1, r1), (a2, r2) = ((np.array(r["start"]), r["perception_radius"]) for r in data["robots"])
+    assert list(a1) == [8, 9] and list(a2) == [4, 7] and (r1, r2) == (7, 3)  # Table 3, 0-based
+    assert data["initial_certainty"] == {"default": 0.5}
+    (v1, h1), (v2, h2) = ((np.array(v["position"]), v["health"]) for v in data["victims"]["placed"])
+    assert (h1, h2) == (20, 15)
+    # a1's field holds both victims, a2's only v1 (half a cell off the rims)
+    assert dist(a1, v1) <= r1 - 0.5 and dist(a1, v2) <= r1 - 0.5
+    assert dist(a2, v1) <= r2 - 0.5 and dist(a2, v2) > r2
+    # the detection steps: a1 at v1 in 2, a2 at v1 in 5 (round obstacles), a1 at v2 in 10
+    d1, d2 = grid_moves(data, a1), grid_moves(data, a2)
+    assert d1[tuple(v1)] == 2 and d2[tuple(v1)] == 5 and d1[tuple(v2)] == 10
+    assert dist(v1, v2) > r1  # lost from sight once a1 is at v1

@@ -21,6 +21,11 @@ class CooperativeController(SupervisedController):
     to feasibility), and its paths replace the proposals.  A failed call leaves the
     proposals in force.  With the supervisor down for the whole run the controller
     behaves exactly as ``selfish``.
+
+    ``supervisor.call_on: always`` calls at every step instead of at conflicts only;
+    ``supervisor.call_every: k`` makes a step that would call do so only if the last
+    call (failed ones included) was ``k`` or more steps before.  The defaults
+    (``conflict``, 1) are the paper's controller.
     """
 
     name = "cooperative"
@@ -29,10 +34,20 @@ class CooperativeController(SupervisedController):
                  supervisor: SupervisorPort | None = None) -> None:
         super().__init__(scenario, rng, supervisor)
         self.local = LocalPlanners(scenario)
+        self.call_on = scenario.supervisor.call_on
+        self.call_every = scenario.supervisor.call_every
+        self.last_call: int | None = None
+
+    def calls_at(self, view: MissionView) -> bool:
+        """Whether the supervisor is called at ``view.step`` (call_on, call_every, faults)."""
+        wanted = view.conflict or self.call_on == "always"
+        due = self.last_call is None or view.step - self.last_call >= self.call_every
+        return wanted and due and not self.supervisor.is_down(view.step)
 
     def decide(self, view: MissionView) -> Decision:
         proposals = self.local.propose_all(view)
-        if not view.conflict or self.supervisor.is_down(view.step):
+        if not self.calls_at(view):
             return Decision(paths=proposals)
+        self.last_call = view.step
         paths, call = self.supervisor.plan(view, warm=proposals, fallback=proposals)
         return Decision(paths=paths, supervisor=call)

@@ -6,6 +6,7 @@ import numpy as np
 
 from saropt.controllers.base import Decision, MissionView
 from saropt.controllers.supervised import SupervisedController, SupervisorPort
+from saropt.errors import InputError
 
 __all__ = ["PureMpcController"]
 
@@ -25,6 +26,9 @@ class PureMpcController(SupervisedController):
     def __init__(self, scenario, rng: np.random.Generator,
                  supervisor: SupervisorPort | None = None) -> None:
         super().__init__(scenario, rng, supervisor)
+        if scenario.supervisor.horizon == "local":
+            raise InputError("supervisor.horizon: 'local' is the longest local path; controller "
+                             "pure_mpc has no local paths (give a number of moves)")
         self.previous: tuple[np.ndarray, ...] | None = None
 
     def _shifted(self, view: MissionView) -> tuple[np.ndarray, ...]:

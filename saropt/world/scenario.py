@@ -31,10 +31,13 @@ from saropt.errors import CrossCheckError, InputError, format_problems, validati
 from saropt.world.fuzzy_terms import FuzzyConfig
 from saropt.world.profiles import DEFAULT_PROFILE, PROFILES, apply_profile
 
-__all__ = ["DEFAULT_SCENARIO_PATH", "NAME_PATTERN", "STUDY_KEYS", "Scenario", "default_scenario",
+__all__ = ["DEFAULT_SCENARIO_PATH", "MAX_HORIZON", "NAME_PATTERN", "STUDY_KEYS", "Scenario", "default_scenario",
            "load_scenario", "parse_scenario", "read_yaml", "scenario_schema"]
 
 DEFAULT_SCENARIO_PATH = Path(__file__).parent.parent / "data" / "default.yaml"
+
+MAX_HORIZON = 30
+"""The longest supervisor horizon (moves per path) a scenario may ask for."""
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$"
 """A scenario name: a label that is also a safe folder name (no separator, no leading dot)."""
@@ -187,8 +190,16 @@ class Supervisor(_Strict):
                                          "(priority) term")] = 1.0
     w2: Annotated[float, Strict(), Field(ge=0, description="w2 of eq. 11: weight of the certainty "
                                          "the paths add")] = 0.05
-    horizon: Annotated[int, Strict(), Field(ge=1, le=30)] | None = Field(
-        None, description="H: moves per path; default: the largest perception radius")
+    horizon: Annotated[int, Strict(), Field(ge=1, le=MAX_HORIZON)] | Literal["local"] | None = Field(
+        None, description="H: moves per path; default: the largest perception radius; 'local': "
+        "the paper's N^p, the longest local path of the call (at most 30 moves; cooperative only)")
+    call_on: Literal["conflict", "always"] = Field(
+        "conflict", description="when the cooperative controller calls the supervisor: at search "
+        "conflicts (the paper), or at every step regardless")
+    call_every: Annotated[int, Strict(), Field(ge=1, le=100000)] = Field(
+        1, description="the cooperative controller calls the supervisor at most once every this "
+        "many steps: a step that would call (call_on) calls only if the last call was k or more "
+        "steps before; 1: whenever call_on says")
     budget: Literal["small", "default", "large"] = Field(
         "default", description="the solver's work-budget preset (iterations, nodes, pairs, ...; "
         "deterministic, so runs repeat exactly on any machine)")
@@ -270,7 +281,10 @@ class Scenario(_Strict):
 
     @property
     def horizon(self) -> int:
-        """H of the supervisor: configured, or the largest perception radius."""
+        """H of the supervisor: configured, or the largest perception radius; with
+        ``horizon: local`` the most a call can use (:data:`MAX_HORIZON`)."""
+        if self.supervisor.horizon == "local":
+            return MAX_HORIZON
         if self.supervisor.horizon is not None:
             return self.supervisor.horizon
         return int(max(r.perception_radius for r in self.robots))

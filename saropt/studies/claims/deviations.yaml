@@ -73,7 +73,8 @@ deviations:
   saropt: a fixed H moves per path, the largest perception radius (6 in the general case)
   paper_profile: the same
   reason: a fixed horizon gives the solvers a fixed program size; the local paths are cut or extended
-    to it for the warm start
+    to it for the warm start; supervisor.horizon = local gives the paper's N^p (the case layout studies
+    run it as the variants '-horizon-local')
   variant: horizon-4
 - key: corner
   topic: corner cutting

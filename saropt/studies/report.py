@@ -264,18 +264,18 @@ def _scenarios_md(rep: Path, study_name: str, groups: list[agg.Group], colours: 
         sg = by_scn[scn]
         case = is_case(study_name, scn, sg)
         md += _scenario_section(rep, scn, sg, colours, tables, case)
+        own = {g.controller for g in sg}
+        lent = [g for g in by_scn.get(borrow.get(scn, ""), []) if g.controller not in own]
+        if lent:
+            md += [(f"Runs of {', '.join(g.label for g in lent)} are those of scenario "
+                    f"`{borrow[scn]}` (this variant does not change them)."), ""]
         if case:
             n = case_number(scn, study_name)
             md += _case_paths_md(rep, scn, sg)
             if n is not None:
-                scenes[scn] = _case_scene(scn, n, sg)
-                md += _story_md(rep, scn, n, sg)
+                scenes[scn] = _case_scene(scn, n, sg + lent)
+                md += _story_md(rep, scn, n, sg + lent)
         else:
-            own = {g.controller for g in sg}
-            lent = [g for g in by_scn.get(borrow.get(scn, ""), []) if g.controller not in own]
-            if lent:
-                md += [(f"Runs of {', '.join(g.label for g in lent)} are those of scenario "
-                        f"`{borrow[scn]}` (this variant does not change them)."), ""]
             scenes[scn] = scene_from_groups(scn, list(_by_controller(sg + lent).values()))
             md += _table4_md(sg + lent)
     return md, scenes, by_scn

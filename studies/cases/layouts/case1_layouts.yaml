@@ -1,4 +1,4 @@
-# Case 1 of section 4.3 over five layouts.  Every layout keeps every sentence of the
+# Case 1 of section 4.3 over six layouts.  Every layout keeps every sentence of the
 # paper's description: 15 x 15 cells, c(x, y, 0) = 0.2 everywhere, no obstacles; the
 # robots of Table 3 (a1 at (10,8), r_p 6, eta 0.1; a2 at (10,6), r_p 4, eta 0.3); v1
 # (health 10) and v2 (health 50).  v1 is the worse and the closer victim for both
@@ -10,14 +10,14 @@
 # "remains outside of their perception fields" once the robots are at v1).  The whole
 # grid is uncertain (S(0) = 20 %), so the paper's +17.2 % is within reach.
 # The victims walk (p_s = 0.6), 20 seeds per layout; the claims are judged with the
-# layout as the unit.  Three variants of the supervisor: the saropt profile's exact
+# layout as the unit (six layouts, the least a paired test needs).  Three variants of the supervisor: the saropt profile's exact
 # `paths`; the paper profile with its pattern search restarted until the budget is
 # spent; and the exact supervisor with the paper's horizon, the longest local path
 # (`supervisor.horizon: local`), which borrows the selfish runs.
 #
 #   saropt study studies/cases/layouts/case1_layouts.yaml --jobs 2 --resume
 name: case1-layouts
-description: "Section 4.3, case 1 over five layouts that fit the paper's description, three supervisors, 20 seeds"
+description: "Section 4.3, case 1 over six layouts that fit the paper's description, three supervisors, 20 seeds"
 base: ../scenarios/case1.yaml
 scenarios:
   # L1: v1 west, v2 east (the single-run layout)
@@ -65,6 +65,15 @@ scenarios:
     overrides: {supervisor: {horizon: local}, victims: {stay_probability: 0.6, placed: [{position: [6, 4], health: 10}, {position: [10, 12], health: 50}]}}
     controllers: [cooperative]
     borrow: case1-L5
+  # L6: v1 east on a2's row, v2 north of a1
+  - name: case1-L6
+    overrides: {victims: {stay_probability: 0.6, placed: [{position: [12, 5], health: 10}, {position: [8, 12], health: 50}]}}
+  - name: case1-L6-paper-restarts
+    overrides: {profile: paper, supervisor: {solver_options: {restarts: true}}, victims: {stay_probability: 0.6, placed: [{position: [12, 5], health: 10}, {position: [8, 12], health: 50}]}}
+  - name: case1-L6-horizon-local
+    overrides: {supervisor: {horizon: local}, victims: {stay_probability: 0.6, placed: [{position: [12, 5], health: 10}, {position: [8, 12], health: 50}]}}
+    controllers: [cooperative]
+    borrow: case1-L6
 seeds: {start: 1, count: 20}
 steps: 9
 controllers: [selfish, cooperative]

@@ -1,4 +1,4 @@
-# Case 3 of section 4.3 over five layouts.  Every layout keeps every sentence of the
+# Case 3 of section 4.3 over six layouts.  Every layout keeps every sentence of the
 # paper's description: 15 x 15 cells, c(x, y, 0) = 0.5 everywhere, a set of obstacles
 # (they block movement, not sight); the robots of Table 3 (a1 at (9,10), r_p 7, eta
 # 0.1; a2 at (5,8), r_p 3, eta 0.3); v1 (health 20) and v2 (health 15, the more
@@ -11,12 +11,12 @@
 # The whole grid is half certain (S(0) = 50 %), so the paper's +18.7 % is within reach.
 # tau_int 18 as in the single-run case (a2's r_p 3 field has 29 cells).
 # The victims walk (p_s = 0.6), 20 seeds per layout; the claims are judged with the
-# layout as the unit.  Three supervisors as in case1_layouts.yaml (exact `paths`, the
+# layout as the unit (six layouts, the least a paired test needs).  Three supervisors as in case1_layouts.yaml (exact `paths`, the
 # paper profile's pattern search restarted, the exact one with `horizon: local`).
 #
 #   saropt study studies/cases/layouts/case3_layouts.yaml --jobs 2 --resume
 name: case3-layouts
-description: "Section 4.3, case 3 over five layouts that fit the paper's description, three supervisors, 20 seeds"
+description: "Section 4.3, case 3 over six layouts that fit the paper's description, three supervisors, 20 seeds"
 base: ../scenarios/case3.yaml
 scenarios:
   # L1: v2 east in a pocket open to the south (the single-run layout)
@@ -64,6 +64,15 @@ scenarios:
     overrides: {supervisor: {horizon: local}, obstacles: {cells: [[5, 4], [5, 5], [5, 6], [5, 7], [5, 8], [5, 9]], rectangles: [[12, 4, 12, 11], [13, 11, 14, 11]]}, victims: {stay_probability: 0.6, placed: [{position: [6, 8], health: 20}, {position: [14, 7], health: 15}]}}
     controllers: [cooperative]
     borrow: case3-L5
+  # L6: v2 north in a pocket open to the east, a2's wall longer
+  - name: case3-L6
+    overrides: {obstacles: {cells: [[5, 4], [5, 5], [5, 6], [5, 7], [5, 8], [5, 9]], rectangles: [[5, 12, 13, 12], [5, 13, 5, 14]]}, victims: {stay_probability: 0.6, placed: [{position: [6, 8], health: 20}, {position: [10, 14], health: 15}]}}
+  - name: case3-L6-paper-restarts
+    overrides: {profile: paper, supervisor: {solver_options: {restarts: true}}, obstacles: {cells: [[5, 4], [5, 5], [5, 6], [5, 7], [5, 8], [5, 9]], rectangles: [[5, 12, 13, 12], [5, 13, 5, 14]]}, victims: {stay_probability: 0.6, placed: [{position: [6, 8], health: 20}, {position: [10, 14], health: 15}]}}
+  - name: case3-L6-horizon-local
+    overrides: {supervisor: {horizon: local}, obstacles: {cells: [[5, 4], [5, 5], [5, 6], [5, 7], [5, 8], [5, 9]], rectangles: [[5, 12, 13, 12], [5, 13, 5, 14]]}, victims: {stay_probability: 0.6, placed: [{position: [6, 8], health: 20}, {position: [10, 14], health: 15}]}}
+    controllers: [cooperative]
+    borrow: case3-L6
 seeds: {start: 1, count: 20}
 steps: 10
 controllers: [selfish, cooperative]

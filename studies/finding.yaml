@@ -6,10 +6,16 @@
 # variant changed alone from `baseline` (the general case, saropt profile):
 #   pure-pattern    pure MPC with the paper profile's pattern search (600 evaluations, no
 #                   restarts): does pure MPC's lead come from the exact solver?      P
-#   coop-always     the supervisor called whenever two perception fields overlap at all
-#                   (tau_int 0) instead of above 30 shared cells: does cooperative close
-#                   the gap when its supervisor acts (almost) every step as pure MPC's? C
-# Both borrow the other controllers' runs from `baseline`.
+#   coop-each-step  the cooperative controller with its supervisor called at every step,
+#                   conflict or not (supervisor.call_on: always), warm-started by the local
+#                   paths: pure MPC's call frequency.  Does cooperative close the gap when
+#                   its supervisor acts as often as pure MPC's?                          C
+#   coop-every-3    the same, called at every third step (call_every: 3): between the two,
+#                   a dose-response of the call frequency.                               C
+# The option calls "every k-th step regardless of conflicts" rather than "at conflict steps
+# at most every k steps": the second only removes calls, and the finding asks whether more
+# calls (pure MPC's) explain pure MPC's lead.
+# All borrow the other controllers' runs from `baseline`.
 #
 #   saropt study studies/finding.yaml --jobs 2 --resume
 #   saropt report saropt-out/finding
@@ -29,7 +35,11 @@ scenarios:
                          expand: 2.0, contract: 0.5, max_evaluations: 600}
     controllers: [pure_mpc]
     borrow: baseline
-  - name: coop-always
-    overrides: {supervisor: {tau_int: 0}}
+  - name: coop-each-step
+    overrides: {supervisor: {call_on: always}}
+    controllers: [cooperative]
+    borrow: baseline
+  - name: coop-every-3
+    overrides: {supervisor: {call_on: always, call_every: 3}}
     controllers: [cooperative]
     borrow: baseline

@@ -32,7 +32,7 @@ _EXPORTS = {
     "Solver": "saropt.solvers.base",
     "SolveResult": "saropt.solvers.base",
     "SolveStatus": "saropt.solvers.base",
-    "SolverError": "saropt.solvers.base",
+    "SolverError": "saropt.errors",
     "Controller": "saropt.controllers.base",
     "InputError": "saropt.errors",
 }

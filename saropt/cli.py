@@ -215,18 +215,10 @@ def cmd_schema(args) -> int:
 
 
 def cmd_solvers(args) -> int:
-    from saropt.registry import SOLVERS, RegistryError
+    from saropt.registry import solver_infos
 
-    for name in SOLVERS.names():
-        try:
-            cls = SOLVERS.get_class(name)
-        except RegistryError as exc:
-            print(f"{name:8s} missing    (cannot import: {exc})")
-            continue
-        ok = cls.is_available()
-        flags = [f for f, on in (("bound", cls.gives_bound), ("exact", cls.exact),
-                                 ("anytime", cls.anytime), ("chance", cls.supports_chance)) if on]
-        print(f"{name:8s} {'available' if ok else 'missing  '}  {', '.join(flags):28s} {cls.description}")
+    for info in solver_infos():
+        print(info.line())
     return 0
 
 

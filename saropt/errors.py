@@ -1,10 +1,23 @@
-"""Errors saropt reports to the user as one line (exit code 2 on the command line)."""
+"""The errors a caller of saropt can meet, and the one-line messages of invalid input.
+
+- :class:`InputError` (a :class:`ValueError`): bad input, named by its key, flag or
+  path; the command line prints it as one line and exits 2.
+- :class:`SolverError` (a :class:`RuntimeError`): a failure a solver backend declares;
+  the supervisor keeps the local paths and counts the call as failed.
+- :class:`InternalError` (a :class:`RuntimeError`): saropt (or a plug-in) broke one of
+  its own invariants, a bug; nothing catches it (exit 1 on the command line, with a
+  log of the traceback).
+
+Besides these, a wrong argument type is a :class:`TypeError` and a file-system
+failure an :class:`OSError` naming the path, as Python's own functions do.
+"""
 
 from __future__ import annotations
 
 import difflib
 
-__all__ = ["InputError", "Problem", "format_validation_error", "validation_problems"]
+__all__ = ["InputError", "InternalError", "Problem", "SolverError", "format_validation_error",
+           "validation_problems"]
 
 Problem = tuple[str, str]
 """One problem of an input: the dotted key (or flag, or path) and the reason."""
@@ -21,6 +34,14 @@ class InputError(ValueError):
     def __init__(self, message: str, problems: list[Problem] | None = None) -> None:
         super().__init__(message)
         self.problems: list[Problem] = list(problems or [])
+
+
+class SolverError(RuntimeError):
+    """A failure a backend declares: the local paths stay in force and the call counts as failed."""
+
+
+class InternalError(RuntimeError):
+    """A broken invariant of saropt or of a plug-in: a bug, which propagates."""
 
 
 class CrossCheckError(ValueError):

@@ -17,12 +17,14 @@ from __future__ import annotations
 import importlib
 import importlib.metadata
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
 import numpy as np
 
 from saropt.controllers.base import Controller
 from saropt.errors import InputError
+from saropt.extras import missing_modules
 from saropt.solvers.base import Solver, SolverUnavailable
 from saropt.world.scenario import Scenario
 
@@ -31,10 +33,12 @@ __all__ = [
     "SOLVERS",
     "Registry",
     "RegistryError",
+    "SolverInfo",
     "build_controller",
     "available_solvers",
     "make_solver",
     "scenario_solver_options",
+    "solver_infos",
     "solver_names",
     "register_controller",
     "register_solver",
@@ -197,14 +201,16 @@ def make_solver(spec: str | type[Solver] | Solver, options: dict | None = None,
     except RegistryError as exc:
         raise RegistryError(f"{key}: {exc}") from None
     if not cls.is_available():
-        raise SolverUnavailable(f"{key}: solver {cls.name!r} needs {', '.join(cls.requires)}, "
-                                "which is not installed")
-    try:
-        return cls(budget=budget, **options)
-    except InputError:
-        raise
-    except (TypeError, ValueError) as exc:  # the backend's options model refused an option
-        raise InputError(f"supervisor.solver_options: {' '.join(str(exc).split())}") from None
+        missing = missing_modules(cls.requires)
+        raise SolverUnavailable(f"{key}: solver {cls.name!r} needs {', '.join(missing)}, "
+                                f"which is not installed: {cls.install_hint()}")
+    bad = [k for k in options if not isinstance(k, str) or k == "budget"]
+    if bad:
+        raise InputError(f"supervisor.solver_options: {bad[0]!r} is not an option name "
+                         "(the preset is supervisor.budget)")
+    # the backend's options model reports its own refusals as SolverOptionError; any
+    # other exception of the constructor is a bug of the backend and propagates
+    return cls(budget=budget, **options)
 
 
 def scenario_solver_options(scn: Scenario) -> dict:
@@ -255,4 +261,52 @@ def available_solvers() -> list[str]:
                 out.append(name)
         except RegistryError:
             continue
+    return out
+
+
+@dataclass(frozen=True)
+class SolverInfo:
+    """What ``saropt solvers`` shows of one backend.
+
+    ``available``: its libraries are installed; ``install``: the command that installs
+    the missing ones ("" if none); ``missing_parts``: its settings whose libraries are
+    not installed, each with its install line; ``error``: why the name cannot be
+    loaded ("" if it can).
+    """
+
+    name: str
+    available: bool
+    flags: tuple[str, ...] = ()
+    description: str = ""
+    install: str = ""
+    missing_parts: tuple[str, ...] = ()
+    error: str = ""
+
+    def line(self) -> str:
+        """One line: name, availability, flags, description, and what to install."""
+        if self.error:
+            return f"{self.name:8s} missing    (cannot import: {self.error})"
+        state = "available" if self.available else "not installed"
+        text = f"{self.name:8s} {state:13s}  {', '.join(self.flags):28s} {self.description}"
+        if self.install:
+            text += f" (install: {self.install})"
+        for part in self.missing_parts:
+            text += f"; not installed: {part}"
+        return text
+
+
+def solver_infos() -> list[SolverInfo]:
+    """Every solver name that resolves without a module path, with its availability."""
+    out = []
+    for name in SOLVERS.names():
+        try:
+            cls = SOLVERS.get_class(name)
+        except RegistryError as exc:
+            out.append(SolverInfo(name, False, error=str(exc)))
+            continue
+        flags = tuple(f for f, on in (("bound", cls.gives_bound), ("exact", cls.exact),
+                                      ("anytime", cls.anytime), ("chance", cls.supports_chance))
+                      if on)
+        out.append(SolverInfo(name, cls.is_available(), flags, cls.description,
+                              cls.install_hint(), tuple(p.describe() for p in cls.missing_parts())))
     return out

@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import enum
 import importlib
-import importlib.util
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
@@ -50,7 +49,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
-from saropt.errors import InputError
+from saropt.errors import InputError, SolverError
+from saropt.extras import install_line, missing_modules
 from saropt.formulations.evaluator import evaluate
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.repair import repair
@@ -61,6 +61,7 @@ __all__ = [
     "InjectedFault",
     "InvalidBound",
     "NothingFound",
+    "OptionalPart",
     "Paths",
     "SearchContext",
     "SearchOutcome",
@@ -107,10 +108,6 @@ class SolverOptionError(InputError):
     """An unknown or invalid option; its message names ``supervisor.solver_options.<option>``."""
 
 
-class SolverError(RuntimeError):
-    """A failure a backend declares: the local paths stay in force and the call counts as failed."""
-
-
 class InjectedFault(SolverError):
     """A solver error injected by ``faults.solver_error_rate``."""
 
@@ -121,6 +118,28 @@ class InvalidBound(SolverError):
 
 class NothingFound(SolverError):
     """The search returned no feasible candidate."""
+
+
+@dataclass(frozen=True)
+class OptionalPart:
+    """A setting of a backend that needs a library the backend itself does not.
+
+    ``option`` is the dotted option name (``"advanced.master"``), ``value`` the
+    setting that needs ``modules`` (import names, e.g. ``("pyscipopt",)``).
+    """
+
+    option: str
+    value: Any
+    modules: tuple[str, ...]
+
+    def missing(self) -> list[str]:
+        """The modules of this part that are not installed."""
+        return missing_modules(self.modules)
+
+    def describe(self) -> str:
+        """``advanced.master='scip' needs pyscipopt: pip install "saropt[scip]"``."""
+        return (f"{self.option}={self.value!r} needs {', '.join(self.modules)}: "
+                f"{install_line(self.modules)}")
 
 
 class SolverOptions(BaseModel):
@@ -241,6 +260,14 @@ def _as_paths(paths: Sequence[np.ndarray]) -> Paths:
     return tuple(np.asarray(p, dtype=int).reshape(-1, 2) for p in paths)
 
 
+def _option_value(options: BaseModel, dotted: str) -> Any:
+    """The value of the (possibly nested) option ``dotted`` of ``options``."""
+    value: Any = options
+    for part in dotted.split("."):
+        value = getattr(value, part)
+    return value
+
+
 def _resolve_failure(entry: type[BaseException] | str) -> type[BaseException] | None:
     """An exception class, or the one ``"module:Name"`` names (None if its module is missing)."""
     if not isinstance(entry, str):
@@ -263,7 +290,9 @@ class Solver(ABC):
     ``gives_bound``, ``exact`` (proves optimality of the program it solves),
     ``supports_chance``, ``anytime``; ``Options``; ``budgets``; ``work_unit``;
     ``failures`` (exception classes, or ``"module:Name"`` strings imported on
-    first use, that count as solver failures).
+    first use, that count as solver failures); ``optional_parts`` (settings that
+    need a library of an extra, :class:`OptionalPart`: choosing one without its
+    library is a :class:`SolverUnavailable` naming the install line).
     """
 
     name: ClassVar[str]
@@ -277,6 +306,7 @@ class Solver(ABC):
     budgets: ClassVar[dict[str, dict[str, Any]]] = {b: {} for b in BUDGETS}
     work_unit: ClassVar[str] = ""
     failures: ClassVar[tuple[type[BaseException] | str, ...]] = ()
+    optional_parts: ClassVar[tuple[OptionalPart, ...]] = ()
 
     def __init__(self, *, budget: str = "default", **options: Any) -> None:
         if budget not in self.budgets:
@@ -284,6 +314,12 @@ class Solver(ABC):
                                     f"{', '.join(self.budgets)} (solver {self.name!r})")
         self.budget = budget
         self.options = self.make_options({**self.budgets[budget], **options})
+        for part in self.optional_parts:
+            if _option_value(self.options, part.option) == part.value and part.missing():
+                raise SolverUnavailable(f"supervisor.solver_options.{part.option}: "
+                                        f"{part.value!r} (solver {self.name!r}) needs "
+                                        f"{', '.join(part.missing())}, which is not installed: "
+                                        f"{install_line(part.missing())}")
 
     @classmethod
     def make_options(cls, values: dict[str, Any]) -> SolverOptions:
@@ -303,7 +339,19 @@ class Solver(ABC):
 
     @classmethod
     def is_available(cls) -> bool:
-        return all(importlib.util.find_spec(m) is not None for m in cls.requires)
+        """Whether every library of ``requires`` is installed."""
+        return not missing_modules(cls.requires)
+
+    @classmethod
+    def install_hint(cls) -> str:
+        """The command that installs the missing libraries of ``requires`` ("" if none)."""
+        missing = missing_modules(cls.requires)
+        return install_line(missing) if missing else ""
+
+    @classmethod
+    def missing_parts(cls) -> list[OptionalPart]:
+        """The optional parts whose libraries are not installed."""
+        return [p for p in cls.optional_parts if p.missing()]
 
     @classmethod
     def declared_failures(cls) -> tuple[type[BaseException], ...]:

@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parent.parent
 SOURCES = {"saropt": ROOT / "saropt", "saropt.formulations": ROOT / "formulations",
            "saropt.solvers": ROOT / "solvers"}
 LAYERS = (
-    ("world", ("saropt.world", "saropt.errors")),
+    ("world", ("saropt.world", "saropt.errors", "saropt.extras")),
     ("controllers", ("saropt.fuzzy", "saropt.planner", "saropt.priority", "saropt.controllers")),
     ("formulations", ("saropt.formulations",)),
     ("solvers", ("saropt.solvers",)),

@@ -23,6 +23,7 @@ from contextlib import contextmanager
 from multiprocessing import get_context
 
 from saropt.errors import InputError
+from saropt.extras import install_line, missing_modules
 from saropt.studies.execute import THREAD_VARIABLES, RunOutcome, execute_run, worker_init
 from saropt.studies.spec import RunTask
 
@@ -158,7 +159,8 @@ def _dask(tasks: list[RunTask], out_root: str, jobs: int, scheduler: str | None)
     try:
         from dask.distributed import Client, LocalCluster, as_completed
     except ImportError:
-        raise InputError("--executor dask: dask.distributed is not installed") from None
+        raise InputError("--executor dask: dask.distributed cannot be imported: "
+                         f"{install_line(('distributed',))}") from None
     cluster = None
     if scheduler is None:
         with _single_threaded_children():
@@ -195,6 +197,9 @@ def check_executor(jobs: int, executor: str, scheduler: str | None) -> None:
         raise InputError(f"--executor {executor}: choose one of {', '.join(EXECUTORS)}")
     if scheduler is not None and executor != "dask":
         raise InputError("--scheduler: needs --executor dask")
+    if executor == "dask" and (missing := missing_modules(("dask", "distributed"))):
+        raise InputError(f"--executor dask: needs {', '.join(missing)}, which is not installed: "
+                         f"{install_line(missing)}")
 
 
 def run_tasks(tasks: list[RunTask], out_root: str, jobs: int = 1, executor: str = "local",

@@ -53,6 +53,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from saropt.errors import InputError
 from saropt.formulations.time_expanded import TimeExpandedModel
 
 __all__ = ["CUTS", "MilpFormulation", "tangent_error", "tangent_points"]
@@ -124,9 +125,9 @@ class MilpFormulation:
                  refine_tol: float = 1e-5, flow: bool = True, cuts: str = "chain",
                  chain_cutoff: float = 1e-3) -> None:
         if cuts not in CUTS:
-            raise ValueError(f"cuts must be one of {', '.join(CUTS)}, not {cuts!r}")
+            raise InputError(f"cuts must be one of {', '.join(CUTS)}, not {cuts!r}")
         if cuts == "chain" and not flow:
-            raise ValueError('cuts="chain" needs the arc-flow variables (flow=True)')
+            raise InputError('cuts="chain" needs the arc-flow variables (flow=True)')
         self.model = model
         self.tangent_tol = float(tangent_tol)
         self.refine_tol = float(refine_tol)

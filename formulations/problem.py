@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from saropt.errors import InputError
 
 __all__ = ["SupervisorProblem"]
 
@@ -98,11 +99,11 @@ class SupervisorProblem:
         object.__setattr__(self, "victim_pos", self.victim_pos.reshape(-1, 2))
         n = len(self.starts)
         if self.radius.shape != (n,) or self.eta.shape != (n,):
-            raise ValueError("radius and eta need one entry per robot")
+            raise InputError("radius and eta need one entry per robot")
         if self.priority.shape != (n, *self.z.shape) or self.obstacles.shape != self.z.shape:
-            raise ValueError("priority must be (N, Lx, Ly) and obstacles (Lx, Ly)")
+            raise InputError("priority must be (N, Lx, Ly) and obstacles (Lx, Ly)")
         if self.horizon < 1:
-            raise ValueError("horizon must be at least 1")
+            raise InputError("horizon must be at least 1")
 
     @property
     def n_robots(self) -> int:

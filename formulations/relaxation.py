@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from saropt.errors import InputError
 from saropt.formulations.time_expanded import TimeExpandedModel
 
 __all__ = ["ConvexRelaxation"]
@@ -53,7 +54,7 @@ class ConvexRelaxation:
     def __init__(self, model: TimeExpandedModel, flow: bool = True, secant: bool = True,
                  chain: bool = False, chain_cutoff: float = 1e-2) -> None:
         if chain and not (flow and secant):
-            raise ValueError("chain cuts need flow=True and secant=True")
+            raise InputError("chain cuts need flow=True and secant=True")
         self.model = m = model
         self.flow, self.secant, self.chain = bool(flow), bool(secant), bool(chain)
         self.n_y = m.n_vars

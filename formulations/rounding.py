@@ -27,6 +27,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from saropt.errors import InputError, InternalError
 from saropt.formulations.evaluator import evaluate
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.repair import FastObjective, repair, victim_distributions
@@ -147,7 +148,7 @@ def round_solution(problem: SupervisorProblem, model: TimeExpandedModel, y: np.n
     """
     unknown = sorted(set(methods) - set(ROUNDINGS))
     if unknown:
-        raise ValueError(f"unknown rounding(s) {', '.join(unknown)}; known: {', '.join(ROUNDINGS)}")
+        raise InputError(f"unknown rounding(s) {', '.join(unknown)}; known: {', '.join(ROUNDINGS)}")
     X = step_masses(model, y)
     fast = FastObjective(problem)
     pi = victim_distributions(problem)
@@ -179,5 +180,5 @@ def round_solution(problem: SupervisorProblem, model: TimeExpandedModel, y: np.n
             best, best_j = paths, j
     ev = evaluate(problem, best)
     if ev.violations:
-        raise RuntimeError(f"rounding produced infeasible paths: {'; '.join(ev.violations)}")
+        raise InternalError(f"rounding produced infeasible paths: {'; '.join(ev.violations)}")
     return best, ev.objective, info

@@ -92,6 +92,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from saropt.errors import InputError
 from saropt.formulations.evaluator import grade_scale
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.victim_spread import NEIGHBOURS, position_distributions
@@ -482,16 +483,16 @@ class TimeExpandedModel:
         chance binaries are set where the meeting bound exceeds the model's rhs.
         """
         if len(paths) != self.n_robots:
-            raise ValueError(f"expected {self.n_robots} paths, got {len(paths)}")
+            raise InputError(f"expected {self.n_robots} paths, got {len(paths)}")
         y = np.zeros(self.n_vars)
         for i, path in enumerate(paths):
             path = np.asarray(path, dtype=int).reshape(-1, 2)
             if len(path) == 0 or tuple(path[0]) != tuple(self.problem.starts[i]):
-                raise ValueError(f"robot {i}: the path must start at {tuple(self.problem.starts[i])}")
+                raise InputError(f"robot {i}: the path must start at {tuple(self.problem.starts[i])}")
             for j, cell in enumerate(path[1:], start=1):
                 col = self.x_col(i, j, (int(cell[0]), int(cell[1])))
                 if col < 0:
-                    raise ValueError(f"robot {i}: cell {tuple(cell)} is not in the model at step {j}")
+                    raise InputError(f"robot {i}: cell {tuple(cell)} is not in the model at step {j}")
                 y[col] = 1.0
         if self.chance_pairs:
             m = self.meeting @ y[: self.n_x]

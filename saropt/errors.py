@@ -24,7 +24,8 @@ Problem = tuple[str, str]
 
 
 class InputError(ValueError):
-    """Invalid user input: a scenario, a study file, a name or a path. The message is one line.
+    """Invalid user input: a scenario, a study file, a name, a path, an argument value or a call
+    out of order (a step after the episode's end). The message is one line.
 
     ``problems`` holds every problem found, as ``(key, reason)`` pairs (``saropt
     validate`` prints them one per line); the message names the first one and how

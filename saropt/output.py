@@ -377,10 +377,10 @@ def _csv_rows(path: Path, header: tuple[str, ...], ints: int) -> list[list[str]]
     with open(path, encoding="utf-8", newline="") as fh:
         rows = list(csv.reader(fh))
     if not rows or tuple(rows[0]) != header:
-        raise ValueError(f"{path.name}: wrong header")
+        raise InputError(f"{path.name}: wrong header")
     for k, row in enumerate(rows[1:], start=2):
         if len(row) != len(header):
-            raise ValueError(f"{path.name}: line {k} has {len(row)} fields, not {len(header)}")
+            raise InputError(f"{path.name}: line {k} has {len(row)} fields, not {len(header)}")
         for v in row[:ints]:
             int(v)
     return rows[1:]

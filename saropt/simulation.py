@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from saropt.errors import InputError, InternalError
 from saropt.world.conflict import search_conflict
 from saropt.controllers.base import Controller, MissionView, SupervisorCall
 from saropt.world.grid import NEIGHBOURS
@@ -41,7 +42,7 @@ MOVES = np.vstack([np.zeros((1, 2), dtype=int), NEIGHBOURS])
 MOVES.setflags(write=False)
 
 
-class SimulationError(RuntimeError):
+class SimulationError(InternalError):
     """A controller asked for an illegal move (an internal error, never bad input)."""
 
 
@@ -337,9 +338,9 @@ class Simulation:
         if check:
             m = np.asarray(moves, dtype=np.intp)
             if m.shape != (self.n_robots,):
-                raise ValueError(f"one move per robot needed ({self.n_robots}), got shape {m.shape}")
+                raise InputError(f"one move per robot needed ({self.n_robots}), got shape {m.shape}")
             if m.min() < 0 or m.max() > 8:
-                raise ValueError(f"moves must be integers in 0..8, got {m.tolist()}")
+                raise InputError(f"moves must be integers in 0..8, got {m.tolist()}")
             moves = m.tolist()
         at = np.array([9 * c + j for c, j in zip(self._cell_list, moves)])
         return self._advance(self._next_by_move[at]), self._illegal_by_move[at]

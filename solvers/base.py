@@ -49,7 +49,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
-from saropt.errors import InputError, SolverError
+from saropt.errors import InputError, InternalError, SolverError
 from saropt.extras import install_line, missing_modules
 from saropt.formulations.evaluator import evaluate
 from saropt.formulations.problem import SupervisorProblem
@@ -376,7 +376,7 @@ class Solver(ABC):
         warm = _as_paths(repair(problem, given))
         ev = evaluate(problem, warm)
         if ev.violations:
-            raise RuntimeError(f"repair left violations: {'; '.join(ev.violations)}")
+            raise InternalError(f"repair left violations: {'; '.join(ev.violations)}")
         repaired = given is not None and (len(given) != len(warm) or any(
             a.shape != b.shape or (a != b).any() for a, b in zip(given, warm)))
         limit = self.options.time_limit_s

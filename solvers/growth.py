@@ -18,6 +18,7 @@ shorten; the random rules stop at a target length and keep everything.
 from __future__ import annotations
 
 import numpy as np
+from saropt.errors import InputError
 from saropt.solvers.search_state import SearchState
 
 __all__ = ["GROWTH_RULES", "Growth"]
@@ -82,7 +83,7 @@ class Growth:
         if mode == "top3":
             top = np.argsort(-d)[:3]
             return d, int(top[s.rng.integers(top.size)])
-        raise ValueError(f"unknown growth rule {mode!r}; known: {', '.join(GROWTH_RULES)}")
+        raise InputError(f"unknown growth rule {mode!r}; known: {', '.join(GROWTH_RULES)}")
 
     def two_step(self, i: int, cand: np.ndarray, t: int) -> tuple[np.ndarray, np.ndarray]:
         """Marginal J of each candidate at step t, and that plus the best next step (if > 0)."""

@@ -20,6 +20,7 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, seed_test  # noqa: E402
 from pettingzoo.utils.conversions import parallel_to_aec  # noqa: E402
 
+from saropt.errors import InputError  # noqa: E402
 from saropt.cli import main as cli_main  # noqa: E402
 from saropt.env import (  # noqa: E402
     CHANNELS,
@@ -240,9 +241,9 @@ def test_illegal_move_means_stay_and_is_flagged():
         z = env.sim.knowledge.local_z[0].copy()
     _, _, _, _, info = env.step({"robot_0": move(0, 1)})
     assert tuple(env.sim.positions[0]) == (0, 1) and info["robot_0"]["illegal_move"] is False
-    with pytest.raises(ValueError):
+    with pytest.raises(InputError):
         env.step({"robot_0": 9})
-    with pytest.raises(ValueError):
+    with pytest.raises(InputError):
         env.step({"robot_7": 0})
 
 
@@ -256,7 +257,7 @@ def test_missing_action_stays_and_truncation_at_max_steps():
         assert trunc == dict.fromkeys(["robot_0", "robot_1"], k == 4)
         assert not any(term.values()) and info["robot_0"]["step"] == k
     assert env.agents == []
-    with pytest.raises(RuntimeError):
+    with pytest.raises(InputError):
         env.step({})
 
 

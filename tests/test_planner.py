@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from saropt.errors import InputError
 from saropt.planner.bnb import bnb_best_path
 from saropt.planner.grade import path_grade
 from saropt.planner.local import best_path
@@ -108,7 +109,7 @@ def test_hand_computed_grade():
     ],
 )
 def test_params_validation(kwargs):
-    with pytest.raises(ValueError, match="PlannerParams"):
+    with pytest.raises(InputError, match="PlannerParams"):
         PlannerParams(**kwargs)
 
 
@@ -122,9 +123,9 @@ def test_params_defaults_and_frozen():
 def test_bad_inputs():
     rho = np.zeros((5, 5))
     free = np.ones((5, 5), bool)
-    with pytest.raises(ValueError, match="outside"):
+    with pytest.raises(InputError, match="outside"):
         bnb_best_path(rho, free, free, (5, 0), PlannerParams())
-    with pytest.raises(ValueError, match="shape"):
+    with pytest.raises(InputError, match="shape"):
         yen_best_path(rho, free[:4], free, (0, 0), PlannerParams())
 
 

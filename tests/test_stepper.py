@@ -10,6 +10,7 @@ from conftest import small_scenario
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from saropt.errors import InputError
 from saropt.world.grid import free_neighbours
 from saropt.world.scenario import default_scenario, parse_scenario
 from saropt.simulation import MOVES, Simulation, SimulationError, simulate
@@ -143,9 +144,9 @@ def test_step_moves_turns_illegal_moves_into_stays():
     _, illegal = sim.step_moves([east, south_west])       # into (2, 1): obstacle; off the grid
     assert illegal.tolist() == [True, True]
     assert sim.positions.tolist() == [[1, 1], [0, 0]]
-    with pytest.raises(ValueError):
+    with pytest.raises(InputError):
         sim.step_moves([0, 9])
-    with pytest.raises(ValueError):
+    with pytest.raises(InputError):
         sim.step_moves([0])
 
 

@@ -13,6 +13,7 @@ import numpy as np
 
 from saropt.env.config import CHANNELS, EnvConfig
 from saropt.env.render import render_rgb
+from saropt.errors import InputError
 from saropt.world.scenario import Scenario, default_scenario, load_scenario
 from saropt.simulation import Simulation, StepResult
 
@@ -78,7 +79,7 @@ class EnvCore:
         self.reference = bool(reference)
         self.max_steps = self.config.max_steps or self.scenario.steps
         if self.max_steps < 1:
-            raise ValueError("the environment needs at least one step: the scenario has steps: 0 "
+            raise InputError("the environment needs at least one step: the scenario has steps: 0 "
                              "and EnvConfig.max_steps is not set")
         self.sim = Simulation(self.scenario, reference=self.reference)
         self.n = self.sim.n_robots

@@ -11,6 +11,7 @@ from pettingzoo import ParallelEnv
 
 from saropt.env.config import EnvConfig
 from saropt.env.core import EnvCore, EpisodeSeeds
+from saropt.errors import InputError
 from saropt.world.scenario import Scenario
 
 __all__ = ["SarParallelEnv", "parallel_env"]
@@ -54,7 +55,7 @@ class SarParallelEnv(ParallelEnv):
     def __init__(self, scenario: Scenario | str | Path | None = None,
                  config: EnvConfig | None = None, render_mode: str | None = None) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode {render_mode!r}; supported: {self.metadata['render_modes']}")
+            raise InputError(f"render_mode {render_mode!r}; supported: {self.metadata['render_modes']}")
         self.render_mode = render_mode
         self.core = EnvCore(scenario, config)
         self.scenario = self.core.scenario
@@ -93,7 +94,7 @@ class SarParallelEnv(ParallelEnv):
 
     def step(self, actions: dict[str, int]):
         if not self.agents:
-            raise RuntimeError("the episode is over: call reset() first")
+            raise InputError("the episode is over: call reset() first")
         agents = self.possible_agents
         try:                                     # every agent acts with a move 0..8 (the usual case)
             moves = [_MOVE_OF[actions[a]] for a in agents]
@@ -119,10 +120,10 @@ class SarParallelEnv(ParallelEnv):
         for agent, a in actions.items():
             i = index.get(agent)
             if i is None:
-                raise ValueError(f"action for unknown agent {agent!r}; agents: {self.agents}")
+                raise InputError(f"action for unknown agent {agent!r}; agents: {self.agents}")
             a = int(a)
             if not 0 <= a <= 8:
-                raise ValueError(f"action {a} of {agent}: actions are 0..8 (Discrete(9))")
+                raise InputError(f"action {a} of {agent}: actions are 0..8 (Discrete(9))")
             moves[i] = a
         return moves
 

@@ -13,6 +13,7 @@ from saropt.controllers.base import Controller
 from saropt.env.config import EnvConfig
 from saropt.env.core import EnvCore, EpisodeSeeds
 from saropt.env.policy import ControllerPolicy
+from saropt.errors import InputError
 from saropt.world.scenario import Scenario
 
 __all__ = ["SarGymEnv"]
@@ -40,11 +41,11 @@ class SarGymEnv(gym.Env):
                  others: str | type[Controller] | None = "selfish",
                  render_mode: str | None = None) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode {render_mode!r}; supported: {self.metadata['render_modes']}")
+            raise InputError(f"render_mode {render_mode!r}; supported: {self.metadata['render_modes']}")
         self.render_mode = render_mode
         self.core = EnvCore(scenario, config)
         if not 0 <= robot < self.core.n:
-            raise ValueError(f"robot {robot}: the scenario has robots 0..{self.core.n - 1}")
+            raise InputError(f"robot {robot}: the scenario has robots 0..{self.core.n - 1}")
         self.robot = int(robot)
         self.others = ControllerPolicy(others) if others is not None and self.core.n > 1 else None
         self.observation_space = spaces.Box(0.0, 1.0, self.core.obs_shape, dtype=np.float32)

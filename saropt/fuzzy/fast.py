@@ -29,6 +29,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from saropt.errors import InternalError
 from saropt.fuzzy.membership import (
     INPUTS,
     UNIVERSES,
@@ -94,7 +95,7 @@ def _tables(config: FuzzyConfig) -> _Tables:
             if out == term
         ]
         if not flat:
-            raise ValueError(f"no rule concludes rho is {term}")
+            raise InternalError(f"no rule concludes rho is {term}")
         rules_of.append(_readonly(np.array(flat, dtype=np.intp)))
 
     x = universe(config, "rho")
@@ -206,7 +207,7 @@ def _centroid(t: _Tables, cuts: np.ndarray) -> np.ndarray:
     moment += (m_in + m_end * end_seg - m_old * new_seg).sum(axis=1)
 
     if np.any(area <= 0.0):  # impossible for a validated FuzzyConfig; scikit-fuzzy raises here
-        raise ValueError("empty aggregated output: no rule fires")
+        raise InternalError("empty aggregated output: no rule fires")
     return moment / area
 
 

@@ -20,6 +20,7 @@ import numpy as np
 import skfuzzy as fuzz
 from skfuzzy import control as ctrl
 
+from saropt.errors import InternalError
 from saropt.fuzzy.membership import INPUTS, FuzzyConfig, default_config, universe
 from saropt.fuzzy.rules import RULES
 
@@ -80,7 +81,7 @@ def reference_priority(
     with _quiet():
         sim.compute()
     if "rho" not in sim.output:  # no rule fired; excluded by FuzzyConfig's coverage check
-        raise ValueError(f"no rule fires for e_v={e_v}, h_v={h_v}, c={c}")
+        raise InternalError(f"no rule fires for e_v={e_v}, h_v={h_v}, c={c}")
     return float(sim.output["rho"])
 
 

@@ -7,6 +7,7 @@ paper's "Partially Known" / "Partial" certainty is the term ``"partial"``.
 
 from __future__ import annotations
 
+from saropt.errors import InternalError
 from saropt.world.fuzzy_terms import C_TERMS, E_V_TERMS, H_V_TERMS, RHO_TERMS, TERMS
 
 __all__ = [
@@ -55,5 +56,5 @@ def rule_table() -> dict[tuple[str, str, str], str]:
     """The rule base as a dict ``(e_v term, h_v term, c term) -> rho term``."""
     table = {(e, h, c): rho for e, h, c, rho in RULES}
     if len(table) != len(RULES):  # pragma: no cover - guarded by the tests
-        raise ValueError("duplicate antecedent in RULES")
+        raise InternalError("duplicate antecedent in RULES")
     return table

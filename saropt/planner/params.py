@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from saropt.errors import InputError
 
 __all__ = ["METHODS", "PathResult", "PlannerParams", "check_inputs"]
 
@@ -52,26 +53,26 @@ class PlannerParams:
         for name in ("lam", "c1", "c2"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-                raise ValueError(f"PlannerParams.{name} must be a real number, got {value!r}")
+                raise InputError(f"PlannerParams.{name} must be a real number, got {value!r}")
             if not math.isfinite(float(value)):
-                raise ValueError(f"PlannerParams.{name} must be finite, got {value!r}")
+                raise InputError(f"PlannerParams.{name} must be finite, got {value!r}")
         if not 0.0 <= float(self.lam) <= 1.0:
-            raise ValueError(f"PlannerParams.lam must lie in [0, 1], got {self.lam!r}")
+            raise InputError(f"PlannerParams.lam must lie in [0, 1], got {self.lam!r}")
         if float(self.c1) <= 0.0:
-            raise ValueError(f"PlannerParams.c1 must be > 0 (paper, eq. 10), got {self.c1!r}")
+            raise InputError(f"PlannerParams.c1 must be > 0 (paper, eq. 10), got {self.c1!r}")
         if float(self.c2) <= 0.0:
-            raise ValueError(f"PlannerParams.c2 must be > 0 (paper, eq. 10), got {self.c2!r}")
+            raise InputError(f"PlannerParams.c2 must be > 0 (paper, eq. 10), got {self.c2!r}")
         if not _is_int(self.k_paths) or self.k_paths < 1:
-            raise ValueError(f"PlannerParams.k_paths must be an integer >= 1, got {self.k_paths!r}")
+            raise InputError(f"PlannerParams.k_paths must be an integer >= 1, got {self.k_paths!r}")
         if self.method not in METHODS:
-            raise ValueError(f"PlannerParams.method must be one of {METHODS}, got {self.method!r}")
+            raise InputError(f"PlannerParams.method must be one of {METHODS}, got {self.method!r}")
         if self.max_length is not None and (not _is_int(self.max_length) or self.max_length < 1):
-            raise ValueError(
+            raise InputError(
                 f"PlannerParams.max_length must be None or an integer >= 1 (cells of a path), "
                 f"got {self.max_length!r}"
             )
         if self.node_budget is not None and (not _is_int(self.node_budget) or self.node_budget < 1):
-            raise ValueError(
+            raise InputError(
                 f"PlannerParams.node_budget must be None or an integer >= 1, got {self.node_budget!r}"
             )
 
@@ -125,20 +126,20 @@ def check_inputs(
     free = np.asarray(free, dtype=bool)
     region = np.asarray(region, dtype=bool)
     if rho.ndim != 2:
-        raise ValueError(f"rho must be a 2-D (Lx, Ly) array, got shape {rho.shape}")
+        raise InputError(f"rho must be a 2-D (Lx, Ly) array, got shape {rho.shape}")
     if free.shape != rho.shape or region.shape != rho.shape:
-        raise ValueError(
+        raise InputError(
             f"rho, free and region must have the same shape, got {rho.shape}, "
             f"{free.shape}, {region.shape}"
         )
     if not np.all(np.isfinite(rho)):
-        raise ValueError("rho must be finite")
+        raise InputError("rho must be finite")
     try:
         sx, sy = (int(v) for v in start)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"start must be an (x, y) pair of ints, got {start!r}") from exc
+        raise InputError(f"start must be an (x, y) pair of ints, got {start!r}") from exc
     if not (0 <= sx < rho.shape[0] and 0 <= sy < rho.shape[1]):
-        raise ValueError(f"start {start!r} lies outside the grid of shape {rho.shape}")
+        raise InputError(f"start {start!r} lies outside the grid of shape {rho.shape}")
     allowed = free & region
     allowed[sx, sy] = True
     return rho, allowed, (sx, sy)

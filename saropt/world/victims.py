@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from saropt.errors import InputError
 from saropt.world.grid import NEIGHBOURS
 
 __all__ = ["HealthTrajectory", "ReferenceWalk", "VictimWalk", "health_step", "neighbour_table",
@@ -42,7 +43,7 @@ class HealthTrajectory:
     def __init__(self, health: np.ndarray, alpha: float, beta: float, gamma: float,
                  critical: float, block: int = 32) -> None:
         if not critical > 0:
-            raise ValueError(f"critical must be > 0, got {critical}")
+            raise InputError(f"critical must be > 0, got {critical}")
         self.model = (float(alpha), float(beta), float(gamma), float(critical))
         self._last = np.array(health, dtype=float).reshape(-1)     # the health at the last row
         self._block = int(block)

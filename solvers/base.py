@@ -143,20 +143,18 @@ class OptionalPart:
 
 
 class SolverOptions(BaseModel):
-    """Options every backend has; a backend's model adds its budget fields and settings.
-
-    - ``gap_tol``: the solve is OPTIMAL when its bound is within this relative gap;
-    - ``time_limit_s``: an opt-in wall-clock limit in seconds (None: none, the default);
-    - ``threads``: threads the library may use (1 keeps runs reproducible);
-    - ``seed``: seeds every random choice of the backend and its library.
-    """
+    """Options every backend has; a backend's model adds its budget fields and settings."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    gap_tol: float = Field(1e-6, ge=0.0, le=1.0)
-    time_limit_s: float | None = Field(None, gt=0.0, le=3600.0)
-    threads: int = Field(1, ge=1, le=256)
-    seed: int = Field(0, ge=0, le=2**31 - 1)
+    gap_tol: float = Field(1e-6, ge=0.0, le=1.0, description="The solve is optimal when its "
+                           "bound is within this relative gap.")
+    time_limit_s: float | None = Field(None, gt=0.0, le=3600.0, description="An opt-in "
+                                       "wall-clock limit in seconds (null: none).")
+    threads: int = Field(1, ge=1, le=256, description="Threads the library may use (1 keeps "
+                         "runs reproducible).")
+    seed: int = Field(0, ge=0, le=2**31 - 1, description="Seeds every random choice of the "
+                      "backend and its library.")
 
 
 def relative_gap(bound: float | None, objective: float) -> float:

@@ -38,28 +38,26 @@ Depth = Literal[1, 2, 3]
 
 
 class IlsParameters(BaseModel):
-    """The iterated local search's settings (an options field group; see the module docstring).
+    """The iterated local search's settings (an options field group; see the module docstring)."""
 
-    - ``max_iterations``: the work budget, in kicks;
-    - ``random_starts``: random-walk starts besides warm, stay and the constructions;
-    - ``restart_after``: kicks without a new best before a random restart;
-    - ``accept_worse``: probability of moving on from a worse local optimum;
-    - ``two_robot_kick``: probability that a kick changes two robots, not one;
-    - ``depth``: look-ahead (1-3 steps) of the suffix re-growth in the descent;
-    - ``pilot_depth``: look-ahead of the completions the pilot rule compares;
-    - ``construction``: growth rule of the constructed starts;
-    - ``kick``: "prefix" or "suffix".
-    """
-
-    max_iterations: int = Field(100, ge=0, le=10**7)
-    random_starts: int = Field(2, ge=0, le=1000)
-    restart_after: int = Field(40, ge=1)
-    accept_worse: float = Field(0.05, ge=0.0, le=1.0)
-    two_robot_kick: float = Field(0.3, ge=0.0, le=1.0)
-    depth: Depth = 2
-    pilot_depth: Depth = 3
-    construction: Literal["greedy", "look", "pilot", "joint", "both"] = "both"
-    kick: Literal["prefix", "suffix"] = "prefix"
+    max_iterations: int = Field(100, ge=0, le=10**7, description="The work budget, in kicks.")
+    random_starts: int = Field(2, ge=0, le=1000, description="Random-walk starts besides the "
+                               "warm start, the stay paths and the constructions.")
+    restart_after: int = Field(40, ge=1, description="Kicks without a new best before a "
+                               "random restart.")
+    accept_worse: float = Field(0.05, ge=0.0, le=1.0, description="Probability of moving on "
+                                "from a worse local optimum.")
+    two_robot_kick: float = Field(0.3, ge=0.0, le=1.0, description="Probability that a kick "
+                                  "changes two robots, not one.")
+    depth: Depth = Field(2, description="Look-ahead (1-3 steps) of the suffix re-growth in the "
+                         "descent.")
+    pilot_depth: Depth = Field(3, description="Look-ahead of the completions the pilot rule "
+                               "compares.")
+    construction: Literal["greedy", "look", "pilot", "joint", "both"] = Field(
+        "both", description="Growth rule of the constructed starts.")
+    kick: Literal["prefix", "suffix"] = Field("prefix", description="How half of the kicks "
+                                              "re-grow a cut path: one or two random steps then "
+                                              "greedy growth (prefix), or a random suffix.")
 
 
 @dataclass(frozen=True)

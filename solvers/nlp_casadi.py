@@ -61,16 +61,16 @@ def _casadi_call(what: str) -> Iterator[None]:
 
 
 class NlpOptions(SolverOptions, RelaxationParameters):
-    """Options of "nlp": the shared ones, :class:`RelaxationParameters` and
+    """Options of "nlp": the shared ones, :class:`RelaxationParameters`, IPOPT's budget and
+    Bonmin's (see the module docstring)."""
 
-    - ``max_iter``: IPOPT's iteration limit (the work budget);
-    - ``minlp``, ``minlp_max_binaries``, ``minlp_node_limit``: Bonmin (module docstring).
-    """
-
-    max_iter: int = Field(100, ge=1, le=100_000)
-    minlp: bool = False
-    minlp_max_binaries: int = Field(400, ge=0)
-    minlp_node_limit: int = Field(1000, ge=1)
+    max_iter: int = Field(100, ge=1, le=100_000, description="IPOPT's iteration limit (the "
+                          "work budget).")
+    minlp: bool = Field(False, description="Solve the integer program with Bonmin when it has "
+                        "at most minlp_max_binaries binaries.")
+    minlp_max_binaries: int = Field(400, ge=0, description="The largest program Bonmin gets, "
+                                    "in binaries.")
+    minlp_node_limit: int = Field(1000, ge=1, description="Bonmin's node limit.")
 
 
 @dataclass(frozen=True)

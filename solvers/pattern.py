@@ -43,23 +43,20 @@ __all__ = ["PatternOptions", "PatternSearchSolver", "paths_to_waypoints", "waypo
 
 
 class PatternOptions(SolverOptions):
-    """Options of the "pattern" backend.
+    """Options of the "pattern" backend (the mesh and its restarts: see the module docstring)."""
 
-    - ``max_evaluations``: the work budget, in black-box calls;
-    - ``initial_step``, ``min_step``, ``max_step``: mesh sizes, in cells;
-    - ``expand``, ``contract``: step factors on success and failure;
-    - ``restarts``: restart (see the module docstring) when the step is below ``min_step``;
-    - ``restart_noise``: standard deviation of the restart noise, in cells.
-    """
-
-    max_evaluations: int = Field(15_000, ge=1, le=10**9)
-    initial_step: float = Field(2.0, gt=0.0)
-    min_step: float = Field(0.25, gt=0.0)
-    max_step: float = Field(8.0, gt=0.0)
-    expand: float = Field(2.0, ge=1.0)
-    contract: float = Field(0.5, gt=0.0, lt=1.0)
-    restarts: bool = True
-    restart_noise: float = Field(1.5, ge=0.0)
+    max_evaluations: int = Field(15_000, ge=1, le=10**9, description="The work budget, in "
+                                 "black-box calls.")
+    initial_step: float = Field(2.0, gt=0.0, description="First mesh size, in cells.")
+    min_step: float = Field(0.25, gt=0.0, description="Mesh size below which the search "
+                            "restarts (or stops without restarts), in cells.")
+    max_step: float = Field(8.0, gt=0.0, description="Largest mesh size, in cells.")
+    expand: float = Field(2.0, ge=1.0, description="Step factor after a successful poll.")
+    contract: float = Field(0.5, gt=0.0, lt=1.0, description="Step factor after a failed poll.")
+    restarts: bool = Field(True, description="Restart from the best point with noise when the "
+                           "step falls below min_step.")
+    restart_noise: float = Field(1.5, ge=0.0, description="Standard deviation of the restart "
+                                 "noise, in cells.")
 
 
 def _round(v: np.ndarray) -> np.ndarray:

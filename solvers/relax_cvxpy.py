@@ -33,10 +33,10 @@ _RESERVE_S = 0.03  # kept back for rounding and scoring under a wall-clock limit
 
 
 class RelaxOptions(SolverOptions, RelaxationParameters):
-    """Options of "relax": the shared ones, :class:`RelaxationParameters` and
-    ``max_iter`` (Clarabel's iteration limit, the work budget)."""
+    """Options of "relax": the shared ones, :class:`RelaxationParameters` and Clarabel's budget."""
 
-    max_iter: int = Field(100, ge=1, le=100_000)
+    max_iter: int = Field(100, ge=1, le=100_000, description="Clarabel's iteration limit (the "
+                          "work budget).")
 
 
 def cvxpy_problem(relax: ConvexRelaxation):

@@ -26,23 +26,24 @@ Rounding = Literal["argmax", "visits", "random", "greedy"]
 
 
 class RelaxationParameters(BaseModel):
-    """Settings of the relaxation backends (an options field group).
+    """Settings of the relaxation backends (an options field group; the strengthenings are
+    those of :mod:`saropt.formulations.relaxation`, the roundings those of
+    :mod:`saropt.formulations.rounding`)."""
 
-    - ``flow``, ``secant``, ``chain``, ``chain_cutoff``: strengthenings of the
-      relaxation (:mod:`saropt.formulations.relaxation`);
-    - ``roundings``, ``samples``: see :mod:`saropt.formulations.rounding` (seeded by ``seed``);
-    - ``tol``: the library's gap and feasibility tolerances;
-    - ``verbose``: the library's log on stdout.
-    """
-
-    flow: bool = True
-    secant: bool = True
-    chain: bool = False
-    chain_cutoff: float = Field(1e-2, ge=0.0)
-    roundings: tuple[Rounding, ...] = Field(("argmax", "visits", "random", "greedy"), min_length=1)
-    samples: int = Field(8, ge=0, le=10_000)
-    tol: float = Field(1e-7, gt=0.0, lt=1.0)
-    verbose: bool = False
+    flow: bool = Field(True, description="Add the arc-flow variables and their conservation rows.")
+    secant: bool = Field(True, description="Add the secant rows (Weierstrass' product "
+                         "inequality) on each cell's certainty.")
+    chain: bool = Field(False, description="Add the chain rows (needs flow and secant).")
+    chain_cutoff: float = Field(1e-2, ge=0.0, description="Coefficients of the chain rows "
+                                "below this are dropped (the rows stay valid).")
+    roundings: tuple[Rounding, ...] = Field(("argmax", "visits", "random", "greedy"), min_length=1,
+                                            description="Rounding methods tried on the relaxed "
+                                            "point; the best rounded paths are kept.")
+    samples: int = Field(8, ge=0, le=10_000, description="Draws of the random rounding "
+                         "(seeded by seed).")
+    tol: float = Field(1e-7, gt=0.0, lt=1.0, description="The library's gap and feasibility "
+                       "tolerances.")
+    verbose: bool = Field(False, description="The library's log on stdout.")
 
 
 def build_relaxation(problem: SupervisorProblem, params: RelaxationParameters

@@ -32,35 +32,33 @@ __all__ = ["MilpEngine", "MilpParameters", "RoundResult", "solve_tangent_milp"]
 
 
 class MilpParameters(BaseModel):
-    """Settings of the tangent-cut MILP (an options field group).
+    """Settings of the tangent-cut MILP (an options field group; the program's settings are
+    those of :mod:`saropt.formulations.milp` and :mod:`saropt.formulations.time_expanded`)."""
 
-    - ``node_limit``: the work budget, branch-and-bound nodes per round;
-    - ``refine_rounds``: re-solves after the first, each with tangents added at the
-      incumbent (0: no refinement);
-    - ``tangent_tol``, ``refine_tol``, ``flow``, ``cuts``, ``chain_cutoff``: see
-      :mod:`saropt.formulations.milp`; ``sensing_cutoff``: see
-      :mod:`saropt.formulations.time_expanded`;
-    - ``presolve``: run the library's presolve;
-    - ``lp_bound_first``: solve the LP relaxation alone before the MILP, so that a
-      bound exists even when the wall clock stops the MILP before its own root LP
-      (None: only when ``time_limit_s`` is set);
-    - ``verbose``: the library's log on stdout;
-    - ``backend_options``: extra library parameters (HiGHS ``setOptionValue`` /
-      SCIP ``setParam``), set last.
-    """
-
-    node_limit: int = Field(100, ge=1, le=10**9)
-    refine_rounds: int = Field(4, ge=0, le=1000)
-    tangent_tol: float = Field(5e-3, gt=0.0)
-    refine_tol: float = Field(1e-5, gt=0.0)
-    sensing_cutoff: float = Field(1e-9, ge=0.0)
-    flow: bool = True
-    cuts: Literal["chain", "secant", "none"] = "chain"
-    chain_cutoff: float = Field(1e-3, ge=0.0)
-    presolve: bool = False
-    lp_bound_first: bool | None = None
-    verbose: bool = False
-    backend_options: dict[str, float | int | bool | str] = Field(default_factory=dict)
+    node_limit: int = Field(100, ge=1, le=10**9, description="The work budget: "
+                            "branch-and-bound nodes per round.")
+    refine_rounds: int = Field(4, ge=0, le=1000, description="Re-solves after the first, each "
+                               "with tangents added at the incumbent (0: no refinement).")
+    tangent_tol: float = Field(5e-3, gt=0.0, description="Largest under-estimation of a "
+                               "cell's term by the a-priori tangents of exp, in cells.")
+    refine_tol: float = Field(1e-5, gt=0.0, description="Refinement stops when no cell's "
+                              "tangent error at the incumbent exceeds this.")
+    sensing_cutoff: float = Field(1e-9, ge=0.0, description="Sensing entries (|log sigma|) "
+                                  "and cells' largest gains below this are left out.")
+    flow: bool = Field(True, description="Arc-flow variables and their conservation rows.")
+    cuts: Literal["chain", "secant", "none"] = Field("chain", description="Rows that tighten "
+                                                     "the LP (chain needs flow).")
+    chain_cutoff: float = Field(1e-3, ge=0.0, description="Products of the chain rows below "
+                                "this are dropped (the rows stay valid).")
+    presolve: bool = Field(False, description="Run the library's presolve.")
+    lp_bound_first: bool | None = Field(None, description="Solve the LP relaxation alone "
+                                        "before the MILP, so that a bound exists even when the "
+                                        "wall clock stops the MILP before its root LP (null: "
+                                        "only when time_limit_s is set).")
+    verbose: bool = Field(False, description="The library's log on stdout.")
+    backend_options: dict[str, float | int | bool | str] = Field(
+        default_factory=dict, description="Extra library parameters (HiGHS setOptionValue, "
+        "SCIP setParam), set last.")
 
 
 @dataclass(frozen=True)

@@ -43,21 +43,30 @@ def runnable_problems(scn, controller=None, solver=None) -> list[Problem]:
         try:
             make_solver(solver, scenario_solver_options(scn), budget=scn.supervisor.budget)
         except InputError as exc:
-            msg = str(exc)
-            key = next((k for k in ("supervisor.solver_options", "supervisor.budget")
-                        if msg.startswith(k)), "solver")
-            problems.append((key, " ".join(msg.removeprefix(f"{key}: ").split())))
+            problems += _solver_problems(exc)
     elif not isinstance(solver, Solver):
         try:
-            SOLVERS.get_class(solver)
-        except RegistryError as exc:
-            problems.append(("solver", str(exc)))
+            cls = SOLVERS.get_class(solver)
+            cls.make_options({**cls.budgets.get(scn.supervisor.budget, {}),
+                              **scenario_solver_options(scn)})
+        except InputError as exc:
+            problems += _solver_problems(exc)
     try:
         build_layout(scn, seed_streams(scn.seed)["layout"])
     except InputError as exc:
         key, _, reason = str(exc).partition(": ")
         problems.append((key, reason) if reason else ("", str(exc)))
     return problems
+
+
+def _solver_problems(exc: InputError) -> list[Problem]:
+    """The ``(key, reason)`` pairs of a solver's refusal: its own list, or its one line."""
+    if exc.problems:
+        return list(exc.problems)
+    msg = str(exc)
+    key = next((k for k in ("supervisor.solver_options", "supervisor.budget") if msg.startswith(k)),
+               "solver")
+    return [(key, " ".join(msg.removeprefix(f"{key}: ").split()))]
 
 
 def check_runnable(scn, source: str = "scenario", controller=None, solver=None) -> None:

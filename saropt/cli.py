@@ -208,9 +208,9 @@ def cmd_validate(args) -> int:
 
 
 def cmd_schema(args) -> int:
-    from saropt.world.scenario import scenario_schema
+    from saropt.scenario_schema import typed_scenario_schema
 
-    print(json.dumps(scenario_schema(), indent=2))
+    print(json.dumps(typed_scenario_schema(), indent=2))
     return 0
 
 

@@ -39,6 +39,7 @@ moment the search must stop and the status TIME_LIMIT says that it did.
 
 from __future__ import annotations
 
+import difflib
 import enum
 import importlib
 import time
@@ -49,7 +50,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
-from saropt.errors import InputError, InternalError, SolverError
+from saropt.errors import InputError, InternalError, SolverError, format_problems
 from saropt.extras import install_line, missing_modules
 from saropt.formulations.evaluator import evaluate
 from saropt.formulations.problem import SupervisorProblem
@@ -258,6 +259,35 @@ def _as_paths(paths: Sequence[np.ndarray]) -> Paths:
     return tuple(np.asarray(p, dtype=int).reshape(-1, 2) for p in paths)
 
 
+def _fields_at(model: type[BaseModel], loc: Sequence[Any]) -> list[str]:
+    """The option names of the (nested) options model at ``loc`` (empty if there is none)."""
+    for part in loc:
+        field_info = model.model_fields.get(str(part))
+        sub = getattr(field_info, "annotation", None)
+        if not (isinstance(sub, type) and issubclass(sub, BaseModel)):
+            return []
+        model = sub
+    return sorted(model.model_fields)
+
+
+def _option_problem(model: type[BaseModel], solver: str, err: dict) -> tuple[str, str]:
+    """``(supervisor.solver_options.<option>, reason)`` of one pydantic error of ``model``."""
+    loc = tuple(err.get("loc", ()))
+    key = ".".join(["supervisor.solver_options", *(str(p) for p in loc)])
+    if err.get("type") == "extra_forbidden":
+        known = _fields_at(model, loc[:-1])
+        close = difflib.get_close_matches(str(loc[-1]), known, n=1, cutoff=0.6) if loc else []
+        hint = f"did you mean `{close[0]}`?" if close else f"known: {', '.join(known)}"
+        return key, f"unknown option of solver {solver!r}; {hint}"
+    msg = err.get("msg", "invalid value").removeprefix("Value error, ")
+    given = err.get("input")
+    if isinstance(given, (bool, int, float, str)) and err.get("type", "").endswith(
+            ("_type", "_parsing", "literal_error")):
+        text = repr(given)
+        msg = f"{msg}, not {text if len(text) <= 40 else text[:37] + '...'}"
+    return key, f"{msg} (solver {solver!r})"
+
+
 def _option_value(options: BaseModel, dotted: str) -> Any:
     """The value of the (possibly nested) option ``dotted`` of ``options``."""
     value: Any = options
@@ -321,19 +351,13 @@ class Solver(ABC):
 
     @classmethod
     def make_options(cls, values: dict[str, Any]) -> SolverOptions:
-        """``cls.Options(**values)``; :class:`SolverOptionError` naming the option if invalid."""
+        """``cls.Options(**values)``; :class:`SolverOptionError` naming every invalid option
+        (``supervisor.solver_options.<option>``, nested ones dotted) in its ``problems``."""
         try:
             return cls.Options(**values)
         except ValidationError as exc:
-            err = exc.errors()[0]
-            loc = ".".join(str(p) for p in err.get("loc", ()))
-            if err.get("type") == "extra_forbidden":
-                known = ", ".join(sorted(cls.Options.model_fields))
-                msg = f"unknown option of solver {cls.name!r}; known: {known}"
-            else:
-                msg = f"{err.get('msg', 'invalid value').removeprefix('Value error, ')} " \
-                      f"(solver {cls.name!r})"
-            raise SolverOptionError(f"supervisor.solver_options.{loc}: {msg}") from None
+            problems = [_option_problem(cls.Options, cls.name, err) for err in exc.errors()]
+            raise SolverOptionError(format_problems(problems), problems) from None
 
     @classmethod
     def is_available(cls) -> bool:

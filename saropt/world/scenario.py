@@ -14,7 +14,7 @@ from __future__ import annotations
 import re
 from functools import lru_cache
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
@@ -51,19 +51,30 @@ Rect = Annotated[tuple[NonNegInt, NonNegInt, NonNegInt, NonNegInt],
                  Field(description="[x0, y0, x1, y1], inclusive, 0-based")]
 
 
-def _option_value(v):
-    """A solver option value: a boolean, an integer, a finite number or a text."""
+def _option_value(v, depth: int = 0):
+    """A solver option value: a boolean, an integer, a finite number, a text, a list of those,
+    or a mapping of options (a backend's nested options model).  Its backend's options model
+    checks it further (:func:`saropt.checks.runnable_problems`)."""
     if isinstance(v, (bool, int, str)):
         return v
     if isinstance(v, float):
         if v != v or v in (float("inf"), float("-inf")):
             raise ValueError(f"{v} is not a finite number")
         return v
-    raise ValueError(f"a solver option is a number, a boolean or a text, not {type(v).__name__}")
+    if depth < 4 and isinstance(v, list):
+        return [_option_value(x, depth + 1) for x in v]
+    if depth < 4 and isinstance(v, dict):
+        if not all(isinstance(k, str) for k in v):
+            raise ValueError("the keys of a mapping of solver options are texts")
+        return {k: _option_value(x, depth + 1) for k, x in v.items()}
+    raise ValueError("a solver option is a number, a boolean, a text, a list or a mapping of "
+                     f"options, not {type(v).__name__}")
 
 
-SolverOption = Annotated[bool | int | float | str,
-                         PlainValidator(_option_value, json_schema_input_type=bool | int | float | str)]
+_SCALAR = bool | int | float | str
+SolverOption = Annotated[_SCALAR | list[_SCALAR] | dict[str, Any],
+                         PlainValidator(_option_value,
+                                        json_schema_input_type=_SCALAR | list[_SCALAR] | dict[str, Any])]
 
 
 MAX_RANDOM_OBSTACLE_SHARE = 0.5

@@ -70,7 +70,7 @@ adds ``truncation_error`` to keep the bound valid.
 Other attributes: ``distance`` (N, Lx, Ly) moves from each start (-1 beyond H);
 ``x_visit`` (visit row of every x column); ``meeting`` / ``meeting_pairs`` (the
 ``m_iv`` rows over x for every (robot, victim) pair, chance version);
-``chance_mbig``, ``chance_rhs``; ``col_lower, col_upper, integrality`` of y;
+``chance_rhs``; ``col_lower, col_upper, integrality`` of y;
 ``n_x, n_vars, n_visit, n_sensed, n_rows``.  Methods: ``x_col, encode, decode,
 visits, log_certainty, certainty_gain, objective, predicted_uncertainty,
 violations, is_feasible, arc_pairs`` (moves for an arc-flow formulation, which
@@ -291,8 +291,8 @@ class TimeExpandedModel:
 
     # ------------------------------------------------------------------ rows
     def _build_rows(self) -> None:
+        """The rows of the program, in named groups (``row_groups``), and the matrices of y."""
         p = self.problem
-        lx, ly = self.shape
         groups: list[tuple[str, _Rows]] = []
         nrow = 0
 
@@ -307,8 +307,29 @@ class TimeExpandedModel:
         uniq, inv = np.unique(ij, return_inverse=True)
         add("one_cell", inv, np.arange(self.n_x), np.ones(self.n_x),
             np.full(uniq.size, -np.inf), np.ones(uniq.size))
+        self._add_predecessor_rows(add)
+        # simple paths: n[i, p] <= 1 where p appears in two or more steps
+        multi = np.flatnonzero(self._x_layers >= 2)
+        row_of = np.full(self.n_visit, -1, dtype=np.int64)
+        row_of[multi] = np.arange(multi.size)
+        xs = np.flatnonzero(row_of[self.x_visit] >= 0)
+        add("simple", row_of[self.x_visit[xs]], xs, np.ones(xs.size),
+            np.full(multi.size, -np.inf), np.ones(multi.size))
 
-        # predecessor: x[i,j,p] - sum_{p' in N(p)} x[i,j-1,p'] <= 0 for j >= 2
+        self.chance_pairs: list[tuple[int, int]] = []
+        self.chance_rhs = 0.0
+        self.meeting = sp.csr_matrix((0, self.n_x))
+        self.meeting_pairs: list[tuple[int, int]] = []
+        self.n_vars = self.n_x
+        if p.n_victims and p.chance_epsilon is None:
+            self._add_victim_rows(add)
+        if p.n_victims and p.chance_epsilon is not None:
+            self._build_chance(add)
+        self._assemble(groups, nrow)
+
+    def _add_predecessor_rows(self, add) -> None:
+        """x[i,j,p] - sum_{p' in N(p)} x[i,j-1,p'] <= 0 for j >= 2."""
+        lx, ly = self.shape
         sel = np.flatnonzero(self.x_step >= 2)
         r_l, c_l, v_l = [np.arange(sel.size)], [sel], [np.ones(sel.size)]
         px, py = np.divmod(self.x_cell[sel], ly)
@@ -325,38 +346,26 @@ class TimeExpandedModel:
         add("predecessor", np.concatenate(r_l), np.concatenate(c_l), np.concatenate(v_l),
             np.full(sel.size, -np.inf), np.zeros(sel.size))
 
-        # simple paths: n[i, p] <= 1 where p appears in two or more steps
-        multi = np.flatnonzero(self._x_layers >= 2)
-        row_of = np.full(self.n_visit, -1, dtype=np.int64)
-        row_of[multi] = np.arange(multi.size)
-        xs = np.flatnonzero(row_of[self.x_visit] >= 0)
-        add("simple", row_of[self.x_visit[xs]], xs, np.ones(xs.size),
-            np.full(multi.size, -np.inf), np.ones(multi.size))
+    def _add_victim_rows(self, add) -> None:
+        """Hard exclusivity: at most one visit of a victim's cell over the robots that reach it."""
+        p = self.problem
+        ly = self.shape[1]
+        cells = np.unique(p.victim_pos[:, 0] * ly + p.victim_pos[:, 1])
+        r_l, c_l = [], []
+        k = 0
+        for q in cells:
+            cols = np.flatnonzero(self.x_cell == q)
+            if np.unique(self.x_robot[cols]).size >= 2:
+                r_l.append(np.full(cols.size, k))
+                c_l.append(cols)
+                k += 1
+        if k:
+            rr, cc = np.concatenate(r_l), np.concatenate(c_l)
+            add("victim", rr, cc, np.ones(cc.size), np.full(k, -np.inf), np.ones(k))
 
-        self.chance_pairs: list[tuple[int, int]] = []
-        self.chance_mbig = np.zeros(0)
-        self.chance_rhs = 0.0
-        self.meeting = sp.csr_matrix((0, self.n_x))
-        self.meeting_pairs: list[tuple[int, int]] = []
-        if p.n_victims and p.chance_epsilon is None:
-            cells = np.unique(p.victim_pos[:, 0] * ly + p.victim_pos[:, 1])
-            r_l, c_l = [], []
-            k = 0
-            for q in cells:
-                cols = np.flatnonzero(self.x_cell == q)
-                if np.unique(self.x_robot[cols]).size >= 2:
-                    r_l.append(np.full(cols.size, k))
-                    c_l.append(cols)
-                    k += 1
-            if k:
-                rr, cc = np.concatenate(r_l), np.concatenate(c_l)
-                add("victim", rr, cc, np.ones(cc.size), np.full(k, -np.inf), np.ones(k))
-        self.n_vars = self.n_x
-        if p.n_victims and p.chance_epsilon is not None:
-            self._build_chance(add)
-
+    def _assemble(self, groups: list[tuple[str, _Rows]], nrow: int) -> None:
+        """``A``, the row and column bounds, the objective and the visit and sensing matrices."""
         self.n_rows = nrow
-        names = [g[0] for g in groups]
         self.row_groups: dict[str, slice] = {}
         offset = 0
         for name, g in groups:
@@ -366,18 +375,17 @@ class TimeExpandedModel:
         c = np.concatenate([g.cols for _, g in groups]) if groups else np.zeros(0, int)
         v = np.concatenate([g.vals for _, g in groups]) if groups else np.zeros(0)
         self.A = sp.csr_matrix((v, (r, c)), shape=(nrow, self.n_vars))
-        self.row_lower = np.concatenate([g.lower for _, g in groups]) if names else np.zeros(0)
-        self.row_upper = np.concatenate([g.upper for _, g in groups]) if names else np.zeros(0)
+        self.row_lower = np.concatenate([g.lower for _, g in groups]) if groups else np.zeros(0)
+        self.row_upper = np.concatenate([g.upper for _, g in groups]) if groups else np.zeros(0)
         self.col_lower = np.zeros(self.n_vars)
         self.col_upper = np.ones(self.n_vars)
         self.integrality = np.ones(self.n_vars, dtype=bool)
         self.grade_coef = np.zeros(self.n_vars)
         self.grade_coef[: self.n_x] = self._grade_coef_x
         self.objective_linear = self.problem.w1 * self.grade_coef / self.grade_scale
-        s_rows = self.x_visit
         self.visit_matrix = sp.csr_matrix(
-            (np.ones(self.n_x), (s_rows, np.arange(self.n_x))), shape=(self.n_visit, self.n_vars)
-        )
+            (np.ones(self.n_x), (self.x_visit, np.arange(self.n_x))),
+            shape=(self.n_visit, self.n_vars))
         self.sensing = (self.sensing_visit @ self.visit_matrix).tocsr()
 
     def _build_chance(self, add) -> None:
@@ -420,7 +428,6 @@ class TimeExpandedModel:
                     chance_pairs.append(pairs[k])
                     big.append(mbig[k])
         self.chance_pairs = chance_pairs
-        self.chance_mbig = np.array(big)
         nb = len(chance_pairs)
         self.n_vars = self.n_x + nb
         if nb == 0:

@@ -70,47 +70,26 @@ def _local_graph(allowed: np.ndarray, start: tuple[int, int]):
     return cells, s, nbr
 
 
-def bnb_best_path(
-    rho: np.ndarray,
-    free: np.ndarray,
-    region: np.ndarray,
-    start: tuple[int, int],
-    params: PlannerParams,
-) -> PathResult:
-    """Grade-maximising simple path inside the region (exact unless the node budget runs out).
-
-    ``rho``, ``free``, ``region`` are ``(Lx, Ly)`` arrays (``free``/``region`` bool), ``start``
-    the robot's cell.  Returns a :class:`PathResult` ``(path, grade)`` whose
-    ``proven_optimal`` says whether the search finished.
-    """
-    rho, allowed, start = check_inputs(rho, free, region, start)
+def _depth_cap(r: np.ndarray, s: int, params: PlannerParams) -> int:
+    """The number of path positions that can possibly add a positive gain (at least 1)."""
     lam, c1, c2 = float(params.lam), float(params.c1), float(params.c2)
-    cells, s, nbr = _local_graph(allowed, start)
-    n = len(cells)
-    r = rho[cells[:, 0], cells[:, 1]]
-
-    # depth cap: number of positions that can possibly add a positive gain
     rest = np.delete(r, s)
-    l_max = n if params.max_length is None else min(n, int(params.max_length))
-    if rest.size and l_max > 1:
-        j = np.arange(1, l_max)
-        l_max = 1 + int(np.count_nonzero(c2 * lam**j * rest.max() - c1 > 0.0))
-    else:
-        l_max = 1
-    stay = np.array([start], dtype=int)
-    if l_max <= 1:
-        return PathResult(stay, path_grade(stay, rho, lam, c1, c2), True, 0)
+    l_max = len(r) if params.max_length is None else min(len(r), int(params.max_length))
+    if not (rest.size and l_max > 1):
+        return 1
+    j = np.arange(1, l_max)
+    return 1 + int(np.count_nonzero(c2 * lam**j * rest.max() - c1 > 0.0))
 
-    lam_pow = lam ** np.arange(l_max)
-    coef = c2 * lam_pow  # w_j(c) = coef[j] * rho(c) - c1
 
-    # sorted bound B_j, j = 0..l_max (distinct cells, best priorities first)
-    rs = np.sort(rest)[::-1][: l_max - 1]
+def _bounds(r: np.ndarray, s: int, nbr: np.ndarray, coef: np.ndarray, c1: float) -> list[list[float]]:
+    """``bound[j][c]``: an upper bound on what positions ``j..`` of a path entering ``c`` at
+    position ``j`` add: the walk bound ``U_j(c)`` (column ``n``: "no neighbour") capped by the
+    sorted bound ``B_j`` (the best distinct priorities, best first)."""
+    n, l_max = len(r), len(coef)
+    rs = np.sort(np.delete(r, s))[::-1][: l_max - 1]
     pos = np.arange(l_max + 1)[:, None] + np.arange(rs.size)[None, :]
     terms = coef[np.minimum(pos, l_max - 1)] * rs[None, :] - c1
     sorted_bound = np.where(pos < l_max, np.maximum(terms, 0.0), 0.0).sum(axis=1)
-
-    # walk bound U_j(c) (rows j = 0..l_max, column n = "no neighbour"), then min with B_j
     r_pad = np.append(r, 0.0)
     gain = coef[:, None] * r_pad[None, :] - c1  # (l_max, n + 1)
     nbr_t = np.ascontiguousarray(nbr.T)  # (8, n): reducing over axis 0 is fast
@@ -119,15 +98,21 @@ def bnb_best_path(
     for j in range(l_max - 1, 0, -1):
         v = (gain[j] + walk[j + 1]).take(nbr_t)
         np.maximum(np.maximum.reduce(v, axis=0), 0.0, out=walk[j, :n])
-    bound_l = np.minimum(walk, sorted_bound[:, None]).tolist()
+    return np.minimum(walk, sorted_bound[:, None]).tolist()
 
-    r_l = r_pad.tolist()
+
+def _depth_first(r: np.ndarray, s: int, nbr: np.ndarray, coef: np.ndarray, c1: float,
+                 budget: float) -> tuple[list[int], bool, int]:
+    """The best path (cell indices from ``s``) by depth-first branch and bound, whether the
+    search finished within ``budget`` nodes, and the nodes used."""
+    n, l_max = len(r), len(coef)
+    bound_l = _bounds(r, s, nbr, coef, c1)
+    r_l = np.append(r, 0.0).tolist()
     coef_l = coef.tolist()
     nbr_l = nbr.tolist()
     visited = [False] * n + [True]  # index n = "no neighbour", never entered
     visited[s] = True
     path = [s]
-    budget = float("inf") if params.node_budget is None else params.node_budget
     best = coef_l[0] * r_l[s] - c1
     best_path = [s]
     nodes = 0
@@ -150,8 +135,7 @@ def bnb_best_path(
             kids.sort(key=first, reverse=True)  # stable: direction order on ties
         return kids
 
-    # iterative depth-first search (no recursion limit); a frame = (children, cur, depth)
-    proven = True
+    # iterative (no recursion limit); a frame = (children, cur, depth)
     stack = [(iter(children(s, 1, best)), best, 1)]
     while stack:
         kids, cur, depth = stack[-1]
@@ -163,7 +147,7 @@ def bnb_best_path(
                 continue
             nodes += 1
             if nodes > budget:
-                break
+                return best_path, False, int(budget)
             if d > thr:
                 best = cur + d
                 best_path = path + [m]
@@ -175,13 +159,36 @@ def bnb_best_path(
                     stack.append((iter(grand), cur + d, depth + 1))
                     descended = True
                     break
-        if nodes > budget:
-            proven = False
-            nodes = budget
-            break
         if not descended:
             stack.pop()
             if stack:
                 visited[path.pop()] = False
+    return best_path, True, nodes
+
+
+def bnb_best_path(
+    rho: np.ndarray,
+    free: np.ndarray,
+    region: np.ndarray,
+    start: tuple[int, int],
+    params: PlannerParams,
+) -> PathResult:
+    """Grade-maximising simple path inside the region (exact unless the node budget runs out).
+
+    ``rho``, ``free``, ``region`` are ``(Lx, Ly)`` arrays (``free``/``region`` bool), ``start``
+    the robot's cell.  Returns a :class:`PathResult` ``(path, grade)`` whose
+    ``proven_optimal`` says whether the search finished.
+    """
+    rho, allowed, start = check_inputs(rho, free, region, start)
+    lam, c1, c2 = float(params.lam), float(params.c1), float(params.c2)
+    cells, s, nbr = _local_graph(allowed, start)
+    r = rho[cells[:, 0], cells[:, 1]]
+    l_max = _depth_cap(r, s, params)
+    if l_max <= 1:
+        stay = np.array([start], dtype=int)
+        return PathResult(stay, path_grade(stay, rho, lam, c1, c2), True, 0)
+    coef = c2 * lam ** np.arange(l_max)  # w_j(c) = coef[j] * rho(c) - c1
+    budget = float("inf") if params.node_budget is None else params.node_budget
+    best_path, proven, nodes = _depth_first(r, s, nbr, coef, c1, budget)
     out = cells[best_path].astype(int)
     return PathResult(out, path_grade(out, rho, lam, c1, c2), proven, nodes)

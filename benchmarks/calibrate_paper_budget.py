@@ -27,7 +27,7 @@ import numpy as np
 
 from saropt.registry import build_controller
 from saropt.metrics import run_metrics
-from saropt.world.profiles import deep_merge
+from saropt.world.merge import deep_merge
 from saropt.world.scenario import DEFAULT_SCENARIO_PATH, parse_scenario, read_yaml
 from saropt.simulation import seed_streams, simulate
 

@@ -30,6 +30,7 @@ def runnable_problems(scn, controller=None, solver=None) -> list[Problem]:
     from saropt.simulation import seed_streams
     from saropt.solvers.base import Solver
     from saropt.world.layout import build_layout
+    from saropt.world.merge import deep_merge
 
     controller = scn.controller if controller is None else controller
     solver = scn.solver if solver is None else solver
@@ -47,8 +48,8 @@ def runnable_problems(scn, controller=None, solver=None) -> list[Problem]:
     elif not isinstance(solver, Solver):
         try:
             cls = SOLVERS.get_class(solver)
-            cls.make_options({**cls.budgets.get(scn.supervisor.budget, {}),
-                              **scenario_solver_options(scn)})
+            cls.make_options(deep_merge(cls.budgets.get(scn.supervisor.budget, {}),
+                                        scenario_solver_options(scn)))
         except InputError as exc:
             problems += _solver_problems(exc)
     try:

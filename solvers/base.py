@@ -32,7 +32,8 @@ propagates out of :meth:`Solver.solve`.
 
 Budgets: every backend stops on a deterministic work budget (iterations, nodes,
 evaluations, ...: option fields of its own) chosen by the presets "small",
-"default" and "large"; options given explicitly override the preset.  A wall-clock
+"default" and "large"; options given explicitly override the preset (a nested
+options model given as a mapping merges with the preset's key by key).  A wall-clock
 limit exists only when ``time_limit_s`` is set; then ``ctx.deadline`` is the
 moment the search must stop and the status TIME_LIMIT says that it did.
 """
@@ -55,6 +56,7 @@ from saropt.extras import install_line, missing_modules
 from saropt.formulations.evaluator import evaluate
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.repair import repair
+from saropt.world.merge import deep_merge
 
 __all__ = [
     "BOUND_TOLERANCE",
@@ -341,7 +343,7 @@ class Solver(ABC):
             raise SolverOptionError(f"supervisor.budget: {budget!r} is not one of "
                                     f"{', '.join(self.budgets)} (solver {self.name!r})")
         self.budget = budget
-        self.options = self.make_options({**self.budgets[budget], **options})
+        self.options = self.make_options(deep_merge(self.budgets[budget], options))
         for part in self.optional_parts:
             if _option_value(self.options, part.option) == part.value and part.missing():
                 raise SolverUnavailable(f"supervisor.solver_options.{part.option}: "

@@ -59,6 +59,7 @@ from pydantic import (
 
 from saropt.registry import CONTROLLERS, SOLVERS, RegistryError
 from saropt.errors import InputError, format_problems, format_validation_error, validation_problems
+from saropt.world.merge import deep_merge
 from saropt.world.scenario import DEFAULT_SCENARIO_PATH, Scenario, parse_scenario, read_yaml
 
 __all__ = [
@@ -305,16 +306,6 @@ class RunTask:
     plots: bool = True
 
 
-def _deep_merge(base: dict, over: dict) -> dict:
-    out = dict(base)
-    for k, v in over.items():
-        if isinstance(v, dict) and isinstance(out.get(k), dict):
-            out[k] = _deep_merge(out[k], v)
-        else:
-            out[k] = v
-    return out
-
-
 def _base_data(spec: StudySpec, source: str, folder: Path) -> tuple[dict, str]:
     """The base scenario as a plain mapping, and the label to name it in errors."""
     if isinstance(spec.base, dict):
@@ -347,7 +338,7 @@ def parse_study(data: object, source: str = "study", folder: Path | None = None)
     variants = spec.scenarios or [Variant(name=_safe(base_scn.name))]
     scenarios = []
     for k, var in enumerate(variants):
-        merged = _deep_merge(base, var.overrides)
+        merged = deep_merge(base, var.overrides)
         merged["name"] = var.name
         scn = parse_scenario(merged, f"{source}: scenarios.{k}.overrides ({var.name})")
         scenarios.append((var.name, scn, merged))

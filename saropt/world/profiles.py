@@ -24,6 +24,8 @@ from __future__ import annotations
 import copy
 from typing import Any
 
+from saropt.world.merge import deep_merge
+
 __all__ = [
     "DEFAULT_PROFILE",
     "PAPER_E_V",
@@ -71,17 +73,6 @@ PROFILES: dict[str, dict[str, Any]] = {
     },
 }
 """profile name -> the partial scenario mapping it sets (YAML key names)."""
-
-
-def deep_merge(base: dict, over: dict) -> dict:
-    """``base`` updated by ``over``: mappings merge key by key, everything else is replaced."""
-    out = copy.deepcopy(base)
-    for k, v in over.items():
-        if isinstance(v, dict) and isinstance(out.get(k), dict):
-            out[k] = deep_merge(out[k], v)
-        else:
-            out[k] = copy.deepcopy(v)
-    return out
 
 
 def apply_profile(data: dict) -> dict:

@@ -141,11 +141,15 @@ def run(scenario: str | Path | Mapping[str, Any] | Scenario | None = None, *,
     return _result(rec, run_metrics(rec))
 
 
-def solve(problem: Any, solver: Any = "milp", warm_start: Sequence[np.ndarray] | None = None,
+def solve(problem: Any, solver: Any = None, warm_start: Sequence[np.ndarray] | None = None,
           **options: Any):
-    """Solve one :class:`~saropt.formulations.problem.SupervisorProblem` (or a path to a saved one)."""
+    """Solve one :class:`~saropt.formulations.problem.SupervisorProblem` (or a path to a saved
+    one) with ``solver`` (default: the scenario's default backend, ``paths``) and its options."""
     from saropt.formulations.problem import SupervisorProblem
     from saropt.registry import make_solver
+
+    if solver is None:
+        solver = Scenario.model_fields["solver"].default
 
     if isinstance(problem, (str, Path)):
         path = problem

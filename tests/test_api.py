@@ -78,3 +78,14 @@ def test_save_into_a_file_is_an_input_error(tmp_path):
     f.write_text("x")
     with pytest.raises(InputError, match="afile"):
         r.save(f)
+
+
+def test_solve_defaults_to_the_scenarios_default_backend():
+    from test_solver_conformance import make_problem
+
+    from saropt.world.scenario import Scenario
+
+    problem = make_problem("small", "hard", 0, True)
+    result = saropt.solve(problem)
+    assert result.solver == Scenario.model_fields["solver"].default == "paths"
+    assert result.status.has_solution

@@ -276,7 +276,6 @@ class MilpFormulation:
         order = np.lexsort((self.tangent_a, self.tangent_cell))
         self._sorted_cell = self.tangent_cell[order]
         self._sorted_a = self.tangent_a[order]
-        self._cell_start = np.searchsorted(self._sorted_cell, np.arange(self.n_q + 1))
 
     def cut_rows(self, start: int = 0):
         """Tangent rows ``start ..`` as ``(CSR over all columns, lower, upper)``."""

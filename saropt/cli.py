@@ -215,7 +215,7 @@ def cmd_schema(args) -> int:
 
 
 def cmd_solvers(args) -> int:
-    from saropt.registry import solver_infos
+    from saropt.solver_info import solver_infos
 
     for info in solver_infos():
         print(info.line())

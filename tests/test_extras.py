@@ -11,8 +11,12 @@ import importlib.util
 import subprocess
 import sys
 import textwrap
-import tomllib
 from pathlib import Path
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10: the test extra installs tomli
+    import tomli as tomllib
 
 import pytest
 
@@ -56,7 +60,9 @@ def test_core_dependencies_hold_no_extra_and_test_installs_every_extra():
     extras = project["optional-dependencies"]
     assert set(EXTRAS) | {"all", "test", "bench"} == set(extras)
     assert extras["all"] == [f"saropt[{','.join(sorted(EXTRAS, key=list(EXTRAS).index))}]"]
-    assert "saropt[all]" in extras["test"] and any(r.startswith("PyYAML") for r in extras["test"])
+    test = extras["test"]
+    assert "saropt[all]" in test
+    assert {"pytest", "hypothesis", "PyYAML", "jsonschema"} <= {r.split(">")[0] for r in test}
 
 
 def test_install_line_names_the_extra():
@@ -137,3 +143,32 @@ def test_an_optional_part_of_a_backend_is_refused_with_the_install_line(monkeypa
                        r"\(solver 'with-part'\) needs pyscipopt, which is not installed: "
                        r'pip install "saropt\[scip\]"'):
         WithPart(engine="scip")
+
+
+def test_solvers_lists_a_missing_optional_part_with_its_install_line(monkeypatch):
+    from saropt.registry import SOLVERS
+    from saropt.solver_info import solver_infos
+    from saropt.solvers.base import OptionalPart, SolverOptions
+    from saropt.solvers.warm import WarmStartSolver
+
+    class EngineOptions(SolverOptions):
+        engine: str = "own"
+
+    class WithPart(WarmStartSolver):
+        name = "with-part"
+        Options = EngineOptions
+        optional_parts = (OptionalPart("engine", "scip", ("pyscipopt",)),)
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "pyscipopt" else real(name, *a))
+    SOLVERS.register("with-part", WithPart)
+    try:
+        infos = {i.name: i for i in solver_infos()}
+    finally:
+        SOLVERS.unregister("with-part")
+    line = infos["with-part"].line()
+    assert infos["with-part"].available and "available" in line
+    assert line.endswith("; not installed: engine='scip' needs pyscipopt: "
+                         'pip install "saropt[scip]"')
+    assert not infos["scip"].available and infos["scip"].install == 'pip install "saropt[scip]"'

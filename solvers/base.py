@@ -348,7 +348,7 @@ class Solver(ABC):
             if _option_value(self.options, part.option) == part.value and part.missing():
                 raise SolverUnavailable(f"supervisor.solver_options.{part.option}: "
                                         f"{part.value!r} (solver {self.name!r}) needs "
-                                        f"{', '.join(part.missing())}, which is not installed: "
+                                        f"{', '.join(part.missing())} (not installed): "
                                         f"{install_line(part.missing())}")
 
     @classmethod

@@ -116,7 +116,7 @@ def test_without_the_extras_a_mission_runs_and_the_missing_parts_say_how_to_inst
     """.replace("STUDY", repr(str(ROOT / "studies" / "cases" / "case1.yaml"))), tmp_path)
     assert out.returncode == 0, out.stderr
     assert "steps 3" in out.stdout
-    assert 'scip: solver: solver \'scip\' needs pyscipopt, which is not installed: ' \
+    assert 'scip: solver: solver \'scip\' needs pyscipopt (not installed): ' \
            'pip install "saropt[scip]"' in out.stdout
     assert "dask exit 2" in out.stdout
     assert 'pip install "saropt[dask]"' in out.stderr and "Traceback" not in out.stderr
@@ -140,7 +140,7 @@ def test_an_optional_part_of_a_backend_is_refused_with_the_install_line(monkeypa
     assert [p.option for p in WithPart.missing_parts()] == ["engine"]
     assert WithPart(engine="own").options.engine == "own"
     with pytest.raises(SolverUnavailable, match=r"supervisor\.solver_options\.engine: 'scip' "
-                       r"\(solver 'with-part'\) needs pyscipopt, which is not installed: "
+                       r"\(solver 'with-part'\) needs pyscipopt \(not installed\): "
                        r'pip install "saropt\[scip\]"'):
         WithPart(engine="scip")
 

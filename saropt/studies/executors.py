@@ -198,7 +198,7 @@ def check_executor(jobs: int, executor: str, scheduler: str | None) -> None:
     if scheduler is not None and executor != "dask":
         raise InputError("--scheduler: needs --executor dask")
     if executor == "dask" and (missing := missing_modules(("dask", "distributed"))):
-        raise InputError(f"--executor dask: needs {', '.join(missing)}, which is not installed: "
+        raise InputError(f"--executor dask: needs {', '.join(missing)} (not installed): "
                          f"{install_line(missing)}")
 
 

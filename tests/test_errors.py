@@ -47,10 +47,9 @@ PENDING = {
     "saropt/studies/stats.py": "ValueError",
     "saropt/studies/executors.py": "WorkerDied(RuntimeError)",
     "saropt/render.py": "RuntimeError",
-    "formulations/path_enum.py": "ValueError",
+    "formulations/path_columns.py": "ValueError",
+    "solvers/paths/master.py": "ValueError",
     "formulations/path_lagrange.py": "ValueError",
-    "solvers/paths.py": "ValueError",
-    "solvers/path_cuts.py": "RuntimeError",
 }
 
 

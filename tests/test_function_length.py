@@ -16,7 +16,6 @@ PENDING = {
     "saropt/render.py::Animator.__init__",
     "saropt/studies/claims.py::general_claims",
     "saropt/studies/report.py::write_report",
-    "formulations/path_enum.py::_enumerate",
 }
 
 

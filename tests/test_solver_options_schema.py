@@ -109,3 +109,14 @@ def test_saropt_schema_prints_the_typed_schema(capsys):
     printed = json.loads(capsys.readouterr().out)
     assert printed == json.loads(json.dumps(typed_scenario_schema()))
     assert "milp.options" in printed["$defs"]
+
+
+def test_a_nested_options_model_is_checked_key_by_key(schema):
+    found = dict(problems(scenario("paths", {"advanced": {"pol": 3, "max_rounds": 0}})))
+    assert found["supervisor.solver_options.advanced.pol"] == \
+        "unknown option of solver 'paths'; did you mean `pool`?"
+    assert "solver 'paths'" in found["supervisor.solver_options.advanced.max_rounds"]
+    assert problems(scenario("paths", {"work": 1000, "advanced": {"pool": 4}},
+                             supervisor={"budget": "small"})) == []
+    assert errors(schema, scenario("paths", {"advanced": {"pool": 4}})) == []
+    assert any("pol" in e for e in errors(schema, scenario("paths", {"advanced": {"pol": 4}})))

@@ -1,36 +1,48 @@
-"""Step-by-step environments on saropt's simulator: PettingZoo ``ParallelEnv`` and Gymnasium ``Env``.
+"""Step-by-step environments on saropt's simulator: PettingZoo ``ParallelEnv``, Gymnasium ``Env``
+and ``VectorEnv``.
 
 - :class:`SarParallelEnv` (PettingZoo, needs ``pettingzoo`` and ``gymnasium``): one
   agent per robot.
 - :class:`SarGymEnv` (Gymnasium, needs ``gymnasium``): one robot, the others driven
-  by a saropt controller; registered as ``saropt/SearchAndRescue-v0``.
-- :class:`ControllerPolicy`: a saropt controller as a policy on either.
-- :class:`EnvConfig`, :class:`RewardConfig`: observation channels, reward terms,
-  episode end, rendering.
+  by a saropt controller; its id ``saropt/SearchAndRescue-v0`` is registered by
+  importing :mod:`saropt.env.registration`.
+- :class:`SarVectorEnv` (a Gymnasium ``VectorEnv``) and :class:`SarBatchedParallelEnv`
+  (the PettingZoo API with a world axis): ``B`` worlds stepped together in numpy.
+- :class:`ControllerPolicy`: a saropt controller as a policy on the single envs.
+- :class:`EnvConfig`, :class:`RewardConfig`: observation (full maps or the egocentric
+  window), reward terms, episode end, rendering.
 
-Both environments step one :class:`saropt.simulation.Simulation`, the simulator of
-``saropt solve``.  Install the optional packages with ``pip install 'saropt[env]'``;
-``import saropt`` never needs them, and this package imports them only when an
-environment class is first used.
+The single environments step one :class:`saropt.simulation.Simulation`, the simulator
+of ``saropt solve``; the vector environments a :class:`saropt.env.batch.BatchWorld`,
+world by world the same numbers.  Install the optional packages with
+``pip install 'saropt[env]'``.  Importing this package imports nothing else and
+registers nothing: each name is imported on first use.
 """
 
 from __future__ import annotations
 
 import importlib
 
-from saropt.env.config import CHANNELS, EnvConfig, RewardConfig
-from saropt.env.policy import ControllerPolicy, paths_to_moves
-from saropt.simulation import MOVES
+__all__ = ["CHANNELS", "GYM_ID", "MOVES", "ControllerPolicy", "EnvConfig", "RewardConfig",
+           "SarBatchedParallelEnv", "SarGymEnv", "SarParallelEnv", "SarVectorEnv", "parallel_env",
+           "paths_to_moves"]
 
-__all__ = ["CHANNELS", "MOVES", "ControllerPolicy", "EnvConfig", "RewardConfig", "SarGymEnv",
-           "SarParallelEnv", "parallel_env", "paths_to_moves"]
-
+#: name -> (module, the optional packages it needs)
 _LAZY = {
+    "CHANNELS": ("saropt.env.config", ()),
+    "EnvConfig": ("saropt.env.config", ()),
+    "RewardConfig": ("saropt.env.config", ()),
+    "ControllerPolicy": ("saropt.env.policy", ()),
+    "paths_to_moves": ("saropt.env.policy", ()),
+    "MOVES": ("saropt.simulation", ()),
     "SarParallelEnv": ("saropt.env.parallel", ("pettingzoo", "gymnasium")),
     "parallel_env": ("saropt.env.parallel", ("pettingzoo", "gymnasium")),
     "SarGymEnv": ("saropt.env.single", ("gymnasium",)),
+    "SarVectorEnv": ("saropt.env.vector", ("gymnasium",)),
+    "SarBatchedParallelEnv": ("saropt.env.vector", ("gymnasium",)),
 }
 
+#: The Gymnasium id of :class:`SarGymEnv`, registered by importing :mod:`saropt.env.registration`.
 GYM_ID = "saropt/SearchAndRescue-v0"
 
 
@@ -54,14 +66,5 @@ def __getattr__(name: str):
     raise AttributeError(f"module 'saropt.env' has no attribute {name!r}")
 
 
-def _register() -> None:
-    """Register :class:`SarGymEnv` with Gymnasium as ``saropt/SearchAndRescue-v0`` (if installed)."""
-    try:
-        import gymnasium
-    except ImportError:
-        return
-    if GYM_ID not in gymnasium.registry:
-        gymnasium.register(id=GYM_ID, entry_point="saropt.env.single:SarGymEnv")
-
-
-_register()
+def __dir__() -> list[str]:
+    return sorted(__all__)

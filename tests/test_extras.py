@@ -25,7 +25,8 @@ from saropt.extras import EXTRAS, extra_of, install_line, missing_modules
 ROOT = Path(__file__).resolve().parent.parent
 HIDDEN = sorted({m for mods in EXTRAS.values() for m in mods} | {"yaml"})
 # modules that exist for an extra and import its library at their top
-NEEDS_EXTRA = {"saropt.env.parallel", "saropt.env.single"}
+NEEDS_EXTRA = {"saropt.env.parallel", "saropt.env.single", "saropt.env.vector",
+               "saropt.env.registration"}
 
 HIDE = f"""
 import importlib.abc, sys

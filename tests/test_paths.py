@@ -353,7 +353,7 @@ def test_a_wrong_bound_is_an_error(monkeypatch) -> None:
 def test_unknown_or_invalid_option_is_named() -> None:
     with pytest.raises(InputError, match="max_pair"):
         PathsSolver(max_pair=3)
-    with pytest.raises(InputError, match=r"advanced\.max_pair.*known: .*max_pairs"):
+    with pytest.raises(InputError, match=r"advanced\.max_pair: unknown option .*`max_pairs`"):
         PathsSolver(advanced={"max_pair": 3})
     with pytest.raises(InputError, match="gap_tol"):
         PathsSolver(gap_tol=-1)

@@ -8,7 +8,9 @@ An exception raised by the library (saropt/, formulations/, solvers/) is one of
 - a ``ValueError`` raised inside a pydantic validator, which pydantic reports as a
   ``ValidationError`` and the loaders turn into an :class:`InputError` naming the key.
 
-A bare ``raise`` and ``raise exc`` of a caught exception pass the error on unchanged.
+A bare ``raise`` and ``raise exc`` of a caught exception pass the error on unchanged; a
+raise inside a ``try`` whose handler catches that class is the function's own control
+flow, and a private class (``_Name``) is caught by its own module: neither reaches a caller.
 """
 
 from __future__ import annotations
@@ -100,22 +102,38 @@ def _validators(tree: ast.Module) -> set[str]:
 
 def raises(path: Path) -> list[tuple[int, str, str]]:
     """``(line, exception class name, enclosing function)`` of every ``raise X`` / ``raise X(...)``
-    of a class in ``path`` (a bare ``raise`` and ``raise caught`` left out)."""
+    of a class in ``path`` (a bare ``raise``, ``raise caught`` and a raise inside a ``try``
+    that catches its class by name left out)."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
     out = []
 
-    def visit(node: ast.AST, func: str) -> None:
+    def visit(node: ast.AST, func: str, caught: frozenset) -> None:
         for child in ast.iter_child_nodes(node):
             if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                visit(child, child.name)
+                visit(child, child.name, frozenset())
                 continue
-            if isinstance(child, ast.Raise) and child.exc is not None:
-                name = _name(child.exc)
-                if isinstance(child.exc, ast.Call) or name[:1].isupper():
-                    out.append((child.lineno, name, func))
-            visit(child, func)
+            if isinstance(child, ast.Try):
+                names = {n for h in child.handlers if h.type is not None
+                         for n in (_name(e) for e in (h.type.elts if isinstance(h.type, ast.Tuple)
+                                                      else [h.type]))}
+                for stmt in child.body:
+                    visit_one(stmt, func, caught | names)
+                for part in (*child.handlers, *child.orelse, *child.finalbody):
+                    visit_one(part, func, caught)
+                continue
+            visit_one(child, func, caught)
 
-    visit(tree, "")
+    def visit_one(child: ast.AST, func: str, caught: frozenset) -> None:
+        if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            visit(child, child.name, frozenset())
+            return
+        if isinstance(child, ast.Raise) and child.exc is not None:
+            name = _name(child.exc)
+            if (isinstance(child.exc, ast.Call) or name[:1].isupper()) and name not in caught:
+                out.append((child.lineno, name, func))
+        visit(child, func, caught)
+
+    visit(tree, "", frozenset())
     return out
 
 
@@ -124,6 +142,8 @@ def undeclared(path: Path, bases: dict[str, list[str]]) -> list[str]:
     validators = _validators(ast.parse(path.read_text(encoding="utf-8")))
     bad = []
     for line, name, func in raises(path):
+        if name.startswith("_"):
+            continue
         found = roots(name, bases)
         if found & DECLARED or found & set(BUILTINS):
             continue

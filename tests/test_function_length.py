@@ -14,8 +14,6 @@ MAX_LINES = 80
 # test_pending_is_current, so it is removed as soon as its function is split.
 PENDING = {
     "saropt/render.py::Animator.__init__",
-    "saropt/studies/claims.py::general_claims",
-    "saropt/studies/report.py::write_report",
 }
 
 

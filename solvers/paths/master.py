@@ -26,6 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 from saropt.formulations.path_master import MasterModel
 from saropt.solvers.highs_engine import new_highs
+from saropt.solvers.interrupt import optimize_scip, run_highs
 from saropt.solvers.paths.failures import HighsFailure
 from saropt.solvers.paths.work import Clock
 
@@ -116,7 +117,7 @@ class _HighsMaster:
             sol = self.hs.HighsSolution()
             sol.col_value = list(map(float, start))
             h.setSolution(sol)
-        if h.run() == self.hs.HighsStatus.kError:
+        if run_highs(h) == self.hs.HighsStatus.kError:
             raise HighsFailure("HiGHS failed on the master program: "
                                + h.modelStatusToString(h.getModelStatus()))
         info = h.getInfo()
@@ -187,7 +188,7 @@ class _ScipMaster:
             for var, val in zip(self.vars, start.tolist()):
                 s.setSolVal(sol, var, val)
             s.addSol(sol, free=True)
-        s.optimize()
+        optimize_scip(s)
         x = None
         if s.getNSols() > 0:
             best = s.getBestSol()

@@ -1,7 +1,6 @@
 """The optional parts: the core runs without any extra, and a missing part says how to install it.
 
-The libraries of every extra (and PyYAML, which only the tests use) are hidden from
-a fresh interpreter by an import hook, which then imports every module of the
+The libraries of every extra are hidden from a fresh interpreter by an import hook, which then imports every module of the
 library, lists the solvers, solves a short mission and asks for the missing parts.
 """
 
@@ -23,7 +22,7 @@ import pytest
 from saropt.extras import EXTRAS, extra_of, install_line, missing_modules
 
 ROOT = Path(__file__).resolve().parent.parent
-HIDDEN = sorted({m for mods in EXTRAS.values() for m in mods} | {"yaml"})
+HIDDEN = sorted({m for mods in EXTRAS.values() for m in mods})
 # modules that exist for an extra and import its library at their top
 NEEDS_EXTRA = {"saropt.env.parallel", "saropt.env.single", "saropt.env.vector",
                "saropt.env.registration"}
@@ -53,7 +52,7 @@ def pyproject() -> dict:
 def test_core_dependencies_hold_no_extra_and_test_installs_every_extra():
     project = pyproject()["project"]
     core = " ".join(project["dependencies"]).lower()
-    for lib in ("pyscipopt", "dask", "gymnasium", "pettingzoo", "imageio-ffmpeg", "pyyaml"):
+    for lib in ("pyscipopt", "dask", "gymnasium", "pettingzoo", "imageio-ffmpeg"):
         assert lib not in core, lib
     for lib in ("numpy", "scipy", "casadi", "cvxpy", "clarabel", "scikit-fuzzy", "networkx",
                 "highspy", "pydantic", "matplotlib", "imageio", "tqdm", "ruamel.yaml"):

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import zipfile
 from collections.abc import Iterator
 from dataclasses import MISSING, dataclass, fields
@@ -31,7 +32,7 @@ from saropt.metrics import rise_times
 from saropt.world.sensor import Sensor, apply_scan
 from saropt.simulation import Detection, RunRecord
 
-__all__ = ["SCENARIO_FILE", "StoredRun", "load_run"]
+__all__ = ["SCENARIO_FILE", "StoredRun", "as_run", "load_run"]
 
 SCENARIO_FILE = "scenario.json"
 _TRAJ = ("step", "robot", "x", "y")
@@ -70,6 +71,7 @@ class StoredRun:
     sensors: tuple[Sensor, ...]
     detections: tuple[Detection, ...]
     supervisor_calls: tuple[SupervisorCall, ...]
+    solver_used: bool | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -127,7 +129,35 @@ class StoredRun:
             conflict=np.asarray(rec.conflict, dtype=bool),
             sensors=tuple(Sensor(float(r.perception_radius), float(r.eta)) for r in scn.robots),
             detections=tuple(rec.detections), supervisor_calls=tuple(rec.supervisor_calls),
+            solver_used=_solver_used(scn.controller),
         )
+
+
+def _solver_used(controller: str) -> bool | None:
+    """Whether the registered controller ``controller`` calls a solver (None: not registered)."""
+    from saropt.checks import uses_solver
+    from saropt.registry import RegistryError
+
+    try:
+        return uses_solver(controller)
+    except RegistryError:
+        return None
+
+
+def as_run(run) -> StoredRun:
+    """``run`` as a :class:`StoredRun`: a StoredRun, a :class:`~saropt.simulation.RunRecord`, a
+    :class:`~saropt.api.RunResult` (anything with a ``record``), or the path of a run folder
+    (read by :func:`load_run`; InputError if it is not one).  TypeError for anything else."""
+    if isinstance(run, StoredRun):
+        return run
+    if isinstance(run, RunRecord):
+        return StoredRun.from_record(run)
+    if isinstance(getattr(run, "record", None), RunRecord):
+        return StoredRun.from_record(run.record)
+    if isinstance(run, (str, os.PathLike)):
+        return load_run(run)
+    raise TypeError(f"expected a RunResult, a run folder, a RunRecord or a StoredRun, not "
+                    f"{type(run).__name__}")
 
 
 # ---------------------------------------------------------------- reading a run directory
@@ -291,7 +321,7 @@ def load_run(run_dir: str | Path) -> StoredRun:
         victim_track=vtrack, health_track=htrack, certainty_total=ts[:, 1],
         certainty_percent=ts[:, 2], found=ts[:, 3].astype(int), deceased=ts[:, 4].astype(int),
         conflict=ts[:, 6].astype(bool), sensors=sensors, detections=detections,
-        supervisor_calls=calls,
+        supervisor_calls=calls, solver_used=_solver_used(controller),
     )
     _check_replay(run, run_dir)
     return run

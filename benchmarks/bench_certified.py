@@ -177,14 +177,12 @@ def _fmt(v, fmt: str) -> str:
 
 
 def plot(rows: list[dict], path_png: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from saropt.plots import new_figure
 
     colours = {s: c for s, c in zip(SETTINGS, ("C0", "C1", "C2", "C3"))}
     for backend in sorted({r["solver"] for r in rows} & {"paths", "milp", "scip"}):
-        fig, ax = plt.subplots(figsize=(7, 4.5))
+        fig = new_figure((7, 4.5))
+        ax = fig.subplots()
         mine = [r for r in rows if r["solver"] == backend]
         for setting in SETTINGS:
             sel = [r for r in mine if r["setting"] == setting]
@@ -218,7 +216,6 @@ def plot(rows: list[dict], path_png: Path) -> None:
         ax.legend(fontsize=8)
         fig.tight_layout()
         fig.savefig(path_png.with_name(f"gap_vs_work_{backend}.png"), dpi=120)
-        plt.close(fig)
 
 
 def main() -> None:

@@ -158,6 +158,10 @@ def cmd_solve(args) -> int:
     return 0
 
 
+RENDER_FLAGS = {"fps": "--fps", "fmt": "--format", "out": "--out"}
+"""The flag of each parameter of :mod:`saropt.render` (its errors name the parameter)."""
+
+
 def _fps(text: str) -> int:
     from saropt.render import check_fps
 
@@ -169,17 +173,21 @@ def _fps(text: str) -> int:
 
 
 def cmd_render(args) -> int:
+    from saropt.errors import ParameterError
     from saropt.render import resolve_output, write_animation
     from saropt.stored import load_run
 
-    fps = _fps(args.fps)
-    out, fmt = resolve_output(args.run_dir, args.out, args.format)
-    run = load_run(args.run_dir)
-    tick, close = _progress(run.steps + 1, args.quiet, "render")
     try:
-        path = write_animation(run, out, fmt=fmt, fps=fps, progress=tick)
-    finally:
-        close()
+        fps = _fps(args.fps)
+        out, fmt = resolve_output(args.run_dir, args.out, args.format)
+        run = load_run(args.run_dir)
+        tick, close = _progress(run.steps + 1, args.quiet, "render")
+        try:
+            path = write_animation(run, out, fmt=fmt, fps=fps, progress=tick)
+        finally:
+            close()
+    except ParameterError as exc:
+        raise InputError(exc.named(RENDER_FLAGS.get(exc.parameter, exc.parameter))) from None
     if not args.quiet:
         print(f"wrote {path}: {run.steps + 1} frames, {path.stat().st_size / 1e6:.1f} MB")
     return 0

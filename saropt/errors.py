@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import difflib
 
-__all__ = ["InputError", "Problem", "format_validation_error", "validation_problems"]
+__all__ = ["InputError", "ParameterError", "Problem", "format_validation_error",
+           "validation_problems"]
 
 Problem = tuple[str, str]
 """One problem of an input: the dotted key (or flag, or path) and the reason."""
@@ -21,6 +22,23 @@ class InputError(ValueError):
     def __init__(self, message: str, problems: list[Problem] | None = None) -> None:
         super().__init__(message)
         self.problems: list[Problem] = list(problems or [])
+
+
+class ParameterError(InputError):
+    """A bad value of the library parameter ``parameter``: ``"<parameter> [<value>]: <reason>"``.
+
+    A front end that calls the parameter something else (the command line: a flag) says
+    so with :meth:`named`.
+    """
+
+    def __init__(self, parameter: str, reason: str, value: object = None) -> None:
+        self.parameter, self.reason, self.value = parameter, reason, value
+        super().__init__(self.named(parameter), [(parameter, reason)])
+
+    def named(self, name: str) -> str:
+        """The message with the parameter called ``name``."""
+        value = "" if self.value is None else f" {self.value}"
+        return f"{name}{value}: {self.reason}"
 
 
 class CrossCheckError(ValueError):

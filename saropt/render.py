@@ -1,21 +1,26 @@
 """Animations of a stored run (``saropt render``, ``saropt solve --animate``): GIF or MP4.
 
 One frame per step, ``steps + 1`` in all (frame k shows the world after step k).
-A frame shows the certainty map (20 bands of 5 %), the obstacles, each robot with
-its perception field (dashed circle of radius r_p) and its path so far (the last
-:data:`RECENT` moves drawn bold), the victims as stars coloured by health (10
-bands; a cross once deceased) with a black ring once found, a status line (step
-counter, certainty, victims found and deceased), a red flag on the steps at which
-the supervisor was called, and a strip below the map with S(k) so far, the
-supervisor calls (red ticks) and the detections (green triangles).
+A frame shows the certainty map (20 bands of 5 %), the obstacles, each robot in its
+colour and marker (:mod:`saropt.colours`) with its perception field (dashed circle of
+radius r_p) and its path so far (the last :data:`RECENT` moves drawn bold), the
+victims as stars filled by health (10 bands of the viridis scale; grey once
+deceased) with a black ring once found, a status line (step counter, certainty,
+victims found and deceased), a red flag on the steps at which the supervisor was
+called, and a strip below the map with S(k) so far, the supervisor calls (red
+ticks) and the detections (victim stars).
 
 Frames are drawn by blitting: the figure's static parts are drawn once and copied,
 then every frame restores that background and redraws only the artists that move
-(:class:`Animator`).  GIF frames are quantised to one palette for the whole film (no
-dithering), so that unchanged pixels stay identical from frame to frame and the GIF
-writer stores them as transparent; MP4 goes through imageio-ffmpeg (libx264).
-Everything is computed from the files of the run directory
-(:func:`saropt.stored.load_run`).
+(:class:`Animator`).  The figure is a :class:`matplotlib.figure.Figure` on its own Agg
+canvas; matplotlib's backend is never changed.  GIF frames are quantised to one
+palette for the whole film (no dithering), so that unchanged pixels stay identical
+from frame to frame and the GIF writer stores them as transparent; MP4 goes through
+imageio-ffmpeg (libx264).  Everything is computed from the files of the run directory
+(:func:`saropt.stored.load_run`) or from a run in memory (:func:`saropt.stored.as_run`).
+
+Bad arguments raise :class:`~saropt.errors.ParameterError` naming the parameter
+(``fps``, ``fmt``, ``out``); the command line renames them to its flags.
 """
 
 from __future__ import annotations
@@ -23,11 +28,10 @@ from __future__ import annotations
 import os
 import tempfile
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
 import numpy as np
 from matplotlib.cm import ScalarMappable
 from matplotlib.colors import BoundaryNorm, ListedColormap, to_rgb
@@ -36,24 +40,26 @@ from matplotlib.patches import Circle, Patch
 from matplotlib.ticker import MaxNLocator
 from PIL import Image
 
-from saropt.errors import InputError
-from saropt.metrics import RISE_LEVELS
-from saropt.plots import (
-    CERTAINTY_CMAP,
+from saropt.colours import (
+    CURVE_COLOUR,
+    DEAD_COLOUR,
     OBSTACLE_COLOUR,
     SUPERVISOR_COLOUR,
-    VICTIM_COLOURS,
-    new_figure,
+    VICTIM_MARKER,
     robot_colour,
-    run_title,
+    robot_marker,
 )
-from saropt.stored import StoredRun, load_run
+from saropt.errors import InputError, ParameterError
+from saropt.metrics import RISE_LEVELS
+from saropt.plots import CERTAINTY_CMAP, HEALTH_BANDS, HEALTH_COLOURS, new_figure, run_title
+from saropt.stored import StoredRun, as_run, load_run
 
 __all__ = [
     "FORMATS",
     "MAX_FPS",
     "RECENT",
     "Animator",
+    "FrameLayout",
     "Palette",
     "check_fps",
     "default_output",
@@ -70,14 +76,10 @@ RECENT = 12
 """Moves of each robot's path drawn bold (the older part is thin and pale)."""
 MAX_FPS = 50
 CERTAINTY_BANDS = 20
-HEALTH_BANDS = 10
 DPI = 100
 
-_HEALTH_CMAP = ListedColormap(matplotlib.colormaps["RdYlGn"](np.linspace(0.0, 1.0, HEALTH_BANDS)),
-                              name="saropt_health")
 _CERT_CMAP = ListedColormap(CERTAINTY_CMAP(np.linspace(0.0, 1.0, CERTAINTY_BANDS)),
                             name="saropt_certainty_bands")
-_DEAD = "0.25"
 
 
 def ffmpeg_available() -> bool:
@@ -100,62 +102,107 @@ def _lighten(colour: str, amount: float) -> tuple[float, float, float]:
     return tuple(rgb + (1.0 - rgb) * amount)
 
 
-class Animator:
-    """Draws the frames of one run into a fixed figure (blitting; see the module docstring).
+@dataclass(frozen=True)
+class FrameLayout:
+    """The pixel geometry of a frame: ``cell`` pixels per grid cell, the map's size, the
+    margins, and the frame's ``width`` x ``height`` (multiples of 16, as video encoders want)."""
 
-    ``frame(k, certainty)`` returns frame k as an ``(H, W, 3)`` uint8 array (``draw``: the
-    canvas' RGBA pixels without a copy); ``certainty`` is the ``(Lx, Ly)`` map after step
-    k.  ``size`` is ``(H, W)``, both multiples of 16 (as video encoders want).  The map is
-    pasted into the canvas as blocks of ``cell`` x ``cell`` pixels, one per grid cell.
-    """
+    cell: int
+    map_w: int
+    map_h: int
+    width: int
+    height: int
+    legend_cols: int
+    left: int = 58
+    top: int = 74
+    below_map: int = 42
+    strip: int = 78
 
-    def __init__(self, run: StoredRun) -> None:
-        self.run = run
+    @classmethod
+    def of(cls, run: StoredRun) -> FrameLayout:
         lx, ly = run.shape
-        self.cell = c = max(1, min(48, 640 // max(lx, ly)))
+        c = max(1, min(48, 640 // max(lx, ly)))
         map_w, map_h = lx * c, ly * c
-        left, right, top = 58, 150, 74
-        below_map, strip, below_strip = 42, 78, 34
-        width = max(left + map_w + right, 600)  # room for the status line beside a narrow map
+        width = max(58 + map_w + 150, 600)  # room for the status line beside a narrow map
         n_legend = run.n_robots + 4
         ncol = max(1, min(n_legend, width // 175))
         legend_h = 20 * -(-n_legend // ncol) + 8
-        height = top + map_h + below_map + strip + below_strip + legend_h
-        width, height = -(-width // 16) * 16, -(-height // 16) * 16
-        self.size = (height, width)
-        fig = self.fig = new_figure((width / DPI, height / DPI))
+        height = 74 + map_h + 42 + 78 + 34 + legend_h
+        return cls(cell=c, map_w=map_w, map_h=map_h, width=-(-width // 16) * 16,
+                   height=-(-height // 16) * 16, legend_cols=ncol)
+
+    def box(self, x0: float, y0: float, w: float, h: float) -> list[float]:
+        """A box given in pixels from the top-left corner, as figure fractions."""
+        return [x0 / self.width, 1 - (y0 + h) / self.height, w / self.width, h / self.height]
+
+    @property
+    def strip_top(self) -> int:
+        return self.top + self.map_h + self.below_map
+
+
+class Animator:
+    """Draws the frames of one run into a fixed figure (blitting; see the module docstring).
+
+    ``run``: anything :func:`saropt.stored.as_run` takes.  ``frame(k, certainty)`` returns
+    frame k as an ``(H, W, 3)`` uint8 array (``draw``: the canvas' RGBA pixels without a
+    copy); ``certainty`` is the ``(Lx, Ly)`` map after step k.  ``size`` is ``(H, W)``,
+    both multiples of 16.  The map is pasted into the canvas as blocks of ``cell`` x
+    ``cell`` pixels, one per grid cell.
+    """
+
+    def __init__(self, run: Any) -> None:
+        self.run = run = as_run(run)
+        self.layout = lay = FrameLayout.of(run)
+        self.cell = lay.cell
+        self.size = (lay.height, lay.width)
+        self.fig = fig = new_figure((lay.width / DPI, lay.height / DPI))
         fig.set_dpi(DPI)
         fig.patch.set_facecolor("white")
+        self.ax = self._map_axes()
+        self._scales()
+        self.tl = self._strip_axes()
+        self._legend()
+        self.moving: list = []
+        self._robot_artists()
+        self._victim_artists()
+        self._status_artists()
+        self._events()
+        self._snapshot()
 
-        def box(x0, y0, w, h):  # pixels from the top-left corner -> figure fractions
-            return [x0 / width, 1 - (y0 + h) / height, w / width, h / height]
+    # ------------------------------------------------------------ the static parts
 
-        ax = self.ax = fig.add_axes(box(left, top, map_w, map_h))
-        ext = (-0.5, lx - 0.5, -0.5, ly - 0.5)
-        ax.set_xlim(ext[:2])
-        ax.set_ylim(ext[2:])
+    def _map_axes(self):
+        lay, (lx, ly) = self.layout, self.run.shape
+        ax = self.fig.add_axes(lay.box(lay.left, lay.top, lay.map_w, lay.map_h))
+        ax.set_xlim(-0.5, lx - 0.5)
+        ax.set_ylim(-0.5, ly - 0.5)
         for a in (ax.xaxis, ax.yaxis):
             a.set_major_locator(MaxNLocator(integer=True, steps=[1, 2, 5, 10]))
         ax.tick_params(labelsize=8)
         ax.set_xlabel("x [cell]", fontsize=8.5, labelpad=1)
         ax.set_ylabel("y [cell]", fontsize=8.5, labelpad=1)
-        fig.text(left / width, 1 - 8 / height, run_title(run), fontsize=10, weight="bold",
-                 va="top")
+        self.fig.text(lay.left / lay.width, 1 - 8 / lay.height, run_title(self.run), fontsize=10,
+                      weight="bold", va="top")
+        return ax
 
-        # colour scales of the map and of the victims' health (static)
+    def _scales(self) -> None:
+        """The colour scales of the map and of the victims' health, right of the map."""
+        lay = self.layout
         for x, top_value, bands, cmap, label in (
                 (16, 1, CERTAINTY_BANDS, _CERT_CMAP, "scan certainty"),
-                (86, 100, HEALTH_BANDS, _HEALTH_CMAP, "victim health")):
-            cax = fig.add_axes(box(left + map_w + x, top, 12, map_h))
+                (86, 100, HEALTH_BANDS, HEALTH_COLOURS, "victim health")):
+            cax = self.fig.add_axes(lay.box(lay.left + lay.map_w + x, lay.top, 12, lay.map_h))
             sm = ScalarMappable(norm=BoundaryNorm(np.linspace(0, top_value, bands + 1), bands),
                                 cmap=cmap)
-            cb = fig.colorbar(sm, cax=cax, ticks=np.linspace(0, top_value, 6))
+            cb = self.fig.colorbar(sm, cax=cax, ticks=np.linspace(0, top_value, 6))
             cb.set_label(label, fontsize=8, labelpad=2)
             cax.tick_params(labelsize=7)
 
-        # the strip: S(k) over the whole run's time axis
-        tl = self.tl = fig.add_axes(box(left, top + map_h + below_map, map_w, strip))
-        tl.set_xlim(0, max(1, run.steps))
+    def _strip_axes(self):
+        """The strip below the map: S(k) over the whole run's time axis."""
+        lay = self.layout
+        tl = self.fig.add_axes(lay.box(lay.left, lay.strip_top, lay.map_w, lay.strip))
+        tl.set_xlim(0, max(1, self.run.steps))
         tl.set_ylim(0, 100)
         tl.set_yticks([0, 50, 100])
         for lvl in RISE_LEVELS:
@@ -164,66 +211,78 @@ class Animator:
         tl.tick_params(labelsize=7)
         tl.set_xlabel("time step k", fontsize=8, labelpad=1)
         tl.set_ylabel("S(k) [%]", fontsize=8, labelpad=1)
+        return tl
 
-        n = run.n_robots
-        handles = [Line2D([], [], color=robot_colour(i), lw=2, marker="o", mec="k",
+    def _legend(self) -> None:
+        lay = self.layout
+        handles = [Line2D([], [], color=robot_colour(i), lw=2, marker=robot_marker(i), mec="k",
                           label=f"a{i + 1} (r_p {s.radius:g}, eta {s.eta:g})")
-                   for i, s in enumerate(run.sensors)]
+                   for i, s in enumerate(self.run.sensors)]
         handles += [
-            Line2D([], [], marker="*", ls="none", mfc=_HEALTH_CMAP(0.75), mec="k", ms=10,
-                   label="victim (colour: health)"),
+            Line2D([], [], marker=VICTIM_MARKER, ls="none", mfc=HEALTH_COLOURS(0.75), mec="k",
+                   ms=10, label="victim (fill: health)"),
             Line2D([], [], marker="o", ls="none", mfc="none", mec="k", mew=1.5, ms=10,
-                   label="found"),
-            Line2D([], [], marker="X", ls="none", color=_DEAD, ms=7, label="deceased"),
+                   label="ring: found"),
+            Line2D([], [], marker=VICTIM_MARKER, ls="none", mfc=DEAD_COLOUR, mec="k", ms=10,
+                   label="deceased"),
             Patch(fc=OBSTACLE_COLOUR, label="obstacle"),
         ]
-        fig.legend(handles=handles, loc="lower left", ncol=ncol, fontsize=7.5, frameon=False,
-                   bbox_to_anchor=(left / width * 0.5, 2 / height), columnspacing=1.2)
+        self.fig.legend(handles=handles, loc="lower left", ncol=lay.legend_cols, fontsize=7.5,
+                        frameon=False, columnspacing=1.2,
+                        bbox_to_anchor=(lay.left / lay.width * 0.5, 2 / lay.height))
 
-        # the moving parts
-        self._map_lut = _u8(_CERT_CMAP.colors)
-        self._obstacle_rgb = _u8([OBSTACLE_COLOUR])[0]
-        self.moving: list = []
+    # ------------------------------------------------------------ the moving parts
+
+    def _robot_artists(self) -> None:
+        ax = self.ax
         self.trails, self.recent, self.fields, self.robots, self.labels = [], [], [], [], []
-        for i in range(n):
+        for i, sensor in enumerate(self.run.sensors):
             colour = robot_colour(i)
             self.trails.append(ax.plot([], [], "-", color=_lighten(colour, 0.45), lw=1.0,
                                        animated=True)[0])
             self.recent.append(ax.plot([], [], "-", color=colour, lw=2.2, animated=True,
                                        solid_capstyle="round")[0])
-            self.fields.append(ax.add_patch(Circle((0, 0), run.sensors[i].radius, fill=False,
-                                                   ls="--", lw=1.2, color=colour, animated=True)))
-            self.robots.append(ax.plot([], [], "o", color=colour, mec="k", mew=1.5, ms=11,
-                                       animated=True, clip_on=False)[0])
+            self.fields.append(ax.add_patch(Circle((0, 0), sensor.radius, fill=False, ls="--",
+                                                   lw=1.2, color=colour, animated=True)))
+            self.robots.append(ax.plot([], [], robot_marker(i), color=colour, mec="k", mew=1.5,
+                                       ms=11, animated=True, clip_on=False, gid=f"robot:{i}")[0])
             self.labels.append(ax.text(0, 0, f"a{i + 1}", fontsize=7.5, weight="bold",
                                        color=colour, animated=True, va="top",
                                        bbox={"boxstyle": "round,pad=0.1", "fc": "white",
                                              "lw": 0}))
         self.moving += self.trails + self.fields + self.recent
-        ms = max(6.0, min(14.0, 0.9 * c))
-        self.alive = ax.scatter([], [], marker="*", s=ms ** 2, edgecolors="k", linewidths=0.5,
-                                animated=True, zorder=5)
-        self.dead = ax.scatter([], [], marker="X", s=(0.7 * ms) ** 2, c=_DEAD, linewidths=0,
-                               animated=True, zorder=5)
-        self.rings = ax.scatter([], [], marker="o", s=(1.35 * ms) ** 2, facecolors="none",
-                                edgecolors="k", linewidths=1.4, animated=True, zorder=5)
+
+    def _victim_artists(self) -> None:
+        ms = max(6.0, min(14.0, 0.9 * self.cell))
+        self.alive = self.ax.scatter([], [], marker=VICTIM_MARKER, s=ms ** 2, edgecolors="k",
+                                     linewidths=0.5, animated=True, zorder=5)
+        self.dead = self.ax.scatter([], [], marker=VICTIM_MARKER, s=ms ** 2, c=DEAD_COLOUR,
+                                    edgecolors="k", linewidths=0.5, animated=True, zorder=5)
+        self.rings = self.ax.scatter([], [], marker="o", s=(1.35 * ms) ** 2, facecolors="none",
+                                     edgecolors="k", linewidths=1.4, animated=True, zorder=5)
         self.moving += [self.alive, self.dead, self.rings] + self.robots + self.labels
-        self.status = fig.text(left / width, 1 - 30 / height, "", fontsize=9, va="top",
-                               family="monospace", animated=True)
-        self.flag = fig.text(left / width, 1 - 50 / height, "", fontsize=8.5,
+
+    def _status_artists(self) -> None:
+        lay, fig, tl = self.layout, self.fig, self.tl
+        self.status = fig.text(lay.left / lay.width, 1 - 30 / lay.height, "", fontsize=9,
+                               va="top", family="monospace", animated=True)
+        self.flag = fig.text(lay.left / lay.width, 1 - 50 / lay.height, "", fontsize=8.5,
                              va="top", ha="left", color="white", weight="bold", animated=True,
-                             bbox={"boxstyle": "round,pad=0.25", "fc": SUPERVISOR_COLOUR, "lw": 0})
-        self.curve = tl.plot([], [], color="tab:blue", lw=1.4, animated=True)[0]
+                             bbox={"boxstyle": "round,pad=0.25", "fc": SUPERVISOR_COLOUR,
+                                   "lw": 0})
+        self.curve = tl.plot([], [], color=CURVE_COLOUR, lw=1.4, animated=True)[0]
         self.cursor = tl.axvline(0, color="0.3", lw=0.8, animated=True)
         self.call_ticks = tl.plot([], [], "|", color=SUPERVISOR_COLOUR, ms=7, mew=1.1,
                                   animated=True)[0]
-        self.det_ticks = tl.plot([], [], "v", color=VICTIM_COLOURS["found"], mec="k", mew=0.4,
-                                 ms=5, animated=True)[0]
+        self.det_ticks = tl.plot([], [], VICTIM_MARKER, color=HEALTH_COLOURS(0.75), mec="k",
+                                 mew=0.4, ms=7, animated=True)[0]
         self.moving += [self.status, self.flag, self.curve, self.cursor, self.call_ticks,
                         self.det_ticks]
-        self.moving += list(ax.spines.values())
+        self.moving += list(self.ax.spines.values())
 
-        # what each step shows
+    def _events(self) -> None:
+        """What each step shows: the supervisor calls and the victims' first detections."""
+        run = self.run
         calls: dict[int, list] = {}
         for call in run.supervisor_calls:
             calls.setdefault(int(call.step), []).append(call)
@@ -236,15 +295,22 @@ class Animator:
                 self.first_found[v] = d.step
         self.det_steps = np.array(sorted(d.step for d in first.values()), dtype=int)
         self.steps = np.arange(run.steps + 1)
+
+    def _snapshot(self) -> None:
+        """Draw the static parts once, keep them, and find the map's pixels in the canvas."""
+        lay = self.layout
+        self._map_lut = _u8(_CERT_CMAP.colors)
+        self._obstacle_rgb = _u8([OBSTACLE_COLOUR])[0]
         self.fig.canvas.draw()
         self.background = self.fig.canvas.copy_from_bbox(self.fig.bbox)
-        # the map is pasted into the canvas' pixels: cell (x, y) is a c x c block
-        bb = ax.get_window_extent()
+        bb = self.ax.get_window_extent()
         self._map_x0 = int(round(bb.x0))
-        self._map_y0 = height - int(round(bb.y1))
-        if (int(round(bb.width)), int(round(bb.height))) != (map_w, map_h):
+        self._map_y0 = lay.height - int(round(bb.y1))
+        if (int(round(bb.width)), int(round(bb.height))) != (lay.map_w, lay.map_h):
             raise RuntimeError(f"map axes of {bb.width} x {bb.height} pixels, expected "
-                               f"{map_w} x {map_h}")
+                               f"{lay.map_w} x {lay.map_h}")
+
+    # ------------------------------------------------------------ one frame
 
     def map_rgb(self, certainty: np.ndarray) -> np.ndarray:
         """The map of one step as ``(Ly, Lx, 3)`` uint8 cell colours, row 0 the top row."""
@@ -263,27 +329,31 @@ class Animator:
         h, w = block.shape[:2]
         buf[self._map_y0:self._map_y0 + h, self._map_x0:self._map_x0 + w, :3] = block
 
-    def update(self, k: int, certainty: np.ndarray) -> None:
-        """Set every moving artist to step ``k``."""
-        run = self.run
-        for i in range(run.n_robots):
-            p = run.positions[: k + 1, i]
+    def _update_robots(self, k: int) -> None:
+        for i in range(self.run.n_robots):
+            p = self.run.positions[: k + 1, i]
             lo = max(0, k - RECENT)
             self.trails[i].set_data(p[: lo + 1, 0], p[: lo + 1, 1])
             self.recent[i].set_data(p[lo:, 0], p[lo:, 1])
             self.fields[i].center = (float(p[-1, 0]), float(p[-1, 1]))
             self.robots[i].set_data([p[-1, 0]], [p[-1, 1]])
             self.labels[i].set_position((p[-1, 0] + 0.45, p[-1, 1] - 0.45))
-        if run.n_victims:
-            cells = run.victim_track[k].astype(float)
-            health = run.health_track[k]
-            living = health > 0
-            self.alive.set_offsets(cells[living])
-            bands = np.minimum((health[living] / 100.0 * HEALTH_BANDS).astype(int),
-                               HEALTH_BANDS - 1)
-            self.alive.set_facecolors(_HEALTH_CMAP(bands))
-            self.dead.set_offsets(cells[~living])
-            self.rings.set_offsets(cells[self.first_found <= k])
+
+    def _update_victims(self, k: int) -> None:
+        run = self.run
+        if not run.n_victims:
+            return
+        cells = run.victim_track[k].astype(float)
+        health = run.health_track[k]
+        living = health > 0
+        self.alive.set_offsets(cells[living])
+        bands = np.minimum((health[living] / 100.0 * HEALTH_BANDS).astype(int), HEALTH_BANDS - 1)
+        self.alive.set_facecolors(HEALTH_COLOURS(bands))
+        self.dead.set_offsets(cells[~living])
+        self.rings.set_offsets(cells[self.first_found <= k])
+
+    def _update_status(self, k: int) -> None:
+        run = self.run
         pct = run.certainty_percent
         self.status.set_text(f"step {k:>{len(str(run.steps))}d}/{run.steps}   certainty "
                              f"{pct[k]:5.1f} %   found {run.found[k]}/{run.n_victims}   "
@@ -302,6 +372,12 @@ class Animator:
         ds = self.det_steps[self.det_steps <= k]
         self.det_ticks.set_data(ds, pct[ds])
 
+    def update(self, k: int, certainty: np.ndarray) -> None:
+        """Set every moving artist to step ``k``."""
+        self._update_robots(k)
+        self._update_victims(k)
+        self._update_status(k)
+
     def draw(self, k: int, certainty: np.ndarray) -> np.ndarray:
         """Draw frame ``k``; returns the canvas' ``(H, W, 4)`` RGBA pixels (a view, valid until
         the next draw)."""
@@ -318,9 +394,8 @@ class Animator:
         return self.draw(k, certainty)[..., :3].copy()
 
     def close(self) -> None:
-        import matplotlib.pyplot as plt
-
-        plt.close(self.fig)
+        """Let go of the figure (it belongs to no pyplot registry; this frees its artists)."""
+        self.fig.clear()
 
 
 def frames(run: StoredRun, animator: Animator | None = None) -> Iterator[np.ndarray]:
@@ -391,10 +466,11 @@ def gif_palette(run: StoredRun, anim: Animator) -> Palette:
     """The palette of ``run``'s GIF: the scales' and markers' colours exactly, the rest by
     median cut of the first, middle and last frames."""
     exact = np.vstack([
-        anim._map_lut, _u8(_HEALTH_CMAP.colors), _u8([robot_colour(i) for i in range(6)]),
-        _u8([_lighten(robot_colour(i), 0.45) for i in range(6)]),
-        _u8(["white", "black", OBSTACLE_COLOUR, SUPERVISOR_COLOUR, _DEAD, "0.8", "0.3",
-             VICTIM_COLOURS["found"], "tab:blue"]),
+        anim._map_lut, _u8(HEALTH_COLOURS.colors),
+        _u8([robot_colour(i) for i in range(min(run.n_robots, 20))]),
+        _u8([_lighten(robot_colour(i), 0.45) for i in range(min(run.n_robots, 20))]),
+        _u8(["white", "black", OBSTACLE_COLOUR, SUPERVISOR_COLOUR, DEAD_COLOUR, "0.8", "0.3",
+             CURVE_COLOUR]),
     ])
     picks = sorted({0, run.steps // 2, run.steps})
     samples = []
@@ -407,27 +483,26 @@ def gif_palette(run: StoredRun, anim: Animator) -> Palette:
 
 
 def check_fps(fps) -> int:
-    """``fps`` as an int if it is a whole number in 1..MAX_FPS, else InputError naming --fps."""
+    """``fps`` as an int if it is a whole number in 1..MAX_FPS, else ParameterError ``fps``."""
     if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or not 1 <= fps <= MAX_FPS:
-        raise InputError(f"--fps: {fps!r} is not a whole number of frames per second in "
-                         f"1..{MAX_FPS}")
+        raise ParameterError("fps", f"{fps!r} is not a whole number of frames per second in "
+                             f"1..{MAX_FPS}")
     return int(fps)
 
 
-def write_animation(run: StoredRun, path: str | Path, fmt: str = "gif", fps: int = 10,
+def write_animation(run: Any, path: str | Path, fmt: str = "gif", fps: int = 10,
                     progress: Callable[[int], None] | None = None) -> Path:
-    """Write the animation of ``run`` to ``path`` (atomically: a temporary file, then rename).
+    """Write the animation of ``run`` (anything :func:`saropt.stored.as_run` takes) to ``path``
+    (atomically: a temporary file, then rename).
 
     ``fmt`` is ``gif`` or ``mp4`` (MP4 needs imageio-ffmpeg); ``progress`` is called
     with each written frame's step.
     """
     import imageio.v3 as iio
 
+    run = as_run(run)
     fps = check_fps(fps)
-    if fmt not in FORMATS:
-        raise InputError(f"--format: {fmt!r} is not one of {', '.join(FORMATS)}")
-    if fmt == "mp4" and not ffmpeg_available():
-        raise InputError("--format mp4: needs imageio-ffmpeg (pip install 'saropt[video]')")
+    _check_format(fmt)
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".{fmt}", dir=path.parent)
     os.close(fd)
@@ -467,6 +542,13 @@ def write_animation(run: StoredRun, path: str | Path, fmt: str = "gif", fps: int
     return path
 
 
+def _check_format(fmt: str) -> None:
+    if fmt not in FORMATS:
+        raise ParameterError("fmt", f"{fmt!r} is not one of {', '.join(FORMATS)}")
+    if fmt == "mp4" and not ffmpeg_available():
+        raise ParameterError("fmt", "needs imageio-ffmpeg (pip install 'saropt[video]')", "mp4")
+
+
 def default_output(run_dir: str | Path, fmt: str) -> Path:
     """``RUN_DIR/animation.<fmt>``."""
     return Path(run_dir) / f"animation.{fmt}"
@@ -477,42 +559,42 @@ def resolve_output(run_dir: str | Path, out: str | Path | None = None,
     """The file and format to write: ``fmt`` defaults to the suffix of ``out`` (``.gif`` /
     ``.mp4``), else ``gif``; ``out`` defaults to ``RUN_DIR/animation.<fmt>``.
 
-    Raises InputError (naming the flag) for an unknown format, a suffix that does not
+    Raises ParameterError (naming ``fmt`` or ``out``) for an unknown format, a suffix that does not
     match it, a folder that does not exist or cannot be written, or MP4 without
     imageio-ffmpeg.
     """
     if fmt is not None and fmt not in FORMATS:
-        raise InputError(f"--format: {fmt!r} is not one of {', '.join(FORMATS)}")
+        raise ParameterError("fmt", f"{fmt!r} is not one of {', '.join(FORMATS)}")
     if out is not None:
         out = Path(out)
         suffix = out.suffix.lower().lstrip(".")
         if fmt is None:
             if suffix not in FORMATS:
-                raise InputError(f"--out {out}: name a .gif or .mp4 file (or give --format)")
+                raise ParameterError("out", "name a .gif or .mp4 file (or give the format)", out)
             fmt = suffix
         elif suffix != fmt:
-            raise InputError(f"--out {out}: the suffix does not match --format {fmt}")
+            raise ParameterError("out", f"the suffix does not match the format {fmt}", out)
         if out.is_dir():
-            raise InputError(f"--out {out}: is a directory")
+            raise ParameterError("out", "is a directory", out)
         parent = out.parent
         if not parent.is_dir():
-            raise InputError(f"--out {out}: the folder {parent} does not exist")
+            raise ParameterError("out", f"the folder {parent} does not exist", out)
         if not os.access(parent, os.W_OK):
-            raise InputError(f"--out {out}: {parent} is not writable")
+            raise ParameterError("out", f"{parent} is not writable", out)
     fmt = fmt or "gif"
-    if fmt == "mp4" and not ffmpeg_available():
-        raise InputError("--format mp4: needs imageio-ffmpeg (pip install 'saropt[video]')")
+    _check_format(fmt)
     if out is None:
         out = default_output(run_dir, fmt)
         if Path(run_dir).is_dir() and not os.access(run_dir, os.W_OK):
-            raise InputError(f"{run_dir}: not writable (give --out)")
+            raise InputError(f"{run_dir}: not writable; write the animation to another file")
     return out, fmt
 
 
 def render_run(run_dir: str | Path, out: str | Path | None = None, fmt: str | None = None,
                fps: int = 10, progress: Callable[[int], None] | None = None) -> Path:
     """Animate the run stored in ``run_dir`` (see :func:`resolve_output` for ``out`` and
-    ``fmt``); returns the written file.  Bad input raises InputError naming the path or flag.
+    ``fmt``); returns the written file.  Bad input raises InputError naming the path or the
+    parameter.
     """
     fps = check_fps(fps)
     out, fmt = resolve_output(run_dir, out, fmt)

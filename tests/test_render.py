@@ -16,13 +16,8 @@ from matplotlib.colors import to_rgb
 from saropt.api import run_scenario
 from saropt.cli import main
 from saropt.metrics import RISE_LEVELS
-from saropt.plots import (
-    OBSTACLE_COLOUR,
-    ROBOT_COLOURS,
-    VICTIM_COLOURS,
-    certainty_figure,
-    paths_figure,
-)
+from saropt.colours import OBSTACLE_COLOUR, ROBOT_COLOURS
+from saropt.plots import TAIL_STEPS, certainty_figure, paths_figure, visit_counts
 from saropt.render import Animator, ffmpeg_available, gif_palette
 from saropt.world.scenario import parse_scenario
 from saropt.stored import StoredRun, load_run
@@ -292,42 +287,79 @@ def test_paths_figure(stored):
     np.testing.assert_array_equal(overlay[..., 3].T > 0, run.obstacles)
     for i in range(run.n_robots):
         start, end = _by_gid(ax, f"start:{i}")[0], _by_gid(ax, f"end:{i}")[0]
-        off = 0.12 * (i - (run.n_robots - 1) / 2)
-        np.testing.assert_allclose([start.get_xdata()[0], start.get_ydata()[0]],
-                                   run.positions[0, i] + off)
-        np.testing.assert_allclose([end.get_xdata()[0], end.get_ydata()[0]],
-                                   run.positions[-1, i] + off)
-        assert start.get_marker() == "o" and end.get_marker() == "s"
-        assert to_rgb(start.get_color()) == to_rgb(ROBOT_COLOURS[i])
-        _by_gid(ax, f"path:{i}")
-    # victims sit where they were first detected, annotated with that step
+        # exactly on the cells: no offsets
+        np.testing.assert_array_equal([start.get_xdata()[0], start.get_ydata()[0]],
+                                      run.positions[0, i])
+        np.testing.assert_array_equal([end.get_xdata()[0], end.get_ydata()[0]],
+                                      run.positions[-1, i])
+        assert start.get_marker() == "o" and end.get_marker() == "o"
+        assert to_rgb(start.get_markerfacecolor()) == (1.0, 1.0, 1.0)
+        assert to_rgb(start.get_markeredgecolor()) == to_rgb(ROBOT_COLOURS[i])
+        assert to_rgb(end.get_markerfacecolor()) == to_rgb(ROBOT_COLOURS[i])
+        segs = _by_gid(ax, f"path:{i}")[0].get_segments()
+        np.testing.assert_array_equal(np.vstack([segs[0][:1]] + [s[1:] for s in segs]),
+                                      run.positions[:, i])
+    # victims: found ones ringed where they were first detected, annotated with that step
     first = run.first_detections()
-    found = _by_gid(ax, "victims:found")[0]
-    cells = {(x, y) for x, y in zip(found.get_xdata(), found.get_ydata())}
-    assert cells == {tuple(map(float, run.victim_track[d.step, v])) for v, d in first.items()
-                     if d.health > 0}
+    rings = _by_gid(ax, "victims:found")[0].get_offsets()
+    assert {tuple(c) for c in np.asarray(rings)} == {
+        tuple(map(float, run.victim_track[d.step, v])) for v, d in first.items()}
+    assert len(_by_gid(ax, "victims")[0].get_offsets()) == run.n_victims
     notes = sorted(int(t.get_text()) for t in ax.texts if t.get_text().isdigit())
     assert notes == sorted(d.step for d in first.values())
-    labels = [t.get_text() for t in ax.get_legend().get_texts()]
-    assert "a1 (r_p 3, eta 0.1)" in labels and "start" in labels and "end" in labels
-    assert any(lbl.startswith("victim found") for lbl in labels)
+    legend = fig.legends[0]
+    labels = [t.get_text() for t in legend.get_texts()]
+    assert "a1 (r_p 3, eta 0.1)" in labels
+    # the legend draws start and end as the plot does: hollow start, filled end
+    by_label = dict(zip(labels, legend.legend_handles))
+    start_h = next(h for lbl, h in by_label.items() if lbl.startswith("hollow: start"))
+    end_h = next(h for lbl, h in by_label.items() if lbl.startswith("filled: end"))
+    assert to_rgb(start_h.get_markerfacecolor()) == (1.0, 1.0, 1.0)
+    assert to_rgb(end_h.get_markerfacecolor()) != (1.0, 1.0, 1.0)
+    assert any(lbl.startswith("ring: found") for lbl in labels)
 
 
-def test_robot_palette_never_meets_the_victim_markers():
-    victims = [np.array(to_rgb(c)) for c in VICTIM_COLOURS.values()]
-    for r in ROBOT_COLOURS:
-        rgb = np.array(to_rgb(r))
-        assert min(np.abs(rgb - v).sum() for v in victims) > 0.4, r
+def _paths_ax(run):
+    return paths_figure(run).axes[0]
 
 
-def test_paths_figure_of_a_long_run_fades_its_paths(stored):
-    rec = stored[1]
-    run = StoredRun.from_record(rec)
-    long = replace(run, steps=61)  # the same arrays, drawn as a long run
-    ax = paths_figure(long).axes[0]
-    coll = _by_gid(ax, "path:0")[0]
-    colours = coll.get_colors()
+def _long(run: StoredRun) -> StoredRun:
+    """``run`` walked there, back and there again: a legal run of 3 * STEPS steps."""
+    pos = np.concatenate([run.positions, run.positions[::-1][1:], run.positions[1:]])
+    steps = len(pos) - 1
+    pad = np.full(steps - run.steps, 1)
+    return replace(run, steps=steps, positions=pos,
+                   found=np.concatenate([run.found, pad * run.found[-1]]),
+                   certainty_percent=np.concatenate([run.certainty_percent,
+                                                     pad * run.certainty_percent[-1]]))
+
+
+def test_paths_fade_from_pale_to_full_colour_with_a_time_key(stored):
+    run = load_run(stored[0])
+    fig = paths_figure(run)
+    colours = _by_gid(fig.axes[0], "path:0")[0].get_colors()
     assert len(colours) == STEPS and colours[0][:3].sum() > colours[-1][:3].sum()
+    np.testing.assert_allclose(colours[-1][:3], to_rgb(ROBOT_COLOURS[0]))
+    key = next(a for a in fig.axes if a.get_gid() == "time_key")
+    assert key.get_xlim() == (0, STEPS)
+
+
+def test_a_long_run_draws_its_last_steps_beside_a_coverage_map(stored):
+    long = _long(load_run(stored[0]))
+    assert long.steps > TAIL_STEPS
+    fig = paths_figure(long)
+    segs = _by_gid(fig.axes[0], "path:0")[0].get_segments()
+    assert len(segs) == TAIL_STEPS
+    np.testing.assert_array_equal(segs[-1][1], long.positions[-1, 0])
+    key = next(a for a in fig.axes if a.get_gid() == "time_key")
+    assert key.get_xlim() == (long.steps - TAIL_STEPS, long.steps)
+    visits = visit_counts(long)
+    assert visits.sum() == (long.steps + 1) * long.n_robots
+    x, y = long.positions[0, 0]
+    assert visits[x, y] == int(((long.positions[:, :, 0] == x)
+                                & (long.positions[:, :, 1] == y)).sum())
+    image = next(a for ax in fig.axes for a in ax.get_images() if a.get_gid() == "visits")
+    np.testing.assert_array_equal(image.get_array().T, visits)
 
 
 def test_certainty_figure(stored):
@@ -346,8 +378,11 @@ def test_certainty_figure(stored):
     for lvl in RISE_LEVELS:
         t = rise[str(lvl)]
         assert (f"{lvl} %: k = {t}" if t is not None else f"{lvl} %: not reached") in notes
-    dets = np.concatenate([a.get_xdata() for a in _by_gid(ax, "detections")])
-    assert sorted(dets) == sorted(d.step for d in run.first_detections().values())
+    dets = _by_gid(ax, "detections")[0]
+    first = run.first_detections().values()
+    assert sorted(np.asarray(dets.get_offsets())[:, 0]) == sorted(d.step for d in first)
+    assert dets.get_paths()[0].vertices.shape == _by_gid(_paths_ax(run), "victims")[0] \
+        .get_paths()[0].vertices.shape  # the same star as in paths.png
     calls = np.concatenate([a.get_xdata() for a in _by_gid(ax, "supervisor_calls")])
     assert sorted(calls) == sorted(c.step for c in run.supervisor_calls)
     labels = [t.get_text() for t in ax.get_legend().get_texts()]

@@ -18,14 +18,11 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.patches import Circle
 
 from saropt.plots import ROBOT_COLOURS as _ROBOT_COLOURS
-from saropt.plots import figure_png
+from saropt.plots import figure_png, new_figure
 from saropt.studies.aggregate import Group, RunData
 
 __all__ = [
@@ -188,7 +185,7 @@ def _panel(ax, run: RunData, label: str) -> object:
                     fontsize=8, color=colour, weight="bold", zorder=10, bbox=box)
         ax.plot(p[-1, 0], p[-1, 1], "s", color=colour, mec="k", ms=8, zorder=8)
         if i < len(robots):
-            ax.add_patch(plt.Circle(tuple(paths[0, i]), robots[i]["perception_radius"], fill=False,
+            ax.add_patch(Circle(tuple(paths[0, i]), robots[i]["perception_radius"], fill=False,
                                     ls=":", color=colour, lw=1.2, zorder=4))
     m = run.metrics
     ax.set_xlim(-0.5, lx - 0.5)
@@ -209,7 +206,8 @@ def case_paths_figure(scenario: str, groups: list[Group]) -> bytes:
     tall = ly > 1.4 * lx
     w = 4.8 * lx / max(lx, ly) + 1.5 if not tall else 3.6
     h = 4.8 * ly / max(lx, ly) + 1.6
-    fig, axes = plt.subplots(1, n, figsize=(w * n + 0.8, h), squeeze=False)
+    fig = new_figure((w * n + 0.8, h))
+    axes = fig.subplots(1, n, squeeze=False)
     im = None
     for ax, g in zip(axes[0], groups):
         im = _panel(ax, representative(g), g.label)

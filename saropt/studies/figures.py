@@ -13,12 +13,9 @@ box (quartiles, whiskers to 1.5 IQR) only where a label has at least
 from __future__ import annotations
 
 import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
-from saropt.plots import figure_png
+from saropt.plots import figure_png, new_figure
 from saropt.studies.aggregate import Group, decision_column, first_detections
 
 __all__ = [
@@ -36,7 +33,7 @@ __all__ = [
 
 def label_colours(groups: list[Group]) -> dict[str, str]:
     """One colour per label, in order of first appearance."""
-    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    cycle = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     out: dict[str, str] = {}
     for g in groups:
         if g.label not in out:
@@ -73,7 +70,8 @@ def _style(label: str, colours: dict[str, str]) -> str:
 
 def certainty_figure(groups: list[Group], colours: dict[str, str], title: str) -> bytes:
     """Total scan certainty S(k) [% of its maximum] over time, per label."""
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig = new_figure((7, 4))
+    ax = fig.subplots()
     for g in groups:
         _band(ax, g.curve("certainty_percent"), colours[g.label], g.label, _style(g.label, colours))
     ax.set_xlabel("time step k")
@@ -114,7 +112,8 @@ def _boxes(ax, data: list[np.ndarray], labels: list[str], colours: list[str], yl
 
 def victims_figure(groups: list[Group], colours: dict[str, str], title: str) -> bytes:
     """(a) victims found and (b) deceased over time; (c) detection step, (d) health at detection."""
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5))
+    fig = new_figure((11, 7.5))
+    axes = fig.subplots(2, 2)
     for g in groups:
         style = _style(g.label, colours)
         _band(axes[0, 0], g.curve("victims_found"), colours[g.label], g.label, style)
@@ -158,7 +157,8 @@ def decision_plot(groups: list[Group], colours: dict[str, str], title: str):
     """
     column = decision_column(groups)
     vals = [g.values(column) for g in groups]
-    fig, ax = plt.subplots(figsize=(7, 0.55 * len(groups) + 1.6))
+    fig = new_figure((7, 0.55 * len(groups) + 1.6))
+    ax = fig.subplots()
     y = np.arange(len(groups))[::-1]
     means = np.array([float(np.nanmean(v)) for v in vals])
     every = np.concatenate(vals)
@@ -198,7 +198,8 @@ def conflicts_plot(groups: list[Group], colours: dict[str, str], title: str):
     No error bars (a count cannot go below 0): the distribution itself.  Returns the figure.
     """
     vals = [g.values("conflict_steps") for g in groups]
-    fig, ax = plt.subplots(figsize=(7, 3.8))
+    fig = new_figure((7, 3.8))
+    ax = fig.subplots()
     _boxes(ax, vals, [g.label for g in groups], [colours[g.label] for g in groups],
            "steps with a search conflict (per run)")
     for k, v in enumerate(vals, start=1):

@@ -256,20 +256,19 @@ def value_figure(tables: dict[str, list[dict]]) -> bytes | None:
     """Closed-loop final certainty against offline J / best J per backend and budget (PNG), or
     None when no row has both."""
     import matplotlib
+    from matplotlib.lines import Line2D
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from saropt.plots import figure_png
+    from saropt.plots import figure_png, new_figure
 
     rows = [r for rs in tables.values() for r in rs
             if r.get("final_certainty_mean") is not None and r.get("j_over_best_j") is not None]
     if not rows:
         return None
-    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    cycle = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     solvers = list(dict.fromkeys(r["solver"] for r in rows))
     markers = {"small": "v", "default": "o", "large": "^"}
-    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    fig = new_figure((7.5, 4.8))
+    ax = fig.subplots()
     for r in rows:
         colour = cycle[solvers.index(r["solver"]) % len(cycle)]
         y, lo, hi = r["final_certainty_mean"], r["final_certainty_ci_low"], r["final_certainty_ci_high"]
@@ -280,9 +279,9 @@ def value_figure(tables: dict[str, list[dict]]) -> bytes | None:
         ax.errorbar([r["j_over_best_j"]], [y], yerr=err, fmt=markers.get(r["budget"], "s"),
                     color=colour, ms=6 if filled else 10, mfc=colour if filled else "none",
                     capsize=3, lw=1)
-    handles = [plt.Line2D([], [], color=cycle[k % len(cycle)], marker="o", ls="", label=s)
+    handles = [Line2D([], [], color=cycle[k % len(cycle)], marker="o", ls="", label=s)
                for k, s in enumerate(solvers)]
-    handles += [plt.Line2D([], [], color="black", marker=m, ls="", label=f"budget {b}",
+    handles += [Line2D([], [], color="black", marker=m, ls="", label=f"budget {b}",
                            mfc="black" if b == "default" else "none")
                 for b, m in markers.items() if any(r["budget"] == b for r in rows)]
     ax.legend(handles=handles, fontsize=8, loc="best", ncol=2)

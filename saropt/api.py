@@ -44,7 +44,7 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class RunResult:
     """The outcome of one run: metrics as attributes, the per-step series as read-only arrays.
 
@@ -52,6 +52,8 @@ class RunResult:
     ``certainty_percent``, ``victims_found``, ``victims_deceased``, ``decision_time_s``,
     ``conflict``; ``positions`` ``(T+1, N, 2)``, ``victim_positions`` ``(T+1, V, 2)``,
     ``victim_health`` ``(T+1, V)``.  ``metrics`` is the content of metrics.json.
+    :meth:`to_frame` gives the same tables as pandas DataFrames; the plot functions of
+    :mod:`saropt.plots` and :mod:`saropt.render` take a RunResult as it is.
     """
 
     scenario: Scenario
@@ -80,6 +82,71 @@ class RunResult:
     @property
     def rise_times(self) -> dict[str, int | None]:
         return dict(self.metrics["rise_times"])
+
+    def summary(self) -> str:
+        """One line: what ran and how it ended."""
+        m = self.metrics
+        scn = self.scenario
+        return (f"{scn.name}: {scn.controller} ({scn.solver}), seed {scn.seed}, {m['steps']} "
+                f"steps, {m['robots']} robots on {m['grid'][0]} x {m['grid'][1]}; final "
+                f"certainty {m['final_certainty_percent']:.1f} %, victims found "
+                f"{m['victims_found']}/{m['victims_total']}, supervisor calls "
+                f"{m['supervisor_calls']} ({m['supervisor_failures']} failed)")
+
+    def __repr__(self) -> str:
+        return f"<RunResult {self.summary()}>"
+
+    def _repr_html_(self) -> str:
+        """A small table of the headline numbers (Jupyter's rich display)."""
+        import html
+
+        m = self.metrics
+        rise = ", ".join(f"{k} %: {'-' if v is None else v}" for k, v in m["rise_times"].items())
+        rows = [("final certainty", f"{m['final_certainty_percent']:.1f} %"),
+                ("rise times (step k)", rise),
+                ("victims found", f"{m['victims_found']}/{m['victims_total']} (alive "
+                                  f"{m['victims_found_alive']})"),
+                ("victims deceased", str(m["victims_deceased"])),
+                ("conflict steps", str(m["conflict_steps"])),
+                ("supervisor calls", f"{m['supervisor_calls']} ({m['supervisor_failures']} "
+                                     "failed)"),
+                ("mean decision time", f"{1000 * m['mean_decision_time_s']:.1f} ms/step")]
+        body = "".join(f"<tr><th style='text-align:left'>{html.escape(k)}</th>"
+                       f"<td style='text-align:left'>{html.escape(v)}</td></tr>" for k, v in rows)
+        scn = self.scenario
+        head = html.escape(f"{scn.name}: {scn.controller} ({scn.solver}), seed {scn.seed}, "
+                           f"{m['steps']} steps, {m['robots']} robots")
+        return f"<b>RunResult</b> {head}<table>{body}</table>"
+
+    def to_frame(self, table: str = "steps"):
+        """A pandas DataFrame (pandas is optional: MissingPackage if it is not installed).
+
+        ``table``: ``"steps"`` (one row per step 0..T, the columns of timeseries.csv),
+        ``"robots"`` (``step, robot, x, y``, as trajectories.csv) or ``"victims"``
+        (``step, victim, x, y, health``, as victims.csv).
+        """
+        from saropt.errors import MissingPackage, ParameterError
+
+        if table not in ("steps", "robots", "victims"):
+            raise ParameterError("table", f"{table!r} is not one of steps, robots, victims")
+        try:
+            import pandas as pd
+        except ImportError:
+            raise MissingPackage("RunResult.to_frame", "pandas") from None
+        if table == "steps":
+            return pd.DataFrame({
+                "step": np.arange(len(self.certainty)), "total_certainty": self.certainty,
+                "certainty_percent": self.certainty_percent,
+                "victims_found": self.victims_found_series,
+                "victims_deceased": self.victims_deceased_series,
+                "decision_time_s": self.decision_time_s, "conflict": self.conflict})
+        cells = self.positions if table == "robots" else self.victim_positions
+        steps, n = cells.shape[:2]
+        data = {"step": np.repeat(np.arange(steps), n), table[:-1]: np.tile(np.arange(n), steps),
+                "x": cells[..., 0].ravel(), "y": cells[..., 1].ravel()}
+        if table == "victims":
+            data["health"] = self.victim_health.ravel()
+        return pd.DataFrame(data)
 
     def save(self, directory: str | Path, plots: bool = True, force: bool = False) -> Path:
         """Write the output contract of ``saropt solve`` into ``directory``, all or nothing.
@@ -119,14 +186,15 @@ def _spec_name(spec: Any) -> str | None:
 
 def run(scenario: str | Path | Mapping[str, Any] | Scenario | None = None, *,
         controller: Any = None, solver: Any = None, steps: int | None = None,
-        seed: int | None = None, progress: Callable[[int], None] | None = None,
+        seed: int | None = None, progress: bool | Callable[[int], None] | None = None,
         problem_sink: Callable | None = None) -> RunResult:
     """Simulate ``scenario`` and return its :class:`RunResult`.
 
     ``controller`` and ``solver`` are registry names, ``"module:Class"`` strings,
     classes or instances (None: the scenario's own); ``steps`` and ``seed`` override
-    the scenario's.  ``problem_sink(problem, warm_start)`` receives every supervisor
-    problem built.
+    the scenario's.  ``progress``: True shows a tqdm progress bar (a widget in a
+    notebook), a callable is called with each finished step.
+    ``problem_sink(problem, warm_start)`` receives every supervisor problem built.
     """
     from saropt.checks import check_runnable
     from saropt.metrics import run_metrics
@@ -136,8 +204,20 @@ def run(scenario: str | Path | Mapping[str, Any] | Scenario | None = None, *,
     scn = with_overrides(scn, controller=_spec_name(controller), solver=_spec_name(solver),
                          steps=steps, seed=seed)
     check_runnable(scn, "scenario", controller, solver)
-    rec = simulate(scn, controller=controller, solver=solver, progress=progress,
-                   problem_sink=problem_sink)
+    bar = None
+    if progress is True:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=scn.steps, desc=scn.name, unit="step")
+        progress = lambda k: bar.update(1)  # noqa: E731
+    elif progress is False:
+        progress = None
+    try:
+        rec = simulate(scn, controller=controller, solver=solver, progress=progress,
+                       problem_sink=problem_sink)
+    finally:
+        if bar is not None:
+            bar.close()
     return _result(rec, run_metrics(rec))
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import difflib
 
-__all__ = ["InputError", "ParameterError", "Problem", "format_validation_error",
+__all__ = ["InputError", "MissingPackage", "ParameterError", "Problem", "format_validation_error",
            "validation_problems"]
 
 Problem = tuple[str, str]
@@ -39,6 +39,16 @@ class ParameterError(InputError):
         """The message with the parameter called ``name``."""
         value = "" if self.value is None else f" {self.value}"
         return f"{name}{value}: {self.reason}"
+
+
+class MissingPackage(InputError):
+    """An optional package that a feature needs is not installed; the message says how to
+    install it."""
+
+    def __init__(self, feature: str, package: str, install: str | None = None) -> None:
+        self.package = package
+        super().__init__(f"{feature} needs {package}, which is not installed "
+                         f"(pip install {install or package})")
 
 
 class CrossCheckError(ValueError):

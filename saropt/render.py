@@ -3,7 +3,8 @@
 One frame per step, ``steps + 1`` in all (frame k shows the world after step k).
 A frame shows the certainty map (20 bands of 5 %), the obstacles, each robot in its
 colour and marker (:mod:`saropt.colours`) with its perception field (dashed circle of
-radius r_p) and its path so far (the last :data:`RECENT` moves drawn bold), the
+radius r_p) and its path over the last :data:`~saropt.plots.TAIL_STEPS` steps (the last
+:data:`RECENT` moves drawn bold), the
 victims as stars filled by health (10 bands of the viridis scale; grey once
 deceased) with a black ring once found, a status line (step counter, certainty,
 victims found and deceased), a red flag on the steps at which the supervisor was
@@ -51,7 +52,14 @@ from saropt.colours import (
 )
 from saropt.errors import InputError, ParameterError
 from saropt.metrics import RISE_LEVELS
-from saropt.plots import CERTAINTY_CMAP, HEALTH_BANDS, HEALTH_COLOURS, new_figure, run_title
+from saropt.plots import (
+    CERTAINTY_CMAP,
+    HEALTH_BANDS,
+    HEALTH_COLOURS,
+    TAIL_STEPS,
+    new_figure,
+    run_title,
+)
 from saropt.stored import StoredRun, as_run, load_run
 
 __all__ = [
@@ -332,8 +340,8 @@ class Animator:
     def _update_robots(self, k: int) -> None:
         for i in range(self.run.n_robots):
             p = self.run.positions[: k + 1, i]
-            lo = max(0, k - RECENT)
-            self.trails[i].set_data(p[: lo + 1, 0], p[: lo + 1, 1])
+            lo, old = max(0, k - RECENT), max(0, k - TAIL_STEPS)
+            self.trails[i].set_data(p[old: lo + 1, 0], p[old: lo + 1, 1])
             self.recent[i].set_data(p[lo:, 0], p[lo:, 1])
             self.fields[i].center = (float(p[-1, 0]), float(p[-1, 1]))
             self.robots[i].set_data([p[-1, 0]], [p[-1, 1]])

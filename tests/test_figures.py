@@ -292,3 +292,14 @@ def test_png_of_a_team_is_a_readable_png(team):
 
     img = Image.open(io.BytesIO(plot_paths(team[0])))
     assert img.size[0] > 600 and img.size[1] > 300
+
+
+def test_the_ten_robot_example_figure_is_in_the_docs():
+    root = Path(saropt.__file__).parents[1]
+    scn = saropt.load_scenario(root / "docs" / "figures" / "ten_robots.yaml")
+    assert len(scn.robots) == 10 and scn.steps > 60  # a long run: paths beside coverage
+    png = root / "docs" / "figures" / "ten_robots_paths.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    readme = (root / "README.md").read_text(encoding="utf-8")
+    assert "(docs/figures/ten_robots_paths.png)" in readme
+    assert "saropt solve docs/figures/ten_robots.yaml" in readme

@@ -1,4 +1,4 @@
-# Ten robots with mixed sensors on the general case's world (40 x 25 cells, 100 random
+# Ten selfish robots with mixed sensors on the general case's world (40 x 25 cells, 100 random
 # obstacles, 25 moving victims): the scenario of docs/figures/ten_robots_paths.png.
 # Redraw the figure with (README, "Figures"):
 #   saropt solve docs/figures/ten_robots.yaml --out saropt-out/ten-robots --force
@@ -26,6 +26,6 @@ robots:
   - {start: [20, 12], perception_radius: 4, eta: 0.2}
   - {start: [10, 8], perception_radius: 3, eta: 0.15}
   - {start: [30, 12], perception_radius: 6, eta: 0.25}
-controller: cooperative
+controller: selfish            # fast to redraw; `--controller cooperative` adds the supervisor
 planner: {lambda: 0.6, c1: 2.0, c2: 5.0}
 supervisor: {tau_int: 30, w1: 1.0, w2: 0.05}

@@ -61,18 +61,30 @@ def _geometry(shape: tuple[int, int]) -> np.ndarray:
     return table
 
 
-def _field_lookup(sim: Simulation) -> tuple[np.ndarray, int]:
-    """``(N, (2H + 3)^2)`` bool: entry ``(dx + H + 1) * (2H + 3) + dy + H + 1`` is True where the
-    offset ``(dx, dy)`` is in robot i's perception field (its stencil, so the test of
-    :meth:`saropt.world.maps.Knowledge.perceive`), False in the border; and ``H``, the
-    largest stencil half-width.  Offsets clipped to ``[-H - 1, H + 1]`` stay outside."""
+def _field_lookup(sim: Simulation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Which cells lie in robot i's perception field around a cell, by the difference of
+    two cells in a grid with a border of ``H`` (the largest stencil half-width):
+    ``bordered`` ``(S + 1,)`` the cell ``(x + H) * (Ly + 2H) + y + H`` of each flat cell
+    (the sentinel maps to 0, never read); ``table`` ``(N * (2 span + 1),)`` bool, entry
+    ``i * (2 span + 1) + span + d`` True where the difference ``d`` of the victim's and the
+    robot's bordered cells is an offset ``(dx, dy)`` of robot i's stencil (the test of
+    :meth:`saropt.world.maps.Knowledge.perceive`); ``rows`` ``(1, N, 1)`` the place of
+    difference 0 in robot i's part.  The border keeps every difference of two grid cells
+    apart from the stencil's: ``|dy - dy'| <= Ly - 1 + H < Ly + 2H``."""
+    lx, ly = sim.shape
     sts = [stencil(float(s.radius), float(s.eta)) for s in sim.sensors]
     h = max(st.half for st in sts)
-    w = 2 * h + 3
-    table = np.zeros((len(sts), w, w), dtype=bool)
+    wide = ly + 2 * h
+    span = (lx + 2 * h) * wide
+    cells = np.arange(lx * ly)
+    bordered = np.zeros(lx * ly + 1, dtype=np.intp)
+    bordered[:-1] = (cells // ly + h) * wide + cells % ly + h
+    length = 2 * span + 1
+    table = np.zeros((len(sts), length), dtype=bool)
     for i, st in enumerate(sts):                # once per robot, at construction
-        table[i, st.dx + h + 1, st.dy + h + 1] = True
-    return table.reshape(len(sts), w * w), h
+        table[i, span + st.dx * wide + st.dy] = True
+    rows = (np.arange(len(sts)) * length + span)[None, :, None]
+    return bordered, table.reshape(-1), rows
 
 
 def _field_tables(sim: Simulation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -123,10 +135,8 @@ class BatchWorld:
         s1 = size + 1
         self._field, sigma, self._count = _field_tables(self.sim)
         self._sigmas = np.tile(sigma, (b, 1)).reshape(-1)          # (B * N * K,)
-        self._inside, self._reach = _field_lookup(self.sim)
-        self._inside_rows = (np.arange(n) * self._inside.shape[1])[None, :, None]
+        self._bordered, self._inside, self._inside_rows = _field_lookup(self.sim)
         self._robot_rows = np.arange(n)[None, :]
-        self._xy = np.divmod(np.arange(s1), ly)
         self._woff = (np.arange(b) * s1)[:, None]                   # world offsets, flat cells
         self._goff = self._woff[:, :, None]
         self._loff = ((np.arange(b)[:, None] * n + np.arange(n)) * s1)[:, :, None]
@@ -152,6 +162,7 @@ class BatchWorld:
         self._free = np.zeros(b * s1, dtype=np.uint8)
         self._mark = np.full(b * s1, -1, dtype=np.int32)
         self._ranked = 0
+        self._ranks = np.arange(64 * max(b * v, 16), dtype=np.int32)[::-1]
         self.victim_cells = np.zeros((b, v), dtype=np.intp)
         self.health = np.zeros((b, v))
         self.found = np.zeros((b, v), dtype=bool)
@@ -164,6 +175,9 @@ class BatchWorld:
         self._rngs: list[np.random.Generator | None] = [None] * b
         self._drawn = np.full(b, self._block)
         self._draws = np.empty((b, self._block, v, 2))
+        self._go = np.zeros((b, self._block, v), dtype=bool)
+        self._q = np.zeros((b, self._block, v), dtype=np.intp)
+        self._aligned: int | None = self._block   # the place in the block, if the same in every world
         self.seeds = np.zeros(b, dtype=np.int64)
 
     # ------------------------------------------------------------------ worlds at step 0
@@ -172,6 +186,8 @@ class BatchWorld:
         (each built by :class:`saropt.simulation.Simulation`, so exactly its step 0)."""
         for w, seed in zip(np.asarray(worlds).tolist(), np.asarray(seeds).tolist()):
             self._load(int(w), int(seed))
+        drawn = self._drawn
+        self._aligned = int(drawn[0]) if (drawn == drawn[0]).all() else None
 
     def _load(self, w: int, seed: int) -> None:
         sim = self.sim
@@ -202,6 +218,7 @@ class BatchWorld:
         self.seen_step[w] = know.seen_step
         self._rngs[w] = sim.walk_rng                 # a new generator per reset
         self._drawn[w] = self._block
+        self._aligned = None
 
     def legal_moves(self) -> np.ndarray:
         """``(B, N, 9)`` bool: which of :data:`saropt.simulation.MOVES` each robot may take now
@@ -250,26 +267,47 @@ class BatchWorld:
         return np.add.reduceat((before - after)[valid], starts).reshape(self.b, self.n)
 
     def _draw(self) -> None:
-        """New blocks of walk numbers for the worlds that used theirs up (one generator each)."""
-        due = np.flatnonzero(self._drawn == self._block)
-        if not len(due):
-            return
-        for w in due.tolist():
-            self._rngs[w].random(out=self._draws[w])       # rng.random((block, V, 2)), in place
+        """New blocks of walk numbers for the worlds that used theirs up (one generator each),
+        kept as ``_go`` (the victim tries to move) and ``_q`` (256 times the interval of its
+        second draw, :data:`saropt.world.victims._THRESHOLDS`), as :class:`VictimWalk` does."""
+        if self._aligned is not None:                       # every world at the same place
+            if self._aligned < self._block:
+                return
+            due = list(range(self.b))
+        else:
+            due = np.flatnonzero(self._drawn == self._block).tolist()
+            if not due:
+                return
+        draws = self._draws
+        for w in due:
+            self._rngs[w].random(out=draws[w])              # rng.random((block, V, 2)), in place
+        if len(due) == self.b:
+            np.greater_equal(draws[..., 0], self._stay, out=self._go)
+            self._q[:] = _THRESHOLDS.searchsorted(draws[..., 1], "right") * 256
+        else:
+            self._go[due] = draws[due, ..., 0] >= self._stay
+            self._q[due] = _THRESHOLDS.searchsorted(draws[due, ..., 1], "right") * 256
         self._drawn[due] = 0
+        if self._aligned is not None:
+            self._aligned = 0
 
     def _walk(self, alive: np.ndarray) -> None:
         """One step of every world's victims' walk, as :meth:`saropt.world.victims.VictimWalk.step`."""
         self._draw()
-        rows = np.arange(self.b)
-        k = self._drawn
-        now = self._draws[rows, k]                          # (B, V, 2)
-        go = (now[..., 0] >= self._stay) & alive
-        self._drawn = k + 1
+        if self._aligned is not None:
+            k = self._aligned
+            go, q = self._go[:, k], self._q[:, k]            # (B, V) views
+            self._aligned = k + 1
+        else:
+            rows = np.arange(self.b)
+            k = self._drawn
+            go, q = self._go[rows, k], self._q[rows, k]      # (B, V)
+        self._drawn += 1
+        go = go & alive
         movers = go.reshape(-1).nonzero()[0]                # world-major, victim order
         if not len(movers):
             return
-        q = _THRESHOLDS.searchsorted(now[..., 1].reshape(-1)[movers], "right") * 256
+        q = q.reshape(-1)[movers]
         world = movers // self.v
         s1 = self.size + 1
         vc = self.victim_cells.reshape(-1)
@@ -299,11 +337,12 @@ class BatchWorld:
         """Which of a round's movers must wait for the next round: from the first mover of
         its world whose options include a cell an earlier mover of the round left or
         entered on (the rule of :meth:`VictimWalk._settled`, world by world)."""
-        m, mark = len(old), self._mark
-        if self._ranked + m >= 2**31 - 1:                   # the ranks start again
+        m, mark, ranks = len(old), self._mark, self._ranks
+        if self._ranked + m > len(ranks):                   # the ranks start again
             mark.fill(-1)
             self._ranked = 0
-        rank = (self._ranked + m - 1 - np.arange(m)).astype(np.int32)   # higher for earlier movers
+        end = len(ranks) - self._ranked
+        rank = ranks[end - m:end]                           # mover j: ranked + m - 1 - j (earlier higher)
         self._ranked += m
         mark[old] = rank
         np.maximum.at(mark, new, rank)
@@ -317,22 +356,15 @@ class BatchWorld:
     def _perceive(self) -> np.ndarray:
         """V and V_i from the fields (distance <= r_p, as the stencil), detections at shared
         cells; ``(B, N)`` the victims each robot found alive for the first time."""
-        xs, ys = self._xy
         rc, vc = self.cells, self.victim_cells
-        h = self._reach + 1
-        dx = xs[vc][:, None, :] - xs[rc][:, :, None]
-        dy = ys[vc][:, None, :] - ys[rc][:, :, None]
-        np.clip(dx, -h, h, out=dx)
-        np.clip(dy, -h, h, out=dy)
-        dx += h
-        dx *= 2 * h + 1
-        dx += dy
-        dx += h + self._inside_rows
-        inside = self._inside.reshape(-1)[dx]                       # (B, N, V)
+        bordered = self._bordered
+        d = bordered[vc][:, None, :] - bordered[rc][:, :, None]            # (B, N, V)
+        shared = d == 0
+        d += self._inside_rows
+        inside = self._inside[d]                                          # (B, N, V)
         np.copyto(self.seen_cell, vc[:, None, :], where=inside)
         np.copyto(self.seen_health, self.health[:, None, :], where=inside)
         np.copyto(self.seen_step, self.step[:, None, None], where=inside)
-        shared = vc[:, None, :] == rc[:, :, None]
         if not shared.any():
             np.bitwise_or(inside, self.visited, out=self.known)
             return np.zeros((self.b, self.n), dtype=np.int64)

@@ -176,7 +176,6 @@ class BatchWorld:
         self._drawn = np.full(b, self._block)
         self._draws = np.empty((b, self._block, v, 2))
         self._go = np.zeros((b, self._block, v), dtype=bool)
-        self._q = np.zeros((b, self._block, v), dtype=np.intp)
         self._aligned: int | None = self._block   # the place in the block, if the same in every world
         self.seeds = np.zeros(b, dtype=np.int64)
 
@@ -268,8 +267,7 @@ class BatchWorld:
 
     def _draw(self) -> None:
         """New blocks of walk numbers for the worlds that used theirs up (one generator each),
-        kept as ``_go`` (the victim tries to move) and ``_q`` (256 times the interval of its
-        second draw, :data:`saropt.world.victims._THRESHOLDS`), as :class:`VictimWalk` does."""
+        and ``_go``: whether the victim tries to move (its first draw)."""
         if self._aligned is not None:                       # every world at the same place
             if self._aligned < self._block:
                 return
@@ -283,10 +281,8 @@ class BatchWorld:
             self._rngs[w].random(out=draws[w])              # rng.random((block, V, 2)), in place
         if len(due) == self.b:
             np.greater_equal(draws[..., 0], self._stay, out=self._go)
-            self._q[:] = _THRESHOLDS.searchsorted(draws[..., 1], "right") * 256
         else:
             self._go[due] = draws[due, ..., 0] >= self._stay
-            self._q[due] = _THRESHOLDS.searchsorted(draws[due, ..., 1], "right") * 256
         self._drawn[due] = 0
         if self._aligned is not None:
             self._aligned = 0
@@ -296,18 +292,18 @@ class BatchWorld:
         self._draw()
         if self._aligned is not None:
             k = self._aligned
-            go, q = self._go[:, k], self._q[:, k]            # (B, V) views
+            go, u = self._go[:, k], self._draws[:, k, :, 1]   # (B, V) views
             self._aligned = k + 1
         else:
             rows = np.arange(self.b)
             k = self._drawn
-            go, q = self._go[rows, k], self._q[rows, k]      # (B, V)
+            go, u = self._go[rows, k], self._draws[rows, k, :, 1]      # (B, V)
         self._drawn += 1
         go = go & alive
         movers = go.reshape(-1).nonzero()[0]                # world-major, victim order
         if not len(movers):
             return
-        q = q.reshape(-1)[movers]
+        q = _THRESHOLDS.searchsorted(u.reshape(-1)[movers], "right") * 256
         world = movers // self.v
         s1 = self.size + 1
         vc = self.victim_cells.reshape(-1)

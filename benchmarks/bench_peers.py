@@ -21,6 +21,13 @@ count).  The cases:
    2) after an untimed reset (no world's episode ends within it, so no autoreset is
    timed).
 
+4. the cost of one step of the single environment of case 1, layer by layer, in
+   microseconds: the simulator's step alone (``Simulation.step_moves``: moves, scans
+   eq. 1-4, the victims' walk and health eq. 5-6, detection and victim maps), then with
+   the rewards and the observation buffer's update (``EnvCore.step``), then with the
+   windows cut out, then the whole PettingZoo ``step`` (dicts, infos), beside POGEMA's
+   whole step (rounds interleaved).
+
 The peers are optional (``pip install -e '.[bench]'``); a missing one is reported as
 missing and its rows are left out.  POGEMA 1.4 pins ``pydantic<=1.9`` and Gymnasium 0.28:
 install it beside saropt with ``pip install --no-deps pogema==1.4.0``; this benchmark
@@ -206,6 +213,52 @@ def dsse_rate(dsse, agents: int, size: int, steps: int, repeat: int) -> float:
     return best_rate(one_round, repeat)
 
 
+# ------------------------------------------------------------------ one step, layer by layer
+def breakdown(scenario, config: EnvConfig, pg, steps: int, repeat: int) -> list[tuple[str, float]]:
+    """Microseconds per step of case 1's single env, layer by layer (see the docstring)."""
+    rng = np.random.default_rng(0)
+    moves = rng.integers(0, 9, (steps, 2)).tolist()
+    env = SarParallelEnv(scenario, config)
+    env.reset(seed=0)
+    core, sim = env.core, env.core.sim
+    actions = [dict(zip(env.possible_agents, m)) for m in moves]
+
+    def loop(step, done, reset, items):
+        def one_round():
+            reset()
+            return _timed_loop(step, items, done, reset)
+        return one_round
+
+    def again():
+        env.reset(seed=0)
+
+    rounds = [
+        ("simulator step (Simulation.step_moves)",
+         loop(lambda m: sim.step_moves(m, check=False), lambda r: sim.step_count >= core.max_steps,
+              again, moves)),
+        ("+ rewards, observation buffer (EnvCore.step)",
+         loop(lambda m: core.step(m, check=False), lambda r: r[1] or r[2], again, moves)),
+        ("+ the windows (EnvCore.observations)",
+         loop(lambda m: (core.step(m, check=False), core.observations())[0],
+              lambda r: r[1] or r[2], again, moves)),
+        ("whole SarParallelEnv.step", loop(env.step, lambda r: not env.agents, again, actions)),
+    ]
+    if not isinstance(pg, str):
+        _, Pogema, GridConfig = pg
+        penv = Pogema(grid_config=GridConfig(num_agents=2, size=32, obs_radius=5, density=0.3,
+                                             seed=0, max_episode_steps=256))
+        count = [0]
+
+        def pdone(result) -> bool:
+            count[0] += 1
+            return count[0] % 256 == 0 or all(result[2]) or all(result[3])
+
+        pmoves = rng.integers(0, 5, (steps, 2)).tolist()
+        rounds.append(("POGEMA whole step", loop(penv.step, pdone, lambda: penv.reset(seed=0), pmoves)))
+    rates = best_rates([r for _, r in rounds], repeat)
+    return [(name, 1e6 / rate) for (name, _), rate in zip(rounds, rates)]
+
+
 # ------------------------------------------------------------------ the table
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -257,7 +310,11 @@ def main() -> None:
                                vector_rounds(ten, ego, b, max(vsteps // 4, 10), gym_api=False)], rep)
     add(3, "saropt SarParallelEnv", 10, "100 x 100", "window r=5", tens3)
     add(3, f"saropt SarBatchedParallelEnv B={b}", 10, "100 x 100", "window r=5", vec10, tens3)
+    parts = breakdown(peers, ego, pg, max(steps // 2, 500), rep)
     print_table(rows)
+    print("\none step of case 1's single env (window r=5), layer by layer (CPU us per step):")
+    for name, us in parts:
+        print(f"  {name:48s} {us:7.1f}")
     print_targets(rows, single, single3, vec, gym)
 
 

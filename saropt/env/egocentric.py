@@ -55,6 +55,7 @@ class EgoWindow:
         # (a negative difference indexes from the end: |difference| < span, no overlap)
         self._entry = np.full(2 * span + 1, -1, dtype=np.intp)
         self._entry[(d[:, None] * wide + d[None, :]).reshape(-1)] = np.arange(w * w)
+        self._row_starts: dict[tuple[int, int, int], np.ndarray] = {}
 
     def observe(self, robot_cells: np.ndarray, own_z: np.ndarray, occupancy: np.ndarray,
                 known: np.ndarray, seen_cell: np.ndarray, seen_health: np.ndarray,
@@ -79,7 +80,7 @@ class EgoWindow:
             out[:, :, ch["obstacles"]] = self._gather(occupancy[:, None, :], idx, robot_cells,
                                                       padded, True)
         flat = out.reshape(-1)
-        base = (np.arange(b * n) * (len(self.channels) * ww)).reshape(b, n)
+        base = self._rows(b, n, len(self.channels) * ww)[..., 0]               # (B, N)
         here = self._bordered[robot_cells]                              # (B, N)
         if ("victims" in ch or "health" in ch) and known.size:
             # the window entry of each record's cell: by the difference of bordered cells
@@ -98,12 +99,21 @@ class EgoWindow:
             flat[base.reshape(-1) + c + self.radius * w + self.radius] = 1.0   # the robot itself
         return out.reshape(b, n, len(self.channels), w, w)
 
+    def _rows(self, b: int, m: int, length: int) -> np.ndarray:
+        """``(B, M, 1)``: where row ``(b, m)`` of a ``(B, M, length)`` array starts, flat (kept)."""
+        key = (b, m, length)
+        rows = self._row_starts.get(key)
+        if rows is None:
+            rows = self._row_starts[key] = (np.arange(b * m) * length).reshape(b, m, 1)
+            rows.setflags(write=False)
+        return rows
+
     def _gather(self, maps: np.ndarray, idx: np.ndarray, robot_cells: np.ndarray, padded: bool,
                 pad) -> np.ndarray:
         """``maps`` ``(B, M, S')`` (M = N, or 1 shared by the robots) at the windows ``idx``
         ``(B, N, WW)``, ``pad`` outside the grid."""
         b, m, length = maps.shape
-        rows = (np.arange(b * m) * length).reshape(b, m, 1)
+        rows = self._rows(b, m, length)
         flat = maps.reshape(-1)
         if padded:
             return flat.take(idx + rows)

@@ -316,7 +316,7 @@ class BatchWorld:
             pattern = _BITS @ free[options]
             new = old + self._walk_step[q + pattern]
             late = self._late(old, new, options, world)
-            if not late.any():
+            if late is None:
                 free[old] = 1
                 free[new] = 0
                 vc[movers] = new - world * s1
@@ -329,10 +329,11 @@ class BatchWorld:
             options, world = options[:, late], world[late]
 
     def _late(self, old: np.ndarray, new: np.ndarray, options: np.ndarray,
-              world: np.ndarray) -> np.ndarray:
+              world: np.ndarray) -> np.ndarray | None:
         """Which of a round's movers must wait for the next round: from the first mover of
         its world whose options include a cell an earlier mover of the round left or
-        entered on (the rule of :meth:`VictimWalk._settled`, world by world)."""
+        entered on (the rule of :meth:`VictimWalk._settled`, world by world); None if
+        every mover settles."""
         m, mark, ranks = len(old), self._mark, self._ranks
         if self._ranked + m > len(ranks):                   # the ranks start again
             mark.fill(-1)
@@ -342,9 +343,9 @@ class BatchWorld:
         self._ranked += m
         mark[old] = rank
         np.maximum.at(mark, new, rank)
-        late = (mark[options] > rank).any(axis=0)
+        late = mark[options].max(axis=0) > rank
         if not late.any():
-            return late
+            return None
         seen = np.cumsum(late)
         start = np.searchsorted(world, world)               # each mover's world's first mover
         return (seen - seen[start] + late[start]) > 0

@@ -9,12 +9,9 @@ ROOT = Path(__file__).resolve().parent.parent
 LIBRARY = ("saropt", "formulations", "solvers")
 MAX_LINES = 80
 
-# Functions still over the limit, in files other work is rewriting.  This list must be
-# empty; an entry that is no longer over the limit (or no longer exists) fails
-# test_pending_is_current, so it is removed as soon as its function is split.
-PENDING = {
-    "saropt/render.py::Animator.__init__",
-}
+# Functions allowed over the limit: none.  (Work in progress may list a function here for
+# a while; test_pending_is_current removes an entry as soon as its function is split.)
+PENDING: set[str] = set()
 
 
 def functions() -> dict[str, int]:

@@ -1,0 +1,209 @@
+"""One group of interacting robots solved by price-and-branch with exact bounds.
+
+Stages (each reports value and bound through ``note``):
+
+1. *pool*: the incumbent's columns and each robot's ``pool`` best paths by stand-alone
+   value (pricing at zero multipliers; their best is ``max a_i``, so ``sum_i max a_i``
+   is the first bound); coordinate ascent over them;
+2. *column generation* (:mod:`~saropt.solvers.teams.colgen`): the LP relaxation of the
+   master over every path, priced on the dual-adjusted maps; its Lagrangian bound;
+3. *primal*: coordinate ascent from the last LP's heaviest columns and large-neighbourhood
+   search (:mod:`~saropt.solvers.teams.lns`) improve the incumbent;
+4. *reduced-cost enumeration*: at the best multipliers every path of robot i whose
+   reduced value is within ``LR - T`` of its largest (``T`` = incumbent + tolerance) is
+   enumerated by the labelling search -- no other path is in a solution worth ``T``;
+5. *master*: the exact master program over those columns (HiGHS with tangent
+   refinement, :mod:`~saropt.solvers.path_cuts`) closes the gap: the group's bound is
+   ``min(LR, max(master bound, T))``.
+
+When the enumeration would exceed ``max_columns`` (or a budget stops a stage) the group
+keeps its Lagrangian bound and is reported unfinished.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from saropt.formulations.path_enum import columns_of, concat_columns
+from saropt.formulations.path_master import build_master
+from saropt.formulations.path_set import FIX_TOL, joint_value
+from saropt.formulations.problem import SupervisorProblem
+from saropt.solvers.path_cuts import solve_master
+from saropt.solvers.teams.colgen import ColumnPool, DualBound, column_generation, price_all
+from saropt.solvers.teams.lns import ascend, feasible, neighbourhood_search
+from saropt.solvers.teams.team import Team, columns_from_cells
+
+__all__ = ["TeamBudget", "TeamResult", "solve_team"]
+
+
+@dataclass(frozen=True)
+class TeamBudget:
+    """Work budgets of one group: ``pool`` paths per robot to start from; ``max_rounds``
+    LPs and ``per_round`` columns per robot and round of the column generation;
+    ``max_labels`` labels per pricing search; ``max_columns`` columns the reduced-cost
+    enumeration may leave for the master, which gets ``max_master_rounds`` cut rounds
+    and ``max_master_nodes`` nodes; ``lns_moves`` pair re-optimisations;
+    ``stall`` the relative bound change below which the generation stops early."""
+
+    pool: int = 16
+    max_rounds: int = 30
+    per_round: int = 20
+    max_labels: int = 2_000_000
+    max_columns: int = 20_000
+    max_master_rounds: int = 20
+    max_master_nodes: int = 20_000
+    lns_moves: int = 0
+    stall: float = 1e-5
+    seed: int = 0
+    threads: int = 1
+
+
+@dataclass
+class TeamResult:
+    """The group's best paths (one per robot of the group), their value (J without C,
+    over the group), the bound, whether the gap is closed, the work and statistics."""
+
+    paths: list[np.ndarray]
+    value: float
+    bound: float
+    finished: bool
+    work: dict = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
+
+
+class _State:
+    """The incumbent of one group and its bound as the stages improve them."""
+
+    def __init__(self, problem, team: Team, paths, note) -> None:
+        self.problem, self.team = problem, team
+        self.paths = [np.asarray(p, dtype=int).reshape(-1, 2) for p in paths]
+        self.value = self._value(self.paths)
+        self.bound = np.inf
+        self.work = {"labels": 0, "lp_rounds": 0, "master_nodes": 0, "master_rounds": 0,
+                     "lns_pairs": 0}
+        self._note = note
+
+    def _value(self, paths) -> float:
+        cols = [columns_of(fr, [p]) for fr, p in zip(self.team.frames, paths)]
+        return joint_value(self.problem, cols, [0] * len(cols))
+
+    def offer(self, paths) -> bool:
+        """Adopt ``paths`` when they are feasible and better."""
+        if not feasible(self.team, paths):
+            return False
+        v = self._value(paths)
+        if v > self.value + 1e-12 * (1.0 + abs(v)):
+            self.paths, self.value = [np.asarray(p) for p in paths], v
+            return True
+        return False
+
+    def cap(self, bound: float, stage: str) -> None:
+        self.bound = min(self.bound, bound)
+        if self._note is not None:
+            self._note(stage, self.value, self.bound, sum(self.work.values()))
+
+
+def _start_pool(st: _State, budget: TeamBudget) -> tuple[ColumnPool, float]:
+    team = st.team
+    pool = ColumnPool(team)
+    # lam = 0, sig = w2 z, pi = 0: the reduced value is the stand-alone value a_i and
+    # every cell term is 0, so the bound is sum_i max a_i
+    _, priced, labels = price_all(team, np.zeros(team.n_cells), team.w2 * team.z,
+                                  np.zeros(team.rule.n), np.full(team.size, -np.inf),
+                                  budget.pool, budget.max_labels)
+    st.work["labels"] += labels
+    for k, fr in enumerate(team.frames):
+        pool.add(k, columns_of(fr, [st.paths[k]]))
+        pool.add(k, columns_from_cells(fr, priced[k].cells, priced[k].length))
+    return pool, float(sum(p.upper_bound for p in priced))
+
+
+def _rc_columns(st: _State, best: DualBound, target: float, budget: TeamBudget):
+    """Every robot's paths that can be in a choice worth ``target`` (None when the
+    enumeration is cut by a budget)."""
+    team = st.team
+    slack = best.bound - target + FIX_TOL * (1.0 + abs(best.bound))
+    maps, priced, labels = price_all(team, best.lam, best.sig, best.pi, best.ub - slack, None,
+                                     budget.max_labels)
+    st.work["labels"] += labels
+    if not all(p.complete for p in priced) or sum(len(p) for p in priced) > budget.max_columns:
+        return None
+    return [columns_from_cells(fr, p.cells, p.length) for fr, p in zip(team.frames, priced)]
+
+
+def _master(st: _State, cols, target: float, tau: float, budget: TeamBudget) -> bool:
+    """The exact master over ``cols`` (plus the incumbent's); True when it closes the gap."""
+    team = st.team
+    mcols = [concat_columns([c, columns_of(fr, [p])]) for c, fr, p in
+             zip(cols, team.frames, st.paths)]
+    model = build_master(team.robots, mcols, team.w2)
+    inc = model.flat_choice([len(c) - 1 for c in mcols])
+    res = solve_master(model, inc, st.value, abs_tol=tau, max_rounds=budget.max_master_rounds,
+                       max_nodes=budget.max_master_nodes, seed=budget.seed,
+                       threads=budget.threads)
+    st.work["master_nodes"] += res.nodes
+    st.work["master_rounds"] += res.rounds
+    if res.choice is not None:
+        st.offer([c.path(k) for c, k in zip(mcols, res.choice)])
+    st.cap(max(res.bound, target), "master")
+    return bool(res.finished)
+
+
+def solve_team(problem: SupervisorProblem, team: Team, paths: Sequence[np.ndarray], tau: float,
+               budget: TeamBudget,
+               note: Callable[[str, float, float, int], None] | None = None) -> TeamResult:
+    """Solve the group ``team`` from the incumbent ``paths`` (one per robot of the group)
+    to within ``tau`` (absolute) of its optimum, within ``budget``; see the module docstring."""
+    st = _State(problem, team, paths, note)
+    pool, top = _start_pool(st, budget)
+    st.cap(top, "pool")
+    ascend(st, pool, [[0] * team.size])
+    st.cap(top, "ascent")
+    info: dict = {"robots": list(team.robots), "shared_cells": team.n_cells}
+    if st.bound <= st.value + tau:
+        return _result(st, info, True)
+    start_l = _log_sums(team, st.paths)
+
+    def on_round(_r: int, bound: float) -> None:
+        st.work["lp_rounds"] += 1
+        st.cap(bound, "dual")
+
+    gen = column_generation(team, pool, start_l, st.value + tau, budget.max_rounds,
+                            budget.per_round, budget.max_labels, budget.seed, budget.threads,
+                            on_round=on_round, stall=budget.stall)
+    st.work["labels"] += gen.labels
+    info.update(dual_rounds=gen.rounds, dual_converged=gen.converged, generated=len(pool))
+    heavy = [int(np.argmax(w)) for w in gen.weights]
+    ascend(st, pool, [heavy, [0] * team.size])
+    st.cap(st.bound, "restricted")
+    if budget.lns_moves and st.bound > st.value + tau:
+        st.work["lns_pairs"] += neighbourhood_search(st, budget.lns_moves)
+        st.cap(st.bound, "lns")
+    if st.bound <= st.value + tau or gen.best is None:
+        return _result(st, info, st.bound <= st.value + tau)
+    target = st.value + tau
+    cols = _rc_columns(st, gen.best, target, budget)
+    if cols is None:
+        info["stopped"] = "max_columns"
+        return _result(st, info, False)
+    info["columns"] = [len(c) for c in cols]
+    if any(len(c) == 0 for c in cols):
+        st.cap(target, "fixing")
+        return _result(st, info, True)
+    done = _master(st, cols, target, tau, budget)
+    return _result(st, info, done or st.bound <= st.value + tau)
+
+
+def _log_sums(team: Team, paths) -> np.ndarray:
+    out = np.zeros(team.n_cells)
+    for k, (fr, p) in enumerate(zip(team.frames, paths)):
+        _, log_coef, _, _ = team.coefficients(k, columns_of(fr, [p]))
+        out += np.asarray(log_coef.sum(axis=1)).ravel()
+    return out
+
+
+def _result(st: _State, info: dict, finished: bool) -> TeamResult:
+    info["finished"] = bool(finished)
+    return TeamResult(st.paths, st.value, st.bound, bool(finished), dict(st.work), info)

@@ -82,6 +82,7 @@ class _LP:
         h.setOptionValue("threads", int(threads))
         h.setOptionValue("random_seed", int(seed))
         h.setOptionValue("solver", "simplex")
+        h.setOptionValue("presolve", "off")  # keeps the basis between solves
         m, k, nv = team.n_cells, team.size, len(team.victims)
         self.k, self.nv, self.m = k, nv, m
         inf = highspy.kHighsInf
@@ -123,10 +124,14 @@ class _LP:
         self.h.addRows(r, np.full(r, -self.hs.kHighsInf), (1.0 - et * (1.0 - points)).astype(float),
                        int(2 * r), (2 * np.arange(r)).astype(np.int32), idx, vals)
 
-    def solve(self) -> tuple[np.ndarray, np.ndarray]:
-        """(primal values, max-form row duals); SolverError unless the LP is optimal."""
+    def solve(self, infeasible_ok: bool = False) -> tuple[np.ndarray, np.ndarray] | None:
+        """(primal values, max-form row duals); None when the LP is infeasible and
+        ``infeasible_ok``; SolverError unless the LP is optimal otherwise."""
         self.h.run()
-        if self.h.getModelStatus() != self.hs.HighsModelStatus.kOptimal:
+        status = self.h.getModelStatus()
+        if infeasible_ok and status == self.hs.HighsModelStatus.kInfeasible:
+            return None
+        if status != self.hs.HighsModelStatus.kOptimal:
             raise SolverError("restricted master LP: HiGHS status "
                               + self.h.modelStatusToString(self.h.getModelStatus()))
         sol = self.h.getSolution()

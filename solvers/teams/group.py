@@ -12,9 +12,9 @@ Stages (each reports value and bound through ``note``):
 4. *reduced-cost enumeration*: at the best multipliers every path of robot i whose
    reduced value is within ``LR - T`` of its largest (``T`` = incumbent + tolerance) is
    enumerated by the labelling search -- no other path is in a solution worth ``T``;
-5. *master*: the exact master program over those columns (HiGHS with tangent
-   refinement, :mod:`~saropt.solvers.path_cuts`) closes the gap: the group's bound is
-   ``min(LR, max(master bound, T))``.
+5. *branch and bound* over those columns (:mod:`~saropt.solvers.teams.branching`,
+   robot-cell branching, exact Lagrangian bounds at every node) closes the gap: the
+   group's bound is ``min(LR, max(tree bound, T))``.
 
 When the enumeration would exceed ``max_columns`` (or a budget stops a stage) the group
 keeps its Lagrangian bound and is reported unfinished.
@@ -27,10 +27,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from saropt.formulations.path_enum import columns_of, concat_columns
-from saropt.formulations.path_master import build_master
 from saropt.formulations.path_set import FIX_TOL, joint_value
 from saropt.formulations.problem import SupervisorProblem
-from saropt.solvers.path_cuts import solve_master
+from saropt.solvers.teams.branching import branch_and_bound
 from saropt.solvers.teams.colgen import ColumnPool, DualBound, column_generation, price_all
 from saropt.solvers.teams.lns import ascend, feasible, neighbourhood_search
 from saropt.solvers.teams.team import Team, columns_from_cells
@@ -43,8 +42,7 @@ class TeamBudget:
     """Work budgets of one group: ``pool`` paths per robot to start from; ``max_rounds``
     LPs and ``per_round`` columns per robot and round of the column generation;
     ``max_labels`` labels per pricing search; ``max_columns`` columns the reduced-cost
-    enumeration may leave for the master, which gets ``max_master_rounds`` cut rounds
-    and ``max_master_nodes`` nodes; ``lns_moves`` pair re-optimisations;
+    enumeration may leave for the branch and bound, which gets ``max_nodes`` nodes; ``lns_moves`` pair re-optimisations;
     ``stall`` the relative bound change below which the generation stops early."""
 
     pool: int = 16
@@ -52,8 +50,7 @@ class TeamBudget:
     per_round: int = 20
     max_labels: int = 2_000_000
     max_columns: int = 20_000
-    max_master_rounds: int = 20
-    max_master_nodes: int = 20_000
+    max_nodes: int = 2_000
     lns_moves: int = 0
     stall: float = 1e-5
     seed: int = 0
@@ -81,8 +78,7 @@ class _State:
         self.paths = [np.asarray(p, dtype=int).reshape(-1, 2) for p in paths]
         self.value = self._value(self.paths)
         self.bound = np.inf
-        self.work = {"labels": 0, "lp_rounds": 0, "master_nodes": 0, "master_rounds": 0,
-                     "lns_pairs": 0}
+        self.work = {"labels": 0, "lp_rounds": 0, "nodes": 0, "lns_pairs": 0}
         self._note = note
 
     def _value(self, paths) -> float:
@@ -134,35 +130,44 @@ def _rc_columns(st: _State, best: DualBound, target: float, budget: TeamBudget):
 
 
 def _master(st: _State, cols, target: float, tau: float, budget: TeamBudget) -> bool:
-    """The exact master over ``cols`` (plus the incumbent's); True when it closes the gap."""
+    """Branch and bound over ``cols`` (plus the incumbent's columns); True when it closes
+    the gap."""
     team = st.team
     mcols = [concat_columns([c, columns_of(fr, [p])]) for c, fr, p in
              zip(cols, team.frames, st.paths)]
-    model = build_master(team.robots, mcols, team.w2)
-    inc = model.flat_choice([len(c) - 1 for c in mcols])
-    res = solve_master(model, inc, st.value, abs_tol=tau, max_rounds=budget.max_master_rounds,
-                       max_nodes=budget.max_master_nodes, seed=budget.seed,
-                       threads=budget.threads)
-    st.work["master_nodes"] += res.nodes
-    st.work["master_rounds"] += res.rounds
+
+    def value_of(choice):
+        trial = [c.path(k) for c, k in zip(mcols, choice)]
+        return st._value(trial) if feasible(team, trial) else None
+
+    def on_node(nodes: int, bound: float) -> None:
+        st.cap(max(bound, target), "branch")
+
+    res = branch_and_bound(team, mcols, value_of, st.value, tau, budget.max_nodes,
+                           budget.seed, budget.threads, on_node)
+    st.work["nodes"] += res.nodes
+    st.work["lp_rounds"] += res.lps
     if res.choice is not None:
         st.offer([c.path(k) for c, k in zip(mcols, res.choice)])
-    st.cap(max(res.bound, target), "master")
+    st.cap(max(res.bound, target), "branch")
     return bool(res.finished)
 
 
-def solve_team(problem: SupervisorProblem, team: Team, paths: Sequence[np.ndarray], tau: float,
-               budget: TeamBudget,
+def solve_team(problem: SupervisorProblem, team: Team, paths: Sequence[np.ndarray],
+               tolerance: float | Callable[[float], float], budget: TeamBudget,
                note: Callable[[str, float, float, int], None] | None = None) -> TeamResult:
     """Solve the group ``team`` from the incumbent ``paths`` (one per robot of the group)
-    to within ``tau`` (absolute) of its optimum, within ``budget``; see the module docstring."""
+    to within ``tolerance`` (absolute; or a function of the group's incumbent value giving
+    it, evaluated as the incumbent improves) of its optimum, within ``budget``; see the
+    module docstring."""
+    tol = tolerance if callable(tolerance) else (lambda _v, t=float(tolerance): t)
     st = _State(problem, team, paths, note)
     pool, top = _start_pool(st, budget)
     st.cap(top, "pool")
     ascend(st, pool, [[0] * team.size])
     st.cap(top, "ascent")
     info: dict = {"robots": list(team.robots), "shared_cells": team.n_cells}
-    if st.bound <= st.value + tau:
+    if st.bound <= st.value + tol(st.value):
         return _result(st, info, True)
     start_l = _log_sums(team, st.paths)
 
@@ -170,7 +175,7 @@ def solve_team(problem: SupervisorProblem, team: Team, paths: Sequence[np.ndarra
         st.work["lp_rounds"] += 1
         st.cap(bound, "dual")
 
-    gen = column_generation(team, pool, start_l, st.value + tau, budget.max_rounds,
+    gen = column_generation(team, pool, start_l, st.value + tol(st.value), budget.max_rounds,
                             budget.per_round, budget.max_labels, budget.seed, budget.threads,
                             on_round=on_round, stall=budget.stall)
     st.work["labels"] += gen.labels
@@ -178,9 +183,10 @@ def solve_team(problem: SupervisorProblem, team: Team, paths: Sequence[np.ndarra
     heavy = [int(np.argmax(w)) for w in gen.weights]
     ascend(st, pool, [heavy, [0] * team.size])
     st.cap(st.bound, "restricted")
-    if budget.lns_moves and st.bound > st.value + tau:
+    if budget.lns_moves and st.bound > st.value + tol(st.value):
         st.work["lns_pairs"] += neighbourhood_search(st, budget.lns_moves)
         st.cap(st.bound, "lns")
+    tau = tol(st.value)
     if st.bound <= st.value + tau or gen.best is None:
         return _result(st, info, st.bound <= st.value + tau)
     target = st.value + tau

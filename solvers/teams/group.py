@@ -60,7 +60,9 @@ class TeamBudget:
 @dataclass
 class TeamResult:
     """The group's best paths (one per robot of the group), their value (J without C,
-    over the group), the bound, whether the gap is closed, the work and statistics."""
+    over the group), the bound, whether the gap is closed, the work and statistics, and
+    the multipliers of its best Lagrangian bound as ``(shared cells' global ids, lam,
+    sig)`` (None if no column generation ran)."""
 
     paths: list[np.ndarray]
     value: float
@@ -68,17 +70,21 @@ class TeamResult:
     finished: bool
     work: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)
+    duals: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
 
 class _State:
     """The incumbent of one group and its bound as the stages improve them."""
 
-    def __init__(self, problem, team: Team, paths, note) -> None:
+    def __init__(self, problem, team: Team, paths, note, work: dict | None) -> None:
         self.problem, self.team = problem, team
         self.paths = [np.asarray(p, dtype=int).reshape(-1, 2) for p in paths]
         self.value = self._value(self.paths)
         self.bound = np.inf
-        self.work = {"labels": 0, "lp_rounds": 0, "nodes": 0, "lns_pairs": 0}
+        self.duals = None
+        self.work = {} if work is None else work
+        for key in ("labels", "lp_rounds", "nodes", "lns_pairs"):
+            self.work.setdefault(key, 0)
         self._note = note
 
     def _value(self, paths) -> float:
@@ -114,6 +120,23 @@ def _start_pool(st: _State, budget: TeamBudget) -> tuple[ColumnPool, float]:
         pool.add(k, columns_of(fr, [st.paths[k]]))
         pool.add(k, columns_from_cells(fr, priced[k].cells, priced[k].length))
     return pool, float(sum(p.upper_bound for p in priced))
+
+
+def _seed_pool(st: _State, pool: ColumnPool, duals, budget: TeamBudget) -> None:
+    """Columns priced at earlier multipliers ``(cells, lam, sig)`` (a previous call's),
+    carried over to this group's shared cells (0 on the cells new to it)."""
+    team = st.team
+    cells, lam_old, sig_old = duals
+    at = np.searchsorted(cells, team.cells)
+    at = np.minimum(at, max(len(cells) - 1, 0))
+    hit = (cells[at] == team.cells) if len(cells) else np.zeros(team.n_cells, dtype=bool)
+    lam, sig = np.zeros(team.n_cells), np.zeros(team.n_cells)
+    lam[hit], sig[hit] = lam_old[at[hit]], sig_old[at[hit]]
+    _, priced, labels = price_all(team, lam, sig, np.zeros(team.rule.n),
+                                  np.full(team.size, -np.inf), budget.per_round, budget.max_labels)
+    st.work["labels"] += labels
+    for k, fr in enumerate(team.frames):
+        pool.add(k, columns_from_cells(fr, priced[k].cells, priced[k].length))
 
 
 def _rc_columns(st: _State, best: DualBound, target: float, budget: TeamBudget):
@@ -155,20 +178,41 @@ def _master(st: _State, cols, target: float, tau: float, budget: TeamBudget) -> 
 
 def solve_team(problem: SupervisorProblem, team: Team, paths: Sequence[np.ndarray],
                tolerance: float | Callable[[float], float], budget: TeamBudget,
-               note: Callable[[str, float, float, int], None] | None = None) -> TeamResult:
+               note: Callable[[str, float, float, int], None] | None = None,
+               starts: Sequence[Sequence[np.ndarray]] = (), duals=None,
+               work: dict | None = None) -> TeamResult:
     """Solve the group ``team`` from the incumbent ``paths`` (one per robot of the group)
     to within ``tolerance`` (absolute; or a function of the group's incumbent value giving
     it, evaluated as the incumbent improves) of its optimum, within ``budget``; see the
-    module docstring."""
+    module docstring.
+
+    Warm start (a closed loop's previous call): ``starts`` are more feasible choices of
+    paths (one per robot of the group) to start from, ``duals`` earlier multipliers
+    ``(cells, lam, sig)`` at which the first columns are priced.  ``work``: a counter
+    dict the stages add to (keys ``labels``, ``lp_rounds``, ``nodes``, ``lns_pairs``)."""
     tol = tolerance if callable(tolerance) else (lambda _v, t=float(tolerance): t)
-    st = _State(problem, team, paths, note)
+    st = _State(problem, team, paths, note, work)
+    for start in starts:
+        st.offer(start)
     pool, top = _start_pool(st, budget)
+    for start in starts:
+        for k, fr in enumerate(team.frames):
+            pool.add(k, columns_of(fr, [start[k]]))
+    if duals is not None:
+        _seed_pool(st, pool, duals, budget)
     st.cap(top, "pool")
     ascend(st, pool, [[0] * team.size])
     st.cap(top, "ascent")
     info: dict = {"robots": list(team.robots), "shared_cells": team.n_cells}
     if st.bound <= st.value + tol(st.value):
         return _result(st, info, True)
+    result = _priced_stages(st, pool, tol, budget, info)
+    return result
+
+
+def _priced_stages(st: _State, pool: ColumnPool, tol, budget: TeamBudget, info: dict) -> TeamResult:
+    """Column generation, the incumbent heuristics, reduced-cost enumeration and branching."""
+    team = st.team
     start_l = _log_sums(team, st.paths)
 
     def on_round(_r: int, bound: float) -> None:
@@ -179,6 +223,8 @@ def solve_team(problem: SupervisorProblem, team: Team, paths: Sequence[np.ndarra
                             budget.per_round, budget.max_labels, budget.seed, budget.threads,
                             on_round=on_round, stall=budget.stall)
     st.work["labels"] += gen.labels
+    if gen.best is not None:
+        st.duals = (team.cells, gen.best.lam, gen.best.sig)
     info.update(dual_rounds=gen.rounds, dual_converged=gen.converged, generated=len(pool))
     heavy = [int(np.argmax(w)) for w in gen.weights]
     ascend(st, pool, [heavy, [0] * team.size])
@@ -212,4 +258,4 @@ def _log_sums(team: Team, paths) -> np.ndarray:
 
 def _result(st: _State, info: dict, finished: bool) -> TeamResult:
     info["finished"] = bool(finished)
-    return TeamResult(st.paths, st.value, st.bound, bool(finished), dict(st.work), info)
+    return TeamResult(st.paths, st.value, st.bound, bool(finished), dict(st.work), info, st.duals)

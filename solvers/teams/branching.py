@@ -69,7 +69,7 @@ class _Tree:
         idx = (2 * self.team.n_cells + np.arange(self.n)).astype(np.int32)
         self.lp.h.changeColsBounds(self.n, idx, np.zeros(self.n), ub)
 
-    def solve(self, allowed: list[np.ndarray], rounds: int = 2):
+    def solve(self, allowed: list[np.ndarray], rounds: int = 1):
         """LP of a node with tangent refinement: ``(weights per robot, bound, lps)``, or
         None when the node's LP is infeasible."""
         m = self.team.n_cells

@@ -8,14 +8,15 @@ import pytest
 from conftest import simple_paths
 from saropt.formulations.evaluator import evaluate, grade_scale
 from saropt.formulations.path_claims import claim_rule
-from saropt.formulations.path_enum import columns_of, robot_frame
+from saropt.formulations.path_columns import columns_of
 from saropt.formulations.path_lagrange import cell_terms
 from saropt.formulations.path_set import constant_term
 from saropt.formulations.problem import SupervisorProblem
-from saropt.solvers.teams.colgen import ColumnPool, column_generation, price_all
-from saropt.solvers.teams.group import TeamBudget, solve_team
-from saropt.solvers.teams.pricing import best_paths, dual_map, reduced_value_of
-from saropt.solvers.teams.team import make_team
+from saropt.solvers.paths.team_colgen import ColumnPool, column_generation, price_all
+from saropt.solvers.paths.team_search import TeamBudget, solve_team
+from saropt.solvers.paths.frame import robot_frame
+from saropt.solvers.paths.pricing import best_paths, dual_map, reduced_value_of
+from saropt.solvers.paths.team import make_team
 from test_paths import RADII, _pieces
 
 pytestmark = pytest.mark.solver

@@ -12,6 +12,8 @@ one two-robot group's pair search          W           pairs evaluated
 one group's star relaxation (3+ robots)    W / 5       pairs evaluated
 one group's response bounds                W / 100     (column, other robot) bounds
 one group's master program (3+ robots)     W / 500     branch-and-bound nodes
+one pricing search (branch-and-price)      W / 50      labels generated
+one pair move of its neighbourhood search  W / 20      work units of that solve
 =========================================  ==========  ==========================
 
 With the default W = 10^8 these are 2*10^7 prefixes, 10^8 pairs, 2*10^7 pairs,
@@ -72,6 +74,26 @@ class PathsAdvanced(BaseModel):
                               "generation's LP per robot and round.")
     master: Literal["highs", "scip"] = Field("highs", description="The master program's "
                                              "solver: HiGHS, or SCIP as a cross-check.")
+    teams_from: int = Field(4, ge=2, description="Groups of this many robots or more are "
+                            "solved by branch-and-price (columns priced on the dual-adjusted "
+                            "maps, no enumeration up front); smaller groups by the stages "
+                            "above. A number above the fleet switches it off.")
+    team_rounds: int = Field(30, ge=1, description="LPs of one branch-and-price group's "
+                             "column generation.")
+    team_columns: int = Field(20, ge=1, description="Columns priced into that LP per robot "
+                              "and round.")
+    team_columns_per_robot: int = Field(1_000, ge=1, description="Columns per robot the "
+                                        "reduced-cost enumeration may leave for the branch and "
+                                        "bound (more: the group keeps its Lagrangian bound, "
+                                        "unproven).")
+    team_nodes: int = Field(200, ge=1, description="Branch-and-bound nodes of one "
+                            "branch-and-price group.")
+    team_lns: int | None = Field(None, ge=0, description="Pair moves of the neighbourhood "
+                                 "search of one branch-and-price group (None: as many as it "
+                                 "has robots).")
+    team_memory: bool = Field(True, description="Start a call from the previous call's paths "
+                              "shifted by the steps between them and its multipliers (one "
+                              "solver instance, a later step).")
 
 
 class PathsOptions(SolverOptions):
@@ -112,13 +134,15 @@ class StageBudgets:
 #: The budget presets: ``small`` and ``large`` scale W and keep their own stage budgets.
 PRESETS: dict[str, dict] = {
     "small": {"work": 2_000_000,
-              "advanced": {"max_prefixes": 2_000_000, "max_response_pairs": 1_000_000,
+              "advanced": {"team_rounds": 10, "team_nodes": 20, "team_columns_per_robot": 300,
+                           "max_prefixes": 2_000_000, "max_response_pairs": 1_000_000,
                            "max_response_bounds": 500_000, "max_master_nodes": 20_000,
                            "max_rounds": 10, "max_master_columns": 5_000, "dual_above": 5_000,
                            "max_dual_rounds": 5}},
     "default": {},
     "large": {"work": 1_000_000_000,
-              "advanced": {"max_response_bounds": 20_000_000, "max_rounds": 200,
+              "advanced": {"team_rounds": 60, "team_nodes": 2_000, "team_columns_per_robot": 5_000,
+                           "max_response_bounds": 20_000_000, "max_rounds": 200,
                            "dual_above": 100_000, "max_dual_rounds": 60,
                            "max_master_columns": 100_000}},
 }

@@ -26,6 +26,7 @@ from saropt.solvers.base import SearchContext
 from saropt.solvers.paths.enumerate import enumerate_paths
 from saropt.solvers.paths.frame import RobotFrame, robot_frame
 from saropt.solvers.paths.group import Group
+from saropt.solvers.paths.team_group import TeamGroup, TeamMemory
 from saropt.solvers.paths.options import PathsOptions
 from saropt.solvers.paths.work import Work
 
@@ -59,7 +60,8 @@ def interaction_groups(frames: Sequence[RobotFrame], rule: ClaimRule) -> list[li
 class PathsSearch:
     """The search state of one solve: frames, pools, the current paths, the groups, the work."""
 
-    def __init__(self, problem: SupervisorProblem, ctx: SearchContext) -> None:
+    def __init__(self, problem: SupervisorProblem, ctx: SearchContext,
+                 memory: TeamMemory | None = None) -> None:
         opts: PathsOptions = ctx.options
         self.problem, self.ctx, self.options = problem, ctx, opts
         self.clock = ctx  # the opt-in wall clock the stages read
@@ -81,7 +83,10 @@ class PathsSearch:
         robots = interaction_groups(self.frames, rule)
         multi = sum(1 for g in robots if len(g) > 1)
         self.tau = 0.99 * opts.gap_tol * max(abs(ctx.warm_objective), 1e-9) / max(multi, 1)
-        self.groups = [Group(self, g) for g in robots]
+        self.memory = memory if opts.advanced.team_memory else None
+        self.team_duals: list = []  # the branch-and-price groups' multipliers (for memory)
+        big = opts.advanced.teams_from
+        self.groups = [(TeamGroup if len(g) >= big else Group)(self, g) for g in robots]
 
     @property
     def value(self) -> float:
@@ -102,6 +107,12 @@ class PathsSearch:
         infos = [g.solve() for g in self.groups]
         self.report("done")
         return infos
+
+    def remember(self, memory: TeamMemory) -> None:
+        """Keep this call's step, paths and multipliers in ``memory`` (for the next call)."""
+        memory.step, memory.shape = int(self.problem.step), tuple(self.problem.shape)
+        memory.paths = [np.asarray(p).copy() for p in self.paths]
+        memory.duals = list(self.team_duals)
 
     def best_paths(self) -> list[np.ndarray]:
         """The current paths, one per robot (each group's best)."""

@@ -2,7 +2,9 @@
 
 :class:`PathsSolver` fills the solver template's ``_search`` with a
 :class:`~saropt.solvers.paths.search.PathsSearch` from the repaired warm start; the
-template scores the paths, checks the bound and sets the status.
+template scores the paths, checks the bound and sets the status.  The instance keeps
+the last call's paths and multipliers for the branch-and-price groups of the next call
+(:class:`~saropt.solvers.paths.team_group.TeamMemory`; ``advanced.team_memory``).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from saropt.solvers.highs_engine import HIGHS_FAILURES
 from saropt.solvers.paths.failures import HighsFailure
 from saropt.solvers.paths.options import PRESETS, PathsOptions
 from saropt.solvers.paths.search import PathsSearch
+from saropt.solvers.paths.team_group import TeamMemory
 
 __all__ = ["PathsSolver"]
 
@@ -34,15 +37,19 @@ class PathsSolver(Solver):
     anytime: ClassVar[bool] = True
     Options: ClassVar[type[SolverOptions]] = PathsOptions
     work_unit: ClassVar[str] = ("prefixes + pairs + response bounds + master nodes + cut rounds"
-                                " + column-generation LPs")
+                                " + column-generation LPs + pricing labels + branch-and-price "
+                                "LPs and nodes + neighbourhood-search work")
     budgets: ClassVar[dict[str, dict]] = PRESETS
     failures: ClassVar[tuple] = (HighsFailure, *HIGHS_FAILURES)
 
     def _search(self, problem: SupervisorProblem, ctx: SearchContext) -> SearchOutcome:
         """The search from the repaired warm start, within the options' budgets."""
+        memory = self.__dict__.setdefault("_team_memory", TeamMemory())
         with blas_threads(ctx.options.threads):
-            search = PathsSearch(problem, ctx)
+            search = PathsSearch(problem, ctx, memory)
             groups = search.run()
+        if ctx.options.advanced.team_memory:
+            search.remember(memory)
         paths = search.best_paths()
         gap = relative_gap(search.bound, evaluate(problem, paths).objective)
         proved = gap <= ctx.options.gap_tol

@@ -1,7 +1,9 @@
 """The work the ``paths`` search counts, and the clock it reads.
 
 :class:`Work` holds the counters of every stage (prefixes, pairs, response bounds,
-master nodes, master rounds, column-generation LPs: their sum is the backend's work)
+master nodes, master rounds, column-generation LPs; for branch-and-price, pricing labels,
+its LPs, branch-and-bound nodes and the neighbourhood search's work: their sum is the
+backend's work)
 and the opt-in wall clock: the search's :class:`~saropt.solvers.base.SearchContext`,
 whose ``out_of_time()`` is never true without ``time_limit_s``.
 """
@@ -13,7 +15,7 @@ from typing import Protocol
 __all__ = ["Clock", "Work"]
 
 COUNTERS = ("prefixes", "pairs", "response_bounds", "master_nodes", "master_rounds",
-            "dual_rounds")
+            "dual_rounds", "labels", "lp_rounds", "nodes", "lns_work")
 
 
 class Clock(Protocol):

@@ -1,10 +1,10 @@
 """Column generation with pricing on the dual-adjusted map, and its exact Lagrangian bound.
 
 The LP relaxation of a group's master (:mod:`~saropt.formulations.path_master`, with the
-shared cells of :class:`~saropt.solvers.teams.team.Team`) is solved over a growing pool
+shared cells of :class:`~saropt.solvers.paths.team.Team`) is solved over a growing pool
 of columns in HiGHS (simplex, one thread, a fixed seed).  Its row duals are multipliers
 ``lam`` (log-sum rows), ``sig >= 0`` (union rows), ``pi >= 0`` (victim rows); for each
-robot the labelling search of :mod:`~saropt.solvers.teams.pricing` finds, over *all*
+robot the labelling search of :mod:`~saropt.solvers.paths.pricing` finds, over *all*
 its paths, the ones of largest reduced value, and with ``UB_i`` an upper bound on that
 largest value (exact when the search completes),
 
@@ -23,12 +23,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
-from saropt.formulations.path_enum import RobotPaths, concat_columns
+from saropt.formulations.path_columns import RobotPaths, concat_columns
 from saropt.formulations.path_lagrange import cell_terms
 from saropt.solvers.base import SolverError
 from saropt.solvers.highs_engine import new_highs
-from saropt.solvers.teams.pricing import DualMap, best_paths, dual_map
-from saropt.solvers.teams.team import Team, columns_from_cells
+from saropt.solvers.paths.pricing import DualMap, best_paths, dual_map
+from saropt.solvers.paths.team import Team, columns_from_cells
 
 __all__ = ["ColumnPool", "DualBound", "GenerationOutcome", "column_generation", "price_all"]
 

@@ -1,6 +1,6 @@
 """Branch and bound over a group's enumerated columns, with exact Lagrangian bounds at every node.
 
-After reduced-cost enumeration (:mod:`~saropt.solvers.teams.group`) every column that
+After reduced-cost enumeration (:mod:`~saropt.solvers.paths.team_search`) every column that
 can be in a solution worth the target is known, so a node's pricing is a sparse product
 over them.  A node restricts, per robot, which of its columns are allowed.  It is solved
 as the LP relaxation of the master over its allowed columns (HiGHS simplex, warm started
@@ -23,10 +23,10 @@ import heapq
 from dataclasses import dataclass
 
 import numpy as np
-from saropt.formulations.path_enum import RobotPaths
+from saropt.formulations.path_columns import RobotPaths
 from saropt.formulations.path_lagrange import cell_terms
-from saropt.solvers.teams.colgen import _LP, _duals
-from saropt.solvers.teams.team import Team
+from saropt.solvers.paths.team_colgen import _LP, _duals
+from saropt.solvers.paths.team import Team
 
 __all__ = ["BranchOutcome", "branch_and_bound"]
 

@@ -4,7 +4,7 @@ search that re-optimises two robots at a time exactly while the others stay fixe
 A *move* picks the pair of robots whose current paths overlap most (the certainty counted
 twice, ``w2 sum_q z_q g_i(q) g_j(q)``), and solves their two-robot problem on the map the
 others leave (``z prod_{k != i, j} F_k``, eq. 1-3) with the pair search of the ``paths``
-backend, the victims the others claim blocked (hard exclusivity) or the result checked
+backend (a ``paths`` solve of that two-robot problem), the victims the others claim blocked (hard exclusivity) or the result checked
 against their claims (chance version); a better pair is adopted.
 """
 
@@ -15,7 +15,8 @@ import dataclasses
 import numpy as np
 from saropt.formulations.evaluator import predicted_uncertainty
 from saropt.formulations.path_claims import masks_disjoint
-from saropt.formulations.path_enum import columns_of
+from saropt.formulations.path_columns import columns_of
+from saropt.solvers.paths.heuristics import coordinate_ascent
 
 __all__ = ["ascend", "feasible", "neighbourhood_search"]
 
@@ -30,8 +31,6 @@ def feasible(team, paths) -> bool:
 def ascend(st, pool, starts) -> None:
     """Coordinate ascent over the pool's columns from each start (per robot a pool index);
     the result is offered to the state ``st``."""
-    from saropt.solvers.paths import coordinate_ascent
-
     for start in starts:
         choice = coordinate_ascent(st.problem, pool.cols, start)
         trial = [c.path(k) for c, k in zip(pool.cols, choice)]
@@ -71,19 +70,23 @@ def _pair_problem(st, i: int, j: int):
                                priority=pb.priority[sel], z=z_left, obstacles=blocked)
 
 
-def neighbourhood_search(st, moves: int, max_pairs: int = 20_000_000) -> int:
-    """Up to ``moves`` pair re-optimisations (most-overlapping pairs first, each pair once);
-    returns the pairs evaluated by the pair searches."""
-    from saropt.solvers.paths import certify
+def neighbourhood_search(st, moves: int, work: int = 20_000_000) -> int:
+    """Up to ``moves`` pair re-optimisations (most-overlapping pairs first, each pair once),
+    each a ``paths`` solve of the two-robot problem with work budget ``work``; returns the
+    work they counted."""
+    from saropt.solvers.paths.solver import PathsSolver  # (the backend imports this module)
 
+    solver = PathsSolver(gap_tol=1e-6, work=work)
     over = _overlaps(st)
     k = st.team.size
     order = sorted(((over[a, b], a, b) for a in range(k) for b in range(a + 1, k)), reverse=True)
     used = 0
     for _, i, j in order[:moves]:
         sub = _pair_problem(st, i, j)
-        out = certify(sub, [st.paths[i], st.paths[j]], {"gap_tol": 1e-6, "max_pairs": max_pairs})
-        used += int(out.work.get("pairs", 0))
+        out = solver.solve(sub, [st.paths[i], st.paths[j]])
+        if not out.status.has_solution:
+            continue
+        used += int(out.work)
         trial = list(st.paths)
         trial[i], trial[j] = out.paths
         if feasible(st.team, trial):

@@ -19,7 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 from saropt.formulations.path_claims import CHANCE_TOL, ClaimRule, pack_bits
-from saropt.formulations.path_enum import RobotFrame, RobotPaths
+from saropt.formulations.path_columns import RobotPaths
+from saropt.solvers.paths.frame import RobotFrame
 
 __all__ = ["Team", "columns_from_cells", "make_team"]
 

@@ -18,7 +18,7 @@ the chance version the penalty of a prefix only grows as the path goes on.
 
 :func:`best_paths` is a labelling algorithm over the time-expanded grid, level by
 level (one level per move), vectorised over the labels of a level, as the
-stand-alone enumeration of :mod:`~saropt.formulations.path_enum`:
+stand-alone enumeration of :mod:`~saropt.solvers.paths.enumerate`:
 
 - a label is a prefix (its cell set, last cell, value so far);
 - *dominance*: of two labels with the same cell set and last cell (chance: and the
@@ -43,7 +43,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import maximum_filter
 from saropt.formulations.path_claims import CHANCE_TOL, pack_bits
-from saropt.formulations.path_enum import RobotFrame, _first_per_key, _mix, move_gains
+from saropt.solvers.paths.enumerate import _first_per_key, _mix, move_gains
+from saropt.solvers.paths.frame import RobotFrame
 
 __all__ = ["DualMap", "PricedPaths", "best_paths", "dual_map", "reduced_value_of"]
 

@@ -5,14 +5,14 @@ Stages (each reports value and bound through ``note``):
 1. *pool*: the incumbent's columns and each robot's ``pool`` best paths by stand-alone
    value (pricing at zero multipliers; their best is ``max a_i``, so ``sum_i max a_i``
    is the first bound); coordinate ascent over them;
-2. *column generation* (:mod:`~saropt.solvers.teams.colgen`): the LP relaxation of the
+2. *column generation* (:mod:`~saropt.solvers.paths.team_colgen`): the LP relaxation of the
    master over every path, priced on the dual-adjusted maps; its Lagrangian bound;
 3. *primal*: coordinate ascent from the last LP's heaviest columns and large-neighbourhood
-   search (:mod:`~saropt.solvers.teams.lns`) improve the incumbent;
+   search (:mod:`~saropt.solvers.paths.neighbourhood`) improve the incumbent;
 4. *reduced-cost enumeration*: at the best multipliers every path of robot i whose
    reduced value is within ``LR - T`` of its largest (``T`` = incumbent + tolerance) is
    enumerated by the labelling search -- no other path is in a solution worth ``T``;
-5. *branch and bound* over those columns (:mod:`~saropt.solvers.teams.branching`,
+5. *branch and bound* over those columns (:mod:`~saropt.solvers.paths.branching`,
    robot-cell branching, exact Lagrangian bounds at every node) closes the gap: the
    group's bound is ``min(LR, max(tree bound, T))``.
 
@@ -26,13 +26,13 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from saropt.formulations.path_enum import columns_of, concat_columns
+from saropt.formulations.path_columns import columns_of, concat_columns
 from saropt.formulations.path_set import FIX_TOL, joint_value
 from saropt.formulations.problem import SupervisorProblem
-from saropt.solvers.teams.branching import branch_and_bound
-from saropt.solvers.teams.colgen import ColumnPool, DualBound, column_generation, price_all
-from saropt.solvers.teams.lns import ascend, feasible, neighbourhood_search
-from saropt.solvers.teams.team import Team, columns_from_cells
+from saropt.solvers.paths.branching import branch_and_bound
+from saropt.solvers.paths.team_colgen import ColumnPool, DualBound, column_generation, price_all
+from saropt.solvers.paths.neighbourhood import ascend, feasible, neighbourhood_search
+from saropt.solvers.paths.team import Team, columns_from_cells
 
 __all__ = ["TeamBudget", "TeamResult", "solve_team"]
 
@@ -42,7 +42,8 @@ class TeamBudget:
     """Work budgets of one group: ``pool`` paths per robot to start from; ``max_rounds``
     LPs and ``per_round`` columns per robot and round of the column generation;
     ``max_labels`` labels per pricing search; ``max_columns`` columns the reduced-cost
-    enumeration may leave for the branch and bound, which gets ``max_nodes`` nodes; ``lns_moves`` pair re-optimisations;
+    enumeration may leave for the branch and bound, which gets ``max_nodes`` nodes;
+    ``lns_moves`` pair re-optimisations of ``lns_work`` work units each;
     ``stall`` the relative bound change below which the generation stops early."""
 
     pool: int = 16
@@ -52,6 +53,7 @@ class TeamBudget:
     max_columns: int = 20_000
     max_nodes: int = 2_000
     lns_moves: int = 0
+    lns_work: int = 20_000_000
     stall: float = 1e-5
     seed: int = 0
     threads: int = 1
@@ -83,7 +85,7 @@ class _State:
         self.bound = np.inf
         self.duals = None
         self.work = {} if work is None else work
-        for key in ("labels", "lp_rounds", "nodes", "lns_pairs"):
+        for key in ("labels", "lp_rounds", "nodes", "lns_work"):
             self.work.setdefault(key, 0)
         self._note = note
 
@@ -107,9 +109,16 @@ class _State:
             self._note(stage, self.value, self.bound, sum(self.work.values()))
 
 
-def _start_pool(st: _State, budget: TeamBudget) -> tuple[ColumnPool, float]:
+def _start_pool(st: _State, budget: TeamBudget, pools=None) -> tuple[ColumnPool, float]:
+    """The incumbent's columns and each robot's best paths by stand-alone value (``pools``
+    when given, complete or with their bounds), and the bound ``sum_i max a_i``."""
     team = st.team
     pool = ColumnPool(team)
+    if pools is not None:
+        for k, fr in enumerate(team.frames):
+            pool.add(k, columns_of(fr, [st.paths[k]]))
+            pool.add(k, pools[k])
+        return pool, float(sum(p.value_bound for p in pools))
     # lam = 0, sig = w2 z, pi = 0: the reduced value is the stand-alone value a_i and
     # every cell term is 0, so the bound is sum_i max a_i
     _, priced, labels = price_all(team, np.zeros(team.n_cells), team.w2 * team.z,
@@ -180,7 +189,7 @@ def solve_team(problem: SupervisorProblem, team: Team, paths: Sequence[np.ndarra
                tolerance: float | Callable[[float], float], budget: TeamBudget,
                note: Callable[[str, float, float, int], None] | None = None,
                starts: Sequence[Sequence[np.ndarray]] = (), duals=None,
-               work: dict | None = None) -> TeamResult:
+               work: dict | None = None, pools=None) -> TeamResult:
     """Solve the group ``team`` from the incumbent ``paths`` (one per robot of the group)
     to within ``tolerance`` (absolute; or a function of the group's incumbent value giving
     it, evaluated as the incumbent improves) of its optimum, within ``budget``; see the
@@ -189,12 +198,13 @@ def solve_team(problem: SupervisorProblem, team: Team, paths: Sequence[np.ndarra
     Warm start (a closed loop's previous call): ``starts`` are more feasible choices of
     paths (one per robot of the group) to start from, ``duals`` earlier multipliers
     ``(cells, lam, sig)`` at which the first columns are priced.  ``work``: a counter
-    dict the stages add to (keys ``labels``, ``lp_rounds``, ``nodes``, ``lns_pairs``)."""
+    dict the stages add to (keys ``labels``, ``lp_rounds``, ``nodes``, ``lns_work``);
+    ``pools``: each robot's best paths by stand-alone value, if already known."""
     tol = tolerance if callable(tolerance) else (lambda _v, t=float(tolerance): t)
     st = _State(problem, team, paths, note, work)
     for start in starts:
         st.offer(start)
-    pool, top = _start_pool(st, budget)
+    pool, top = _start_pool(st, budget, pools)
     for start in starts:
         for k, fr in enumerate(team.frames):
             pool.add(k, columns_of(fr, [start[k]]))
@@ -230,7 +240,7 @@ def _priced_stages(st: _State, pool: ColumnPool, tol, budget: TeamBudget, info: 
     ascend(st, pool, [heavy, [0] * team.size])
     st.cap(st.bound, "restricted")
     if budget.lns_moves and st.bound > st.value + tol(st.value):
-        st.work["lns_pairs"] += neighbourhood_search(st, budget.lns_moves)
+        st.work["lns_work"] += neighbourhood_search(st, budget.lns_moves, budget.lns_work)
         st.cap(st.bound, "lns")
     tau = tol(st.value)
     if st.bound <= st.value + tau or gen.best is None:

@@ -191,3 +191,33 @@ def test_branch_and_price_optimum_equals_brute_force(seed: int) -> None:
     assert res.bound >= best - 1e-9
     assert abs(res.value - best) <= 1e-9 * (1.0 + abs(best))
     assert abs(evaluate(problem, res.paths).objective - constant_term(problem) - res.value) <= 1e-9
+
+
+def _team_scenario() -> dict:
+    from conftest import small_scenario
+
+    data = small_scenario(controller="cooperative", solver="paths", steps=8)
+    data["robots"] = [{"start": [2 + (k % 2), 2 + k // 2], "perception_radius": 2.5, "eta": 0.2}
+                      for k in range(4)]
+    data["supervisor"] = {"tau_int": 3, "horizon": 2}
+    return data
+
+
+def test_warm_started_closed_loop_decides_as_cold_calls() -> None:
+    """At gap_tol 1e-6 a solver instance that starts each call from the previous call's paths
+    and multipliers moves the robots exactly as one that starts every call cold."""
+    import saropt
+    from saropt.solvers.paths import PathsSolver
+
+    runs = []
+    for memory in (True, False):
+        solver = PathsSolver(gap_tol=1e-6, advanced={"teams_from": 4, "team_memory": memory})
+        runs.append(saropt.run(_team_scenario(), solver=solver))
+        if memory:
+            assert solver._team_memory.step is not None  # the memory was kept
+            assert solver._team_memory.duals
+    warm, cold = runs
+    assert int(warm.conflict.sum()) >= 3
+    np.testing.assert_array_equal(warm.positions, cold.positions)
+    calls = [c for c in warm.metrics["solver_stats"] if c["solver"] == "paths"]
+    assert calls and all(c["status"] == "optimal" for c in calls)

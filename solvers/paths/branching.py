@@ -30,7 +30,7 @@ from saropt.solvers.paths.team import Team
 
 __all__ = ["BranchOutcome", "branch_and_bound"]
 
-_TANGENT_TOL = 1e-9
+_TANGENT_TOL = 1e-6  # (a tangent left out only weakens the LP, never the bound)
 _INTEGRAL = 1e-6
 
 

@@ -106,9 +106,18 @@ class TeamGroup(Group):
             if shifted is not None:
                 starts.append([shifted[i] for i in self.robots])
             duals = memory.duals_on(team.cells)
+        def polish(paths: list[np.ndarray], value: float) -> list[np.ndarray]:
+            """The heuristics of :class:`Group` from ``paths`` (worth ``value``)."""
+            for k, i in enumerate(self.robots):
+                s.paths[i] = paths[k]
+            self.value = value
+            self.improve_incumbent()
+            return [s.paths[i] for i in self.robots]
+
         res = solve_team(s.problem, team, [s.paths[i] for i in self.robots], tolerance,
                          team_budget(s, len(self.robots)), note, starts=starts, duals=duals,
-                         work=s.work.count, pools=[s.pools[i] for i in self.robots])
+                         work=s.work.count, pools=[s.pools[i] for i in self.robots],
+                         polish=polish)
         for k, i in enumerate(self.robots):
             s.paths[i] = res.paths[k]
         self.value = res.value

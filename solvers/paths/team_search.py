@@ -189,7 +189,9 @@ def solve_team(problem: SupervisorProblem, team: Team, paths: Sequence[np.ndarra
                tolerance: float | Callable[[float], float], budget: TeamBudget,
                note: Callable[[str, float, float, int], None] | None = None,
                starts: Sequence[Sequence[np.ndarray]] = (), duals=None,
-               work: dict | None = None, pools=None) -> TeamResult:
+               work: dict | None = None, pools=None,
+               polish: Callable[[list[np.ndarray], float], list[np.ndarray]] | None = None
+               ) -> TeamResult:
     """Solve the group ``team`` from the incumbent ``paths`` (one per robot of the group)
     to within ``tolerance`` (absolute; or a function of the group's incumbent value giving
     it, evaluated as the incumbent improves) of its optimum, within ``budget``; see the
@@ -199,7 +201,9 @@ def solve_team(problem: SupervisorProblem, team: Team, paths: Sequence[np.ndarra
     paths (one per robot of the group) to start from, ``duals`` earlier multipliers
     ``(cells, lam, sig)`` at which the first columns are priced.  ``work``: a counter
     dict the stages add to (keys ``labels``, ``lp_rounds``, ``nodes``, ``lns_work``);
-    ``pools``: each robot's best paths by stand-alone value, if already known."""
+    ``pools``: each robot's best paths by stand-alone value, if already known;
+    ``polish(paths, value)``: a further heuristic run on the incumbent when the gap is still open
+    after the neighbourhood search (its result is adopted when better)."""
     tol = tolerance if callable(tolerance) else (lambda _v, t=float(tolerance): t)
     st = _State(problem, team, paths, note, work)
     for start in starts:
@@ -216,11 +220,11 @@ def solve_team(problem: SupervisorProblem, team: Team, paths: Sequence[np.ndarra
     info: dict = {"robots": list(team.robots), "shared_cells": team.n_cells}
     if st.bound <= st.value + tol(st.value):
         return _result(st, info, True)
-    result = _priced_stages(st, pool, tol, budget, info)
-    return result
+    return _priced_stages(st, pool, tol, budget, info, polish)
 
 
-def _priced_stages(st: _State, pool: ColumnPool, tol, budget: TeamBudget, info: dict) -> TeamResult:
+def _priced_stages(st: _State, pool: ColumnPool, tol, budget: TeamBudget, info: dict,
+                   polish) -> TeamResult:
     """Column generation, the incumbent heuristics, reduced-cost enumeration and branching."""
     team = st.team
     start_l = _log_sums(team, st.paths)
@@ -242,6 +246,9 @@ def _priced_stages(st: _State, pool: ColumnPool, tol, budget: TeamBudget, info: 
     if budget.lns_moves and st.bound > st.value + tol(st.value):
         st.work["lns_work"] += neighbourhood_search(st, budget.lns_moves, budget.lns_work)
         st.cap(st.bound, "lns")
+    if polish is not None and st.bound > st.value + tol(st.value):
+        st.offer(polish(list(st.paths), st.value))
+        st.cap(st.bound, "polish")
     tau = tol(st.value)
     if st.bound <= st.value + tau or gen.best is None:
         return _result(st, info, st.bound <= st.value + tau)

@@ -58,13 +58,6 @@ class ColumnPool:
         self.cols[k] = new if self.cols[k] is None else concat_columns([self.cols[k], new])
         return new
 
-    def index_of(self, k: int, cells_row: np.ndarray) -> int:
-        """Position of robot k's column with these window-id cells (ValueError if absent)."""
-        hit = np.flatnonzero((self.cols[k].cells == cells_row[None, :]).all(axis=1))
-        if not hit.size:
-            raise ValueError("column not in the pool")
-        return int(hit[0])
-
     def __len__(self) -> int:
         return sum(len(c) for c in self.cols if c is not None)
 

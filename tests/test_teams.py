@@ -203,6 +203,7 @@ def _team_scenario() -> dict:
     return data
 
 
+@pytest.mark.slow
 def test_warm_started_closed_loop_decides_as_cold_calls() -> None:
     """At gap_tol 1e-6 a solver instance that starts each call from the previous call's paths
     and multipliers moves the robots exactly as one that starts every call cold."""

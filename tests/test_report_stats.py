@@ -18,7 +18,6 @@ import numpy as np
 import pytest
 
 from saropt.output import write_manifest
-
 from saropt.studies.deviations import DEVIATIONS
 from saropt.studies.report import write_report
 from saropt.studies.results import RESULT_COLUMNS, write_results
@@ -133,8 +132,10 @@ def test_verdicts_follow_the_rule_on_designed_effects(tmp_path):
     assert c["cov_acs"]["verdict"] == "disagrees"             # the paper: A > C; here A < C
     assert c["conflicts"]["verdict"] == "disagrees"           # the paper: C < S; here C > S
     assert c["found_equal"]["verdict"] == "agrees"            # identical counts, inside 1 victim
-    assert c["time_selfish"]["verdict"] == "agrees"
-    assert c["rise80"]["verdict"] == "agrees"
+    # the right direction, but a ratio of about 5 against the paper's 1.41, and 10 steps
+    # against the paper's 30: the paper's effect lies outside the interval
+    assert c["time_selfish"]["verdict"] == "agrees in direction only"
+    assert c["rise80"]["verdict"] == "agrees in direction only"
     assert c["cov_above_80"]["verdict"] == "agrees"
     # the paper's 14.4 % is marked as its own inconsistency
     assert "30/208" in c["rise80"]["note"]
@@ -143,11 +144,22 @@ def test_verdicts_follow_the_rule_on_designed_effects(tmp_path):
         if r["p"]:
             assert float(r["p_holm"]) >= float(r["p"]) - 1e-12
             assert float(r["ci_low"]) <= float(r["diff"]) + 1e-9 <= float(r["ci_high"]) + 2e-9
-    # Holm over every comparison of the report: the smallest raw p times their number
-    finite = sorted(float(r["p"]) for r in rows if r["p"])
-    top = [float(r["p_holm"]) for r in rows if r["p"] and float(r["p"]) == finite[0]]
-    assert top[0] == pytest.approx(min(1.0, len(finite) * finite[0]))
+    # Holm within each family: the smallest raw p of a family times the family's distinct tests
+    fams = {}
+    for r in rows:
+        if r["p"] and r["duplicate"] == "0":
+            fams.setdefault(r["family"], []).append(r)
+    assert "constants" in fams and "table4" in fams
+    for fam in fams.values():
+        low = min(fam, key=lambda r: float(r["p"]))
+        assert float(low["p_holm"]) == pytest.approx(min(1.0, len(fam) * float(low["p"])), rel=1e-5)
+    # a test repeated by a later claim is not counted again and keeps its first family
+    dup = [r for r in rows if r["duplicate"] == "1"]
+    assert dup and all(r["family"] != r["key"] for r in dup)
     assert RULE[:40] in md and "Holm" in md and "p = " in md
+    # the findings against the paper are listed at the top, each test once
+    top = md[md.index("## Verdicts at a glance"):md.index("## Scenario")]
+    assert "**Significant against the paper**" in top and "final: A vs C" in top
     assert "## Deviations from the paper" in md
     assert all(d.topic in md for d in DEVIATIONS)
     assert "### Table 4 and Table 5 beside the paper" in md
@@ -192,7 +204,8 @@ def test_variants_borrow_runs_and_claims_are_compared_across_scenarios(tmp_path)
     assert "## Claims across scenarios" in md and "**variant**: survive:" in md
     # the faulty cooperative runs are compared with the intact scenario's
     robust = [r for r in c.values() if r["key"] == "robustness"]
-    assert robust and "base-faults" in robust[0]["where"] and "solver error rate 0.5" in robust[0]["measured"]
+    assert robust and "(base)" in robust[0]["where"] and "C with faults" in robust[0]["comparisons"]
+    assert "the cooperative runs of scenario `base-faults`" in md
 
 
 # --- figures ----------------------------------------------------------------------------------
@@ -268,3 +281,58 @@ def test_decision_times_compare_in_cpu_seconds_when_every_run_has_them(tmp_path)
     assert decision_column([group(["0.1", "0.2"]), group(["0.3"])]) == "mean_decision_cpu_s"
     assert decision_column([group(["0.1", ""]), group(["0.3"])]) == "mean_decision_time_s"
     assert group(["0.1", "0.2"]).values(decision_column([group(["0.1"])])).tolist() == [0.1, 0.2]
+
+
+@pytest.mark.slow
+def test_claims_judged_from_stored_tables_equal_those_from_the_run_folders(tmp_path):
+    import shutil
+
+    out = synthetic_study(tmp_path / "s", range(1, 9))
+    write_report(out)
+    first = {(r["key"], r["comparison"]): r for r in comparisons(out)}
+    for d in [p for p in out.iterdir() if p.is_dir() and p.name != "report"]:
+        shutil.rmtree(d)  # the run folders are not kept, the tables are
+    md = write_report(out).read_text()
+    again = {(r["key"], r["comparison"]): r for r in comparisons(out)}
+    assert first.keys() == again.keys()
+    for k, r in first.items():
+        for col in ("diff", "ci_low", "ci_high", "p", "p_holm", "verdict", "family"):
+            assert r[col] == again[k][col], (k, col)
+    assert "judged again from the stored tables" in md and "## Scenario general" in md
+
+
+def test_seeds_that_give_identical_runs_test_nothing():
+    from saropt.studies.claims import general_claims, judge
+    from saropt.studies.outcomes import Scene
+
+    row = {"final": 90.0, "found": 4.0, "deceased": 0.0, "conflicts": 3.0, "r80": 200.0}
+    values = {c: {s: dict(row, final=row["final"] + (1.0 if c == "cooperative" else 0.0))
+                  for s in range(1, 21)} for c in ("cooperative", "selfish")}
+    scene = Scene("still", values, 300)
+    assert not scene.varies() and scene.n_eff == 1
+    claims = judge(general_claims(scene))
+    assert claims and all(c.verdict == "not tested" for c in claims)
+    assert all("effective n = 1" in p.reason for c in claims for p in c.parts)
+
+
+def test_layouts_of_a_case_pool_with_the_layout_as_the_unit():
+    from saropt.studies.claims import case_claims, judge
+    from saropt.studies.outcomes import Scene, pool_layouts
+
+    scenes = {}
+    for k in range(1, 7):
+        values = {"selfish": {1: {"final": 50.0 + k, "gained": 10.0, "a2_E2": 0.0},
+                              2: {"final": 52.0 + k, "gained": 12.0, "a2_E2": 1.0}},
+                  "cooperative": {1: {"final": 60.0 + k, "gained": 20.0, "a2_E2": 1.0},
+                                  2: {"final": 60.0 + k, "gained": 20.0, "a2_E2": 1.0}}}
+        scenes[f"case4-L{k}"] = Scene(f"case4-L{k}", values, 10, case=4)
+    pooled = pool_layouts(scenes)
+    assert list(pooled) == ["case4-layouts"]
+    p = pooled["case4-layouts"]
+    assert p.values["selfish"][3]["final"] == pytest.approx(54.0)     # mean of 53 and 55
+    assert p.values["selfish"][3]["a2_E2"] == 0.0                     # holds in 1 of 2 runs
+    assert p.values["cooperative"][3]["a2_E2"] == 1.0
+    claims = {c.key: c for c in judge(case_claims(4, p))}
+    cert = claims["case4_certainty"].parts[0]
+    assert cert.n == 6 and cert.tested and cert.diff == pytest.approx(9.0)
+    assert claims["case4_a2_E2"].story[0].n == 6 and claims["case4_a2_E2"].verdict == "agrees"

@@ -36,9 +36,8 @@ from saropt.metrics import RISE_LEVELS
 from saropt.output import StagedFolder, atomic_write_bytes
 from saropt.studies import aggregate as agg
 from saropt.studies.cases import CASE_COLUMNS, case_number, case_paths_figure, case_rows, is_case
-from saropt.studies.claims import PAPER_TABLE4, PAPER_TABLE5, Claim, general_claims, robustness_claims
+from saropt.studies.claims import Claim, case_claims, claims_data, general_claims, judge
 from saropt.studies.deviations import deviations_markdown
-from saropt.studies.results import RESULT_COLUMNS, StudyStatus, read_row, study_status
 from saropt.studies.figures import (
     BAND_CAPTION,
     certainty_figure,
@@ -47,10 +46,24 @@ from saropt.studies.figures import (
     label_colours,
     victims_figure,
 )
-from saropt.studies.stats import RULE, VERDICTS, claim_verdict, comparison_verdict, with_holm
 from saropt.studies.offline import OFFLINE_DIR
-from saropt.studies.stories import case_claims, story_elements, story_rows, table6_rows
-from saropt.studies.supervisor_value import VALUE_COLUMNS, value_figure, value_markdown, value_tables
+from saropt.studies.outcomes import (
+    Scene,
+    outcome_rows,
+    pool_layouts,
+    scene_from_groups,
+)
+from saropt.studies.rejudge import rejudge, stored_report
+from saropt.studies.results import RESULT_COLUMNS, StudyStatus, read_row, study_status
+from saropt.studies.stats import RULE, VERDICTS, comparison_verdict
+from saropt.studies.stats import why as disagreement
+from saropt.studies.stories import story_keys, story_predicates, story_rows, table6_rows
+from saropt.studies.supervisor_value import (
+    VALUE_COLUMNS,
+    value_figure,
+    value_markdown,
+    value_tables,
+)
 
 __all__ = ["REPORT_DIR", "write_report"]
 
@@ -162,24 +175,29 @@ def _status_md(status: StudyStatus) -> list[str]:
 def write_report(study_dir: str | Path, with_status: bool = False):
     """Write DIR/report/ (tables, figures, report.md) all or nothing: into a temporary
     sibling, renamed into place when complete (an old report is replaced whole; one that
-    appeared meanwhile is kept, :class:`~saropt.output.TargetAppeared`).  Returns the path
-    of report.md (and the :class:`~saropt.studies.results.StudyStatus` with ``with_status``)."""
+    appeared meanwhile is kept, :class:`~saropt.output.TargetAppeared`).  A study whose run
+    folders are not kept has its stored report's claims judged again in place, file by
+    file (:func:`~saropt.studies.rejudge.rejudge`).  Returns the path of report.md (and the
+    :class:`~saropt.studies.results.StudyStatus` with ``with_status``)."""
     d = Path(study_dir)
+    status = study_status(d)
+    info = _study_info(d)
+    if not status.finished and (d / "results.csv").is_file() and stored_report(d) is not None:
+        path = rejudge(d, info)
+        return (path, status) if with_status else path
     final = d / REPORT_DIR
     if final.exists() and (final.is_symlink() or not final.is_dir()):
         raise InputError(f"{final}: is not a folder saropt wrote; move it away")
     with StagedFolder(final, replace=final.is_dir(), flag="report") as stage:
-        path, status = _write_report(d, stage.path)
+        path = _write_report(d, stage.path, status, info)
         stage.commit()
     path = final / path.name
     return (path, status) if with_status else path
 
 
-def _write_report(d: Path, rep: Path):
-    """Write the report of the study ``d`` into the folder ``rep``: (report.md, status)."""
-    status = study_status(d)
+def _write_report(d: Path, rep: Path, status: StudyStatus, info: dict) -> Path:
+    """Write the report of the study ``d`` into the folder ``rep``; returns report.md."""
     runs = agg.load_runs(d, _good_rows(d, status))
-    info = _study_info(d)
     study_name = info.get("name", d.name)
     groups = agg.group_runs(runs)
     colours = label_colours(groups)
@@ -210,33 +228,47 @@ def _write_report(d: Path, rep: Path):
            ("Everything below is measured from the stored runs (`results.csv` and the run folders); "
            "the paper's numbers appear only in the Table 4/5 comparison and the claims table. "
            "Variances are sample variances (ddof = 1) across runs."), ""]
+    md, scenes, by_scn = _scenarios_md(rep, study_name, groups, colours, tables,
+                                       info.get("borrow") or {})
+    value_csvs: list[str] = []
+    if info.get("offline") or (d / OFFLINE_DIR).exists():
+        md_value, value_csvs = _value_section(d, rep, groups, info)
+        md += md_value
+    _fold_faults(scenes, by_scn)
+    claims, general_by_scn = _all_claims(scenes)
+    _write_claim_tables(rep, claims, scenes.values())
+    head += [RULE, ""]
+    head += _glance(claims, seeds)
+    md += _claims_md(claims, scenes)
+    md += _across_md(general_by_scn)
+    profiles = list(dict.fromkeys(g.profile for g in groups))
+    md += deviations_markdown(profiles)
+    md += ["## Files", "", "Tables: " + ", ".join(f"[`{n}.csv`]({n}.csv)" for n in tables) +
+           ", [`claims.csv`](claims.csv), [`comparisons.csv`](comparisons.csv), "
+           "[`outcomes.csv`](outcomes.csv)" +
+           "".join(f", [`{n}`]({n})" for n in value_csvs) + ".", ""]
+    path = rep / "report.md"
+    atomic_write_bytes(path, "\n".join(head + md).encode())
+    return path
+
+
+def _scenarios_md(rep: Path, study_name: str, groups: list[agg.Group], colours: dict[str, str],
+                  tables: dict[str, list[dict]], borrow: dict[str, str]):
+    """Every scenario's section of report.md (figures, tables, case paths and stories), the
+    scenes the claims are judged on, and the groups per scenario."""
+    scenarios = list(dict.fromkeys(g.scenario for g in groups))
     md: list[str] = []
-    comparison_rows: list[dict] = []
-    borrow = info.get("borrow") or {}
     by_scn = {scn: [g for g in groups if g.scenario == scn] for scn in scenarios}
-    claims: list[Claim] = []
-    general_by_scn: dict[str, list[Claim]] = {}
+    scenes: dict[str, Scene] = {}
     for scn in scenarios:
         sg = by_scn[scn]
         case = is_case(study_name, scn, sg)
         md += _scenario_section(rep, scn, sg, colours, tables, case)
         if case:
             n = case_number(scn, study_name)
-            rows = case_rows(scn, sg)
-            agg.write_table(rep / f"case_detections_{scn}.csv", rows, CASE_COLUMNS)
-            atomic_write_bytes(rep / f"case_paths_{scn}.png", case_paths_figure(scn, sg))
-            md += [f"### Paths and detections ({scn})", "",
-                   f"![paths](case_paths_{scn}.png)", "",
-                   ("Detection table (like the paper's Table 6) for the smallest seed: health at the end "
-                    "of the run, number of visits (a robot coming to share the victim's cell), "
-                    "detections as robot@step (first one first), health at the first detection. With "
-                    "the health frozen at detection (the default) the health at the end of a detected "
-                    "victim is its health at detection, as in the paper's Table 6. "
-                    f"[`case_detections_{scn}.csv`](case_detections_{scn}.csv)"), ""]
-            md += _case_md(rows)
+            md += _case_paths_md(rep, scn, sg)
             if n is not None:
-                cc = case_claims(n, sg)
-                claims += [_tag(c, scn, len(scenarios)) for c in cc]
+                scenes[scn] = _case_scene(scn, n, sg)
                 md += _story_md(rep, scn, n, sg)
         else:
             own = {g.controller for g in sg}
@@ -244,62 +276,33 @@ def _write_report(d: Path, rep: Path):
             if lent:
                 md += [(f"Runs of {', '.join(g.label for g in lent)} are those of scenario "
                         f"`{borrow[scn]}` (this variant does not change them)."), ""]
-            gc = [_tag(c, scn, len(scenarios)) for c in general_claims(sg + lent)]
-            general_by_scn[scn] = gc
-            claims += gc
+            scenes[scn] = scene_from_groups(scn, list(_by_controller(sg + lent).values()))
             md += _table4_md(sg + lent)
-    value_csvs: list[str] = []
-    if info.get("offline") or (d / OFFLINE_DIR).exists():
-        md_value, value_csvs = _value_section(d, rep, groups, info)
-        md += md_value
-    for scn in scenarios:
-        faulty = _faulty(by_scn[scn])
-        if faulty is None:
-            continue
-        base = _intact_counterpart(scn, by_scn)
-        if base is not None:
-            claims += [_tag(c, scn, 2) for c in robustness_claims(faulty, by_scn[base])]
-    claims = _judge(claims)
-    claim_rows = []
-    for c in claims:
-        claim_rows.append({"key": c.key, "where": c.where, "paper": c.paper, "measured": c.measured,
-                           "comparisons": " | ".join(_part_text(p) for p in c.parts),
-                           "verdict": c.verdict, "note": c.note})
-        for p in c.parts:
-            comparison_rows.append({"key": c.key, "where": c.where, "comparison": p.label, "n": p.n,
-                                    "mean_a": p.mean_a, "mean_b": p.mean_b, "kind": p.kind,
-                                    "expect": p.expect, "delta": p.delta, "diff": p.diff,
-                                    "ci_low": p.ci[0], "ci_high": p.ci[1], "p": p.p,
-                                    "p_holm": p.p_holm, "verdict": comparison_verdict(p),
-                                    "not_tested": p.reason})
-    agg.write_table(rep / "claims.csv", claim_rows,
-                    ("key", "where", "paper", "measured", "comparisons", "verdict", "note"))
-    agg.write_table(rep / "comparisons.csv", comparison_rows, COMPARISON_COLUMNS)
-    head += [RULE, ""]
-    head += _glance(claims, seeds)
-    md += ["## The paper's claims and what this study measured", ""]
-    if claims:
-        md += [("Each row: the paper's claim, the measured means (C cooperative, S selfish, P pure "
-                "MPC, A ACS, E exhaustive), every paired comparison (a vs b: mean difference a - b "
-                "with its 95 % confidence interval, raw and Holm-corrected p-value, number of seeds) "
-                "and the verdict by the rule at the top. *frequency only*: the paper does not "
-                "contrast the controllers there, so only how often the statement holds is given. "
-                "All comparisons with intervals: [`comparisons.csv`](comparisons.csv)."), ""]
-        md += _md_table(["where", "paper says", "measured here", "comparisons", "verdict", "note"],
-                        [[c.where, c.paper, c.measured,
-                          "<br>".join(_part_text(p) for p in c.parts) or "-",
-                          f"**{c.verdict}**", c.note or "-"] for c in claims])
-    else:
-        md += ["No claim of the paper applies to the controllers of this study.", ""]
-    md += _across_md(general_by_scn)
-    profiles = list(dict.fromkeys(g.profile for g in groups))
-    md += deviations_markdown(profiles)
-    md += ["## Files", "", "Tables: " + ", ".join(f"[`{n}.csv`]({n}.csv)" for n in tables) +
-           ", [`claims.csv`](claims.csv), [`comparisons.csv`](comparisons.csv)" +
-           "".join(f", [`{n}`]({n})" for n in value_csvs) + ".", ""]
-    path = rep / "report.md"
-    atomic_write_bytes(path, "\n".join(head + md).encode())
-    return path, status
+    return md, scenes, by_scn
+
+
+def _case_paths_md(rep: Path, scn: str, sg: list[agg.Group]) -> list[str]:
+    rows = case_rows(scn, sg)
+    agg.write_table(rep / f"case_detections_{scn}.csv", rows, CASE_COLUMNS)
+    atomic_write_bytes(rep / f"case_paths_{scn}.png", case_paths_figure(scn, sg))
+    return [f"### Paths and detections ({scn})", "", f"![paths](case_paths_{scn}.png)", "",
+            ("Detection table (like the paper's Table 6) for the smallest seed: health at the end "
+             "of the run, number of visits (a robot coming to share the victim's cell), "
+             "detections as robot@step (first one first), health at the first detection. With "
+             "the health frozen at detection (the default) the health at the end of a detected "
+             "victim is its health at detection, as in the paper's Table 6. "
+             f"[`case_detections_{scn}.csv`](case_detections_{scn}.csv)"), "",
+            *_case_md(rows)]
+
+
+def _fold_faults(scenes: dict[str, Scene], by_scn: dict[str, list[agg.Group]]) -> None:
+    """A faulty cooperative-only scenario joins its intact counterpart as ``cooperative_faults``."""
+    for scn, sg in by_scn.items():
+        faulty = _faulty(sg)
+        base = _intact_counterpart(scn, by_scn) if faulty is not None else None
+        if base is not None and base in scenes:
+            scenes[base] = _with_faults(scenes[base], scene_from_groups(scn, [faulty]), scn)
+            scenes.pop(scn, None)
 
 
 def _value_section(d: Path, rep: Path, groups: list[agg.Group], info: dict) -> tuple[list[str], list[str]]:
@@ -317,32 +320,121 @@ def _value_section(d: Path, rep: Path, groups: list[agg.Group], info: dict) -> t
     return value_markdown(tables, info, d, names, figure), list(names.values())
 
 
-COMPARISON_COLUMNS = ("key", "where", "comparison", "n", "mean_a", "mean_b", "kind", "expect", "delta",
-                      "diff", "ci_low", "ci_high", "p", "p_holm", "verdict", "not_tested")
+COMPARISON_COLUMNS = ("key", "where", "comparison", "family", "duplicate", "n", "mean_a", "mean_b",
+                      "kind", "expect", "margin", "paper_effect", "diff", "ci_low", "ci_high", "p",
+                      "p_holm", "detectable_80", "verdict", "why", "not_tested")
+CLAIM_COLUMNS = ("key", "where", "section", "paper", "measured", "comparisons", "verdict", "note")
 
 
-def _tag(c: Claim, scn: str, n_scenarios: int) -> Claim:
-    """``c`` with its scenario in ``where`` when a report holds several scenarios."""
-    if n_scenarios > 1 and scn not in c.where:
-        c.where = f"{c.where} ({scn})"
-    return c
+def _by_controller(groups: list[agg.Group]) -> dict[str, agg.Group]:
+    """controller -> its group, for controllers that ran with a single label."""
+    seen: dict[str, list[agg.Group]] = {}
+    for g in groups:
+        seen.setdefault(g.controller, []).append(g)
+    return {c: gs[0] for c, gs in seen.items() if len(gs) == 1}
 
 
-def _judge(claims: list[Claim]) -> list[Claim]:
-    """Holm-correct every comparison of the report together, then give each claim its verdict."""
-    flat = [p for c in claims for p in c.parts]
-    fixed = iter(with_holm(flat))
+def _case_scene(scn: str, n: int, sg: list[agg.Group]) -> Scene:
+    by = _by_controller(sg)
+    sel = {r.seed: r for r in by["selfish"].runs} if "selfish" in by else {}
+    return scene_from_groups(scn, list(by.values()), n, story_predicates(n, sel))
+
+
+def _with_faults(base: Scene, faulty: Scene, name: str) -> Scene:
+    """``base`` with the cooperative runs of ``faulty`` as controller ``cooperative_faults``."""
+    values = dict(base.values)
+    values["cooperative_faults"] = faulty.values["cooperative"]
+    notes = [*base.notes, f"`cooperative_faults`: the cooperative runs of scenario `{name}`"]
+    return Scene(base.name, values, min(base.steps, faulty.steps), base.freezes, base.case,
+                 base.profile, notes)
+
+
+def _all_claims(scenes: dict[str, Scene]) -> tuple[list[Claim], dict[str, list[Claim]]]:
+    """Every scene's claims, judged, with the pooled layouts of a case (one scene per case
+    and variant, the layout as the unit); and the general claims per scenario."""
+    scenes = {**scenes, **pool_layouts(scenes)}
+    tag = len(scenes) > 1
+    claims: list[Claim] = []
+    general: dict[str, list[Claim]] = {}
+    for name, sc in scenes.items():
+        if sc.case is not None:
+            claims += case_claims(sc.case, sc, tag)
+        else:
+            general[name] = general_claims(sc, tag)
+            claims += general[name]
+    return judge(claims), general
+
+
+def _write_claim_tables(rep: Path, claims: list[Claim], scenes) -> None:
+    claim_rows, comparison_rows = [], []
     for c in claims:
-        c.parts = [next(fixed) for _ in c.parts]
-        if c.parts or not c.verdict:
-            c.verdict = claim_verdict(c.parts)
-    return claims
+        claim_rows.append({"key": c.key, "where": c.where, "section": c.section, "paper": c.paper,
+                           "measured": c.measured, "verdict": c.verdict, "note": c.note,
+                           "comparisons": " | ".join(_part_text(p) for p in c.parts)})
+        for p in c.parts:
+            comparison_rows.append({
+                "key": c.key, "where": c.where, "comparison": p.label, "family": p.family,
+                "duplicate": int(p.duplicate), "n": p.n, "mean_a": p.mean_a, "mean_b": p.mean_b,
+                "kind": p.kind, "expect": p.expect, "margin": p.margin, "paper_effect": p.paper,
+                "diff": p.diff, "ci_low": p.ci[0], "ci_high": p.ci[1], "p": p.p, "p_holm": p.p_adj,
+                "detectable_80": p.mde, "verdict": comparison_verdict(p), "why": disagreement(p),
+                "not_tested": p.reason})
+    agg.write_table(rep / "claims.csv", claim_rows, CLAIM_COLUMNS)
+    agg.write_table(rep / "comparisons.csv", comparison_rows, COMPARISON_COLUMNS)
+    rows, cols = outcome_rows(scenes)
+    agg.write_table(rep / "outcomes.csv", rows, cols)
 
 
 def _part_text(p) -> str:
     """One comparison as the claims table shows it."""
     text = f"{p.label}: {_num(p.mean_a, '.3g')} vs {_num(p.mean_b, '.3g')}; {p.text()}"
-    return text if not p.tested else f"{text} → {comparison_verdict(p)}"
+    if p.duplicate:
+        text += " (the same test as in that family, not counted again)"
+    if not p.tested:
+        return text
+    w = disagreement(p)
+    return f"{text} → {comparison_verdict(p)}" + (f" ({w})" if w else "")
+
+
+def _families_md(claims: list[Claim]) -> list[str]:
+    """How many distinct tests each family holds."""
+    fams: dict[str, int] = {}
+    for c in claims:
+        for p in c.parts:
+            if p.tested and not p.duplicate:
+                name = f"{p.family} ({p.ident[0]})" if p.ident else p.family
+                fams[name] = fams.get(name, 0) + 1
+    if not fams:
+        return []
+    dup = sum(p.duplicate for c in claims for p in c.parts)
+    return [("**Test families** (Holm within each; distinct tests per family): "
+             + ", ".join(f"{k}: {v}" for k, v in fams.items())
+             + f". {dup} comparisons repeat a test of an earlier family and reuse its p-value."), ""]
+
+
+def _claims_md(claims: list[Claim], scenes: dict[str, Scene]) -> list[str]:
+    md = ["## The paper's claims and what this study measured", ""]
+    if not claims:
+        return md + ["No claim of the paper applies to the controllers of this study.", ""]
+    for sc in scenes.values():
+        if sc.n_seeds > 1 and sc.n_eff == 1:
+            md += [(f"**Scenario `{sc.name}`: the {sc.n_seeds} seeds give identical runs** (nothing "
+                    "random changes between them): effective n = 1, nothing is tested and the story "
+                    "proportions count one run."), ""]
+        md += [f"Scenario `{sc.name}`: {note}." for note in sc.notes]
+    md += [("Each row: the paper's claim (its words and section), the measured means (C "
+            "cooperative, S selfish, P pure MPC, A ACS, E exhaustive), every comparison (a vs b: "
+            "the effect with its 95 % interval, the paper's effect on the same scale, raw p-value "
+            "and Holm p-value within the named family, the smallest effect detectable with 80 % "
+            "power) and the verdict by the rule at the top. Per seed: "
+            "[`outcomes.csv`](outcomes.csv); every comparison: [`comparisons.csv`](comparisons.csv)."),
+           ""]
+    md += _families_md(claims)
+    md += _md_table(["where", "paper says", "measured here", "comparisons", "verdict", "note"],
+                    [[c.where, f"{c.paper} ({c.section})" if c.section else c.paper, c.measured,
+                      "<br>".join(_part_text(p) for p in c.parts) or "-", f"**{c.verdict}**",
+                      c.note or "-"] for c in claims])
+    return md
 
 
 def _glance(claims: list[Claim], seeds: list[int]) -> list[str]:
@@ -353,6 +445,15 @@ def _glance(claims: list[Claim], seeds: list[int]) -> list[str]:
                  "several seeds); the measured numbers and the story elements are shown for "
                  "reading, not judged."), ""]
     out += [", ".join(f"{v}: {n}" for v, n in counts.items() if n) or "no claims", ""]
+    against = {(c.where, p.label): p for c in claims for p in c.parts
+               if disagreement(p) == "significant the other way"}
+    if against:
+        out += [("**Significant against the paper** (the study's own findings; each test "
+                 "once, Holm within its family):"), ""]
+        out += [f"- {where}: {p.label}: {p.show(p.diff)} [{p.show(p.ci[0])}, {p.show(p.ci[1])}], "
+                f"Holm p = {p.p_adj:.2g} ({p.family})" for (where, _), p in against.items()
+                if not p.duplicate]
+        out += [""]
     return out
 
 
@@ -384,13 +485,14 @@ def _intact_counterpart(scn: str, by_scn: dict[str, list[agg.Group]]) -> str | N
 def _table4_md(groups: list[agg.Group]) -> list[str]:
     """Table 4 side by side: the paper's steps and the measured ones, every controller and level."""
     by = {g.controller: g for g in groups}
-    if not set(by) & set(PAPER_TABLE4):
+    t4, t5 = claims_data("general")["table4"]["steps"], claims_data("general")["table5"]
+    if not set(by) & set(t4):
         return []
     head = ["controller"] + [f"{lvl} %: paper / mean curve / median (reached)" for lvl in RISE_LEVELS]
     head += ["decision time [s]: paper / here"]
     dcol = agg.decision_column(groups)
     body = []
-    for ctrl, paper in PAPER_TABLE4.items():
+    for ctrl, paper in t4.items():
         g = by.get(ctrl)
         if g is None:
             continue
@@ -403,7 +505,7 @@ def _table4_md(groups: list[agg.Group]) -> list[str]:
             med = f"{np.median(reached):.0f}" if len(reached) else "-"
             cells.append(f"{'-' if paper[j] is None else paper[j]} / {_num(curve, 'd')} / {med} "
                          f"({len(reached)}/{len(t)})")
-        cells.append(f"{PAPER_TABLE5[ctrl]:.1f} / {np.nanmean(g.values(dcol)):.3g}")
+        cells.append(f"{t5[ctrl]:.1f} / {np.nanmean(g.values(dcol)):.3g}")
         body.append(cells)
     return ["### Table 4 and Table 5 beside the paper", "",
             ("Steps to reach each level of total scan certainty: the paper's Table 4, the step at "
@@ -417,23 +519,24 @@ def _table4_md(groups: list[agg.Group]) -> list[str]:
 
 def _story_md(rep: Path, scn: str, case: int, sg: list[agg.Group]) -> list[str]:
     rows = story_rows(scn, case, sg)
-    elements, _ = story_elements(case)
+    elements = (claims_data("cases")["cases"].get(case) or {}).get("stories", [])
     if not rows:
         return []
-    cols = ("scenario", "label", "seed", *(e.key for e in elements), "narrative")
+    cols = ("scenario", "label", "seed", *story_keys(case), "narrative")
     agg.write_table(rep / f"case_stories_{scn}.csv", rows, cols)
     out = [f"### The paper's story, seed by seed ({scn})", "",
            ("Each statement of the paper's narrative checked in every run: in how many seeds it "
-            "holds per controller, beside what the paper says (the claims table tests the ones where "
-            "the paper contrasts the controllers). Per seed: "
+            "holds per controller, beside what the paper says (the claims table judges the share "
+            "with its Wilson interval). Per seed: "
             f"[`case_stories_{scn}.csv`](case_stories_{scn}.csv)."),
            ""]
     body = []
     for e in elements:
-        cells = [e.text]
-        for lab, paper in (("selfish", e.selfish), ("cooperative", e.cooperative)):
+        cells = [e["text"]]
+        for lab in ("selfish", "cooperative"):
             mine = [r for r in rows if r["label"] == lab]
-            k = sum(r[e.key] for r in mine)
+            k = sum(r[e["key"]] for r in mine)
+            paper = e.get(lab)
             said = "yes" if paper else "no" if paper is not None else "not said"
             cells.append(f"{k}/{len(mine)} (paper: {said})")
         body.append(cells)
@@ -476,7 +579,7 @@ def _across_md(general: dict[str, list[Claim]]) -> list[str]:
     out = ["## Claims across scenarios", "",
            (f"The verdict of each claim in each scenario (the first, `{base}`, is the reference). A "
             "conclusion *survives* a change when it agrees both in the reference and under the "
-            "change. All comparisons of this report are Holm-corrected together."), ""]
+            "change. Holm within each family, as stated above."), ""]
     out += _md_table(["claim", *scns], body)
     for s in scns[1:]:
         kept = [k for k in keys if verdict[base].get(k) == "agrees" and verdict[s].get(k) == "agrees"]

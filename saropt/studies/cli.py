@@ -10,6 +10,7 @@ __all__ = ["cmd_report", "cmd_study", "register_report", "register_study"]
 
 
 def cmd_study(args: argparse.Namespace) -> int:
+    from saropt.cli import cut_line
     from saropt.studies.executors import WorkerDied
     from saropt.studies.runner import run_study
     from saropt.studies.spec import load_study
@@ -40,7 +41,7 @@ def cmd_study(args: argparse.Namespace) -> int:
     if res.offline is not None and not (res.offline.computed or res.offline.kept):
         print(f"saropt: offline comparison not run: {res.offline.reason}", file=sys.stderr)
     for f in res.failures:
-        print(f"saropt: run {f.name} failed: {f.error}", file=sys.stderr)
+        print(cut_line(f"saropt: run {f.name} failed: {f.error}"), file=sys.stderr)
     if res.failures:
         print(f"saropt: details in {out}/failures.json; fix and run again with --resume",
               file=sys.stderr)

@@ -218,25 +218,17 @@ def cmd_validate(args) -> int:
 
 
 def cmd_schema(args) -> int:
-    from saropt.world.scenario import scenario_schema
+    from saropt.scenario_schema import typed_scenario_schema
 
-    print(json.dumps(scenario_schema(), indent=2))
+    print(json.dumps(typed_scenario_schema(), indent=2))
     return 0
 
 
 def cmd_solvers(args) -> int:
-    from saropt.registry import SOLVERS, RegistryError
+    from saropt.solver_info import solver_infos
 
-    for name in SOLVERS.names():
-        try:
-            cls = SOLVERS.get_class(name)
-        except RegistryError as exc:
-            print(f"{name:8s} missing    (cannot import: {exc})")
-            continue
-        ok = cls.is_available()
-        flags = [f for f, on in (("bound", cls.gives_bound), ("exact", cls.exact),
-                                 ("anytime", cls.anytime), ("chance", cls.supports_chance)) if on]
-        print(f"{name:8s} {'available' if ok else 'missing  '}  {', '.join(flags):28s} {cls.description}")
+    for info in solver_infos():
+        print(info.line())
     return 0
 
 

@@ -1,10 +1,23 @@
-"""Errors saropt reports to the user as one line (exit code 2 on the command line)."""
+"""The errors a caller of saropt can meet, and the one-line messages of invalid input.
+
+- :class:`InputError` (a :class:`ValueError`): bad input, named by its key, flag or
+  path; the command line prints it as one line and exits 2.
+- :class:`SolverError` (a :class:`RuntimeError`): a failure a solver backend declares;
+  the supervisor keeps the local paths and counts the call as failed.
+- :class:`InternalError` (a :class:`RuntimeError`): saropt (or a plug-in) broke one of
+  its own invariants, a bug; nothing catches it (exit 1 on the command line, with a
+  log of the traceback).
+
+Besides these, a wrong argument type is a :class:`TypeError` and a file-system
+failure an :class:`OSError` naming the path, as Python's own functions do.
+"""
 
 from __future__ import annotations
 
 import difflib
 
-__all__ = ["InputError", "MissingPackage", "ParameterError", "Problem", "format_validation_error",
+__all__ = ["InputError", "InternalError", "MissingPackage", "ParameterError", "Problem",
+           "SolverError", "format_validation_error",
            "validation_problems"]
 
 Problem = tuple[str, str]
@@ -12,7 +25,8 @@ Problem = tuple[str, str]
 
 
 class InputError(ValueError):
-    """Invalid user input: a scenario, a study file, a name or a path. The message is one line.
+    """Invalid user input: a scenario, a study file, a name, a path, an argument value or a call
+    out of order (a step after the episode's end). The message is one line.
 
     ``problems`` holds every problem found, as ``(key, reason)`` pairs (``saropt
     validate`` prints them one per line); the message names the first one and how
@@ -49,6 +63,14 @@ class MissingPackage(InputError):
         self.package = package
         super().__init__(f"{feature} needs {package}, which is not installed "
                          f"(pip install {install or package})")
+
+
+class SolverError(RuntimeError):
+    """A failure a backend declares: the local paths stay in force and the call counts as failed."""
+
+
+class InternalError(RuntimeError):
+    """A broken invariant of saropt or of a plug-in: a bug, which propagates."""
 
 
 class CrossCheckError(ValueError):

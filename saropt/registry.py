@@ -33,6 +33,7 @@ from pydantic import ValidationError
 
 from saropt.controllers.base import Controller
 from saropt.errors import InputError
+from saropt.extras import missing_modules
 from saropt.solvers.base import Solver, SolverUnavailable
 from saropt.world.scenario import Scenario
 
@@ -265,8 +266,13 @@ def make_solver(spec: str | type[Solver] | Solver, options: dict | None = None,
     except RegistryError as exc:
         raise RegistryError(f"{key}: {exc}") from None
     if not cls.is_available():
-        raise SolverUnavailable(f"{key}: solver {cls.name!r} needs {', '.join(cls.requires)}, "
-                                "which is not installed")
+        missing = missing_modules(cls.requires)
+        raise SolverUnavailable(f"{key}: solver {cls.name!r} needs {', '.join(missing)} "
+                                f"(not installed): {cls.install_hint()}")
+    bad = [k for k in options if not isinstance(k, str) or k == "budget"]
+    if bad:
+        raise InputError(f"supervisor.solver_options: {bad[0]!r} is not an option name "
+                         "(the preset is supervisor.budget)")
     try:
         return cls(budget=budget, **options)
     except ValidationError as exc:  # a backend's own options model refused an option
@@ -324,3 +330,4 @@ def available_solvers() -> list[str]:
         except RegistryError:
             continue
     return out
+

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from saropt.errors import InputError
 from saropt.simulation import MOVES, Simulation
 from saropt.world.scenario import Scenario
 from saropt.world.sensor import stencil
@@ -123,7 +124,7 @@ class BatchWorld:
 
     def __init__(self, scenario: Scenario, n_worlds: int, track_global: bool = True) -> None:
         if n_worlds < 1:
-            raise ValueError(f"n_worlds must be >= 1, got {n_worlds}")
+            raise InputError(f"n_worlds must be >= 1, got {n_worlds}")
         self.scenario = scenario
         self.track_global = bool(track_global)
         self.sim = Simulation(scenario)            # builds each world's step 0

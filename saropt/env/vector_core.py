@@ -18,6 +18,7 @@ from saropt.env.batch import BatchWorld
 from saropt.env.config import EnvConfig
 from saropt.env.core import EpisodeSeeds, agent_names, as_scenario
 from saropt.env.egocentric import EgoWindow
+from saropt.errors import InputError
 from saropt.world.scenario import Scenario
 
 __all__ = ["VectorCore"]
@@ -45,7 +46,7 @@ class VectorCore:
         self.config = config if config is not None else EnvConfig()
         self.max_steps = self.config.max_steps or self.scenario.steps
         if self.max_steps < 1:
-            raise ValueError("the environment needs at least one step: the scenario has steps: 0 "
+            raise InputError("the environment needs at least one step: the scenario has steps: 0 "
                              "and EnvConfig.max_steps is not set")
         self.world = BatchWorld(self.scenario, n_worlds,
                                 track_global=self.config.reward.certainty_scope == "team")
@@ -73,7 +74,7 @@ class VectorCore:
         else:
             seed = list(seed)
             if len(seed) != self.b:
-                raise ValueError(f"reset: {len(seed)} seeds for {self.b} worlds")
+                raise InputError(f"reset: {len(seed)} seeds for {self.b} worlds")
             seeds = [s.next(None if x is None else int(x)) for s, x in zip(self._seeds, seed)]
         self.world.reset_worlds(np.arange(self.b), seeds)
         self.ended[:] = False

@@ -159,6 +159,10 @@ def cmd_solve(args) -> int:
     return 0
 
 
+RENDER_FLAGS = {"fps": "--fps", "fmt": "--format", "out": "--out"}
+"""The flag of each parameter of :mod:`saropt.render` (its errors name the parameter)."""
+
+
 def _fps(text: str) -> int:
     from saropt.render import check_fps
 
@@ -170,17 +174,22 @@ def _fps(text: str) -> int:
 
 
 def cmd_render(args) -> int:
+    from saropt.errors import ParameterError
     from saropt.render import resolve_output, write_animation
     from saropt.stored import load_run
 
-    fps = _fps(args.fps)
-    out, fmt = resolve_output(args.run_dir, args.out, args.format, args.force)
-    run = load_run(args.run_dir)
-    tick, close = _progress(run.steps + 1, args.quiet, "render")
     try:
-        path = write_animation(run, out, fmt=fmt, fps=fps, progress=tick, force=args.force)
-    finally:
-        close()
+        fps = _fps(args.fps)
+        out, fmt = resolve_output(args.run_dir, args.out, args.format, args.force)
+        run = load_run(args.run_dir)
+        tick, close = _progress(run.steps + 1, args.quiet, "render")
+        try:
+            path = write_animation(run, out, fmt=fmt, fps=fps, progress=tick, force=args.force)
+        finally:
+            close()
+    except ParameterError as exc:
+        message = exc.named(RENDER_FLAGS.get(exc.parameter, exc.parameter))
+        raise InputError(message.replace("pass force", "pass --force")) from None
     if not args.quiet:
         print(f"wrote {path}: {run.steps + 1} frames, {path.stat().st_size / 1e6:.1f} MB")
     return 0
@@ -209,25 +218,17 @@ def cmd_validate(args) -> int:
 
 
 def cmd_schema(args) -> int:
-    from saropt.world.scenario import scenario_schema
+    from saropt.scenario_schema import typed_scenario_schema
 
-    print(json.dumps(scenario_schema(), indent=2))
+    print(json.dumps(typed_scenario_schema(), indent=2))
     return 0
 
 
 def cmd_solvers(args) -> int:
-    from saropt.registry import SOLVERS, RegistryError
+    from saropt.solver_info import solver_infos
 
-    for name in SOLVERS.names():
-        try:
-            cls = SOLVERS.get_class(name)
-        except RegistryError as exc:
-            print(f"{name:8s} missing    (cannot import: {exc})")
-            continue
-        ok = cls.is_available()
-        flags = [f for f, on in (("bound", cls.gives_bound), ("exact", cls.exact),
-                                 ("anytime", cls.anytime), ("chance", cls.supports_chance)) if on]
-        print(f"{name:8s} {'available' if ok else 'missing  '}  {', '.join(flags):28s} {cls.description}")
+    for info in solver_infos():
+        print(info.line())
     return 0
 
 

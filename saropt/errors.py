@@ -1,17 +1,32 @@
-"""Errors saropt reports to the user as one line (exit code 2 on the command line)."""
+"""The errors a caller of saropt can meet, and the one-line messages of invalid input.
+
+- :class:`InputError` (a :class:`ValueError`): bad input, named by its key, flag or
+  path; the command line prints it as one line and exits 2.
+- :class:`SolverError` (a :class:`RuntimeError`): a failure a solver backend declares;
+  the supervisor keeps the local paths and counts the call as failed.
+- :class:`InternalError` (a :class:`RuntimeError`): saropt (or a plug-in) broke one of
+  its own invariants, a bug; nothing catches it (exit 1 on the command line, with a
+  log of the traceback).
+
+Besides these, a wrong argument type is a :class:`TypeError` and a file-system
+failure an :class:`OSError` naming the path, as Python's own functions do.
+"""
 
 from __future__ import annotations
 
 import difflib
 
-__all__ = ["InputError", "Problem", "format_validation_error", "validation_problems"]
+__all__ = ["InputError", "InternalError", "MissingPackage", "ParameterError", "Problem",
+           "SolverError", "format_validation_error",
+           "validation_problems"]
 
 Problem = tuple[str, str]
 """One problem of an input: the dotted key (or flag, or path) and the reason."""
 
 
 class InputError(ValueError):
-    """Invalid user input: a scenario, a study file, a name or a path. The message is one line.
+    """Invalid user input: a scenario, a study file, a name, a path, an argument value or a call
+    out of order (a step after the episode's end). The message is one line.
 
     ``problems`` holds every problem found, as ``(key, reason)`` pairs (``saropt
     validate`` prints them one per line); the message names the first one and how
@@ -21,6 +36,41 @@ class InputError(ValueError):
     def __init__(self, message: str, problems: list[Problem] | None = None) -> None:
         super().__init__(message)
         self.problems: list[Problem] = list(problems or [])
+
+
+class ParameterError(InputError):
+    """A bad value of the library parameter ``parameter``: ``"<parameter> [<value>]: <reason>"``.
+
+    A front end that calls the parameter something else (the command line: a flag) says
+    so with :meth:`named`.
+    """
+
+    def __init__(self, parameter: str, reason: str, value: object = None) -> None:
+        self.parameter, self.reason, self.value = parameter, reason, value
+        super().__init__(self.named(parameter), [(parameter, reason)])
+
+    def named(self, name: str) -> str:
+        """The message with the parameter called ``name``."""
+        value = "" if self.value is None else f" {self.value}"
+        return f"{name}{value}: {self.reason}"
+
+
+class MissingPackage(InputError):
+    """An optional package that a feature needs is not installed; the message says how to
+    install it."""
+
+    def __init__(self, feature: str, package: str, install: str | None = None) -> None:
+        self.package = package
+        super().__init__(f"{feature} needs {package}, which is not installed "
+                         f"(pip install {install or package})")
+
+
+class SolverError(RuntimeError):
+    """A failure a backend declares: the local paths stay in force and the call counts as failed."""
+
+
+class InternalError(RuntimeError):
+    """A broken invariant of saropt or of a plug-in: a bug, which propagates."""
 
 
 class CrossCheckError(ValueError):

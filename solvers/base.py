@@ -33,7 +33,7 @@ propagates out of :meth:`Solver.solve`.
 Budgets: every backend stops on a deterministic work budget (iterations, nodes,
 evaluations, ...: option fields of its own) chosen by the presets "small",
 "default" and "large"; options given explicitly override the preset (a nested
-options model, given as a dict, is merged with the preset's key by key).  A wall-clock
+options model given as a mapping merges with the preset's key by key).  A wall-clock
 limit exists only when ``time_limit_s`` is set; then ``ctx.deadline`` is the
 moment the search must stop and the status TIME_LIMIT says that it did.
 
@@ -45,9 +45,9 @@ each one as it is made.
 
 from __future__ import annotations
 
+import difflib
 import enum
 import importlib
-import importlib.util
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
@@ -56,10 +56,12 @@ from typing import Any, ClassVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
-from saropt.errors import InputError
+from saropt.errors import InputError, InternalError, SolverError, format_problems
+from saropt.extras import install_line, missing_modules
 from saropt.formulations.evaluator import evaluate
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.repair import repair
+from saropt.world.merge import deep_merge
 
 __all__ = [
     "BOUND_TOLERANCE",
@@ -67,6 +69,7 @@ __all__ = [
     "InjectedFault",
     "InvalidBound",
     "NothingFound",
+    "OptionalPart",
     "Paths",
     "SearchContext",
     "SearchOutcome",
@@ -113,10 +116,6 @@ class SolverOptionError(InputError):
     """An unknown or invalid option; its message names ``supervisor.solver_options.<option>``."""
 
 
-class SolverError(RuntimeError):
-    """A failure a backend declares: the local paths stay in force and the call counts as failed."""
-
-
 class InjectedFault(SolverError):
     """A solver error injected by ``faults.solver_error_rate``."""
 
@@ -129,21 +128,41 @@ class NothingFound(SolverError):
     """The search returned no feasible candidate."""
 
 
-class SolverOptions(BaseModel):
-    """Options every backend has; a backend's model adds its budget fields and settings.
+@dataclass(frozen=True)
+class OptionalPart:
+    """A setting of a backend that needs a library the backend itself does not.
 
-    - ``gap_tol``: the solve is OPTIMAL when its bound is within this relative gap;
-    - ``time_limit_s``: an opt-in wall-clock limit in seconds (None: none, the default);
-    - ``threads``: threads the library may use (1 keeps runs reproducible);
-    - ``seed``: seeds every random choice of the backend and its library.
+    ``option`` is the dotted option name (``"advanced.master"``), ``value`` the
+    setting that needs ``modules`` (import names, e.g. ``("pyscipopt",)``).
     """
+
+    option: str
+    value: Any
+    modules: tuple[str, ...]
+
+    def missing(self) -> list[str]:
+        """The modules of this part that are not installed."""
+        return missing_modules(self.modules)
+
+    def describe(self) -> str:
+        """``advanced.master='scip' needs pyscipopt: pip install "saropt[scip]"``."""
+        return (f"{self.option}={self.value!r} needs {', '.join(self.modules)}: "
+                f"{install_line(self.modules)}")
+
+
+class SolverOptions(BaseModel):
+    """Options every backend has; a backend's model adds its budget fields and settings."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    gap_tol: float = Field(1e-6, ge=0.0, le=1.0)
-    time_limit_s: float | None = Field(None, gt=0.0, le=3600.0)
-    threads: int = Field(1, ge=1, le=256)
-    seed: int = Field(0, ge=0, le=2**31 - 1)
+    gap_tol: float = Field(1e-6, ge=0.0, le=1.0, description="The solve is optimal when its "
+                           "bound is within this relative gap.")
+    time_limit_s: float | None = Field(None, gt=0.0, le=3600.0, description="An opt-in "
+                                       "wall-clock limit in seconds (null: none).")
+    threads: int = Field(1, ge=1, le=256, description="Threads the library may use (1 keeps "
+                         "runs reproducible).")
+    seed: int = Field(0, ge=0, le=2**31 - 1, description="Seeds every random choice of the "
+                      "backend and its library.")
 
 
 def relative_gap(bound: float | None, objective: float) -> float:
@@ -256,30 +275,45 @@ class SearchOutcome:
     info: dict = field(default_factory=dict)
 
 
-def _merge(preset: dict[str, Any], given: dict[str, Any]) -> dict[str, Any]:
-    """``given`` over ``preset``; where both give a dict (a nested options model), key by key."""
-    out = dict(preset)
-    for key, value in given.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = value
-    return out
-
-
-def _model_at(model: type[BaseModel], loc: Sequence[Any]) -> type[BaseModel]:
-    """The nested options model at ``loc`` (field names) of ``model``, as far as it goes."""
-    for part in loc:
-        field_info = model.model_fields.get(str(part))
-        ann = getattr(field_info, "annotation", None)
-        if not (isinstance(ann, type) and issubclass(ann, BaseModel)):
-            break
-        model = ann
-    return model
-
-
 def _as_paths(paths: Sequence[np.ndarray]) -> Paths:
     return tuple(np.asarray(p, dtype=int).reshape(-1, 2) for p in paths)
+
+
+def _fields_at(model: type[BaseModel], loc: Sequence[Any]) -> list[str]:
+    """The option names of the (nested) options model at ``loc`` (empty if there is none)."""
+    for part in loc:
+        field_info = model.model_fields.get(str(part))
+        sub = getattr(field_info, "annotation", None)
+        if not (isinstance(sub, type) and issubclass(sub, BaseModel)):
+            return []
+        model = sub
+    return sorted(model.model_fields)
+
+
+def _option_problem(model: type[BaseModel], solver: str, err: dict) -> tuple[str, str]:
+    """``(supervisor.solver_options.<option>, reason)`` of one pydantic error of ``model``."""
+    loc = tuple(err.get("loc", ()))
+    key = ".".join(["supervisor.solver_options", *(str(p) for p in loc)])
+    if err.get("type") == "extra_forbidden":
+        known = _fields_at(model, loc[:-1])
+        close = difflib.get_close_matches(str(loc[-1]), known, n=1, cutoff=0.6) if loc else []
+        hint = f"did you mean `{close[0]}`?" if close else f"known: {', '.join(known)}"
+        return key, f"unknown option of solver {solver!r}; {hint}"
+    msg = err.get("msg", "invalid value").removeprefix("Value error, ")
+    given = err.get("input")
+    if isinstance(given, (bool, int, float, str)) and err.get("type", "").endswith(
+            ("_type", "_parsing", "literal_error")):
+        text = repr(given)
+        msg = f"{msg}, not {text if len(text) <= 40 else text[:37] + '...'}"
+    return key, f"{msg} (solver {solver!r})"
+
+
+def _option_value(options: BaseModel, dotted: str) -> Any:
+    """The value of the (possibly nested) option ``dotted`` of ``options``."""
+    value: Any = options
+    for part in dotted.split("."):
+        value = getattr(value, part)
+    return value
 
 
 def _resolve_failure(entry: type[BaseException] | str) -> type[BaseException] | None:
@@ -304,7 +338,9 @@ class Solver(ABC):
     ``gives_bound``, ``exact`` (proves optimality of the program it solves),
     ``supports_chance``, ``anytime``; ``Options``; ``budgets``; ``work_unit``;
     ``failures`` (exception classes, or ``"module:Name"`` strings imported on
-    first use, that count as solver failures).
+    first use, that count as solver failures); ``optional_parts`` (settings that
+    need a library of an extra, :class:`OptionalPart`: choosing one without its
+    library is a :class:`SolverUnavailable` naming the install line).
     """
 
     name: ClassVar[str]
@@ -318,34 +354,46 @@ class Solver(ABC):
     budgets: ClassVar[dict[str, dict[str, Any]]] = {b: {} for b in BUDGETS}
     work_unit: ClassVar[str] = ""
     failures: ClassVar[tuple[type[BaseException] | str, ...]] = ()
+    optional_parts: ClassVar[tuple[OptionalPart, ...]] = ()
 
     def __init__(self, *, budget: str = "default", **options: Any) -> None:
         if budget not in self.budgets:
             raise SolverOptionError(f"supervisor.budget: {budget!r} is not one of "
                                     f"{', '.join(self.budgets)} (solver {self.name!r})")
         self.budget = budget
-        self.options = self.make_options(_merge(self.budgets[budget], options))
+        self.options = self.make_options(deep_merge(self.budgets[budget], options))
+        for part in self.optional_parts:
+            if _option_value(self.options, part.option) == part.value and part.missing():
+                raise SolverUnavailable(f"supervisor.solver_options.{part.option}: "
+                                        f"{part.value!r} (solver {self.name!r}) needs "
+                                        f"{', '.join(part.missing())} (not installed): "
+                                        f"{install_line(part.missing())}")
 
     @classmethod
     def make_options(cls, values: dict[str, Any]) -> SolverOptions:
-        """``cls.Options(**values)``; :class:`SolverOptionError` naming the option if invalid."""
+        """``cls.Options(**values)``; :class:`SolverOptionError` naming every invalid option
+        (``supervisor.solver_options.<option>``, nested ones dotted) in its ``problems``."""
         try:
             return cls.Options(**values)
         except ValidationError as exc:
-            err = exc.errors()[0]
-            loc = ".".join(str(p) for p in err.get("loc", ()))
-            if err.get("type") == "extra_forbidden":
-                known = ", ".join(sorted(_model_at(cls.Options, err.get("loc", ())[:-1])
-                                         .model_fields))
-                msg = f"unknown option of solver {cls.name!r}; known: {known}"
-            else:
-                msg = f"{err.get('msg', 'invalid value').removeprefix('Value error, ')} " \
-                      f"(solver {cls.name!r})"
-            raise SolverOptionError(f"supervisor.solver_options.{loc}: {msg}") from None
+            problems = [_option_problem(cls.Options, cls.name, err) for err in exc.errors()]
+            raise SolverOptionError(format_problems(problems), problems) from None
 
     @classmethod
     def is_available(cls) -> bool:
-        return all(importlib.util.find_spec(m) is not None for m in cls.requires)
+        """Whether every library of ``requires`` is installed."""
+        return not missing_modules(cls.requires)
+
+    @classmethod
+    def install_hint(cls) -> str:
+        """The command that installs the missing libraries of ``requires`` ("" if none)."""
+        missing = missing_modules(cls.requires)
+        return install_line(missing) if missing else ""
+
+    @classmethod
+    def missing_parts(cls) -> list[OptionalPart]:
+        """The optional parts whose libraries are not installed."""
+        return [p for p in cls.optional_parts if p.missing()]
 
     @classmethod
     def declared_failures(cls) -> tuple[type[BaseException], ...]:
@@ -372,7 +420,7 @@ class Solver(ABC):
         warm = _as_paths(repair(problem, given))
         ev = evaluate(problem, warm)
         if ev.violations:
-            raise RuntimeError(f"repair left violations: {'; '.join(ev.violations)}")
+            raise InternalError(f"repair left violations: {'; '.join(ev.violations)}")
         repaired = given is not None and (len(given) != len(warm) or any(
             a.shape != b.shape or (a != b).any() for a, b in zip(given, warm)))
         limit = self.options.time_limit_s

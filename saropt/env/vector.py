@@ -17,6 +17,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 
 from saropt.env.config import EnvConfig
 from saropt.env.vector_core import VectorCore
+from saropt.errors import InputError
 from saropt.world.scenario import Scenario
 
 __all__ = ["SarBatchedParallelEnv", "SarVectorEnv"]
@@ -26,11 +27,11 @@ def _moves(actions, shape: tuple[int, int]) -> np.ndarray:
     """``actions`` as a ``(B, N)`` int array of moves; ValueError outside 0..8."""
     m = np.asarray(actions)
     if m.size != shape[0] * shape[1] or not np.issubdtype(m.dtype, np.integer):
-        raise ValueError(f"actions: {shape[0] * shape[1]} integers in 0..8 needed, got "
+        raise InputError(f"actions: {shape[0] * shape[1]} integers in 0..8 needed, got "
                          f"{m.dtype} of shape {m.shape}")
     m = m.astype(np.intp, copy=False).reshape(shape)
     if m.min() < 0 or m.max() > 8:
-        raise ValueError("actions: moves are integers in 0..8 (Discrete(9))")
+        raise InputError("actions: moves are integers in 0..8 (Discrete(9))")
     return m
 
 
@@ -160,10 +161,10 @@ class SarBatchedParallelEnv:
         index = {a: i for i, a in enumerate(self.possible_agents)}
         for agent, a in actions.items():
             if agent not in index:
-                raise ValueError(f"action for unknown agent {agent!r}; agents: {self.agents}")
+                raise InputError(f"action for unknown agent {agent!r}; agents: {self.agents}")
             a = np.asarray(a)
             if not np.issubdtype(a.dtype, np.integer) or a.size not in (1, self.n_worlds):
-                raise ValueError(f"action of {agent}: an integer or {self.n_worlds} integers in 0..8, "
+                raise InputError(f"action of {agent}: an integer or {self.n_worlds} integers in 0..8, "
                                  f"got {a.dtype} of shape {a.shape}")
             moves[:, index[agent]] = a.reshape(-1)
         obs, rewards, term, trunc, illegal = self.step_arrays(moves)

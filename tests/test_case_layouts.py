@@ -130,3 +130,29 @@ def test_case3_layouts_fit_the_text(name, data):
     d1, d2 = grid_moves(data, a1), grid_moves(data, a2)
     assert d1[tuple(v1)] == 2 and d2[tuple(v1)] == 5 and d1[tuple(v2)] == 10
     assert dist(v1, v2) > r1  # lost from sight once a1 is at v1
+
+
+@pytest.mark.parametrize("name, data", scenarios("case5_layouts.yaml"))
+def test_case5_layouts_fit_the_text(name, data):
+    assert LAYOUT.match(name)
+    (a1, r1), (a2, r2) = ((np.array(r["start"]), r["perception_radius"]) for r in data["robots"])
+    assert list(a1) == [8, 16] and list(a2) == [4, 14] and (r1, r2) == (7, 3)  # Table 3, 0-based
+    assert (data["grid"]["width"], data["grid"]["height"]) == (15, 30)
+    ic = data["initial_certainty"]
+    assert ic["default"] == 0.5 and [r["value"] for r in ic["regions"]] == [0.7, 0.4, 0.2, 0.2, 0.2, 0.2, 0.1]
+    areas = [{tuple(c) for c in cells(r["rectangle"])} for r in ic["regions"]]
+    assert sum(len(a) for a in areas) == len(set().union(*areas))  # disjoint sub-areas
+    placed = data["victims"]["placed"]
+    assert [v["health"] for v in placed] == [30, 30, 20, 15, 30, 30]  # Table 6, reconstructed
+    v1, v2, v3, v4, v5, v6 = (np.array(v["position"]) for v in placed)
+    d1 = grid_moves(data, a1)
+    assert all(d1[tuple(v)] >= 0 for v in (v1, v2, v3, v4, v5, v6))  # on free, reachable cells
+    assert len({tuple(v["position"]) for v in placed}) == 6
+    # v3 in both initial fields, off the rims; v4 in a1's only, behind a wall, <= 11 moves
+    assert dist(a1, v3) <= r1 - 0.5 and dist(a2, v3) <= r2 - 0.5
+    assert dist(a1, v4) <= r1 - 0.5 and dist(a2, v4) > r2
+    assert moves(a1, v4) < d1[tuple(v4)] <= 11
+    # v2 in the south-west quadrant; v1 and v6 outside both initial fields
+    assert v2[0] < 15 / 2 and v2[1] < 30 / 2
+    for v in (v1, v6):
+        assert dist(a1, v) > r1 and dist(a2, v) > r2

@@ -10,10 +10,11 @@
 # "remains outside of their perception fields" once the robots are at v1).  The whole
 # grid is uncertain (S(0) = 20 %), so the paper's +17.2 % is within reach.
 # The victims walk (p_s = 0.6), 20 seeds per layout; the claims are judged with the
-# layout as the unit (six layouts, the least a paired test needs).  Three variants of the supervisor: the saropt profile's exact
-# `paths`; the paper profile with its pattern search restarted until the budget is
-# spent; and the exact supervisor with the paper's horizon, the longest local path
-# (`supervisor.horizon: local`), which borrows the selfish runs.
+# layout as the unit (six layouts, the least a paired test needs).  Three supervisors:
+# the saropt profile's exact `paths`; the paper profile with its pattern search
+# restarted until the budget is spent; and the exact supervisor with the paper's
+# horizon, the longest local path (`supervisor.horizon: local`), which borrows the
+# selfish runs (they do not call a supervisor).
 #
 #   saropt study studies/cases/layouts/case1_layouts.yaml --jobs 2 --resume
 name: case1-layouts

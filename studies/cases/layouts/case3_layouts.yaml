@@ -6,13 +6,15 @@
 # inside the rims); a1 reaches v1 in 2 moves, a2 in 5 (round a wall), a1 reaches v2 in
 # 10 (round a pocket's wall) -- the paper's detection steps; v2 is more than a1's radius
 # from v1 (once at v1 the robots lose it).  v1 stays at [6, 8]: with a1 2 moves from
-# it and within 2.5 cells of a2 the text leaves two cells, and only this one admits a
-# wall that makes a2's way 5 moves; the layouts vary v2, its pocket and a2's wall.
+# it and within 2.5 cells of a2 the text leaves two cells, [6, 7] and [6, 8], and no
+# straight wall at x = 5 makes a2's way to [6, 7] 5 moves; the layouts vary v2, its
+# pocket and a2's wall.
 # The whole grid is half certain (S(0) = 50 %), so the paper's +18.7 % is within reach.
 # tau_int 18 as in the single-run case (a2's r_p 3 field has 29 cells).
 # The victims walk (p_s = 0.6), 20 seeds per layout; the claims are judged with the
-# layout as the unit (six layouts, the least a paired test needs).  Three supervisors as in case1_layouts.yaml (exact `paths`, the
-# paper profile's pattern search restarted, the exact one with `horizon: local`).
+# layout as the unit (six layouts, the least a paired test needs).  Three supervisors
+# as in case1_layouts.yaml (exact `paths`, the paper profile's pattern search
+# restarted, the exact one with `horizon: local`).
 #
 #   saropt study studies/cases/layouts/case3_layouts.yaml --jobs 2 --resume
 name: case3-layouts

@@ -786,3 +786,26 @@ def test_report_of_a_paper_case_tells_its_story(tmp_path, saropt_main):
     md = (rep / "report.md").read_text()
     assert "The paper's story, seed by seed" in md and "single seed" in md
     assert "## Deviations from the paper" in md
+
+
+def test_a_case_variant_is_judged_with_the_runs_it_borrows(tmp_path, saropt_main):
+    """A cooperative-only variant of a case (as the layouts' ``-horizon-local``) gets the
+    selfish runs of the scenario it borrows from: its claims compare with selfish."""
+    base = {"solver": "local", "supervisor": {"budget": "small"}}
+    data = {"name": "case1", "base": str(REPO / "studies" / "cases" / "scenarios" / "case1.yaml"),
+            "scenarios": [{"name": "case1-L1", "overrides": base},
+                          {"name": "case1-L1-horizon-local",
+                           "overrides": {**base, "supervisor": {"budget": "small", "horizon": "local"}},
+                           "controllers": ["cooperative"], "borrow": "case1-L1"}],
+            "seeds": [0], "steps": 5, "controllers": ["selfish", "cooperative"], "plots": False}
+    out = tmp_path / "out"
+    assert run_study(load_study(write_study(tmp_path, data)), out, progress=False).ok
+    assert not (out / "case1-L1-horizon-local" / "selfish").exists()
+    assert saropt_main(["report", str(out), "--quiet"]) == 0
+    rep = out / "report"
+    with open(rep / "claims.csv", newline="") as fh:
+        rows = [r for r in csv.DictReader(fh) if r["where"] == "case 1 (case1-L1-horizon-local)"]
+    story = next(r for r in rows if r["key"] == "case1_v2_found")
+    assert "selfish" in story["measured"] and "cooperative" in story["measured"]
+    md = (rep / "report.md").read_text()
+    assert "are those of scenario `case1-L1`" in md

@@ -30,7 +30,9 @@ CASES = [
     ("sensitivity", "sensitivity.yaml", "horizon-4/cooperative-paths/seed001"),
 ] + [(f"cases/case{k}{kind}", f"cases/case{k}{kind}.yaml", None)
      for k in range(1, 6) for kind in ("", "_seeds")] + [
-    ("cases/case4_layouts", "cases/layouts/case4_layouts.yaml", None)]
+    ("cases/case4_layouts", "cases/layouts/case4_layouts.yaml", None)] + [
+    (f"cases/case{k}_layouts", f"cases/layouts/case{k}_layouts.yaml", run) for k in (1, 3, 5)
+    for run in (None, f"case{k}-L1-horizon-local/cooperative-paths/seed001")]
 
 
 def committed_rows(folder: str) -> dict[str, dict[str, str]]:

@@ -27,10 +27,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+
+from saropt.errors import InternalError
 from saropt.formulations.evaluator import grade_scale
 from saropt.formulations.path_claims import CHANCE_TOL, ClaimRule, claim_rule, pack_bits
 from saropt.formulations.problem import SupervisorProblem
-
 from saropt.world.sensor import stencil
 
 __all__ = ["RobotPaths", "RobotWindow", "columns_of", "concat_columns", "robot_window"]
@@ -269,7 +270,7 @@ def columns_of(frame: RobotWindow, paths: list[np.ndarray]) -> RobotPaths:
     for k, p in enumerate(paths):
         w = fr.window_ids(p)
         if len(w) > h + 1 or (fr.box_bit[w] < 0).any():
-            raise ValueError(f"path {k} of robot {fr.robot} is not within {h} moves of its start")
+            raise InternalError(f"path {k} of robot {fr.robot} is not within {h} moves of its start")
         cells[k, : len(w)] = w
         length[k] = len(w)
     on = cells >= 0

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from saropt.formulations.path_master import MasterModel
 from saropt.formulations.path_set import FIX_TOL
+from saropt.errors import InternalError
 
 __all__ = ["LagrangianBound", "cell_terms", "lagrangian_bound", "reduced_cost_keep",
            "reduced_values"]
@@ -88,7 +89,7 @@ def lagrangian_bound(model: MasterModel, lam: np.ndarray, sig: np.ndarray,
     sig = np.asarray(sig, dtype=float)
     pi = np.asarray(pi, dtype=float)
     if (sig < 0).any() or (pi < 0).any():
-        raise ValueError("the multipliers of the union and victim rows must be non-negative")
+        raise InternalError("the multipliers of the union and victim rows must be non-negative")
     r = reduced_values(model, lam, sig, pi)
     k = len(model.robots)
     best = np.full(k, -np.inf)

@@ -49,7 +49,7 @@ from saropt.colours import (
     robot_colour,
     robot_marker,
 )
-from saropt.errors import InputError, ParameterError
+from saropt.errors import InputError, InternalError, ParameterError
 from saropt.metrics import RISE_LEVELS
 from saropt.plots import (
     CERTAINTY_CMAP,
@@ -314,7 +314,7 @@ class Animator:
         self._map_x0 = int(round(bb.x0))
         self._map_y0 = lay.height - int(round(bb.y1))
         if (int(round(bb.width)), int(round(bb.height))) != (lay.map_w, lay.map_h):
-            raise RuntimeError(f"map axes of {bb.width} x {bb.height} pixels, expected "
+            raise InternalError(f"map axes of {bb.width} x {bb.height} pixels, expected "
                                f"{lay.map_w} x {lay.map_h}")
 
     # ------------------------------------------------------------ one frame

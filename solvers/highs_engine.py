@@ -36,8 +36,10 @@ class HighsParameters(MilpParameters):
     - ``sub_mips``: run HiGHS's sub-MIP heuristics (RINS, RENS, root reduced cost).
     """
 
-    lp_solver: Literal["ipm", "simplex", "choose"] = "ipm"
-    sub_mips: bool = Field(True)
+    lp_solver: Literal["ipm", "simplex", "choose"] = Field(
+        "ipm", description="HiGHS's mip_lp_solver: the LP method of the MIP's nodes")
+    sub_mips: bool = Field(
+        True, description="run HiGHS's sub-MIP heuristics (RINS, RENS, root reduced cost)")
 
 
 def new_highs(verbose: bool):

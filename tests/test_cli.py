@@ -225,7 +225,7 @@ def _properties(schema: dict):
 # Options models whose fields still lack descriptions: HighsParameters lives in
 # solvers/highs_engine.py, owned by other work.  This set must become empty; an entry that
 # gained its description fails the test.
-UNDESCRIBED = {f"{b}.options.{n}" for b in ("milp", "hybrid") for n in ("lp_solver", "sub_mips")}
+UNDESCRIBED: set[str] = set()
 
 
 def test_every_schema_property_has_a_description(capsys):

@@ -44,15 +44,7 @@ VALIDATOR_ERRORS = {"ValueError", "AssertionError", "CrossCheckError"}
 
 # Files other work still converts: each entry names the file and what it still raises.
 # This list must be empty; an entry whose file is clean fails test_pending_is_current.
-PENDING = {
-    "saropt/studies/spec.py": "ValueError outside validators",
-    "saropt/studies/stats.py": "ValueError",
-    "saropt/studies/executors.py": "WorkerDied(RuntimeError)",
-    "saropt/render.py": "RuntimeError",
-    "formulations/path_columns.py": "ValueError",
-    "solvers/paths/master.py": "ValueError",
-    "formulations/path_lagrange.py": "ValueError",
-}
+PENDING: dict[str, str] = {}
 
 
 def library_files() -> list[Path]:

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
+from saropt.errors import InternalError
 from saropt.formulations.path_lagrange import (
     cell_terms,
     lagrangian_bound,
@@ -103,7 +105,7 @@ def test_reduced_cost_fixing_keeps_every_choice_worth_the_target(seed: int) -> N
 def test_negative_multipliers_are_refused() -> None:
     _, _, model = _model(3)
     m, nv = model.n_cells, model.claim_rows.shape[0]
-    with pytest.raises(ValueError, match="non-negative"):
+    with pytest.raises(InternalError, match="non-negative"):
         lagrangian_bound(model, np.zeros(m), -np.ones(m), np.zeros(nv))
 
 

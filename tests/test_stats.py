@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
+from saropt.errors import InternalError
 from scipy import stats as sps
 
 from saropt.studies.stats import (
@@ -116,7 +118,7 @@ def test_comparability_is_an_equivalence_test():
     assert comparison_verdict(wide) == "inconclusive"
     far = _cmp(3.0, 0, 1.0, margin=1.0, ci=(2.5, 3.5))
     assert comparison_verdict(far) == "disagrees"
-    with pytest.raises(ValueError):
+    with pytest.raises(InternalError):
         compare("x", {1: 1.0}, {1: 1.0}, 0)
 
 

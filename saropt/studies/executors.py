@@ -33,8 +33,9 @@ __all__ = ["EXECUTORS", "WorkerDied", "check_executor", "map_processes", "run_ta
 EXECUTORS = ("local", "dask")
 
 
-class WorkerDied(RuntimeError):
-    """A worker process ended without reporting (killed, out of memory)."""
+class WorkerDied(InputError):
+    """A worker process ended without reporting (killed, out of memory): a problem of the
+    environment, not of saropt, so an :class:`~saropt.errors.InputError` (exit 2)."""
 
 
 @contextmanager

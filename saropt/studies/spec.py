@@ -151,7 +151,7 @@ class Offline(_Strict):
     @classmethod
     def _unique(cls, v):
         if v is not None and len(set(v)) != len(v):
-            raise ValueError("values must not repeat")
+            raise InputError("values must not repeat")
         return v
 
     def limits(self) -> list[float | None]:
@@ -199,18 +199,18 @@ class StudySpec(_Strict):
             try:
                 rng = SeedRange.model_validate(v)
             except ValidationError as exc:
-                raise ValueError(format_validation_error(exc)) from None
+                raise InputError(format_validation_error(exc)) from None
             return list(range(rng.start, rng.start + rng.count))
         if not isinstance(v, list):
             # pydantic reports ValueError (not TypeError) as a validation error
-            raise ValueError("give a list of seeds or a mapping {start, count}")  # noqa: TRY004
+            raise InputError("give a list of seeds or a mapping {start, count}")  # noqa: TRY004
         return v
 
     @field_validator("seeds")
     @classmethod
     def _unique_seeds(cls, v):
         if len(set(v)) != len(v):
-            raise ValueError("seeds must not repeat")
+            raise InputError("seeds must not repeat")
         return v
 
     @model_validator(mode="after")
@@ -218,21 +218,21 @@ class StudySpec(_Strict):
         if self.scenarios is not None:
             names = [s.name for s in self.scenarios]
             if len(set(names)) != len(names):
-                raise ValueError("scenarios: names must be unique")
+                raise InputError("scenarios: names must be unique")
             for k, var in enumerate(self.scenarios):
                 extra = sorted(set(var.controllers or ()) - set(self.controllers))
                 if extra:
-                    raise ValueError(f"scenarios.{k}.controllers: {', '.join(extra)} not among "
+                    raise InputError(f"scenarios.{k}.controllers: {', '.join(extra)} not among "
                                      "the study's controllers")
                 if var.solvers is not None:
                     if self.solvers is None:
-                        raise ValueError(f"scenarios.{k}.solvers: needs the study's solvers list")
+                        raise InputError(f"scenarios.{k}.solvers: needs the study's solvers list")
                     extra = sorted(set(var.solvers) - set(self.solvers))
                     if extra:
-                        raise ValueError(f"scenarios.{k}.solvers: {', '.join(extra)} not among "
+                        raise InputError(f"scenarios.{k}.solvers: {', '.join(extra)} not among "
                                          "the study's solvers")
                 if var.borrow is not None and var.borrow not in names[:k]:
-                    raise ValueError(f"scenarios.{k}.borrow: {var.borrow!r} is not an earlier scenario")
+                    raise InputError(f"scenarios.{k}.borrow: {var.borrow!r} is not an earlier scenario")
         return self
 
     def seed_list(self) -> list[int]:
@@ -244,9 +244,9 @@ def _known_names(values: list[str], known, what: str) -> list[str]:
         try:
             known.get_class(v)
         except RegistryError as exc:
-            raise ValueError(str(exc)) from None
+            raise InputError(str(exc)) from None
     if len(set(values)) != len(values):
-        raise ValueError(f"{what}s must not repeat")
+        raise InputError(f"{what}s must not repeat")
     return values
 
 

@@ -54,6 +54,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy import optimize, stats
 
+from saropt.errors import InternalError
+
 __all__ = [
     "ALPHA",
     "MIN_PAIRS",
@@ -256,11 +258,11 @@ def compare(label: str, a: dict[int, float], b: dict[int, float] | float, expect
     runs that do not vary).
     """
     if expect not in (-1, 0, 1):
-        raise ValueError(f"expect must be -1, 0 or +1, got {expect!r}")
+        raise InternalError(f"expect must be -1, 0 or +1, got {expect!r}")
     if expect == 0 and (margin is None or margin < 0):
-        raise ValueError("a comparability claim (expect 0) needs a margin >= 0")
+        raise InternalError("a comparability claim (expect 0) needs a margin >= 0")
     if kind not in ("mean", "log_ratio", "variance"):
-        raise ValueError(f"unknown kind {kind!r}")
+        raise InternalError(f"unknown kind {kind!r}")
     x, y = paired_arrays(a, b)
     if kind == "log_ratio":
         keep = (x > 0) & (y > 0)

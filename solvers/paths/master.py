@@ -29,6 +29,7 @@ from saropt.solvers.highs_engine import new_highs
 from saropt.solvers.interrupt import optimize_scip, run_highs
 from saropt.solvers.paths.failures import HighsFailure
 from saropt.solvers.paths.work import Clock
+from saropt.errors import InternalError
 
 __all__ = ["MASTERS", "MasterOutcome", "solve_master"]
 
@@ -208,7 +209,7 @@ def solve_master(model: MasterModel, incumbent: np.ndarray | None, known: float,
     ``known`` the best exact value known for the group.
     """
     if master not in MASTERS:
-        raise ValueError(f"unknown master {master!r}; known: {', '.join(MASTERS)}")
+        raise InternalError(f"unknown master {master!r}; known: {', '.join(MASTERS)}")
     tangents = _initial_tangents(model, incumbent)
     a, lo, up = model.base_rows()
     ta, tlo, tup = model.tangent_rows(*tangents)

@@ -13,7 +13,14 @@ from typing import ClassVar
 
 from saropt.formulations.evaluator import evaluate
 from saropt.formulations.problem import SupervisorProblem
-from saropt.solvers.base import SearchContext, SearchOutcome, Solver, SolverOptions, relative_gap
+from saropt.solvers.base import (
+    OptionalPart,
+    SearchContext,
+    SearchOutcome,
+    Solver,
+    SolverOptions,
+    relative_gap,
+)
 from saropt.solvers.blas_threads import blas_threads
 from saropt.solvers.highs_engine import HIGHS_FAILURES
 from saropt.solvers.paths.failures import HighsFailure
@@ -40,6 +47,8 @@ class PathsSolver(Solver):
                                 " + column-generation LPs + pricing labels + branch-and-price "
                                 "LPs and nodes + neighbourhood-search work")
     budgets: ClassVar[dict[str, dict]] = PRESETS
+    optional_parts: ClassVar[tuple[OptionalPart, ...]] = (
+        OptionalPart("advanced.master", "scip", ("pyscipopt",)),)
     failures: ClassVar[tuple] = (HighsFailure, *HIGHS_FAILURES)
 
     def _search(self, problem: SupervisorProblem, ctx: SearchContext) -> SearchOutcome:

@@ -4,7 +4,7 @@ The public API::
 
     import saropt
     scn = saropt.load_scenario("scenario.yaml")        # or a dict, or None: the built-in default
-    result = saropt.run(scn, controller="cooperative", solver="milp", steps=100, seed=1)
+    result = saropt.run(scn, controller="cooperative", steps=100, seed=1)  # solver: paths
     result.final_certainty_percent, result.certainty   # metrics as attributes, series as arrays
     result.save("out/")                                # the output contract of `saropt solve`
     saropt.register_solver("mine", "mypkg.module:MySolver")

@@ -141,18 +141,27 @@ def run(scenario: str | Path | Mapping[str, Any] | Scenario | None = None, *,
     return _result(rec, run_metrics(rec))
 
 
-def solve(problem: Any, solver: Any = "milp", warm_start: Sequence[np.ndarray] | None = None,
+def solve(problem: Any, solver: Any = None, warm_start: Sequence[np.ndarray] | None = None,
           **options: Any):
-    """Solve one :class:`~saropt.formulations.problem.SupervisorProblem` (or a path to a saved one)."""
+    """Solve one :class:`~saropt.formulations.problem.SupervisorProblem` (or a path to a saved one).
+
+    ``solver`` is a registry name, ``"module:Class"``, a class or an instance; None is
+    the scenario default backend (:data:`saropt.world.names.DEFAULT_SOLVER`, ``paths``).
+    ``options`` are the backend's own (``budget=`` picks a work-budget preset).
+    """
     from saropt.formulations.problem import SupervisorProblem
     from saropt.registry import make_solver
+    from saropt.world.names import DEFAULT_SOLVER
 
+    if solver is None:
+        solver = DEFAULT_SOLVER
     if isinstance(problem, (str, Path)):
         path = problem
         problem = SupervisorProblem.load(path)
         if warm_start is None:
             warm_start = SupervisorProblem.load_warm_start(path)
-    return make_solver(solver, options).solve(problem, warm_start)
+    budget = options.pop("budget", "default")
+    return make_solver(solver, options, budget=budget).solve(problem, warm_start)
 
 
 def with_overrides(scn: Scenario, source: str = "scenario", **overrides) -> Scenario:

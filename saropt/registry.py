@@ -14,6 +14,7 @@ points are imported only when used, so a missing library costs nothing until the
 
 from __future__ import annotations
 
+import difflib
 import importlib
 import importlib.metadata
 from collections.abc import Callable
@@ -24,6 +25,7 @@ import numpy as np
 from saropt.controllers.base import Controller
 from saropt.errors import InputError
 from saropt.solvers.base import Solver, SolverUnavailable
+from saropt.world.names import CONTROLLER_TARGETS, SOLVER_TARGETS
 from saropt.world.scenario import Scenario
 
 __all__ = [
@@ -112,6 +114,15 @@ class Registry(Generic[T]):
                 f"{self.kind} {spec!r} is not a subclass of {self.base.__module__}.{self.base.__name__}")
         return obj
 
+    def _unknown(self, spec: str) -> str:
+        """The message for a name that resolves to nothing: the closest names, every name."""
+        names = self.names()
+        close = difflib.get_close_matches(spec, names, n=1, cutoff=0.5)
+        if not close:
+            close = [n for n in names if n.startswith(spec.lower())][:1]
+        hint = f"did you mean {close[0]!r}? " if close else ""
+        return f"unknown {self.kind} {spec!r}; {hint}known {self.kind}s: {', '.join(names)}"
+
     def get_class(self, spec: str | type[T] | T) -> type[T]:
         """The class ``spec`` names (or is, or is an instance of)."""
         if isinstance(spec, self.base):
@@ -131,39 +142,16 @@ class Registry(Generic[T]):
             elif ":" in spec:
                 obj = _import_target(spec)
             else:
-                raise RegistryError(f"unknown {self.kind} {spec!r}; known {self.kind}s: {', '.join(self.names())}")
+                raise RegistryError(self._unknown(spec))
         except (ImportError, AttributeError) as exc:
             raise RegistryError(f"{self.kind} {spec!r} cannot be loaded: {type(exc).__name__}: {exc}") from None
         return self._check_class(obj, spec)
 
 
 CONTROLLERS: Registry[Controller] = Registry(
-    "controller", Controller,
-    {
-        "cooperative": "saropt.controllers.cooperative:CooperativeController",
-        "selfish": "saropt.controllers.selfish:SelfishController",
-        "pure_mpc": "saropt.controllers.pure_mpc:PureMpcController",
-        "acs": "saropt.controllers.acs:AntColonyController",
-        "exhaustive": "saropt.controllers.exhaustive:ExhaustiveController",
-    },
-    "saropt.controllers",
-)
+    "controller", Controller, CONTROLLER_TARGETS, "saropt.controllers")
 
-SOLVERS: Registry[Solver] = Registry(
-    "solver", Solver,
-    {
-        "paths": "saropt.solvers.paths:PathsSolver",
-        "milp": "saropt.solvers.milp_highs:HighsMilpSolver",
-        "scip": "saropt.solvers.milp_scip:ScipMilpSolver",
-        "relax": "saropt.solvers.relax_cvxpy:ConvexRelaxationSolver",
-        "nlp": "saropt.solvers.nlp_casadi:CasadiNlpSolver",
-        "pattern": "saropt.solvers.pattern:PatternSearchSolver",
-        "hybrid": "saropt.solvers.hybrid:SearchThenMilpSolver",
-        "search": "saropt.solvers.local_search:IteratedLocalSearchSolver",
-        "local": "saropt.solvers.warm:WarmStartSolver",
-    },
-    "saropt.solvers",
-)
+SOLVERS: Registry[Solver] = Registry("solver", Solver, SOLVER_TARGETS, "saropt.solvers")
 
 
 def register_solver(name: str, target: type[Solver] | str | None = None, *, override: bool = False):

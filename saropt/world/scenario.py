@@ -29,6 +29,7 @@ from pydantic import (
 
 from saropt.errors import CrossCheckError, InputError, format_problems, validation_problems
 from saropt.world.fuzzy_terms import FuzzyConfig
+from saropt.world.names import CONTROLLER_TARGETS, DEFAULT_SOLVER
 from saropt.world.profiles import DEFAULT_PROFILE, PROFILES, apply_profile
 
 __all__ = ["DEFAULT_SCENARIO_PATH", "NAME_PATTERN", "STUDY_KEYS", "Scenario", "default_scenario",
@@ -242,10 +243,10 @@ class Scenario(_Strict):
     robots: Annotated[list[Robot], Field(min_length=1, max_length=50,
                                          description="the robots (1..50): start cell and sensor")]
     controller: Annotated[str, Strict()] = Field(
-        "cooperative", description="the controller: cooperative | selfish | pure_mpc | acs | "
-        "exhaustive, another registered name, or 'package.module:Class' (resolved when a run is built)")
+        "cooperative", description=f"the controller: {' | '.join(CONTROLLER_TARGETS)}, another "
+        "registered name, or 'package.module:Class' (resolved when a run is built)")
     solver: Annotated[str, Strict()] = Field(
-        "paths", description="the supervisor's solver backend: a name listed by `saropt solvers`, "
+        DEFAULT_SOLVER, description="the supervisor's solver backend: a name listed by `saropt solvers`, "
         "another registered name, or 'package.module:Class' (used by the controllers that call a supervisor)")
     planner: Planner = Field(Planner(), description="the local planner (eq. 8-10)")
     supervisor: Supervisor = Field(Supervisor(), description="the supervisory MPC (eq. 11-12)")

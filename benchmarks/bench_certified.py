@@ -89,7 +89,7 @@ def _with_horizon(src: dict, h: int, name: str, seed: int | None = None) -> Path
 def dump_all(settings: list[str]) -> None:
     """The problem dumps of the settings named (reused when present)."""
     default = yaml.safe_load(DEFAULT_SCENARIO_PATH.read_text())
-    # seeds 1-3: the default scenario's own seed 0 happens to have no search conflict
+    # seeds 1-3 of the default scenario (seed 0 happens to have no search conflict)
     jobs = {"default_H6": lambda: [_with_horizon(default, 6, f"default_H6_seed{s}", s) for s in DEFAULT_SEEDS],
             "default_H8": lambda: [_with_horizon(default, 8, f"default_H8_seed{s}", s) for s in DEFAULT_SEEDS],
             "three_H6": lambda: [HERE / "scenarios" / "three_robots.yaml"],

@@ -9,7 +9,7 @@ import numpy as np
 from saropt.simulation import RunRecord
 
 __all__ = ["RISE_LEVELS", "certainty_percent", "deceased_before_found", "first_detection_steps",
-           "rise_times", "run_metrics", "victim_outcomes"]
+           "rise_times", "run_metrics", "supervisor_summary", "victim_outcomes"]
 
 RISE_LEVELS = (50, 70, 80, 85, 90)
 
@@ -75,6 +75,36 @@ def deceased_before_found(rec: RunRecord) -> int:
     return victim_outcomes(rec)["deceased_before_found"]
 
 
+def supervisor_summary(calls) -> dict[str, float | int | None]:
+    """What the supervisor's calls proved and bought (``calls``: SupervisorCall records).
+
+    - ``supervisor_optimal``: calls whose backend proved its paths optimal (status
+      ``optimal``: the proven gap within the backend's tolerance);
+    - ``supervisor_share_optimal``: that count over the calls (None without a call);
+    - ``supervisor_mean_gain``: the mean over the calls of J(supervisor's paths) -
+      J(warm start) of eq. 11, the warm start being the paths the robots would have
+      followed without the call (the local controllers' paths for ``cooperative``); a
+      failed call keeps the warm start and counts 0 (None without a call);
+    - ``supervisor_mean_relative_gain``: the mean of that gain over |J(warm start)|,
+      over the calls with a nonzero warm J (None if there is none).
+    """
+    calls = list(calls)
+    gains, rel = [], []
+    for c in calls:
+        ok = not c.failed and c.objective is not None and c.warm_objective is not None
+        g = float(c.objective - c.warm_objective) if ok else 0.0
+        gains.append(g)
+        if c.warm_objective is not None and c.warm_objective != 0.0:
+            rel.append(g / abs(float(c.warm_objective)))
+    n_opt = sum(c.status == "optimal" for c in calls)
+    return {
+        "supervisor_optimal": int(n_opt),
+        "supervisor_share_optimal": n_opt / len(calls) if calls else None,
+        "supervisor_mean_gain": _finite(np.mean(gains)) if gains else None,
+        "supervisor_mean_relative_gain": _finite(np.mean(rel)) if rel else None,
+    }
+
+
 def run_metrics(rec: RunRecord) -> dict:
     """The content of metrics.json (the headline numbers of one run)."""
     scn = rec.scenario
@@ -109,6 +139,7 @@ def run_metrics(rec: RunRecord) -> dict:
         "conflict_steps": int(rec.conflict.sum()),
         "supervisor_calls": len(rec.supervisor_calls),
         "supervisor_failures": int(sum(c.failed for c in rec.supervisor_calls)),
+        **supervisor_summary(rec.supervisor_calls),
         "mean_decision_time_s": float(decided.mean()) if len(decided) else 0.0,
         "mean_decision_cpu_s": (float(rec.decision_cpu[1:].mean()) if rec.decision_cpu is not None
                                 and len(decided) else None),

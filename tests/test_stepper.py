@@ -36,7 +36,8 @@ def golden_scenario(name: str):
     if name == "small_coop_tau0":
         return parse_scenario(_unfrozen(small_scenario(controller="cooperative", steps=20, supervisor={
             "tau_int": 0, "horizon": 3, "time_limit_s": 5})))
-    return parse_scenario(_unfrozen({**default_scenario().model_dump(by_alias=True), "controller": "selfish"}))
+    return parse_scenario(_unfrozen({**default_scenario().model_dump(by_alias=True), "controller": "selfish",
+                                     "seed": 0}))  # the golden values are those of seed 0
 
 
 @pytest.mark.parametrize("name", list(GOLDEN))

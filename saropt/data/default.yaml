@@ -1,6 +1,6 @@
 # The paper's general case (section 4.1, Tables 1 and 3), 0-based cells.
 name: general-case
-seed: 0
+seed: 1                      # a seed whose run meets search conflicts, so the supervisor is called
 steps: 300
 grid: {width: 40, height: 25}
 obstacles:

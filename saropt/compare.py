@@ -15,14 +15,20 @@ from saropt.errors import InputError
 from saropt.formulations.problem import SupervisorProblem
 from saropt.output import atomic_write_bytes
 from saropt.registry import make_solver
+from saropt.world.names import COMPARE_SOLVERS
 
-__all__ = ["COMPARE_COLUMNS", "STATUS_CLASSES", "SUMMARY_COLUMNS", "add_best", "check_problem_files",
-           "check_solvers", "compare_problems", "problem_files", "status_class", "summarise",
-           "write_csv"]
+__all__ = ["COMPARE_COLUMNS", "DEFAULT_SOLVERS", "MEASURE_COLUMNS", "PROFILE_TOLERANCES",
+           "SGM_SHIFT_S", "STATUS_CLASSES", "STATUS_LEGEND", "SUMMARY_COLUMNS", "add_best",
+           "check_problem_files", "check_solvers", "compare_problems", "compare_text", "measure_lines",
+           "measures", "measures_markdown", "measures_report", "problem_files", "profile_figure", "read_compare_csv",
+           "status_class", "summarise", "summary_lines", "write_compare", "write_csv"]
+
+DEFAULT_SOLVERS = COMPARE_SOLVERS
+"""The backends ``saropt compare`` runs unless told (see :data:`saropt.world.names.COMPARE_SOLVERS`)."""
 
 COMPARE_COLUMNS = ("problem", "solver", "budget", "time_limit_s", "status", "objective", "bound",
                    "gap", "best_bound", "best_objective", "gap_to_best_bound", "fraction_of_best_bound",
-                   "time_s", "cpu_time_s", "iterations", "work", "work_unit")
+                   "time_s", "cpu_time_s", "iterations", "work", "work_unit", "verified")
 
 SUMMARY_COLUMNS = ("solver", "budget", "time_limit_s", "problems", "solved", "median_time_s",
                    "max_time_s", "median_cpu_time_s", "median_work", "mean_gap_to_best_bound",
@@ -131,7 +137,8 @@ def compare_problems(files: Iterable[Path], solvers: list[str],
             res = solver.solve(problem, warm_start=warm)
             cpu = time.process_time() - cpu
             ok = res.status.has_solution
-            mine.append({"problem": str(f), "solver": name, "budget": budget, "time_limit_s": limit,
+            mine.append({"verified": _verified(problem, res) if ok else None,
+                         "problem": str(f), "solver": name, "budget": budget, "time_limit_s": limit,
                          "status": res.status.value,
                          "objective": _num(res.objective) if ok else None,
                          "bound": _num(res.bound), "gap": _num(res.gap) if ok else None,
@@ -144,6 +151,14 @@ def compare_problems(files: Iterable[Path], solvers: list[str],
         add_best(mine)
         rows.extend(mine)
     return rows
+
+
+def _verified(problem: SupervisorProblem, res) -> bool:
+    """Whether the evaluator finds ``res``'s paths feasible with the J the backend reported."""
+    from saropt.formulations.evaluator import evaluate
+
+    ev = evaluate(problem, res.paths)
+    return not ev.violations and abs(ev.objective - res.objective) <= 1e-9 * (1.0 + abs(ev.objective))
 
 
 def add_best(rows: list[dict]) -> None:
@@ -215,3 +230,255 @@ def write_csv(path: Path, rows: list[dict], columns) -> None:
         w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in columns})
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(path, buf.getvalue().encode())
+
+
+PROFILE_TOLERANCES = (1e-6, 0.01)
+"""Gaps to the best bound any backend proved within which a solve counts as solved."""
+
+SGM_SHIFT_S = 1.0
+"""The shift, in seconds, of the shifted geometric means of time."""
+
+MEASURE_COLUMNS = ("budget", "time_limit_s", "solver", "problems", "sgm_cpu_time_s", "sgm_shift_s",
+                   "failures", "charged_s", "solved_gap_1e-06", "solved_gap_0.01", "unverified")
+"""Columns of compare_measures.csv: per setting and backend the shifted geometric mean of CPU
+time (failures charged ``charged_s``), the solves within each gap of
+:data:`PROFILE_TOLERANCES` and the solutions the evaluator did not confirm."""
+
+
+def _setting_rows(rows: list[dict]) -> dict[tuple, list[dict]]:
+    order = {b: k for k, b in enumerate(("small", "default", "large"))}
+    out: dict[tuple, list[dict]] = {}
+    for r in sorted(rows, key=lambda r: (order.get(r["budget"], 99), r["budget"],
+                                         -1.0 if r["time_limit_s"] is None else r["time_limit_s"])):
+        out.setdefault((r["budget"], r["time_limit_s"]), []).append(r)
+    return out
+
+
+def _time(r: dict) -> float:
+    t = r.get("cpu_time_s")
+    return float(r["time_s"] if t is None else t)
+
+
+def _ok(r: dict) -> bool:
+    return r["objective"] is not None and r.get("verified") is not False
+
+
+def _solved(r: dict, tol: float) -> bool:
+    return _ok(r) and r["gap_to_best_bound"] is not None and r["gap_to_best_bound"] <= tol
+
+
+def _charge(rs: list[dict], limit: float | None) -> float:
+    """What a failed solve is charged: the wall-clock limit if one was set, else the longest
+    time of any solve at the setting."""
+    return float(limit) if limit is not None else max(_time(r) for r in rs)
+
+
+def measures(rows: list[dict], tolerances=PROFILE_TOLERANCES, shift: float = SGM_SHIFT_S
+             ) -> list[dict]:
+    """Per setting (budget, limit) and backend: the shifted geometric mean of CPU time
+    (a failure -- no solution, or one the evaluator did not confirm -- charged the
+    setting's limit, see :func:`_charge`) and the number of problems solved within
+    each gap to the best bound."""
+    from saropt.perfprof import charge_failures, shifted_geometric_mean
+
+    out = []
+    for (budget, limit), rs in _setting_rows(rows).items():
+        charged = _charge(rs, limit)
+        for solver in dict.fromkeys(r["solver"] for r in rs):
+            mine = [r for r in rs if r["solver"] == solver]
+            t = charge_failures([_time(r) for r in mine], [_ok(r) for r in mine], charged)
+            out.append({"budget": budget, "time_limit_s": limit, "solver": solver,
+                        "problems": len(mine), "sgm_cpu_time_s": shifted_geometric_mean(t, shift),
+                        "sgm_shift_s": shift, "failures": sum(not _ok(r) for r in mine),
+                        "charged_s": charged,
+                        **{f"solved_gap_{tol:g}": sum(_solved(r, tol) for r in mine)
+                           for tol in tolerances},
+                        "unverified": sum(r.get("verified") is False for r in mine)})
+    return out
+
+
+def profile_figure(rows: list[dict], tolerances=PROFILE_TOLERANCES) -> bytes:
+    """Dolan-More performance profiles of CPU time (PNG): one panel per setting and gap, a solve
+    counting as solved when within the gap to the best bound any backend proved."""
+    import io
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from saropt.perfprof import performance_profile
+
+    settings = _setting_rows(rows)
+    fig = Figure(figsize=(5.2 * len(tolerances), 3.2 * len(settings) + 0.8), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(len(settings), len(tolerances), squeeze=False)
+    for i, ((budget, limit), rs) in enumerate(settings.items()):
+        problems = sorted({r["problem"] for r in rs})
+        for j, tol in enumerate(tolerances):
+            times = {}
+            for solver in dict.fromkeys(r["solver"] for r in rs):
+                got = {r["problem"]: (_time(r) if _solved(r, tol) else np.inf)
+                       for r in rs if r["solver"] == solver}
+                times[solver] = [got.get(p, np.inf) for p in problems]
+            taus, rho = performance_profile(times)
+            right = max(2.0, 1.5 * float(taus[-1]))
+            ax = axes[i][j]
+            for solver, y in rho.items():
+                ax.step(np.append(taus, right), np.append(y, y[-1]), where="post", label=solver)
+            ax.set_xscale("log", base=2)
+            ax.set_xlim(1.0, right)
+            ax.set_ylim(-0.02, 1.02)
+            clock = "" if limit is None else f", limit {limit:g} s"
+            ax.set_title(f"budget {budget}{clock}: solved within gap {_gap_name(tol)}", fontsize=9)
+            ax.set_xlabel("tau: CPU time within this factor of the fastest")
+            ax.set_ylabel("share of problems")
+            ax.grid(alpha=0.3)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 6), fontsize=8)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight")
+    return buf.getvalue()
+
+
+_NUMERIC = ("time_limit_s", "objective", "bound", "gap", "best_bound", "best_objective",
+            "gap_to_best_bound", "fraction_of_best_bound", "time_s", "cpu_time_s")
+
+
+def read_compare_csv(path: str | Path) -> list[dict]:
+    """The rows of a compare.csv (written by ``saropt compare`` or a study's offline part),
+    numbers as numbers and empty cells as None."""
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    for r in rows:
+        for k in _NUMERIC:
+            r[k] = float(r[k]) if r.get(k) not in (None, "") else None
+        v = r.get("verified")
+        r["verified"] = None if v in (None, "") else v == "True"
+    return rows
+
+
+def _gap_name(tol: float) -> str:
+    return f"{100 * tol:g} %" if tol >= 1e-3 else f"{tol:g}"
+
+
+def measures_markdown(measure_rows: list[dict], figure: str | None) -> list[str]:
+    """A markdown table of :func:`measures` (and the profile figure's link), for reports."""
+    if not measure_rows:
+        return []
+    tols = [k.removeprefix("solved_gap_") for k in measure_rows[0] if k.startswith("solved_gap_")]
+    shift = measure_rows[0]["sgm_shift_s"]
+    md = [(f"Performance (the optimisation literature's measures): the shifted geometric mean of "
+           f"each backend's CPU time per problem (shift {shift:g} s; a failure -- no solution, or "
+           "one the evaluator does not confirm -- is charged the setting's wall-clock limit, or "
+           "without one the longest time of any solve at the setting), and the number of problems "
+           "solved within each gap to the best bound any backend proved. `saropt compare` "
+           "re-checks every solution with the evaluator; one it does not confirm counts as a "
+           "failure (column *unverified*)."), ""]
+    head = ["budget", "limit [s]", "backend", "problems", f"SGM CPU time [s] (shift {shift:g} s)",
+            "failures", *[f"solved within {_gap_name(float(t))}" for t in tols], "unverified"]
+    md += ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    for m in measure_rows:
+        lim = "-" if m["time_limit_s"] is None else f"{m['time_limit_s']:g}"
+        md.append("| " + " | ".join([m["budget"], lim, f"`{m['solver']}`", str(m["problems"]),
+                                     f"{m['sgm_cpu_time_s']:.3g}", str(m["failures"]),
+                                     *[str(m[f"solved_gap_{t}"]) for t in tols],
+                                     str(m["unverified"])]) + " |")
+    md.append("")
+    if figure:
+        md += [f"![performance profiles]({figure})", "",
+               ("*Figure: Dolan-More performance profiles: for each backend the share of the "
+                "problems it solves (within the panel's gap) in at most tau times the CPU time of "
+                "the fastest backend on that problem.*"), ""]
+    return md
+
+
+STATUS_LEGEND = (
+    "statuses: opt = proven optimal, feas = a solution without proof, budget = stopped by its "
+    "work budget (or wall clock) with a solution, fail = a declared failure; bound = share with "
+    "a bound of its own; gap and J/best J are means over the n problems in brackets (gap: to "
+    "the best bound any backend proved); overrun = the largest time over an opt-in wall clock")
+
+
+def _f(v, fmt: str) -> str:
+    return "-" if v is None else format(v, fmt)
+
+
+def summary_lines(summary: list[dict]) -> list[str]:
+    """The summary table of :func:`summarise` as fixed-width text lines (a header first)."""
+    lines = [f"{'solver':8s} {'budget':8s} {'limit':>6s} {'opt':>4s} {'feas':>4s} {'budget':>6s} "
+             f"{'fail':>4s} {'bound':>6s} {'median t':>9s} {'work':>9s} {'mean gap (n)':>15s} "
+             f"{'max gap':>8s} {'J/best J (n)':>15s} {'overrun':>8s}"]
+    for s in summary:
+        over = "-" if s["max_overrun_s"] is None else format(s["max_overrun_s"], "7.3f") + "s"
+        lines.append(
+            f"{s['solver']:8s} {s['budget']:8s} {_f(s['time_limit_s'], '6.2f'):>6s} "
+            f"{s['optimal']:4d} {s['feasible']:4d} {s['budget_reached']:6d} {s['failed']:4d} "
+            f"{_f(s['share_with_bound'], '6.0%')} {_f(s['median_time_s'], '9.3f')} "
+            f"{_f(s['median_work'], '9.0f')} "
+            f"{_f(s['mean_gap_to_best_bound'], '9.2%')} ({s['gap_problems']:>3d}) "
+            f"{_f(s['max_gap_to_best_bound'], '8.2%')} "
+            f"{_f(s['mean_fraction_of_best_J'], '9.4f')} ({s['fraction_problems']:>3d}) {over:>8s}")
+    return lines
+
+
+def measure_lines(measure_rows: list[dict]) -> list[str]:
+    """The table of :func:`measures` as fixed-width text lines (a note and a header first)."""
+    if not measure_rows:
+        return []
+    tols = [k.removeprefix("solved_gap_") for k in measure_rows[0] if k.startswith("solved_gap_")]
+    shift = measure_rows[0]["sgm_shift_s"]
+    lines = [f"performance: SGM = shifted geometric mean of CPU seconds per problem (shift "
+             f"{shift:g} s; a failure is charged the wall-clock limit, or without one the longest "
+             "solve at the setting); within X = problems solved within gap X of the best bound; "
+             "unverified = solutions the evaluator did not confirm",
+             f"{'solver':8s} {'budget':8s} {'limit':>6s} {'SGM [s]':>9s} {'fail':>4s} "
+             + " ".join(f"{'within ' + _gap_name(float(t)):>13s}" for t in tols)
+             + f" {'unverified':>10s}"]
+    for m in measure_rows:
+        lines.append(f"{m['solver']:8s} {m['budget']:8s} {_f(m['time_limit_s'], '6.2f'):>6s} "
+                     f"{m['sgm_cpu_time_s']:9.3f} {m['failures']:4d} "
+                     + " ".join(f"{m[f'solved_gap_{t}']:>6d} of {m['problems']:<3d}" for t in tols)
+                     + f" {m['unverified']:>10d}")
+    return lines
+
+
+def compare_text(n_problems: int, table: Path, summary: list[dict], measure_rows: list[dict],
+                 profile: Path | None = None) -> str:
+    """What ``saropt compare`` prints: where the tables are, the legend, both tables."""
+    files = f"table: {table}" + (f"; performance profiles: {profile}" if profile else "")
+    return "\n".join([f"{n_problems} problems; {files}", STATUS_LEGEND, *summary_lines(summary),
+                      "", *measure_lines(measure_rows)])
+
+
+def write_compare(out: Path, rows: list[dict]) -> tuple[list[dict], list[dict], Path]:
+    """Write compare.csv (``out``), its ``_summary.csv`` and ``_measures.csv`` and the
+    ``_profile.png`` performance profiles beside it; returns (summary, measures, png path)."""
+    summary = summarise(rows)
+    meas = measures(rows)
+    write_csv(out, rows, COMPARE_COLUMNS)
+    write_csv(out.with_name(out.stem + "_summary.csv"), summary, SUMMARY_COLUMNS)
+    write_csv(out.with_name(out.stem + "_measures.csv"), meas, MEASURE_COLUMNS)
+    png = out.with_name(out.stem + "_profile.png")
+    atomic_write_bytes(png, profile_figure(rows))
+    return summary, meas, png
+
+
+def measures_report(compare_csv: str | Path, folder: str | Path,
+                    figure: str = "performance_profile.png",
+                    table: str = "performance_measures.csv") -> list[str]:
+    """For a report: :func:`measures` and :func:`profile_figure` of a stored compare.csv,
+    written into ``folder`` (``table``, ``figure``), and their markdown ([] without the csv)."""
+    path, folder = Path(compare_csv), Path(folder)
+    if not path.is_file():
+        return []
+    rows = read_compare_csv(path)
+    if not rows:
+        return []
+    meas = measures(rows)
+    write_csv(folder / table, meas, MEASURE_COLUMNS)
+    atomic_write_bytes(folder / figure, profile_figure(rows))
+    unchecked = sum(r["verified"] is None and r["objective"] is not None for r in rows)
+    note = ([f"{unchecked} of the {len(rows)} stored solves were written before compare re-checked "
+             "solutions with the evaluator (empty *verified* column); they count as solved, the solver template having scored them with the evaluator.", ""]
+            if unchecked else [])
+    return (["### Performance profiles and shifted geometric means", "", *note,
+             *measures_markdown(meas, figure), f"Table: [`{table}`]({table}).", ""])

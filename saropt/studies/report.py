@@ -302,7 +302,11 @@ def _value_section(d: Path, rep: Path, groups: list[agg.Group], info: dict) -> t
     if png is not None:
         figure = "supervisor_value.png"
         atomic_write_bytes(rep / figure, png)
-    return value_markdown(tables, info, d, names, figure), list(names.values())
+    from saropt.compare import measures_report
+
+    md = value_markdown(tables, info, d, names, figure)
+    md += measures_report(d / OFFLINE_DIR / "compare.csv", rep)  # the optimisation field's measures
+    return md, list(names.values())
 
 
 COMPARISON_COLUMNS = ("key", "where", "comparison", "n", "mean_a", "mean_b", "kind", "expect", "delta",

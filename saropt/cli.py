@@ -23,6 +23,7 @@ from pathlib import Path
 from saropt import __version__
 from saropt.errors import InputError
 from saropt.studies.cli import register_report, register_study
+from saropt.world.names import COMPARE_SOLVERS, CONTROLLER_TARGETS, DEFAULT_SOLVER
 
 __all__ = ["OUTPUT_ROOT", "Terminated", "build_parser", "float_list_arg", "int_arg", "main"]
 
@@ -137,18 +138,10 @@ def cmd_solve(args) -> int:
                               plots=not args.no_plots, force=args.force, animate=args.animate)
     finally:
         close()
-    m = res.metrics
     if not args.quiet:
-        rt = ", ".join(f"{k}%: {v if v is not None else '-'}" for k, v in m["rise_times"].items())
-        ctrl = f"{scn.controller} ({scn.solver})" if uses_solver(scn.controller) else scn.controller
-        print(f"{scn.name}: {ctrl}, seed {scn.seed}, {scn.steps} steps")
-        print(f"  final certainty {m['final_certainty_percent']:.1f} %   rise times {rt}")
-        print(f"  victims found {m['victims_found']}/{m['victims_total']} (alive "
-              f"{m['victims_found_alive']}, dead {m['victims_found_dead']}), deceased before found "
-              f"{m['victims_deceased_before_found']}, deceased at the end {m['victims_deceased']}")
-        print(f"  conflict steps {m['conflict_steps']}; supervisor calls {m['supervisor_calls']} "
-              f"(failures {m['supervisor_failures']})")
-        print(f"  mean decision time {1000 * m['mean_decision_time_s']:.1f} ms/step")
+        from saropt.summary import run_summary_lines
+
+        print("\n".join(run_summary_lines(res.metrics, uses_solver(scn.controller))))
         if res.dump is not None:
             n = res.problems_written
             why = "" if n else " (the supervisor was never called: no search conflict, or a " \
@@ -214,19 +207,29 @@ def cmd_schema(args) -> int:
     return 0
 
 
+_SOLVER_FLAGS = (("B", "gives_bound"), ("E", "exact"), ("A", "anytime"), ("C", "supports_chance"))
+
+
 def cmd_solvers(args) -> int:
+    import textwrap
+
     from saropt.registry import SOLVERS, RegistryError
 
+    print("flags: B proves a bound, E exact model, A anytime, C chance constraints")
+    print(f"{'name':8s} {'status':9s}  {'flags':5s}  description")
+    indent = " " * 27
     for name in SOLVERS.names():
         try:
             cls = SOLVERS.get_class(name)
         except RegistryError as exc:
-            print(f"{name:8s} missing    (cannot import: {exc})")
-            continue
-        ok = cls.is_available()
-        flags = [f for f, on in (("bound", cls.gives_bound), ("exact", cls.exact),
-                                 ("anytime", cls.anytime), ("chance", cls.supports_chance)) if on]
-        print(f"{name:8s} {'available' if ok else 'missing  '}  {', '.join(flags):28s} {cls.description}")
+            status, flags, text = "missing", "", f"cannot import: {exc}"
+        else:
+            status = "available" if cls.is_available() else "missing"
+            flags = "".join(f if getattr(cls, attr) else "-" for f, attr in _SOLVER_FLAGS)
+            text = cls.description
+        lines = textwrap.wrap(text, 80, initial_indent=f"{name:8s} {status:9s}  {flags:5s}  ",
+                              subsequent_indent=indent, break_on_hyphens=False)
+        print("\n".join(lines))
     return 0
 
 
@@ -239,14 +242,12 @@ def _csv_list(text: str, flag: str) -> list[str]:
 
 def cmd_compare(args) -> int:
     from saropt.compare import (
-        COMPARE_COLUMNS,
-        SUMMARY_COLUMNS,
         check_problem_files,
         check_solvers,
         compare_problems,
+        compare_text,
         problem_files,
-        summarise,
-        write_csv,
+        write_compare,
     )
     from saropt.output import prepare_output_file
     from saropt.solvers.base import BUDGETS
@@ -268,28 +269,8 @@ def cmd_compare(args) -> int:
                                 progress=(lambda: tick(1)) if tick else None)
     finally:
         close()
-    write_csv(out, rows, COMPARE_COLUMNS)
-    summary = summarise(rows)
-    write_csv(out.with_name(out.stem + "_summary.csv"), summary, SUMMARY_COLUMNS)
-    print(f"{len(files)} problems; table: {out}")
-    print("statuses: opt = proven optimal, feas = a solution without proof, budget = stopped "
-          "by its work budget (or wall clock) with a solution, fail = a declared failure; "
-          "bound = share with a bound of its own; gap and J/best J are means over the n "
-          "problems in brackets (gap: to the best bound any backend proved); overrun = the "
-          "largest time over an opt-in wall clock")
-    print(f"{'solver':8s} {'budget':8s} {'limit':>6s} {'opt':>4s} {'feas':>4s} {'budget':>6s} "
-          f"{'fail':>4s} {'bound':>6s} {'median t':>9s} {'work':>9s} {'mean gap (n)':>15s} "
-          f"{'max gap':>8s} {'J/best J (n)':>15s} {'overrun':>8s}")
-    for s in summary:
-        f = lambda v, fmt: "-" if v is None else format(v, fmt)
-        print(f"{s['solver']:8s} {s['budget']:8s} {f(s['time_limit_s'], '6.2f'):>6s} "
-              f"{s['optimal']:4d} {s['feasible']:4d} {s['budget_reached']:6d} {s['failed']:4d} "
-              f"{f(s['share_with_bound'], '6.0%')} {f(s['median_time_s'], '9.3f')} "
-              f"{f(s['median_work'], '9.0f')} "
-              f"{f(s['mean_gap_to_best_bound'], '9.2%')} ({s['gap_problems']:>3d}) "
-              f"{f(s['max_gap_to_best_bound'], '8.2%')} "
-              f"{f(s['mean_fraction_of_best_J'], '9.4f')} ({s['fraction_problems']:>3d}) "
-              f"{'-' if s['max_overrun_s'] is None else format(s['max_overrun_s'], '7.3f') + 's':>8s}")
+    summary, meas, png = write_compare(out, rows)
+    print(compare_text(len(files), out, summary, meas, png))
     return 0
 
 
@@ -298,7 +279,7 @@ _EXAMPLES = {
   saropt solve                              # the paper's general case, cooperative controller
   saropt solve case.yaml --controller selfish --steps 100 --out runs/case
   saropt validate case.yaml                 # every problem of the file, one per line
-  saropt study studies/paper_random.yaml --jobs 4 && saropt report saropt-out/paper-random""",
+  saropt study study.yaml --jobs 2 && saropt report saropt-out/<study name>""",
     "solve": """examples:
   saropt solve                                   # built-in general case -> saropt-out/general-case/
   saropt solve case.yaml --steps 50 --seed 3 --out runs/a
@@ -311,9 +292,16 @@ _EXAMPLES = {
     "solvers": """examples:
   saropt solvers""",
     "compare": """examples:
-  saropt compare probs/ --solvers milp,search --budgets small,default,large
-  saropt compare saropt-out/solver-comparison --out cmp.csv""",
+  saropt compare probs/                          # the default backends at the default budget
+  saropt compare probs/ --solvers paths,milp,scip --budgets small,default,large
+  saropt compare probs/ --out cmp.csv            # also cmp_summary.csv, cmp_measures.csv, cmp_profile.png""",
 }
+
+
+def _wrap(text: str) -> str:
+    import textwrap
+
+    return textwrap.fill(text, 79)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -326,9 +314,10 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Simulate a scenario and write its outputs (all or nothing).",
                        epilog=_EXAMPLES["solve"])
     s.add_argument("scenario", nargs="?", help="scenario YAML (default: the built-in general case)")
-    s.add_argument("--controller", help="cooperative | selfish | pure_mpc | acs | exhaustive "
-                   "(default: the scenario's)")
-    s.add_argument("--solver", help="supervisor backend, see `saropt solvers` (default: the scenario's)")
+    s.add_argument("--controller", help=f"{' | '.join(CONTROLLER_TARGETS)}, a registered name or "
+                   "'module:Class' (default: the scenario's)")
+    s.add_argument("--solver", help="supervisor backend, see `saropt solvers` (default: the "
+                   f"scenario's; {DEFAULT_SOLVER} for a scenario that names none)")
     s.add_argument("--steps", type=int_arg(0, 100000), help="number of simulation steps "
                    "(default: the scenario's)")
     s.add_argument("--seed", type=int_arg(0, 2**63 - 1), help="seed of every random draw "
@@ -344,14 +333,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_solve)
 
     r = sub.add_parser("render", help="animate a stored run (GIF or MP4)",
-                       description="Animate the run stored in RUN_DIR (an output directory of "
-                       "`saropt solve`): one frame per step. Example: saropt render "
-                       "saropt-out/general-case --fps 20")
+                       description=_wrap("Animate the run stored in RUN_DIR (an output directory "
+                       "of `saropt solve`): one frame per step. Example: saropt render "
+                       "saropt-out/general-case --fps 20"))
     r.add_argument("run_dir", metavar="RUN_DIR", help="output directory of `saropt solve`")
     r.add_argument("--format", choices=("gif", "mp4"),
                    help="gif (default) or mp4 (needs the video extra: imageio-ffmpeg); "
                    "default: the suffix of --out, else gif")
-    r.add_argument("--fps", default="10", metavar="N", help="frames per second, 1..50 (default 10)")
+    r.add_argument("--fps", default="10", metavar="N", help="frames per second, 1..50")
     r.add_argument("--out", metavar="FILE",
                    help="output file (default: RUN_DIR/animation.gif or .mp4)")
     r.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
@@ -363,19 +352,24 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("scenario", help="scenario YAML")
     v.set_defaults(func=cmd_validate)
 
-    sc = sub.add_parser("schema", help="print the scenario JSON Schema", epilog=_EXAMPLES["schema"])
+    sc = sub.add_parser("schema", help="print the scenario JSON Schema", epilog=_EXAMPLES["schema"],
+                        description=_wrap("Print the JSON Schema of a scenario file (every key, "
+                        "its type, default and meaning) to stdout; editors validate YAML with it."))
     sc.set_defaults(func=cmd_schema)
 
     sv = sub.add_parser("solvers", help="list the supervisor backends and their availability",
-                        epilog=_EXAMPLES["solvers"])
+                        epilog=_EXAMPLES["solvers"],
+                        description=_wrap("List every supervisor backend (built-in, registered, "
+                        "or published by an installed package), whether its library is installed, "
+                        "what it proves, and what it is."))
     sv.set_defaults(func=cmd_solvers)
 
     cp = sub.add_parser("compare", help="solve dumped supervisor problems with several backends",
                         epilog=_EXAMPLES["compare"])
     cp.add_argument("directory", nargs="+",
                     help="--dump-problems directories or study folders (searched recursively)")
-    cp.add_argument("--solvers", default="hybrid,milp,scip,relax,nlp,pattern,search",
-                    help="comma-separated backends")
+    cp.add_argument("--solvers", default=",".join(COMPARE_SOLVERS),
+                    help="comma-separated backends (any of `saropt solvers`)")
     cp.add_argument("--budgets", default="default",
                     help="work-budget presets, comma-separated: small,default,large")
     cp.add_argument("--time-limit", default=None, type=float_list_arg(0.0, 3600.0),

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import itertools
+import time
+
 import numpy as np
 import pytest
 
@@ -54,3 +57,13 @@ def small_scenario(**over) -> dict:
 @pytest.fixture
 def small():
     return parse_scenario(small_scenario(), "small")
+
+
+@pytest.fixture
+def expired_clock(monkeypatch):
+    """``time.perf_counter`` jumps a day ahead at every read, so an opt-in wall-clock limit has
+    run out at its first check: deterministic, whatever the machine's load (pytest keeps
+    its own clock)."""
+    real = time.perf_counter
+    reads = itertools.count()
+    monkeypatch.setattr(time, "perf_counter", lambda: real() + 86400.0 * next(reads))

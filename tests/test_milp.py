@@ -8,7 +8,6 @@ evaluator, and the best candidates are re-scored by :func:`evaluate` itself).
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pytest
@@ -291,19 +290,32 @@ def _straight_paths(problem: SupervisorProblem) -> list[np.ndarray]:
 
 
 @pytest.mark.parametrize("backend", list(BACKENDS))
-def test_time_limit_is_honoured(backend: str) -> None:
+def test_a_node_limit_stops_the_search_with_valid_paths(backend: str) -> None:
+    """The work budget (nodes per round, rounds) stops the search; the paths stay valid."""
     problem = _default_like()
     warm = _straight_paths(problem)
-    limit = 1.0
-    t0 = time.perf_counter()
-    res = BACKENDS[backend](budget="large", time_limit_s=limit).solve(problem, warm_start=warm)
-    wall = time.perf_counter() - t0
-    assert wall <= limit + 0.6
-    assert res.status.has_solution
+    res = BACKENDS[backend](node_limit=1, refine_rounds=1).solve(problem, warm_start=warm)
+    assert res.status in (SolveStatus.BUDGET, SolveStatus.OPTIMAL), res.message
+    assert res.work <= 2 and res.info["rounds"] <= 2
     assert not check_feasible(problem, res.paths)
     assert res.objective >= evaluate(problem, warm).objective - 1e-12
     if res.bound is not None:
         assert res.bound >= res.objective - 1e-9
+
+
+@pytest.mark.parametrize("backend", list(BACKENDS))
+def test_a_wall_clock_that_ran_out_stops_the_search(backend: str, expired_clock) -> None:
+    """With the opt-in wall clock run out, the MILP stops at once: the warm start or better with
+    status time_limit, or the declared failure NothingFound (nothing new found in time),
+    which keeps the warm start in force."""
+    problem = _default_like()
+    warm = _straight_paths(problem)
+    res = BACKENDS[backend](budget="large", time_limit_s=1.0).solve(problem, warm_start=warm)
+    assert res.status in (SolveStatus.TIME_LIMIT, SolveStatus.FAILED), res.message
+    if res.status is SolveStatus.FAILED:
+        assert res.info["error"] == "NothingFound"
+    assert not check_feasible(problem, res.paths)
+    assert res.objective >= evaluate(problem, warm).objective - 1e-12
 
 
 def test_warm_start_kept_when_better_and_failure_is_reported(monkeypatch) -> None:

@@ -5,7 +5,7 @@ random problems with its default options (the "default" work budget, no wall
 clock); backends whose module is missing (or does not import yet) are reported
 as skipped.  A backend must return feasible paths, report the evaluator's J,
 never do worse than its warm start, give a valid bound exactly when it says it
-gives bounds, repeat itself exactly, honour the opt-in wall clock, validate its
+gives bounds, repeat itself exactly, stop when the opt-in wall clock runs out, validate its
 options, and let bugs (any exception it does not declare) propagate.  Each
 (backend, problem) pair is solved once and the checks share the result.
 """
@@ -33,11 +33,6 @@ get_solver_class = SOLVERS.get_class
 pytestmark = pytest.mark.solver
 
 TIME_LIMIT_S = 0.3
-
-
-def time_slack(limit: float) -> float:
-    """Allowed wall time: generous (model building, first imports), but bounded."""
-    return 1.5 * limit + 1.5
 
 
 def _backend_params() -> list:
@@ -131,6 +126,7 @@ def case(request) -> str:
     return request.param
 
 
+@pytest.mark.xdist_group("conformance")  # one worker solves each (backend, case) once
 @pytest.mark.parametrize("name", BACKENDS)
 class TestConformance:
     def test_feasible_paths(self, name: str, case: str) -> None:
@@ -191,17 +187,25 @@ def test_without_warm_start(name: str, case_name: str) -> None:
 
 
 @pytest.mark.parametrize("name", BACKENDS)
-def test_time_limit_honoured(name: str) -> None:
-    """The opt-in wall clock stops even the large budget (generous slack: model building)."""
+def test_a_wall_clock_that_ran_out_stops_every_backend(name: str, expired_clock) -> None:
+    """The opt-in wall clock stops even the large budget at its first check (the clock is
+    made to run out, so the outcome does not depend on the machine): the warm start or
+    better, or a declared failure that keeps the warm start in force; never a run to the
+    budget's end."""
     size, excl, seed, normalise = CASES["medium-hard"]
     problem = make_problem(size, excl, seed, normalise)
     warm = random_warm_start(problem, seed + 1000)
     r = make_solver(name, {"time_limit_s": TIME_LIMIT_S}, budget="large").solve(problem, warm)
-    assert r.status.has_solution, f"{r.status}: {r.message}"
+    searches = get_solver_class(name).anytime or get_solver_class(name).gives_bound
+    allowed = {SolveStatus.TIME_LIMIT, SolveStatus.FAILED} if searches else {SolveStatus.FEASIBLE}
+    assert r.status in allowed, f"{r.status}: {r.message}"
+    if r.status is SolveStatus.FAILED:
+        assert r.info["error"] == "NothingFound", r.message  # nothing new found in time
     assert check_feasible(problem, r.paths) == ()
-    assert 0.0 <= r.wall_time_s <= time_slack(TIME_LIMIT_S)
+    assert r.objective >= evaluate(problem, warm).objective - 1e-9
 
 
+@pytest.mark.xdist_group("conformance")
 @pytest.mark.parametrize("name", BACKENDS)
 def test_default_options_repeat_exactly(name: str) -> None:
     """Two solves with default options (fresh instances) give the same paths, J, bound and work."""

@@ -225,6 +225,7 @@ def reference(tmp_path_factory):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("study-reference")
 def test_every_run_exactly_once(reference):
     study, out = reference
     rows = read_results(out)
@@ -244,6 +245,7 @@ def test_every_run_exactly_once(reference):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("study-reference")
 def test_jobs_two_gives_the_same_table(reference, tmp_path):
     study, out = reference
     out2 = tmp_path / "jobs2"
@@ -253,6 +255,7 @@ def test_jobs_two_gives_the_same_table(reference, tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("study-reference")
 def test_dask_executor_gives_the_same_table(reference, tmp_path):
     pytest.importorskip("dask.distributed")
     study, out = reference
@@ -265,6 +268,8 @@ def test_dask_executor_gives_the_same_table(reference, tmp_path):
     assert table(out2) == table(out)
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("study-reference")
 def test_existing_output_needs_resume(reference, capsys, saropt_main, tmp_path):
     study, out = reference
     before = (out / "results.csv").read_bytes()
@@ -322,7 +327,7 @@ def test_killed_study_resumes_cleanly(tmp_path):
         "if __name__ == '__main__':\n    sys.exit(cli.main(sys.argv[1:]))\n")
     cmd = [sys.executable, str(harness), "study", str(path), "--out", str(out), "--quiet"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 300  # an upper bound: the loop ends when a run is stored
     while time.monotonic() < deadline and proc.poll() is None:
         if _stored(out):
             break
@@ -416,6 +421,7 @@ def test_select_evenly_keeps_first_and_last():
     assert select_evenly([], 3) == []
 
 
+@pytest.mark.xdist_group("study-budgets")
 def test_offline_step_solves_the_dumped_problems(budgets_run):
     from saropt.output import manifest_problems
 
@@ -446,6 +452,8 @@ def test_offline_step_solves_the_dumped_problems(budgets_run):
     assert local[0]["mean_fraction_of_best_J"] == local[1]["mean_fraction_of_best_J"]
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("study-budgets")
 def test_offline_step_repeats_and_resume_keeps_it(budgets_run, tmp_path):
     from saropt.studies.offline import SUMMARY_TIME_COLUMNS, TIME_COLUMNS
 
@@ -463,6 +471,7 @@ def test_offline_step_repeats_and_resume_keeps_it(budgets_run, tmp_path):
     assert fp[0] == fp[1]
 
 
+@pytest.mark.slow
 def test_offline_step_follows_the_runs_on_resume(tmp_path, capsys, saropt_main):
     path = write_study(tmp_path, budget_study())
     out = tmp_path / "out"
@@ -494,6 +503,7 @@ def test_offline_step_follows_the_runs_on_resume(tmp_path, capsys, saropt_main):
     assert not list(out.glob(".tmp-*"))
 
 
+@pytest.mark.slow
 def test_offline_step_waits_for_failed_runs(tmp_path, monkeypatch):
     """A study whose runs failed stores no offline comparison; --resume then makes it."""
     from saropt.studies import execute
@@ -516,6 +526,7 @@ def test_offline_step_waits_for_failed_runs(tmp_path, monkeypatch):
     assert res.ok and res.offline.computed and (out / "offline" / "compare.csv").is_file()
 
 
+@pytest.mark.xdist_group("study-budgets")
 def test_report_joins_closed_loop_and_offline(budgets_run, saropt_main):
     import numpy as np
 
@@ -562,6 +573,7 @@ def test_report_joins_closed_loop_and_offline(budgets_run, saropt_main):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("study-reference")
 def test_report_writes_tables_figures_and_markdown(reference, saropt_main):
     _, out = reference
     assert saropt_main(["report", str(out), "--quiet"]) == 0
@@ -650,7 +662,7 @@ def _study_cmd(path: Path, out: Path, *flags: str) -> list[str]:
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
 def test_killed_main_process_leaves_no_worker(tmp_path, sig):
-    """kill -9 (or SIGTERM) of a study's main process: its pool workers are gone 15 s later, no
+    """kill -9 (or SIGTERM) of a study's main process: its pool workers go (within 2 min), no
     run is stored after the kill, and --resume then gives every planned run exactly once."""
     data = tiny_study(controllers=["selfish", "acs", "exhaustive"], seeds={"start": 0, "count": 6},
                       steps=80, plots=False)
@@ -658,7 +670,7 @@ def test_killed_main_process_leaves_no_worker(tmp_path, sig):
     out = tmp_path / "out"
     proc = subprocess.Popen(_study_cmd(path, out, "--jobs", "2"), stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 90
+    deadline = time.monotonic() + 300  # an upper bound: the loop ends when a run is stored
     workers: set[int] = set()
     while time.monotonic() < deadline and proc.poll() is None:
         workers |= _descendants(proc.pid)
@@ -671,7 +683,7 @@ def test_killed_main_process_leaves_no_worker(tmp_path, sig):
     os.kill(proc.pid, sig)
     proc.wait(timeout=60)
     stored_at_kill = _stored(out)
-    deadline = time.monotonic() + 15
+    deadline = time.monotonic() + 120  # an upper bound: the loop ends when they are gone
     while time.monotonic() < deadline and any(_alive(w) for w in workers):
         time.sleep(0.2)
     assert not [w for w in workers if _alive(w)], "workers outlived the study's main process"

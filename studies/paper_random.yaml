@@ -10,7 +10,8 @@
 #   saropt report saropt-out/paper-random
 #
 # Scenarios:
-#   general-case        profile saropt (milp supervisor, 1 s per call, exact local planner)
+#   general-case        profile saropt (paths supervisor on its default work budget, exact
+#                       branch-and-bound local planner)
 #   general-case-paper  profile paper (A* + Yen, linear e_v terms, pattern search with a
 #                       deterministic evaluation budget)
 #   *-faults            the cooperative controller with half of its supervisor calls

@@ -105,9 +105,12 @@ class Variant(_Strict):
 
     name: SafeName
     overrides: dict[str, Any] = Field(default_factory=dict, description="deep-merged into the base")
-    controllers: Annotated[list[str], Field(min_length=1)] | None = None
-    solvers: Annotated[list[str], Field(min_length=1)] | None = None
-    borrow: SafeName | None = None
+    controllers: Annotated[list[str], Field(min_length=1)] | None = Field(
+        None, description="the controllers this scenario runs (default: the study's)")
+    solvers: Annotated[list[str], Field(min_length=1)] | None = Field(
+        None, description="the backends its solver-calling controllers run with (default: the study's)")
+    borrow: SafeName | None = Field(None, description="an earlier scenario whose runs of the other "
+                                    "controllers the report uses for this one")
 
     @field_validator("controllers")
     @classmethod
@@ -133,12 +136,17 @@ class Offline(_Strict):
     crosses the budgets with wall-clock limits.
     """
 
-    dump_dir: SafeName = "problems"
-    from_solver: str | None = None
-    solvers: Annotated[list[str], Field(min_length=1)]
-    budgets: Annotated[list[Budget], Field(min_length=1)] = ["default"]
-    max_per_run: Annotated[int, Strict(), Field(ge=1, le=100000)] | None = None
-    time_limits_s: Annotated[list[Seconds], Field(min_length=1)] | None = None
+    dump_dir: SafeName = Field("problems", description="the folder of each run the problems go to")
+    from_solver: str | None = Field(None, description="the solver of the runs that dump problems "
+                                    "(default: every run that calls a solver)")
+    solvers: Annotated[list[str], Field(min_length=1)] = Field(
+        description="the backends that solve every dumped problem")
+    budgets: Annotated[list[Budget], Field(min_length=1)] = Field(
+        ["default"], description="the work-budget presets each backend solves at")
+    max_per_run: Annotated[int, Strict(), Field(ge=1, le=100000)] | None = Field(
+        None, description="keep this many problems of each run, evenly spaced (default: all)")
+    time_limits_s: Annotated[list[Seconds], Field(min_length=1)] | None = Field(
+        None, description="opt-in wall-clock limits crossed with the budgets (default: none)")
 
     @field_validator("solvers")
     @classmethod
@@ -168,17 +176,26 @@ class StudySpec(_Strict):
     """The study file as written (the base scenario not yet resolved)."""
 
     name: SafeName
-    description: str = ""
-    base: str | dict[str, Any]
-    scenarios: Annotated[list[Variant], Field(min_length=1)] | None = None
+    description: str = Field("", description="one line on what the study measures")
+    base: str | dict[str, Any] = Field(description="the base scenario: `default` (the built-in "
+                                       "one), a scenario file (relative to the study file) or a "
+                                       "scenario mapping")
+    scenarios: Annotated[list[Variant], Field(min_length=1)] | None = Field(
+        None, description="the variants of the base (default: the base alone)")
     seeds: Annotated[list[NonNegInt], Field(min_length=1, description="a list of seeds, or a mapping "
                                                  "{start, count} for start, start+1, ...")]
-    steps: Annotated[int, Strict(), Field(ge=1, le=100000)] | None = None
-    controllers: Annotated[list[str], Field(min_length=1)]
-    solvers: Annotated[list[str], Field(min_length=1)] | None = None
-    time_limit_s: Seconds | None = None
-    plots: Annotated[bool, Strict()] = True
-    offline: Offline | None = None
+    steps: Annotated[int, Strict(), Field(ge=1, le=100000)] | None = Field(
+        None, description="steps per run (default: the scenario's)")
+    controllers: Annotated[list[str], Field(min_length=1)] = Field(
+        description="the controllers every scenario runs")
+    solvers: Annotated[list[str], Field(min_length=1)] | None = Field(
+        None, description="the backends the solver-calling controllers run with, one run each "
+        "(default: the scenario's solver)")
+    time_limit_s: Seconds | None = Field(None, description="opt-in wall-clock limit per solver call "
+                                         "(default: none, so the runs repeat exactly)")
+    plots: Annotated[bool, Strict()] = Field(True, description="write each run's PNG plots")
+    offline: Offline | None = Field(None, description="the offline comparison of the backends on "
+                                    "the problems the runs dump")
 
     @field_validator("controllers")
     @classmethod

@@ -5,21 +5,21 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-__all__ = ["run_summary_lines", "supervisor_line"]
+__all__ = ["run_summary_lines", "supervisor_lines"]
 
 
 def _ms(seconds: float | None) -> str:
     return "-" if seconds is None else f"{1000.0 * seconds:.1f} ms"
 
 
-def supervisor_line(m: Mapping[str, Any]) -> str:
-    """What the supervisor's calls proved and bought, in one line (``m``: a run's metrics)."""
+def supervisor_lines(m: Mapping[str, Any]) -> list[str]:
+    """The supervisor's calls, and what they proved and bought (``m``: a run's metrics)."""
     calls = m["supervisor_calls"]
     head = f"conflict steps {m['conflict_steps']}; supervisor calls {calls} " \
            f"(failures {m['supervisor_failures']})"
     if not calls:
-        return head + (": no search conflict, the local paths ran unchanged"
-                       if not m["conflict_steps"] else "")
+        return [head + (": no search conflict, the local paths ran unchanged"
+                        if not m["conflict_steps"] else "")]
     opt = m.get("supervisor_optimal")
     share = m.get("supervisor_share_optimal")
     gain = m.get("supervisor_mean_gain")
@@ -31,7 +31,7 @@ def supervisor_line(m: Mapping[str, Any]) -> str:
         warm = "the local paths" if m.get("controller") == "cooperative" else "the warm start"
         pct = "" if rel is None else f" ({100.0 * rel:+.1f} %)"
         parts.append(f"mean gain in J over {warm} {gain:+.3f}{pct}")
-    return head + ("; " + ", ".join(parts) if parts else "")
+    return [head] + (["supervisor: " + ", ".join(parts)] if parts else [])
 
 
 def run_summary_lines(m: Mapping[str, Any], uses_solver: bool = True) -> list[str]:
@@ -49,8 +49,10 @@ def run_summary_lines(m: Mapping[str, Any], uses_solver: bool = True) -> list[st
         f"{m['victims_found_alive']}, dead {m['victims_found_dead']}), deceased before found "
         f"{m['victims_deceased_before_found']}, deceased at the end {m['victims_deceased']}",
     ]
-    lines.append("  " + (supervisor_line(m) if uses_solver else
-                         f"conflict steps {m['conflict_steps']} (this controller has no supervisor)"))
+    if uses_solver:
+        lines += ["  " + line for line in supervisor_lines(m)]
+    else:
+        lines.append(f"  conflict steps {m['conflict_steps']} (this controller has no supervisor)")
     lines.append(f"  mean decision time {_ms(m['mean_decision_time_s'])}/step wall clock, "
                  f"{_ms(m.get('mean_decision_cpu_s'))}/step CPU")
     return lines

@@ -8,7 +8,7 @@ import pytest
 
 from saropt.cli import main
 from saropt.metrics import supervisor_summary
-from saropt.summary import run_summary_lines, supervisor_line
+from saropt.summary import run_summary_lines, supervisor_lines
 from saropt.world.views import SupervisorCall
 
 
@@ -49,12 +49,14 @@ def _metrics(**over):
 def test_summary_lines_carry_the_supervisor_and_both_decision_times():
     lines = run_summary_lines(_metrics())
     assert lines[0] == "s: cooperative (paths), seed 1, 9 steps"
-    assert lines[3] == ("  conflict steps 4; supervisor calls 4 (failures 1); proven optimal 3/4 "
-                        "(75 %), mean gain in J over the local paths +0.250 (+10.0 %)")
-    assert lines[4] == "  mean decision time 200.0 ms/step wall clock, 50.0 ms/step CPU"
-    assert "warm start" in supervisor_line(_metrics(controller="pure_mpc"))
-    none = supervisor_line(_metrics(conflict_steps=0, supervisor_calls=0, supervisor_failures=0))
-    assert none.endswith("no search conflict, the local paths ran unchanged")
+    assert lines[3] == "  conflict steps 4; supervisor calls 4 (failures 1)"
+    assert lines[4] == ("  supervisor: proven optimal 3/4 (75 %), mean gain in J over the local paths "
+                        "+0.250 (+10.0 %)")
+    assert lines[5] == "  mean decision time 200.0 ms/step wall clock, 50.0 ms/step CPU"
+    assert "warm start" in supervisor_lines(_metrics(controller="pure_mpc"))[1]
+    none = supervisor_lines(_metrics(conflict_steps=0, supervisor_calls=0, supervisor_failures=0))
+    assert none == ["conflict steps 0; supervisor calls 0 (failures 0): no search conflict, the "
+                    "local paths ran unchanged"]
     selfish = run_summary_lines(_metrics(controller="selfish"), uses_solver=False)
     assert selfish[0] == "s: selfish, seed 1, 9 steps"
     assert selfish[3] == "  conflict steps 4 (this controller has no supervisor)"
@@ -70,4 +72,5 @@ def test_the_first_run_shows_the_supervisor(tmp_path, capsys):
     assert m["supervisor_calls"] > 0 and m["conflict_steps"] > 0
     assert m["supervisor_share_optimal"] == m["supervisor_optimal"] / m["supervisor_calls"]
     assert m["supervisor_mean_gain"] >= 0.0  # a backend never returns worse than its warm start
-    assert supervisor_line(m) in text and f"supervisor calls {m['supervisor_calls']} " in text
+    assert all(line in text for line in supervisor_lines(m))
+    assert f"supervisor calls {m['supervisor_calls']} " in text and "proven optimal" in text

@@ -89,10 +89,11 @@ def register_study(sub) -> None:
     """Add ``saropt study FILE ...`` to the subparsers ``sub``."""
     p = sub.add_parser("study", help="run every run of a study file (resumable, parallel)",
                        epilog="""examples:
-  saropt study studies/paper_random.yaml --jobs 4
-  saropt study studies/cases/case1.yaml --steps 50 --seeds 2 --out runs/case1
-  saropt study studies/paper_random.yaml --resume     # finish an interrupted study""")
-    p.add_argument("file", help="study YAML (see studies/)")
+  saropt study my_study.yaml --jobs 2
+  saropt study my_study.yaml --steps 50 --seeds 2 --out runs/smoke
+  saropt study my_study.yaml --resume      # finish an interrupted study
+the paper's study files are in the source repository's studies/ folder""")
+    p.add_argument("file", help="study YAML (its keys: docs/study-format.md)")
     p.add_argument("--jobs", type=_bounded(MAX_JOBS), default=1, help="runs in parallel")
     p.add_argument("--executor", choices=("local", "dask"), default="local",
                    help="local processes or dask.distributed")

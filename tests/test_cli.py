@@ -164,11 +164,39 @@ def test_every_help_has_defaults_and_an_example(command, capsys):
     text = " ".join(capsys.readouterr().out.split())
     assert "examples:" in text and f"saropt {command}" in text.split("examples:", 1)[1]
     if command == "compare":
-        assert "(default: hybrid,milp,scip,relax,nlp,pattern,search)" in text
+        from saropt.world.names import COMPARE_SOLVERS
+
+        assert f"(default: {','.join(COMPARE_SOLVERS)})" in text
+        assert "paths" in COMPARE_SOLVERS and "scip" not in COMPARE_SOLVERS
         assert "(default: default)" in text and "--budgets" in text
     if command == "study":
         assert "(default: 1)" in text and "(default: local)" in text
     assert "(default: None)" not in text and "(default: False)" not in text
+
+
+def test_help_says_each_default_once_and_solvers_fit_80_columns(capsys):
+    with pytest.raises(SystemExit):
+        main(["render", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "1..50 (default: 10)" in text and "(default 10)" not in text
+    for command in ("schema", "solvers"):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        out = capsys.readouterr().out
+        assert len(out.split("\n\n")) >= 3, out  # usage, a description, options
+    assert main(["solvers"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines and max(len(line) for line in lines) <= 80
+    assert any(line.startswith("paths ") for line in lines)
+
+
+def test_unknown_name_suggests_the_closest(tmp_path, capsys):
+    f = write(tmp_path, small_scenario(steps=1))
+    assert main(["solve", f, "--controller", "coop", "--out", str(tmp_path / "o")]) == 2
+    assert "unknown controller 'coop'; did you mean 'cooperative'?" in capsys.readouterr().err
+    assert main(["solve", f, "--solver", "mlp", "--controller", "cooperative",
+                 "--out", str(tmp_path / "o")]) == 2
+    assert "did you mean 'milp'?" in capsys.readouterr().err
 
 
 def test_unknown_flag_is_not_prefixed_twice(capsys):

@@ -74,3 +74,30 @@ def test_the_first_run_shows_the_supervisor(tmp_path, capsys):
     assert m["supervisor_mean_gain"] >= 0.0  # a backend never returns worse than its warm start
     assert all(line in text for line in supervisor_lines(m))
     assert f"supervisor calls {m['supervisor_calls']} " in text and "proven optimal" in text
+
+
+def test_one_default_backend_everywhere():
+    """saropt.solve, a scenario that names no solver and `saropt solve` use the same backend."""
+    import saropt
+    from saropt.world.names import COMPARE_SOLVERS, DEFAULT_SOLVER
+    from saropt.world.scenario import Scenario, default_scenario
+    from test_milp import tiny_problem
+
+    assert Scenario.model_fields["solver"].default == DEFAULT_SOLVER == "paths"
+    assert default_scenario().solver == DEFAULT_SOLVER and DEFAULT_SOLVER in COMPARE_SOLVERS
+    res = saropt.solve(tiny_problem(0))
+    assert res.solver == DEFAULT_SOLVER and res.status.has_solution
+    assert saropt.solve(tiny_problem(0), budget="small").budget == "small"
+
+
+def test_the_python_of_getting_started_runs(capsys):
+    import re
+    from pathlib import Path
+
+    doc = Path(__file__).resolve().parent.parent / "docs" / "getting-started.md"
+    blocks = re.findall(r"```python\n(.*?)```", doc.read_text(encoding="utf-8"), flags=re.S)
+    assert blocks
+    for block in blocks:
+        exec(compile(block, str(doc), "exec"), {"__name__": "getting_started"})
+    first = capsys.readouterr().out.splitlines()[0].split()
+    assert int(first[0]) > 0  # the built-in scenario calls the supervisor within 60 steps

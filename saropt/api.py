@@ -51,7 +51,10 @@ class RunResult:
     Series have ``steps + 1`` rows (row 0 is the start): ``certainty`` S(k) in cells,
     ``certainty_percent``, ``victims_found``, ``victims_deceased``, ``decision_time_s``,
     ``conflict``; ``positions`` ``(T+1, N, 2)``, ``victim_positions`` ``(T+1, V, 2)``,
-    ``victim_health`` ``(T+1, V)``.  ``metrics`` is the content of metrics.json.
+    ``victim_health`` ``(T+1, V)``.  ``metrics`` is the content of metrics.json; each of
+    its keys is also an attribute, e.g. ``supervisor_calls``, ``supervisor_optimal``,
+    ``supervisor_share_optimal`` and ``supervisor_mean_gain`` (what the supervisor's calls
+    proved and bought, see :func:`saropt.metrics.supervisor_summary`).
     """
 
     scenario: Scenario

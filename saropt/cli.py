@@ -25,7 +25,8 @@ from saropt.errors import InputError
 from saropt.studies.cli import register_report, register_study
 from saropt.world.names import COMPARE_SOLVERS, CONTROLLER_TARGETS, DEFAULT_SOLVER
 
-__all__ = ["OUTPUT_ROOT", "Terminated", "build_parser", "float_list_arg", "int_arg", "main"]
+__all__ = ["MAX_LINE", "OUTPUT_ROOT", "Terminated", "build_parser", "cut_line", "float_list_arg",
+           "int_arg", "main"]
 
 OUTPUT_ROOT = Path("saropt-out")
 """Where ``solve`` and ``study`` write without ``--out``: OUTPUT_ROOT/<name>."""
@@ -166,11 +167,11 @@ def cmd_render(args) -> int:
     from saropt.stored import load_run
 
     fps = _fps(args.fps)
-    out, fmt = resolve_output(args.run_dir, args.out, args.format)
+    out, fmt = resolve_output(args.run_dir, args.out, args.format, args.force)
     run = load_run(args.run_dir)
     tick, close = _progress(run.steps + 1, args.quiet, "render")
     try:
-        path = write_animation(run, out, fmt=fmt, fps=fps, progress=tick)
+        path = write_animation(run, out, fmt=fmt, fps=fps, progress=tick, force=args.force)
     finally:
         close()
     if not args.quiet:
@@ -190,7 +191,7 @@ def cmd_validate(args) -> int:
     if problems:
         for key, reason in problems:
             where = f"{key}: " if key else ""
-            print(f"saropt: error: {args.scenario}: {where}{reason}", file=sys.stderr)
+            print(cut_line(f"saropt: error: {args.scenario}: {where}{reason}"), file=sys.stderr)
         if len(problems) > 1:
             print(f"saropt: {args.scenario}: {len(problems)} problems", file=sys.stderr)
         return 2
@@ -242,6 +243,7 @@ def _csv_list(text: str, flag: str) -> list[str]:
 
 def cmd_compare(args) -> int:
     from saropt.compare import (
+        check_compare_output,
         check_problem_files,
         check_solvers,
         compare_problems,
@@ -261,6 +263,7 @@ def cmd_compare(args) -> int:
     limits: list[float | None] = [None] if args.time_limit is None else list(args.time_limit)
     out = prepare_output_file(Path(args.out) if args.out else Path(args.directory[0]) / "compare.csv")
     check_solvers(solvers, budgets, limits)
+    check_compare_output(out, args.directory, files, args.force)
     check_problem_files(files)
     tick, close = _progress(len(files) * len(solvers) * len(budgets) * len(limits), args.quiet,
                             "compare")
@@ -269,7 +272,7 @@ def cmd_compare(args) -> int:
                                 progress=(lambda: tick(1)) if tick else None)
     finally:
         close()
-    summary, meas, png = write_compare(out, rows)
+    summary, meas, png = write_compare(out, rows, replace=args.force)
     print(compare_text(len(files), out, summary, meas, png))
     return 0
 
@@ -344,6 +347,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", metavar="FILE",
                    help="output file (default: RUN_DIR/animation.gif or .mp4)")
     r.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    r.add_argument("--force", action="store_true", help="replace an existing output file")
     r.set_defaults(func=cmd_render)
 
     v = sub.add_parser("validate", help="check a scenario file", epilog=_EXAMPLES["validate"],
@@ -377,10 +381,17 @@ def build_parser() -> argparse.ArgumentParser:
                          "(default: none, so results repeat exactly)")
     cp.add_argument("--out", help="CSV table (default: compare.csv in the first DIRECTORY)")
     cp.add_argument("--quiet", action="store_true", help="no progress bar")
+    cp.add_argument("--force", action="store_true", help="replace existing --out tables")
     cp.set_defaults(func=cmd_compare)
 
     for register in _EXTRA_COMMANDS:
         register(sub)
+    for name in ("solve", "validate", "compare", "study", "report"):
+        if name in sub.choices:
+            sub.choices[name].add_argument(
+                "--allow-plugin-imports", action="store_true",
+                help="let 'module:Class' names in scenario and study files import their module "
+                "(this runs code; default: only built-in, registered and entry-point names)")
     return p
 
 
@@ -412,6 +423,58 @@ def _os_error_line(exc: OSError) -> str:
     return f"{where}{reason}" + (f" ({name})" if name and name not in reason else "")
 
 
+MAX_LINE = 300
+"""The longest error line printed: longer ones (a huge value quoted back) are cut."""
+
+
+def cut_line(text: str, limit: int = MAX_LINE) -> str:
+    """``text`` as one line (whitespace runs collapsed) of at most ``limit`` characters: a
+    longer one keeps its start (where and what) and its end (the advice), and loses the
+    middle, where a long value quoted back sits."""
+    line = " ".join(str(text).split())
+    if len(line) <= limit:
+        return line
+    head = limit // 2
+    return line[:head] + " ... " + line[len(line) - (limit - head - 5):]
+
+
+class _ClosedStream:
+    """Stands for a standard stream the process was started without (``>&-``): writing
+    to it is an OSError (EBADF), reported as an environment problem (exit 2)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def write(self, text: str) -> int:
+        if not text:
+            return 0
+        raise OSError(errno.EBADF, f"{self.name} is closed (started with {self.name} shut)")
+
+    def flush(self) -> None:
+        pass
+
+    def isatty(self) -> bool:
+        return False
+
+
+def _error(text: str) -> None:
+    try:
+        print(cut_line(f"saropt: {text}"), file=sys.stderr)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
+def _internal_error(exc: BaseException) -> int:
+    """Report a bug (exit 1): one line naming the log file that holds the traceback."""
+    if os.environ.get("SAROPT_DEBUG"):
+        raise exc
+    log = _crash_log(exc)
+    where = f"; the traceback is in {log}" if log else ""
+    _error(f"internal error: {exc.__class__.__name__}: {cut_line(exc, 160)}{where} "
+           "(a bug: please report it)")
+    return 1
+
+
 def _on_sigterm(signum, frame):
     raise Terminated()
 
@@ -433,42 +496,66 @@ def main(argv: list[str] | None = None) -> int:
         old_term = signal.signal(signal.SIGTERM, _on_sigterm)
     except ValueError:  # not the main thread
         pass
+    if sys.stdout is None:
+        sys.stdout = _ClosedStream("stdout")
+    if sys.stderr is None:
+        sys.stderr = _ClosedStream("stderr")
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
         if not getattr(args, "command", None):
             parser.print_help()
             return 2
-        code = int(args.func(args) or 0)
+        if getattr(args, "quiet", False):  # e.g. an unusable MPLCONFIGDIR: matplotlib copes, quietly
+            import logging
+
+            logging.getLogger("matplotlib").setLevel(logging.ERROR)
+        if getattr(args, "allow_plugin_imports", False):
+            from saropt.registry import allow_plugin_imports
+
+            with allow_plugin_imports():
+                code = int(args.func(args) or 0)
+        else:
+            code = int(args.func(args) or 0)
         sys.stdout.flush()
         return code
     except InputError as exc:
-        print(f"saropt: error: {exc}", file=sys.stderr)
+        _error(f"error: {exc}")
         return 2
     except BrokenPipeError:
         _silence_stdout()
-        print("saropt: error: stdout: broken pipe (the reading end was closed)", file=sys.stderr)
+        _error("error: stdout: broken pipe (the reading end was closed)")
         return 2
     except Terminated:
-        print("saropt: terminated", file=sys.stderr)
+        _error("terminated")
         return 143
     except KeyboardInterrupt:
-        print("saropt: interrupted", file=sys.stderr)
+        _error("interrupted")
         return 130
+    except UnicodeEncodeError as exc:
+        _silence_stdout()
+        _error(f"error: the output's encoding ({exc.encoding}) cannot write a character of it "
+               f"({exc.object[exc.start:exc.end]!a}); set PYTHONIOENCODING=utf-8")
+        return 2
     except OSError as exc:
-        print(f"saropt: error: {_os_error_line(exc)}", file=sys.stderr)
+        if exc.errno in (errno.EBADF, errno.ENOSPC, errno.EIO) and exc.filename is None:
+            _silence_stdout()
+        _error(f"error: {_os_error_line(exc)}")
         return 2
     except MemoryError:
-        print("saropt: error: out of memory", file=sys.stderr)
+        _error("error: out of memory")
+        return 2
+    except RecursionError:
+        _error("error: the input is nested too deeply")
+        return 2
+    except ValueError as exc:
+        if "integer string conversion" not in str(exc):  # not a number too long to read: a bug
+            return _internal_error(exc)
+        _error(f"error: an input holds an integer of more than {sys.get_int_max_str_digits()} "
+               "digits; no value saropt reads is that long")
         return 2
     except Exception as exc:
-        if os.environ.get("SAROPT_DEBUG"):
-            raise
-        log = _crash_log(exc)
-        where = f"; the traceback is in {log}" if log else ""
-        print(f"saropt: internal error: {exc.__class__.__name__}: {' '.join(str(exc).split())}"
-              f"{where} (a bug: please report it)", file=sys.stderr)
-        return 1
+        return _internal_error(exc)
     finally:
         if old_term is not None:
             try:

@@ -4,24 +4,24 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 import time
-import zipfile
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from saropt.errors import InputError
-from saropt.formulations.problem import SupervisorProblem
 from saropt.output import atomic_write_bytes
 from saropt.registry import make_solver
 from saropt.world.names import COMPARE_SOLVERS
 
 __all__ = ["COMPARE_COLUMNS", "DEFAULT_SOLVERS", "MEASURE_COLUMNS", "PROFILE_TOLERANCES",
            "SGM_SHIFT_S", "STATUS_CLASSES", "STATUS_LEGEND", "SUMMARY_COLUMNS", "add_best",
-           "check_problem_files", "check_solvers", "compare_problems", "compare_text", "measure_lines",
-           "measures", "measures_markdown", "measures_report", "problem_files", "profile_figure", "read_compare_csv",
-           "status_class", "summarise", "summary_lines", "write_compare", "write_csv"]
+           "check_compare_output", "check_problem_files", "check_solvers", "compare_problems",
+           "compare_outputs", "compare_text", "measure_lines", "measures", "measures_markdown", "measures_report",
+           "problem_files", "profile_figure", "read_compare_csv", "status_class", "summarise",
+           "summary_lines", "write_compare", "write_csv"]
 
 DEFAULT_SOLVERS = COMPARE_SOLVERS
 """The backends ``saropt compare`` runs unless told (see :data:`saropt.world.names.COMPARE_SOLVERS`)."""
@@ -46,7 +46,6 @@ STATUS_CLASSES = ("optimal", "feasible", "budget_reached", "failed")
 """How a solve ended, for the summary: proven optimal; a solution without proof; stopped by its
 work budget or wall clock with a solution; no solution (a declared failure)."""
 
-_LOAD_ERRORS = (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile, TypeError)
 
 
 def status_class(status: str) -> str:
@@ -92,11 +91,10 @@ def check_solvers(solvers: Sequence[str], budgets: Sequence[str] = ("default",),
 
 
 def _load(f: Path):
-    try:
-        return SupervisorProblem.load(f), SupervisorProblem.load_warm_start(f)
-    except _LOAD_ERRORS as exc:
-        raise InputError(f"{f}: not a saved supervisor problem (truncated or corrupt: "
-                         f"{exc.__class__.__name__})") from None
+    """The problem and warm start saved in ``f``, checked as an input (:mod:`saropt.problem_files`)."""
+    from saropt.problem_files import load_problem_file
+
+    return load_problem_file(f)
 
 
 def check_problem_files(files: Iterable[Path]) -> None:
@@ -222,14 +220,43 @@ def summarise(rows: list[dict]) -> list[dict]:
     return out
 
 
-def write_csv(path: Path, rows: list[dict], columns) -> None:
+def check_compare_output(out: Path, directories: Sequence[str | Path], files: Sequence[Path],
+                         force: bool = False) -> Path:
+    """``out`` and its siblings (:func:`compare_outputs`) checked as the files to write, before any solve:
+    InputError naming ``--out`` if one is an input file of the comparison, would be read as
+    one (a problem file or a manifest inside an input folder, or not a ``.csv`` there), is
+    not a regular file, or already exists (unless ``force``)."""
+    from saropt.output import check_file_target
+
+    out = Path(out)
+    inputs = {Path(f).resolve() for f in files}
+    folders = [Path(d).resolve() for d in directories]
+    for kind, target in compare_outputs(out).items():
+        resolved = target.resolve()
+        if resolved in inputs:
+            raise InputError(f"--out {target}: is an input of this comparison; choose another file")
+        inside = next((d for d in folders if resolved.is_relative_to(d)), None)
+        suffix = ".png" if kind == "profile" else ".csv"
+        if inside is not None and (target.suffix.lower() != suffix or target.name == "manifest.json"
+                                   or (target.name.startswith("problem_")
+                                       and target.name.endswith(".npz"))):
+            raise InputError(f"--out {target}: lies in the input folder {inside} and is not a "
+                             ".csv table; choose a .csv file or another folder")
+        check_file_target(target)
+        if os.path.lexists(target) and not force:
+            raise InputError(f"--out {target}: already exists; pass --force to replace it, or "
+                             "choose another file")
+    return out
+
+
+def write_csv(path: Path, rows: list[dict], columns, replace: bool = True) -> None:
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=list(columns), extrasaction="ignore", lineterminator="\n")
     w.writeheader()
     for r in rows:
         w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in columns})
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(path, buf.getvalue().encode())
+    atomic_write_bytes(path, buf.getvalue().encode(), replace=replace)
 
 
 PROFILE_TOLERANCES = (1e-6, 0.01)
@@ -449,17 +476,28 @@ def compare_text(n_problems: int, table: Path, summary: list[dict], measure_rows
                       "", *measure_lines(measure_rows)])
 
 
-def write_compare(out: Path, rows: list[dict]) -> tuple[list[dict], list[dict], Path]:
+def compare_outputs(out: Path) -> dict[str, Path]:
+    """The files ``saropt compare`` writes for the table ``out``: the table, its summary, the
+    measures and the performance profiles (PNG), by kind."""
+    out = Path(out)
+    return {"table": out, "summary": out.with_name(out.stem + "_summary.csv"),
+            "measures": out.with_name(out.stem + "_measures.csv"),
+            "profile": out.with_name(out.stem + "_profile.png")}
+
+
+def write_compare(out: Path, rows: list[dict], replace: bool = True
+                  ) -> tuple[list[dict], list[dict], Path]:
     """Write compare.csv (``out``), its ``_summary.csv`` and ``_measures.csv`` and the
-    ``_profile.png`` performance profiles beside it; returns (summary, measures, png path)."""
+    ``_profile.png`` performance profiles beside it (the table last); returns (summary,
+    measures, png path).  Without ``replace`` an existing file is an error."""
+    files = compare_outputs(out)
     summary = summarise(rows)
     meas = measures(rows)
-    write_csv(out, rows, COMPARE_COLUMNS)
-    write_csv(out.with_name(out.stem + "_summary.csv"), summary, SUMMARY_COLUMNS)
-    write_csv(out.with_name(out.stem + "_measures.csv"), meas, MEASURE_COLUMNS)
-    png = out.with_name(out.stem + "_profile.png")
-    atomic_write_bytes(png, profile_figure(rows))
-    return summary, meas, png
+    atomic_write_bytes(files["profile"], profile_figure(rows), replace=replace)
+    write_csv(files["measures"], meas, MEASURE_COLUMNS, replace=replace)
+    write_csv(files["summary"], summary, SUMMARY_COLUMNS, replace=replace)
+    write_csv(files["table"], rows, COMPARE_COLUMNS, replace=replace)
+    return summary, meas, files["profile"]
 
 
 def measures_report(compare_csv: str | Path, folder: str | Path,

@@ -243,11 +243,13 @@ class Scenario(_Strict):
     robots: Annotated[list[Robot], Field(min_length=1, max_length=50,
                                          description="the robots (1..50): start cell and sensor")]
     controller: Annotated[str, Strict()] = Field(
-        "cooperative", description=f"the controller: {' | '.join(CONTROLLER_TARGETS)}, another "
-        "registered name, or 'package.module:Class' (resolved when a run is built)")
+        "cooperative", description=f"the controller: {' | '.join(CONTROLLER_TARGETS)}, or another "
+        "registered or entry-point name; 'package.module:Class' only with "
+        "--allow-plugin-imports or SAROPT_ALLOW_CODE_FROM_DATA=1 (this runs code)")
     solver: Annotated[str, Strict()] = Field(
         DEFAULT_SOLVER, description="the supervisor's solver backend: a name listed by `saropt solvers`, "
-        "another registered name, or 'package.module:Class' (used by the controllers that call a supervisor)")
+        "another registered or entry-point name; 'package.module:Class' only with --allow-plugin-imports "
+        "or SAROPT_ALLOW_CODE_FROM_DATA=1 (this runs code); used by the controllers that call a supervisor")
     planner: Planner = Field(Planner(), description="the local planner (eq. 8-10)")
     supervisor: Supervisor = Field(Supervisor(), description="the supervisory MPC (eq. 11-12)")
     fuzzy: FuzzyConfig = Field(FuzzyConfig(), description="membership functions of the local fuzzy "

@@ -46,6 +46,8 @@ def runnable_problems(scn, controller=None, solver=None) -> list[Problem]:
             msg = str(exc)
             key = next((k for k in ("supervisor.solver_options", "supervisor.budget")
                         if msg.startswith(k)), "solver")
+            if key != "solver":  # the message names the key, maybe one option of it
+                key = msg.partition(": ")[0]
             problems.append((key, " ".join(msg.removeprefix(f"{key}: ").split())))
     elif not isinstance(solver, Solver):
         try:

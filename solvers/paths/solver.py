@@ -35,8 +35,9 @@ class PathsSolver(Solver):
     """Exact path-column formulation with a proven bound (see :mod:`saropt.solvers.paths`)."""
 
     name: ClassVar[str] = "paths"
-    description: ClassVar[str] = ("path columns: pair search (2 robots) or HiGHS master with "
-                                  "tangent cuts; proves its bound")
+    description: ClassVar[str] = ("path columns: pair search (2 robots), HiGHS master with "
+                                  "tangent cuts (3), priced column generation and branch and "
+                                  "bound (4+); proves its bound")
     requires: ClassVar[tuple[str, ...]] = ("highspy",)
     gives_bound: ClassVar[bool] = True
     exact: ClassVar[bool] = True

@@ -308,6 +308,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"saropt {__version__}")
     sub = p.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
 
+    for register in (_add_solve, _add_render, _add_checks, _add_compare, *_EXTRA_COMMANDS):
+        register(sub)
+    for name in ("solve", "validate", "compare", "study", "report"):
+        if name in sub.choices:
+            sub.choices[name].add_argument(
+                "--allow-plugin-imports", action="store_true",
+                help="let 'module:Class' names in scenario and study files import their module "
+                "(this runs code; default: only built-in, registered and entry-point names)")
+    return p
+
+
+
+def _add_solve(sub) -> None:
     s = sub.add_parser("solve", help="simulate a scenario and write its outputs",
                        description="Simulate a scenario and write its outputs (all or nothing).",
                        epilog=_EXAMPLES["solve"])
@@ -330,6 +343,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also write OUT/animation.gif (as `saropt render OUT`)")
     s.set_defaults(func=cmd_solve)
 
+
+def _add_render(sub) -> None:
     r = sub.add_parser("render", help="animate a stored run (GIF or MP4)",
                        description=_wrap("Animate the run stored in RUN_DIR (an output directory "
                        "of `saropt solve`): one frame per step. Example: saropt render "
@@ -345,6 +360,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true", help="replace an existing output file")
     r.set_defaults(func=cmd_render)
 
+
+def _add_checks(sub) -> None:
+    """validate, schema and solvers."""
     v = sub.add_parser("validate", help="check a scenario file", epilog=_EXAMPLES["validate"],
                        description="Check a scenario file as `saropt solve` would, without "
                        "simulating: every problem is printed, one line each (exit 2).")
@@ -363,6 +381,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "what it proves, and what it is."))
     sv.set_defaults(func=cmd_solvers)
 
+
+def _add_compare(sub) -> None:
     cp = sub.add_parser("compare", help="solve dumped supervisor problems with several backends",
                         epilog=_EXAMPLES["compare"])
     cp.add_argument("directory", nargs="+",
@@ -378,16 +398,6 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--quiet", action="store_true", help="no progress bar")
     cp.add_argument("--force", action="store_true", help="replace existing --out tables")
     cp.set_defaults(func=cmd_compare)
-
-    for register in _EXTRA_COMMANDS:
-        register(sub)
-    for name in ("solve", "validate", "compare", "study", "report"):
-        if name in sub.choices:
-            sub.choices[name].add_argument(
-                "--allow-plugin-imports", action="store_true",
-                help="let 'module:Class' names in scenario and study files import their module "
-                "(this runs code; default: only built-in, registered and entry-point names)")
-    return p
 
 
 _EXTRA_COMMANDS: list = [register_study, register_report]

@@ -88,15 +88,26 @@ def test_every_module_imports_without_the_extras(tmp_path):
     assert "imported" in out.stdout
 
 
+def solver_rows(text: str) -> list[str]:
+    """The rows of ``saropt solvers``, each with its wrapped continuation lines joined."""
+    rows: list[str] = []
+    for line in text.splitlines():
+        if line.startswith(" ") and rows:
+            rows[-1] += " " + line.strip()
+        else:
+            rows.append(line)
+    return rows
+
+
 def test_without_the_extras_solvers_lists_scip_as_not_installed(tmp_path):
     out = run_hidden("""
         from saropt.cli import main
         raise SystemExit(main(["solvers"]))
     """, tmp_path)
     assert out.returncode == 0, out.stderr
-    scip = next(line for line in out.stdout.splitlines() if line.startswith("scip "))
+    scip = next(row for row in solver_rows(out.stdout) if row.startswith("scip "))
     assert "not installed" in scip and 'pip install "saropt[scip]"' in scip
-    milp = next(line for line in out.stdout.splitlines() if line.startswith("milp "))
+    milp = next(row for row in solver_rows(out.stdout) if row.startswith("milp "))
     assert "not installed" not in milp and "available" in milp
 
 
@@ -167,7 +178,7 @@ def test_solvers_lists_a_missing_optional_part_with_its_install_line(monkeypatch
         infos = {i.name: i for i in solver_infos()}
     finally:
         SOLVERS.unregister("with-part")
-    line = infos["with-part"].line()
+    line = " ".join(infos["with-part"].line().split())
     assert infos["with-part"].available and "available" in line
     assert line.endswith("; not installed: engine='scip' needs pyscipopt: "
                          'pip install "saropt[scip]"')

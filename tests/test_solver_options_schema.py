@@ -98,7 +98,8 @@ def test_the_schema_types_the_options_of_each_backend(schema):
 
 def test_the_schema_uses_the_default_and_the_profiles_solver(schema):
     default = SOLVERS.get_class("paths").Options.model_fields
-    key = next(iter(set(default) - set(SOLVERS.get_class("pattern").Options.model_fields)))
+    key = sorted(k for k in set(default) - set(SOLVERS.get_class("pattern").Options.model_fields)
+                 if not default[k].is_required() and default[k].default_factory is None)[0]
     assert errors(schema, scenario(None, {key: default[key].default})) == []
     assert errors(schema, scenario(None, {"max_evaluations": 10}))
     assert errors(schema, scenario(None, {"max_evaluations": 10}, profile="paper")) == []

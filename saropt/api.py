@@ -51,7 +51,10 @@ class RunResult:
     Series have ``steps + 1`` rows (row 0 is the start): ``certainty`` S(k) in cells,
     ``certainty_percent``, ``victims_found``, ``victims_deceased``, ``decision_time_s``,
     ``conflict``; ``positions`` ``(T+1, N, 2)``, ``victim_positions`` ``(T+1, V, 2)``,
-    ``victim_health`` ``(T+1, V)``.  ``metrics`` is the content of metrics.json.
+    ``victim_health`` ``(T+1, V)``.  ``metrics`` is the content of metrics.json; each of
+    its keys is also an attribute, e.g. ``supervisor_calls``, ``supervisor_optimal``,
+    ``supervisor_share_optimal`` and ``supervisor_mean_gain`` (what the supervisor's calls
+    proved and bought, see :func:`saropt.metrics.supervisor_summary`).
     :meth:`to_frame` gives the same tables as pandas DataFrames; the plot functions of
     :mod:`saropt.plots` and :mod:`saropt.render` take a RunResult as it is.
     """
@@ -223,14 +226,18 @@ def run(scenario: str | Path | Mapping[str, Any] | Scenario | None = None, *,
 
 def solve(problem: Any, solver: Any = None, warm_start: Sequence[np.ndarray] | None = None,
           **options: Any):
-    """Solve one :class:`~saropt.formulations.problem.SupervisorProblem` (or a path to a saved
-    one) with ``solver`` (default: the scenario's default backend, ``paths``) and its options."""
+    """Solve one :class:`~saropt.formulations.problem.SupervisorProblem` (or a path to a saved one).
+
+    ``solver`` is a registry name, ``"module:Class"``, a class or an instance; None is
+    the scenario default backend (:data:`saropt.world.names.DEFAULT_SOLVER`, ``paths``).
+    ``options`` are the backend's own (``budget=`` picks a work-budget preset).
+    """
     from saropt.formulations.problem import SupervisorProblem
     from saropt.registry import make_solver
+    from saropt.world.names import DEFAULT_SOLVER
 
     if solver is None:
-        solver = Scenario.model_fields["solver"].default
-
+        solver = DEFAULT_SOLVER
     if isinstance(problem, (str, Path)):
         from saropt.problem_files import load_problem_file
 
@@ -240,7 +247,8 @@ def solve(problem: Any, solver: Any = None, warm_start: Sequence[np.ndarray] | N
     elif not isinstance(problem, SupervisorProblem):
         raise InputError(f"problem: expected a SupervisorProblem or the path of a saved one, not "
                          f"{type(problem).__name__}")
-    return make_solver(solver, options).solve(problem, warm_start)
+    budget = options.pop("budget", "default")
+    return make_solver(solver, options, budget=budget).solve(problem, warm_start)
 
 
 def with_overrides(scn: Scenario, source: str = "scenario", **overrides) -> Scenario:

@@ -68,6 +68,8 @@ def _solver_problems(exc: InputError) -> list[Problem]:
     msg = str(exc)
     key = next((k for k in ("supervisor.solver_options", "supervisor.budget") if msg.startswith(k)),
                "solver")
+    if key != "solver":  # the message names the key, maybe one option of it
+        key = msg.partition(": ")[0]
     return [(key, " ".join(msg.removeprefix(f"{key}: ").split()))]
 
 

@@ -21,6 +21,7 @@ An abstract class (such as ``Controller`` or ``Solver`` themselves) is refused.
 from __future__ import annotations
 
 import contextlib
+import difflib
 import importlib
 import importlib.metadata
 import inspect
@@ -35,6 +36,7 @@ from saropt.controllers.base import Controller
 from saropt.errors import InputError
 from saropt.extras import missing_modules
 from saropt.solvers.base import Solver, SolverUnavailable
+from saropt.world.names import CONTROLLER_TARGETS, SOLVER_TARGETS
 from saropt.world.scenario import Scenario
 
 __all__ = [
@@ -171,6 +173,17 @@ class Registry(Generic[T]):
                                 f"subclass of {self.base.__name__}")
         return obj
 
+    def _unknown(self, spec: str) -> str:
+        """The message for a name that resolves to nothing: the closest names, every name."""
+        names = self.names()
+        close: list[str] = []
+        if len(spec) <= 80:  # a long text is no typo of a name
+            close = difflib.get_close_matches(spec, names, n=1, cutoff=0.5)
+            if not close and spec:
+                close = [n for n in names if n.startswith(spec.lower())][:1]
+        hint = f"did you mean {close[0]!r}? " if close else ""
+        return f"unknown {self.kind} {_short(spec)}; {hint}known {self.kind}s: {', '.join(names)}"
+
     def _refuse_import(self, spec: str) -> None:
         func = "register_solver" if self.kind == "solver" else "register_controller"
         raise PluginImportRefused(f"{self.kind} {_short(spec, 60)} not imported: a module name in "
@@ -198,8 +211,7 @@ class Registry(Generic[T]):
                     self._refuse_import(spec)
                 obj = _import_target(spec)
             else:
-                raise RegistryError(f"unknown {self.kind} {_short(spec)}; known {self.kind}s: "
-                                    f"{', '.join(self.names())}")
+                raise RegistryError(self._unknown(spec))
         except (ImportError, AttributeError) as exc:
             raise RegistryError(f"{self.kind} {_short(spec)} cannot be loaded: {type(exc).__name__}: "
                                 f"{_short(exc, 120, quote=False)}") from None
@@ -207,32 +219,9 @@ class Registry(Generic[T]):
 
 
 CONTROLLERS: Registry[Controller] = Registry(
-    "controller", Controller,
-    {
-        "cooperative": "saropt.controllers.cooperative:CooperativeController",
-        "selfish": "saropt.controllers.selfish:SelfishController",
-        "pure_mpc": "saropt.controllers.pure_mpc:PureMpcController",
-        "acs": "saropt.controllers.acs:AntColonyController",
-        "exhaustive": "saropt.controllers.exhaustive:ExhaustiveController",
-    },
-    "saropt.controllers",
-)
+    "controller", Controller, CONTROLLER_TARGETS, "saropt.controllers")
 
-SOLVERS: Registry[Solver] = Registry(
-    "solver", Solver,
-    {
-        "paths": "saropt.solvers.paths:PathsSolver",
-        "milp": "saropt.solvers.milp_highs:HighsMilpSolver",
-        "scip": "saropt.solvers.milp_scip:ScipMilpSolver",
-        "relax": "saropt.solvers.relax_cvxpy:ConvexRelaxationSolver",
-        "nlp": "saropt.solvers.nlp_casadi:CasadiNlpSolver",
-        "pattern": "saropt.solvers.pattern:PatternSearchSolver",
-        "hybrid": "saropt.solvers.hybrid:SearchThenMilpSolver",
-        "search": "saropt.solvers.local_search:IteratedLocalSearchSolver",
-        "local": "saropt.solvers.warm:WarmStartSolver",
-    },
-    "saropt.solvers",
-)
+SOLVERS: Registry[Solver] = Registry("solver", Solver, SOLVER_TARGETS, "saropt.solvers")
 
 
 def register_solver(name: str, target: type[Solver] | str | None = None, *, override: bool = False):

@@ -3,6 +3,8 @@ install what is missing."""
 
 from __future__ import annotations
 
+import textwrap
+
 from dataclasses import dataclass
 
 from saropt.registry import SOLVERS, RegistryError
@@ -28,17 +30,26 @@ class SolverInfo:
     missing_parts: tuple[str, ...] = ()
     error: str = ""
 
-    def line(self) -> str:
-        """One line: name, availability, flags, description, and what to install."""
+    def line(self, width: int = 80) -> str:
+        """The row of ``saropt solvers``: name, availability, flags (B bound, E exact, A
+        anytime, C chance; ``-`` where not), description and what to install, wrapped to
+        ``width`` columns."""
         if self.error:
-            return f"{self.name:8s} missing    (cannot import: {self.error})"
-        state = "available" if self.available else "not installed"
-        text = f"{self.name:8s} {state:13s}  {', '.join(self.flags):28s} {self.description}"
-        if self.install:
-            text += f" (install: {self.install})"
-        for part in self.missing_parts:
-            text += f"; not installed: {part}"
-        return text
+            text, state, flags = f"cannot import: {self.error}", "missing", ""
+        else:
+            state = "available" if self.available else "not installed"
+            flags = "".join(f[0].upper() if f in self.flags else "-" for f in FLAG_NAMES)
+            text = self.description + (f" (install: {self.install})" if self.install else "")
+            text += "".join(f"; not installed: {part}" for part in self.missing_parts)
+        head = f"{self.name:8s} {state:13s}  {flags:4s}  "
+        return "\n".join(textwrap.wrap(text, width, initial_indent=head,
+                                        subsequent_indent=" " * len(head),
+                                        break_on_hyphens=False, break_long_words=False))
+
+
+FLAG_NAMES = ("bound", "exact", "anytime", "chance")
+"""The capability flags, in the order of the ``flags`` column."""
+FLAGS_LEGEND = "flags: B proves a bound, E exact model, A anytime, C chance constraints"
 
 
 def solver_infos() -> list[SolverInfo]:

@@ -20,6 +20,9 @@ REPO = Path(__file__).resolve().parent.parent
 RESULTS = REPO / "studies" / "results"
 TIMING = {"mean_decision_time_s", "mean_decision_cpu_s", "wall_time_s"}
 
+# The layout studies with committed results (cases 3 and 5 join when theirs are committed).
+COMMITTED_LAYOUTS = (1,)
+
 # (committed folder, study file, a run of it: cheap ones, one per profile where there are two)
 CASES = [
     ("paper_random", "paper_random.yaml", "general-case/cooperative-paths/seed001"),
@@ -31,7 +34,7 @@ CASES = [
 ] + [(f"cases/case{k}{kind}", f"cases/case{k}{kind}.yaml", None)
      for k in range(1, 6) for kind in ("", "_seeds")] + [
     ("cases/case4_layouts", "cases/layouts/case4_layouts.yaml", None)] + [
-    (f"cases/case{k}_layouts", f"cases/layouts/case{k}_layouts.yaml", run) for k in (1, 3, 5)
+    (f"cases/case{k}_layouts", f"cases/layouts/case{k}_layouts.yaml", run) for k in COMMITTED_LAYOUTS
     for run in (None, f"case{k}-L1-horizon-local/cooperative-paths/seed001")]
 
 

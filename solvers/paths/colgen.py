@@ -52,6 +52,40 @@ class ColgenOutcome:
     trace: list[float] = field(default_factory=list)
 
 
+def empty_master_lp(k: int, nv: int, l_lower: np.ndarray, w2z: np.ndarray, seed: int,
+                    threads: int, presolve: bool = True):
+    """A HiGHS simplex instance holding the restricted master LP without path columns: one
+    convexity row per robot (``k``), one claim row per victim (``nv``), and per cell ``q`` the
+    union variable ``u_q`` (cost ``-w2 z_q``) and ``L_q`` (bounded below by ``l_lower``) with
+    the rows that tie them to the columns (``L_q - sum log F x = 0``, ``u_q - union = 0``).
+    A rejection is :class:`HighsFailure`."""
+    import highspy
+
+    h = new_highs(verbose=False)
+    h.setOptionValue("threads", int(threads))
+    h.setOptionValue("random_seed", int(seed))
+    h.setOptionValue("solver", "simplex")
+    if not presolve:
+        h.setOptionValue("presolve", "off")  # keeps the basis between solves
+    m = len(w2z)
+    inf = highspy.kHighsInf
+    eye = sp.identity(m, format="csr")
+    zero = sp.csr_matrix((m, m))
+    a = sp.csc_matrix(sp.vstack([sp.csr_matrix((k + nv, 2 * m)), sp.hstack([eye, zero]),
+                                 sp.hstack([zero, eye])], format="csr"))
+    lo = np.concatenate([np.ones(k), np.full(nv, -inf), np.zeros(m), np.full(m, -inf)])
+    up = np.concatenate([np.ones(k), np.ones(nv), np.zeros(m), np.zeros(m)])
+    cl = np.concatenate([l_lower, np.zeros(m)])
+    cu = np.concatenate([np.zeros(m), np.ones(m)])
+    cost = np.concatenate([np.zeros(m), -w2z])
+    status = h.passModel(2 * m, len(lo), int(a.nnz), 1, 1, 0.0, cost, cl, cu,
+                         lo, up, a.indptr.astype(np.int32), a.indices.astype(np.int32),
+                         a.data.astype(float), np.zeros(2 * m, dtype=np.int32))
+    if status == highspy.HighsStatus.kError:
+        raise HighsFailure("HiGHS rejected the restricted master LP")
+    return h
+
+
 class _RestrictedLP:
     """The LP relaxation over a growing set of columns, in HiGHS (minimising minus
     the objective).  Variables: L (m), u (m), then the columns in the order added;
@@ -61,27 +95,9 @@ class _RestrictedLP:
         import highspy
 
         self.hs, self.model = highspy, model
-        h = new_highs(verbose=False)
-        h.setOptionValue("threads", int(threads))
-        h.setOptionValue("random_seed", int(seed))
-        h.setOptionValue("solver", "simplex")
         m, k, nv = model.n_cells, len(model.robots), model.claim_rows.shape[0]
         self.k, self.nv, self.m = k, nv, m
-        inf = highspy.kHighsInf
-        eye = sp.identity(m, format="csr")
-        zero = sp.csr_matrix((m, m))
-        a = sp.csc_matrix(sp.vstack([sp.csr_matrix((k + nv, 2 * m)), sp.hstack([eye, zero]),
-                                     sp.hstack([zero, eye])], format="csr"))
-        lo = np.concatenate([np.ones(k), np.full(nv, -inf), np.zeros(m), np.full(m, -inf)])
-        up = np.concatenate([np.ones(k), np.ones(nv), np.zeros(m), np.zeros(m)])
-        cl = np.concatenate([model.l_lower, np.zeros(m)])
-        cu = np.concatenate([np.zeros(m), np.ones(m)])
-        cost = np.concatenate([np.zeros(m), -model.w2 * model.z])
-        status = h.passModel(2 * m, len(lo), int(a.nnz), 1, 1, 0.0, cost, cl, cu,
-                             lo, up, a.indptr.astype(np.int32), a.indices.astype(np.int32),
-                             a.data.astype(float), np.zeros(2 * m, dtype=np.int32))
-        if status == highspy.HighsStatus.kError:
-            raise HighsFailure("HiGHS rejected the restricted master LP")
+        h = empty_master_lp(k, nv, model.l_lower, model.w2 * model.z, seed, threads)
         self.h = h
         self.cols = np.zeros(0, dtype=int)
         self._log = model.log_coef.tocsc()

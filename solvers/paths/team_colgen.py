@@ -26,7 +26,7 @@ import scipy.sparse as sp
 from saropt.formulations.path_columns import RobotPaths, concat_columns
 from saropt.formulations.path_lagrange import cell_terms
 from saropt.solvers.base import SolverError
-from saropt.solvers.highs_engine import new_highs
+from saropt.solvers.paths.colgen import empty_master_lp
 from saropt.solvers.paths.pricing import DualMap, best_paths, dual_map
 from saropt.solvers.paths.team import Team, columns_from_cells
 
@@ -71,28 +71,10 @@ class _LP:
         import highspy
 
         self.hs, self.team = highspy, team
-        h = new_highs(verbose=False)
-        h.setOptionValue("threads", int(threads))
-        h.setOptionValue("random_seed", int(seed))
-        h.setOptionValue("solver", "simplex")
-        h.setOptionValue("presolve", "off")  # keeps the basis between solves
         m, k, nv = team.n_cells, team.size, len(team.victims)
         self.k, self.nv, self.m = k, nv, m
-        inf = highspy.kHighsInf
-        eye = sp.identity(m, format="csr")
-        zero = sp.csr_matrix((m, m))
-        a = sp.csc_matrix(sp.vstack([sp.csr_matrix((k + nv, 2 * m)), sp.hstack([eye, zero]),
-                                     sp.hstack([zero, eye])], format="csr"))
-        lo = np.concatenate([np.ones(k), np.full(nv, -inf), np.zeros(m), np.full(m, -inf)])
-        up = np.concatenate([np.ones(k), np.ones(nv), np.zeros(m), np.zeros(m)])
-        cl = np.concatenate([team.l_lower, np.zeros(m)])
-        cu = np.concatenate([np.zeros(m), np.ones(m)])
-        cost = np.concatenate([np.zeros(m), -team.w2 * team.z])
-        status = h.passModel(2 * m, len(lo), int(a.nnz), 1, 1, 0.0, cost, cl, cu, lo, up,
-                             a.indptr.astype(np.int32), a.indices.astype(np.int32),
-                             a.data.astype(float), np.zeros(2 * m, dtype=np.int32))
-        if status == highspy.HighsStatus.kError:
-            raise SolverError("HiGHS rejected the restricted master LP")
+        h = empty_master_lp(k, nv, team.l_lower, team.w2 * team.z, seed, threads,
+                            presolve=False)
         self.h = h
         self.owner: list[tuple[int, int]] = []  # (robot, index in the pool) of each LP column
 

@@ -15,8 +15,10 @@ from saropt.formulations.problem import SupervisorProblem
 from saropt.solvers.paths.team_colgen import ColumnPool, column_generation, price_all
 from saropt.solvers.paths.team_search import TeamBudget, solve_team
 from saropt.solvers.paths.frame import robot_frame
-from saropt.solvers.paths.pricing import best_paths, dual_map, reduced_value_of
-from saropt.solvers.paths.team import make_team
+from saropt.solvers.paths.branch_price import (BranchPriceBudget, Node, _solve_node, _Tree,
+                                               branch_and_price)
+from saropt.solvers.paths.pricing import CellDecisions, best_paths, dual_map, reduced_value_of
+from saropt.solvers.paths.team import columns_from_cells, make_team
 from test_paths import RADII, _pieces
 
 pytestmark = pytest.mark.solver
@@ -57,10 +59,13 @@ def team_instance(seed: int) -> SupervisorProblem:
 SEEDS = list(range(24))
 
 
-def brute_optimum(problem: SupervisorProblem) -> float:
-    """The best J over every feasible combination of simple paths (any number of robots),
-    from the evaluator's pieces; the best combination is re-scored by the evaluator."""
-    per = [simple_paths(problem, i) for i in range(problem.n_robots)]
+def brute_optimum(problem: SupervisorProblem, per: list | None = None) -> float:
+    """The best J over every feasible combination of simple paths (any number of robots;
+    ``per``: each robot's paths to combine, all simple paths by default), from the
+    evaluator's pieces; the best combination is re-scored by the evaluator (-inf when no
+    combination is feasible)."""
+    if per is None:
+        per = [simple_paths(problem, i) for i in range(problem.n_robots)]
     pieces = [_pieces(problem, i, per[i]) for i in range(problem.n_robots)]
     z = problem.z.ravel()
     gw = problem.w1 / grade_scale(problem)
@@ -78,6 +83,8 @@ def brute_optimum(problem: SupervisorProblem) -> float:
     j = constant_term(problem) + gw * grade + problem.w2 * (z.sum() - fac @ z)
     j = np.where(ok, j, -np.inf)
     best = int(np.argmax(j))
+    if not np.isfinite(j[best]):
+        return -np.inf
     paths = [per[i][k] for i, k in enumerate(idx[best])]
     ev = evaluate(problem, paths)
     assert ev.feasible and abs(ev.objective - j[best]) <= 1e-9
@@ -222,3 +229,112 @@ def test_warm_started_closed_loop_decides_as_cold_calls() -> None:
     np.testing.assert_array_equal(warm.positions, cold.positions)
     calls = [c for c in warm.metrics["solver_stats"] if c["solver"] == "paths"]
     assert calls and all(c["status"] == "optimal" for c in calls)
+
+
+def _decisions(cols, rng, n_forbid: int, n_force: int) -> CellDecisions:
+    """Random robot-cell decisions on cells the robot's paths ``cols`` scan."""
+    scanned = np.unique(cols.cells[:, 1:][cols.cells[:, 1:] >= 0])
+    pick = rng.permutation(scanned)
+    return CellDecisions(pick[:n_forbid], pick[n_forbid:n_forbid + n_force])
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_pricing_under_decisions_equals_filtered_enumeration(seed: int) -> None:
+    """Under robot-cell decisions the labelling search returns what full enumeration
+    filtered by the same decisions gives: the values above a threshold, the best ones,
+    and an upper bound (-inf when no path obeys)."""
+    problem = team_instance(seed)
+    team, frames = _team(problem)
+    rng = np.random.default_rng(300 + seed)
+    for trial in range(4):
+        lam, sig, pi = _multipliers(team, rng, (0.0, 0.02, 0.2, 0.05)[trial])
+        for k, fr in enumerate(frames):
+            cols = columns_of(fr, simple_paths(problem, k))
+            dec = _decisions(cols, rng, trial % 3, (trial + k) % 2 + (trial == 3))
+            keep = dec.allows(cols.scans(np.arange(len(cols))))
+            dm = dual_map(fr, team.cells, lam, sig, pi)
+            ref = reduced_value_of(dm, cols.cells)
+            best = {}
+            for c in np.flatnonzero(keep):
+                key = (frozenset(map(tuple, cols.path(c)[1:].tolist())), cols.claims[c].tobytes())
+                best[key] = max(best.get(key, -np.inf), ref[c])
+            want = np.sort(np.array(list(best.values())))[::-1]
+            got_all = best_paths(dm, decisions=dec)
+            assert got_all.complete
+            assert np.allclose(got_all.value, want, atol=1e-12)
+            if len(got_all):
+                got_cols = columns_from_cells(fr, got_all.cells, got_all.length)
+                assert dec.allows(got_cols.scans(np.arange(len(got_cols)))).all()
+                assert np.allclose(reduced_value_of(dm, got_all.cells), got_all.value, atol=1e-12)
+            top = best_paths(dm, keep_top=2, decisions=dec)
+            assert np.allclose(top.value[:2], want[:2], atol=1e-12)
+            assert top.upper_bound >= (want[0] if len(want) else -np.inf) - 1e-12
+            if not len(want):
+                assert top.upper_bound == -np.inf
+
+
+def _stay_pool(problem, team, frames) -> ColumnPool:
+    pool = ColumnPool(team)
+    for k, fr in enumerate(frames):
+        pool.add(k, columns_of(fr, [problem.starts[k][None, :]]))
+    return pool
+
+
+def _start(team):
+    return np.zeros(team.n_cells), team.w2 * team.z, np.zeros(team.rule.n)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_node_bound_is_never_below_the_nodes_brute_force_optimum(seed: int) -> None:
+    """At nodes with random robot-cell decisions the node's bound (column generation
+    priced under the decisions) is at least the brute-force optimum over the paths that
+    obey them, and an infeasible node is one no choice obeys."""
+    problem = team_instance(seed)
+    team, frames = _team(problem)
+    rng = np.random.default_rng(400 + seed)
+    per = [simple_paths(problem, i) for i in range(problem.n_robots)]
+    all_cols = [columns_of(fr, p) for fr, p in zip(frames, per)]
+    tree = _Tree(team, _stay_pool(problem, team, frames), [], 100.0, 0, 1)
+    for trial in range(3):
+        decs = [_decisions(c, rng, int(rng.integers(0, 2)), int(rng.integers(0, 2)))
+                for c in all_cols]
+        node = Node(tuple(tuple(int(v) for v in d.forbid) for d in decs),
+                    tuple(tuple(int(v) for v in d.force) for d in decs))
+        kept = [[p for p, ok in zip(per[k], decs[k].allows(all_cols[k].scans(
+            np.arange(len(per[k]))))) if ok] for k in range(team.size)]
+        if any(not kk for kk in kept):
+            want = -np.inf
+        else:
+            want = brute_optimum(problem, kept) - constant_term(problem)
+        sol = _solve_node(tree, node, _start(team), lambda b: False, 5, 30, 0.0, None)
+        if sol is None:
+            assert want == -np.inf
+            continue
+        assert sol.bound >= want - 1e-9
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_branch_and_price_alone_equals_brute_force(seed: int) -> None:
+    """Branch-and-price from the robots' stay-put columns, at a tolerance of 1e-7, closes
+    the tree at the brute-force optimum (hard, chance and no exclusivity)."""
+    problem = team_instance(seed)
+    best = brute(seed) - constant_term(problem)
+    team, frames = _team(problem)
+    const = constant_term(problem)
+
+    def value_of(paths):
+        ev = evaluate(problem, paths)
+        return ev.objective - const if ev.feasible else None
+
+    stay = [problem.starts[i][None, :] for i in range(problem.n_robots)]
+    known = value_of(stay)
+    budget = BranchPriceBudget(max_nodes=5000, node_rounds=4, per_round=3, tailing=1e-3,
+                               max_labels=None)
+    res = branch_and_price(team, _stay_pool(problem, team, frames), value_of, known,
+                           lambda v: 1e-7 * (1.0 + abs(v)), np.inf, _start(team), [], budget)
+    assert res.finished
+    assert res.bound >= best - 1e-9
+    value = res.value if res.paths is None else value_of(res.paths)
+    assert value <= best + 1e-9
+    assert value >= best - 1e-7 * (1.0 + abs(best))
+    assert res.bound <= value + 1e-7 * (1.0 + abs(value)) + 1e-12

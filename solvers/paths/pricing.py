@@ -33,6 +33,14 @@ stand-alone enumeration of :mod:`~saropt.solvers.paths.enumerate`:
 Every path of reduced value at least the threshold is returned (up to
 de-duplication by cell set and claims), unless the work budget stops the search;
 then nothing unreturned is worth more than ``unexplored_bound``.
+
+*Branching decisions* (:class:`CellDecisions`, a node of
+:mod:`~saropt.solvers.paths.branch_price`): cells the path must not scan are closed to
+the moves, and only paths that scan every forced cell are kept (the cell set of a label
+tells which it has scanned; a label farther from a forced cell it lacks than the moves
+left is dropped).  The search then returns exactly what it returns without decisions,
+filtered by them (dominance compares labels with the same cell set, so it keeps the
+filter).
 """
 
 from __future__ import annotations
@@ -46,7 +54,7 @@ from saropt.formulations.path_claims import CHANCE_TOL, pack_bits
 from saropt.solvers.paths.enumerate import _first_per_key, _mix, move_gains
 from saropt.solvers.paths.frame import RobotFrame
 
-__all__ = ["DualMap", "PricedPaths", "best_paths", "dual_map", "reduced_value_of"]
+__all__ = ["CellDecisions", "DualMap", "PricedPaths", "best_paths", "dual_map", "reduced_value_of"]
 
 _CHUNK = 4096
 
@@ -68,6 +76,29 @@ class DualMap:
     pen: np.ndarray | None
     gain_frame: RobotFrame
     ext: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class CellDecisions:
+    """One robot's branching decisions: window ids of the cells its path must not scan
+    (``forbid``) and must scan (``force``), both after ``p_0``."""
+
+    forbid: np.ndarray
+    force: np.ndarray
+
+    @property
+    def empty(self) -> bool:
+        return not (len(self.forbid) or len(self.force))
+
+    def allows(self, scans) -> np.ndarray:
+        """Which paths, given as their ``(n, W)`` 0/1 scan matrix, obey the decisions."""
+        n = scans.shape[0]
+        ok = np.ones(n, dtype=bool)
+        if len(self.forbid):
+            ok &= np.asarray(scans[:, self.forbid].sum(axis=1)).ravel() == 0
+        if len(self.force):
+            ok &= np.asarray(scans[:, self.force].sum(axis=1)).ravel() == len(self.force)
+        return ok
 
 
 @dataclass(frozen=True, eq=False)
@@ -188,9 +219,11 @@ def _penalty(dm: DualMap, meet: np.ndarray) -> np.ndarray:
     return (meet > dm.frame.rule.epsilon + CHANCE_TOL).astype(float) @ dm.pen
 
 
-def _expand(dm: DualMap, lab: _Labels, moves: int) -> _Labels:
-    """All one-move extensions of labels with ``moves`` moves."""
+def _expand(dm: DualMap, lab: _Labels, moves: int, free: np.ndarray | None = None) -> _Labels:
+    """All one-move extensions of labels with ``moves`` moves (into ``free`` cells: the
+    frame's by default)."""
     fr = dm.frame
+    free = fr.free if free is None else free
     j = moves + 1
     disc = fr.grade_weight * (fr.c2 * fr.lam ** j)
     parts = []
@@ -198,7 +231,7 @@ def _expand(dm: DualMap, lab: _Labels, moves: int) -> _Labels:
         part = lab.take(np.arange(lo, min(lo + _CHUNK, len(lab))))
         ends = part.cells[:, moves]
         cand = ends[:, None] + fr.moves[None, :]
-        ok = fr.free[cand]
+        ok = free[cand]
         bb = fr.box_bit[cand]
         word = np.where(ok, bb >> 6, 0)
         bit = np.where(ok, bb & 63, 0).astype(np.uint64)
@@ -247,27 +280,69 @@ def _dedup(dm: DualMap, lab: _Labels, last: bool) -> np.ndarray:
 
 
 def best_paths(dm: DualMap, threshold: float = -np.inf, keep_top: int | None = None,
-               max_nodes: int | None = None, beam: int | None = None) -> PricedPaths:
+               max_nodes: int | None = None, beam: int | None = None,
+               decisions: CellDecisions | None = None) -> PricedPaths:
     """The robot's paths of reduced value >= ``threshold`` (see the module docstring).
 
     ``keep_top``: also raise the threshold to the ``keep_top``-th best value found (the
     result then holds the ``keep_top`` best paths at least); a beam pass of width
     ``4 * keep_top`` first gives a starting threshold.  ``max_nodes``: the work budget in
     labels; ``beam``: extend only the ``beam`` most promising labels per level (a
-    heuristic: the result is then not complete).
+    heuristic: the result is then not complete); ``decisions``: only paths that obey
+    them (see the module docstring).
     """
+    rule = None if decisions is None or decisions.empty else _Rule(dm.frame, decisions)
     if keep_top and beam is None:
-        probe = _search(dm, threshold, None, None, 4 * keep_top)
+        probe = _search(dm, threshold, None, None, 4 * keep_top, rule)
         if len(probe) >= keep_top:
             v = float(probe.value[keep_top - 1])
             threshold = max(float(threshold), v - 1e-12 * (1.0 + abs(v)))
-        out = _search(dm, threshold, keep_top, max_nodes, None)
+        out = _search(dm, threshold, keep_top, max_nodes, None, rule)
         return dataclasses.replace(out, nodes=out.nodes + probe.nodes)
-    return _search(dm, threshold, keep_top, max_nodes, beam)
+    return _search(dm, threshold, keep_top, max_nodes, beam, rule)
+
+
+class _Rule:
+    """:class:`CellDecisions` in the search's terms: the open cells, the forced cells'
+    box bits as a mask, and their window coordinates."""
+
+    def __init__(self, fr: RobotFrame, d: CellDecisions) -> None:
+        self.free = fr.free.copy()
+        self.free[np.asarray(d.forbid, dtype=int)] = False
+        force = np.asarray(d.force, dtype=int)
+        self.need = np.zeros(fr.box_words, dtype=np.uint64)
+        bb = fr.box_bit[force]
+        if (bb < 0).any():  # a forced cell out of reach: no path obeys
+            self.need = None
+        else:
+            np.bitwise_or.at(self.need, bb >> 6, np.left_shift(np.uint64(1), (bb & 63).astype(np.uint64)))
+        self.fx, self.fy = force // fr.width, force % fr.width
+        self.width = fr.width
+        self.bits = [np.left_shift(np.uint64(1), np.uint64(b & 63)) for b in bb]
+        self.words = [int(b >> 6) for b in bb]
+
+    def done(self, lab: _Labels) -> np.ndarray:
+        """Labels whose cell set holds every forced cell."""
+        if self.need is None:
+            return np.zeros(len(lab), dtype=bool)
+        return ((lab.bits & self.need[None, :]) == self.need[None, :]).all(axis=1)
+
+    def reachable(self, lab: _Labels, moves: int, h: int) -> np.ndarray:
+        """Labels (of ``moves`` moves) that can still scan every forced cell they lack."""
+        if self.need is None:
+            return np.zeros(len(lab), dtype=bool)
+        ends = lab.cells[:, moves]
+        ex, ey = ends // self.width, ends % self.width
+        ok = np.ones(len(lab), dtype=bool)
+        for x, y, w, b in zip(self.fx, self.fy, self.words, self.bits):
+            have = (lab.bits[:, w] & b) != 0
+            far = np.maximum(np.abs(ex - x), np.abs(ey - y)) > h - moves
+            ok &= have | ~far
+        return ok
 
 
 def _search(dm: DualMap, threshold: float, keep_top: int | None, max_nodes: int | None,
-            beam: int | None) -> PricedPaths:
+            beam: int | None, rule: _Rule | None = None) -> PricedPaths:
     fr = dm.frame
     h = fr.horizon
     bits0 = np.zeros((1, fr.box_words), dtype=np.uint64)
@@ -283,6 +358,8 @@ def _search(dm: DualMap, threshold: float, keep_top: int | None, max_nodes: int 
     nodes, complete, unexplored = 1, beam is None, -np.inf
     for moves in range(h + 1):
         best = _dedup(dm, lab, last=False)
+        if rule is not None:
+            best = best[rule.done(lab.take(best))]
         if keep_top:
             top = np.concatenate([top, lab.value[best]])
             if len(top) > keep_top:
@@ -293,6 +370,8 @@ def _search(dm: DualMap, threshold: float, keep_top: int | None, max_nodes: int 
         if moves == h:
             break
         reach = lab.value + dm.ext[moves][lab.cells[:, moves]]
+        if rule is not None:
+            reach = np.where(rule.reachable(lab, moves, h), reach, -np.inf)
         grow = np.flatnonzero(reach >= thr)
         if beam is not None and len(grow) > beam:
             grow = np.sort(grow[np.argsort(-reach[grow], kind="stable")[:beam]])
@@ -303,7 +382,7 @@ def _search(dm: DualMap, threshold: float, keep_top: int | None, max_nodes: int 
             complete = False
             unexplored = float(np.max(reach[grow]))
             break
-        lab = _expand(dm, lab, moves)
+        lab = _expand(dm, lab, moves, None if rule is None else rule.free)
         nodes += len(lab)
         lab = lab.take(_dedup(dm, lab, last=True))
     width = h + 1

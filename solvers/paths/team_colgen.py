@@ -64,10 +64,11 @@ class ColumnPool:
 
 class _LP:
     """The restricted LP in HiGHS, minimising minus the objective.  Variables: L (m), u (m),
-    then the columns in the order added; rows: assignment (k), victims (v), log-sum (m),
-    union (m), tangents."""
+    with ``elastic`` one slack per victim row (cost ``elastic`` per unit over 1), then the
+    columns in the order added (from index ``first``); rows: assignment (k), victims (v),
+    log-sum (m), union (m), tangents."""
 
-    def __init__(self, team: Team, seed: int, threads: int) -> None:
+    def __init__(self, team: Team, seed: int, threads: int, elastic: float | None = None) -> None:
         import highspy
 
         self.hs, self.team = highspy, team
@@ -76,6 +77,12 @@ class _LP:
         h = empty_master_lp(k, nv, team.l_lower, team.w2 * team.z, seed, threads,
                             presolve=False)
         self.h = h
+        self.first = 2 * m
+        if elastic is not None and nv:
+            h.addCols(nv, np.full(nv, float(elastic)), np.zeros(nv), np.full(nv, highspy.kHighsInf),
+                      nv, np.arange(nv, dtype=np.int32), (k + np.arange(nv)).astype(np.int32),
+                      np.full(nv, -1.0))
+            self.first += nv
         self.owner: list[tuple[int, int]] = []  # (robot, index in the pool) of each LP column
 
     def add_columns(self, k: int, first: int, cols: RobotPaths) -> None:
@@ -222,6 +229,6 @@ def column_generation(team: Team, pool: ColumnPool, incumbent_l: np.ndarray, tar
             converged = all(p.complete for p in priced)
             break
     weights = [np.zeros(len(c)) for c in pool.cols]
-    for (k, c), w in zip(lp.owner, x[2 * m:]):
+    for (k, c), w in zip(lp.owner, x[lp.first:]):
         weights[k][c] = w
     return GenerationOutcome(best, weights, rounds, labels, converged, trace)

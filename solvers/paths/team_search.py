@@ -14,10 +14,13 @@ Stages (each reports value and bound through ``note``):
    enumerated by the labelling search -- no other path is in a solution worth ``T``;
 5. *branch and bound* over those columns (:mod:`~saropt.solvers.paths.branching`,
    robot-cell branching, exact Lagrangian bounds at every node) closes the gap: the
-   group's bound is ``min(LR, max(tree bound, T))``.
+   group's bound is ``min(LR, max(tree bound, T))``;
+6. when the enumeration would exceed ``max_columns``: *branch-and-price*
+   (:mod:`~saropt.solvers.paths.branch_price`) from the generated columns, column
+   generation at every node priced under its robot-cell decisions; the group's bound is
+   its tree's bound.
 
-When the enumeration would exceed ``max_columns`` (or a budget stops a stage) the group
-keeps its Lagrangian bound and is reported unfinished.
+When a budget stops a stage the group keeps its best bound and is reported unfinished.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ import numpy as np
 from saropt.formulations.path_columns import columns_of, concat_columns
 from saropt.formulations.path_set import FIX_TOL, joint_value
 from saropt.formulations.problem import SupervisorProblem
+from saropt.solvers.paths.branch_price import BranchPriceBudget, branch_and_price
 from saropt.solvers.paths.branching import branch_and_bound
 from saropt.solvers.paths.team_colgen import ColumnPool, DualBound, column_generation, price_all
 from saropt.solvers.paths.neighbourhood import ascend, feasible, neighbourhood_search
@@ -44,7 +48,9 @@ class TeamBudget:
     ``max_labels`` labels per pricing search; ``max_columns`` columns the reduced-cost
     enumeration may leave for the branch and bound, which gets ``max_nodes`` nodes;
     ``lns_moves`` pair re-optimisations of ``lns_work`` work units each;
-    ``stall`` the relative bound change below which the generation stops early."""
+    ``stall`` the relative bound change below which the generation stops early;
+    ``node_rounds`` LPs per branch-and-price node and ``tailing`` the relative bound
+    change over two rounds below which a node branches."""
 
     pool: int = 16
     max_rounds: int = 30
@@ -55,6 +61,8 @@ class TeamBudget:
     lns_moves: int = 0
     lns_work: int = 20_000_000
     stall: float = 1e-5
+    node_rounds: int = 10
+    tailing: float = 1e-3
     seed: int = 0
     threads: int = 1
 
@@ -255,14 +263,40 @@ def _priced_stages(st: _State, pool: ColumnPool, tol, budget: TeamBudget, info: 
     target = st.value + tau
     cols = _rc_columns(st, gen.best, target, budget)
     if cols is None:
-        info["stopped"] = "max_columns"
-        return _result(st, info, False)
+        done = _branch_price(st, pool, gen.best, tol, budget, info)
+        return _result(st, info, done or st.bound <= st.value + tol(st.value))
     info["columns"] = [len(c) for c in cols]
     if any(len(c) == 0 for c in cols):
         st.cap(target, "fixing")
         return _result(st, info, True)
     done = _master(st, cols, target, tau, budget)
     return _result(st, info, done or st.bound <= st.value + tau)
+
+
+def _branch_price(st: _State, pool: ColumnPool, best: DualBound, tol, budget: TeamBudget,
+                  info: dict) -> bool:
+    """Branch-and-price from the generated columns; True when it closes the gap."""
+    team = st.team
+
+    def value_of(paths):
+        return st._value(paths) if feasible(team, paths) else None
+
+    def on_node(_nodes: int, value: float, bound: float) -> None:
+        st.cap(bound, "branch-price")
+
+    bb = BranchPriceBudget(budget.max_nodes, budget.node_rounds, budget.per_round,
+                           budget.tailing, budget.max_labels, budget.seed, budget.threads)
+    res = branch_and_price(team, pool, value_of, st.value, tol, st.bound,
+                           (best.lam, best.sig, best.pi), [_log_sums(team, st.paths)], bb,
+                           on_node)
+    st.work["nodes"] += res.nodes
+    st.work["lp_rounds"] += res.lps
+    st.work["labels"] += res.labels
+    if res.paths is not None:
+        st.offer(res.paths)
+    st.cap(res.bound, "branch-price")
+    info.update(bp_nodes=res.nodes, bp_lps=res.lps, generated=len(pool))
+    return bool(res.finished)
 
 
 def _log_sums(team: Team, paths) -> np.ndarray:

@@ -82,13 +82,16 @@ def sample(files: list[Path], n: int) -> list[Path]:
     return [files[int(k)] for k in np.linspace(0, len(files) - 1, n).round()]
 
 
-def solve(f: Path, method: str) -> dict:
-    """One call of ``paths`` at gap 1 %: ``new`` (its defaults) or ``old`` (no branch-and-price)."""
+def solve(f: Path, method: str, also: dict | None = None) -> dict:
+    """One call of ``paths`` at gap 1 %: ``new`` (its defaults), ``old`` (no branch-and-price)
+    or ``also`` (the ``advanced`` options ``also``)."""
     p = SupervisorProblem.load(f)
     warm = SupervisorProblem.load_warm_start(f)
     opts: dict = {"gap_tol": GAP}
     if method == "old":
         opts["advanced"] = {"teams_from": 10**6}
+    elif method == "also":
+        opts["advanced"] = dict(also or {})
     c0 = time.process_time()
     res = saropt.solve(p, "paths", warm, **opts)
     cpu = time.process_time() - c0
@@ -113,7 +116,7 @@ def report(rows: list[dict], settings: list[str]) -> None:
     print(f"\n{'setting':34s} {'method':6s} {'probs':>5s} {'<=1%':>6s} {'median s':>9s} "
           f"{'max s':>7s} {'med gap':>8s} {'target':>7s}")
     for s in settings:
-        for method in ("new", "old"):
+        for method in ("new", "old", "also"):
             rs = [r for r in rows if r["setting"] == s and r["method"] == method]
             if not rs:
                 continue
@@ -125,7 +128,7 @@ def report(rows: list[dict], settings: list[str]) -> None:
     print("\ngap versus work (median over the problems of the best certified gap after w units)")
     print(f"{'setting':14s} {'method':6s} " + " ".join(f"{w:>9.0e}" for w in WORK_POINTS))
     for s in settings:
-        for method in ("new", "old"):
+        for method in ("new", "old", "also"):
             rs = [r for r in rows if r["setting"] == s and r["method"] == method]
             if rs:
                 print(f"{s:14s} {method:6s} " + " ".join(f"{_curve_at(rs, w):9.4f}"
@@ -170,6 +173,9 @@ def main() -> None:
     ap.add_argument("--sample", type=int, default=6, help="problems per setting")
     ap.add_argument("--old", action="store_true",
                     help="also solve every problem without branch-and-price, right after")
+    ap.add_argument("--also", type=json.loads, metavar="JSON",
+                    help="also solve every problem with these advanced options (method "
+                         "'also'), right after, e.g. '{\"team_price_nodes\": 0}'")
     ap.add_argument("--closed-loop", type=Path, help="a scenario to run in closed loop instead")
     ap.add_argument("--steps", type=int, help="steps of the closed loop")
     args = ap.parse_args()
@@ -183,8 +189,9 @@ def main() -> None:
     rows = []
     for s in settings:
         for f in sample(dumps(s), args.sample):
-            for method in ("new", "old") if args.old else ("new",):
-                r = solve(f, method)
+            methods = ("new",) + (("old",) if args.old else ()) + (("also",) if args.also else ())
+            for method in methods:
+                r = solve(f, method, args.also)
                 r["setting"] = s
                 rows.append(r)
                 print(f"{s:11s} {method} {f.name} J={r['J']:.5f} bound={r['bound']:.5f} "

@@ -23,9 +23,11 @@ LP is solved over every obeying path), when the bound falls to the incumbent plu
 tolerance (pruned), when two rounds lowered it by less than ``tailing`` (relative:
 tailing off, branch now), or after ``node_rounds``.
 
-*Branching*: the robot whose LP weight is most split, on the undecided cell its
-fractional columns scan with weight nearest one half; the children forbid and force
-that cell for that robot.  When the LP's choice is integral and the node still open, the
+*Branching*: on the robot and undecided cell that maximise ``min(f, 1 - f)`` times what
+a scan from the cell adds to the certainty on its own, ``f`` the share of the robot's LP
+weight on columns that scan the cell (the most split decisions where the coverage, whose
+concave value the LP overstates when a robot is split, is worth most); the children
+forbid and force that cell for that robot.  When the LP's choice is integral and the node still open, the
 robot whose best priced path is worth most more than its chosen column is branched on a
 cell that one of the two scans and the other does not.  Nodes are taken best bound
 first, deeper first among equal bounds.  The heaviest obeying column of every robot in a
@@ -118,6 +120,9 @@ class _Tree:
         self.lp.add_tangents(np.concatenate([np.arange(m)] * 3 + [np.arange(m)] * len(tangents)),
                              np.concatenate([np.zeros(m), team.l_lower, 0.5 * team.l_lower,
                                              *tangents]))
+        # what a scan from each cell can add to the certainty on its own (branching scores)
+        self.worth = [np.asarray((-fr.scan_log.expm1()) @ (fr.w2 * fr.z)).ravel() + 1e-12
+                      for fr in team.frames]
         self.scans: list[np.ndarray] = []
         self.lp_index: list[np.ndarray] = []
         for k, c in enumerate(pool.cols):
@@ -264,18 +269,19 @@ def _integral(tree: _Tree, x: np.ndarray, allowed: list[np.ndarray]) -> bool:
 def _branch_cell(tree: _Tree, node: Node, sol: _Solved) -> tuple[int, int] | None:
     """(robot, window id) to branch on, or None (see the module docstring)."""
     team = tree.team
-    split = [1.0 - float(np.max(np.where(a, w, 0.0), initial=0.0))
-             for w, a in zip(sol.weights, sol.allowed)]
-    for k in np.argsort(-np.array(split), kind="stable"):
-        if split[k] <= _INTEGRAL:
-            break
+    best, pick = _INTEGRAL, None
+    for k in range(team.size):
         w = np.where(sol.allowed[k], sol.weights[k], 0.0)
         frac = np.flatnonzero(w > _INTEGRAL)
-        cover = (tree.scans[k][frac] * w[frac, None]).sum(axis=0)
-        open_ = _undecided(team, node, k)
-        cand = np.flatnonzero(open_ & (cover > _INTEGRAL) & (cover < w.sum() - _INTEGRAL))
-        if cand.size:
-            return int(k), int(cand[np.argmin(np.abs(cover[cand] - 0.5 * w.sum()))])
+        if len(frac) < 2:
+            continue
+        cover = (tree.scans[k][frac] * w[frac, None]).sum(axis=0) / w.sum()
+        score = np.minimum(cover, 1.0 - cover) * tree.worth[k] * _undecided(team, node, k)
+        c = int(np.argmax(score))
+        if score[c] > best:
+            best, pick = float(score[c]), (k, c)
+    if pick is not None:
+        return pick
     chosen = _choice(sol)
     top = [float(pr.value[0]) if len(pr) else -np.inf for pr in sol.priced]
     for k in np.argsort(-np.array(top), kind="stable"):

@@ -84,10 +84,21 @@ class PathsAdvanced(BaseModel):
                               "and round.")
     team_columns_per_robot: int = Field(1_000, ge=1, description="Columns per robot the "
                                         "reduced-cost enumeration may leave for the branch and "
-                                        "bound (more: the group keeps its Lagrangian bound, "
-                                        "unproven).")
+                                        "bound over them (more: the group goes to the "
+                                        "branch-and-price tree, team_price_nodes).")
     team_nodes: int = Field(200, ge=1, description="Branch-and-bound nodes of one "
                             "branch-and-price group.")
+    team_price_nodes: int = Field(20, ge=0, description="Nodes of the branch-and-price "
+                                  "tree (column generation at every node, priced under its "
+                                  "robot-cell decisions) of a group whose reduced-cost "
+                                  "enumeration exceeds team_columns_per_robot; 0: such a "
+                                  "group keeps its Lagrangian bound, unproven.")
+    team_node_rounds: int = Field(10, ge=1, description="LPs of one branch-and-price node "
+                                  "before it branches (a node whose LP choice is integral "
+                                  "prices on, up to five times as many).")
+    team_tailing: float = Field(1e-3, ge=0.0, description="A branch-and-price node branches "
+                                "once two LP rounds lowered its bound by less than this "
+                                "(relative).")
     team_lns: int | None = Field(None, ge=0, description="Pair moves of the neighbourhood "
                                  "search of one branch-and-price group (None: as many as it "
                                  "has robots).")
@@ -135,6 +146,7 @@ class StageBudgets:
 PRESETS: dict[str, dict] = {
     "small": {"work": 2_000_000,
               "advanced": {"team_rounds": 10, "team_nodes": 20, "team_columns_per_robot": 300,
+                           "team_price_nodes": 0,
                            "max_prefixes": 2_000_000, "max_response_pairs": 1_000_000,
                            "max_response_bounds": 500_000, "max_master_nodes": 20_000,
                            "max_rounds": 10, "max_master_columns": 5_000, "dual_above": 5_000,
@@ -142,6 +154,7 @@ PRESETS: dict[str, dict] = {
     "default": {},
     "large": {"work": 1_000_000_000,
               "advanced": {"team_rounds": 60, "team_nodes": 2_000, "team_columns_per_robot": 5_000,
+                           "team_price_nodes": 500,
                            "max_response_bounds": 20_000_000, "max_rounds": 200,
                            "dual_above": 100_000, "max_dual_rounds": 60,
                            "max_master_columns": 100_000}},

@@ -77,6 +77,8 @@ def team_budget(search, size: int) -> TeamBudget:
     return TeamBudget(pool=adv.pool, max_rounds=adv.team_rounds, per_round=adv.team_columns,
                       max_labels=max(opts.work // 50, 1),
                       max_columns=adv.team_columns_per_robot * size, max_nodes=adv.team_nodes,
+                      price_nodes=adv.team_price_nodes, node_rounds=adv.team_node_rounds,
+                      tailing=adv.team_tailing,
                       lns_moves=size if adv.team_lns is None else adv.team_lns,
                       lns_work=max(opts.work // 20, 1), seed=opts.seed, threads=opts.threads)
 

@@ -16,9 +16,9 @@ Stages (each reports value and bound through ``note``):
    robot-cell branching, exact Lagrangian bounds at every node) closes the gap: the
    group's bound is ``min(LR, max(tree bound, T))``;
 6. when the enumeration would exceed ``max_columns``: *branch-and-price*
-   (:mod:`~saropt.solvers.paths.branch_price`) from the generated columns, column
-   generation at every node priced under its robot-cell decisions; the group's bound is
-   its tree's bound.
+   (:mod:`~saropt.solvers.paths.branch_price`, ``price_nodes`` nodes) from the generated
+   columns, column generation at every node priced under its robot-cell decisions; the
+   group's bound is the least of its Lagrangian bound and the tree's bound.
 
 When a budget stops a stage the group keeps its best bound and is reported unfinished.
 """
@@ -49,8 +49,8 @@ class TeamBudget:
     enumeration may leave for the branch and bound, which gets ``max_nodes`` nodes;
     ``lns_moves`` pair re-optimisations of ``lns_work`` work units each;
     ``stall`` the relative bound change below which the generation stops early;
-    ``node_rounds`` LPs per branch-and-price node and ``tailing`` the relative bound
-    change over two rounds below which a node branches."""
+    ``price_nodes`` nodes of the branch-and-price tree, ``node_rounds`` LPs per node and
+    ``tailing`` the relative bound change over two rounds below which a node branches."""
 
     pool: int = 16
     max_rounds: int = 30
@@ -61,6 +61,7 @@ class TeamBudget:
     lns_moves: int = 0
     lns_work: int = 20_000_000
     stall: float = 1e-5
+    price_nodes: int = 20
     node_rounds: int = 10
     tailing: float = 1e-3
     seed: int = 0
@@ -263,6 +264,9 @@ def _priced_stages(st: _State, pool: ColumnPool, tol, budget: TeamBudget, info: 
     target = st.value + tau
     cols = _rc_columns(st, gen.best, target, budget)
     if cols is None:
+        info["stopped"] = "max_columns"
+        if not budget.price_nodes:
+            return _result(st, info, False)
         done = _branch_price(st, pool, gen.best, tol, budget, info)
         return _result(st, info, done or st.bound <= st.value + tol(st.value))
     info["columns"] = [len(c) for c in cols]
@@ -284,7 +288,7 @@ def _branch_price(st: _State, pool: ColumnPool, best: DualBound, tol, budget: Te
     def on_node(_nodes: int, value: float, bound: float) -> None:
         st.cap(bound, "branch-price")
 
-    bb = BranchPriceBudget(budget.max_nodes, budget.node_rounds, budget.per_round,
+    bb = BranchPriceBudget(budget.price_nodes, budget.node_rounds, budget.per_round,
                            budget.tailing, budget.max_labels, budget.seed, budget.threads)
     res = branch_and_price(team, pool, value_of, st.value, tol, st.bound,
                            (best.lam, best.sig, best.pi), [_log_sums(team, st.paths)], bb,

@@ -5,7 +5,8 @@
 Every environment gets pre-drawn random actions; resets are not timed; each case reports
 the best of ``--repeat`` rounds of ``--steps`` steps, in CPU time of this process
 (``time.process_time``: the time spent waiting for a core on a shared machine does not
-count).  The cases:
+count), the rounds of a case's environments interleaved (so that a change of the
+machine's load hits all of them alike).  The cases:
 
 1. 2 agents, about 32 x 32, observation radius 5: saropt's ``SarParallelEnv`` with the
    egocentric window ``EnvConfig(obs_radius=5)`` on ``scenarios/peers_32x32.yaml`` (and,
@@ -14,7 +15,10 @@ count).  The cases:
 2. 10 agents: saropt 100 x 100 with 10 robots (``scenarios/ten_robots_100x100_env.yaml``,
    window radius 5), POGEMA 64 x 64 with 10 agents, DSSE 40 x 40 with 10 drones;
 3. the vector environments with B = 64 worlds of case 1 (``SarBatchedParallelEnv.step_arrays``
-   and the Gymnasium ``SarVectorEnv``) against the single environment of case 1, and B = 64
+   and the Gymnasium ``SarVectorEnv``, and the batched env with B / 8 worlds, from which
+   the time of a batched step is split into a fixed part and a part per world: the
+   ratio to the single env approaches single step / per world as B grows, never more)
+   against the single environment of case 1, and B = 64
    worlds of case 2 against its single environment, each single environment measured
    again with its rounds interleaved with the vector envs' (so that both see the same
    load); a vector round is ``--vector-steps`` batched steps (a quarter of them for case
@@ -89,10 +93,6 @@ def _timed_loop(step, actions, done, reset) -> tuple[int, float]:
 
 
 # ------------------------------------------------------------------ saropt
-def saropt_single(scenario, config: EnvConfig, steps: int, repeat: int) -> float:
-    return best_rate(single_rounds(scenario, config, steps), repeat)
-
-
 def single_rounds(scenario, config: EnvConfig, steps: int):
     """A round maker of the single env (see :func:`best_rate`)."""
     env = SarParallelEnv(scenario, config)
@@ -158,7 +158,8 @@ def import_pogema():
         sys.modules["pydantic"] = pydantic
 
 
-def pogema_rate(pg, agents: int, size: int, steps: int, repeat: int) -> float:
+def pogema_rounds(pg, agents: int, size: int, steps: int):
+    """A round maker of POGEMA ``size x size`` with ``agents`` agents, radius 5 (see :func:`best_rate`)."""
     _, Pogema, GridConfig = pg
     env = Pogema(grid_config=GridConfig(num_agents=agents, size=size, obs_radius=5, density=0.3,
                                         seed=0, max_episode_steps=256))
@@ -179,7 +180,7 @@ def pogema_rate(pg, agents: int, size: int, steps: int, repeat: int) -> float:
         actions = rng.integers(0, 5, (steps, agents)).tolist()
         return _timed_loop(env.step, actions, done, reset)
 
-    return best_rate(one_round, repeat)
+    return one_round
 
 
 def import_dsse():
@@ -190,7 +191,8 @@ def import_dsse():
         return f"missing ({e}); pip install dsse"
 
 
-def dsse_rate(dsse, agents: int, size: int, steps: int, repeat: int) -> float:
+def dsse_rounds(dsse, agents: int, size: int, steps: int):
+    """A round maker of DSSE on a ``size x size`` grid with ``agents`` drones (see :func:`best_rate`)."""
     with contextlib.redirect_stdout(io.StringIO()):          # DSSE prints on every reset
         env = dsse.DroneSwarmSearch(grid_size=size, drone_amount=agents, timestep_limit=256,
                                     render_mode="ansi")
@@ -210,7 +212,7 @@ def dsse_rate(dsse, agents: int, size: int, steps: int, repeat: int) -> float:
         actions = [dict(zip(names, m)) for m in moves]
         return _timed_loop(env.step, actions, done, reset)
 
-    return best_rate(one_round, repeat)
+    return one_round
 
 
 # ------------------------------------------------------------------ one step, layer by layer
@@ -285,24 +287,33 @@ def main() -> None:
         rows.append((case, name, agents, grid, obs, rate, base))
         return rate
 
-    single = add(1, "saropt SarParallelEnv", 2, "32 x 32", "window r=5",
-                 saropt_single(peers, ego, steps, rep))
-    add(1, "saropt SarParallelEnv", 2, "32 x 32", "full maps",
-        saropt_single(peers, EnvConfig(), steps, rep), single)
+    # each case's environments with their rounds interleaved: the ratios under one load
+    case1 = [("saropt SarParallelEnv", "window r=5", single_rounds(peers, ego, steps)),
+             ("saropt SarParallelEnv", "full maps", single_rounds(peers, EnvConfig(), steps))]
     if not isinstance(pg, str):
-        add(1, "POGEMA", 2, "32 x 32", "window r=5", pogema_rate(pg, 2, 32, steps, rep), single)
+        case1.append(("POGEMA", "window r=5", pogema_rounds(pg, 2, 32, steps)))
     if not isinstance(dsse, str):
-        add(1, "DSSE", 2, "32 x 32", "position + map", dsse_rate(dsse, 2, 32, steps, rep), single)
-    tens = add(2, "saropt SarParallelEnv", 10, "100 x 100", "window r=5",
-               saropt_single(ten, ego, max(steps // 5, 200), rep))
+        case1.append(("DSSE", "position + map", dsse_rounds(dsse, 2, 32, steps)))
+    rates = best_rates([r for _, _, r in case1], rep)
+    single = rates[0]
+    for k, ((name, obs, _), rate) in enumerate(zip(case1, rates)):
+        add(1, name, 2, "32 x 32", obs, rate, single if k else None)
+    ten_steps = max(steps // 5, 200)
+    case2 = [("saropt SarParallelEnv", "100 x 100", "window r=5", single_rounds(ten, ego, ten_steps))]
     if not isinstance(pg, str):
-        add(2, "POGEMA", 10, "64 x 64", "window r=5", pogema_rate(pg, 10, 64, steps, rep), tens)
+        case2.append(("POGEMA", "64 x 64", "window r=5", pogema_rounds(pg, 10, 64, steps)))
     if not isinstance(dsse, str):
-        add(2, "DSSE", 10, "40 x 40", "position + map", dsse_rate(dsse, 10, 40, steps, rep), tens)
+        case2.append(("DSSE", "40 x 40", "position + map", dsse_rounds(dsse, 10, 40, steps)))
+    rates = best_rates([r for *_, r in case2], rep)
+    for k, ((name, grid, obs, _), rate) in enumerate(zip(case2, rates)):
+        add(2, name, 10, grid, obs, rate, rates[0] if k else None)
     # the vector envs and their single env, rounds interleaved: the ratio in one load
-    single3, vec, gym = best_rates([single_rounds(peers, ego, steps),
-                                    vector_rounds(peers, ego, b, vsteps, gym_api=False),
-                                    vector_rounds(peers, ego, b, vsteps, gym_api=True)], rep)
+    small = max(1, b // 8)
+    single3, vec, gym, vec_small = best_rates([single_rounds(peers, ego, steps),
+                                               vector_rounds(peers, ego, b, vsteps, gym_api=False),
+                                               vector_rounds(peers, ego, b, vsteps, gym_api=True),
+                                               vector_rounds(peers, ego, small, vsteps, gym_api=False)],
+                                              rep)
     add(3, "saropt SarParallelEnv", 2, "32 x 32", "window r=5", single3)
     add(3, f"saropt SarBatchedParallelEnv B={b}", 2, "32 x 32", "window r=5", vec, single3)
     add(3, f"saropt SarVectorEnv B={b}", 2, "32 x 32", "window r=5", gym, single3)
@@ -315,6 +326,7 @@ def main() -> None:
     print("\none step of case 1's single env (window r=5), layer by layer (CPU us per step):")
     for name, us in parts:
         print(f"  {name:48s} {us:7.1f}")
+    print_cost_model(single3, {small: vec_small, b: vec})
     print_targets(rows, single, single3, vec, gym)
 
 
@@ -329,6 +341,21 @@ def print_table(rows) -> None:
         else:
             ratio = f"{base / rate:.2f}"
         print(f"| {case} | {name} | {agents} | {grid} | {obs} | {rate:,.0f} | {rate * agents:,.0f} | {ratio} |")
+
+
+def print_cost_model(single: float, batched: dict[int, float]) -> None:
+    """The batched env's time per batched step as ``fixed + B x per world`` from two B (case 3's
+    rounds), and what it bounds: the ratio to the single env can approach ``single step /
+    per world`` as B grows, never more (the per-world cost does not fall with B)."""
+    (b0, r0), (b1, r1) = sorted(batched.items())
+    if b0 == b1:
+        return
+    t0, t1 = b0 / r0, b1 / r1                       # seconds per batched step
+    per = (t1 - t0) / (b1 - b0)
+    fixed = t0 - b0 * per
+    print(f"\ncase 1's SarBatchedParallelEnv.step_arrays, per batched step: {fixed * 1e6:.0f} us "
+          f"+ B x {per * 1e6:.1f} us (from B = {b0} and {b1}); the single env's step: "
+          f"{1e6 / single:.1f} us, so the ratio cannot pass {1 / (single * per):.1f} at any B")
 
 
 def print_targets(rows, single: float, single3: float, vec: float, gym: float) -> None:

@@ -16,8 +16,8 @@ machine's load hits all of them alike).  The cases:
    window radius 5), POGEMA 64 x 64 with 10 agents, DSSE 40 x 40 with 10 drones;
 3. the vector environments with B = 64 worlds of case 1 (``SarBatchedParallelEnv.step_arrays``
    and the Gymnasium ``SarVectorEnv``, and the batched env with B / 8 worlds, from which
-   the time of a batched step is split into a fixed part and a part per world: the
-   ratio to the single env approaches single step / per world as B grows, never more)
+   the time of a batched step is split into a fixed part and a part per world: in that
+   model the ratio to the single env approaches single step / per world as B grows)
    against the single environment of case 1, and B = 64
    worlds of case 2 against its single environment, each single environment measured
    again with its rounds interleaved with the vector envs' (so that both see the same
@@ -344,18 +344,21 @@ def print_table(rows) -> None:
 
 
 def print_cost_model(single: float, batched: dict[int, float]) -> None:
-    """The batched env's time per batched step as ``fixed + B x per world`` from two B (case 3's
-    rounds), and what it bounds: the ratio to the single env can approach ``single step /
-    per world`` as B grows, never more (the per-world cost does not fall with B)."""
-    (b0, r0), (b1, r1) = sorted(batched.items())
-    if b0 == b1:
+    """The batched env's time per batched step as ``fixed + B x per world``, fitted to two B
+    (case 3's rounds), and the limit of its ratio to the single env as B grows in that
+    model: ``single step / per world`` (the cost per world does not fall with B)."""
+    if len(batched) < 2:
         return
+    (b0, r0), (b1, r1) = sorted(batched.items())
     t0, t1 = b0 / r0, b1 / r1                       # seconds per batched step
     per = (t1 - t0) / (b1 - b0)
     fixed = t0 - b0 * per
-    print(f"\ncase 1's SarBatchedParallelEnv.step_arrays, per batched step: {fixed * 1e6:.0f} us "
-          f"+ B x {per * 1e6:.1f} us (from B = {b0} and {b1}); the single env's step: "
-          f"{1e6 / single:.1f} us, so the ratio cannot pass {1 / (single * per):.1f} at any B")
+    head = f"\ncase 1's SarBatchedParallelEnv.step_arrays, per batched step (from B = {b0} and {b1}): "
+    if per <= 0:
+        print(head + "no cost per world measured (the rates are too noisy)")
+        return
+    print(head + f"{fixed * 1e6:.0f} us + B x {per * 1e6:.1f} us; the single env's step: "
+          f"{1e6 / single:.1f} us, so the ratio approaches {1 / (single * per):.1f} as B grows")
 
 
 def print_targets(rows, single: float, single3: float, vec: float, gym: float) -> None:

@@ -54,7 +54,9 @@ from saropt.solvers.paths.team_colgen import _LP, ColumnPool, _duals
 __all__ = ["BranchPriceOutcome", "Node", "branch_and_price", "node_bound"]
 
 _PRICE_TOL = 1e-9
-_TANGENT_TOL = 1e-7
+_TANGENT_TOL = 1e-6  # relative to the bound (and at most 1 % of the tolerance): a tangent
+# enters where the LP overstates a cell's certainty value w2 z_q (u_q - 1 + exp L_q) by
+# more (tangents shape the LP's duals only; the bound never depends on them)
 _INTEGRAL = 1e-6
 
 
@@ -211,11 +213,12 @@ def _seed_columns(tree: _Tree, node: Node, allowed: list[np.ndarray], start, per
 
 
 def _solve_node(tree: _Tree, node: Node, start, prune: Callable[[float], bool],
-                per_round: int, node_rounds: int, tailing: float, max_labels: int | None
-                ) -> _Solved | None:
+                per_round: int, node_rounds: int, tailing: float, max_labels: int | None,
+                tangent_tol: float = 0.0) -> _Solved | None:
     """Column generation at ``node`` (see the module docstring); None when no choice obeys
     its decisions.  A node whose LP choice is integral keeps pricing past ``node_rounds``
-    and tailing off (up to five times as many rounds) until its LP is solved."""
+    and tailing off (up to five times as many rounds) until its LP is solved.  Tangents
+    enter where the LP overstates a cell's value by more than ``tangent_tol``."""
     team, m = tree.team, tree.team.n_cells
     if not _seed_columns(tree, node, tree.allowed(node), start, per_round, max_labels):
         return None
@@ -239,7 +242,8 @@ def _solve_node(tree: _Tree, node: Node, start, prune: Callable[[float], bool],
             break
         added = sum(tree.add(k, pr) for k, pr in enumerate(priced))
         ell, u = x[:m], x[m:2 * m]
-        over = np.flatnonzero(u + np.expm1(ell) > _TANGENT_TOL)
+        excess = team.w2 * team.z * (u + np.expm1(ell))
+        over = np.flatnonzero(excess > tangent_tol)
         tree.lp.add_tangents(over, ell[over])
         if not added and not over.size:
             converged = all(p.complete for p in priced)
@@ -359,8 +363,9 @@ def branch_and_price(team: Team, pool: ColumnPool, value_of: Callable[[list[np.n
             pruned = max(pruned, -key)
             continue
         node = Node(node.forbid, node.force, -key, node.depth)
+        tangent_tol = min(_TANGENT_TOL * (1.0 + abs(best_v)), 0.01 * tolerance(best_v))
         sol = _solve_node(tree, node, start, prune, budget.per_round, budget.node_rounds,
-                          budget.tailing, budget.max_labels)
+                          budget.tailing, budget.max_labels, tangent_tol)
         nodes += 1
         if sol is None:
             continue

@@ -88,7 +88,7 @@ class PathsAdvanced(BaseModel):
                                         "branch-and-price tree, team_price_nodes).")
     team_nodes: int = Field(200, ge=1, description="Branch-and-bound nodes of one "
                             "branch-and-price group.")
-    team_price_nodes: int = Field(20, ge=0, description="Nodes of the branch-and-price "
+    team_price_nodes: int = Field(0, ge=0, description="Nodes of the branch-and-price "
                                   "tree (column generation at every node, priced under its "
                                   "robot-cell decisions) of a group whose reduced-cost "
                                   "enumeration exceeds team_columns_per_robot; 0: such a "

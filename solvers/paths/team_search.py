@@ -61,7 +61,7 @@ class TeamBudget:
     lns_moves: int = 0
     lns_work: int = 20_000_000
     stall: float = 1e-5
-    price_nodes: int = 20
+    price_nodes: int = 0
     node_rounds: int = 10
     tailing: float = 1e-3
     seed: int = 0

@@ -31,7 +31,8 @@ forbid and force that cell for that robot.  When the LP's choice is integral and
 robot whose best priced path is worth most more than its chosen column is branched on a
 cell that one of the two scans and the other does not.  Nodes are taken best bound
 first, deeper first among equal bounds.  The heaviest obeying column of every robot in a
-node's LP, when the choice is feasible, is offered as an incumbent.
+node's LP, when the choice is feasible, is offered as an incumbent; a node bound below
+that choice's value is a bug (:class:`~saropt.errors.InternalError`), never adjusted.
 
 The tree's bound is the largest of the open nodes' bounds, the bounds of the nodes
 pruned by bound, and the incumbent's value.
@@ -44,6 +45,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from saropt.errors import InternalError
 from saropt.formulations.path_columns import RobotPaths
 from saropt.formulations.path_lagrange import cell_terms
 from saropt.solvers.base import SolverError
@@ -373,6 +375,9 @@ def branch_and_price(team: Team, pool: ColumnPool, value_of: Callable[[list[np.n
         if all(a[c] for a, c in zip(sol.allowed, choice)):
             paths = [tree.pool.cols[k].path(c) for k, c in enumerate(choice)]
             v = value_of(paths)
+            if v is not None and v > sol.bound + 1e-9 * (1.0 + abs(v)):
+                raise InternalError(f"branch-and-price: a node's bound {sol.bound!r} is below "
+                                  f"the value {v!r} of a choice it allows")
             if v is not None and v > best_v:
                 best_v, best = v, paths
         if prune(sol.bound):

@@ -27,9 +27,10 @@ tailing off, branch now), or after ``node_rounds``.
 a scan from the cell adds to the certainty on its own, ``f`` the share of the robot's LP
 weight on columns that scan the cell (the most split decisions where the coverage, whose
 concave value the LP overstates when a robot is split, is worth most); the children
-forbid and force that cell for that robot.  When the LP's choice is integral and the node still open, the
-robot whose best priced path is worth most more than its chosen column is branched on a
-cell that one of the two scans and the other does not.  Nodes are taken best bound
+forbid and force that cell for that robot.  When the LP's choice is integral and the node
+still open, the robot whose best priced path is worth most is branched on a cell that one
+of that path and its chosen column scans and the other does not (else on any cell a robot
+may still scan).  Nodes are taken best bound
 first, deeper first among equal bounds.  The heaviest obeying column of every robot in a
 node's LP, when the choice is feasible, is offered as an incumbent; a node bound below
 that choice's value is a bug (:class:`~saropt.errors.InternalError`), never adjusted.
@@ -53,7 +54,7 @@ from saropt.solvers.paths.pricing import CellDecisions, PricedPaths, best_paths,
 from saropt.solvers.paths.team import Team, columns_from_cells
 from saropt.solvers.paths.team_colgen import _LP, ColumnPool, _duals
 
-__all__ = ["BranchPriceOutcome", "Node", "branch_and_price", "node_bound"]
+__all__ = ["BranchPriceBudget", "BranchPriceOutcome", "Node", "branch_and_price", "node_bound"]
 
 _PRICE_TOL = 1e-9
 _TANGENT_TOL = 1e-6  # relative to the bound (and at most 1 % of the tolerance): a tangent
@@ -77,7 +78,8 @@ class Node:
         return Node(((),) * size, ((),) * size)
 
     def decisions(self, k: int) -> CellDecisions:
-        return CellDecisions(np.array(self.forbid[k], dtype=int), np.array(self.force[k], dtype=int))
+        return CellDecisions(np.array(self.forbid[k], dtype=int),
+                             np.array(self.force[k], dtype=int))
 
     def child(self, k: int, cell: int, force: bool, bound: float) -> Node:
         forbid, forced = list(self.forbid), list(self.force)
@@ -336,7 +338,8 @@ class BranchPriceBudget:
     threads: int = 1
 
 
-def branch_and_price(team: Team, pool: ColumnPool, value_of: Callable[[list[np.ndarray]], float | None],
+def branch_and_price(team: Team, pool: ColumnPool,
+                     value_of: Callable[[list[np.ndarray]], float | None],
                      known: float, tolerance: Callable[[float], float], root_bound: float,
                      start, tangents: list[np.ndarray], budget: BranchPriceBudget,
                      on_node: Callable[[int, float, float], None] | None = None

@@ -315,7 +315,8 @@ class _Rule:
         if (bb < 0).any():  # a forced cell out of reach: no path obeys
             self.need = None
         else:
-            np.bitwise_or.at(self.need, bb >> 6, np.left_shift(np.uint64(1), (bb & 63).astype(np.uint64)))
+            one = np.left_shift(np.uint64(1), (bb & 63).astype(np.uint64))
+            np.bitwise_or.at(self.need, bb >> 6, one)
         self.fx, self.fy = force // fr.width, force % fr.width
         self.width = fr.width
         self.bits = [np.left_shift(np.uint64(1), np.uint64(b & 63)) for b in bb]

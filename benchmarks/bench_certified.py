@@ -58,8 +58,10 @@ SAROPT = [sys.executable, "-m", "saropt.cli"]
 DEFAULT_SEEDS = (1, 2, 3)
 SETTINGS = {  # name: (dump folders, gap, target median s, target max s or None, label)
     "2r-H6": (["default_H6", "cases_H6"], 1e-6, 0.25, 1.0, "2 robots, horizon 6"),
-    "2r-H8": (["default_H8"], 1e-2, 1.0, None, "2 robots, horizon 8"),
+    "2r-H8": (["default_H8"], 1e-6, 0.2, None, "2 robots, horizon 8"),
+    "2r-H10": (["default_H10"], 1e-6, 0.25, None, "2 robots, horizon 10"),
     "3r-H6": (["three_H6"], 1e-2, 1.0, None, "3 robots, horizon 6"),
+    "3r-H8": (["three_H8"], 1e-2, 0.2, None, "3 robots, horizon 8"),
     "10r-H6": (["ten_H6"], 1e-2, 5.0, None, "10 robots, 100 x 100, horizon 6"),
 }
 
@@ -92,7 +94,10 @@ def dump_all(settings: list[str]) -> None:
     # seeds 1-3 of the default scenario (seed 0 happens to have no search conflict)
     jobs = {"default_H6": lambda: [_with_horizon(default, 6, f"default_H6_seed{s}", s) for s in DEFAULT_SEEDS],
             "default_H8": lambda: [_with_horizon(default, 8, f"default_H8_seed{s}", s) for s in DEFAULT_SEEDS],
+            "default_H10": lambda: [_with_horizon(default, 10, f"default_H10_seed{s}", s)
+                                    for s in DEFAULT_SEEDS],
             "three_H6": lambda: [HERE / "scenarios" / "three_robots.yaml"],
+            "three_H8": lambda: [_with_horizon(_three(), 8, "three_H8")],
             "ten_H6": lambda: [HERE / "scenarios" / "ten_robots_100x100.yaml"],
             "cases_H6": _case_scenarios}
     wanted = {d for s in settings for d in SETTINGS[s][0]}
@@ -104,6 +109,11 @@ def dump_all(settings: list[str]) -> None:
             continue
         for k, scn in enumerate(make()):
             _cli_dump(scn, folder / f"part{k}", OUT / "runs" / f"{name}_part{k}")
+
+
+def _three() -> dict:
+    """The three-robot scenario's data."""
+    return yaml.safe_load((HERE / "scenarios" / "three_robots.yaml").read_text())
 
 
 def _case_scenarios() -> list[Path]:
@@ -181,7 +191,7 @@ def _fmt(v, fmt: str) -> str:
 def plot(rows: list[dict], path_png: Path) -> None:
     from saropt.plots import new_figure
 
-    colours = {s: c for s, c in zip(SETTINGS, ("C0", "C1", "C2", "C3"))}
+    colours = {s: f"C{k}" for k, s in enumerate(SETTINGS)}
     for backend in sorted({r["solver"] for r in rows} & {"paths", "milp", "scip"}):
         fig = new_figure((7, 4.5))
         ax = fig.subplots()

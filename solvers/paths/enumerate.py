@@ -42,14 +42,14 @@ def _first_per_key(keys: np.ndarray, hashes: np.ndarray, grade: np.ndarray) -> n
     ``hashes`` is a 64-bit hash of each row; rows are grouped by it and every group
     is checked to hold one key only (exact grouping otherwise).
     """
-    order = np.lexsort((np.arange(len(grade)), -grade, hashes))
+    order = np.lexsort((-grade, hashes))  # (lexsort is stable: ties keep the index order)
     hs = hashes[order]
     new = np.empty(len(hs), dtype=bool)
     new[:1] = True
     new[1:] = hs[1:] != hs[:-1]
     group_first = order[np.maximum.accumulate(np.where(new, np.arange(len(hs)), 0))]
     if not np.array_equal(keys[order], keys[group_first]):  # a hash collision: group exactly
-        order = np.lexsort((np.arange(len(grade)), -grade))
+        order = np.argsort(-grade, kind="stable")
         k = np.ascontiguousarray(keys[order])
         view = k.view(np.dtype((np.void, k.dtype.itemsize * k.shape[1]))).ravel()
         _, first = np.unique(view, return_index=True)

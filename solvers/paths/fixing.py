@@ -50,36 +50,38 @@ def response_bounds(columns: RobotPaths, other: RobotFrame, idx: np.ndarray | No
     sx, sy = divmod(fr_j.start, fr_j.width)
     cx, cy = np.divmod(cand, fr_j.width)
     dist = np.maximum(np.abs(cx - sx), np.abs(cy - sy))
-    h = fr_j.horizon
+    by_dist = np.argsort(dist, kind="stable")  # in this order, the cells within k moves
+    h = fr_j.horizon                              # are a prefix
+    near = np.searchsorted(dist[by_dist], np.arange(1, h + 1), side="right")
     stay = fr_j.grade_weight * (-fr_j.c1 + fr_j.c2 * fr_j.rho[fr_j.start])
-    base = [fr_j.grade_weight * (fr_j.c2 * fr_j.lam ** k * fr_j.rho[cand] - fr_j.c1)
-            + fr_j.w2 * (fr_j.g0[cand] if k == 1 else fr_j.g1[cand]) for k in range(1, h + 1)]
-    near = [dist <= k for k in range(1, h + 1)]
+    base = [(fr_j.grade_weight * (fr_j.c2 * fr_j.lam ** k * fr_j.rho[cand] - fr_j.c1)
+             + fr_j.w2 * (fr_j.g0[cand] if k == 1 else fr_j.g1[cand]))[by_dist[:near[k - 1]]]
+            for k in range(1, h + 1)]
     out = np.empty(len(idx))
     if len(wi) == 0:
-        total = stay + sum(max(0.0, float(b[m].max())) if m.any() else 0.0
-                           for b, m in zip(base, near))
+        total = stay + sum(max(0.0, float(b.max())) if len(b) else 0.0 for b in base)
         out[:] = total
         return out
-    logs = fr_j.scan_log[cand][:, wj].toarray()  # (cand, shared): log sigma_j(c -> q)
+    table = fr_j.scan_log[:, wj].toarray()  # (window, shared): log sigma_j(c -> q)
+    logs = table[cand]
     first = (-np.expm1(logs)).T * zq[:, None]  # weight of q in a first scan from c, times z
     nb = cand[:, None] + fr_j.moves[None, :]
     low = np.ones_like(logs)
     for k in range(8):
-        low = np.minimum(low, np.exp(fr_j.scan_log[nb[:, k]][:, wj].toarray()))
+        low = np.minimum(low, np.exp(table[nb[:, k]]))
     later = first * low.T  # ... in a scan right after any neighbour's scan, at least
     for lo in range(0, len(idx), chunk):
         sel = idx[lo:lo + chunk]
         g = columns.footprints(sel, wi)
-        d_first = g @ first
-        d_later = g @ later
+        red_first = fr_j.w2 * (g @ first[:, by_dist[:near[0]]])
+        red_later = fr_j.w2 * (g @ later)[:, by_dist[:near[-1]]]
         acc = np.full(len(sel), stay)
         for k in range(1, h + 1):
-            if not near[k - 1].any():
+            n_k = near[k - 1]
+            if not n_k:
                 continue
-            red = d_first if k == 1 else d_later
-            vals = base[k - 1][None, near[k - 1]] - fr_j.w2 * red[:, near[k - 1]]
-            acc += np.maximum(vals.max(axis=1), 0.0)
+            red = red_first if k == 1 else red_later[:, :n_k]
+            acc += np.maximum((base[k - 1][None, :] - red).max(axis=1), 0.0)
         out[lo:lo + chunk] = acc
     return out
 

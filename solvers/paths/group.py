@@ -165,13 +165,14 @@ class Group:
             if len(s.pools[i]):
                 tops_start[i] = s.pools[i].path(0)
         current = list(s.paths)
+        memo: dict = {}
         for start, order in ((current, list(g)), (current, list(g)[::-1]),
                              (tops_start, list(g)), (tops_start, list(g)[::-1])):
             starts = [columns_of(s.frames[i], [start[i]]) for i in g]
             if not feasible_choice(starts, [0] * k):
                 continue
             trial, used = best_response_ascent(s.problem, order, list(start), rule, s.frames,
-                                               clock=s.clock)
+                                               clock=s.clock, memo=memo)
             s.work["prefixes"] += used
             self.adopt_paths(trial)
 

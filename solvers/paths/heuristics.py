@@ -62,10 +62,26 @@ def coordinate_ascent(problem: SupervisorProblem, columns: Sequence[RobotPaths],
     return choice
 
 
+def _best_paths_given(problem: SupervisorProblem, group: Sequence[int], paths: list[np.ndarray],
+                      k: int, rule: ClaimRule, keep: int) -> tuple[RobotFrame, RobotPaths]:
+    """Robot k's frame on the map the others' ``paths`` leave (the victims the group's
+    other robots claim blocked) and its ``keep`` best paths there."""
+    rest = [p if j != k else p[:1] for j, p in enumerate(paths)]
+    z_left = predicted_uncertainty(problem, rest)
+    blocked = np.array(problem.obstacles)
+    if rule.n and not rule.chance:
+        for cell in rule.cells:
+            if any(j != k and (paths[j][1:] == cell).all(axis=1).any() for j in group):
+                blocked[cell[0], cell[1]] = True
+    sub = dataclasses.replace(problem, z=z_left, obstacles=blocked)
+    fr = robot_frame(sub, k, rule)
+    return fr, enumerate_paths(sub, k, keep_top=keep, frame=fr)
+
+
 def best_response_ascent(problem: SupervisorProblem, group: Sequence[int], paths: list[np.ndarray],
                          rule: ClaimRule, frames: Sequence[RobotFrame], sweeps: int = 3,
-                         keep: int = 8, clock: Clock | None = None
-                         ) -> tuple[list[np.ndarray], int]:
+                         keep: int = 8, clock: Clock | None = None,
+                         memo: dict | None = None) -> tuple[list[np.ndarray], int]:
     """Best responses over *all* paths of one robot at a time, the others fixed.
 
     Robot k's best response maximises its stand-alone value on the map the others
@@ -73,27 +89,24 @@ def best_response_ascent(problem: SupervisorProblem, group: Sequence[int], paths
     enumeration with ``keep_top=keep`` on that map, with the hard-exclusivity
     victims the others claim blocked; the best of those paths compatible with the
     others' claims is taken when it improves.  Returns the paths and the prefixes
-    generated (it stops early once ``clock.out_of_time()``).
+    generated (it stops early once ``clock.out_of_time()``).  ``memo`` (a dict the
+    caller keeps across calls on one problem and group) holds the enumerations done,
+    keyed by the robot and the others' paths, so that none is done twice.
     """
     paths = [np.asarray(p, dtype=int).reshape(-1, 2) for p in paths]
     nodes = 0
+    memo = {} if memo is None else memo
     cols = {k: columns_of(frames[k], [paths[k]]) for k in group}
     for _ in range(sweeps):
         changed = False
         for k in group:
             if clock is not None and clock.out_of_time():
                 return paths, nodes
-            rest = [p if j != k else p[:1] for j, p in enumerate(paths)]
-            z_left = predicted_uncertainty(problem, rest)
-            blocked = np.array(problem.obstacles)
-            if rule.n and not rule.chance:
-                for r, cell in enumerate(rule.cells):
-                    if any(j != k and (paths[j][1:] == cell).all(axis=1).any() for j in group):
-                        blocked[cell[0], cell[1]] = True
-            sub = dataclasses.replace(problem, z=z_left, obstacles=blocked)
-            fr = robot_frame(sub, k, rule)
-            found = enumerate_paths(sub, k, keep_top=keep, frame=fr)
-            nodes += found.nodes
+            key = (k, keep, tuple(p.tobytes() for j, p in enumerate(paths) if j != k))
+            if key not in memo:
+                memo[key] = _best_paths_given(problem, group, paths, k, rule, keep)
+                nodes += memo[key][1].nodes
+            fr, found = memo[key]
             now = float(columns_of(fr, [paths[k]]).value[0])
             for c in range(len(found)):
                 if found.value[c] <= now + 1e-12 * (1.0 + abs(now)):

@@ -35,6 +35,7 @@ from saropt.solvers.paths.work import Clock
 __all__ = ["SEPARATE_MIN_PAIRS", "PairOutcome", "best_pair"]
 
 _BLOCK = 128  # rows of one matrix product
+_ROWS_CHUNK = 1 << 15  # entries of the footprint rows summed at once (cache-sized)
 #: Pairs evaluated in the ``a_1 + a_2`` order before the bands go on over the separable bound.
 SEPARATE_MIN_PAIRS = 1 << 18
 #: ... if both footprint matrices hold at most this many entries each.
@@ -42,10 +43,11 @@ _SEPARATE_MAX_ENTRIES = 1 << 24
 
 
 class _Fixed:
-    """Footprint rows computed up front (the :class:`_Rows` interface)."""
+    """Footprint rows computed up front (the :class:`_Rows` interface); row p of this set
+    is row ``rowmap[p]`` of ``data`` (every row in order if ``rowmap`` is None)."""
 
-    def __init__(self, data: np.ndarray) -> None:
-        self.data = data
+    def __init__(self, data: np.ndarray, rowmap: np.ndarray | None = None) -> None:
+        self.data, self.rowmap = data, rowmap
 
     def upto(self, n: int) -> np.ndarray:
         return self.data
@@ -72,11 +74,23 @@ class _Rows:
             lo, hi = self.have, min(len(self.paths), max(n, 2 * self.have, 256))
             cells = self.paths.cells[lo:hi, 1:]
             cells = np.where(cells >= 0, cells, self.pad)
-            acc = self.table[cells[:, 0]].copy() if cells.shape[1] else \
-                np.zeros((hi - lo, self.table.shape[1]))
-            for j in range(1, cells.shape[1]):
-                acc += self.table[cells[:, j]]
-            self.data[lo:hi] = -np.expm1(acc) * self.scale
+            width = self.table.shape[1]
+            step = max(1, _ROWS_CHUNK // max(width, 1))  # rows that stay in cache
+            acc = np.empty((min(step, hi - lo), width))
+            tmp = np.empty_like(acc)
+            for r in range(0, hi - lo, step):
+                c = cells[r:r + step]
+                a, t = acc[:len(c)], tmp[:len(c)]
+                if c.shape[1]:
+                    np.take(self.table, c[:, 0], axis=0, out=a)
+                else:
+                    a.fill(0.0)
+                for j in range(1, c.shape[1]):
+                    np.take(self.table, c[:, j], axis=0, out=t)
+                    a += t
+                np.expm1(a, out=a)
+                np.negative(a, out=a)
+                np.multiply(a, self.scale, out=self.data[lo + r:lo + r + len(c)])
             self.have = hi
         return self.data
 
@@ -133,7 +147,7 @@ def _separable(a, b, c1, c2, rows1: _Rows, rows2: _Rows) -> tuple:
     o1 = np.argsort(s1 - a, kind="stable")
     o2 = np.argsort(s2 - b, kind="stable")
     return ((o1, o2), (a - s1)[o1], (b - s2 + s0)[o2],
-            (a[o1], b[o2], c1[o1], c2[o2], _Fixed(g1[o1]), _Fixed(g2[o2])))
+            (a[o1], b[o2], c1[o1], c2[o2], _Fixed(g1, o1), _Fixed(g2[o2])))
 
 
 def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -np.inf,
@@ -181,6 +195,7 @@ def _bands(first: RobotPaths, second: RobotPaths, rows: tuple, known: float, abs
     ua, ub, order = a, b, None
     if separable:
         order, ua, ub, (a, b, c1, c2, rows1, rows2) = _separable(a, b, c1, c2, rows1, rows2)
+    rowmap = getattr(rows1, "rowmap", None)  # robot 1's rows are gathered per block
     n1 = len(a)
     neg_b = -ub
     done = np.zeros(n1, dtype=np.int64)
@@ -211,7 +226,8 @@ def _bands(first: RobotPaths, second: RobotPaths, rows: tuple, known: float, abs
             blk = rows[k:k + _BLOCK]
             lo, up = int(done[blk].min()), int(hi[blk].max())
             pairs += int((hi[blk] - done[blk]).sum())
-            vals = a[blk, None] + b[None, lo:up] - g1[blk] @ g2[lo:up].T
+            vals = a[blk, None] + b[None, lo:up] - \
+                g1[blk if rowmap is None else rowmap[blk]] @ g2[lo:up].T
             q = np.arange(lo, up)
             out = (q[None, :] < done[blk, None]) | (q[None, :] >= hi[blk, None])
             vals[out] = -np.inf

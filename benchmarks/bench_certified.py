@@ -5,12 +5,13 @@
 
 1. Dumps supervisor problems with ``saropt solve SCENARIO --solver local
    --dump-problems DIR`` (the local controllers' paths leave many conflicts): the
-   default scenario (seeds 1-3) at horizons 6 and 8 (``supervisor.horizon``), the paper's cases
-   in ``studies/cases/`` (cooperative controller, horizon 6), and the scenarios
-   ``benchmarks/scenarios/three_robots.yaml`` and ``ten_robots_100x100.yaml``.
+   default scenario (seeds 1-3) at horizons 6, 8 and 10 (``supervisor.horizon``), the paper's
+   cases in ``studies/cases/`` (cooperative controller, horizon 6), the scenario
+   ``benchmarks/scenarios/three_robots.yaml`` at horizons 6 and 8, and
+   ``ten_robots_100x100.yaml``.
    Dumps are kept in ``benchmarks/out/certified/`` and reused.
-2. For each setting of the Targets table -- 2 robots H = 6 (gap 1e-6), 2 robots
-   H = 8 (1 %), 3 robots H = 6 (1 %), 10 robots on 100 x 100 H = 6 (1 %) -- solves
+2. For each setting of the Targets table -- 2 robots H = 6, 8 and 10 (gap 1e-6), 3 robots
+   H = 6 and 8 (1 %), 10 robots on 100 x 100 H = 6 (1 %) -- solves
    every problem (or an evenly spaced sample, ``--max-problems``) with ``paths`` at
    that gap tolerance and reads the time to the certified gap from its trace; and
    a few problems (``--milp-problems``) with ``milp`` (the pure MILP: presearch off)

@@ -107,8 +107,12 @@ def main() -> None:
                 order = (("new", new), ("old", old)) if k % 2 == 0 else (("old", old), ("new", new))
                 for name, w in order:
                     res[name].append(w.solve(f, gap, args.rounds))
-                if not same(res["new"][-1], res["old"][-1]):
+                n_r, o_r = res["new"][-1], res["old"][-1]
+                if not same(n_r, o_r):
                     differ.append((s, str(f.relative_to(OUT))))
+                print(f"  {s:7s} {f.relative_to(OUT)}  old {o_r['cpu']:7.3f}s  new "
+                      f"{n_r['cpu']:7.3f}s  certified {n_r['certified']}  "
+                      f"{'same' if same(n_r, o_r) else 'DIFFERENT'}", flush=True)
             table.append((s, len(files), res))
             print(f"{s}: {len(files)} problems done", flush=True)
     finally:

@@ -15,6 +15,7 @@ failure an :class:`OSError` naming the path, as Python's own functions do.
 from __future__ import annotations
 
 import difflib
+from collections.abc import Sequence
 
 __all__ = ["InputError", "InternalError", "MissingPackage", "ParameterError", "Problem",
            "SolverError", "format_validation_error",
@@ -56,13 +57,17 @@ class ParameterError(InputError):
 
 
 class MissingPackage(InputError):
-    """An optional package that a feature needs is not installed; the message says how to
-    install it."""
+    """An optional library that a feature needs is not installed; the message names the
+    feature, the import names and the install line (:func:`saropt.extras.install_line`:
+    ``pip install "saropt[scip]"`` for an extra's library)."""
 
-    def __init__(self, feature: str, package: str, install: str | None = None) -> None:
-        self.package = package
-        super().__init__(f"{feature} needs {package}, which is not installed "
-                         f"(pip install {install or package})")
+    def __init__(self, feature: str, modules: str | Sequence[str]) -> None:
+        from saropt.extras import install_line
+
+        self.modules = (modules,) if isinstance(modules, str) else tuple(modules)
+        self.package = ", ".join(self.modules)
+        super().__init__(f"{feature} needs {self.package} (not installed): "
+                         f"{install_line(self.modules)}")
 
 
 class SolverError(RuntimeError):

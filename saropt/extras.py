@@ -1,7 +1,7 @@
 """The optional parts of saropt: which extra of the package installs which library.
 
 ``pip install saropt`` installs the core (numpy, scipy, networkx, scikit-fuzzy,
-pydantic, ruamel.yaml, PyYAML, matplotlib, imageio, tqdm, HiGHS, cvxpy + Clarabel, CasADi);
+pydantic, ruamel.yaml, matplotlib, imageio, tqdm, HiGHS, cvxpy + Clarabel, CasADi);
 the rest comes with an extra:
 
 =========  ============================  ==============================================

@@ -255,9 +255,7 @@ def make_solver(spec: str | type[Solver] | Solver, options: dict | None = None,
     except RegistryError as exc:
         raise RegistryError(f"{key}: {exc}") from None
     if not cls.is_available():
-        missing = missing_modules(cls.requires)
-        raise SolverUnavailable(f"{key}: solver {cls.name!r} needs {', '.join(missing)} "
-                                f"(not installed): {cls.install_hint()}")
+        raise SolverUnavailable(f"{key}: solver {cls.name!r}", missing_modules(cls.requires))
     bad = [k for k in options if not isinstance(k, str) or k == "budget"]
     if bad:
         raise InputError(f"supervisor.solver_options: {bad[0]!r} is not an option name "

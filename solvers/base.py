@@ -56,7 +56,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
-from saropt.errors import InputError, InternalError, SolverError, format_problems
+from saropt.errors import InputError, InternalError, MissingPackage, SolverError, format_problems
 from saropt.extras import install_line, missing_modules
 from saropt.formulations.evaluator import evaluate
 from saropt.formulations.problem import SupervisorProblem
@@ -108,8 +108,8 @@ class SolveStatus(enum.Enum):
                         SolveStatus.TIME_LIMIT)
 
 
-class SolverUnavailable(InputError):
-    """The backend's library is not installed (or not usable here)."""
+class SolverUnavailable(MissingPackage):
+    """A library the backend (or one of its settings) needs is not installed."""
 
 
 class SolverOptionError(InputError):
@@ -365,9 +365,7 @@ class Solver(ABC):
         for part in self.optional_parts:
             if _option_value(self.options, part.option) == part.value and part.missing():
                 raise SolverUnavailable(f"supervisor.solver_options.{part.option}: "
-                                        f"{part.value!r} (solver {self.name!r}) needs "
-                                        f"{', '.join(part.missing())} (not installed): "
-                                        f"{install_line(part.missing())}")
+                                        f"{part.value!r} (solver {self.name!r})", part.missing())
 
     @classmethod
     def make_options(cls, values: dict[str, Any]) -> SolverOptions:

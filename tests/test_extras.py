@@ -62,6 +62,7 @@ def test_core_dependencies_hold_no_extra_and_test_installs_every_extra():
     assert extras["all"] == [f"saropt[{','.join(sorted(EXTRAS, key=list(EXTRAS).index))}]"]
     test = extras["test"]
     assert "saropt[all]" in test
+    assert "pyyaml" not in core  # one YAML library in the core: ruamel.yaml
     assert {"pytest", "hypothesis", "PyYAML", "jsonschema"} <= {r.split(">")[0] for r in test}
 
 

@@ -22,9 +22,9 @@ from functools import cache
 from importlib import resources
 
 import numpy as np
-import yaml
 
 from saropt.studies.outcomes import Scene
+from saropt.world.inputs import load_yaml_text
 from saropt.studies.stats import (
     Comparison,
     Proportion,
@@ -47,8 +47,13 @@ TABLE4 = "table4"
 @cache
 def claims_data(name: str) -> dict:
     """The claims file ``name`` (``general`` or ``cases``) of the package."""
-    text = resources.files("saropt.studies").joinpath("claims", f"{name}.yaml").read_text("utf-8")
-    return yaml.safe_load(text)
+    return package_yaml(name)
+
+
+def package_yaml(name: str) -> dict:
+    """The package data file ``claims/<name>.yaml``, read by the YAML 1.2 safe loader."""
+    path = resources.files("saropt.studies").joinpath("claims", f"{name}.yaml")
+    return load_yaml_text(path.read_text("utf-8"), f"claims/{name}.yaml")
 
 
 @dataclass

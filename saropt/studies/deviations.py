@@ -12,10 +12,7 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
-
-import yaml
 
 from saropt.world.profiles import PAPER_MAX_EVALUATIONS
 
@@ -39,10 +36,11 @@ class Deviation:
 
 
 def _load() -> tuple[Deviation, ...]:
-    text = resources.files("saropt.studies").joinpath("claims", "deviations.yaml").read_text("utf-8")
+    from saropt.studies.claims import package_yaml
+
     fill = {"max_evaluations": PAPER_MAX_EVALUATIONS}
     return tuple(Deviation(**{k: str(v).format(**fill) for k, v in e.items()})
-                 for e in yaml.safe_load(text)["deviations"])
+                 for e in package_yaml("deviations")["deviations"])
 
 
 DEVIATIONS: tuple[Deviation, ...] = _load()

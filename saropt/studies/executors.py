@@ -18,13 +18,13 @@ import os
 import signal
 import threading
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from multiprocessing import get_context
 
-from saropt.errors import InputError
-from saropt.extras import install_line, missing_modules
+from saropt.errors import InputError, MissingPackage
+from saropt.extras import missing_modules
 from saropt.studies.execute import THREAD_VARIABLES, RunOutcome, execute_run, worker_init
 from saropt.studies.spec import RunTask
 
@@ -71,62 +71,105 @@ def _children_start_deaf():
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
-def _in_process(tasks: list[RunTask], out_root: str) -> Iterator[RunOutcome]:
-    for task in tasks:
-        yield execute_run(task, out_root)
+class _Processes:
+    """A pool of ``jobs`` single-threaded ``spawn`` processes, at most ``jobs`` calls submitted
+    at a time (nothing waits in the pool's queue; after an interrupt no further call starts);
+    a call interrupted in its worker raises KeyboardInterrupt in the loop."""
+
+    caught: tuple[type[BaseException], ...] = (KeyboardInterrupt,)
+
+    def __init__(self, jobs: int) -> None:
+        self.window = jobs
+        self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
+                                        initializer=worker_init)
+
+    def submit(self, fn: Callable, args: tuple, key: str) -> Future:
+        with _single_threaded_children(), _children_start_deaf():  # spawn starts workers here
+            return self.pool.submit(fn, *args)
+
+    def done(self, futures: list) -> set:
+        return wait(futures, return_when=FIRST_COMPLETED)[0]
+
+    def close(self, finished: bool) -> None:
+        if not finished:  # interrupted (Ctrl-C, SIGTERM, closed): stop the calls in progress
+            _interrupt_workers(self.pool)
+        self.pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _pool(fn: Callable, args: Sequence[tuple], jobs: int,
-          interrupted: Callable[[int], object] | None = None) -> Iterator[tuple[int, object]]:
-    """``(k, fn(*args[k]))`` in the order they finish, in a pool of ``jobs`` single-threaded
-    ``spawn`` processes, at most ``jobs`` calls submitted at a time (nothing waits in the
-    pool's queue, and after an interrupt no further call starts).  A call interrupted in
-    its worker gives ``interrupted(k)`` (without: the KeyboardInterrupt propagates)."""
-    queue = iter(enumerate(args))
-    with _single_threaded_children():  # spawn starts workers at submit time
-        pool = ProcessPoolExecutor(max_workers=min(jobs, len(args)), mp_context=get_context("spawn"),
-                                   initializer=worker_init)
-        index: dict = {}
+class _Dask:
+    """A dask.distributed ``LocalCluster`` of ``jobs`` one-thread worker processes, or the
+    cluster at ``scheduler``; every call submitted at once (the cluster schedules), a call's
+    exception (e.g. ``KilledWorker``) reported as its failure."""
 
-        def submit_next() -> None:
-            item = next(queue, None)
-            if item is not None:
-                with _children_start_deaf():
-                    index[pool.submit(fn, *item[1])] = item[0]
+    caught = (Exception,)
 
-        for _ in range(jobs):
-            submit_next()
-        finished = False
+    def __init__(self, jobs: int, scheduler: str | None) -> None:
         try:
-            while index:
-                done, _ = wait(list(index), return_when=FIRST_COMPLETED)
-                for fut in done:
-                    k = index.pop(fut)
-                    try:
-                        res = fut.result()
-                    except BrokenProcessPool:
-                        raise WorkerDied("a worker process died before finishing its work") from None
-                    except KeyboardInterrupt:  # only that worker was interrupted
-                        if interrupted is None:
-                            raise
-                        res = interrupted(k)
-                    submit_next()
-                    yield k, res
-            finished = True
-        finally:
-            for fut in index:
-                fut.cancel()
-            if not finished:  # interrupted (Ctrl-C, SIGTERM, closed): stop the calls in progress
-                _interrupt_workers(pool)
-            pool.shutdown(wait=True, cancel_futures=True)
+            from dask.distributed import Client, LocalCluster
+        except ImportError:
+            raise MissingPackage("--executor dask", ("distributed",)) from None
+        self.window, self.cluster = 1 << 30, None
+        if scheduler is None:
+            with _single_threaded_children():
+                self.cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
+                                            dashboard_address=None, silence_logs=logging.ERROR)
+            self.client = Client(self.cluster)
+        else:
+            try:
+                self.client = Client(scheduler, timeout="20s")
+            except OSError as exc:
+                raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+
+    def submit(self, fn: Callable, args: tuple, key: str):
+        return self.client.submit(fn, *args, key=key, pure=False)
+
+    def done(self, futures: list) -> set:
+        from dask.distributed import wait as dask_wait
+
+        return dask_wait(futures, return_when="FIRST_COMPLETED").done
+
+    def close(self, finished: bool) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
 
 
-def _process_pool(tasks: list[RunTask], out_root: str, jobs: int) -> Iterator[RunOutcome]:
-    def interrupted(k: int) -> RunOutcome:
-        return RunOutcome(tasks[k].name, ok=False, error="KeyboardInterrupt: run interrupted")
+def _loop(backend, fn: Callable, args: Sequence[tuple], keys: Sequence[str],
+          failed: Callable[[int, BaseException], object] | None = None
+          ) -> Iterator[tuple[int, object]]:
+    """``(k, fn(*args[k]))`` in the order they finish, at most ``backend.window`` calls
+    submitted at a time: the one loop of both executors (``backend`` submits and waits).
+    A call that raises one of ``backend.caught`` gives ``failed(k, exc)`` (without
+    ``failed`` it propagates); a dead worker is :class:`WorkerDied`.  Closing the generator
+    or an interrupt cancels the calls not started and stops those in progress."""
+    queue, index = iter(enumerate(args)), {}
 
-    for _, res in _pool(execute_run, [(t, out_root) for t in tasks], jobs, interrupted):
-        yield res
+    def submit_next() -> None:
+        if (item := next(queue, None)) is not None:
+            index[backend.submit(fn, item[1], keys[item[0]])] = item[0]
+
+    finished = False
+    try:
+        for _ in range(min(backend.window, len(args))):
+            submit_next()
+        while index:
+            for fut in backend.done(list(index)):
+                k = index.pop(fut)
+                try:
+                    res = fut.result()
+                except BrokenProcessPool:
+                    raise WorkerDied("a worker process died before finishing its work") from None
+                except backend.caught as exc:
+                    if failed is None:
+                        raise
+                    res = failed(k, exc)
+                submit_next()
+                yield k, res
+        finished = True
+    finally:
+        for fut in index:
+            fut.cancel()
+        backend.close(finished)
 
 
 def map_processes(fn: Callable, args: Sequence[tuple], jobs: int) -> Iterator[tuple[int, object]]:
@@ -139,10 +182,12 @@ def map_processes(fn: Callable, args: Sequence[tuple], jobs: int) -> Iterator[tu
     a worker that dies is :class:`WorkerDied`.
     """
     if jobs == 1 or len(args) <= 1:
-        for k, a in enumerate(args):
-            yield k, fn(*a)
-        return
-    yield from _pool(fn, args, jobs)
+        return ((k, fn(*a)) for k, a in enumerate(args))
+    return _lazy_loop(lambda: _Processes(min(jobs, len(args))), fn, args)
+
+
+def _lazy_loop(backend: Callable, fn: Callable, args: Sequence[tuple]) -> Iterator[tuple[int, object]]:
+    yield from _loop(backend(), fn, args, [""] * len(args))
 
 
 def _interrupt_workers(pool: ProcessPoolExecutor) -> None:
@@ -156,40 +201,6 @@ def _interrupt_workers(pool: ProcessPoolExecutor) -> None:
             continue
 
 
-def _dask(tasks: list[RunTask], out_root: str, jobs: int, scheduler: str | None) -> Iterator[RunOutcome]:
-    try:
-        from dask.distributed import Client, LocalCluster, as_completed
-    except ImportError:
-        raise InputError("--executor dask: dask.distributed cannot be imported: "
-                         f"{install_line(('distributed',))}") from None
-    cluster = None
-    if scheduler is None:
-        with _single_threaded_children():
-            cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.ERROR)
-        client = Client(cluster)
-    else:
-        try:
-            client = Client(scheduler, timeout="20s")
-        except OSError as exc:
-            raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
-    names = {client.submit(execute_run, t, out_root, key=f"saropt-run-{t.fingerprint}-{t.name}",
-                           pure=False): t.name for t in tasks}
-    futures = list(names)
-    try:
-        for fut in as_completed(futures):
-            try:
-                res = fut.result()
-            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: report, go on
-                res = RunOutcome(names[fut], ok=False, error=f"{exc.__class__.__name__}: {exc}")
-            yield res
-    finally:
-        client.cancel(futures)
-        client.close()
-        if cluster is not None:
-            cluster.close()
-
-
 def check_executor(jobs: int, executor: str, scheduler: str | None) -> None:
     """InputError (naming the flag) for an impossible executor choice."""
     if jobs < 1:
@@ -199,8 +210,7 @@ def check_executor(jobs: int, executor: str, scheduler: str | None) -> None:
     if scheduler is not None and executor != "dask":
         raise InputError("--scheduler: needs --executor dask")
     if executor == "dask" and (missing := missing_modules(("dask", "distributed"))):
-        raise InputError(f"--executor dask: needs {', '.join(missing)} (not installed): "
-                         f"{install_line(missing)}")
+        raise MissingPackage("--executor dask", missing)
 
 
 def run_tasks(tasks: list[RunTask], out_root: str, jobs: int = 1, executor: str = "local",
@@ -216,8 +226,19 @@ def run_tasks(tasks: list[RunTask], out_root: str, jobs: int = 1, executor: str 
     check_executor(jobs, executor, scheduler)
     if not tasks:
         return iter(())
-    if executor == "dask":
-        return _dask(tasks, out_root, jobs, scheduler)
-    if jobs == 1:
-        return _in_process(tasks, out_root)
-    return _process_pool(tasks, out_root, min(jobs, len(tasks)))
+    if executor == "local" and jobs == 1:
+        return (execute_run(t, out_root) for t in tasks)
+    return _outcomes(lambda: _Dask(jobs, scheduler) if executor == "dask"
+                     else _Processes(min(jobs, len(tasks))), tasks, out_root)
+
+
+def _outcomes(backend: Callable, tasks: list[RunTask], out_root: str) -> Iterator[RunOutcome]:
+    """The outcomes of ``tasks`` on the executor ``backend()`` (started at the first one)."""
+
+    def failed(k: int, exc: BaseException) -> RunOutcome:
+        why = "run interrupted" if isinstance(exc, KeyboardInterrupt) else str(exc)
+        return RunOutcome(tasks[k].name, ok=False, error=f"{exc.__class__.__name__}: {why}")
+
+    keys = [f"saropt-run-{t.fingerprint}-{t.name}" for t in tasks]
+    for _, res in _loop(backend(), execute_run, [(t, out_root) for t in tasks], keys, failed):
+        yield res

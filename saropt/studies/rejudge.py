@@ -84,6 +84,22 @@ def scenes_of(d: Path, rep: Path, info: dict) -> dict[str, Scene]:
     return scenes
 
 
+MEASURES_MARK = "### Performance profiles and shifted geometric means"
+
+
+def _with_measures(d: Path, rep: Path, body: str) -> str:
+    """The kept scenario sections with the performance measures of the stored offline
+    comparison (``offline/compare.csv``) at their end, rendered again from that table."""
+    from saropt.compare import measures_report
+    from saropt.studies.offline import OFFLINE_DIR
+
+    fresh = measures_report(d / OFFLINE_DIR / "compare.csv", rep)
+    if not fresh:
+        return body
+    kept = body[:body.index(MEASURES_MARK)] if MEASURES_MARK in body else body
+    return kept.rstrip("\n") + "\n\n" + "\n".join(fresh)
+
+
 def rejudge(d: Path, info: dict) -> Path:
     """Rewrite the claims of the stored report of ``d`` (see the module docstring)."""
     from saropt.studies.deviations import deviations_markdown
@@ -109,6 +125,7 @@ def rejudge(d: Path, info: dict) -> Path:
     head = old[:old.index(RULE_MARK)] if RULE_MARK in old else old[:old.find(SCENARIO_MARK) + 1]
     body = old[old.index(SCENARIO_MARK) + 1:old.index(CLAIMS_MARK) + 1] if (
         SCENARIO_MARK in old and CLAIMS_MARK in old) else ""
+    body = _with_measures(d, rep, body)
     seeds = sorted({s for sc in scenes.values() for rows in sc.values.values() for s in rows})
     note = [("*The run folders of this study are not kept: the claims below were judged again from "
              "the stored tables (results.csv, detections.csv, certainty_over_time.csv, the "

@@ -9,7 +9,6 @@ Variances are sample variances (``ddof=1``), empty for a single run.
 from __future__ import annotations
 
 import csv
-import io
 import json
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -19,8 +18,7 @@ import numpy as np
 
 from saropt.errors import InputError
 from saropt.metrics import RISE_LEVELS
-from saropt.output import atomic_write_bytes
-from saropt.studies.results import RESULTS_FILE, read_results
+from saropt.studies.results import RESULTS_FILE, read_results, write_csv
 
 __all__ = [
     "TABLES",
@@ -33,6 +31,8 @@ __all__ = [
     "detection_summary_rows",
     "group_runs",
     "load_runs",
+    "md_number",
+    "md_table",
     "rise_of_curve",
     "rise_time_rows",
     "supervisor_rows",
@@ -225,14 +225,22 @@ def _fmt(v) -> str:
 
 
 def write_table(path: Path, rows: list[dict], columns: tuple[str, ...]) -> Path:
-    """Write ``rows`` as a CSV file (atomically); empty cell = not available."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(columns)
-    for row in rows:
-        w.writerow([_fmt(row.get(c)) for c in columns])
-    atomic_write_bytes(path, buf.getvalue().encode())
-    return path
+    """Write ``rows`` as a report's CSV file (atomically): six significant digits, empty cell =
+    not available."""
+    return write_csv(path, rows, columns, _fmt)
+
+
+def md_table(header: list[str], rows: list[list[str]]) -> list[str]:
+    """A markdown table: the header, the rule and one line per row."""
+    return ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|",
+            *("| " + " | ".join(r) + " |" for r in rows)]
+
+
+def md_number(v, fmt: str = ".1f") -> str:
+    """A number as a report's cell: ``format(v, fmt)``, ``-`` for None or not finite."""
+    if v is None or (isinstance(v, float) and not np.isfinite(v)):
+        return "-"
+    return format(v, fmt)
 
 
 def _var(x: np.ndarray) -> float:

@@ -48,13 +48,12 @@ DEVIATIONS: tuple[Deviation, ...] = _load()
 
 
 def _table(profiles: list[str]) -> list[str]:
+    from saropt.studies.aggregate import md_table
+
     head = ["topic", "paper", *(f"here ({p} profile)" for p in profiles), "why", "sensitivity variant"]
-    out = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
-    for d in DEVIATIONS:
-        here = [d.paper_profile if p == "paper" else d.saropt for p in profiles]
-        out.append("| " + " | ".join([d.topic, d.paper, *here, d.reason,
-                                      f"`{d.variant}`" if d.variant else "-"]) + " |")
-    return out
+    return md_table(head, [[d.topic, d.paper, *(d.paper_profile if p == "paper" else d.saropt
+                                                  for p in profiles), d.reason,
+                            f"`{d.variant}`" if d.variant else "-"] for d in DEVIATIONS])
 
 
 def deviations_markdown(profiles: list[str]) -> list[str]:

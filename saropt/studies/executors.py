@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import os
 import signal
+import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -28,7 +29,7 @@ from saropt.extras import missing_modules
 from saropt.studies.execute import THREAD_VARIABLES, RunOutcome, execute_run, worker_init
 from saropt.studies.spec import RunTask
 
-__all__ = ["EXECUTORS", "WorkerDied", "check_executor", "map_processes", "run_tasks"]
+__all__ = ["EXECUTORS", "WorkerDied", "check_executor", "map_processes", "progress_bar", "run_tasks"]
 
 EXECUTORS = ("local", "dask")
 
@@ -199,6 +200,23 @@ def _interrupt_workers(pool: ProcessPoolExecutor) -> None:
                 os.kill(proc.pid, signal.SIGINT)
         except (OSError, ValueError, AttributeError):
             continue
+
+
+def progress_bar(total: int, show: bool, unit: str, desc: str, initial: int = 0
+                 ) -> tuple[Callable[..., None], Callable[[], None]]:
+    """(tick, close) of a tqdm bar on a terminal's stderr (``tick(name)`` counts one done, the
+    name shown beside it); both do nothing when not shown, not on a terminal or for nothing."""
+    if not show or not sys.stderr.isatty() or not total:
+        return (lambda name="": None), (lambda: None)
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, initial=initial, unit=unit, desc=desc, file=sys.stderr, leave=True)
+
+    def tick(name: str = "") -> None:
+        bar.set_postfix_str(name, refresh=False)
+        bar.update(1)
+
+    return tick, bar.close
 
 
 def check_executor(jobs: int, executor: str, scheduler: str | None) -> None:

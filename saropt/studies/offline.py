@@ -180,17 +180,6 @@ def solve_problem(path: str, solver: str, budget: str, limit: float | None) -> d
         return compare_problems([Path(path)], [solver], [budget], [limit])[0]
 
 
-def _progress(total: int, show: bool):
-    import sys
-
-    if not show or not sys.stderr.isatty() or not total:
-        return (lambda: None), (lambda: None)
-    from tqdm import tqdm
-
-    bar = tqdm(total=total, unit="solve", desc="offline", file=sys.stderr, leave=True)
-    return (lambda: bar.update(1)), bar.close
-
-
 def _write_tables(tmp: Path, rows: list[dict], info: dict) -> None:
     from saropt.compare import COMPARE_COLUMNS, SUMMARY_COLUMNS, summarise, write_csv
 
@@ -225,7 +214,7 @@ def run_offline(out: Path, offline: Offline, tasks: list[RunTask], *, jobs: int 
     ``out/offline/`` (see the module docstring); keeps a stored result with the same
     fingerprint.  Call with the study's lock held, after every dumping run is stored."""
     from saropt.compare import add_best, check_problem_files
-    from saropt.studies.executors import map_processes
+    from saropt.studies.executors import map_processes, progress_bar
     from saropt.studies.results import set_aside
 
     t0 = time.perf_counter()
@@ -259,7 +248,7 @@ def run_offline(out: Path, offline: Offline, tasks: list[RunTask], *, jobs: int 
     # the costly budgets first, so that the last jobs to finish are short ones
     order = sorted(range(len(jobs_list)), key=lambda j: (-_COST.get(jobs_list[j][2], 0), j))
     args = [(str(out / names[jobs_list[j][0]]), *jobs_list[j][1:]) for j in order]
-    tick, close = _progress(len(args), progress)
+    tick, close = progress_bar(len(args), progress, "solve", "offline")
     solved: dict[int, dict] = {}
     try:
         for i, row in map_processes(solve_problem, args, jobs):

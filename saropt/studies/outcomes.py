@@ -25,7 +25,7 @@ from scipy.stats import rankdata
 
 from saropt.metrics import RISE_LEVELS
 
-__all__ = ["METRICS", "Scene", "outcome_rows", "pool_layouts", "run_values", "scene_from_groups",
+__all__ = ["METRICS", "Scene", "fold_faults", "outcome_rows", "pool_layouts", "run_values", "scene_from_groups",
            "scenes_from_tables"]
 
 METRICS = ("final", *(f"r{lvl}" for lvl in RISE_LEVELS), "found", "deceased", "conflicts",
@@ -200,6 +200,34 @@ def outcome_rows(scenes: Iterable[Scene]) -> tuple[list[dict], tuple[str, ...]]:
                 rows.append({"scenario": sc.name, "controller": ctrl, "seed": seed, **vals})
                 cols += [k for k in vals if k not in cols]
     return rows, tuple(cols)
+
+
+def _faulty(data: dict) -> bool:
+    f = data.get("faults", {}) or {}
+    return bool(f.get("supervisor_down") or f.get("solver_error_rate"))
+
+
+def _core(data: dict) -> dict:
+    return {k: v for k, v in data.items() if k not in ("name", "seed", "steps", "controller", "faults")}
+
+
+def fold_faults(scenes: dict[str, Scene], data: dict[str, dict]) -> None:
+    """A cooperative-only scenario with supervisor faults joins the scenario equal to it but for
+    its faults and name (``data``: scenario -> its scenario mapping) as the controller
+    ``cooperative_faults`` (robustness to a failing supervisor); in place."""
+    names = list(data)
+    for n in names:
+        if n not in scenes or not _faulty(data[n]) or set(scenes[n].values) != {"cooperative"}:
+            continue
+        base = next((m for m in names if m != n and m in scenes and not _faulty(data[m])
+                     and _core(data[m]) == _core(data[n])), None)
+        if base is None:
+            continue
+        faulty, sc = scenes.pop(n), scenes[base]
+        values = dict(sc.values, cooperative_faults=faulty.values["cooperative"])
+        notes = [*sc.notes, f"`cooperative_faults`: the cooperative runs of scenario `{n}`"]
+        scenes[base] = Scene(sc.name, values, min(sc.steps, faulty.steps), sc.freezes, sc.case,
+                             sc.profile, notes)
 
 
 LAYOUT = re.compile(r"^(?P<case>.+?)-L(?P<k>\d+)(?P<rest>.*)$")

@@ -18,7 +18,7 @@ from pathlib import Path
 from saropt.errors import InputError
 from saropt.output import atomic_write_bytes
 from saropt.studies.cases import case_number
-from saropt.studies.outcomes import Scene, scenes_from_tables
+from saropt.studies.outcomes import Scene, fold_faults, scenes_from_tables
 from saropt.studies.spec import load_study
 
 __all__ = ["rejudge", "stored_report"]
@@ -47,20 +47,9 @@ def _scenario_data(d: Path, info: dict) -> dict[str, dict]:
     return {}
 
 
-def _faulty(data: dict) -> bool:
-    f = data.get("faults", {}) or {}
-    return bool(f.get("supervisor_down") or f.get("solver_error_rate"))
-
-
-def _core(data: dict) -> dict:
-    return {k: v for k, v in data.items() if k not in ("name", "seed", "steps", "controller", "faults")}
-
-
 def scenes_of(d: Path, rep: Path, info: dict) -> dict[str, Scene]:
     """The study's scenes from its tables, a faulty cooperative-only scenario folded into
     its intact counterpart as ``cooperative_faults`` (as the full report does)."""
-    from saropt.studies.report import _with_faults
-
     with open(d / "results.csv", newline="", encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
     data = _scenario_data(d, info)
@@ -75,12 +64,7 @@ def scenes_of(d: Path, rep: Path, info: dict) -> dict[str, Scene]:
         if n in scenes and src in scenes:
             lent = {c: v for c, v in scenes[src].values.items() if c not in scenes[n].values}
             scenes[n].values.update(lent)
-    for n in names:
-        if n in scenes and _faulty(data.get(n, {})) and set(scenes[n].values) == {"cooperative"}:
-            base = next((m for m in names if m != n and m in scenes and not _faulty(data.get(m, {}))
-                         and _core(data[m]) == _core(data[n])), None)
-            if base is not None:
-                scenes[base] = _with_faults(scenes[base], scenes.pop(n), n)
+    fold_faults(scenes, {n: data.get(n, {}) for n in names})
     return scenes
 
 

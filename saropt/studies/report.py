@@ -47,14 +47,9 @@ from saropt.studies.figures import (
     victims_figure,
 )
 from saropt.studies.offline import OFFLINE_DIR
-from saropt.studies.outcomes import (
-    Scene,
-    outcome_rows,
-    pool_layouts,
-    scene_from_groups,
-)
+from saropt.studies.outcomes import Scene, fold_faults, outcome_rows, pool_layouts, scene_from_groups
 from saropt.studies.rejudge import rejudge, stored_report
-from saropt.studies.results import RESULT_COLUMNS, StudyStatus, read_row, study_status
+from saropt.studies.results import RESULT_COLUMNS, StudyStatus, cell, read_row, study_status
 from saropt.studies.stats import RULE, VERDICTS, comparison_verdict
 from saropt.studies.stats import why as disagreement
 from saropt.studies.stories import story_keys, story_predicates, story_rows, table6_rows
@@ -84,16 +79,11 @@ def _study_info(d: Path) -> dict:
     return info
 
 
-def _num(v, fmt: str = ".1f") -> str:
-    if v is None or (isinstance(v, float) and not np.isfinite(v)):
-        return "-"
-    return format(v, fmt)
+_num = agg.md_number
 
 
 def _md_table(header: list[str], rows: list[list[str]]) -> list[str]:
-    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    out += ["| " + " | ".join(r) + " |" for r in rows]
-    return out + [""]
+    return [*agg.md_table(header, rows), ""]
 
 
 def _rise_md(rows: list[dict]) -> list[str]:
@@ -131,19 +121,13 @@ def _case_md(rows: list[dict]) -> list[str]:
     return _md_table(head, body)
 
 
-def _cell(v) -> str:
-    if v is None:
-        return ""
-    return repr(v) if isinstance(v, float) else str(v)
-
-
 def _good_rows(d: Path, status: StudyStatus) -> list[dict[str, str]]:
     """results.csv rows of the finished runs, rebuilt from their folders, in plan order
     (without a plan in study.json: in results.csv's order)."""
     listed = status.planned or [r.get("run_dir", "") for r in agg.read_results(d)]
     order = {n: k for k, n in enumerate(listed)}
     names = sorted(status.finished, key=lambda n: (order.get(n, len(order)), n))
-    return [{c: _cell(v) for c, v in read_row(d, n, status.finished[n]).items() if c in RESULT_COLUMNS}
+    return [{c: cell(v) for c, v in read_row(d, n, status.finished[n]).items() if c in RESULT_COLUMNS}
             for n in names]
 
 
@@ -234,7 +218,7 @@ def _write_report(d: Path, rep: Path, status: StudyStatus, info: dict) -> Path:
     if info.get("offline") or (d / OFFLINE_DIR).exists():
         md_value, value_csvs = _value_section(d, rep, groups, info)
         md += md_value
-    _fold_faults(scenes, by_scn)
+    fold_faults(scenes, {scn: sg[0].runs[0].scenario_data for scn, sg in by_scn.items()})
     claims, general_by_scn = _all_claims(scenes)
     _write_claim_tables(rep, claims, scenes.values())
     head += [RULE, ""]
@@ -295,16 +279,6 @@ def _case_paths_md(rep: Path, scn: str, sg: list[agg.Group]) -> list[str]:
             *_case_md(rows)]
 
 
-def _fold_faults(scenes: dict[str, Scene], by_scn: dict[str, list[agg.Group]]) -> None:
-    """A faulty cooperative-only scenario joins its intact counterpart as ``cooperative_faults``."""
-    for scn, sg in by_scn.items():
-        faulty = _faulty(sg)
-        base = _intact_counterpart(scn, by_scn) if faulty is not None else None
-        if base is not None and base in scenes:
-            scenes[base] = _with_faults(scenes[base], scene_from_groups(scn, [faulty]), scn)
-            scenes.pop(scn, None)
-
-
 def _value_section(d: Path, rep: Path, groups: list[agg.Group], info: dict) -> tuple[list[str], list[str]]:
     """"What a better supervisor buys" (:mod:`saropt.studies.supervisor_value`): its markdown,
     and the CSV files written (one per table), plus ``supervisor_value.png``."""
@@ -342,15 +316,6 @@ def _case_scene(scn: str, n: int, sg: list[agg.Group]) -> Scene:
     by = _by_controller(sg)
     sel = {r.seed: r for r in by["selfish"].runs} if "selfish" in by else {}
     return scene_from_groups(scn, list(by.values()), n, story_predicates(n, sel))
-
-
-def _with_faults(base: Scene, faulty: Scene, name: str) -> Scene:
-    """``base`` with the cooperative runs of ``faulty`` as controller ``cooperative_faults``."""
-    values = dict(base.values)
-    values["cooperative_faults"] = faulty.values["cooperative"]
-    notes = [*base.notes, f"`cooperative_faults`: the cooperative runs of scenario `{name}`"]
-    return Scene(base.name, values, min(base.steps, faulty.steps), base.freezes, base.case,
-                 base.profile, notes)
 
 
 def _all_claims(scenes: dict[str, Scene]) -> tuple[list[Claim], dict[str, list[Claim]]]:
@@ -459,31 +424,6 @@ def _glance(claims: list[Claim], seeds: list[int]) -> list[str]:
                 if not p.duplicate]
         out += [""]
     return out
-
-
-def _faulty(sg: list[agg.Group]) -> agg.Group | None:
-    """The cooperative group of a scenario whose runs inject supervisor faults, if any."""
-    coop = [g for g in sg if g.controller == "cooperative"]
-    if len(coop) != 1:
-        return None
-    f = coop[0].runs[0].scenario_data.get("faults", {}) or {}
-    return coop[0] if f.get("supervisor_down") or f.get("solver_error_rate") else None
-
-
-def _core(data: dict) -> str:
-    keep = {k: v for k, v in data.items() if k not in ("name", "seed", "steps", "controller", "faults")}
-    return json.dumps(keep, sort_keys=True)
-
-
-def _intact_counterpart(scn: str, by_scn: dict[str, list[agg.Group]]) -> str | None:
-    """The scenario equal to ``scn`` but for its faults (and its name), if the study has one."""
-    mine = _core(by_scn[scn][0].runs[0].scenario_data)
-    for other, sg in by_scn.items():
-        if other == scn or _faulty(sg) is not None:
-            continue
-        if any(_core(g.runs[0].scenario_data) == mine for g in sg):
-            return other
-    return None
 
 
 def _table4_md(groups: list[agg.Group]) -> list[str]:

@@ -34,6 +34,7 @@ __all__ = [
     "RESULTS_FILE",
     "RESULT_COLUMNS",
     "TIMING_COLUMNS",
+    "cell",
     "finished_runs",
     "read_results",
     "read_row",
@@ -43,6 +44,7 @@ __all__ = [
     "stored_run_problems",
     "stored_runs",
     "study_status",
+    "write_csv",
     "write_results",
 ]
 
@@ -191,24 +193,27 @@ def read_row(out: Path, name: str, info: dict | None = None) -> dict:
     return row
 
 
-def _cell(v) -> str:
+def cell(v) -> str:
+    """A value as results.csv writes it: floats in full (``repr``), None as an empty cell."""
     if v is None:
         return ""
-    if isinstance(v, float):
-        return repr(v)
-    return str(v)
+    return repr(v) if isinstance(v, float) else str(v)
+
+
+def write_csv(path: Path, rows: list[dict], columns: tuple[str, ...], fmt=cell) -> Path:
+    """Write ``rows`` (the ``columns`` of each, each value through ``fmt``) as a CSV file,
+    atomically: the one table writer of the studies."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
+    w.writerows([fmt(row.get(c)) for c in columns] for row in rows)
+    atomic_write_bytes(path, buf.getvalue().encode())
+    return path
 
 
 def write_results(out: Path, rows: list[dict]) -> Path:
     """Write ``rows`` to ``out/results.csv`` atomically (empty cell = never reached)."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(RESULT_COLUMNS)
-    for row in rows:
-        w.writerow([_cell(row.get(c)) for c in RESULT_COLUMNS])
-    path = Path(out) / RESULTS_FILE
-    atomic_write_bytes(path, buf.getvalue().encode())
-    return path
+    return write_csv(Path(out) / RESULTS_FILE, rows, RESULT_COLUMNS)
 
 
 def read_results(out: Path) -> list[dict[str, str]]:

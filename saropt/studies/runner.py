@@ -22,9 +22,7 @@ The guarantees (see :mod:`saropt.studies.execute` and :mod:`saropt.studies.resul
 from __future__ import annotations
 
 import json
-import sys
 import time
-from collections.abc import Callable
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
@@ -34,7 +32,7 @@ from saropt.api import check_output_dir
 from saropt.errors import InputError
 from saropt.output import atomic_write_bytes
 from saropt.studies.execute import RUN_FILE, RunOutcome, outcome_dict, store_run
-from saropt.studies.executors import check_executor, run_tasks
+from saropt.studies.executors import check_executor, progress_bar, run_tasks
 from saropt.studies.offline import (
     OfflineOutcome,
     check_offline,
@@ -208,20 +206,6 @@ class _Table:
         write_results(self.out, [self.rows[n] for n in key])
 
 
-def _progress_bar(total: int, initial: int, show: bool) -> tuple[Callable[[str], None], Callable[[], None]]:
-    if not show or not sys.stderr.isatty():
-        return (lambda name: None), (lambda: None)
-    from tqdm import tqdm
-
-    bar = tqdm(total=total, initial=initial, unit="run", desc="study", file=sys.stderr, leave=True)
-
-    def tick(name: str) -> None:
-        bar.set_postfix_str(name, refresh=False)
-        bar.update(1)
-
-    return tick, bar.close
-
-
 def run_study(study: Study, out: str | Path, *, jobs: int = 1, executor: str = "local",
               scheduler: str | None = None, resume: bool = False, n_seeds: int | None = None,
               steps: int | None = None, progress: bool = True, report=None) -> StudyOutcome:
@@ -256,7 +240,7 @@ def run_study(study: Study, out: str | Path, *, jobs: int = 1, executor: str = "
         table.reload()
         outcome = StudyOutcome(out=out, planned=len(tasks), already_done=len(tasks) - len(todo),
                                set_aside=moved)
-        tick, close = _progress_bar(len(tasks), outcome.already_done, progress)
+        tick, close = progress_bar(len(tasks), progress, "run", "study", outcome.already_done)
         results = run_tasks(todo, str(out.resolve()), jobs=jobs, executor=executor, scheduler=scheduler)
         try:
             for res in results:

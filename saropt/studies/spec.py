@@ -48,6 +48,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import (
+    AfterValidator,
     BaseModel,
     ConfigDict,
     Field,
@@ -84,6 +85,19 @@ SafeName = Annotated[str, Strict(), Field(pattern=_NAME, max_length=80,
 Seconds = Annotated[float, Strict(), Field(gt=0, le=3600)]
 
 
+def _unique(v: list) -> list:
+    if len(set(v)) != len(v):
+        raise InputError("values must not repeat")
+    return v
+
+
+Controllers = Annotated[list[str], Field(min_length=1),
+                        AfterValidator(lambda v: _known_names(v, CONTROLLERS, "controller"))]
+Solvers = Annotated[list[str], Field(min_length=1),
+                    AfterValidator(lambda v: _known_names(v, SOLVERS, "solver"))]
+SolverName = Annotated[str, AfterValidator(lambda v: _known_names([v], SOLVERS, "solver")[0])]
+
+
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
@@ -107,22 +121,12 @@ class Variant(_Strict):
 
     name: SafeName
     overrides: dict[str, Any] = Field(default_factory=dict, description="deep-merged into the base")
-    controllers: Annotated[list[str], Field(min_length=1)] | None = Field(
+    controllers: Controllers | None = Field(
         None, description="the controllers this scenario runs (default: the study's)")
-    solvers: Annotated[list[str], Field(min_length=1)] | None = Field(
+    solvers: Solvers | None = Field(
         None, description="the backends its solver-calling controllers run with (default: the study's)")
     borrow: SafeName | None = Field(None, description="an earlier scenario whose runs of the other "
                                     "controllers the report uses for this one")
-
-    @field_validator("controllers")
-    @classmethod
-    def _known_controllers(cls, v):
-        return v if v is None else _known_names(v, CONTROLLERS, "controller")
-
-    @field_validator("solvers")
-    @classmethod
-    def _known_solvers(cls, v):
-        return v if v is None else _known_names(v, SOLVERS, "solver")
 
 
 Budget = Literal["small", "default", "large"]
@@ -139,39 +143,19 @@ class Offline(_Strict):
     """
 
     dump_dir: SafeName = Field("problems", description="the folder of each run the problems go to")
-    from_solver: str | None = Field(None, description="the solver of the runs that dump problems "
+    from_solver: SolverName | None = Field(None, description="the solver of the runs that dump problems "
                                     "(default: every run that calls a solver)")
-    solvers: Annotated[list[str], Field(min_length=1)] = Field(
-        description="the backends that solve every dumped problem")
-    budgets: Annotated[list[Budget], Field(min_length=1)] = Field(
+    solvers: Solvers = Field(description="the backends that solve every dumped problem")
+    budgets: Annotated[list[Budget], Field(min_length=1), AfterValidator(_unique)] = Field(
         ["default"], description="the work-budget presets each backend solves at")
     max_per_run: Annotated[int, Strict(), Field(ge=1, le=100000)] | None = Field(
         None, description="keep this many problems of each run, evenly spaced (default: all)")
-    time_limits_s: Annotated[list[Seconds], Field(min_length=1)] | None = Field(
+    time_limits_s: Annotated[list[Seconds], Field(min_length=1), AfterValidator(_unique)] | None = Field(
         None, description="opt-in wall-clock limits crossed with the budgets (default: none)")
-
-    @field_validator("solvers")
-    @classmethod
-    def _known(cls, v):
-        return _known_names(v, SOLVERS, "solver")
-
-    @field_validator("budgets", "time_limits_s")
-    @classmethod
-    def _unique(cls, v):
-        if v is not None and len(set(v)) != len(v):
-            raise InputError("values must not repeat")
-        return v
 
     def limits(self) -> list[float | None]:
         """The wall-clock settings: None (no clock) unless ``time_limits_s`` is given."""
         return [None] if self.time_limits_s is None else list(self.time_limits_s)
-
-    @field_validator("from_solver")
-    @classmethod
-    def _known_from(cls, v):
-        if v is not None:
-            _known_names([v], SOLVERS, "solver")
-        return v
 
 
 class StudySpec(_Strict):
@@ -188,9 +172,8 @@ class StudySpec(_Strict):
                                                  "{start, count} for start, start+1, ...")]
     steps: Annotated[int, Strict(), Field(ge=1, le=100000)] | None = Field(
         None, description="steps per run (default: the scenario's)")
-    controllers: Annotated[list[str], Field(min_length=1)] = Field(
-        description="the controllers every scenario runs")
-    solvers: Annotated[list[str], Field(min_length=1)] | None = Field(
+    controllers: Controllers = Field(description="the controllers every scenario runs")
+    solvers: Solvers | None = Field(
         None, description="the backends the solver-calling controllers run with, one run each "
         "(default: the scenario's solver)")
     time_limit_s: Seconds | None = Field(None, description="opt-in wall-clock limit per solver call "
@@ -198,16 +181,6 @@ class StudySpec(_Strict):
     plots: Annotated[bool, Strict()] = Field(True, description="write each run's PNG plots")
     offline: Offline | None = Field(None, description="the offline comparison of the backends on "
                                     "the problems the runs dump")
-
-    @field_validator("controllers")
-    @classmethod
-    def _known_controllers(cls, v):
-        return _known_names(v, CONTROLLERS, "controller")
-
-    @field_validator("solvers")
-    @classmethod
-    def _known_solvers(cls, v):
-        return v if v is None else _known_names(v, SOLVERS, "solver")
 
     @field_validator("seeds", mode="before")
     @classmethod

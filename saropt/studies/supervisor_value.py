@@ -30,7 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from saropt.studies.aggregate import Group
+from saropt.studies.aggregate import Group, md_table
+from saropt.studies.aggregate import md_number as _n
 from saropt.studies.offline import OFFLINE_DIR, SUMMARY_FILE, stored_offline
 from saropt.studies.stats import mean_ci
 
@@ -169,12 +170,6 @@ def _row(scn: str, budget: str, ctrl: str, solver: str, g: Group | None, source:
     return row
 
 
-def _n(v, fmt: str) -> str:
-    if v is None or (isinstance(v, float) and not np.isfinite(v)):
-        return "-"
-    return format(v, fmt)
-
-
 def _mean_ci_text(row: dict, key: str, fmt: str) -> str:
     mean = row.get(f"{key}_mean")
     if mean is None:
@@ -241,8 +236,7 @@ def value_markdown(tables: dict[str, list[dict]], info: dict, study_dir: Path,
         head = ["backend", "runs with a call", "final certainty [%]", "found alive",
                 "decision time per step [s]", "failures / calls", "offline J / best J",
                 "proved optimal", "median proven gap (n)", "with a bound"]
-        md += ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
-        md += ["| " + " | ".join(c) + " |" for c in body]
+        md += md_table(head, body)
         md += ["", f"Table: [`{csv_names[scn]}`]({csv_names[scn]}).", ""]
     if figure:
         md += [f"![closed loop vs offline]({figure})", "",

@@ -236,7 +236,7 @@ def md_table(header: list[str], rows: list[list[str]]) -> list[str]:
             *("| " + " | ".join(r) + " |" for r in rows)]
 
 
-def md_number(v, fmt: str = ".1f") -> str:
+def md_number(v: object, fmt: str = ".1f") -> str:
     """A number as a report's cell: ``format(v, fmt)``, ``-`` for None or not finite."""
     if v is None or (isinstance(v, float) and not np.isfinite(v)):
         return "-"

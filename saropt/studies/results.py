@@ -21,6 +21,7 @@ import csv
 import io
 import json
 import shutil
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -193,14 +194,15 @@ def read_row(out: Path, name: str, info: dict | None = None) -> dict:
     return row
 
 
-def cell(v) -> str:
+def cell(v: object) -> str:
     """A value as results.csv writes it: floats in full (``repr``), None as an empty cell."""
     if v is None:
         return ""
     return repr(v) if isinstance(v, float) else str(v)
 
 
-def write_csv(path: Path, rows: list[dict], columns: tuple[str, ...], fmt=cell) -> Path:
+def write_csv(path: Path, rows: list[dict], columns: tuple[str, ...],
+              fmt: Callable[[object], str] = cell) -> Path:
     """Write ``rows`` (the ``columns`` of each, each value through ``fmt``) as a CSV file,
     atomically: the one table writer of the studies."""
     buf = io.StringIO()

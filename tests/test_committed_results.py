@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from saropt.studies.execute import execute_run, store_run
-from saropt.studies.results import _cell, read_row
+from saropt.studies.results import cell, read_row
 from saropt.studies.spec import load_study, plan_runs
 
 REPO = Path(__file__).resolve().parent.parent
@@ -57,7 +57,7 @@ def test_a_committed_run_reproduces_its_row(tmp_path, folder, study_file, run):
     assert run in tasks and run in rows
     outcome = store_run(execute_run(tasks[run], str(tmp_path)), tmp_path)
     assert outcome.ok, outcome.error
-    again = {k: _cell(v) for k, v in read_row(tmp_path, run).items()}
+    again = {k: cell(v) for k, v in read_row(tmp_path, run).items()}
     want = rows[run]
     diff = {k: (want[k], again[k]) for k in want if k not in TIMING and want[k] != again.get(k)}
     assert not diff, f"{folder} {run}: committed vs now {diff}"

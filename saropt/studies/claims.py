@@ -24,7 +24,6 @@ from importlib import resources
 import numpy as np
 
 from saropt.studies.outcomes import Scene
-from saropt.world.inputs import load_yaml_text
 from saropt.studies.stats import (
     Comparison,
     Proportion,
@@ -34,6 +33,7 @@ from saropt.studies.stats import (
     proportion,
     story_verdict,
 )
+from saropt.world.inputs import load_yaml_text
 
 __all__ = ["Claim", "case_claims", "claims_data", "general_claims", "judge"]
 

@@ -86,15 +86,15 @@ def _with_measures(d: Path, rep: Path, body: str) -> str:
 
 def rejudge(d: Path, info: dict) -> Path:
     """Rewrite the claims of the stored report of ``d`` (see the module docstring)."""
+    from saropt.studies.claim_tables import (
+        across_md,
+        all_claims,
+        claims_md,
+        glance_md,
+        write_claim_tables,
+    )
     from saropt.studies.deviations import deviations_markdown
     from saropt.studies.outcomes import add_ranks
-    from saropt.studies.report import (
-        _across_md,
-        _all_claims,
-        _claims_md,
-        _glance,
-        _write_claim_tables,
-    )
     from saropt.studies.stats import RULE
 
     rep = stored_report(d)
@@ -103,8 +103,8 @@ def rejudge(d: Path, info: dict) -> Path:
     scenes = scenes_of(d, rep, info)
     for sc in scenes.values():
         add_ranks(sc.values)
-    claims, general = _all_claims(scenes)
-    _write_claim_tables(rep, claims, scenes.values())
+    claims, general = all_claims(scenes)
+    write_claim_tables(rep, claims, scenes.values())
     old = (rep / "report.md").read_text(encoding="utf-8")
     head = old[:old.index(RULE_MARK)] if RULE_MARK in old else old[:old.find(SCENARIO_MARK) + 1]
     body = old[old.index(SCENARIO_MARK) + 1:old.index(CLAIMS_MARK) + 1] if (
@@ -115,9 +115,9 @@ def rejudge(d: Path, info: dict) -> Path:
              "the stored tables (results.csv, detections.csv, certainty_over_time.csv, the "
              "case_stories CSVs) by the rule above; the scenario sections are those written from "
              "the run folders.*"), ""]
-    md = [head.rstrip("\n"), "", RULE, "", *_glance(claims, seeds), *note, body.rstrip("\n"), ""]
-    md += _claims_md(claims, scenes)
-    md += _across_md(general)
+    md = [head.rstrip("\n"), "", RULE, "", *glance_md(claims, seeds), *note, body.rstrip("\n"), ""]
+    md += claims_md(claims, scenes)
+    md += across_md(general)
     md += deviations_markdown(list(dict.fromkeys(sc.profile for sc in scenes.values())))
     files = old[old.index("\n## Files"):] if "\n## Files" in old else ""
     if "outcomes.csv" not in files:

@@ -6,7 +6,8 @@ folders.  :func:`rejudge` rebuilds the per-seed outcomes from these tables
 (:func:`saropt.studies.outcomes.scenes_from_tables`), judges the claims by the current
 rule and rewrites claims.csv, comparisons.csv, outcomes.csv and report.md; the
 report's scenario sections (figures and descriptive tables, which only the run folders
-could change) are kept as written.  The scenario files (faults, profile, the health
+could change) are kept as written, but for the performance profiles and measures of a
+stored offline comparison, rendered again from ``offline/compare.csv``.  The scenario files (faults, profile, the health
 freeze) come from the study file named in study.json, where it is found.
 """
 

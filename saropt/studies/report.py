@@ -11,7 +11,9 @@ scenarios (a sensitivity study), and the Deviations section.  A study with an
 offline comparison (``offline/``) also gets "What a better supervisor buys"
 (:mod:`saropt.studies.supervisor_value`): per budget, each backend's closed-loop
 outcomes beside its offline quality and proof, with ``supervisor_value_<scenario>.csv``
-and ``supervisor_value.png``.  Nothing is
+and ``supervisor_value.png``, then the performance profiles and shifted geometric means
+of the offline solves (:func:`saropt.compare.measures_report`).  The claims part is
+:mod:`saropt.studies.claim_tables`.  Nothing is
 simulated: the inputs are results.csv, study.json and the run folders.
 
 A scenario that a study ran with only some controllers and that ``borrow``-s the

@@ -301,10 +301,7 @@ def holm(pvalues: Sequence[float]) -> np.ndarray:
     if m == 0:
         return out
     order = idx[np.argsort(p[idx], kind="stable")]
-    running = 0.0
-    for rank, k in enumerate(order):
-        running = max(running, min(1.0, (m - rank) * p[k]))
-        out[k] = running
+    out[order] = np.maximum.accumulate(np.minimum(1.0, (m - np.arange(m)) * p[order]))
     return out
 
 

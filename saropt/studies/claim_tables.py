@@ -5,13 +5,14 @@ written from the run folders and one judged again from stored tables."""
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
 
 from saropt.studies.aggregate import md_number as _num
 from saropt.studies.aggregate import md_table, write_table
 from saropt.studies.claims import Claim, case_claims, general_claims, judge
 from saropt.studies.outcomes import Scene, outcome_rows, pool_layouts
-from saropt.studies.stats import VERDICTS, comparison_verdict
+from saropt.studies.stats import VERDICTS, Comparison, comparison_verdict
 from saropt.studies.stats import why as disagreement
 
 __all__ = ["CLAIM_COLUMNS", "COMPARISON_COLUMNS", "across_md", "all_claims", "claims_md",
@@ -46,7 +47,8 @@ def all_claims(scenes: dict[str, Scene]) -> tuple[list[Claim], dict[str, list[Cl
     return judge(claims), general
 
 
-def write_claim_tables(rep: Path, claims: list[Claim], scenes) -> None:
+def write_claim_tables(rep: Path, claims: list[Claim], scenes: Iterable[Scene]) -> None:
+    """Write claims.csv, comparisons.csv and outcomes.csv (the scenes' per-seed values)."""
     claim_rows, comparison_rows = [], []
     for c in claims:
         claim_rows.append({"key": c.key, "where": c.where, "section": c.section, "paper": c.paper,
@@ -66,7 +68,7 @@ def write_claim_tables(rep: Path, claims: list[Claim], scenes) -> None:
     write_table(rep / "outcomes.csv", rows, cols)
 
 
-def _part_text(p) -> str:
+def _part_text(p: Comparison) -> str:
     """One comparison as the claims table shows it."""
     text = f"{p.label}: {_num(p.mean_a, '.3g')} vs {_num(p.mean_b, '.3g')}; {p.text()}"
     if p.duplicate:

@@ -1,42 +1,12 @@
 """The study file: which scenarios, controllers, solvers and seeds to cross (strict schema).
 
-A study file is YAML with these keys (unknown keys are errors that name the key)::
-
-    name: paper-random            # label; also the default output folder name
-    description: "..."            # optional free text
-    base: default                 # `default` (the built-in general case), a scenario
-                                  # file path relative to this study file, or an
-                                  # inline scenario mapping
-    scenarios:                    # optional variants of the base, each with a name and
-      - name: dense               # deep-merged overrides (mappings merge, lists and
-        overrides: {victims: {random_count: 40}}   # scalars replace)
-        controllers: [cooperative]   # optional: run only these of the study's controllers
-        solvers: [milp]           # optional: run only these of the study's solvers
-        borrow: baseline          # optional: the report takes the other controllers'
-                                  # runs from this scenario (for a change that does
-                                  # not touch them)
-    seeds: {start: 1, count: 20}  # or a list: [3, 7, 11]
-    steps: 300                    # optional; default: the base scenario's steps
-    controllers: [cooperative, selfish]
-    solvers: [milp]               # optional; default: the base scenario's solver
-    time_limit_s: 1.0             # optional override of supervisor.time_limit_s
-    plots: true                   # per-run PNGs of `saropt solve` (about 0.4 s a run)
-    offline:                      # optional: the offline comparison on dumped problems
-      dump_dir: problems          # sub-folder of each dumping run's directory
-      from_solver: local          # only runs with this solver dump (default: all that call one)
-      solvers: [milp, search]     # the backends that solve every dumped problem
-      budgets: [small, default, large]   # their work-budget presets (deterministic)
-      max_per_run: 2              # optional: solve only this many problems of each dumping
-                                  # run, evenly spaced over the run (default: all)
-      time_limits_s: [1.0]        # optional, opt-in: wall-clock limits crossed with the
-                                  # budgets (the results then depend on the machine)
-
-After the runs, ``saropt study`` solves the dumped problems with every offline
-backend at every setting (:mod:`saropt.studies.offline`) and stores the tables in
-``offline/`` of the output folder.
-
-A solver only matters for controllers that call one (``needs_solver``: cooperative
-and pure MPC); the other controllers run once per seed, recorded with solver ``-``.
+The schema is :class:`StudySpec` (with :class:`Variant` and :class:`Offline`); every key,
+its type, default and meaning is in docs/study-format.md, generated from it.  A study runs
+its base scenario under each variant (deep-merged overrides), for every seed and
+controller; a solver only matters for controllers that call one (``needs_solver``:
+cooperative and pure MPC), the other controllers run once per seed, recorded with solver
+``-``.  After the runs, ``saropt study`` solves the problems the runs dumped with every
+offline backend at every setting (:mod:`saropt.studies.offline`) into ``offline/``.
 """
 
 from __future__ import annotations

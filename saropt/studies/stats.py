@@ -1,47 +1,23 @@
 """Paired statistics of the report: comparisons, test families, effect-size verdicts, power.
 
-Two controllers run on the same seed see the same world, so they are compared seed
-by seed.  For per-seed values ``a_s`` and ``b_s`` (``b`` may be a constant, e.g. a
-level of 80 %):
+The rule is stated once, as the report prints it (:data:`RULE`); here, how it is computed.
+Two controllers run on the same seed see the same world, so per-seed values ``a_s`` and
+``b_s`` (``b`` may be a constant) are compared seed by seed (:func:`compare`):
 
-- ``kind="mean"``: the effect is ``mean_s (a_s - b_s)`` with a 95 % bootstrap interval
-  (:func:`scipy.stats.bootstrap`, BCa, 9999 resamples, a fixed seed; percentile where
-  BCa is undefined) and the two-sided Wilcoxon signed-rank p-value
-  (:func:`scipy.stats.wilcoxon`; zero differences dropped; exact without ties, the
-  normal approximation with the tie correction otherwise; all zero gives p = 1);
-- ``kind="log_ratio"``: the same on ``log(a_s / b_s)``; the effect is shown as the
-  geometric-mean ratio ``exp(mean log(a_s / b_s))``;
-- ``kind="variance"``: ``var(a) - var(b)`` (ddof 1), a paired bootstrap interval and a
-  paired permutation test (:func:`scipy.stats.permutation_test`, 9999 resamples).
+- ``kind="mean"``: ``mean_s (a_s - b_s)``, a 95 % bootstrap interval
+  (:func:`scipy.stats.bootstrap`, BCa, 9999 resamples, fixed seed; percentile where BCa
+  is undefined), the two-sided Wilcoxon signed-rank p-value (:func:`scipy.stats.wilcoxon`;
+  zeros dropped; exact without ties, else the normal approximation; all zero: p = 1);
+- ``kind="log_ratio"``: the same on ``log(a_s / b_s)``, shown as ``exp(mean log(a_s / b_s))``;
+- ``kind="variance"``: ``var(a) - var(b)`` (ddof 1), a paired bootstrap interval and a paired
+  permutation test (:func:`scipy.stats.permutation_test`, 9999 resamples);
+- comparability (``expect = 0``): TOST, two one-sided Wilcoxon tests of ``d + margin > 0``
+  and ``d - margin < 0``, the larger p-value (:func:`tost`).
 
-A claim of comparability (``expect = 0``) is tested for equivalence with the margin
-stated beside it: TOST, two one-sided Wilcoxon tests of the differences shifted by the
-margin (``d + margin > 0`` and ``d - margin < 0``); its p-value is the larger.
-
-Multiplicity: every distinct test belongs to one *family* and Holm's step-down
-correction (:func:`holm`) runs within each family (:func:`adjust`).  The report
-declares the families (one per claim, one for Table 4, one for the tests against
-constants) and names each p-value's family.
-
-A comparison's verdict (:func:`comparison_verdict`), with ``p`` its Holm p-value,
-``[lo, hi]`` the interval, ``e`` the paper's effect on the same scale and ``m`` its
-margin (0 when the paper states none):
-
-- *agrees*: p < 0.05, the paper's direction, and ``e`` in ``[lo - m, hi + m]`` (or the
-  paper states only a direction);
-- *agrees in direction only*: p < 0.05, the paper's direction, ``e`` outside;
-- *disagrees*: p < 0.05 the other way; or ``e`` outside ``[lo, hi]`` while the test is
-  not significant ("the paper's effect is excluded");
-- *inconclusive*: otherwise (the interval holds both no effect and the paper's);
-- comparability: *agrees* when the TOST p-value (Holm) is below 0.05, *disagrees* when
-  the interval lies wholly outside ``[-m, m]``, else *inconclusive*.
-
-Power (:func:`detectable`): the smallest effect a two-sided paired t-test at level
-0.05 detects with 80 % power, for the measured spread of the differences and the
-number of seeds (:func:`scipy.stats.nct`; the Wilcoxon test needs about 5 % more
-seeds under normality).
-
-Proportions (:func:`proportion`): ``k`` of ``n`` runs, with the Wilson interval
+Holm's step-down correction (:func:`holm`) runs within each family (:func:`adjust`);
+:func:`comparison_verdict` and :func:`claim_verdict` give the verdicts, :func:`detectable`
+the smallest effect a two-sided paired t-test detects with 80 % power
+(:func:`scipy.stats.nct`), :func:`proportion` a share with its Wilson interval
 (:meth:`scipy.stats.binomtest.proportion_ci`).
 """
 

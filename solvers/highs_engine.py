@@ -4,7 +4,9 @@ One thread and ``random_seed = seed`` by default, no time limit unless the calle
 has a deadline, and ``mip_max_nodes = node_limit``: with these HiGHS does the
 same work on every machine.  ``sub_mips`` switches HiGHS's sub-MIP heuristics
 (RINS, RENS, root reduced cost; the most expensive part of the root node on
-supervisor problems) on or off.
+supervisor problems) on or off.  A tracer sees every improving solution
+(``cbMipImprovingSolution``) and the dual bound whenever HiGHS checks its limits
+(``cbMipInterrupt``; it never interrupts).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from saropt.formulations.milp import MilpFormulation
 from saropt.solvers.base import SolverError
 from saropt.solvers.interrupt import run_highs
 from saropt.solvers.quiet import quiet_stdout
+from saropt.solvers.milp_trace import RoundTracer
 from saropt.solvers.tangent_milp import MilpEngine, MilpParameters, RoundResult
 
 __all__ = ["HIGHS_FAILURES", "HighsEngine", "HighsParameters", "new_highs"]
@@ -135,7 +138,26 @@ class HighsEngine(MilpEngine):
                        mat.indptr[:-1].astype(np.int32), mat.indices.astype(np.int32),
                        mat.data.astype(float))
 
-    def run(self, warm_cols: np.ndarray | None, time_left: float) -> RoundResult:
+    def _watch(self, h, tracer: RoundTracer) -> list:
+        """Subscribe ``tracer`` to ``h``'s MIP callbacks; the (callback, function) pairs."""
+        n_y = self.form.n_y
+
+        def improving(event) -> None:
+            tracer.solution(np.asarray(event.data_out.mip_solution, dtype=float)[:n_y])
+
+        def interrupt(event) -> None:
+            out = event.data_out
+            dual = float(out.mip_dual_bound)
+            tracer.dual(-dual if np.isfinite(dual) and abs(dual) < 1e30 else np.inf,
+                        int(out.mip_node_count))
+
+        pairs = [(h.cbMipImprovingSolution, improving), (h.cbMipInterrupt, interrupt)]
+        for cb, fn in pairs:
+            cb += fn
+        return pairs
+
+    def run(self, warm_cols: np.ndarray | None, time_left: float,
+            tracer: RoundTracer | None = None) -> RoundResult:
         import highspy
 
         h = self.h
@@ -144,7 +166,12 @@ class HighsEngine(MilpEngine):
             sol = highspy.HighsSolution()
             sol.col_value = list(map(float, warm_cols))
             h.setSolution(sol)
-        run_highs(h)
+        watched = self._watch(h, tracer) if tracer is not None else []
+        try:
+            run_highs(h)
+        finally:
+            for cb, fn in watched:
+                cb -= fn
         ms = h.getModelStatus()
         info = h.getInfo()
         st = highspy.HighsModelStatus

@@ -6,7 +6,10 @@ is built row by row from the formulation's sparse matrices.  MIP start through
 ``createSol`` / ``addSol``; one LP thread; fixed random seeds
 (``randomization/randomseedshift``, ``permutationseed``, ``lpseed`` = ``seed``);
 ``limits/gap`` = ``gap_tol``; ``limits/nodes`` = ``node_limit``; presolving off
-unless ``presolve``; no time limit unless ``time_limit_s`` is set.
+unless ``presolve``; no time limit unless ``time_limit_s`` is set.  With ``trace`` an
+event handler (:func:`trace_events`, on ``BESTSOLFOUND``, ``NODESOLVED`` and the LP
+events) tells the round's tracer every new incumbent and the dual bound after every node
+and every LP solved (the root's cut rounds too).
 """
 
 from __future__ import annotations
@@ -18,15 +21,44 @@ from saropt.formulations.milp import MilpFormulation
 from saropt.formulations.problem import SupervisorProblem
 from saropt.solvers.interrupt import optimize_scip
 from saropt.solvers.base import SearchContext, SearchOutcome, Solver, SolverOptions
+from saropt.solvers.milp_trace import RoundTracer
 from saropt.solvers.tangent_milp import MilpEngine, MilpParameters, RoundResult, solve_tangent_milp
 
-__all__ = ["ScipEngine", "ScipMilpSolver", "ScipOptions"]
+__all__ = ["ScipEngine", "ScipMilpSolver", "ScipOptions", "trace_events"]
 
 _INF = 1e19  # SCIP's infinity is 1e20
 
 
 class ScipOptions(SolverOptions, MilpParameters):
     """Options of the "scip" backend: the shared ones and :class:`MilpParameters`."""
+
+
+def trace_events(cols: list, n_y: int):
+    """A PySCIPOpt event handler that tells its ``tracer`` (None: nobody) every new best
+    solution's first ``n_y`` columns ``cols`` and the dual bound after every solved node
+    and LP."""
+    from pyscipopt import Eventhdlr, SCIP_EVENTTYPE
+
+    events = SCIP_EVENTTYPE.BESTSOLFOUND | SCIP_EVENTTYPE.NODESOLVED | SCIP_EVENTTYPE.LPEVENT
+
+    class TraceEvents(Eventhdlr):
+        tracer: RoundTracer | None = None
+
+        def eventinit(self) -> None:
+            self.model.catchEvent(events, self)
+
+        def eventexec(self, event) -> None:
+            tracer, m = self.tracer, self.model
+            if tracer is None:
+                return
+            if event.getType() == SCIP_EVENTTYPE.BESTSOLFOUND:
+                sol = m.getBestSol()
+                tracer.solution(np.array([m.getSolVal(sol, v) for v in cols[:n_y]]))
+            else:
+                dual = m.getDualbound()
+                tracer.dual(-dual if abs(dual) < _INF else np.inf, int(m.getNNodes()))
+
+    return TraceEvents()
 
 
 class ScipEngine(MilpEngine):
@@ -59,6 +91,10 @@ class ScipEngine(MilpEngine):
         s.addObjoffset(float(form.offset))
         self.model: Any = s
         self._add_rows(form.A, form.row_lower, form.row_upper)
+        self.events = None
+        if opt.trace:
+            self.events = trace_events(self.cols, form.n_y)
+            s.includeEventhdlr(self.events, "saropt-trace", "the incumbents and dual bounds")
 
     def _add_rows(self, mat, lower: np.ndarray, upper: np.ndarray) -> None:
         from pyscipopt.scip import Expr, ExprCons, Term
@@ -80,7 +116,8 @@ class ScipEngine(MilpEngine):
         self.model.freeTransform()
         self._add_rows(mat, lower, upper)
 
-    def run(self, warm_cols: np.ndarray | None, time_left: float) -> RoundResult:
+    def run(self, warm_cols: np.ndarray | None, time_left: float,
+            tracer: RoundTracer | None = None) -> RoundResult:
         s = self.model
         s.setParam("limits/time", float(max(time_left, 1e-3)) if np.isfinite(time_left) else 1e20)
         if warm_cols is not None:
@@ -88,7 +125,13 @@ class ScipEngine(MilpEngine):
             for var, val in zip(self.cols, warm_cols.tolist()):
                 s.setSolVal(sol, var, val)
             s.addSol(sol, free=True)
-        optimize_scip(s)
+        if self.events is not None:
+            self.events.tracer = tracer
+        try:
+            optimize_scip(s)
+        finally:
+            if self.events is not None:
+                self.events.tracer = None
         status = s.getStatus()
         y = None
         if s.getNSols() > 0:

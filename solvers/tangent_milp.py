@@ -12,6 +12,10 @@ rounds.  Rounds stop early when the exact gap ``(bound - J) / |bound|`` is withi
 ``gap_tol`` or the model is exact at the incumbent (no cell's tangent error
 exceeds ``refine_tol``).  ``bound`` is the smallest dual bound over the rounds
 plus the model's truncation error: a valid upper bound on the optimum of J.
+
+With ``trace`` (default) the engine hands its library's callbacks a
+:class:`~saropt.solvers.milp_trace.RoundTracer`: the incumbents and dual bounds the
+library reports become ``ctx.progress`` entries (``info["trace"]``), observed only.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from saropt.formulations.milp import MilpFormulation
 from saropt.formulations.problem import SupervisorProblem
 from saropt.formulations.time_expanded import TimeExpandedModel
 from saropt.solvers.base import Paths, SearchContext, SearchOutcome, relative_gap
+from saropt.solvers.milp_trace import RoundTracer
 
 __all__ = ["MilpEngine", "MilpParameters", "RoundResult", "solve_tangent_milp"]
 
@@ -56,6 +61,9 @@ class MilpParameters(BaseModel):
                                         "wall clock stops the MILP before its root LP (null: "
                                         "only when time_limit_s is set).")
     verbose: bool = Field(False, description="The library's log on stdout.")
+    trace: bool = Field(True, description="Record the library's incumbents and dual bound "
+                        "as it reports them (info['trace']; observed only, the result is the "
+                        "same).")
     backend_options: dict[str, float | int | bool | str] = Field(
         default_factory=dict, description="Extra library parameters (HiGHS setOptionValue, "
         "SCIP setParam), set last.")
@@ -90,8 +98,10 @@ class MilpEngine(ABC):
         """Append the tangent rows ``start ..`` of the formulation to the program."""
 
     @abstractmethod
-    def run(self, warm_cols: np.ndarray | None, time_left: float) -> RoundResult:
-        """Solve the program from MIP start ``warm_cols`` within ``time_left`` s (inf: no limit)."""
+    def run(self, warm_cols: np.ndarray | None, time_left: float,
+            tracer: RoundTracer | None = None) -> RoundResult:
+        """Solve the program from MIP start ``warm_cols`` within ``time_left`` s (inf: no
+        limit), telling ``tracer`` (if any) the library's incumbents and dual bounds."""
 
     def lp_bound(self, time_left: float) -> float:
         """An upper bound on J_model from the LP relaxation alone (+inf if not available)."""
@@ -124,12 +134,17 @@ def solve_tangent_milp(problem: SupervisorProblem, ctx: SearchContext,
                            flow=opt.flow, cuts=opt.cuts, chain_cutoff=opt.chain_cutoff)
     inc = _start(problem, model, start, ctx)
     engine = engine_cls(form, opt)
+    tracer = RoundTracer(problem, model, ctx, inc.j) if opt.trace else None
     bound = np.inf
+    if tracer is not None:
+        tracer.mark("start", inc.j, bound, 0)
     lp_first = opt.lp_bound_first if opt.lp_bound_first is not None else ctx.deadline is not None
     if lp_first:
         lp = engine.lp_bound(ctx.time_left())
         if np.isfinite(lp):
             bound = lp + model.truncation_error
+        if tracer is not None:
+            tracer.mark("lp", inc.j, bound, 0)
     candidates: list[Paths] = []
     rounds = nodes = 0
     exhausted = timed_out = False
@@ -142,7 +157,12 @@ def solve_tangent_milp(problem: SupervisorProblem, ctx: SearchContext,
         if rnd > 0:
             engine.add_cuts(n_cut_start)
         n_cut_start = form.n_cuts
-        res = engine.run(form.columns(inc.y) if inc.y is not None else None, ctx.time_left())
+        if tracer is not None:
+            tracer.start_round(rnd, nodes)
+        res = engine.run(form.columns(inc.y) if inc.y is not None else None, ctx.time_left(),
+                         tracer)
+        if tracer is not None:
+            tracer.check()
         rounds += 1
         nodes += res.nodes
         status_text = res.status
@@ -153,6 +173,8 @@ def solve_tangent_milp(problem: SupervisorProblem, ctx: SearchContext,
             break
         if res.y is not None:
             _take(problem, model, res.y, rnd, inc, candidates, ctx)
+        if tracer is not None:
+            tracer.mark(f"round {rnd} end", inc.j, bound, nodes)
         if res.timed_out or res.node_limit:
             timed_out, exhausted = res.timed_out, res.node_limit
             break

@@ -176,6 +176,39 @@ def test_milp_equals_brute_force(backend: str, seed: int, victim: bool) -> None:
 
 
 @pytest.mark.parametrize("backend", list(BACKENDS))
+@pytest.mark.parametrize("seed,victim,opts", [
+    (0, False, EXACT), (3, True, EXACT), (1, False, {"node_limit": 1, "refine_rounds": 1})])
+def test_trace_is_anytime_valid_and_changes_nothing(backend: str, seed: int, victim: bool,
+                                                    opts: dict) -> None:
+    """The library's trace: incumbents (exact J) never fall, never exceed the optimum and
+    start at the warm start's J; every bound is at least the optimum; the last bound is the
+    result's; and the result is the same with the trace switched off."""
+    problem = tiny_problem(seed, victim=victim)
+    best, _ = brute_force(problem)
+    seen: list[dict] = []
+    on = BACKENDS[backend](**opts).solve(problem, progress=seen.append)
+    off = BACKENDS[backend](**opts, trace=False).solve(problem)
+    trace = on.info["trace"]
+    assert seen == trace and len(trace) >= 3
+    assert "trace" not in off.info
+    assert trace[0]["stage"] == "start" and trace[0]["value"] == on.info["warm_objective"]
+    values = [t["value"] for t in trace]
+    assert all(b >= a for a, b in zip(values, values[1:]))
+    assert values[-1] <= best + 1e-9
+    assert any(t["stage"] == "round 0" for t in trace)  # the library's own callbacks
+    bounds = [t["bound"] for t in trace if t["bound"] is not None]
+    assert bounds and all(b >= best - 1e-6 for b in bounds)
+    assert all(b >= on.objective - 1e-9 for b in bounds)
+    assert all(b2 <= b1 for b1, b2 in zip(bounds, bounds[1:]))
+    assert bounds[-1] == pytest.approx(on.bound, abs=1e-12)
+    works = [t["work"] for t in trace]
+    assert all(b >= a for a, b in zip(works, works[1:])) and works[-1] == on.work
+    assert (on.status, on.objective, on.bound, on.work) == \
+        (off.status, off.objective, off.bound, off.work)
+    assert all(np.array_equal(a, b) for a, b in zip(on.paths, off.paths))
+
+
+@pytest.mark.parametrize("backend", list(BACKENDS))
 def test_hard_exclusivity_is_respected(backend: str) -> None:
     problem = tiny_problem(5, victim=True)
     free = SupervisorProblem(**{**_fields(problem), "victim_pos": np.zeros((0, 2), int),

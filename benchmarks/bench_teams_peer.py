@@ -20,8 +20,8 @@ on ten-robot supervisor problems, beside ``paths``: the bound each proves and wh
    and J minus the J of ``paths``; then checks that no bound of any backend is below
    the best J any backend found on the problem.
 4. Writes the trajectories (problem, backend, stage, cpu_s, wall_s, work, value,
-   bound, gap) to ``benchmarks/out/teams_peer/trajectories.csv`` and the table's rows
-   to ``results.json`` there.
+   bound, gap) to ``trajectories.csv`` and the table's rows to ``results.json`` in
+   ``--out`` (default ``benchmarks/out/teams_peer/``).
 
 The gap is ``(bound - J) / |bound|`` (:func:`saropt.solvers.base.relative_gap`).  The
 wall clock is shared with other processes; the CPU seconds are the call's own.
@@ -145,16 +145,16 @@ def report(rows: list[dict]) -> None:
         print("   ", b)
 
 
-def write(rows: list[dict]) -> None:
-    OUT.mkdir(parents=True, exist_ok=True)
+def write(rows: list[dict], out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
     keys = ("stage", "cpu_s", "wall_s", "work", "value", "bound", "gap")
-    with open(OUT / "trajectories.csv", "w", newline="") as fh:
+    with open(out / "trajectories.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(("problem", "backend", *keys))
         for r in rows:
             for pt in r["trace"]:
                 w.writerow((r["problem"], r["backend"], *(pt.get(k) for k in keys)))
-    (OUT / "results.json").write_text(json.dumps(
+    (out / "results.json").write_text(json.dumps(
         [{k: v for k, v in r.items() if k != "trace"} for r in rows], indent=1))
 
 
@@ -165,6 +165,8 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=600.0,
                     help="time_limit_s of every milp / scip call (wall-clock seconds)")
     ap.add_argument("--jobs", type=int, default=2, help="calls run side by side")
+    ap.add_argument("--out", type=Path, default=OUT,
+                    help="folder of trajectories.csv and results.json")
     args = ap.parse_args()
     files = ([Path(f) for f in args.problems.split(",") if f] if args.problems
              else [dumped(s, n) for s, n in DEFAULT])
@@ -180,7 +182,7 @@ def main() -> None:
             print(f"{r['problem']} {r['backend']}: J={r['J']:.5f} bound={r['bound']} "
                   f"status={r['status']} cpu={r['cpu_s']:.1f}s wall={r['wall_s']:.1f}s "
                   f"({len(r['trace'])} trace points)", flush=True)
-            write(rows)
+            write(rows, args.out)
     report(rows)
 
 

@@ -143,8 +143,8 @@ def solve_tangent_milp(problem: SupervisorProblem, ctx: SearchContext,
         lp = engine.lp_bound(ctx.time_left())
         if np.isfinite(lp):
             bound = lp + model.truncation_error
-        if tracer is not None:
-            tracer.mark("lp", inc.j, bound, 0)
+            if tracer is not None:
+                tracer.mark("lp", inc.j, bound, 0)
     candidates: list[Paths] = []
     rounds = nodes = 0
     exhausted = timed_out = False

@@ -8,6 +8,7 @@ evaluator, and the best candidates are re-scored by :func:`evaluate` itself).
 
 from __future__ import annotations
 
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -193,16 +194,16 @@ def test_trace_is_anytime_valid_and_changes_nothing(backend: str, seed: int, vic
     assert "trace" not in off.info
     assert trace[0]["stage"] == "start" and trace[0]["value"] == on.info["warm_objective"]
     values = [t["value"] for t in trace]
-    assert all(b >= a for a, b in zip(values, values[1:]))
+    assert all(b >= a for a, b in pairwise(values))
     assert values[-1] <= best + 1e-9
     assert any(t["stage"] == "round 0" for t in trace)  # the library's own callbacks
     bounds = [t["bound"] for t in trace if t["bound"] is not None]
     assert bounds and all(b >= best - 1e-6 for b in bounds)
     assert all(b >= on.objective - 1e-9 for b in bounds)
-    assert all(b2 <= b1 for b1, b2 in zip(bounds, bounds[1:]))
+    assert all(b2 <= b1 for b1, b2 in pairwise(bounds))
     assert bounds[-1] == pytest.approx(on.bound, abs=1e-12)
     works = [t["work"] for t in trace]
-    assert all(b >= a for a, b in zip(works, works[1:])) and works[-1] == on.work
+    assert all(b >= a for a, b in pairwise(works)) and works[-1] == on.work
     assert (on.status, on.objective, on.bound, on.work) == \
         (off.status, off.objective, off.bound, off.work)
     assert all(np.array_equal(a, b) for a, b in zip(on.paths, off.paths))

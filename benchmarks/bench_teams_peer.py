@@ -115,7 +115,7 @@ def first_cpu_at(points: list[dict], gap: float) -> float | None:
 
 
 def report(rows: list[dict]) -> None:
-    head = (f"{'problem':32s} {'backend':7s} {'J':>9s} {'bound':>9s} {'gap':>7s} {'status':10s} "
+    head = (f"{'problem':36s} {'backend':7s} {'J':>9s} {'bound':>9s} {'gap':>7s} {'status':10s} "
             f"{'CPU s':>7s} {'wall s':>7s} " + " ".join(f"{'t' + format(g, '.0%'):>6s}"
                                                         for g in THRESHOLDS) + f" {'J-Jpaths':>9s}")
     print("\n" + head)
@@ -127,7 +127,7 @@ def report(rows: list[dict]) -> None:
             gap = "-" if r["gap"] is None else f"{r['gap']:.4f}"
             bound = "-" if r["bound"] is None else f"{r['bound']:.4f}"
             diff = "" if ref is None else f"{r['J'] - ref:+9.4f}"
-            print(f"{prob:32s} {r['backend']:7s} {r['J']:9.4f} {bound:>9s} {gap:>7s} "
+            print(f"{prob:36s} {r['backend']:7s} {r['J']:9.4f} {bound:>9s} {gap:>7s} "
                   f"{r['status']:10s} {r['cpu_s']:7.1f} {r['wall_s']:7.1f} "
                   + " ".join(f"{'never' if t is None else format(t, '.1f'):>6s}" for t in ts)
                   + f" {diff}")

@@ -8,6 +8,7 @@ evaluator, and the best candidates are re-scored by :func:`evaluate` itself).
 
 from __future__ import annotations
 
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -173,6 +174,39 @@ def test_milp_equals_brute_force(backend: str, seed: int, victim: bool) -> None:
     assert res.objective == pytest.approx(best, abs=1e-6)
     assert res.bound is not None and res.bound >= best - 1e-6
     assert res.bound >= res.objective - 1e-9  # a bound is never raised to J: rounding only
+
+
+@pytest.mark.parametrize("backend", list(BACKENDS))
+@pytest.mark.parametrize("seed,victim,opts", [
+    (0, False, EXACT), (3, True, EXACT), (1, False, {"node_limit": 1, "refine_rounds": 1})])
+def test_trace_is_anytime_valid_and_changes_nothing(backend: str, seed: int, victim: bool,
+                                                    opts: dict) -> None:
+    """The library's trace: incumbents (exact J) never fall, never exceed the optimum and
+    start at the warm start's J; every bound is at least the optimum; the last bound is the
+    result's; and the result is the same with the trace switched off."""
+    problem = tiny_problem(seed, victim=victim)
+    best, _ = brute_force(problem)
+    seen: list[dict] = []
+    on = BACKENDS[backend](**opts).solve(problem, progress=seen.append)
+    off = BACKENDS[backend](**opts, trace=False).solve(problem)
+    trace = on.info["trace"]
+    assert seen == trace and len(trace) >= 3
+    assert "trace" not in off.info
+    assert trace[0]["stage"] == "start" and trace[0]["value"] == on.info["warm_objective"]
+    values = [t["value"] for t in trace]
+    assert all(b >= a for a, b in pairwise(values))
+    assert values[-1] <= best + 1e-9
+    assert any(t["stage"] == "round 0" for t in trace)  # the library's own callbacks
+    bounds = [t["bound"] for t in trace if t["bound"] is not None]
+    assert bounds and all(b >= best - 1e-6 for b in bounds)
+    assert all(b >= on.objective - 1e-9 for b in bounds)
+    assert all(b2 <= b1 for b1, b2 in pairwise(bounds))
+    assert bounds[-1] == pytest.approx(on.bound, abs=1e-12)
+    works = [t["work"] for t in trace]
+    assert all(b >= a for a, b in pairwise(works)) and works[-1] == on.work
+    assert (on.status, on.objective, on.bound, on.work) == \
+        (off.status, off.objective, off.bound, off.work)
+    assert all(np.array_equal(a, b) for a, b in zip(on.paths, off.paths))
 
 
 @pytest.mark.parametrize("backend", list(BACKENDS))

@@ -64,3 +64,21 @@ def test_the_solver_study_report_has_its_performance_profile(tmp_path, monkeypat
         (committed / "performance_measures.csv").read_text(encoding="utf-8")
     again = write_report(written.parent).read_text(encoding="utf-8")
     assert again == md  # rendering a rendered report changes nothing
+
+
+@pytest.mark.parametrize("name", ["cases/case1_layouts", "cases/case3_layouts"])
+def test_rejudged_ranks_are_ranks_within_each_scenario(name):
+    """Per scenario and seed the controllers' ranks are a ranking of them (they sum to
+    k (k + 1) / 2), also where a variant borrows the selfish runs of its base scenario."""
+    import csv
+    from collections import defaultdict
+
+    with open(RESULTS / name / "outcomes.csv", newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    groups: dict[tuple[str, str], list[float]] = defaultdict(list)
+    for r in rows:
+        groups[(r["scenario"], r["seed"])].append(float(r["rank"]))
+    assert groups
+    for key, ranks in groups.items():
+        k = len(ranks)
+        assert sum(ranks) == pytest.approx(k * (k + 1) / 2, abs=1e-4), key

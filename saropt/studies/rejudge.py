@@ -63,7 +63,8 @@ def scenes_of(d: Path, rep: Path, info: dict) -> dict[str, Scene]:
     borrow = info.get("borrow") or {}
     for n, src in borrow.items():
         if n in scenes and src in scenes:
-            lent = {c: v for c, v in scenes[src].values.items() if c not in scenes[n].values}
+            lent = {c: {s: dict(row) for s, row in v.items()}  # a copy: ranks are per scene
+                    for c, v in scenes[src].values.items() if c not in scenes[n].values}
             scenes[n].values.update(lent)
     fold_faults(scenes, {n: data.get(n, {}) for n in names})
     return scenes

@@ -12,10 +12,7 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
-
-import yaml
 
 from saropt.world.profiles import PAPER_MAX_EVALUATIONS
 
@@ -39,10 +36,11 @@ class Deviation:
 
 
 def _load() -> tuple[Deviation, ...]:
-    text = resources.files("saropt.studies").joinpath("claims", "deviations.yaml").read_text("utf-8")
+    from saropt.studies.claims import package_yaml
+
     fill = {"max_evaluations": PAPER_MAX_EVALUATIONS}
     return tuple(Deviation(**{k: str(v).format(**fill) for k, v in e.items()})
-                 for e in yaml.safe_load(text)["deviations"])
+                 for e in package_yaml("deviations")["deviations"])
 
 
 DEVIATIONS: tuple[Deviation, ...] = _load()
@@ -50,13 +48,12 @@ DEVIATIONS: tuple[Deviation, ...] = _load()
 
 
 def _table(profiles: list[str]) -> list[str]:
+    from saropt.studies.aggregate import md_table
+
     head = ["topic", "paper", *(f"here ({p} profile)" for p in profiles), "why", "sensitivity variant"]
-    out = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
-    for d in DEVIATIONS:
-        here = [d.paper_profile if p == "paper" else d.saropt for p in profiles]
-        out.append("| " + " | ".join([d.topic, d.paper, *here, d.reason,
-                                      f"`{d.variant}`" if d.variant else "-"]) + " |")
-    return out
+    return md_table(head, [[d.topic, d.paper, *(d.paper_profile if p == "paper" else d.saropt
+                                                  for p in profiles), d.reason,
+                            f"`{d.variant}`" if d.variant else "-"] for d in DEVIATIONS])
 
 
 def deviations_markdown(profiles: list[str]) -> list[str]:

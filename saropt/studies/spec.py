@@ -1,42 +1,12 @@
 """The study file: which scenarios, controllers, solvers and seeds to cross (strict schema).
 
-A study file is YAML with these keys (unknown keys are errors that name the key)::
-
-    name: paper-random            # label; also the default output folder name
-    description: "..."            # optional free text
-    base: default                 # `default` (the built-in general case), a scenario
-                                  # file path relative to this study file, or an
-                                  # inline scenario mapping
-    scenarios:                    # optional variants of the base, each with a name and
-      - name: dense               # deep-merged overrides (mappings merge, lists and
-        overrides: {victims: {random_count: 40}}   # scalars replace)
-        controllers: [cooperative]   # optional: run only these of the study's controllers
-        solvers: [milp]           # optional: run only these of the study's solvers
-        borrow: baseline          # optional: the report takes the other controllers'
-                                  # runs from this scenario (for a change that does
-                                  # not touch them)
-    seeds: {start: 1, count: 20}  # or a list: [3, 7, 11]
-    steps: 300                    # optional; default: the base scenario's steps
-    controllers: [cooperative, selfish]
-    solvers: [milp]               # optional; default: the base scenario's solver
-    time_limit_s: 1.0             # optional override of supervisor.time_limit_s
-    plots: true                   # per-run PNGs of `saropt solve` (about 0.4 s a run)
-    offline:                      # optional: the offline comparison on dumped problems
-      dump_dir: problems          # sub-folder of each dumping run's directory
-      from_solver: local          # only runs with this solver dump (default: all that call one)
-      solvers: [milp, search]     # the backends that solve every dumped problem
-      budgets: [small, default, large]   # their work-budget presets (deterministic)
-      max_per_run: 2              # optional: solve only this many problems of each dumping
-                                  # run, evenly spaced over the run (default: all)
-      time_limits_s: [1.0]        # optional, opt-in: wall-clock limits crossed with the
-                                  # budgets (the results then depend on the machine)
-
-After the runs, ``saropt study`` solves the dumped problems with every offline
-backend at every setting (:mod:`saropt.studies.offline`) and stores the tables in
-``offline/`` of the output folder.
-
-A solver only matters for controllers that call one (``needs_solver``: cooperative
-and pure MPC); the other controllers run once per seed, recorded with solver ``-``.
+The schema is :class:`StudySpec` (with :class:`Variant` and :class:`Offline`); every key,
+its type, default and meaning is in docs/study-format.md, generated from it.  A study runs
+its base scenario under each variant (deep-merged overrides), for every seed and
+controller; a solver only matters for controllers that call one (``needs_solver``:
+cooperative and pure MPC), the other controllers run once per seed, recorded with solver
+``-``.  After the runs, ``saropt study`` solves the problems the runs dumped with every
+offline backend at every setting (:mod:`saropt.studies.offline`) into ``offline/``.
 """
 
 from __future__ import annotations
@@ -48,6 +18,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import (
+    AfterValidator,
     BaseModel,
     ConfigDict,
     Field,
@@ -84,6 +55,19 @@ SafeName = Annotated[str, Strict(), Field(pattern=_NAME, max_length=80,
 Seconds = Annotated[float, Strict(), Field(gt=0, le=3600)]
 
 
+def _unique(v: list) -> list:
+    if len(set(v)) != len(v):
+        raise InputError("values must not repeat")
+    return v
+
+
+Controllers = Annotated[list[str], Field(min_length=1),
+                        AfterValidator(lambda v: _known_names(v, CONTROLLERS, "controller"))]
+Solvers = Annotated[list[str], Field(min_length=1),
+                    AfterValidator(lambda v: _known_names(v, SOLVERS, "solver"))]
+SolverName = Annotated[str, AfterValidator(lambda v: _known_names([v], SOLVERS, "solver")[0])]
+
+
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
@@ -107,22 +91,12 @@ class Variant(_Strict):
 
     name: SafeName
     overrides: dict[str, Any] = Field(default_factory=dict, description="deep-merged into the base")
-    controllers: Annotated[list[str], Field(min_length=1)] | None = Field(
+    controllers: Controllers | None = Field(
         None, description="the controllers this scenario runs (default: the study's)")
-    solvers: Annotated[list[str], Field(min_length=1)] | None = Field(
+    solvers: Solvers | None = Field(
         None, description="the backends its solver-calling controllers run with (default: the study's)")
     borrow: SafeName | None = Field(None, description="an earlier scenario whose runs of the other "
                                     "controllers the report uses for this one")
-
-    @field_validator("controllers")
-    @classmethod
-    def _known_controllers(cls, v):
-        return v if v is None else _known_names(v, CONTROLLERS, "controller")
-
-    @field_validator("solvers")
-    @classmethod
-    def _known_solvers(cls, v):
-        return v if v is None else _known_names(v, SOLVERS, "solver")
 
 
 Budget = Literal["small", "default", "large"]
@@ -139,39 +113,19 @@ class Offline(_Strict):
     """
 
     dump_dir: SafeName = Field("problems", description="the folder of each run the problems go to")
-    from_solver: str | None = Field(None, description="the solver of the runs that dump problems "
+    from_solver: SolverName | None = Field(None, description="the solver of the runs that dump problems "
                                     "(default: every run that calls a solver)")
-    solvers: Annotated[list[str], Field(min_length=1)] = Field(
-        description="the backends that solve every dumped problem")
-    budgets: Annotated[list[Budget], Field(min_length=1)] = Field(
+    solvers: Solvers = Field(description="the backends that solve every dumped problem")
+    budgets: Annotated[list[Budget], Field(min_length=1), AfterValidator(_unique)] = Field(
         ["default"], description="the work-budget presets each backend solves at")
     max_per_run: Annotated[int, Strict(), Field(ge=1, le=100000)] | None = Field(
         None, description="keep this many problems of each run, evenly spaced (default: all)")
-    time_limits_s: Annotated[list[Seconds], Field(min_length=1)] | None = Field(
+    time_limits_s: Annotated[list[Seconds], Field(min_length=1), AfterValidator(_unique)] | None = Field(
         None, description="opt-in wall-clock limits crossed with the budgets (default: none)")
-
-    @field_validator("solvers")
-    @classmethod
-    def _known(cls, v):
-        return _known_names(v, SOLVERS, "solver")
-
-    @field_validator("budgets", "time_limits_s")
-    @classmethod
-    def _unique(cls, v):
-        if v is not None and len(set(v)) != len(v):
-            raise InputError("values must not repeat")
-        return v
 
     def limits(self) -> list[float | None]:
         """The wall-clock settings: None (no clock) unless ``time_limits_s`` is given."""
         return [None] if self.time_limits_s is None else list(self.time_limits_s)
-
-    @field_validator("from_solver")
-    @classmethod
-    def _known_from(cls, v):
-        if v is not None:
-            _known_names([v], SOLVERS, "solver")
-        return v
 
 
 class StudySpec(_Strict):
@@ -188,9 +142,8 @@ class StudySpec(_Strict):
                                                  "{start, count} for start, start+1, ...")]
     steps: Annotated[int, Strict(), Field(ge=1, le=100000)] | None = Field(
         None, description="steps per run (default: the scenario's)")
-    controllers: Annotated[list[str], Field(min_length=1)] = Field(
-        description="the controllers every scenario runs")
-    solvers: Annotated[list[str], Field(min_length=1)] | None = Field(
+    controllers: Controllers = Field(description="the controllers every scenario runs")
+    solvers: Solvers | None = Field(
         None, description="the backends the solver-calling controllers run with, one run each "
         "(default: the scenario's solver)")
     time_limit_s: Seconds | None = Field(None, description="opt-in wall-clock limit per solver call "
@@ -198,16 +151,6 @@ class StudySpec(_Strict):
     plots: Annotated[bool, Strict()] = Field(True, description="write each run's PNG plots")
     offline: Offline | None = Field(None, description="the offline comparison of the backends on "
                                     "the problems the runs dump")
-
-    @field_validator("controllers")
-    @classmethod
-    def _known_controllers(cls, v):
-        return _known_names(v, CONTROLLERS, "controller")
-
-    @field_validator("solvers")
-    @classmethod
-    def _known_solvers(cls, v):
-        return v if v is None else _known_names(v, SOLVERS, "solver")
 
     @field_validator("seeds", mode="before")
     @classmethod

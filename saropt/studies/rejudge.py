@@ -6,7 +6,8 @@ folders.  :func:`rejudge` rebuilds the per-seed outcomes from these tables
 (:func:`saropt.studies.outcomes.scenes_from_tables`), judges the claims by the current
 rule and rewrites claims.csv, comparisons.csv, outcomes.csv and report.md; the
 report's scenario sections (figures and descriptive tables, which only the run folders
-could change) are kept as written.  The scenario files (faults, profile, the health
+could change) are kept as written, but for the performance profiles and measures of a
+stored offline comparison, rendered again from ``offline/compare.csv``.  The scenario files (faults, profile, the health
 freeze) come from the study file named in study.json, where it is found.
 """
 
@@ -18,7 +19,7 @@ from pathlib import Path
 from saropt.errors import InputError
 from saropt.output import atomic_write_bytes
 from saropt.studies.cases import case_number
-from saropt.studies.outcomes import Scene, scenes_from_tables
+from saropt.studies.outcomes import Scene, fold_faults, scenes_from_tables
 from saropt.studies.spec import load_study
 
 __all__ = ["rejudge", "stored_report"]
@@ -47,20 +48,9 @@ def _scenario_data(d: Path, info: dict) -> dict[str, dict]:
     return {}
 
 
-def _faulty(data: dict) -> bool:
-    f = data.get("faults", {}) or {}
-    return bool(f.get("supervisor_down") or f.get("solver_error_rate"))
-
-
-def _core(data: dict) -> dict:
-    return {k: v for k, v in data.items() if k not in ("name", "seed", "steps", "controller", "faults")}
-
-
 def scenes_of(d: Path, rep: Path, info: dict) -> dict[str, Scene]:
     """The study's scenes from its tables, a faulty cooperative-only scenario folded into
     its intact counterpart as ``cooperative_faults`` (as the full report does)."""
-    from saropt.studies.report import _with_faults
-
     with open(d / "results.csv", newline="", encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
     data = _scenario_data(d, info)
@@ -73,28 +63,40 @@ def scenes_of(d: Path, rep: Path, info: dict) -> dict[str, Scene]:
     borrow = info.get("borrow") or {}
     for n, src in borrow.items():
         if n in scenes and src in scenes:
-            lent = {c: v for c, v in scenes[src].values.items() if c not in scenes[n].values}
+            lent = {c: {s: dict(row) for s, row in v.items()}  # a copy: ranks are per scene
+                    for c, v in scenes[src].values.items() if c not in scenes[n].values}
             scenes[n].values.update(lent)
-    for n in names:
-        if n in scenes and _faulty(data.get(n, {})) and set(scenes[n].values) == {"cooperative"}:
-            base = next((m for m in names if m != n and m in scenes and not _faulty(data.get(m, {}))
-                         and _core(data[m]) == _core(data[n])), None)
-            if base is not None:
-                scenes[base] = _with_faults(scenes[base], scenes.pop(n), n)
+    fold_faults(scenes, {n: data.get(n, {}) for n in names})
     return scenes
+
+
+MEASURES_MARK = "### Performance profiles and shifted geometric means"
+
+
+def _with_measures(d: Path, rep: Path, body: str) -> str:
+    """The kept scenario sections with the performance measures of the stored offline
+    comparison (``offline/compare.csv``) at their end, rendered again from that table."""
+    from saropt.compare import measures_report
+    from saropt.studies.offline import OFFLINE_DIR
+
+    fresh = measures_report(d / OFFLINE_DIR / "compare.csv", rep)
+    if not fresh:
+        return body
+    kept = body[:body.index(MEASURES_MARK)] if MEASURES_MARK in body else body
+    return kept.rstrip("\n") + "\n\n" + "\n".join(fresh)
 
 
 def rejudge(d: Path, info: dict) -> Path:
     """Rewrite the claims of the stored report of ``d`` (see the module docstring)."""
+    from saropt.studies.claim_tables import (
+        across_md,
+        all_claims,
+        claims_md,
+        glance_md,
+        write_claim_tables,
+    )
     from saropt.studies.deviations import deviations_markdown
     from saropt.studies.outcomes import add_ranks
-    from saropt.studies.report import (
-        _across_md,
-        _all_claims,
-        _claims_md,
-        _glance,
-        _write_claim_tables,
-    )
     from saropt.studies.stats import RULE
 
     rep = stored_report(d)
@@ -103,20 +105,21 @@ def rejudge(d: Path, info: dict) -> Path:
     scenes = scenes_of(d, rep, info)
     for sc in scenes.values():
         add_ranks(sc.values)
-    claims, general = _all_claims(scenes)
-    _write_claim_tables(rep, claims, scenes.values())
+    claims, general = all_claims(scenes)
+    write_claim_tables(rep, claims, scenes.values())
     old = (rep / "report.md").read_text(encoding="utf-8")
     head = old[:old.index(RULE_MARK)] if RULE_MARK in old else old[:old.find(SCENARIO_MARK) + 1]
     body = old[old.index(SCENARIO_MARK) + 1:old.index(CLAIMS_MARK) + 1] if (
         SCENARIO_MARK in old and CLAIMS_MARK in old) else ""
+    body = _with_measures(d, rep, body)
     seeds = sorted({s for sc in scenes.values() for rows in sc.values.values() for s in rows})
     note = [("*The run folders of this study are not kept: the claims below were judged again from "
              "the stored tables (results.csv, detections.csv, certainty_over_time.csv, the "
              "case_stories CSVs) by the rule above; the scenario sections are those written from "
              "the run folders.*"), ""]
-    md = [head.rstrip("\n"), "", RULE, "", *_glance(claims, seeds), *note, body.rstrip("\n"), ""]
-    md += _claims_md(claims, scenes)
-    md += _across_md(general)
+    md = [head.rstrip("\n"), "", RULE, "", *glance_md(claims, seeds), *note, body.rstrip("\n"), ""]
+    md += claims_md(claims, scenes)
+    md += across_md(general)
     md += deviations_markdown(list(dict.fromkeys(sc.profile for sc in scenes.values())))
     files = old[old.index("\n## Files"):] if "\n## Files" in old else ""
     if "outcomes.csv" not in files:

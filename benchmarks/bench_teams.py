@@ -18,9 +18,12 @@ column-enumeration path of ``paths``, on problems dumped with ``--solver local``
    seconds per call (a call stops at the proof, so that is the time to 1 %), median
    gap; the gap-versus-work curve (median gap over the problems after each amount of
    counted work) and checks that no bound is below the best J any run found.
-4. ``--closed-loop``: runs the scenario (cooperative controller, ``paths`` at its
-   scenario's options) and reports the supervisor calls, the mean and max decision CPU
-   time per step and every call's status and gap.
+4. ``--closed-loop``: runs the scenario in this process (cooperative controller, one
+   ``paths`` instance at the scenario's options, updated by ``--options``) and prints every
+   call's status, gap, CPU time, work and the work after which it was within 1 %, then the
+   steps, calls, mean decision CPU per step, mean and max CPU per call, calls within 1 %,
+   the worst gap, the peak memory and the gap-versus-work curve over the calls;
+   ``--repeat`` runs it again and checks the trajectories are byte-identical.
 
 BLAS runs on one thread; CPU times are the process's (another process's load does not
 inflate them much, the wall clock it does).
@@ -41,6 +44,7 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+import yaml  # noqa: E402
 
 import saropt  # noqa: E402
 from saropt.formulations.problem import SupervisorProblem  # noqa: E402
@@ -141,27 +145,79 @@ def report(rows: list[dict], settings: list[str]) -> None:
         print("   ", b)
 
 
-def closed_loop(scenario: Path, steps: int | None) -> None:
-    out = OUT / "closed" / scenario.stem
-    cmd = SAROPT + ["solve", str(scenario), "--quiet", "--no-plots", "--out", str(out), "--force"]
-    if steps:
-        cmd += ["--steps", str(steps)]
-    w0 = time.perf_counter()
-    subprocess.run(cmd, check=True)
-    wall = time.perf_counter() - w0
-    m = json.loads((out / "metrics.json").read_text())
-    calls = [c for c in m["solver_stats"]]
-    gaps = [c["gap"] for c in calls if c.get("gap") is not None]
-    times = [c["time_s"] for c in calls]
-    print(f"{scenario.name}: {m['steps']} steps in {wall:.1f} s wall; {m['supervisor_calls']} "
-          f"supervisor calls ({m['supervisor_failures']} failed); mean decision time "
-          f"{m['mean_decision_time_s']:.2f} s wall, {m['mean_decision_cpu_s']:.2f} s CPU per step; "
-          f"longest call {max(times, default=0):.2f} s wall")
-    statuses: dict[str, int] = {}
+def _timed(solver, calls: list[dict]):
+    """``solver`` with its ``solve`` recording each call's CPU time, status, gap, work and trace."""
+    inner = solver.solve
+
+    def solve(problem, warm_start=None, **kw):
+        c0 = time.process_time()
+        res = inner(problem, warm_start, **kw)
+        calls.append({"step": int(problem.step), "cpu_s": time.process_time() - c0,
+                      "status": res.status.value, "gap": res.gap, "work": int(res.work),
+                      "J": res.objective, "bound": res.bound,
+                      "trace": [(int(t["work"]), t["value"], t["bound"])
+                                for t in res.info.get("trace", [])]})
+        return res
+
+    solver.solve = solve
+    return solver
+
+
+def _loop(scenario: Path, steps: int | None, options: dict) -> tuple[object, list[dict], float]:
+    from saropt.solvers.paths import PathsSolver
+
+    data = yaml.safe_load(scenario.read_text())
+    sup = dict(data.get("supervisor") or {})
+    opts = {**sup.pop("solver_options", {}), **options}
+    data["supervisor"] = sup
+    calls: list[dict] = []
+    solver = _timed(PathsSolver(**opts), calls)
+    c0 = time.process_time()
+    rec = saropt.run(data, solver=solver, steps=steps)
+    return rec, calls, time.process_time() - c0
+
+
+def _time_to(call: dict, gap: float) -> int | None:
+    """The work after which the call's certified gap was first within ``gap`` (None: never)."""
+    for w, v, b in call["trace"]:
+        if b is not None and (b - v) / max(abs(b), 1e-9) <= gap:
+            return w
+    return None
+
+
+def closed_loop(scenario: Path, steps: int | None, options: dict, repeat: bool) -> None:
+    """Run ``scenario`` in closed loop (``paths`` at its options updated by ``options``), in
+    this process; print every call and the summary; with ``repeat`` run it again and compare
+    the trajectories byte for byte."""
+    import resource
+
+    rec, calls, cpu = _loop(scenario, steps, options)
+    gaps = [c["gap"] for c in calls if c["gap"] is not None]
+    cpus = [c["cpu_s"] for c in calls]
+    print(f"{'step':>4s} {'status':8s} {'gap':>8s} {'cpu s':>7s} {'work':>9s} {'work to 1%':>10s}")
     for c in calls:
-        statuses[c["status"]] = statuses.get(c["status"], 0) + 1
-    print(f"  statuses {statuses}; gaps: median {np.median(gaps) if gaps else float('nan'):.4f}, "
-          f"max {max(gaps, default=float('nan')):.4f}")
+        t1 = _time_to(c, GAP)
+        print(f"{c['step']:4d} {c['status']:8s} {c['gap'] if c['gap'] is not None else float('nan'):8.4f} "
+              f"{c['cpu_s']:7.2f} {c['work']:9d} {t1 if t1 is not None else '-':>10}")
+    ok = sum(1 for g in gaps if g <= GAP + 1e-12)
+    steps_run = rec.positions.shape[0] - 1
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"{scenario.name}: {steps_run} steps, {len(calls)} supervisor calls; decision CPU per "
+          f"step mean {rec.metrics['mean_decision_cpu_s']:.2f} s; supervisor CPU per call mean "
+          f"{np.mean(cpus) if cpus else 0:.2f} s, max {max(cpus, default=0):.2f} s; "
+          f"{ok}/{len(gaps)} calls within {GAP:.0%}, worst gap {max(gaps, default=float('nan')):.4f}; "
+          f"run CPU {cpu:.1f} s; peak RSS {peak:.0f} MB")
+    print("gap versus work (median over the calls of the best certified gap after w units)")
+    curve_rows = [{"curve": [(w, (b - v) / max(abs(b), 1e-9)) for w, v, b in c["trace"]
+                             if b is not None]} for c in calls]
+    print(" ".join(f"{w:>9.0e}" for w in WORK_POINTS))
+    print(" ".join(f"{_curve_at(curve_rows, w):9.4f}" for w in WORK_POINTS))
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / f"closed_{scenario.stem}.json").write_text(json.dumps(calls))
+    if repeat:
+        again, _, _ = _loop(scenario, steps, options)
+        same = rec.positions.tobytes() == again.positions.tobytes()
+        print(f"re-run trajectories byte-identical: {same}")
 
 
 def main() -> None:
@@ -172,9 +228,13 @@ def main() -> None:
                     help="also solve every problem without branch-and-price, right after")
     ap.add_argument("--closed-loop", type=Path, help="a scenario to run in closed loop instead")
     ap.add_argument("--steps", type=int, help="steps of the closed loop")
+    ap.add_argument("--options", type=json.loads, default={},
+                    help="closed loop: JSON of paths options over the scenario's")
+    ap.add_argument("--repeat", action="store_true",
+                    help="closed loop: run it twice and compare the trajectories")
     args = ap.parse_args()
     if args.closed_loop:
-        closed_loop(args.closed_loop, args.steps)
+        closed_loop(args.closed_loop, args.steps, args.options, args.repeat)
         return
     settings = [s for s in args.settings.split(",") if s]
     unknown = sorted(set(settings) - set(SETTINGS))

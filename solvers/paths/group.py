@@ -152,13 +152,16 @@ class Group:
         self.adopt(cand, best_choice, best_v)
 
     def improve_incumbent(self) -> None:
-        """Coordinate ascent over the incumbent and pool columns, then best responses over
-        every path of one robot at a time (from the incumbent and from every robot's best
-        path, in the group's order and reversed)."""
+        """Coordinate ascent over the incumbent and pool columns, then (unless
+        ``advanced.best_responses`` is off) best responses over every path of one robot at a
+        time (from the incumbent and from every robot's best path, in the group's order and
+        reversed)."""
         s, g = self.search, self.robots
         k = len(g)
         cand = [concat_columns([s.inc_cols[i], s.pools[i]]) for i in g]
         self.ascend(cand, ([0] * k, [1] * k))
+        if not s.options.advanced.best_responses:
+            return
         rule = s.frames[g[0]].rule
         tops_start = list(s.paths)
         for i in g:  # (a pool cut short by its budget may be empty)

@@ -1,11 +1,21 @@
 """The primal side of a group: coordinate ascent over the column pool and large-neighbourhood
-search that re-optimises two robots at a time exactly while the others stay fixed.
+search that re-optimises two or three robots at a time exactly while the others stay fixed.
 
-A *move* picks the pair of robots whose current paths overlap most (the certainty counted
-twice, ``w2 sum_q z_q g_i(q) g_j(q)``), and solves their two-robot problem on the map the
-others leave (``z prod_{k != i, j} F_k``, eq. 1-3) with the pair search of the ``paths``
-backend (a ``paths`` solve of that two-robot problem), the victims the others claim blocked (hard exclusivity) or the result checked
-against their claims (chance version); a better pair is adopted.
+A *move* takes a set M of ``size`` robots and solves their problem on the map the others
+leave (``z prod_{k not in M} F_k``, eq. 1-3; J up to a constant) with the ``paths``
+backend at gap 1e-6 (the pair search for two robots, the master for three), the victims
+the others claim blocked (hard exclusivity) or the result checked against their claims
+(chance version); a better choice is adopted, so the search never returns worse than the
+paths it starts from.  The sub-solves skip the best-response heuristic
+(``advanced.best_responses``): they start from the current paths, which already are
+good, and their exact stage does the rest.
+
+*Order*: the sets whose current paths overlap most (the certainty counted twice,
+``w2 sum_q z_q g_i(q) g_j(q)``, summed over the set's pairs) first; a triple is a pair
+and the robot overlapping both most.  The search repeats from the most overlapping set
+after every improvement and stops when every set was re-optimised at the current paths
+without gain, after ``moves`` sub-solves, or when the work counted reaches ``total``.
+Everything is deterministic.
 """
 
 from __future__ import annotations
@@ -49,46 +59,72 @@ def _overlaps(st) -> np.ndarray:
     return team.w2 * (det * z) @ det.T
 
 
-def _pair_problem(st, i: int, j: int):
-    """The two-robot problem of group positions i, j with the other robots fixed."""
+def move_sets(over: np.ndarray, size: int) -> list[tuple[int, ...]]:
+    """The sets of ``size`` (2 or 3) group positions a move may re-optimise, most overlapping
+    first: every pair with a positive overlap, and for ``size`` 3 each such pair with the
+    robot overlapping both most (ties to the lower position; duplicates dropped)."""
+    k = len(over)
+    pairs = sorted(((-over[a, b], a, b) for a in range(k) for b in range(a + 1, k)
+                    if over[a, b] > 0))
+    if size == 2 or k < 3:
+        return [(a, b) for _, a, b in pairs]
+    seen, out = set(), []
+    for _, a, b in pairs:
+        link = over[a] + over[b]
+        link[[a, b]] = -np.inf
+        c = int(np.argmax(link))
+        trio = tuple(sorted((a, b, c)))
+        if trio not in seen:
+            seen.add(trio)
+            out.append((-(over[a, b] + over[a, c] + over[b, c]), trio))
+    return [t for _, t in sorted(out)]
+
+
+def _sub_problem(st, sel: tuple[int, ...]):
+    """The problem of the group positions ``sel`` with the group's other robots fixed."""
     pb, team = st.problem, st.team
     robots = team.robots
     rest = [st.problem.starts[r][None, :] for r in range(pb.n_robots)]
     for k, r in enumerate(robots):
-        if k not in (i, j):
+        if k not in sel:
             rest[r] = st.paths[k]
     z_left = predicted_uncertainty(pb, rest)
     blocked = np.array(pb.obstacles)
     rule = team.rule
     if rule.n and not rule.chance:
-        others = [st.paths[k][1:] for k in range(team.size) if k not in (i, j)]
+        others = [st.paths[k][1:] for k in range(team.size) if k not in sel]
         for cell in rule.cells:
             if any((o == cell).all(axis=1).any() for o in others if len(o)):
                 blocked[cell[0], cell[1]] = True
-    sel = [robots[i], robots[j]]
-    return dataclasses.replace(pb, starts=pb.starts[sel], radius=pb.radius[sel], eta=pb.eta[sel],
-                               priority=pb.priority[sel], z=z_left, obstacles=blocked)
+    idx = [robots[k] for k in sel]
+    return dataclasses.replace(pb, starts=pb.starts[idx], radius=pb.radius[idx], eta=pb.eta[idx],
+                               priority=pb.priority[idx], z=z_left, obstacles=blocked)
 
 
-def neighbourhood_search(st, moves: int, work: int = 20_000_000) -> int:
-    """Up to ``moves`` pair re-optimisations (most-overlapping pairs first, each pair once),
-    each a ``paths`` solve of the two-robot problem with work budget ``work``; returns the
-    work they counted."""
+def neighbourhood_search(st, moves: int, work: int = 20_000_000, size: int = 2,
+                         total: int | None = None) -> int:
+    """Up to ``moves`` exact re-optimisations of ``size`` robots (see the module docstring),
+    each a ``paths`` solve with work budget ``work``, until the work counted reaches
+    ``total`` (None: no limit); returns the work they counted."""
     from saropt.solvers.paths.solver import PathsSolver  # (the backend imports this module)
 
-    solver = PathsSolver(gap_tol=1e-6, work=work)
-    over = _overlaps(st)
-    k = st.team.size
-    order = sorted(((over[a, b], a, b) for a in range(k) for b in range(a + 1, k)), reverse=True)
-    used = 0
-    for _, i, j in order[:moves]:
-        sub = _pair_problem(st, i, j)
-        out = solver.solve(sub, [st.paths[i], st.paths[j]])
+    solver = PathsSolver(gap_tol=1e-6, work=work,
+                         advanced={"best_responses": False, "team_memory": False})
+    used, done, tried = 0, 0, set()
+    while done < moves and (total is None or used < total):
+        state = b"".join(np.ascontiguousarray(p).tobytes() for p in st.paths)
+        sel = next((m for m in move_sets(_overlaps(st), size) if (m, state) not in tried), None)
+        if sel is None:
+            break
+        tried.add((sel, state))
+        done += 1
+        out = solver.solve(_sub_problem(st, sel), [st.paths[k] for k in sel])
+        used += int(out.work)
         if not out.status.has_solution:
             continue
-        used += int(out.work)
         trial = list(st.paths)
-        trial[i], trial[j] = out.paths
+        for k, p in zip(sel, out.paths):
+            trial[k] = p
         if feasible(st.team, trial):
             st.offer(trial)
     return used

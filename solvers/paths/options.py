@@ -88,9 +88,19 @@ class PathsAdvanced(BaseModel):
                                         "unproven).")
     team_nodes: int = Field(200, ge=1, description="Branch-and-bound nodes of one "
                             "branch-and-price group.")
-    team_lns: int | None = Field(None, ge=0, description="Pair moves of the neighbourhood "
-                                 "search of one branch-and-price group (None: as many as it "
-                                 "has robots).")
+    team_lns: int | None = Field(None, ge=0, description="Moves (exact re-optimisations of "
+                                 "team_lns_size robots, the others fixed) of the "
+                                 "neighbourhood search of one branch-and-price group (None: "
+                                 "as many as it has robots).")
+    team_lns_size: Literal[2, 3] = Field(2, description="Robots one move of that "
+                                         "neighbourhood search re-optimises together.")
+    team_lns_work: int | None = Field(None, ge=1, description="Work of one group's whole "
+                                      "neighbourhood search (None: W / 20 times the group's "
+                                      "robots); each move may use W / 20.")
+    best_responses: bool = Field(True, description="Run the best-response heuristic (best "
+                                 "paths of one robot on the map the others leave, every "
+                                 "robot in turn) on the incumbent of a group of two or more "
+                                 "robots.")
     team_memory: bool = Field(True, description="Start a call from the previous call's paths "
                               "shifted by the steps between them and its multipliers (one "
                               "solver instance, a later step).")

@@ -78,7 +78,10 @@ def team_budget(search, size: int) -> TeamBudget:
                       max_labels=max(opts.work // 50, 1),
                       max_columns=adv.team_columns_per_robot * size, max_nodes=adv.team_nodes,
                       lns_moves=size if adv.team_lns is None else adv.team_lns,
-                      lns_work=max(opts.work // 20, 1), seed=opts.seed, threads=opts.threads)
+                      lns_work=max(opts.work // 20, 1), lns_size=adv.team_lns_size,
+                      lns_total=(max(opts.work // 20, 1) * size if adv.team_lns_work is None
+                                 else adv.team_lns_work),
+                      seed=opts.seed, threads=opts.threads)
 
 
 class TeamGroup(Group):

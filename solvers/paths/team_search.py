@@ -43,7 +43,8 @@ class TeamBudget:
     LPs and ``per_round`` columns per robot and round of the column generation;
     ``max_labels`` labels per pricing search; ``max_columns`` columns the reduced-cost
     enumeration may leave for the branch and bound, which gets ``max_nodes`` nodes;
-    ``lns_moves`` pair re-optimisations of ``lns_work`` work units each;
+    ``lns_moves`` re-optimisations of ``lns_size`` robots of ``lns_work`` work units each,
+    ``lns_total`` work units in all (None: no limit);
     ``stall`` the relative bound change below which the generation stops early."""
 
     pool: int = 16
@@ -54,6 +55,8 @@ class TeamBudget:
     max_nodes: int = 2_000
     lns_moves: int = 0
     lns_work: int = 20_000_000
+    lns_size: int = 2
+    lns_total: int | None = None
     stall: float = 1e-5
     seed: int = 0
     threads: int = 1
@@ -244,7 +247,8 @@ def _priced_stages(st: _State, pool: ColumnPool, tol, budget: TeamBudget, info: 
     ascend(st, pool, [heavy, [0] * team.size])
     st.cap(st.bound, "restricted")
     if budget.lns_moves and st.bound > st.value + tol(st.value):
-        st.work["lns_work"] += neighbourhood_search(st, budget.lns_moves, budget.lns_work)
+        st.work["lns_work"] += neighbourhood_search(st, budget.lns_moves, budget.lns_work,
+                                                    budget.lns_size, budget.lns_total)
         st.cap(st.bound, "lns")
     if polish is not None and st.bound > st.value + tol(st.value):
         st.offer(polish(list(st.paths), st.value))

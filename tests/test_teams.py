@@ -13,7 +13,10 @@ from saropt.formulations.path_lagrange import cell_terms
 from saropt.formulations.path_set import constant_term
 from saropt.formulations.problem import SupervisorProblem
 from saropt.solvers.paths.team_colgen import ColumnPool, column_generation, price_all
-from saropt.solvers.paths.team_search import TeamBudget, solve_team
+from saropt.solvers.paths.team_search import TeamBudget, _State, solve_team
+from saropt.solvers.paths.neighbourhood import (_overlaps, _potential, feasible, move_sets,
+                                               neighbourhood_search)
+from saropt.solvers.paths.enumerate import enumerate_paths
 from saropt.solvers.paths.frame import robot_frame
 from saropt.solvers.paths.pricing import best_paths, dual_map, reduced_value_of
 from saropt.solvers.paths.team import make_team
@@ -191,6 +194,47 @@ def test_branch_and_price_optimum_equals_brute_force(seed: int) -> None:
     assert res.bound >= best - 1e-9
     assert abs(res.value - best) <= 1e-9 * (1.0 + abs(best))
     assert abs(evaluate(problem, res.paths).objective - constant_term(problem) - res.value) <= 1e-9
+
+
+def test_move_sets_most_overlapping_first() -> None:
+    over = np.array([[0.0, 3.0, 1.0, 0.0],
+                     [3.0, 0.0, 0.0, 2.0],
+                     [1.0, 0.0, 0.0, 0.5],
+                     [0.0, 2.0, 0.5, 0.0]])
+    assert move_sets(over, 2) == [(0, 1), (1, 3), (0, 2), (2, 3)]
+    # (0,1)+2 (links 1) and +3 (links 2): 3 wins, 3+0+2 = 5; (1,3)+0: the same trio;
+    # (0,2)+1 (3): (0,1,2) worth 3+1+0 = 4; (2,3)+1 (2): (1,2,3) worth 0+2+0.5 = 2.5
+    assert move_sets(over, 3) == [(0, 1, 3), (0, 1, 2), (1, 2, 3)]
+
+
+@pytest.mark.parametrize("seed", [s for s in SEEDS if s % 3 == 0])
+def test_neighbourhood_search_of_the_whole_group_is_exact(seed: int) -> None:
+    """Three robots re-optimised together by one move reach the brute-force optimum when
+    they can interact (else no move applies); never worse than the start; deterministic."""
+    problem = team_instance(seed)
+    best = brute(seed) - constant_term(problem)
+    team, frames = _team(problem)
+    tops = [enumerate_paths(problem, i, keep_top=1, frame=frames[i]).path(0)
+            for i in range(problem.n_robots)]
+    start = tops if feasible(team, tops) else [problem.starts[i][None, :]
+                                               for i in range(problem.n_robots)]
+    runs = []
+    for _ in range(2):
+        st = _State(problem, team, start, None, None)
+        first = st.value
+        neighbourhood_search(st, moves=5, size=3)
+        runs.append(st)
+        assert st.value >= first
+        assert st.value <= best + 1e-9 * (1.0 + abs(best))
+        assert abs(evaluate(problem, st.paths).objective - constant_term(problem)
+                   - st.value) <= 1e-9
+    a, b = runs
+    assert all((p == q).all() for p, q in zip(a.paths, b.paths))
+    final = _State(problem, team, a.paths, None, None)
+    if move_sets(_overlaps(final), 3, _potential(team)):
+        # the trio was re-optimised at the final paths without gain: they are optimal
+        scale = 1.0 + abs(best) + abs(constant_term(problem))
+        assert a.value >= best - 2e-6 * scale
 
 
 def _team_scenario() -> dict:

@@ -11,8 +11,9 @@ paths it starts from.  The sub-solves skip the best-response heuristic
 good, and their exact stage does the rest.
 
 *Order*: the sets whose current paths overlap most (the certainty counted twice,
-``w2 sum_q z_q g_i(q) g_j(q)``, summed over the set's pairs) first; a triple is a pair
-and the robot overlapping both most.  The search repeats from the most overlapping set
+``w2 sum_q z_q g_i(q) g_j(q)``, summed over the set's pairs) first, then those that could
+interact most whatever their paths (the uncertainty on the shared cells both can sense,
+the victims both can claim); a triple is a pair and the robot interacting with both most.  The search repeats from the most overlapping set
 after every improvement and stops when every set was re-optimised at the current paths
 without gain, after ``moves`` sub-solves, or when the work counted reaches ``total``.
 Everything is deterministic.
@@ -59,25 +60,44 @@ def _overlaps(st) -> np.ndarray:
     return team.w2 * (det * z) @ det.T
 
 
-def move_sets(over: np.ndarray, size: int) -> list[tuple[int, ...]]:
-    """The sets of ``size`` (2 or 3) group positions a move may re-optimise, most overlapping
-    first: every pair with a positive overlap, and for ``size`` 3 each such pair with the
-    robot overlapping both most (ties to the lower position; duplicates dropped)."""
+def _potential(team) -> np.ndarray:
+    """``(k, k)`` how much each pair of robots could interact whatever their paths: the
+    uncertainty on the shared cells both can sense, plus one per victim both can claim."""
+    k = team.size
+    on = np.zeros((k, team.n_cells))
+    for r in range(k):
+        on[r, team.pos[r]] = 1.0
+    out = (on * team.z) @ on.T
+    if len(team.victims):
+        claim = team.rule.claimable[team.victims][:, list(team.robots)].astype(float)
+        out += claim.T @ claim
+    return out
+
+
+def move_sets(over: np.ndarray, size: int, potential: np.ndarray | None = None
+              ) -> list[tuple[int, ...]]:
+    """The sets of ``size`` (2 or 3) group positions a move may re-optimise, most
+    interacting first: every pair with a positive overlap ``over`` of its current paths or
+    a positive ``potential`` (ordered by overlap, then potential), and for ``size`` 3 each
+    such pair with the robot interacting most with both (ties to the lower position;
+    duplicates dropped)."""
     k = len(over)
-    pairs = sorted(((-over[a, b], a, b) for a in range(k) for b in range(a + 1, k)
-                    if over[a, b] > 0))
+    pot = np.zeros_like(over) if potential is None else potential
+    pairs = sorted(((-over[a, b], -pot[a, b], a, b) for a in range(k) for b in range(a + 1, k)
+                    if over[a, b] > 0 or pot[a, b] > 0))
     if size == 2 or k < 3:
-        return [(a, b) for _, a, b in pairs]
+        return [(a, b) for *_, a, b in pairs]
     seen, out = set(), []
-    for _, a, b in pairs:
-        link = over[a] + over[b]
-        link[[a, b]] = -np.inf
-        c = int(np.argmax(link))
+    for *_, a, b in pairs:
+        link, link_pot = over[a] + over[b], pot[a] + pot[b]
+        link[[a, b]] = link_pot[[a, b]] = -np.inf
+        c = int(np.lexsort((np.arange(k), -link_pot, -link))[0])
         trio = tuple(sorted((a, b, c)))
         if trio not in seen:
             seen.add(trio)
-            out.append((-(over[a, b] + over[a, c] + over[b, c]), trio))
-    return [t for _, t in sorted(out)]
+            out.append((-(over[a, b] + over[a, c] + over[b, c]),
+                        -(pot[a, b] + pot[a, c] + pot[b, c]), trio))
+    return [t for *_, t in sorted(out)]
 
 
 def _sub_problem(st, sel: tuple[int, ...]):
@@ -111,9 +131,10 @@ def neighbourhood_search(st, moves: int, work: int = 20_000_000, size: int = 2,
     solver = PathsSolver(gap_tol=1e-6, work=work,
                          advanced={"best_responses": False, "team_memory": False})
     used, done, tried = 0, 0, set()
+    potential = _potential(st.team)
     while done < moves and (total is None or used < total):
         state = b"".join(np.ascontiguousarray(p).tobytes() for p in st.paths)
-        sel = next((m for m in move_sets(_overlaps(st), size) if (m, state) not in tried), None)
+        sel = next((m for m in move_sets(_overlaps(st), size, potential) if (m, state) not in tried), None)
         if sel is None:
             break
         tried.add((sel, state))

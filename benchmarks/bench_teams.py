@@ -157,10 +157,18 @@ def _timed(solver, calls: list[dict]):
                       "J": res.objective, "bound": res.bound,
                       "trace": [(int(t["work"]), t["value"], t["bound"])
                                 for t in res.info.get("trace", [])]})
+        print(_call_line(calls[-1]), flush=True)
         return res
 
     solver.solve = solve
     return solver
+
+
+def _call_line(c: dict) -> str:
+    t1 = _time_to(c, GAP)
+    gap = c["gap"] if c["gap"] is not None else float("nan")
+    return (f"{c['step']:4d} {c['status']:8s} {gap:8.4f} {c['cpu_s']:7.2f} {c['work']:9d} "
+            f"{t1 if t1 is not None else '-':>10}")
 
 
 def _loop(scenario: Path, steps: int | None, options: dict) -> tuple[object, list[dict], float]:
@@ -191,14 +199,10 @@ def closed_loop(scenario: Path, steps: int | None, options: dict, repeat: bool) 
     the trajectories byte for byte."""
     import resource
 
+    print(f"{'step':>4s} {'status':8s} {'gap':>8s} {'cpu s':>7s} {'work':>9s} {'work to 1%':>10s}")
     rec, calls, cpu = _loop(scenario, steps, options)
     gaps = [c["gap"] for c in calls if c["gap"] is not None]
     cpus = [c["cpu_s"] for c in calls]
-    print(f"{'step':>4s} {'status':8s} {'gap':>8s} {'cpu s':>7s} {'work':>9s} {'work to 1%':>10s}")
-    for c in calls:
-        t1 = _time_to(c, GAP)
-        print(f"{c['step']:4d} {c['status']:8s} {c['gap'] if c['gap'] is not None else float('nan'):8.4f} "
-              f"{c['cpu_s']:7.2f} {c['work']:9d} {t1 if t1 is not None else '-':>10}")
     ok = sum(1 for g in gaps if g <= GAP + 1e-12)
     steps_run = rec.positions.shape[0] - 1
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
@@ -215,6 +219,7 @@ def closed_loop(scenario: Path, steps: int | None, options: dict, repeat: bool) 
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / f"closed_{scenario.stem}.json").write_text(json.dumps(calls))
     if repeat:
+        print("re-run:")
         again, _, _ = _loop(scenario, steps, options)
         same = rec.positions.tobytes() == again.positions.tobytes()
         print(f"re-run trajectories byte-identical: {same}")

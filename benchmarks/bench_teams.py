@@ -16,7 +16,7 @@ column-enumeration path of ``paths``, on problems dumped with ``--solver local``
    stages), so that the ratio of the two comes from one run.
 3. Prints per setting and method: problems, proven within 1 %, median and max CPU
    seconds per call (a call stops at the proof, so that is the time to 1 %), median
-   gap; the gap-versus-work curve (median gap over the problems after each amount of
+   gap, median work to a certified 1 %; the gap-versus-work curve (median gap over the problems after each amount of
    counted work) and checks that no bound is below the best J any run found.
 4. ``--closed-loop``: runs the scenario in this process (cooperative controller, one
    ``paths`` instance at the scenario's options, updated by ``--options``) and prints every
@@ -105,6 +105,11 @@ def solve(f: Path, method: str) -> dict:
             "work": res.work, "curve": curve}
 
 
+def _work_to(curve: list[tuple[int, float]], gap: float) -> float:
+    """The work after which a certified gap of ``gap`` was first reached (inf: never)."""
+    return next((float(w) for w, g in curve if g <= gap), np.inf)
+
+
 def _curve_at(rows: list[dict], w: int) -> float:
     gaps = []
     for r in rows:
@@ -115,7 +120,7 @@ def _curve_at(rows: list[dict], w: int) -> float:
 
 def report(rows: list[dict], settings: list[str]) -> None:
     print(f"\n{'setting':34s} {'method':6s} {'probs':>5s} {'<=1%':>6s} {'median s':>9s} "
-          f"{'max s':>7s} {'med gap':>8s} {'target':>7s}")
+          f"{'max s':>7s} {'med gap':>8s} {'target':>7s} {'med work to 1%':>15s}")
     for s in settings:
         for method in ("new", "old"):
             rs = [r for r in rows if r["setting"] == s and r["method"] == method]
@@ -125,7 +130,8 @@ def report(rows: list[dict], settings: list[str]) -> None:
             ok = sum(r["proved"] for r in rs)
             print(f"{SETTINGS[s][1]:34s} {method:6s} {len(rs):5d} {ok:3d}/{len(rs):<2d} "
                   f"{np.median(cpu):9.2f} {np.max(cpu):7.2f} "
-                  f"{np.median([r['gap'] for r in rs]):8.4f} {SETTINGS[s][2]:7.1f}")
+                  f"{np.median([r['gap'] for r in rs]):8.4f} {SETTINGS[s][2]:7.1f} "
+                  f"{np.median([_work_to(r['curve'], GAP) for r in rs]):15.3g}")
     print("\ngap versus work (median over the problems of the best certified gap after w units)")
     print(f"{'setting':14s} {'method':6s} " + " ".join(f"{w:>9.0e}" for w in WORK_POINTS))
     for s in settings:
@@ -187,10 +193,9 @@ def _loop(scenario: Path, steps: int | None, options: dict) -> tuple[object, lis
 
 def _time_to(call: dict, gap: float) -> int | None:
     """The work after which the call's certified gap was first within ``gap`` (None: never)."""
-    for w, v, b in call["trace"]:
-        if b is not None and (b - v) / max(abs(b), 1e-9) <= gap:
-            return w
-    return None
+    w = _work_to([(w, (b - v) / max(abs(b), 1e-9)) for w, v, b in call["trace"]
+                  if b is not None], gap)
+    return None if w == np.inf else int(w)
 
 
 def closed_loop(scenario: Path, steps: int | None, options: dict, repeat: bool) -> None:

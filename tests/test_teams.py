@@ -250,19 +250,21 @@ def _team_scenario() -> dict:
 @pytest.mark.slow
 def test_warm_started_closed_loop_decides_as_cold_calls() -> None:
     """At gap_tol 1e-6 a solver instance that starts each call from the previous call's paths
-    and multipliers moves the robots exactly as one that starts every call cold."""
+    and multipliers moves the robots exactly as one that starts every call cold, and a
+    re-run of the warm-started closed loop gives byte-identical trajectories."""
     import saropt
     from saropt.solvers.paths import PathsSolver
 
     runs = []
-    for memory in (True, False):
+    for memory in (True, False, True):
         solver = PathsSolver(gap_tol=1e-6, advanced={"teams_from": 4, "team_memory": memory})
         runs.append(saropt.run(_team_scenario(), solver=solver))
         if memory:
             assert solver._team_memory.step is not None  # the memory was kept
             assert solver._team_memory.duals
-    warm, cold = runs
+    warm, cold, again = runs
     assert int(warm.conflict.sum()) >= 3
     np.testing.assert_array_equal(warm.positions, cold.positions)
+    assert warm.positions.tobytes() == again.positions.tobytes()  # a re-run is byte-identical
     calls = [c for c in warm.metrics["solver_stats"] if c["solver"] == "paths"]
     assert calls and all(c["status"] == "optimal" for c in calls)

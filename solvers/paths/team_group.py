@@ -8,6 +8,13 @@ reduced-cost enumeration and branch and bound over the columns it leaves.  No co
 set of the group is enumerated up front (the fixing test, the response bounds and the
 master over ~10^5 columns of :class:`Group` are not needed).
 
+*Tolerance*: the groups are solved in order; a group may leave ``0.99 * gap_tol * |J|``
+(J the current incumbent) minus the gaps the groups before it left, minus an equal share
+``0.99 * gap_tol * |J| / m`` (m the groups of two or more robots) for each such group
+after it (a group of two or three robots: the larger of that and its own ``tau``), and never
+less than that share; so the last group gets whatever the others
+did not use, and the call's gap is within ``gap_tol`` when every group meets its own.
+
 Budgets scale with the group (:func:`team_budget`): per pricing search ``W / 50``
 labels, at most ``team_columns_per_robot`` columns per robot left for the branch and
 bound, ``team_nodes`` nodes, and as many pair moves of the neighbourhood search as the
@@ -92,10 +99,16 @@ class TeamGroup(Group):
         team = make_team(self.robots, [s.frames[i] for i in self.robots],
                          s.problem.z.ravel(), s.problem.w2)
         multi = max(1, sum(1 for g in s.groups if len(g.robots) > 1))
+        at = next(k for k, g in enumerate(s.groups) if g is self)
+        before, after = s.groups[:at], s.groups[at + 1:]
+        later = sum(1 for g in after if len(g.robots) > 1)
 
         def tolerance(v: float) -> float:
             others = sum(g.value for g in s.groups if g is not self)
-            return 0.99 * s.options.gap_tol * abs(s.const + others + v) / multi
+            total = 0.99 * s.options.gap_tol * abs(s.const + others + v)
+            share = total / multi
+            left = total - sum(g.bound - g.value for g in before) - later * max(share, s.tau)
+            return max(share, left)
 
         def note(stage: str, value: float, bound: float, _work: int) -> None:
             self.value = max(self.value, value)

@@ -384,3 +384,29 @@ def test_branch_and_price_alone_equals_brute_force(seed: int) -> None:
     assert value <= best + 1e-9
     assert value >= best - 1e-7 * (1.0 + abs(best))
     assert res.bound <= value + 1e-7 * (1.0 + abs(value)) + 1e-12
+
+
+@pytest.mark.parametrize("seed", SEEDS[:12])
+@pytest.mark.parametrize("rel_tol", [0.05, 0.5])
+def test_branch_and_bound_bound_counts_the_nodes_it_prunes(seed: int, rel_tol: float) -> None:
+    """With a loose tolerance the tree prunes nodes whose bound lies within it of the best
+    value; the bound it returns still covers them: never below the brute-force optimum."""
+    from saropt.solvers.paths.branching import branch_and_bound
+
+    problem = team_instance(seed)
+    best = brute(seed) - constant_term(problem)
+    assert np.isfinite(best)
+    team, frames = _team(problem)
+    per = [simple_paths(problem, i) for i in range(problem.n_robots)]
+    cols = [columns_of(fr, p) for fr, p in zip(frames, per)]
+
+    def value_of(choice):
+        paths = [c.path(k) for c, k in zip(cols, choice)]
+        ev = evaluate(problem, paths)
+        return ev.objective - constant_term(problem) if ev.feasible else None
+
+    tol = rel_tol * (1.0 + abs(best))
+    res = branch_and_bound(team, cols, value_of, -np.inf, tol, 500, 0, 1)
+    assert res.bound >= best - 1e-9
+    if res.finished:
+        assert res.value >= best - tol - 1e-9

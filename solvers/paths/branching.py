@@ -163,6 +163,7 @@ def branch_and_bound(team: Team, cols: list[RobotPaths], value_of, known: float,
     best_v, best = known, None
     heap: list = [(-np.inf, 0, [np.ones(len(c), dtype=bool) for c in cols])]
     counter = nodes = lps = 0
+    dropped = -np.inf  # the largest bound of a node closed without branching (pruned)
     while heap:
         key, _, allowed = heap[0]
         if -key <= best_v + abs_tol or nodes >= max_nodes:
@@ -180,11 +181,13 @@ def branch_and_bound(team: Team, cols: list[RobotPaths], value_of, known: float,
         if v is not None and v > best_v:
             best_v, best = v, choice
         node_bound = min(node_bound, -key)
-        if node_bound > best_v + abs_tol:
+        if node_bound <= best_v + abs_tol:
+            dropped = max(dropped, node_bound)
+        else:
             cut = _branch_cell(tree, weights) or _branch_column(allowed, choice)
-            if cut is None and v is not None:
-                node_bound = v  # a single choice: its exact value
-            elif cut is not None:
+            if cut is None:  # a single choice: its exact value (-inf when it is infeasible)
+                dropped = max(dropped, v if v is not None else -np.inf)
+            else:
                 k, keep = cut
                 for side in (keep, ~keep):
                     child = [a.copy() for a in allowed]
@@ -194,9 +197,11 @@ def branch_and_bound(team: Team, cols: list[RobotPaths], value_of, known: float,
                     if first > best_v + abs_tol:
                         counter += 1
                         heapq.heappush(heap, (-first, counter, child))
+                    else:
+                        dropped = max(dropped, first)
         if on_node is not None:
-            on_node(nodes, max(max((-h[0] for h in heap), default=-np.inf), best_v))
+            on_node(nodes, max(max((-h[0] for h in heap), default=-np.inf), dropped, best_v))
     open_bound = max((-h[0] for h in heap), default=-np.inf)
     if open_bound <= best_v + abs_tol:
         heap = []
-    return BranchOutcome(best, best_v, max(open_bound, best_v), nodes, lps, not heap)
+    return BranchOutcome(best, best_v, max(open_bound, dropped, best_v), nodes, lps, not heap)

@@ -11,6 +11,7 @@ extra      libraries                     what needs them
 ``dask``   dask[distributed]             ``saropt study --executor dask``
 ``env``    gymnasium, pettingzoo         :mod:`saropt.env`
 ``video``  imageio-ffmpeg                MP4 animations
+``fast``   numba                         ``EnvConfig(kernels="numba")``: compiled env steps
 ``all``    every one of the above
 =========  ============================  ==============================================
 
@@ -28,6 +29,7 @@ EXTRAS: dict[str, tuple[str, ...]] = {
     "dask": ("dask", "distributed"),
     "env": ("gymnasium", "pettingzoo"),
     "video": ("imageio_ffmpeg",),
+    "fast": ("numba",),
 }
 """extra name -> the import names of the libraries it installs."""
 

@@ -402,6 +402,11 @@ class Simulation:
             k, self._cells, walk.cells, self.victim_health, walk.occupied(self._cells))
         if not len(robots):
             return StepResult(k, (), ())
+        return self._detect(k, robots, victims)
+
+    def _detect(self, k: int, robots: np.ndarray, victims: np.ndarray) -> StepResult:
+        """Step 4 for the (robot, victim) pairs that share a cell (robot-major): the new
+        detections, the victims found for the first time, and V_i keeping them."""
         new: list[Detection] = []
         newly: list[int] = []
         for i, v in zip(robots.tolist(), victims.tolist()):

@@ -75,6 +75,11 @@ class EnvConfig(_Strict):
       updates in place (each ``reset`` starts a new buffer), so copy what you keep
       (``obs.copy()``); True: new arrays on every call.  :class:`saropt.env.SarGymEnv`
       always returns a new array (Gymnasium's env checker requires it).
+    - ``kernels``: ``"numpy"`` (default): every step in numpy; ``"numba"``: the
+      single environment's step (scans, the victims' walk, the victim maps) and its
+      egocentric windows in compiled kernels (:mod:`saropt.env.kernels`; needs numba,
+      ``pip install "saropt[fast]"``), the same observations, rewards and world state
+      bit for bit; the first use in a process compiles them (cached on disk).
     """
 
     reward: RewardConfig = RewardConfig()
@@ -85,6 +90,7 @@ class EnvConfig(_Strict):
     action_mask: bool = True
     render_cell_px: Annotated[int, Field(ge=1, le=64)] = 8
     copy_observations: bool = False
+    kernels: Literal["numpy", "numba"] = "numpy"
 
     @field_validator("channels")
     @classmethod

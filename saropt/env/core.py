@@ -102,6 +102,10 @@ class EnvCore:
         self._unit_weight = r.certainty_weight == 1.0
         self._penalty = bool(r.illegal_move_penalty)
         self._arange = np.arange(self.n)
+        self._compiled = None
+        if self.config.kernels == "numba" and not self.reference:
+            from saropt.env.compiled import CompiledStep
+            self._compiled = CompiledStep(self.config.channels, self.config.obs_radius)
         self._buffers()
         self._start_episode()
 
@@ -171,22 +175,15 @@ class EnvCore:
         ``check`` as in :meth:`saropt.simulation.Simulation.step_moves`.
         """
         sim = self.sim
-        result, illegal = sim.step_moves(moves, check)
-        r = self._reward
-        if self._own_scope:
-            scan = sim.knowledge.last_scan
-            if scan is not None and self.n == 1:       # summed as for N > 1 (and the vector envs)
-                gain = np.add.reduceat(scan[1] - scan[2], _FIRST)
-            else:
-                gain = sim.knowledge.scan_gain()        # C_i gained, from the scanned cells
-            if gain is None:                            # reference: the maps' sums
-                own = sim.local_certainty()
-                gain = own - self._own
-                self._own = own
+        if self._compiled is not None:
+            if check:
+                moves = self._checked(moves)
+            result, illegal, gain = self._compiled.step_moves(sim, moves)
         else:
-            team = sim.total_certainty()
-            gain = np.full(self.n, team - self._team)
-            self._team = team
+            result, illegal = sim.step_moves(moves, check)
+            gain = None
+        r = self._reward
+        gain = self._gain(gain if self._own_scope else None)
         rewards = gain if self._unit_weight else r.certainty_weight * gain
         if result.newly_found and r.victim_bonus:
             for d in result.detections:
@@ -194,11 +191,44 @@ class EnvCore:
                     rewards[d.robot] += r.victim_bonus
         if self._penalty:
             rewards -= r.illegal_move_penalty * illegal
-        self._update()
+        if self._compiled is not None and self.ego is not None:
+            self._obs_know = None                      # windows by the kernel; buffer rebuilt if asked
+        else:
+            self._update()
         nv = len(sim.victim_health)
         terminated = bool(self._end_when_found and nv and len(sim.found) == nv)
         truncated = sim.step_count >= self.max_steps and not terminated
         return rewards, terminated, truncated, illegal, result
+
+    def _gain(self, scanned: np.ndarray | None) -> np.ndarray:
+        """``(N,)``: the certainty gained in the step just done (``gain_i`` of
+        :class:`saropt.env.config.RewardConfig`); ``scanned``: the kernels' scan gain."""
+        sim = self.sim
+        if scanned is not None:
+            return scanned
+        if not self._own_scope:
+            team = sim.total_certainty()
+            gain = np.full(self.n, team - self._team)
+            self._team = team
+            return gain
+        scan = sim.knowledge.last_scan
+        if scan is not None and self.n == 1:           # summed as for N > 1 (and the vector envs)
+            return np.add.reduceat(scan[1] - scan[2], _FIRST)
+        gain = sim.knowledge.scan_gain()                # C_i gained, from the scanned cells
+        if gain is None:                                # reference: the maps' sums
+            own = sim.local_certainty()
+            gain = own - self._own
+            self._own = own
+        return gain
+
+    def _checked(self, moves) -> list[int]:
+        """``moves`` checked as :meth:`saropt.simulation.Simulation.step_moves` checks them."""
+        m = np.asarray(moves, dtype=np.intp)
+        if m.shape != (self.n,):
+            raise InputError(f"one move per robot needed ({self.n}), got shape {m.shape}")
+        if m.min() < 0 or m.max() > 8:
+            raise InputError(f"moves must be integers in 0..8, got {m.tolist()}")
+        return m.tolist()
 
     def terminated(self) -> bool:
         """Every victim has been found (if configured, and only for a scenario with victims)."""
@@ -217,6 +247,9 @@ class EnvCore:
         windows ``(N, C, W, W)`` (``(C, W, W)``), a new array."""
         if self.reference:
             return self.observe_reference(robot)
+        if self._compiled is not None and self.ego is not None:
+            windows = self._compiled.windows(self.sim)
+            return windows if robot is None else windows[robot]
         self._sync()
         if self.ego is not None:
             windows = self._windows()
@@ -229,6 +262,8 @@ class EnvCore:
         """Every robot's observation ``(C, Lx, Ly)``, in robot order (as :meth:`observe`)."""
         if self.reference:
             return tuple(self.observe_reference())
+        if self._compiled is not None and self.ego is not None:
+            return tuple(self._compiled.windows(self.sim))
         sim = self.sim
         if sim.knowledge is not self._obs_know or sim.step_count != self._obs_step:
             self._rebuild()

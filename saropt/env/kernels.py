@@ -1,0 +1,184 @@
+"""Compiled kernels (numba) of one environment step: the same numbers as the numpy code.
+
+Each kernel does in one call what :class:`saropt.simulation.Simulation` and
+:class:`saropt.env.core.EnvCore` do in many numpy calls, on the same arrays, in place,
+and bit for bit: the scan (eq. 1-4) on C and C_i with the robots' factors in robot
+order, W learning the obstacles in the fields, the victims' walk (section 2.3) in
+victim order from the numbers :class:`saropt.world.victims.VictimWalk` drew, the
+victim maps V_i, and the egocentric windows of :class:`saropt.env.egocentric.EgoWindow`.
+The random numbers are never drawn here: the callers pass what numpy's generator drew.
+
+Importing this module imports numba (``pip install "saropt[fast]"``); saropt imports it
+only when an environment asks for the kernels (``EnvConfig(kernels="numba")``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["pairwise_sum", "scan", "walk", "perceive", "windows"]
+
+
+@njit(cache=True)
+def pairwise_sum(a: np.ndarray, start: int, n: int) -> float:
+    """The sum of ``a[start:start + n]`` in numpy's pairwise order (its ``add.reduce``
+    of a contiguous float64 array: blocks of 8 partial sums, halves above 128)."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[start + i]
+        return res
+    if n <= 128:
+        r = np.empty(8)
+        for j in range(8):
+            r[j] = a[start + j]
+        i = 8
+        while i < n - (n % 8):
+            for j in range(8):
+                r[j] += a[start + i + j]
+            i += 8
+        res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+        while i < n:
+            res += a[start + i]
+            i += 1
+        return res
+    n2 = n // 2
+    n2 -= n2 % 8
+    return pairwise_sum(a, start, n2) + pairwise_sum(a, start + n2, n - n2)
+
+
+@njit(cache=True)
+def scan(plan: np.ndarray, starts: np.ndarray, global_z: np.ndarray, local_z: np.ndarray,
+         field: np.ndarray, old_field: np.ndarray, obstacles: np.ndarray,
+         occupancy: np.ndarray, before: np.ndarray, after: np.ndarray, gain: np.ndarray,
+         new_obstacles: np.ndarray) -> int:
+    """One scan of every robot (eq. 1-4) from the robots' joined scan plans ``plan``
+    ``(3, k)`` (rows: flat cells, robot-major cells of ``local_z``, sigma_i as float64
+    bits; robot i's part ``starts[i]:starts[i + 1]``), in place on the flat maps
+    ``global_z`` (the factors in plan order, as ``np.multiply.at``), ``local_z``,
+    ``field`` (robot-major perception fields: ``old_field`` cleared, the new ones set)
+    and ``occupancy`` (W learns every obstacle in the fields).  Fills ``before``,
+    ``after`` (``local_z`` at the plan's cells), ``gain`` ``(N,)`` (C_i gained: the sum
+    of ``before - after`` per robot, in numpy's order) and ``new_obstacles``; returns
+    how many obstacles W learnt."""
+    k = plan.shape[1]
+    sigma = plan[2].view(np.float64)
+    diff = np.empty(k)
+    for t in range(k):
+        c = plan[0, t]
+        global_z[c] *= sigma[t]
+        own = plan[1, t]
+        b = local_z[own]
+        a = b * sigma[t]
+        local_z[own] = a
+        before[t] = b
+        after[t] = a
+        diff[t] = b - a
+    for t in range(old_field.shape[0]):
+        field[old_field[t]] = False
+    learnt = 0
+    for t in range(k):
+        field[plan[1, t]] = True
+        c = plan[0, t]
+        if obstacles[c] and not occupancy[c]:
+            occupancy[c] = True
+            new_obstacles[learnt] = c
+            learnt += 1
+    for i in range(starts.shape[0] - 1):
+        n = starts[i + 1] - starts[i]
+        # numpy's reduceat: the first element, then the pairwise sum of the rest
+        gain[i] = diff[starts[i]] + pairwise_sum(diff, starts[i] + 1, n - 1) if n else 0.0
+    return learnt
+
+
+@njit(cache=True)
+def walk(cells: np.ndarray, free: np.ndarray, options: np.ndarray, steps: np.ndarray,
+         go: np.ndarray, q: np.ndarray, alive: np.ndarray) -> None:
+    """One step of the victims' walk in victim order, in place on ``cells`` (flat) and
+    ``free`` (1: no obstacle and no victim): a living victim whose draw ``go`` says move
+    takes ``steps[q + pattern]`` from its cell, ``pattern`` the bits of its free
+    neighbours (``options`` ``(S, 9)``, the neighbours and the cell; -1 blocked, which
+    ``free[-1] = 0`` reads as taken), as :class:`saropt.world.victims.VictimWalk`."""
+    for v in range(cells.shape[0]):
+        if not (go[v] and alive[v]):
+            continue
+        old = cells[v]
+        pattern = 0
+        for j in range(8):
+            if free[options[old, j]]:
+                pattern |= 1 << j
+        new = old + steps[q[v] + pattern]
+        free[old] = 1
+        free[new] = 0
+        cells[v] = new
+
+
+@njit(cache=True)
+def perceive(step: int, robot_cells: np.ndarray, victim_cells: np.ndarray,
+             health: np.ndarray, field: np.ndarray, size: int, seen_cell: np.ndarray,
+             seen_health: np.ndarray, seen_step: np.ndarray, known: np.ndarray,
+             visited: np.ndarray, pairs: np.ndarray) -> int:
+    """V_i after a scan (:meth:`saropt.world.maps.Knowledge.perceive_cells`): the victims
+    in robot i's field (``field`` robot-major, ``size`` cells a robot) are recorded in
+    ``seen_*`` ``(N, V)`` and ``known = inside | visited``; ``pairs`` ``(N * V, 2)`` gets
+    the (robot, victim) pairs that share a cell, robot-major; returns how many."""
+    n, nv = seen_cell.shape
+    m = 0
+    for i in range(n):
+        for v in range(nv):
+            c = victim_cells[v]
+            inside = field[i * size + c]
+            if inside:
+                seen_cell[i, v] = c
+                seen_health[i, v] = health[v]
+                seen_step[i, v] = step
+            known[i, v] = inside or visited[i, v]
+            if c == robot_cells[i]:
+                pairs[m, 0] = i
+                pairs[m, 1] = v
+                m += 1
+    return m
+
+
+@njit(cache=True)
+def windows(robot_cells: np.ndarray, local_z: np.ndarray, occupancy: np.ndarray,
+            known: np.ndarray, seen_cell: np.ndarray, seen_health: np.ndarray,
+            chan: np.ndarray, radius: int, lx: int, ly: int, out: np.ndarray) -> None:
+    """The egocentric windows ``out`` ``(N, C, W, W)`` float32 (zeros on entry) of
+    :meth:`saropt.env.egocentric.EgoWindow.observe` for one world: ``chan`` the channel
+    index of uncertainty, victims, health, obstacles, robots (-1: not observed);
+    ``local_z`` ``(N * Lx * Ly,)``, ``occupancy`` ``(Lx * Ly,)`` flat."""
+    n = robot_cells.shape[0]
+    size = lx * ly
+    cu, cv, ch, co, cr = chan[0], chan[1], chan[2], chan[3], chan[4]
+    for i in range(n):
+        x0 = robot_cells[i] // ly - radius
+        y0 = robot_cells[i] % ly - radius
+        for a in range(2 * radius + 1):
+            x = x0 + a
+            for b in range(2 * radius + 1):
+                y = y0 + b
+                inside = 0 <= x < lx and 0 <= y < ly
+                if cu >= 0 and inside:
+                    out[i, cu, a, b] = local_z[i * size + x * ly + y]
+                if co >= 0:
+                    out[i, co, a, b] = 1.0 if (not inside or occupancy[x * ly + y]) else 0.0
+        if cv >= 0 or ch >= 0:
+            for v in range(known.shape[1]):
+                if not known[i, v]:
+                    continue
+                a = seen_cell[i, v] // ly - x0
+                b = seen_cell[i, v] % ly - y0
+                if 0 <= a <= 2 * radius and 0 <= b <= 2 * radius:
+                    if cv >= 0:
+                        out[i, cv, a, b] = 1.0
+                    if ch >= 0:
+                        out[i, ch, a, b] = np.float32(seen_health[i, v] / 100.0)
+        if cr >= 0:
+            for j in range(n):
+                a = robot_cells[j] // ly - x0
+                b = robot_cells[j] % ly - y0
+                if 0 <= a <= 2 * radius and 0 <= b <= 2 * radius:
+                    out[i, cr, a, b] = 0.5
+            out[i, cr, radius, radius] = 1.0

@@ -1,0 +1,145 @@
+"""EnvConfig(kernels="numba"): the compiled step gives the numpy step's numbers, bit for bit.
+
+Seeded random-action rollouts of two environments, one with the numpy code (the
+reference that defines the behaviour) and one with the kernels, compared after every
+step: observations, rewards, terminations, truncations, infos and the whole world
+(maps, victim maps, victims' cells and health, detections, the walk's generator).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("gymnasium")
+pytest.importorskip("pettingzoo")
+pytest.importorskip("numba", reason="EnvConfig(kernels='numba') needs numba (the fast extra)")
+
+from saropt.env import EnvConfig, RewardConfig, SarParallelEnv  # noqa: E402
+from saropt.env import kernels  # noqa: E402
+from saropt.world.scenario import load_scenario, parse_scenario  # noqa: E402
+from conftest import small_scenario  # noqa: E402
+
+PEERS = Path(__file__).resolve().parents[1] / "benchmarks" / "scenarios" / "peers_32x32.yaml"
+
+
+def lone_walkers() -> dict:
+    """One robot on 9 x 7 among 6 victims that move often and decay fast (health runs
+    out, victims die, the robot meets them)."""
+    return small_scenario(
+        seed=3, steps=120, grid={"width": 9, "height": 7},
+        obstacles={"random_count": 6}, initial_certainty={"default": 0.2},
+        victims={"stay_probability": 0.2, "random_count": 6, "random_health": [5, 60],
+                 "health_model": {"alpha": 2.0, "beta": 0.02, "gamma": 1.5, "critical": 40}},
+        robots=[{"start": [0, 0], "perception_radius": 2.5, "eta": 0.2}])
+
+
+def crowded(freeze: bool) -> dict:
+    """Three robots on 10 x 8 among 12 walking victims, health frozen on detection or not."""
+    return small_scenario(
+        seed=11, steps=150, grid={"width": 10, "height": 8},
+        obstacles={"random_count": 10},
+        victims={"stay_probability": 0.3, "random_count": 12, "random_health": [10, 90],
+                 "health_freezes_on_detection": freeze},
+        robots=[{"start": [0, 0], "perception_radius": 3, "eta": 0.1},
+                {"start": [9, 7], "perception_radius": 2, "eta": 0.5},
+                {"start": [5, 4], "perception_radius": 1.5, "eta": 0.3}])
+
+
+def world(env: SarParallelEnv) -> dict:
+    """Everything the world's state is made of, as plain values and arrays."""
+    sim = env.core.sim
+    know = sim.knowledge
+    return {"step": sim.step_count, "cells": sim.cells, "global_z": know.global_z,
+            "local_z": know.local_z, "occupancy": know.occupancy, "known": know.local_known,
+            "seen_cell": know.seen_cell, "seen_health": know.seen_health,
+            "seen_step": know.seen_step, "visited": know.visited_mask,
+            "victims": sim.victim_positions, "health": sim.victim_health,
+            "found": sorted(sim.found), "detections": list(sim.detections),
+            "rng": sim.walk_rng.bit_generator.state, "visited_sets": know.visited}
+
+
+def assert_same(a, b, where: str) -> None:
+    """``a`` and ``b`` equal bit for bit (arrays: same dtype, shape and values)."""
+    if isinstance(a, dict):
+        assert a.keys() == b.keys(), where
+        for key in a:
+            assert_same(a[key], b[key], f"{where}/{key}")
+    elif isinstance(a, np.ndarray):
+        assert isinstance(b, np.ndarray) and a.dtype == b.dtype and a.shape == b.shape, where
+        assert np.array_equal(a, b) and a.tobytes() == b.tobytes(), where
+    elif isinstance(a, (list, tuple)) and not isinstance(a, type(None)) and any(
+            isinstance(x, (dict, list, tuple, np.ndarray)) for x in a):
+        assert type(a) is type(b) and len(a) == len(b), where
+        for k, (x, y) in enumerate(zip(a, b)):
+            assert_same(x, y, f"{where}[{k}]")
+    else:
+        assert a == b, where
+
+
+def rollout(scenario, steps: int, seed: int, **config) -> int:
+    """Step a numpy and a compiled environment with the same random actions for ``steps``
+    steps (resetting when an episode ends), comparing everything; returns the episodes."""
+    ref = SarParallelEnv(scenario, EnvConfig(**config))
+    fast = SarParallelEnv(scenario, EnvConfig(kernels="numba", **config))
+    assert fast.core._compiled is not None and ref.core._compiled is None
+    out = [ref.reset(seed=seed), fast.reset(seed=seed)]
+    assert_same(out[0], out[1], "reset")
+    rng = np.random.default_rng(seed)
+    episodes = 1
+    for k in range(steps):
+        actions = {a: int(m) for a, m in zip(ref.possible_agents, rng.integers(0, 9, ref.core.n))}
+        out = [ref.step(actions), fast.step(actions)]
+        assert_same(out[0], out[1], f"step {k}")
+        assert_same(world(ref), world(fast), f"world after step {k}")
+        if not ref.agents:
+            out = [ref.reset(), fast.reset()]
+            assert_same(out[0], out[1], f"reset after step {k}")
+            episodes += 1
+    return episodes
+
+
+@pytest.mark.parametrize("radius", [None, 1, 3, 5])
+def test_peers_scenario_windows_and_full_maps(radius):
+    rollout(load_scenario(PEERS), 300, seed=7, obs_radius=radius)
+
+
+@pytest.mark.parametrize("radius", [None, 2])
+def test_one_robot_dying_victims_and_episode_ends(radius):
+    episodes = rollout(parse_scenario(lone_walkers()), 400, seed=1, obs_radius=radius,
+                       reward=RewardConfig(victim_bonus=3.0, illegal_move_penalty=0.5))
+    assert episodes > 1                          # the rollout crossed resets
+
+
+@pytest.mark.parametrize("freeze", [True, False])
+@pytest.mark.parametrize("config", [
+    {"obs_radius": 2, "channels": ("robots", "health", "uncertainty")},
+    {"obs_radius": 4, "channels": ("victims", "obstacles"), "terminate_when_all_found": False},
+    {"reward": RewardConfig(certainty_scope="team", certainty_weight=0.5)},
+    {"channels": ("health", "robots"), "copy_observations": True, "action_mask": False},
+])
+def test_three_robots_configs(freeze, config):
+    rollout(parse_scenario(crowded(freeze)), 250, seed=5, **config)
+
+
+def test_the_rollouts_detect_and_kill_victims():
+    """The scenarios above exercise detections and deaths (so the comparisons cover them)."""
+    env = SarParallelEnv(parse_scenario(crowded(True)), EnvConfig(kernels="numba",
+                                                                 terminate_when_all_found=False))
+    env.reset(seed=5)
+    rng = np.random.default_rng(5)
+    for _ in range(150):
+        env.step({a: int(rng.integers(0, 9)) for a in env.agents})
+    sim = env.core.sim
+    assert len(sim.detections) > 3 and sim.deceased() > 0
+
+
+@pytest.mark.parametrize("n", [0, 1, 5, 7, 8, 9, 16, 17, 100, 128, 129, 300, 1000])
+def test_pairwise_sum_is_numpys(n):
+    rng = np.random.default_rng(n)
+    a = rng.random(n + 3) * 10.0 ** rng.integers(-8, 8, n + 3)
+    assert kernels.pairwise_sum(a, 3, n) == a[3:].sum()
+    if n:
+        assert a[3] + kernels.pairwise_sum(a, 4, n - 1) == np.add.reduceat(a[3:], [0])[0]

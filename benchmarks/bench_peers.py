@@ -46,6 +46,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
+import importlib.util
 import io
 import sys
 import time
@@ -216,8 +217,10 @@ def dsse_rounds(dsse, agents: int, size: int, steps: int):
 
 
 # ------------------------------------------------------------------ one step, layer by layer
-def breakdown(scenario, config: EnvConfig, pg, steps: int, repeat: int) -> list[tuple[str, float]]:
-    """Microseconds per step of case 1's single env, layer by layer (see the docstring)."""
+def breakdown(scenario, config: EnvConfig, pg, steps: int, repeat: int,
+              fast: EnvConfig | None = None) -> list[tuple[str, float]]:
+    """Microseconds per step of case 1's single env, layer by layer (see the docstring),
+    and with ``fast`` (the kernels' config) its whole step."""
     rng = np.random.default_rng(0)
     moves = rng.integers(0, 9, (steps, 2)).tolist()
     env = SarParallelEnv(scenario, config)
@@ -245,6 +248,10 @@ def breakdown(scenario, config: EnvConfig, pg, steps: int, repeat: int) -> list[
               lambda r: r[1] or r[2], again, moves)),
         ("whole SarParallelEnv.step", loop(env.step, lambda r: not env.agents, again, actions)),
     ]
+    if fast is not None:
+        fenv = SarParallelEnv(scenario, fast)
+        rounds.append(("whole SarParallelEnv.step, kernels numba",
+                       loop(fenv.step, lambda r: not fenv.agents, lambda: fenv.reset(seed=0), actions)))
     if not isinstance(pg, str):
         _, Pogema, GridConfig = pg
         penv = Pogema(grid_config=GridConfig(num_agents=2, size=32, obs_radius=5, density=0.3,
@@ -281,6 +288,9 @@ def main() -> None:
           "pre-drawn random actions, resets not timed")
     peers, ten = load_scenario(PEERS), load_scenario(TEN)
     ego = EnvConfig(obs_radius=5)
+    fast = EnvConfig(obs_radius=5, kernels="numba") if importlib.util.find_spec("numba") else None
+    print("numba: " + (importlib.import_module("numba").__version__ if fast else
+                       'missing (pip install -e ".[fast]"): no kernels rows'))
     rows: list[tuple] = []          # (case, env, agents, grid, obs, env steps/s, ratio base)
 
     def add(case, name, agents, grid, obs, rate, base=None):
@@ -290,16 +300,22 @@ def main() -> None:
     # each case's environments with their rounds interleaved: the ratios under one load
     case1 = [("saropt SarParallelEnv", "window r=5", single_rounds(peers, ego, steps)),
              ("saropt SarParallelEnv", "full maps", single_rounds(peers, EnvConfig(), steps))]
+    if fast:
+        case1.append(("saropt SarParallelEnv numba", "window r=5", single_rounds(peers, fast, steps)))
     if not isinstance(pg, str):
         case1.append(("POGEMA", "window r=5", pogema_rounds(pg, 2, 32, steps)))
     if not isinstance(dsse, str):
         case1.append(("DSSE", "position + map", dsse_rounds(dsse, 2, 32, steps)))
     rates = best_rates([r for _, _, r in case1], rep)
     single = rates[0]
+    single_fast = rates[2] if fast else None
     for k, ((name, obs, _), rate) in enumerate(zip(case1, rates)):
         add(1, name, 2, "32 x 32", obs, rate, single if k else None)
     ten_steps = max(steps // 5, 200)
     case2 = [("saropt SarParallelEnv", "100 x 100", "window r=5", single_rounds(ten, ego, ten_steps))]
+    if fast:
+        case2.append(("saropt SarParallelEnv numba", "100 x 100", "window r=5",
+                      single_rounds(ten, fast, ten_steps)))
     if not isinstance(pg, str):
         case2.append(("POGEMA", "64 x 64", "window r=5", pogema_rounds(pg, 10, 64, steps)))
     if not isinstance(dsse, str):
@@ -309,25 +325,29 @@ def main() -> None:
         add(2, name, 10, grid, obs, rate, rates[0] if k else None)
     # the vector envs and their single env, rounds interleaved: the ratio in one load
     small = max(1, b // 8)
-    single3, vec, gym, vec_small = best_rates([single_rounds(peers, ego, steps),
-                                               vector_rounds(peers, ego, b, vsteps, gym_api=False),
-                                               vector_rounds(peers, ego, b, vsteps, gym_api=True),
-                                               vector_rounds(peers, ego, small, vsteps, gym_api=False)],
-                                              rep)
+    rounds3 = [single_rounds(peers, ego, steps),
+               vector_rounds(peers, ego, b, vsteps, gym_api=False),
+               vector_rounds(peers, ego, b, vsteps, gym_api=True),
+               vector_rounds(peers, ego, small, vsteps, gym_api=False)]
+    if fast:
+        rounds3.append(single_rounds(peers, fast, steps))
+    single3, vec, gym, vec_small, *fast3 = best_rates(rounds3, rep)
     add(3, "saropt SarParallelEnv", 2, "32 x 32", "window r=5", single3)
+    if fast:
+        add(3, "saropt SarParallelEnv numba", 2, "32 x 32", "window r=5", fast3[0], single3)
     add(3, f"saropt SarBatchedParallelEnv B={b}", 2, "32 x 32", "window r=5", vec, single3)
     add(3, f"saropt SarVectorEnv B={b}", 2, "32 x 32", "window r=5", gym, single3)
     tens3, vec10 = best_rates([single_rounds(ten, ego, max(steps // 5, 200)),
                                vector_rounds(ten, ego, b, max(vsteps // 4, 10), gym_api=False)], rep)
     add(3, "saropt SarParallelEnv", 10, "100 x 100", "window r=5", tens3)
     add(3, f"saropt SarBatchedParallelEnv B={b}", 10, "100 x 100", "window r=5", vec10, tens3)
-    parts = breakdown(peers, ego, pg, max(steps // 2, 500), rep)
+    parts = breakdown(peers, ego, pg, max(steps // 2, 500), rep, fast)
     print_table(rows)
     print("\none step of case 1's single env (window r=5), layer by layer (CPU us per step):")
     for name, us in parts:
         print(f"  {name:48s} {us:7.1f}")
     print_cost_model(single3, {small: vec_small, b: vec})
-    print_targets(rows, single, single3, vec, gym)
+    print_targets(rows, single, single3, vec, gym, single_fast, fast3[0] if fast else None)
 
 
 def print_table(rows) -> None:
@@ -361,8 +381,14 @@ def print_cost_model(single: float, batched: dict[int, float]) -> None:
           f"{1e6 / single:.1f} us, so the ratio approaches {1 / (single * per):.1f} as B grows")
 
 
-def print_targets(rows, single: float, single3: float, vec: float, gym: float) -> None:
+def print_targets(rows, single: float, single3: float, vec: float, gym: float,
+                  single_fast: float | None = None, fast3: float | None = None) -> None:
     pogema = [r[5] for r in rows if r[0] == 1 and r[1] == "POGEMA"]
+    if pogema and single_fast is not None:
+        ratio = single_fast / pogema[0]
+        verdict = "met" if ratio >= 1.0 else "MISSED"
+        print(f"\ntarget: saropt window r=5, kernels numba >= POGEMA env steps/s (2 agents, 32 x 32): "
+              f"{single_fast:,.0f} / {pogema[0]:,.0f} = {ratio:.2f} -> {verdict}")
     if pogema:
         ratio = single / pogema[0]
         verdict = "met" if ratio >= 1.0 else "MISSED"
@@ -374,6 +400,11 @@ def print_targets(rows, single: float, single3: float, vec: float, gym: float) -
         ratio = rate / single3
         verdict = "met" if ratio >= 10.0 else "MISSED"
         print(f"target: {name} agent-steps/s >= 10 x the single env's: {ratio:.1f} x -> {verdict}")
+        if fast3 is not None:
+            ratio = rate / fast3
+            verdict = "met" if ratio >= 10.0 else "MISSED"
+            print(f"target: {name} agent-steps/s >= 10 x the single env's with kernels numba: "
+                  f"{ratio:.1f} x -> {verdict}")
 
 
 if __name__ == "__main__":

@@ -16,9 +16,15 @@ import numpy as np
 from saropt.errors import InputError
 from saropt.extras import install_line, missing_modules
 from saropt.simulation import Simulation, StepResult
+from saropt.world.sensor import stencil
 from saropt.world.victims import _THRESHOLDS
 
 __all__ = ["CompiledStep", "load_kernels"]
+
+_NO_GO = np.zeros(0, dtype=bool)                 # the walk's rows of a world without victims
+_NO_Q = np.zeros(0, dtype=np.int64)
+_NO_CELLS = np.zeros(0, dtype=np.intp)
+_NO_CELLS.setflags(write=False)
 
 
 def load_kernels():
@@ -45,6 +51,10 @@ class CompiledStep:
                              dtype=np.int64)
         self.radius = radius
         self.shape = None if radius is None else (len(channels), 2 * radius + 1, 2 * radius + 1)
+        self._ep: tuple | None = None               # see _episode
+        self._ep_know = None
+        self._offsets: np.ndarray | None = None     # see _stencils
+        self._old = 0                               # the last fields' length (step_windows)
 
     def step_moves(self, sim: Simulation, moves: list[int]) -> tuple[StepResult, np.ndarray, np.ndarray]:
         """``sim.step_moves(moves, check=False)`` by the kernels: ``(result, illegal, gain)``,
@@ -118,6 +128,82 @@ class CompiledStep:
         if not m:
             return StepResult(k, (), ())
         return sim._detect(k, pairs[:m, 0], pairs[:m, 1])
+
+    def step_windows(self, sim: Simulation, moves: list[int]
+                     ) -> tuple[StepResult, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`step_moves` and then :meth:`windows`, in one kernel call
+        (:func:`saropt.env.kernels.step_windows`): ``(result, illegal, gain, windows)``.
+        It leaves ``knowledge.last_scan`` None and ``knowledge.new_obstacles`` empty (as
+        :meth:`saropt.world.maps.Knowledge.scan_reference` does)."""
+        ep = self._episode(sim)
+        w = sim._walk
+        if len(w.cells):
+            k = w._drawn
+            if k == len(w._go):
+                draws = w.rng.random((w._block, len(w.cells), 2))
+                w._go = draws[..., 0] >= w.stay
+                w._q = _THRESHOLDS.searchsorted(draws[..., 1], "right") * 256
+                k = 0
+            w._drawn = k + 1
+            walkers = (*ep[3], w._go[k], w._q[k])
+        else:
+            walkers = (*ep[3], _NO_GO, _NO_Q)
+        now = sim.victim_health
+        stepped = sim._health.next()
+        sim.step_count += 1
+        lx, ly = sim.shape
+        cells, illegal, gain, length, m, out = self.k.step_windows(
+            np.array(moves, dtype=np.int64), sim._cells, ep[0], self._offsets, self._sigmas,
+            self._starts, lx, ly, ep[1], ep[2], self._old, walkers,
+            (now, stepped, sim._frozen, bool(sim.found)), sim.step_count, ep[4], self.chan,
+            self.shape)
+        self._old = length
+        know = sim.knowledge
+        know._field_cells = ep[2][:length]
+        know.last_scan, know.new_obstacles = None, _NO_CELLS
+        sim._cells, sim._cell_list = cells, cells.tolist()
+        sim._positions = sim._legal_now = sim._victim_positions = None
+        sim.victim_health = stepped
+        if not m:
+            return StepResult(sim.step_count, (), ()), illegal, gain, out
+        pairs = ep[4][5]
+        return sim._detect(sim.step_count, pairs[:m, 0], pairs[:m, 1]), illegal, gain, out
+
+    def _episode(self, sim: Simulation) -> tuple:
+        """What :meth:`step_windows` passes unchanged through an episode (kept until the
+        simulation's knowledge is replaced by a reset): the move tables, the flat maps,
+        the fields' cells, the walk's arrays and the victim records."""
+        know = sim.knowledge
+        if self._ep is not None and self._ep_know is know:
+            return self._ep
+        if self._offsets is None:
+            self._stencils(sim)
+        tables = np.stack([sim._next_by_move, sim._illegal_by_move]).astype(np.int64)
+        maps = (know._global_flat, know._local_flat, know._field, know._obstacles_flat,
+                know._occupancy_flat)
+        own = np.empty(int(self._starts[-1]), dtype=np.int64)
+        self._old = len(know._field_cells)
+        own[:self._old] = know._field_cells
+        w = sim._walk
+        walk = (w.cells, w._free, w._options, w._step.astype(np.int64))
+        nv = len(w.cells)
+        if nv != know.local_known.shape[1]:
+            know._size_victims(nv)
+        pairs = np.empty((sim.n_robots * nv, 2), dtype=np.int64)
+        records = (know.seen_cell, know.seen_health, know.seen_step, know.local_known,
+                   know.visited_mask, pairs)
+        self._ep, self._ep_know = (tables, maps, own, walk, records), know
+        return self._ep
+
+    def _stencils(self, sim: Simulation) -> None:
+        """The robots' stencils joined: offsets ``(2, K)``, sigma_i ``(K,)``, robot i's part
+        from ``starts[i]`` (:func:`saropt.world.sensor.stencil`, the order of the plans)."""
+        sts = [stencil(float(s.radius), float(s.eta)) for s in sim.sensors]
+        self._offsets = np.ascontiguousarray(
+            np.concatenate([np.stack([st.dx, st.dy]) for st in sts], axis=1), dtype=np.int64)
+        self._sigmas = np.concatenate([st.sigma for st in sts])
+        self._starts = np.zeros(len(sts) + 1, dtype=np.int64)
+        np.cumsum([len(st.dx) for st in sts], out=self._starts[1:])
 
     def windows(self, sim: Simulation) -> np.ndarray:
         """The egocentric windows ``(N, C, W, W)`` float32 of the simulation now (a new

@@ -103,6 +103,7 @@ class EnvCore:
         self._penalty = bool(r.illegal_move_penalty)
         self._arange = np.arange(self.n)
         self._compiled = None
+        self._windows_now: np.ndarray | None = None      # the windows the compiled step made
         if self.config.kernels == "numba" and not self.reference:
             from saropt.env.compiled import CompiledStep
             self._compiled = CompiledStep(self.config.channels, self.config.obs_radius)
@@ -164,6 +165,7 @@ class EnvCore:
 
     def _start_episode(self) -> None:
         self.episode += 1
+        self._windows_now = None
         self._own = self.sim.local_certainty()
         self._team = self.sim.total_certainty()
         self._rebuild()
@@ -178,7 +180,10 @@ class EnvCore:
         if self._compiled is not None:
             if check:
                 moves = self._checked(moves)
-            result, illegal, gain = self._compiled.step_moves(sim, moves)
+            if self.ego is not None:
+                result, illegal, gain, self._windows_now = self._compiled.step_windows(sim, moves)
+            else:
+                result, illegal, gain = self._compiled.step_moves(sim, moves)
         else:
             result, illegal = sim.step_moves(moves, check)
             gain = None
@@ -248,7 +253,7 @@ class EnvCore:
         if self.reference:
             return self.observe_reference(robot)
         if self._compiled is not None and self.ego is not None:
-            windows = self._compiled.windows(self.sim)
+            windows = self._compiled_windows()
             return windows if robot is None else windows[robot]
         self._sync()
         if self.ego is not None:
@@ -263,7 +268,7 @@ class EnvCore:
         if self.reference:
             return tuple(self.observe_reference())
         if self._compiled is not None and self.ego is not None:
-            return tuple(self._compiled.windows(self.sim))
+            return tuple(self._compiled_windows())
         sim = self.sim
         if sim.knowledge is not self._obs_know or sim.step_count != self._obs_step:
             self._rebuild()
@@ -272,6 +277,12 @@ class EnvCore:
         if self._copy:
             return tuple(self._buf.copy())
         return self._views
+
+    def _compiled_windows(self) -> np.ndarray:
+        """The kernels' windows ``(N, C, W, W)`` of now (a new array): those the last step
+        made, on the first call after it, else cut again."""
+        windows, self._windows_now = self._windows_now, None
+        return windows if windows is not None else self._compiled.windows(self.sim)
 
     def _windows(self) -> np.ndarray:
         """The egocentric windows ``(N, C, W, W)`` cut from the bordered buffer (a new array)."""

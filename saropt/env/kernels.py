@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["pairwise_sum", "scan", "walk", "perceive", "windows"]
+__all__ = ["pairwise_sum", "perceive", "scan", "scan_stencils", "step_windows", "walk", "windows"]
 
 
 @njit(cache=True)
@@ -182,3 +182,85 @@ def windows(robot_cells: np.ndarray, local_z: np.ndarray, occupancy: np.ndarray,
                 if 0 <= a <= 2 * radius and 0 <= b <= 2 * radius:
                     out[i, cr, a, b] = 0.5
             out[i, cr, radius, radius] = 1.0
+
+
+@njit(cache=True)
+def scan_stencils(cells: np.ndarray, offsets: np.ndarray, sigmas: np.ndarray,
+                  starts: np.ndarray, lx: int, ly: int, global_z: np.ndarray,
+                  local_z: np.ndarray, field: np.ndarray, obstacles: np.ndarray,
+                  occupancy: np.ndarray, own: np.ndarray, old: int, gain: np.ndarray) -> int:
+    """:func:`scan` from the robots' ``cells`` with their stencils (robot i's offsets
+    ``offsets[:, starts[i]:starts[i + 1]]`` (dx, dy) and ``sigmas``, the stencil order of
+    :class:`saropt.world.sensor.ScanPlans`, clipped to the grid) instead of the plans;
+    the last fields (the first ``old`` cells of ``own``) are cleared from ``field``, then
+    ``own`` gets the new fields' robot-major cells.  Returns their number."""
+    size = lx * ly
+    for t in range(old):
+        field[own[t]] = False
+    k = 0
+    diff = np.empty(sigmas.shape[0])
+    for i in range(cells.shape[0]):
+        x, y = cells[i] // ly, cells[i] % ly
+        first = k
+        for t in range(starts[i], starts[i + 1]):
+            fx, fy = x + offsets[0, t], y + offsets[1, t]
+            if fx < 0 or fx >= lx or fy < 0 or fy >= ly:
+                continue
+            c = fx * ly + fy
+            s = sigmas[t]
+            global_z[c] *= s
+            o = i * size + c
+            b = local_z[o]
+            a = b * s
+            local_z[o] = a
+            diff[k] = b - a
+            own[k] = o
+            field[o] = True
+            if obstacles[c] and not occupancy[c]:
+                occupancy[c] = True
+            k += 1
+        n = k - first
+        gain[i] = diff[first] + pairwise_sum(diff, first + 1, n - 1) if n else 0.0
+    return k
+
+
+@njit(cache=True)
+def step_windows(moves: np.ndarray, cells: np.ndarray, tables: np.ndarray, offsets: np.ndarray,
+                 sigmas: np.ndarray, starts: np.ndarray, lx: int, ly: int,
+                 maps: tuple, own: np.ndarray, old: int, walkers: tuple, health: tuple,
+                 step: int, records: tuple, chan: np.ndarray, shape: tuple):
+    """One whole step of a world with egocentric observations, in place: the moves (tables
+    ``(2, S * 9)``: the next cell and 1 if the move is illegal, by ``9 * cell + move``),
+    :func:`scan_stencils` (``own``, ``old`` the fields' cells), :func:`walk`, the health (``health``: now, next, frozen, and
+    whether any victim is found: the frozen keep theirs), :func:`perceive` and
+    :func:`windows`.  ``maps`` = (global_z, local_z, field, obstacles, occupancy) flat;
+    ``walkers`` = (victim cells, free, options, steps, go, q) (the rows of this step);
+    ``records`` = (seen_cell, seen_health, seen_step, known, visited, pairs); ``shape``
+    the windows' ``(C, W, W)``.  Returns ``(cells, illegal, gain, the fields' length,
+    the number of pairs, windows)``."""
+    n = cells.shape[0]
+    new = np.empty(n, dtype=np.int64)
+    illegal = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        at = 9 * cells[i] + moves[i]
+        new[i] = tables[0, at]
+        illegal[i] = tables[1, at] != 0
+    global_z, local_z, field, obstacles, occupancy = maps
+    gain = np.empty(n)
+    k = scan_stencils(new, offsets, sigmas, starts, lx, ly, global_z, local_z, field,
+                      obstacles, occupancy, own, old, gain)
+    now, stepped, frozen, found = health
+    victims, free, options, steps, go, q = walkers
+    alive = now != 0.0
+    walk(victims, free, options, steps, go, q, alive)
+    if found:
+        for v in range(now.shape[0]):
+            if frozen[v]:
+                stepped[v] = now[v]
+    seen_cell, seen_health, seen_step, known, visited, pairs = records
+    m = perceive(step, new, victims, stepped, field, lx * ly, seen_cell, seen_health,
+                 seen_step, known, visited, pairs)
+    out = np.zeros((n, shape[0], shape[1], shape[2]), dtype=np.float32)
+    windows(new, local_z, occupancy, known, seen_cell, seen_health, chan, shape[1] // 2, lx, ly,
+            out)
+    return new, illegal, gain, k, m, out

@@ -17,7 +17,7 @@ pytest.importorskip("gymnasium")
 pytest.importorskip("pettingzoo")
 pytest.importorskip("numba", reason="EnvConfig(kernels='numba') needs numba (the fast extra)")
 
-from saropt.env import EnvConfig, RewardConfig, SarParallelEnv  # noqa: E402
+from saropt.env import EnvConfig, RewardConfig, SarBatchedParallelEnv, SarParallelEnv  # noqa: E402
 from saropt.env import kernels  # noqa: E402
 from saropt.world.scenario import load_scenario, parse_scenario  # noqa: E402
 from conftest import small_scenario  # noqa: E402
@@ -143,3 +143,43 @@ def test_pairwise_sum_is_numpys(n):
     assert kernels.pairwise_sum(a, 3, n) == a[3:].sum()
     if n:
         assert a[3] + kernels.pairwise_sum(a, 4, n - 1) == np.add.reduceat(a[3:], [0])[0]
+
+
+def batch_state(env) -> dict:
+    """The batched worlds' whole state."""
+    w = env.core.world
+    names = ("cells", "step", "global_z", "local_z", "occupancy", "victim_cells", "health",
+             "found", "visited", "known", "seen_cell", "seen_health", "seen_step")
+    return {**{k: getattr(w, k) for k in names}, "frozen": w._frozen, "free": w._free,
+            "rngs": [r.bit_generator.state for r in w._rngs], "drawn": w._drawn}
+
+
+def batch_rollout(scenario, worlds: int, steps: int, seed: int, **config) -> None:
+    """A numpy and a compiled SarBatchedParallelEnv with the same random moves, compared
+    after every step (with autoresets)."""
+    ref = SarBatchedParallelEnv(scenario, worlds, EnvConfig(**config))
+    fast = SarBatchedParallelEnv(scenario, worlds, EnvConfig(kernels="numba", **config))
+    assert fast.core.world.kernels is not None and ref.core.world.kernels is None
+    assert_same(ref.reset(seed=seed), fast.reset(seed=seed), "reset")
+    rng = np.random.default_rng(seed)
+    for k in range(steps):
+        moves = rng.integers(0, 9, (worlds, ref.core.n))
+        assert_same(ref.step_arrays(moves), fast.step_arrays(moves), f"step {k}")
+        assert_same(batch_state(ref), batch_state(fast), f"worlds after step {k}")
+
+
+@pytest.mark.parametrize("config", [
+    {"obs_radius": 5},
+    {"obs_radius": 2, "channels": ("health", "robots", "victims"),
+     "reward": RewardConfig(certainty_scope="team", victim_bonus=4.0, illegal_move_penalty=0.5)},
+    {},
+])
+def test_batched_env_peers_scenario(config):
+    batch_rollout(load_scenario(PEERS), 6, 300, seed=2, **config)
+
+
+@pytest.mark.parametrize("freeze", [True, False])
+def test_batched_env_crowded_and_dying(freeze):
+    batch_rollout(parse_scenario(crowded(freeze)), 5, 200, seed=4, obs_radius=3)
+    batch_rollout(parse_scenario(lone_walkers()), 4, 300, seed=9, obs_radius=2,
+                  max_steps=60)

@@ -119,10 +119,12 @@ class BatchWorld:
     ``seen_step`` ``(B, N, V)``.  Worlds are independent; a world's arrays change only
     through :meth:`step_all` and :meth:`reset_worlds`.  ``track_global=False`` leaves C
     (``global_z``) at step 0 of each episode: nothing but the team reward reads it, and the
-    scans then skip it.
+    scans then skip it.  ``kernels``: the module :mod:`saropt.env.kernels` to step with
+    (the same numbers; None: numpy).
     """
 
-    def __init__(self, scenario: Scenario, n_worlds: int, track_global: bool = True) -> None:
+    def __init__(self, scenario: Scenario, n_worlds: int, track_global: bool = True,
+                 kernels=None) -> None:
         if n_worlds < 1:
             raise InputError(f"n_worlds must be >= 1, got {n_worlds}")
         self.scenario = scenario
@@ -179,6 +181,14 @@ class BatchWorld:
         self._go = np.zeros((b, self._block, v), dtype=bool)
         self._aligned: int | None = self._block   # the place in the block, if the same in every world
         self.seeds = np.zeros(b, dtype=np.int64)
+        self.kernels = kernels
+        if kernels is not None:
+            self._walk_options = np.ascontiguousarray(np.roll(self._geo, -1, axis=1))
+            self._walk_steps = self._walk_step.astype(np.int64)
+            self._model = np.array(self._health_model)
+            self._field_sigma = sigma
+            span = (len(self._inside) // n - 1) // 2
+            self._lookup = (self._bordered, self._inside, span, 2 * span + 1)
 
     # ------------------------------------------------------------------ worlds at step 0
     def reset_worlds(self, worlds, seeds) -> None:
@@ -229,6 +239,8 @@ class BatchWorld:
     def step_all(self, moves: np.ndarray) -> StepArrays:
         """Every world one step with ``moves`` ``(B, N)`` (indices into
         :data:`saropt.simulation.MOVES`, checked by the caller)."""
+        if self.kernels is not None:
+            return self._step_compiled(moves)
         nxt = self._geo[self.cells, moves]                            # (B, N)
         illegal = self.obstacles.reshape(-1)[nxt + self._woff]
         self.cells = np.where(illegal, self.cells, nxt)
@@ -242,6 +254,36 @@ class BatchWorld:
             bonus = self._perceive()
         else:
             bonus = np.zeros((self.b, self.n), dtype=np.int64)
+        return StepArrays(illegal, gain, bonus)
+
+    def _step_compiled(self, moves: np.ndarray) -> StepArrays:
+        """:meth:`step_all` by :func:`saropt.env.kernels.batch_step` (the walk's numbers drawn
+        here, as :meth:`_walk` draws them)."""
+        self.step += 1
+        if self.v:
+            self._draw()
+            if self._aligned is not None:
+                k = self._aligned
+                go, u = self._go[:, k], self._draws[:, k, :, 1]
+                self._aligned = k + 1
+            else:
+                rows = np.arange(self.b)
+                go, u = self._go[rows, self._drawn], self._draws[rows, self._drawn, :, 1]
+            self._drawn += 1
+        else:
+            go, u = self._go[:, 0], self._draws[:, 0, :, 1]
+        cells, illegal, gain, bonus, health = self.kernels.batch_step(
+            np.ascontiguousarray(moves, dtype=np.int64), self.cells, self._geo,
+            (self.obstacles, self.global_z, self.local_z, self.occupancy), self._field,
+            self._field_sigma, self.track_global,
+            (self.victim_cells, self._free, self._walk_options, self._walk_steps,
+             np.ascontiguousarray(go), np.ascontiguousarray(u), _THRESHOLDS),
+            self.health, self._model, self._frozen, self._freeze,
+            (self.seen_cell, self.seen_health, self.seen_step, self.known, self.visited),
+            self.found, self.step, self._lookup)
+        self.cells = cells
+        if self.v:
+            self.health = health
         return StepArrays(illegal, gain, bonus)
 
     def _scan(self) -> np.ndarray:

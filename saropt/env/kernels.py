@@ -17,7 +17,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["pairwise_sum", "perceive", "scan", "scan_stencils", "step_windows", "walk", "windows"]
+__all__ = ["batch_step", "batch_windows", "health_world", "pairwise_sum", "perceive", "perceive_world",
+           "scan", "scan_stencils", "scan_world", "step_windows", "walk", "windows"]
 
 
 @njit(cache=True)
@@ -148,9 +149,8 @@ def windows(robot_cells: np.ndarray, local_z: np.ndarray, occupancy: np.ndarray,
     """The egocentric windows ``out`` ``(N, C, W, W)`` float32 (zeros on entry) of
     :meth:`saropt.env.egocentric.EgoWindow.observe` for one world: ``chan`` the channel
     index of uncertainty, victims, health, obstacles, robots (-1: not observed);
-    ``local_z`` ``(N * Lx * Ly,)``, ``occupancy`` ``(Lx * Ly,)`` flat."""
+    ``local_z`` ``(N, S')``, ``occupancy`` ``(S',)`` flat (``S' >= Lx * Ly``)."""
     n = robot_cells.shape[0]
-    size = lx * ly
     cu, cv, ch, co, cr = chan[0], chan[1], chan[2], chan[3], chan[4]
     for i in range(n):
         x0 = robot_cells[i] // ly - radius
@@ -161,7 +161,7 @@ def windows(robot_cells: np.ndarray, local_z: np.ndarray, occupancy: np.ndarray,
                 y = y0 + b
                 inside = 0 <= x < lx and 0 <= y < ly
                 if cu >= 0 and inside:
-                    out[i, cu, a, b] = local_z[i * size + x * ly + y]
+                    out[i, cu, a, b] = local_z[i, x * ly + y]
                 if co >= 0:
                     out[i, co, a, b] = 1.0 if (not inside or occupancy[x * ly + y]) else 0.0
         if cv >= 0 or ch >= 0:
@@ -261,6 +261,136 @@ def step_windows(moves: np.ndarray, cells: np.ndarray, tables: np.ndarray, offse
     m = perceive(step, new, victims, stepped, field, lx * ly, seen_cell, seen_health,
                  seen_step, known, visited, pairs)
     out = np.zeros((n, shape[0], shape[1], shape[2]), dtype=np.float32)
-    windows(new, local_z, occupancy, known, seen_cell, seen_health, chan, shape[1] // 2, lx, ly,
-            out)
+    windows(new, local_z.reshape((n, lx * ly)), occupancy, known, seen_cell, seen_health, chan,
+            shape[1] // 2, lx, ly, out)
     return new, illegal, gain, k, m, out
+
+
+@njit(cache=True)
+def health_world(health: np.ndarray, model: np.ndarray, frozen: np.ndarray) -> np.ndarray:
+    """Eq. 5-6 on one world's victims (:func:`saropt.world.victims.health_step`, its IEEE
+    operations in its order; ``model`` = alpha, beta, gamma, critical), the ``frozen``
+    keeping theirs: a new array."""
+    alpha, beta, gamma, critical = model[0], model[1], model[2], model[3]
+    out = np.empty_like(health)
+    for v in range(health.shape[0]):
+        h = health[v]
+        dh = -alpha if h >= critical else h * beta - gamma
+        dh = dh + h
+        out[v] = h if frozen[v] else (dh if dh >= 0.0 else 0.0)
+    return out
+
+
+@njit(cache=True)
+def perceive_world(step: int, cells: np.ndarray, victims: np.ndarray, health: np.ndarray,
+                   bordered: np.ndarray, inside: np.ndarray, span: int, length: int,
+                   records: tuple, found: np.ndarray, frozen: np.ndarray, freeze: bool,
+                   bonus: np.ndarray) -> None:
+    """:meth:`saropt.env.batch.BatchWorld._perceive` for one world: ``records`` = (seen_cell,
+    seen_health, seen_step, known, visited) ``(N, V)``; ``found``, ``frozen`` ``(V,)`` and
+    ``bonus`` ``(N,)`` (victims found alive for the first time at the robot's cell)."""
+    seen_cell, seen_health, seen_step, known, visited = records
+    n, nv = known.shape
+    for v in range(nv):
+        newly = False
+        for i in range(n):
+            d = bordered[victims[v]] - bordered[cells[i]]
+            if d == 0:
+                visited[i, v] = True
+                newly = newly or not found[v]
+            seen = inside[i * length + span + d]
+            if seen:
+                seen_cell[i, v] = victims[v]
+                seen_health[i, v] = health[v]
+                seen_step[i, v] = step
+            known[i, v] = seen or visited[i, v]
+        if newly:
+            found[v] = True
+            if freeze:
+                frozen[v] = True
+            if health[v] > 0:
+                for i in range(n):
+                    if bordered[victims[v]] == bordered[cells[i]]:
+                        bonus[i] += 1
+
+
+@njit(cache=True)
+def scan_world(cells: np.ndarray, fields: np.ndarray, sigma: np.ndarray, size: int,
+               global_z: np.ndarray, local_z: np.ndarray, obstacles: np.ndarray,
+               occupancy: np.ndarray, track_global: bool, gain: np.ndarray) -> None:
+    """:meth:`saropt.env.batch.BatchWorld._scan` for one world: ``fields`` ``(N, S, K)`` the
+    field cells (the sentinel ``size`` past the end), ``sigma`` ``(N, K)``; ``gain`` ``(N,)``
+    summed in numpy's order (``np.add.reduceat``)."""
+    n, k = sigma.shape
+    diff = np.empty(k)
+    for i in range(n):
+        m = 0
+        for t in range(k):
+            c = fields[i, cells[i], t]
+            if track_global:
+                global_z[c] *= sigma[i, t]
+            b = local_z[i, c]
+            a = b * sigma[i, t]
+            local_z[i, c] = a
+            if obstacles[c]:
+                occupancy[c] = True
+            if c < size:
+                diff[m] = b - a
+                m += 1
+        gain[i] = diff[0] + pairwise_sum(diff, 1, m - 1)
+
+
+@njit(cache=True)
+def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tuple,
+               fields: np.ndarray, sigma: np.ndarray, track_global: bool, walkers: tuple,
+               health: np.ndarray, model: np.ndarray, frozen: np.ndarray, freeze: bool,
+               records: tuple, found: np.ndarray, step: np.ndarray, lookup: tuple):
+    """:meth:`saropt.env.batch.BatchWorld.step_all` of every world, world after world:
+    ``maps`` = (obstacles, global_z, local_z, occupancy) ``(B, [N,] S + 1)``; ``walkers``
+    = (victim cells ``(B, V)``, free ``(B * (S + 1),)``, options ``(S + 1, 9)``, steps,
+    go ``(B, V)``, the second draws ``(B, V)``, the draws' thresholds); ``records`` =
+    (seen_cell, seen_health, seen_step, known, visited) ``(B, N, V)``; ``lookup`` =
+    (bordered, inside, span, length) of the fields.  Returns the new ``(cells, illegal,
+    gain, bonus, health)``."""
+    b, n = cells.shape
+    nv = health.shape[1]
+    obstacles, global_z, local_z, occupancy = maps
+    victims, free, options, steps, go, u, thresholds = walkers
+    size = geo.shape[0] - 1
+    new = np.empty_like(cells)
+    illegal = np.empty((b, n), dtype=np.bool_)
+    gain = np.empty((b, n))
+    bonus = np.zeros((b, n), dtype=np.int64)
+    stepped = np.empty_like(health)
+    q = np.empty(nv, dtype=np.int64)
+    for w in range(b):
+        for i in range(n):
+            nxt = geo[cells[w, i], moves[w, i]]
+            illegal[w, i] = obstacles[w, nxt]
+            new[w, i] = cells[w, i] if illegal[w, i] else nxt
+        scan_world(new[w], fields, sigma, size, global_z[w], local_z[w], obstacles[w],
+                   occupancy[w], track_global, gain[w])
+        if nv == 0:
+            continue
+        for v in range(nv):
+            q[v] = np.searchsorted(thresholds, u[w, v], side="right") * 256
+        walk(victims[w], free[w * (size + 1):(w + 1) * (size + 1)], options, steps, go[w], q,
+             health[w] != 0.0)
+        stepped[w] = health_world(health[w], model, frozen[w])
+        perceive_world(step[w], new[w], victims[w], stepped[w], lookup[0], lookup[1], lookup[2],
+                       lookup[3], (records[0][w], records[1][w], records[2][w], records[3][w],
+                                   records[4][w]), found[w], frozen[w], freeze, bonus[w])
+    return new, illegal, gain, bonus, stepped
+
+
+@njit(cache=True)
+def batch_windows(cells: np.ndarray, local_z: np.ndarray, occupancy: np.ndarray,
+                  known: np.ndarray, seen_cell: np.ndarray, seen_health: np.ndarray,
+                  chan: np.ndarray, shape: tuple, lx: int, ly: int) -> np.ndarray:
+    """:func:`windows` of every world: ``(B, N, C, W, W)`` float32, a new array."""
+    b, n = cells.shape
+    out = np.zeros((b, n, shape[0], shape[1], shape[2]), dtype=np.float32)
+    for w in range(b):
+        windows(cells[w], local_z[w], occupancy[w], known[w], seen_cell[w], seen_health[w],
+                chan, shape[1] // 2, lx, ly, out[w])
+    return out

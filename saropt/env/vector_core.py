@@ -48,8 +48,13 @@ class VectorCore:
         if self.max_steps < 1:
             raise InputError("the environment needs at least one step: the scenario has steps: 0 "
                              "and EnvConfig.max_steps is not set")
+        self._kernels = None
+        if self.config.kernels == "numba":
+            from saropt.env.compiled import load_kernels
+            self._kernels = load_kernels()
         self.world = BatchWorld(self.scenario, n_worlds,
-                                track_global=self.config.reward.certainty_scope == "team")
+                                track_global=self.config.reward.certainty_scope == "team",
+                                kernels=self._kernels)
         self.b, self.n = self.world.b, self.world.n
         self.agents = agent_names(self.n)
         lx, ly = self.world.shape
@@ -57,6 +62,9 @@ class VectorCore:
         self.ego = None if self.config.obs_radius is None else EgoWindow((lx, ly), self.config.obs_radius, ch)
         self.obs_shape = (len(ch), lx, ly) if self.ego is None else self.ego.obs_shape
         self._chan = {c: k for k, c in enumerate(ch)}
+        self._chan_index = np.array([self._chan.get(c, -1) for c in
+                                     ("uncertainty", "victims", "health", "obstacles", "robots")],
+                                    dtype=np.int64)
         self._seeds = [EpisodeSeeds(self.scenario.seed + w) for w in range(self.b)]
         self.ended = np.zeros(self.b, dtype=bool)
         self._team = np.zeros(self.b)
@@ -130,6 +138,11 @@ class VectorCore:
     def observe(self) -> np.ndarray:
         """``(B, N, C, ...)`` float32: every robot's observation (a new array)."""
         w = self.world
+        if self.ego is not None and self._kernels is not None:
+            lx, ly = w.shape
+            return self._kernels.batch_windows(w.cells, w.local_z, w.occupancy, w.known,
+                                               w.seen_cell, w.seen_health, self._chan_index,
+                                               self.obs_shape, lx, ly)
         if self.ego is not None:
             return self.ego.observe(w.cells, w.local_z, w.occupancy, w.known, w.seen_cell,
                                     w.seen_health, padded=True)

@@ -22,31 +22,58 @@ __all__ = ["batch_step", "batch_windows", "health_world", "pairwise_sum", "perce
 
 
 @njit(cache=True)
-def pairwise_sum(a: np.ndarray, start: int, n: int) -> float:
-    """The sum of ``a[start:start + n]`` in numpy's pairwise order (its ``add.reduce``
-    of a contiguous float64 array: blocks of 8 partial sums, halves above 128)."""
+def _block_sum(a: np.ndarray, start: int, n: int) -> float:
+    """numpy's pairwise sum of ``a[start:start + n]`` for ``n <= 128``: in order below 8,
+    else 8 partial sums combined as a tree, then the rest in order."""
     if n < 8:
         res = 0.0
         for i in range(n):
             res += a[start + i]
         return res
-    if n <= 128:
-        r = np.empty(8)
+    r = np.empty(8)
+    for j in range(8):
+        r[j] = a[start + j]
+    i = 8
+    while i < n - (n % 8):
         for j in range(8):
-            r[j] = a[start + j]
-        i = 8
-        while i < n - (n % 8):
-            for j in range(8):
-                r[j] += a[start + i + j]
-            i += 8
-        res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
-        while i < n:
-            res += a[start + i]
-            i += 1
-        return res
-    n2 = n // 2
-    n2 -= n2 % 8
-    return pairwise_sum(a, start, n2) + pairwise_sum(a, start + n2, n - n2)
+            r[j] += a[start + i + j]
+        i += 8
+    res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+    while i < n:
+        res += a[start + i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def pairwise_sum(a: np.ndarray, start: int, n: int) -> float:
+    """The sum of ``a[start:start + n]`` in numpy's pairwise order (its ``add.reduce`` of a
+    contiguous float64 array: blocks of at most 128 by :func:`_block_sum`, a longer part
+    split at ``n // 2`` rounded down to a multiple of 8), without recursion (numba's
+    cache does not keep recursive functions): a stack of parts to sum or to join."""
+    if n <= 128:
+        return _block_sum(a, start, n)
+    todo = np.empty((128, 3), dtype=np.int64)       # (start, length, 1: join the last two)
+    sums = np.empty(128)
+    todo[0, 0], todo[0, 1], todo[0, 2] = start, n, 0
+    top, done = 1, 0
+    while top:
+        top -= 1
+        s, m, join = todo[top, 0], todo[top, 1], todo[top, 2]
+        if join:
+            done -= 1
+            sums[done - 1] = sums[done - 1] + sums[done]
+        elif m <= 128:
+            sums[done] = _block_sum(a, s, m)
+            done += 1
+        else:
+            half = m // 2
+            half -= half % 8
+            todo[top, 0], todo[top, 1], todo[top, 2] = s, m, 1
+            todo[top + 1, 0], todo[top + 1, 1], todo[top + 1, 2] = s + half, m - half, 0
+            todo[top + 2, 0], todo[top + 2, 1], todo[top + 2, 2] = s, half, 0
+            top += 3
+    return sums[0]
 
 
 @njit(cache=True)

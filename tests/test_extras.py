@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 HIDDEN = sorted({m for mods in EXTRAS.values() for m in mods})
 # modules that exist for an extra and import its library at their top
 NEEDS_EXTRA = {"saropt.env.parallel", "saropt.env.single", "saropt.env.vector",
-               "saropt.env.registration"}
+               "saropt.env.registration", "saropt.env.kernels"}
 
 HIDE = f"""
 import importlib.abc, sys
@@ -86,6 +86,24 @@ def test_every_module_imports_without_the_extras(tmp_path):
     """, tmp_path)
     assert out.returncode == 0, out.stderr
     assert "imported" in out.stdout
+
+
+def test_compiled_kernels_without_numba_name_the_extra(tmp_path):
+    out = run_hidden("""
+        import sys
+        from saropt.env.config import EnvConfig
+        from saropt.env.core import EnvCore
+        from saropt.errors import InputError
+        EnvCore(None, EnvConfig(obs_radius=3))           # the numpy step needs no numba
+        try:
+            EnvCore(None, EnvConfig(obs_radius=3, kernels="numba"))
+        except InputError as e:
+            print(e)
+        print("numba" in sys.modules)
+    """, tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.splitlines() == [
+        "EnvConfig.kernels: 'numba' needs numba: pip install \"saropt[fast]\"", "False"]
 
 
 def solver_rows(text: str) -> list[str]:

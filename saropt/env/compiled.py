@@ -211,6 +211,7 @@ class CompiledStep:
         know = sim.knowledge
         out = np.zeros((sim.n_robots, *self.shape), dtype=np.float32)
         lx, ly = sim.shape
-        self.k.windows(sim._cells, know._local_flat, know._occupancy_flat, know.local_known,
+        self.k.windows(sim._cells, know._local_flat.reshape(sim.n_robots, -1),
+                       know._occupancy_flat, know.local_known,
                        know.seen_cell, know.seen_health, self.chan, self.radius, lx, ly, out)
         return out

@@ -32,6 +32,11 @@ machine's load hits all of them alike).  The cases:
    windows cut out, then the whole PettingZoo ``step`` (dicts, infos), beside POGEMA's
    whole step (rounds interleaved).
 
+With numba installed (``pip install -e '.[fast]'``) cases 1-3 also run saropt's single
+environment with ``EnvConfig(kernels="numba")`` (rows marked numba; case 3 also the
+vector envs with it, against the single env with it), and the targets are printed for
+them as well.
+
 The peers are optional (``pip install -e '.[bench]'``); a missing one is reported as
 missing and its rows are left out.  POGEMA 1.4 pins ``pydantic<=1.9`` and Gymnasium 0.28:
 install it beside saropt with ``pip install --no-deps pogema==1.4.0``; this benchmark
@@ -99,6 +104,8 @@ def single_rounds(scenario, config: EnvConfig, steps: int):
     env = SarParallelEnv(scenario, config)
     env.reset(seed=0)
     agents = env.possible_agents
+    env.step(dict.fromkeys(agents, 0))                 # untimed: compiles the kernels, if any
+    env.reset(seed=0)
     rng = np.random.default_rng(0)
 
     def one_round():
@@ -116,6 +123,8 @@ def vector_rounds(scenario, config: EnvConfig, n_worlds: int, steps: int, gym_ap
     steps = min(steps, env.core.max_steps - 1)
     rng = np.random.default_rng(0)
     step = env.step if gym_api else env.step_arrays
+    env.reset(seed=0)
+    step(np.zeros(n_worlds * n if gym_api else (n_worlds, n), dtype=np.int64))   # untimed: compiles
     seed = [0]
 
     def one_round():
@@ -250,6 +259,8 @@ def breakdown(scenario, config: EnvConfig, pg, steps: int, repeat: int,
     ]
     if fast is not None:
         fenv = SarParallelEnv(scenario, fast)
+        fenv.reset(seed=0)
+        fenv.step(dict.fromkeys(fenv.possible_agents, 0))     # untimed: compiles the kernels
         rounds.append(("whole SarParallelEnv.step, kernels numba",
                        loop(fenv.step, lambda r: not fenv.agents, lambda: fenv.reset(seed=0), actions)))
     if not isinstance(pg, str):
@@ -330,11 +341,16 @@ def main() -> None:
                vector_rounds(peers, ego, b, vsteps, gym_api=True),
                vector_rounds(peers, ego, small, vsteps, gym_api=False)]
     if fast:
-        rounds3.append(single_rounds(peers, fast, steps))
+        rounds3 += [single_rounds(peers, fast, steps),
+                    vector_rounds(peers, fast, b, vsteps, gym_api=False),
+                    vector_rounds(peers, fast, b, vsteps, gym_api=True)]
     single3, vec, gym, vec_small, *fast3 = best_rates(rounds3, rep)
     add(3, "saropt SarParallelEnv", 2, "32 x 32", "window r=5", single3)
     if fast:
         add(3, "saropt SarParallelEnv numba", 2, "32 x 32", "window r=5", fast3[0], single3)
+        add(3, f"saropt SarBatchedParallelEnv B={b} numba", 2, "32 x 32", "window r=5", fast3[1],
+            fast3[0])
+        add(3, f"saropt SarVectorEnv B={b} numba", 2, "32 x 32", "window r=5", fast3[2], fast3[0])
     add(3, f"saropt SarBatchedParallelEnv B={b}", 2, "32 x 32", "window r=5", vec, single3)
     add(3, f"saropt SarVectorEnv B={b}", 2, "32 x 32", "window r=5", gym, single3)
     tens3, vec10 = best_rates([single_rounds(ten, ego, max(steps // 5, 200)),
@@ -347,7 +363,7 @@ def main() -> None:
     for name, us in parts:
         print(f"  {name:48s} {us:7.1f}")
     print_cost_model(single3, {small: vec_small, b: vec})
-    print_targets(rows, single, single3, vec, gym, single_fast, fast3[0] if fast else None)
+    print_targets(rows, single, single3, vec, gym, single_fast, fast3 if fast else None)
 
 
 def print_table(rows) -> None:
@@ -382,7 +398,7 @@ def print_cost_model(single: float, batched: dict[int, float]) -> None:
 
 
 def print_targets(rows, single: float, single3: float, vec: float, gym: float,
-                  single_fast: float | None = None, fast3: float | None = None) -> None:
+                  single_fast: float | None = None, fast3: list[float] | None = None) -> None:
     pogema = [r[5] for r in rows if r[0] == 1 and r[1] == "POGEMA"]
     if pogema and single_fast is not None:
         ratio = single_fast / pogema[0]
@@ -400,11 +416,12 @@ def print_targets(rows, single: float, single3: float, vec: float, gym: float,
         ratio = rate / single3
         verdict = "met" if ratio >= 10.0 else "MISSED"
         print(f"target: {name} agent-steps/s >= 10 x the single env's: {ratio:.1f} x -> {verdict}")
-        if fast3 is not None:
-            ratio = rate / fast3
+    if fast3 is not None:
+        for name, rate in (("SarBatchedParallelEnv", fast3[1]), ("SarVectorEnv", fast3[2])):
+            ratio = rate / fast3[0]
             verdict = "met" if ratio >= 10.0 else "MISSED"
-            print(f"target: {name} agent-steps/s >= 10 x the single env's with kernels numba: "
-                  f"{ratio:.1f} x -> {verdict}")
+            print(f"target, both with kernels numba: {name} agent-steps/s >= 10 x the single "
+                  f"env's: {ratio:.1f} x -> {verdict}")
 
 
 if __name__ == "__main__":

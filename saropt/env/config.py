@@ -76,10 +76,11 @@ class EnvConfig(_Strict):
       (``obs.copy()``); True: new arrays on every call.  :class:`saropt.env.SarGymEnv`
       always returns a new array (Gymnasium's env checker requires it).
     - ``kernels``: ``"numpy"`` (default): every step in numpy; ``"numba"``: the
-      single environment's step (scans, the victims' walk, the victim maps) and its
-      egocentric windows in compiled kernels (:mod:`saropt.env.kernels`; needs numba,
-      ``pip install "saropt[fast]"``), the same observations, rewards and world state
-      bit for bit; the first use in a process compiles them (cached on disk).
+      steps (scans, the victims' walk and health, the victim maps) and the egocentric
+      windows of the single and the vector environments in compiled kernels
+      (:mod:`saropt.env.kernels`; needs numba, ``pip install "saropt[fast]"``), the same
+      observations, rewards and world state bit for bit; the first use in a process
+      compiles them (cached on disk).
     """
 
     reward: RewardConfig = RewardConfig()

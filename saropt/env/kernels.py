@@ -6,7 +6,9 @@ and bit for bit: the scan (eq. 1-4) on C and C_i with the robots' factors in rob
 order, W learning the obstacles in the fields, the victims' walk (section 2.3) in
 victim order from the numbers :class:`saropt.world.victims.VictimWalk` drew, the
 victim maps V_i, and the egocentric windows of :class:`saropt.env.egocentric.EgoWindow`.
-The random numbers are never drawn here: the callers pass what numpy's generator drew.
+:func:`batch_step` and :func:`batch_windows` do the same for the ``B`` worlds of
+:class:`saropt.env.batch.BatchWorld`, world after world.  The random numbers are never
+drawn here: the callers pass what numpy's generators drew.
 
 Importing this module imports numba (``pip install "saropt[fast]"``); saropt imports it
 only when an environment asks for the kernels (``EnvConfig(kernels="numba")``).

@@ -32,15 +32,21 @@ def _block_sum(a: np.ndarray, start: int, n: int) -> float:
         for i in range(n):
             res += a[start + i]
         return res
-    r = np.empty(8)
-    for j in range(8):
-        r[j] = a[start + j]
+    r0, r1, r2, r3 = a[start], a[start + 1], a[start + 2], a[start + 3]
+    r4, r5, r6, r7 = a[start + 4], a[start + 5], a[start + 6], a[start + 7]
     i = 8
     while i < n - (n % 8):
-        for j in range(8):
-            r[j] += a[start + i + j]
+        at = start + i
+        r0 += a[at]
+        r1 += a[at + 1]
+        r2 += a[at + 2]
+        r3 += a[at + 3]
+        r4 += a[at + 4]
+        r5 += a[at + 5]
+        r6 += a[at + 6]
+        r7 += a[at + 7]
         i += 8
-    res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
     while i < n:
         res += a[start + i]
         i += 1
@@ -296,18 +302,17 @@ def step_windows(moves: np.ndarray, cells: np.ndarray, tables: np.ndarray, offse
 
 
 @njit(cache=True)
-def health_world(health: np.ndarray, model: np.ndarray, frozen: np.ndarray) -> np.ndarray:
-    """Eq. 5-6 on one world's victims (:func:`saropt.world.victims.health_step`, its IEEE
-    operations in its order; ``model`` = alpha, beta, gamma, critical), the ``frozen``
-    keeping theirs: a new array."""
+def health_world(health: np.ndarray, model: np.ndarray, frozen: np.ndarray,
+                 out: np.ndarray) -> None:
+    """Eq. 5-6 on one world's victims into ``out`` (:func:`saropt.world.victims.health_step`,
+    its IEEE operations in its order; ``model`` = alpha, beta, gamma, critical), the
+    ``frozen`` keeping theirs."""
     alpha, beta, gamma, critical = model[0], model[1], model[2], model[3]
-    out = np.empty_like(health)
     for v in range(health.shape[0]):
         h = health[v]
         dh = -alpha if h >= critical else h * beta - gamma
         dh = dh + h
         out[v] = h if frozen[v] else (dh if dh >= 0.0 else 0.0)
-    return out
 
 
 @njit(cache=True)
@@ -346,12 +351,12 @@ def perceive_world(step: int, cells: np.ndarray, victims: np.ndarray, health: np
 @njit(cache=True)
 def scan_world(cells: np.ndarray, fields: np.ndarray, sigma: np.ndarray, size: int,
                global_z: np.ndarray, local_z: np.ndarray, obstacles: np.ndarray,
-               occupancy: np.ndarray, track_global: bool, gain: np.ndarray) -> None:
+               occupancy: np.ndarray, track_global: bool, gain: np.ndarray,
+               diff: np.ndarray) -> None:
     """:meth:`saropt.env.batch.BatchWorld._scan` for one world: ``fields`` ``(N, S, K)`` the
     field cells (the sentinel ``size`` past the end), ``sigma`` ``(N, K)``; ``gain`` ``(N,)``
-    summed in numpy's order (``np.add.reduceat``)."""
+    summed in numpy's order (``np.add.reduceat``); ``diff`` ``(K,)`` scratch."""
     n, k = sigma.shape
-    diff = np.empty(k)
     for i in range(n):
         m = 0
         for t in range(k):
@@ -392,20 +397,21 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
     bonus = np.zeros((b, n), dtype=np.int64)
     stepped = np.empty_like(health)
     q = np.empty(nv, dtype=np.int64)
+    diff = np.empty(sigma.shape[1])
     for w in range(b):
         for i in range(n):
             nxt = geo[cells[w, i], moves[w, i]]
             illegal[w, i] = obstacles[w, nxt]
             new[w, i] = cells[w, i] if illegal[w, i] else nxt
         scan_world(new[w], fields, sigma, size, global_z[w], local_z[w], obstacles[w],
-                   occupancy[w], track_global, gain[w])
+                   occupancy[w], track_global, gain[w], diff)
         if nv == 0:
             continue
         for v in range(nv):
             q[v] = np.searchsorted(thresholds, u[w, v], side="right") * 256
         walk(victims[w], free[w * (size + 1):(w + 1) * (size + 1)], options, steps, go[w], q,
              health[w] != 0.0)
-        stepped[w] = health_world(health[w], model, frozen[w])
+        health_world(health[w], model, frozen[w], stepped[w])
         perceive_world(step[w], new[w], victims[w], stepped[w], lookup[0], lookup[1], lookup[2],
                        lookup[3], (records[0][w], records[1][w], records[2][w], records[3][w],
                                    records[4][w]), found[w], frozen[w], freeze, bonus[w])

@@ -25,6 +25,8 @@ the grid.
 
 from __future__ import annotations
 
+from types import ModuleType
+
 import numpy as np
 
 from saropt.errors import InputError
@@ -124,7 +126,7 @@ class BatchWorld:
     """
 
     def __init__(self, scenario: Scenario, n_worlds: int, track_global: bool = True,
-                 kernels=None) -> None:
+                 kernels: ModuleType | None = None) -> None:
         if n_worlds < 1:
             raise InputError(f"n_worlds must be >= 1, got {n_worlds}")
         self.scenario = scenario

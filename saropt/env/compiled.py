@@ -11,6 +11,8 @@ makes an environment use it; the tests compare it with the numpy code.
 
 from __future__ import annotations
 
+from types import ModuleType
+
 import numpy as np
 
 from saropt.errors import InputError
@@ -27,7 +29,7 @@ _NO_CELLS = np.zeros(0, dtype=np.intp)
 _NO_CELLS.setflags(write=False)
 
 
-def load_kernels():
+def load_kernels() -> ModuleType:
     """The module :mod:`saropt.env.kernels` (imports numba; InputError naming the
     install line if numba is missing)."""
     if missing_modules(["numba"]):

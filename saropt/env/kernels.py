@@ -1,0 +1,431 @@
+"""Compiled kernels (numba) of one environment step: the same numbers as the numpy code.
+
+Each kernel does in one call what :class:`saropt.simulation.Simulation` and
+:class:`saropt.env.core.EnvCore` do in many numpy calls, on the same arrays, in place,
+and bit for bit: the scan (eq. 1-4) on C and C_i with the robots' factors in robot
+order, W learning the obstacles in the fields, the victims' walk (section 2.3) in
+victim order from the numbers :class:`saropt.world.victims.VictimWalk` drew, the
+victim maps V_i, and the egocentric windows of :class:`saropt.env.egocentric.EgoWindow`.
+:func:`batch_step` and :func:`batch_windows` do the same for the ``B`` worlds of
+:class:`saropt.env.batch.BatchWorld`, world after world.  The random numbers are never
+drawn here: the callers pass what numpy's generators drew.
+
+Importing this module imports numba (``pip install "saropt[fast]"``); saropt imports it
+only when an environment asks for the kernels (``EnvConfig(kernels="numba")``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["batch_step", "batch_windows", "health_world", "pairwise_sum", "perceive", "perceive_world",
+           "scan", "scan_stencils", "scan_world", "step_windows", "walk", "windows"]
+
+
+@njit(cache=True)
+def _block_sum(a: np.ndarray, start: int, n: int) -> float:
+    """numpy's pairwise sum of ``a[start:start + n]`` for ``n <= 128``: in order below 8,
+    else 8 partial sums combined as a tree, then the rest in order."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[start + i]
+        return res
+    r0, r1, r2, r3 = a[start], a[start + 1], a[start + 2], a[start + 3]
+    r4, r5, r6, r7 = a[start + 4], a[start + 5], a[start + 6], a[start + 7]
+    i = 8
+    while i < n - (n % 8):
+        at = start + i
+        r0 += a[at]
+        r1 += a[at + 1]
+        r2 += a[at + 2]
+        r3 += a[at + 3]
+        r4 += a[at + 4]
+        r5 += a[at + 5]
+        r6 += a[at + 6]
+        r7 += a[at + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[start + i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def pairwise_sum(a: np.ndarray, start: int, n: int) -> float:
+    """The sum of ``a[start:start + n]`` in numpy's pairwise order (its ``add.reduce`` of a
+    contiguous float64 array: blocks of at most 128 by :func:`_block_sum`, a longer part
+    split at ``n // 2`` rounded down to a multiple of 8), without recursion (numba's
+    cache does not keep recursive functions): a stack of parts to sum or to join."""
+    if n <= 128:
+        return _block_sum(a, start, n)
+    todo = np.empty((128, 3), dtype=np.int64)       # (start, length, 1: join the last two)
+    sums = np.empty(128)
+    todo[0, 0], todo[0, 1], todo[0, 2] = start, n, 0
+    top, done = 1, 0
+    while top:
+        top -= 1
+        s, m, join = todo[top, 0], todo[top, 1], todo[top, 2]
+        if join:
+            done -= 1
+            sums[done - 1] = sums[done - 1] + sums[done]
+        elif m <= 128:
+            sums[done] = _block_sum(a, s, m)
+            done += 1
+        else:
+            half = m // 2
+            half -= half % 8
+            todo[top, 0], todo[top, 1], todo[top, 2] = s, m, 1
+            todo[top + 1, 0], todo[top + 1, 1], todo[top + 1, 2] = s + half, m - half, 0
+            todo[top + 2, 0], todo[top + 2, 1], todo[top + 2, 2] = s, half, 0
+            top += 3
+    return sums[0]
+
+
+@njit(cache=True)
+def scan(plan: np.ndarray, starts: np.ndarray, global_z: np.ndarray, local_z: np.ndarray,
+         field: np.ndarray, old_field: np.ndarray, obstacles: np.ndarray,
+         occupancy: np.ndarray, before: np.ndarray, after: np.ndarray, gain: np.ndarray,
+         new_obstacles: np.ndarray) -> int:
+    """One scan of every robot (eq. 1-4) from the robots' joined scan plans ``plan``
+    ``(3, k)`` (rows: flat cells, robot-major cells of ``local_z``, sigma_i as float64
+    bits; robot i's part ``starts[i]:starts[i + 1]``), in place on the flat maps
+    ``global_z`` (the factors in plan order, as ``np.multiply.at``), ``local_z``,
+    ``field`` (robot-major perception fields: ``old_field`` cleared, the new ones set)
+    and ``occupancy`` (W learns every obstacle in the fields).  Fills ``before``,
+    ``after`` (``local_z`` at the plan's cells), ``gain`` ``(N,)`` (C_i gained: the sum
+    of ``before - after`` per robot, in numpy's order) and ``new_obstacles``; returns
+    how many obstacles W learnt."""
+    k = plan.shape[1]
+    sigma = plan[2].view(np.float64)
+    diff = np.empty(k)
+    for t in range(k):
+        c = plan[0, t]
+        global_z[c] *= sigma[t]
+        own = plan[1, t]
+        b = local_z[own]
+        a = b * sigma[t]
+        local_z[own] = a
+        before[t] = b
+        after[t] = a
+        diff[t] = b - a
+    for t in range(old_field.shape[0]):
+        field[old_field[t]] = False
+    learnt = 0
+    for t in range(k):
+        field[plan[1, t]] = True
+        c = plan[0, t]
+        if obstacles[c] and not occupancy[c]:
+            occupancy[c] = True
+            new_obstacles[learnt] = c
+            learnt += 1
+    for i in range(starts.shape[0] - 1):
+        n = starts[i + 1] - starts[i]
+        # numpy's reduceat: the first element, then the pairwise sum of the rest
+        gain[i] = diff[starts[i]] + pairwise_sum(diff, starts[i] + 1, n - 1) if n else 0.0
+    return learnt
+
+
+@njit(cache=True)
+def walk(cells: np.ndarray, free: np.ndarray, options: np.ndarray, steps: np.ndarray,
+         go: np.ndarray, q: np.ndarray, alive: np.ndarray) -> None:
+    """One step of the victims' walk in victim order, in place on ``cells`` (flat) and
+    ``free`` (1: no obstacle and no victim): a living victim whose draw ``go`` says move
+    takes ``steps[q + pattern]`` from its cell, ``pattern`` the bits of its free
+    neighbours (``options`` ``(S, 9)``, the neighbours and the cell; -1 blocked, which
+    ``free[-1] = 0`` reads as taken), as :class:`saropt.world.victims.VictimWalk`."""
+    for v in range(cells.shape[0]):
+        if not (go[v] and alive[v]):
+            continue
+        old = cells[v]
+        pattern = 0
+        for j in range(8):
+            if free[options[old, j]]:
+                pattern |= 1 << j
+        new = old + steps[q[v] + pattern]
+        free[old] = 1
+        free[new] = 0
+        cells[v] = new
+
+
+@njit(cache=True)
+def perceive(step: int, robot_cells: np.ndarray, victim_cells: np.ndarray,
+             health: np.ndarray, field: np.ndarray, size: int, seen_cell: np.ndarray,
+             seen_health: np.ndarray, seen_step: np.ndarray, known: np.ndarray,
+             visited: np.ndarray, pairs: np.ndarray) -> int:
+    """V_i after a scan (:meth:`saropt.world.maps.Knowledge.perceive_cells`): the victims
+    in robot i's field (``field`` robot-major, ``size`` cells a robot) are recorded in
+    ``seen_*`` ``(N, V)`` and ``known = inside | visited``; ``pairs`` ``(N * V, 2)`` gets
+    the (robot, victim) pairs that share a cell, robot-major; returns how many."""
+    n, nv = seen_cell.shape
+    m = 0
+    for i in range(n):
+        for v in range(nv):
+            c = victim_cells[v]
+            inside = field[i * size + c]
+            if inside:
+                seen_cell[i, v] = c
+                seen_health[i, v] = health[v]
+                seen_step[i, v] = step
+            known[i, v] = inside or visited[i, v]
+            if c == robot_cells[i]:
+                pairs[m, 0] = i
+                pairs[m, 1] = v
+                m += 1
+    return m
+
+
+@njit(cache=True)
+def windows(robot_cells: np.ndarray, local_z: np.ndarray, occupancy: np.ndarray,
+            known: np.ndarray, seen_cell: np.ndarray, seen_health: np.ndarray,
+            chan: np.ndarray, radius: int, lx: int, ly: int, out: np.ndarray) -> None:
+    """The egocentric windows ``out`` ``(N, C, W, W)`` float32 (zeros on entry) of
+    :meth:`saropt.env.egocentric.EgoWindow.observe` for one world: ``chan`` the channel
+    index of uncertainty, victims, health, obstacles, robots (-1: not observed);
+    ``local_z`` ``(N, S')``, ``occupancy`` ``(S',)`` flat (``S' >= Lx * Ly``)."""
+    n = robot_cells.shape[0]
+    cu, cv, ch, co, cr = chan[0], chan[1], chan[2], chan[3], chan[4]
+    for i in range(n):
+        x0 = robot_cells[i] // ly - radius
+        y0 = robot_cells[i] % ly - radius
+        for a in range(2 * radius + 1):
+            x = x0 + a
+            for b in range(2 * radius + 1):
+                y = y0 + b
+                inside = 0 <= x < lx and 0 <= y < ly
+                if cu >= 0 and inside:
+                    out[i, cu, a, b] = local_z[i, x * ly + y]
+                if co >= 0:
+                    out[i, co, a, b] = 1.0 if (not inside or occupancy[x * ly + y]) else 0.0
+        if cv >= 0 or ch >= 0:
+            for v in range(known.shape[1]):
+                if not known[i, v]:
+                    continue
+                a = seen_cell[i, v] // ly - x0
+                b = seen_cell[i, v] % ly - y0
+                if 0 <= a <= 2 * radius and 0 <= b <= 2 * radius:
+                    if cv >= 0:
+                        out[i, cv, a, b] = 1.0
+                    if ch >= 0:
+                        out[i, ch, a, b] = np.float32(seen_health[i, v] / 100.0)
+        if cr >= 0:
+            for j in range(n):
+                a = robot_cells[j] // ly - x0
+                b = robot_cells[j] % ly - y0
+                if 0 <= a <= 2 * radius and 0 <= b <= 2 * radius:
+                    out[i, cr, a, b] = 0.5
+            out[i, cr, radius, radius] = 1.0
+
+
+@njit(cache=True)
+def scan_stencils(cells: np.ndarray, offsets: np.ndarray, sigmas: np.ndarray,
+                  starts: np.ndarray, lx: int, ly: int, global_z: np.ndarray,
+                  local_z: np.ndarray, field: np.ndarray, obstacles: np.ndarray,
+                  occupancy: np.ndarray, own: np.ndarray, old: int, gain: np.ndarray) -> int:
+    """:func:`scan` from the robots' ``cells`` with their stencils (robot i's offsets
+    ``offsets[:, starts[i]:starts[i + 1]]`` (dx, dy) and ``sigmas``, the stencil order of
+    :class:`saropt.world.sensor.ScanPlans`, clipped to the grid) instead of the plans;
+    the last fields (the first ``old`` cells of ``own``) are cleared from ``field``, then
+    ``own`` gets the new fields' robot-major cells.  Returns their number."""
+    size = lx * ly
+    for t in range(old):
+        field[own[t]] = False
+    k = 0
+    diff = np.empty(sigmas.shape[0])
+    for i in range(cells.shape[0]):
+        x, y = cells[i] // ly, cells[i] % ly
+        first = k
+        for t in range(starts[i], starts[i + 1]):
+            fx, fy = x + offsets[0, t], y + offsets[1, t]
+            if fx < 0 or fx >= lx or fy < 0 or fy >= ly:
+                continue
+            c = fx * ly + fy
+            s = sigmas[t]
+            global_z[c] *= s
+            o = i * size + c
+            b = local_z[o]
+            a = b * s
+            local_z[o] = a
+            diff[k] = b - a
+            own[k] = o
+            field[o] = True
+            if obstacles[c] and not occupancy[c]:
+                occupancy[c] = True
+            k += 1
+        n = k - first
+        gain[i] = diff[first] + pairwise_sum(diff, first + 1, n - 1) if n else 0.0
+    return k
+
+
+@njit(cache=True)
+def step_windows(moves: np.ndarray, cells: np.ndarray, tables: np.ndarray, offsets: np.ndarray,
+                 sigmas: np.ndarray, starts: np.ndarray, lx: int, ly: int,
+                 maps: tuple, own: np.ndarray, old: int, walkers: tuple, health: tuple,
+                 step: int, records: tuple, chan: np.ndarray, shape: tuple):
+    """One whole step of a world with egocentric observations, in place: the moves (tables
+    ``(2, S * 9)``: the next cell and 1 if the move is illegal, by ``9 * cell + move``),
+    :func:`scan_stencils` (``own``, ``old`` the fields' cells), :func:`walk`, the health (``health``: now, next, frozen, and
+    whether any victim is found: the frozen keep theirs), :func:`perceive` and
+    :func:`windows`.  ``maps`` = (global_z, local_z, field, obstacles, occupancy) flat;
+    ``walkers`` = (victim cells, free, options, steps, go, q) (the rows of this step);
+    ``records`` = (seen_cell, seen_health, seen_step, known, visited, pairs); ``shape``
+    the windows' ``(C, W, W)``.  Returns ``(cells, illegal, gain, the fields' length,
+    the number of pairs, windows)``."""
+    n = cells.shape[0]
+    new = np.empty(n, dtype=np.int64)
+    illegal = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        at = 9 * cells[i] + moves[i]
+        new[i] = tables[0, at]
+        illegal[i] = tables[1, at] != 0
+    global_z, local_z, field, obstacles, occupancy = maps
+    gain = np.empty(n)
+    k = scan_stencils(new, offsets, sigmas, starts, lx, ly, global_z, local_z, field,
+                      obstacles, occupancy, own, old, gain)
+    now, stepped, frozen, found = health
+    victims, free, options, steps, go, q = walkers
+    alive = now != 0.0
+    walk(victims, free, options, steps, go, q, alive)
+    if found:
+        for v in range(now.shape[0]):
+            if frozen[v]:
+                stepped[v] = now[v]
+    seen_cell, seen_health, seen_step, known, visited, pairs = records
+    m = perceive(step, new, victims, stepped, field, lx * ly, seen_cell, seen_health,
+                 seen_step, known, visited, pairs)
+    out = np.zeros((n, shape[0], shape[1], shape[2]), dtype=np.float32)
+    windows(new, local_z.reshape((n, lx * ly)), occupancy, known, seen_cell, seen_health, chan,
+            shape[1] // 2, lx, ly, out)
+    return new, illegal, gain, k, m, out
+
+
+@njit(cache=True)
+def health_world(health: np.ndarray, model: np.ndarray, frozen: np.ndarray,
+                 out: np.ndarray) -> None:
+    """Eq. 5-6 on one world's victims into ``out`` (:func:`saropt.world.victims.health_step`,
+    its IEEE operations in its order; ``model`` = alpha, beta, gamma, critical), the
+    ``frozen`` keeping theirs."""
+    alpha, beta, gamma, critical = model[0], model[1], model[2], model[3]
+    for v in range(health.shape[0]):
+        h = health[v]
+        dh = -alpha if h >= critical else h * beta - gamma
+        dh = dh + h
+        out[v] = h if frozen[v] else (dh if dh >= 0.0 else 0.0)
+
+
+@njit(cache=True)
+def perceive_world(step: int, cells: np.ndarray, victims: np.ndarray, health: np.ndarray,
+                   bordered: np.ndarray, inside: np.ndarray, span: int, length: int,
+                   records: tuple, found: np.ndarray, frozen: np.ndarray, freeze: bool,
+                   bonus: np.ndarray) -> None:
+    """:meth:`saropt.env.batch.BatchWorld._perceive` for one world: ``records`` = (seen_cell,
+    seen_health, seen_step, known, visited) ``(N, V)``; ``found``, ``frozen`` ``(V,)`` and
+    ``bonus`` ``(N,)`` (victims found alive for the first time at the robot's cell)."""
+    seen_cell, seen_health, seen_step, known, visited = records
+    n, nv = known.shape
+    for v in range(nv):
+        newly = False
+        for i in range(n):
+            d = bordered[victims[v]] - bordered[cells[i]]
+            if d == 0:
+                visited[i, v] = True
+                newly = newly or not found[v]
+            seen = inside[i * length + span + d]
+            if seen:
+                seen_cell[i, v] = victims[v]
+                seen_health[i, v] = health[v]
+                seen_step[i, v] = step
+            known[i, v] = seen or visited[i, v]
+        if newly:
+            found[v] = True
+            if freeze:
+                frozen[v] = True
+            if health[v] > 0:
+                for i in range(n):
+                    if bordered[victims[v]] == bordered[cells[i]]:
+                        bonus[i] += 1
+
+
+@njit(cache=True)
+def scan_world(cells: np.ndarray, fields: np.ndarray, sigma: np.ndarray, size: int,
+               global_z: np.ndarray, local_z: np.ndarray, obstacles: np.ndarray,
+               occupancy: np.ndarray, track_global: bool, gain: np.ndarray,
+               diff: np.ndarray) -> None:
+    """:meth:`saropt.env.batch.BatchWorld._scan` for one world: ``fields`` ``(N, S, K)`` the
+    field cells (the sentinel ``size`` past the end), ``sigma`` ``(N, K)``; ``gain`` ``(N,)``
+    summed in numpy's order (``np.add.reduceat``); ``diff`` ``(K,)`` scratch."""
+    n, k = sigma.shape
+    for i in range(n):
+        m = 0
+        for t in range(k):
+            c = fields[i, cells[i], t]
+            if track_global:
+                global_z[c] *= sigma[i, t]
+            b = local_z[i, c]
+            a = b * sigma[i, t]
+            local_z[i, c] = a
+            if obstacles[c]:
+                occupancy[c] = True
+            if c < size:
+                diff[m] = b - a
+                m += 1
+        gain[i] = diff[0] + pairwise_sum(diff, 1, m - 1)
+
+
+@njit(cache=True)
+def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tuple,
+               fields: np.ndarray, sigma: np.ndarray, track_global: bool, walkers: tuple,
+               health: np.ndarray, model: np.ndarray, frozen: np.ndarray, freeze: bool,
+               records: tuple, found: np.ndarray, step: np.ndarray, lookup: tuple):
+    """:meth:`saropt.env.batch.BatchWorld.step_all` of every world, world after world:
+    ``maps`` = (obstacles, global_z, local_z, occupancy) ``(B, [N,] S + 1)``; ``walkers``
+    = (victim cells ``(B, V)``, free ``(B * (S + 1),)``, options ``(S + 1, 9)``, steps,
+    go ``(B, V)``, the second draws ``(B, V)``, the draws' thresholds); ``records`` =
+    (seen_cell, seen_health, seen_step, known, visited) ``(B, N, V)``; ``lookup`` =
+    (bordered, inside, span, length) of the fields.  Returns the new ``(cells, illegal,
+    gain, bonus, health)``."""
+    b, n = cells.shape
+    nv = health.shape[1]
+    obstacles, global_z, local_z, occupancy = maps
+    victims, free, options, steps, go, u, thresholds = walkers
+    size = geo.shape[0] - 1
+    new = np.empty_like(cells)
+    illegal = np.empty((b, n), dtype=np.bool_)
+    gain = np.empty((b, n))
+    bonus = np.zeros((b, n), dtype=np.int64)
+    stepped = np.empty_like(health)
+    q = np.empty(nv, dtype=np.int64)
+    diff = np.empty(sigma.shape[1])
+    for w in range(b):
+        for i in range(n):
+            nxt = geo[cells[w, i], moves[w, i]]
+            illegal[w, i] = obstacles[w, nxt]
+            new[w, i] = cells[w, i] if illegal[w, i] else nxt
+        scan_world(new[w], fields, sigma, size, global_z[w], local_z[w], obstacles[w],
+                   occupancy[w], track_global, gain[w], diff)
+        if nv == 0:
+            continue
+        for v in range(nv):
+            q[v] = np.searchsorted(thresholds, u[w, v], side="right") * 256
+        walk(victims[w], free[w * (size + 1):(w + 1) * (size + 1)], options, steps, go[w], q,
+             health[w] != 0.0)
+        health_world(health[w], model, frozen[w], stepped[w])
+        perceive_world(step[w], new[w], victims[w], stepped[w], lookup[0], lookup[1], lookup[2],
+                       lookup[3], (records[0][w], records[1][w], records[2][w], records[3][w],
+                                   records[4][w]), found[w], frozen[w], freeze, bonus[w])
+    return new, illegal, gain, bonus, stepped
+
+
+@njit(cache=True)
+def batch_windows(cells: np.ndarray, local_z: np.ndarray, occupancy: np.ndarray,
+                  known: np.ndarray, seen_cell: np.ndarray, seen_health: np.ndarray,
+                  chan: np.ndarray, shape: tuple, lx: int, ly: int) -> np.ndarray:
+    """:func:`windows` of every world: ``(B, N, C, W, W)`` float32, a new array."""
+    b, n = cells.shape
+    out = np.zeros((b, n, shape[0], shape[1], shape[2]), dtype=np.float32)
+    for w in range(b):
+        windows(cells[w], local_z[w], occupancy[w], known[w], seen_cell[w], seen_health[w],
+                chan, shape[1] // 2, lx, ly, out[w])
+    return out

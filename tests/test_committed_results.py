@@ -20,8 +20,8 @@ REPO = Path(__file__).resolve().parent.parent
 RESULTS = REPO / "studies" / "results"
 TIMING = {"mean_decision_time_s", "mean_decision_cpu_s", "wall_time_s"}
 
-# The layout studies with committed results (case 5 joins when its results are committed).
-COMMITTED_LAYOUTS = (1, 3)
+# The layout studies with committed results.
+COMMITTED_LAYOUTS = (1, 3, 5)
 
 # (committed folder, study file, a run of it: cheap ones, one per profile where there are two)
 CASES = [

@@ -154,11 +154,14 @@ class CompiledStep:
         stepped = sim._health.next()
         sim.step_count += 1
         lx, ly = sim.shape
-        cells, illegal, gain, length, m, out = self.k.step_windows(
+        n = len(moves)
+        cells, illegal, gain = np.empty(n, dtype=np.int64), np.empty(n, dtype=bool), np.empty(n)
+        out = np.zeros((n, *self.shape), dtype=np.float32)
+        length, m = self.k.step_windows(
             np.array(moves, dtype=np.int64), sim._cells, ep[0], self._offsets, self._sigmas,
             self._starts, lx, ly, ep[1], ep[2], self._old, walkers,
             (now, stepped, sim._frozen, bool(sim.found)), sim.step_count, ep[4], self.chan,
-            self.shape)
+            cells, illegal, gain, out)
         self._old = length
         know = sim.knowledge
         know._field_cells = ep[2][:length]

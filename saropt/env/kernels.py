@@ -263,25 +263,25 @@ def scan_stencils(cells: np.ndarray, offsets: np.ndarray, sigmas: np.ndarray,
 def step_windows(moves: np.ndarray, cells: np.ndarray, tables: np.ndarray, offsets: np.ndarray,
                  sigmas: np.ndarray, starts: np.ndarray, lx: int, ly: int,
                  maps: tuple, own: np.ndarray, old: int, walkers: tuple, health: tuple,
-                 step: int, records: tuple, chan: np.ndarray, shape: tuple):
+                 step: int, records: tuple, chan: np.ndarray, new: np.ndarray,
+                 illegal: np.ndarray, gain: np.ndarray, out: np.ndarray) -> tuple:
     """One whole step of a world with egocentric observations, in place: the moves (tables
     ``(2, S * 9)``: the next cell and 1 if the move is illegal, by ``9 * cell + move``),
     :func:`scan_stencils` (``own``, ``old`` the fields' cells), :func:`walk`, the health (``health``: now, next, frozen, and
     whether any victim is found: the frozen keep theirs), :func:`perceive` and
     :func:`windows`.  ``maps`` = (global_z, local_z, field, obstacles, occupancy) flat;
     ``walkers`` = (victim cells, free, options, steps, go, q) (the rows of this step);
-    ``records`` = (seen_cell, seen_health, seen_step, known, visited, pairs); ``shape``
-    the windows' ``(C, W, W)``.  Returns ``(cells, illegal, gain, the fields' length,
-    the number of pairs, windows)``."""
+    ``records`` = (seen_cell, seen_health, seen_step, known, visited, pairs).  Fills the
+    caller's arrays (a kernel's new arrays cost more to hand back than to pass in):
+    ``new`` ``(N,)`` int64 the robots' new cells, ``illegal`` ``(N,)`` bool, ``gain``
+    ``(N,)`` and ``out`` ``(N, C, W, W)`` float32 (zeros on entry) the windows.  Returns
+    ``(the fields' length, the number of pairs)``."""
     n = cells.shape[0]
-    new = np.empty(n, dtype=np.int64)
-    illegal = np.empty(n, dtype=np.bool_)
     for i in range(n):
         at = 9 * cells[i] + moves[i]
         new[i] = tables[0, at]
         illegal[i] = tables[1, at] != 0
     global_z, local_z, field, obstacles, occupancy = maps
-    gain = np.empty(n)
     k = scan_stencils(new, offsets, sigmas, starts, lx, ly, global_z, local_z, field,
                       obstacles, occupancy, own, old, gain)
     now, stepped, frozen, found = health
@@ -295,10 +295,9 @@ def step_windows(moves: np.ndarray, cells: np.ndarray, tables: np.ndarray, offse
     seen_cell, seen_health, seen_step, known, visited, pairs = records
     m = perceive(step, new, victims, stepped, field, lx * ly, seen_cell, seen_health,
                  seen_step, known, visited, pairs)
-    out = np.zeros((n, shape[0], shape[1], shape[2]), dtype=np.float32)
     windows(new, local_z.reshape((n, lx * ly)), occupancy, known, seen_cell, seen_health, chan,
-            shape[1] // 2, lx, ly, out)
-    return new, illegal, gain, k, m, out
+            out.shape[2] // 2, lx, ly, out)
+    return k, m
 
 
 @njit(cache=True)

@@ -274,7 +274,11 @@ class BatchWorld:
             self._drawn += 1
         else:
             go, u = self._go[:, 0], self._draws[:, 0, :, 1]
-        cells, illegal, gain, bonus, health = self.kernels.batch_step(
+        b, n = self.b, self.n
+        cells, illegal = np.empty((b, n), dtype=self.cells.dtype), np.empty((b, n), dtype=bool)
+        gain, bonus = np.empty((b, n)), np.zeros((b, n), dtype=np.int64)
+        health = np.empty_like(self.health)
+        self.kernels.batch_step(
             np.ascontiguousarray(moves, dtype=np.int64), self.cells, self._geo,
             (self.obstacles, self.global_z, self.local_z, self.occupancy), self._field,
             self._field_sigma, self.track_global,
@@ -282,7 +286,7 @@ class BatchWorld:
              np.ascontiguousarray(go), np.ascontiguousarray(u), _THRESHOLDS),
             self.health, self._model, self._frozen, self._freeze,
             (self.seen_cell, self.seen_health, self.seen_step, self.known, self.visited),
-            self.found, self.step, self._lookup)
+            self.found, self.step, self._lookup, cells, illegal, gain, bonus, health)
         self.cells = cells
         if self.v:
             self.health = health

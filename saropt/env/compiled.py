@@ -57,6 +57,8 @@ class CompiledStep:
         self._ep_know = None
         self._offsets: np.ndarray | None = None     # see _stencils
         self._old = 0                               # the last fields' length (step_windows)
+        self._empty: list[StepResult] = []          # see _nothing
+        self._out_shape = None                      # the windows' (N, C, W, W), see _episode
 
     def step_moves(self, sim: Simulation, moves: list[int]) -> tuple[StepResult, np.ndarray, np.ndarray]:
         """``sim.step_moves(moves, check=False)`` by the kernels: ``(result, illegal, gain)``,
@@ -152,15 +154,14 @@ class CompiledStep:
             walkers = (*ep[3], _NO_GO, _NO_Q)
         now = sim.victim_health
         stepped = sim._health.next()
-        sim.step_count += 1
-        lx, ly = sim.shape
+        k = sim.step_count = sim.step_count + 1
         n = len(moves)
         cells, illegal, gain = np.empty(n, dtype=np.int64), np.empty(n, dtype=bool), np.empty(n)
-        out = np.zeros((n, *self.shape), dtype=np.float32)
+        out = np.zeros(self._out_shape, dtype=np.float32)
         length, m = self.k.step_windows(
             np.array(moves, dtype=np.int64), sim._cells, ep[0], self._offsets, self._sigmas,
-            self._starts, lx, ly, ep[1], ep[2], self._old, walkers,
-            (now, stepped, sim._frozen, bool(sim.found)), sim.step_count, ep[4], self.chan,
+            self._starts, ep[5], ep[6], ep[1], ep[2], self._old, walkers,
+            (now, stepped, sim._frozen, bool(sim.found)), k, ep[4], self.chan,
             cells, illegal, gain, out)
         self._old = length
         know = sim.knowledge
@@ -170,9 +171,17 @@ class CompiledStep:
         sim._positions = sim._legal_now = sim._victim_positions = None
         sim.victim_health = stepped
         if not m:
-            return StepResult(sim.step_count, (), ()), illegal, gain, out
+            return self._nothing(k), illegal, gain, out
         pairs = ep[4][5]
-        return sim._detect(sim.step_count, pairs[:m, 0], pairs[:m, 1]), illegal, gain, out
+        return sim._detect(k, pairs[:m, 0], pairs[:m, 1]), illegal, gain, out
+
+    def _nothing(self, k: int) -> StepResult:
+        """``StepResult(k, (), ())``, the result of a step without detections (immutable:
+        made once per step number and shared)."""
+        empty = self._empty
+        while len(empty) <= k:
+            empty.append(StepResult(len(empty), (), ()))
+        return empty[k]
 
     def _episode(self, sim: Simulation) -> tuple:
         """What :meth:`step_windows` passes unchanged through an episode (kept until the
@@ -183,6 +192,7 @@ class CompiledStep:
             return self._ep
         if self._offsets is None:
             self._stencils(sim)
+            self._out_shape = (sim.n_robots, *self.shape)
         tables = np.stack([sim._next_by_move, sim._illegal_by_move]).astype(np.int64)
         maps = (know._global_flat, know._local_flat, know._field, know._obstacles_flat,
                 know._occupancy_flat)
@@ -197,7 +207,8 @@ class CompiledStep:
         pairs = np.empty((sim.n_robots * nv, 2), dtype=np.int64)
         records = (know.seen_cell, know.seen_health, know.seen_step, know.local_known,
                    know.visited_mask, pairs)
-        self._ep, self._ep_know = (tables, maps, own, walk, records), know
+        lx, ly = sim.shape
+        self._ep, self._ep_know = (tables, maps, own, walk, records, lx, ly), know
         return self._ep
 
     def _stencils(self, sim: Simulation) -> None:

@@ -377,25 +377,25 @@ def scan_world(cells: np.ndarray, fields: np.ndarray, sigma: np.ndarray, size: i
 def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tuple,
                fields: np.ndarray, sigma: np.ndarray, track_global: bool, walkers: tuple,
                health: np.ndarray, model: np.ndarray, frozen: np.ndarray, freeze: bool,
-               records: tuple, found: np.ndarray, step: np.ndarray, lookup: tuple):
+               records: tuple, found: np.ndarray, step: np.ndarray, lookup: tuple,
+               new: np.ndarray, illegal: np.ndarray, gain: np.ndarray, bonus: np.ndarray,
+               stepped: np.ndarray) -> None:
     """:meth:`saropt.env.batch.BatchWorld.step_all` of every world, world after world:
     ``maps`` = (obstacles, global_z, local_z, occupancy) ``(B, [N,] S + 1)``; ``walkers``
     = (victim cells ``(B, V)``, free ``(B * (S + 1),)``, options ``(S + 1, 9)``, steps,
     go ``(B, V)``, the second draws ``(B, V)``, the draws' thresholds); ``records`` =
     (seen_cell, seen_health, seen_step, known, visited) ``(B, N, V)``; ``lookup`` =
-    (bordered, inside, span, length) of the fields.  Returns the new ``(cells, illegal,
-    gain, bonus, health)``."""
+    (bordered, inside, span, length) of the fields.  Fills the caller's ``new`` (the
+    robots' cells), ``illegal``, ``gain``, ``bonus`` (zeros on entry) ``(B, N)`` and
+    ``stepped`` ``(B, V)`` (the health after the step; a kernel's new arrays cost more
+    to hand back than to pass in)."""
     b, n = cells.shape
     nv = health.shape[1]
     obstacles, global_z, local_z, occupancy = maps
     victims, free, options, steps, go, u, thresholds = walkers
     size = geo.shape[0] - 1
-    new = np.empty_like(cells)
-    illegal = np.empty((b, n), dtype=np.bool_)
-    gain = np.empty((b, n))
-    bonus = np.zeros((b, n), dtype=np.int64)
-    stepped = np.empty_like(health)
     q = np.empty(nv, dtype=np.int64)
+    alive = np.empty(nv, dtype=np.bool_)
     diff = np.empty(sigma.shape[1])
     for w in range(b):
         for i in range(n):
@@ -408,23 +408,22 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
             continue
         for v in range(nv):
             q[v] = np.searchsorted(thresholds, u[w, v], side="right") * 256
+            alive[v] = health[w, v] != 0.0
         walk(victims[w], free[w * (size + 1):(w + 1) * (size + 1)], options, steps, go[w], q,
-             health[w] != 0.0)
+             alive)
         health_world(health[w], model, frozen[w], stepped[w])
         perceive_world(step[w], new[w], victims[w], stepped[w], lookup[0], lookup[1], lookup[2],
                        lookup[3], (records[0][w], records[1][w], records[2][w], records[3][w],
                                    records[4][w]), found[w], frozen[w], freeze, bonus[w])
-    return new, illegal, gain, bonus, stepped
 
 
 @njit(cache=True)
 def batch_windows(cells: np.ndarray, local_z: np.ndarray, occupancy: np.ndarray,
                   known: np.ndarray, seen_cell: np.ndarray, seen_health: np.ndarray,
-                  chan: np.ndarray, shape: tuple, lx: int, ly: int) -> np.ndarray:
-    """:func:`windows` of every world: ``(B, N, C, W, W)`` float32, a new array."""
-    b, n = cells.shape
-    out = np.zeros((b, n, shape[0], shape[1], shape[2]), dtype=np.float32)
+                  chan: np.ndarray, lx: int, ly: int, out: np.ndarray) -> None:
+    """:func:`windows` of every world into ``out`` ``(B, N, C, W, W)`` float32 (zeros on
+    entry)."""
+    b = cells.shape[0]
     for w in range(b):
         windows(cells[w], local_z[w], occupancy[w], known[w], seen_cell[w], seen_health[w],
-                chan, shape[1] // 2, lx, ly, out[w])
-    return out
+                chan, out.shape[3] // 2, lx, ly, out[w])

@@ -140,9 +140,10 @@ class VectorCore:
         w = self.world
         if self.ego is not None and self._kernels is not None:
             lx, ly = w.shape
-            return self._kernels.batch_windows(w.cells, w.local_z, w.occupancy, w.known,
-                                               w.seen_cell, w.seen_health, self._chan_index,
-                                               self.obs_shape, lx, ly)
+            out = np.zeros((self.b, self.n, *self.obs_shape), dtype=np.float32)
+            self._kernels.batch_windows(w.cells, w.local_z, w.occupancy, w.known, w.seen_cell,
+                                        w.seen_health, self._chan_index, lx, ly, out)
+            return out
         if self.ego is not None:
             return self.ego.observe(w.cells, w.local_z, w.occupancy, w.known, w.seen_cell,
                                     w.seen_health, padded=True)

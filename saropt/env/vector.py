@@ -26,11 +26,11 @@ __all__ = ["SarBatchedParallelEnv", "SarVectorEnv"]
 def _moves(actions, shape: tuple[int, int]) -> np.ndarray:
     """``actions`` as a ``(B, N)`` int array of moves; ValueError outside 0..8."""
     m = np.asarray(actions)
-    if m.size != shape[0] * shape[1] or not np.issubdtype(m.dtype, np.integer):
+    if m.size != shape[0] * shape[1] or m.dtype.kind not in "iu":      # an integer dtype
         raise InputError(f"actions: {shape[0] * shape[1]} integers in 0..8 needed, got "
                          f"{m.dtype} of shape {m.shape}")
     m = m.astype(np.intp, copy=False).reshape(shape)
-    if m.min() < 0 or m.max() > 8:
+    if (m.view(np.uintp) > 8).any():                    # a negative move reads as > 8
         raise InputError("actions: moves are integers in 0..8 (Discrete(9))")
     return m
 

@@ -58,6 +58,7 @@ class CompiledStep:
         self._offsets: np.ndarray | None = None     # see _stencils
         self._old = 0                               # the last fields' length (step_windows)
         self._empty: list[StepResult] = []          # see _nothing
+        self._moves: np.ndarray | None = None       # see _moves_of
         self._out_shape = None                      # the windows' (N, C, W, W), see _episode
 
     def step_moves(self, sim: Simulation, moves: list[int]) -> tuple[StepResult, np.ndarray, np.ndarray]:
@@ -159,7 +160,7 @@ class CompiledStep:
         cells, illegal, gain = np.empty(n, dtype=np.int64), np.empty(n, dtype=bool), np.empty(n)
         out = np.zeros(self._out_shape, dtype=np.float32)
         length, m = self.k.step_windows(
-            np.array(moves, dtype=np.int64), sim._cells, ep[0], self._offsets, self._sigmas,
+            self._moves_of(moves), sim._cells, ep[0], self._offsets, self._sigmas,
             self._starts, ep[5], ep[6], ep[1], ep[2], self._old, walkers,
             (now, stepped, sim._frozen, bool(sim.found)), k, ep[4], self.chan,
             cells, illegal, gain, out)
@@ -174,6 +175,14 @@ class CompiledStep:
             return self._nothing(k), illegal, gain, out
         pairs = ep[4][5]
         return sim._detect(k, pairs[:m, 0], pairs[:m, 1]), illegal, gain, out
+
+    def _moves_of(self, moves: list[int]) -> np.ndarray:
+        """``moves`` in an int64 buffer rewritten at every step (the kernel only reads it)."""
+        buf = self._moves
+        if buf is None or len(buf) != len(moves):
+            buf = self._moves = np.empty(len(moves), dtype=np.int64)
+        buf[:] = moves
+        return buf
 
     def _nothing(self, k: int) -> StepResult:
         """``StepResult(k, (), ())``, the result of a step without detections (immutable:

@@ -107,6 +107,8 @@ class EnvCore:
         if self.config.kernels == "numba" and not self.reference:
             from saropt.env.compiled import CompiledStep
             self._compiled = CompiledStep(self.config.channels, self.config.obs_radius)
+        #: observe() makes new egocentric windows by the kernels at every call
+        self.fresh_windows = self._compiled is not None and self.ego is not None
         self._buffers()
         self._start_episode()
 

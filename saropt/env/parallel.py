@@ -129,7 +129,10 @@ class SarParallelEnv(ParallelEnv):
 
     def _observations(self) -> dict[str, np.ndarray]:
         """A new dict of every agent's observation (the views of the buffer, or copies)."""
-        views = self.core.observations()
+        core = self.core
+        if core.fresh_windows:                         # new windows every step: no copy needed
+            return dict(zip(self.possible_agents, core.observe()))
+        views = core.observations()
         if views is not self._shown[0]:                # a new buffer, or copies
             self._shown = (views, dict(zip(self.possible_agents, views)))
         return self._shown[1].copy()

@@ -145,6 +145,23 @@ def test_pairwise_sum_is_numpys(n):
         assert a[3] + kernels.pairwise_sum(a, 4, n - 1) == np.add.reduceat(a[3:], [0])[0]
 
 
+@pytest.mark.parametrize("model", [(2.0, 0.02, 1.5, 40.0), (0.3, 0.05, 0.7, 55.0)])
+def test_health_block_is_the_trajectorys(model):
+    """The kernel's block equals HealthTrajectory's, block after block: victims above,
+    at, and below h_crit, dying to 0 within a block, dead from the start."""
+    from saropt.world.victims import HealthTrajectory
+    start = np.array([100.0, 90.5, model[3], model[3] - 1e-9, 41.0, 20.0, 3.0, 0.5, 0.0])
+    traj = HealthTrajectory(start, *model, block=16)
+    last = start.copy()
+    for _ in range(6):
+        rows = np.empty((16, len(start)))
+        kernels.health_block(last, np.array(model), rows)
+        expected = np.array([traj.next() for _ in range(16)])
+        assert np.array_equal(rows.view(np.int64), expected.view(np.int64))       # bit for bit
+        last = rows[-1].copy()
+    assert last[-3:].tolist() == [0.0, 0.0, 0.0]
+
+
 def batch_state(env) -> dict:
     """The batched worlds' whole state."""
     w = env.core.world

@@ -76,7 +76,7 @@ class CompiledStep:
         health = sim.victim_health
         self._walk(sim, health.astype(bool))
         sim._victim_positions = None
-        stepped = sim._health.next()
+        stepped = self._health_next(sim)
         if sim.found:
             np.putmask(stepped, sim._frozen, health)
         sim.victim_health = stepped
@@ -154,7 +154,7 @@ class CompiledStep:
         else:
             walkers = (*ep[3], _NO_GO, _NO_Q)
         now = sim.victim_health
-        stepped = sim._health.next()
+        stepped = self._health_next(sim)
         k = sim.step_count = sim.step_count + 1
         n = len(moves)
         cells, illegal, gain = np.empty(n, dtype=np.int64), np.empty(n, dtype=bool), np.empty(n)
@@ -175,6 +175,20 @@ class CompiledStep:
             return self._nothing(k), illegal, gain, out
         pairs = ep[4][5]
         return sim._detect(k, pairs[:m, 0], pairs[:m, 1]), illegal, gain, out
+
+    def _health_next(self, sim: Simulation) -> np.ndarray:
+        """``sim._health.next()`` with the trajectory's next block by the kernel
+        (:func:`saropt.env.kernels.health_block`: the same numbers, the same state left in
+        the :class:`saropt.world.victims.HealthTrajectory`)."""
+        h = sim._health
+        k = h._k
+        if k == len(h._rows):
+            rows = np.empty((h._block, len(h._last)))
+            self.k.health_block(h._last, np.array(h.model), rows)
+            h._rows, h._last = rows, rows[-1].copy()
+            k = 0
+        h._k = k + 1
+        return h._rows[k]
 
     def _moves_of(self, moves: list[int]) -> np.ndarray:
         """``moves`` in an int64 buffer rewritten at every step (the kernel only reads it)."""

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["batch_step", "batch_windows", "health_world", "pairwise_sum", "perceive", "perceive_world",
+__all__ = ["batch_step", "batch_windows", "health_block", "health_world", "pairwise_sum", "perceive", "perceive_world",
            "scan", "scan_stencils", "scan_world", "step_windows", "walk", "windows"]
 
 
@@ -298,6 +298,22 @@ def step_windows(moves: np.ndarray, cells: np.ndarray, tables: np.ndarray, offse
     windows(new, local_z.reshape((n, lx * ly)), occupancy, known, seen_cell, seen_health, chan,
             out.shape[2] // 2, lx, ly, out)
     return k, m
+
+
+@njit(cache=True)
+def health_block(start: np.ndarray, model: np.ndarray, rows: np.ndarray) -> None:
+    """The rows of :class:`saropt.world.victims.HealthTrajectory`'s next block: ``rows``
+    ``(block, V)`` the health after 1, 2, ... steps of eq. 5-6 from ``start`` ``(V,)``,
+    without the freeze (the IEEE operations of :func:`saropt.world.victims.health_step`;
+    ``model`` = alpha, beta, gamma, critical)."""
+    alpha, beta, gamma, critical = model[0], model[1], model[2], model[3]
+    for v in range(start.shape[0]):
+        h = start[v]
+        for t in range(rows.shape[0]):
+            dh = -alpha if h >= critical else h * beta - gamma
+            dh = dh + h
+            h = dh if dh >= 0.0 else 0.0
+            rows[t, v] = h
 
 
 @njit(cache=True)

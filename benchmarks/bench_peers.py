@@ -15,8 +15,8 @@ machine's load hits all of them alike).  The cases:
 2. 10 agents: saropt 100 x 100 with 10 robots (``scenarios/ten_robots_100x100_env.yaml``,
    window radius 5), POGEMA 64 x 64 with 10 agents, DSSE 40 x 40 with 10 drones;
 3. the vector environments with B = 64 worlds of case 1 (``SarBatchedParallelEnv.step_arrays``
-   and the Gymnasium ``SarVectorEnv``, and the batched env with B / 8 worlds, from which
-   the time of a batched step is split into a fixed part and a part per world: in that
+   and the Gymnasium ``SarVectorEnv``, and the batched env with B / 8 worlds, with and
+   without the kernels, from which the time of a batched step is split into a fixed part and a part per world: in that
    model the ratio to the single env approaches single step / per world as B grows)
    against the single environment of case 1, and B = 64
    worlds of case 2 against its single environment, each single environment measured
@@ -343,7 +343,8 @@ def main() -> None:
     if fast:
         rounds3 += [single_rounds(peers, fast, steps),
                     vector_rounds(peers, fast, b, vsteps, gym_api=False),
-                    vector_rounds(peers, fast, b, vsteps, gym_api=True)]
+                    vector_rounds(peers, fast, b, vsteps, gym_api=True),
+                    vector_rounds(peers, fast, small, vsteps, gym_api=False)]
     single3, vec, gym, vec_small, *fast3 = best_rates(rounds3, rep)
     add(3, "saropt SarParallelEnv", 2, "32 x 32", "window r=5", single3)
     if fast:
@@ -363,6 +364,8 @@ def main() -> None:
     for name, us in parts:
         print(f"  {name:48s} {us:7.1f}")
     print_cost_model(single3, {small: vec_small, b: vec})
+    if fast:
+        print_cost_model(fast3[0], {small: fast3[3], b: fast3[1]}, "kernels numba")
     print_targets(rows, single, single3, vec, gym, single_fast, fast3 if fast else None)
 
 
@@ -379,7 +382,7 @@ def print_table(rows) -> None:
         print(f"| {case} | {name} | {agents} | {grid} | {obs} | {rate:,.0f} | {rate * agents:,.0f} | {ratio} |")
 
 
-def print_cost_model(single: float, batched: dict[int, float]) -> None:
+def print_cost_model(single: float, batched: dict[int, float], label: str = "") -> None:
     """The batched env's time per batched step as ``fixed + B x per world``, fitted to two B
     (case 3's rounds), and the limit of its ratio to the single env as B grows in that
     model: ``single step / per world`` (the cost per world does not fall with B)."""
@@ -389,7 +392,8 @@ def print_cost_model(single: float, batched: dict[int, float]) -> None:
     t0, t1 = b0 / r0, b1 / r1                       # seconds per batched step
     per = (t1 - t0) / (b1 - b0)
     fixed = t0 - b0 * per
-    head = f"\ncase 1's SarBatchedParallelEnv.step_arrays, per batched step (from B = {b0} and {b1}): "
+    head = (f"\ncase 1's SarBatchedParallelEnv.step_arrays{', ' + label if label else ''}, "
+            f"per batched step (from B = {b0} and {b1}): ")
     if per <= 0:
         print(head + "no cost per world measured (the rates are too noisy)")
         return

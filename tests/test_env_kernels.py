@@ -200,3 +200,11 @@ def test_batched_env_crowded_and_dying(freeze):
     batch_rollout(parse_scenario(crowded(freeze)), 5, 200, seed=4, obs_radius=3)
     batch_rollout(parse_scenario(lone_walkers()), 4, 300, seed=9, obs_radius=2,
                   max_steps=60)
+
+
+@pytest.mark.parametrize("radius", [None, 2])
+def test_pettingzoo_parallel_api_test_with_the_kernels(radius):
+    from pettingzoo.test import parallel_api_test
+
+    config = EnvConfig(obs_radius=radius, kernels="numba")
+    parallel_api_test(SarParallelEnv(parse_scenario(small_scenario()), config), num_cycles=60)

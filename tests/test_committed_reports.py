@@ -66,7 +66,8 @@ def test_the_solver_study_report_has_its_performance_profile(tmp_path, monkeypat
     assert again == md  # rendering a rendered report changes nothing
 
 
-@pytest.mark.parametrize("name", ["cases/case1_layouts", "cases/case3_layouts", "cases/case5_layouts", "sensitivity"])
+@pytest.mark.parametrize("name", ["cases/case1_layouts", "cases/case2_layouts", "cases/case3_layouts", "cases/case5_layouts",
+                                  "sensitivity"])
 def test_rejudged_ranks_are_ranks_within_each_scenario(name):
     """Per scenario and seed the controllers' ranks are a ranking of them (they sum to
     k (k + 1) / 2), also where a variant borrows the selfish runs of its base scenario."""

@@ -20,8 +20,12 @@ REPO = Path(__file__).resolve().parent.parent
 RESULTS = REPO / "studies" / "results"
 TIMING = {"mean_decision_time_s", "mean_decision_cpu_s", "wall_time_s"}
 
-# The layout studies with committed results.
-COMMITTED_LAYOUTS = (1, 3, 5)
+# The layout studies with committed results, each with a cooperative run to re-run beside
+# its cheapest selfish one.
+COMMITTED_LAYOUTS = {1: "case1-L1-horizon-local/cooperative-paths/seed001",
+                     2: "case2-L1-paper-restarts/cooperative-pattern/seed001",
+                     3: "case3-L1-horizon-local/cooperative-paths/seed001",
+                     5: "case5-L1-horizon-local/cooperative-paths/seed001"}
 
 # (committed folder, study file, a run of it: cheap ones, one per profile where there are two)
 CASES = [
@@ -34,8 +38,8 @@ CASES = [
 ] + [(f"cases/case{k}{kind}", f"cases/case{k}{kind}.yaml", None)
      for k in range(1, 6) for kind in ("", "_seeds")] + [
     ("cases/case4_layouts", "cases/layouts/case4_layouts.yaml", None)] + [
-    (f"cases/case{k}_layouts", f"cases/layouts/case{k}_layouts.yaml", run) for k in COMMITTED_LAYOUTS
-    for run in (None, f"case{k}-L1-horizon-local/cooperative-paths/seed001")]
+    (f"cases/case{k}_layouts", f"cases/layouts/case{k}_layouts.yaml", run)
+    for k, coop in COMMITTED_LAYOUTS.items() for run in (None, coop)]
 
 
 def committed_rows(folder: str) -> dict[str, dict[str, str]]:

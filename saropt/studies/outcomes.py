@@ -179,7 +179,7 @@ def scenes_from_tables(d: Path, report: Path, rows: list[dict[str, str]],
             if cases.get(scn) is not None and (scn, r["controller"]) in start:
                 row["gained"] = row["final"] - start[(scn, r["controller"])]
             for k, v in story.get((r["controller"], seed), {}).items():
-                if k not in ("scenario", "label", "seed", "narrative"):
+                if k not in ("scenario", "label", "seed", "narrative") and v != "":
                     row[k] = float(v)
             values.setdefault(r["controller"], {})[seed] = row
         add_ranks(values)

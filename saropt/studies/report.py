@@ -64,7 +64,8 @@ from saropt.studies.outcomes import (
 from saropt.studies.rejudge import rejudge, stored_report
 from saropt.studies.results import RESULT_COLUMNS, StudyStatus, cell, read_row, study_status
 from saropt.studies.stats import RULE
-from saropt.studies.stories import story_keys, story_predicates, story_rows, table6_rows
+from saropt.studies.stories import (pair_keys, story_keys, story_predicates, story_rows,
+                                    table6_rows)
 from saropt.studies.supervisor_value import (
     VALUE_COLUMNS,
     value_figure,
@@ -364,7 +365,7 @@ def _story_md(rep: Path, scn: str, case: int, sg: list[agg.Group]) -> list[str]:
     elements = (claims_data("cases")["cases"].get(case) or {}).get("stories", [])
     if not rows:
         return []
-    cols = ("scenario", "label", "seed", *story_keys(case), "narrative")
+    cols = ("scenario", "label", "seed", *story_keys(case), *pair_keys(case), "narrative")
     agg.write_table(rep / f"case_stories_{scn}.csv", rows, cols)
     out = [f"### The paper's story, seed by seed ({scn})", "",
            ("Each statement of the paper's narrative checked in every run: in how many seeds it "

@@ -156,6 +156,12 @@ def story_keys(case: int) -> list[str]:
     return [e["key"] for e in spec.get("stories", [])]
 
 
+def pair_keys(case: int) -> list[str]:
+    """The elements of ``case`` about a seed's selfish and cooperative run together."""
+    spec = claims_data("cases")["cases"].get(case) or {}
+    return [e["key"] for e in spec.get("pairs", [])]
+
+
 def story_predicates(case: int, pair_with: dict[int, RunData] | None = None) -> dict:
     """key -> predicate on a run for the elements of ``case`` (pair elements need the
     selfish run of the same seed, ``pair_with``: seed -> run)."""
@@ -194,8 +200,10 @@ def narrative(run: RunData) -> str:
 
 
 def story_rows(scenario: str, case: int, groups: list[Group]) -> list[dict]:
-    """One row per (controller, seed): every element's value and the narrative."""
+    """One row per (controller, seed): every element's value (a pair element: of the seed's
+    selfish and cooperative runs, empty when one is missing) and the narrative."""
     keys = story_keys(case)
+    runs = {g.controller: {r.seed: r for r in g.runs} for g in groups}
     rows = []
     for g in groups:
         if g.controller not in ("selfish", "cooperative"):
@@ -204,6 +212,9 @@ def story_rows(scenario: str, case: int, groups: list[Group]) -> list[dict]:
             row = {"scenario": scenario, "label": g.label, "seed": r.seed}
             for k in keys:
                 row[k] = int(bool(PREDICATES[k](r)))
+            s, c = (runs.get(x, {}).get(r.seed) for x in ("selfish", "cooperative"))
+            for k in pair_keys(case):  # the seed's pair, the same value in both rows
+                row[k] = "" if s is None or c is None else int(bool(PAIR_PREDICATES[k](s, c)))
             row["narrative"] = narrative(r)
             rows.append(row)
     return rows

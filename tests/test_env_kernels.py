@@ -145,6 +145,23 @@ def test_pairwise_sum_is_numpys(n):
         assert a[3] + kernels.pairwise_sum(a, 4, n - 1) == np.add.reduceat(a[3:], [0])[0]
 
 
+@pytest.mark.parametrize("model", [(2.0, 0.02, 1.5, 40.0), (0.3, 0.05, 0.7, 55.0)])
+def test_health_block_is_the_trajectorys(model):
+    """The kernel's block equals HealthTrajectory's, block after block: victims above,
+    at, and below h_crit, dying to 0 within a block, dead from the start."""
+    from saropt.world.victims import HealthTrajectory
+    start = np.array([100.0, 90.5, model[3], model[3] - 1e-9, 41.0, 20.0, 3.0, 0.5, 0.0])
+    traj = HealthTrajectory(start, *model, block=16)
+    last = start.copy()
+    for _ in range(6):
+        rows = np.empty((16, len(start)))
+        kernels.health_block(last, np.array(model), rows)
+        expected = np.array([traj.next() for _ in range(16)])
+        assert np.array_equal(rows.view(np.int64), expected.view(np.int64))       # bit for bit
+        last = rows[-1].copy()
+    assert last[-3:].tolist() == [0.0, 0.0, 0.0]
+
+
 def batch_state(env) -> dict:
     """The batched worlds' whole state."""
     w = env.core.world
@@ -183,3 +200,11 @@ def test_batched_env_crowded_and_dying(freeze):
     batch_rollout(parse_scenario(crowded(freeze)), 5, 200, seed=4, obs_radius=3)
     batch_rollout(parse_scenario(lone_walkers()), 4, 300, seed=9, obs_radius=2,
                   max_steps=60)
+
+
+@pytest.mark.parametrize("radius", [None, 2])
+def test_pettingzoo_parallel_api_test_with_the_kernels(radius):
+    from pettingzoo.test import parallel_api_test
+
+    config = EnvConfig(obs_radius=radius, kernels="numba")
+    parallel_api_test(SarParallelEnv(parse_scenario(small_scenario()), config), num_cycles=60)

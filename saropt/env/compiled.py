@@ -57,6 +57,9 @@ class CompiledStep:
         self._ep_know = None
         self._offsets: np.ndarray | None = None     # see _stencils
         self._old = 0                               # the last fields' length (step_windows)
+        self._empty: list[StepResult] = []          # see _nothing
+        self._moves: np.ndarray | None = None       # see _moves_of
+        self._out_shape = None                      # the windows' (N, C, W, W), see _episode
 
     def step_moves(self, sim: Simulation, moves: list[int]) -> tuple[StepResult, np.ndarray, np.ndarray]:
         """``sim.step_moves(moves, check=False)`` by the kernels: ``(result, illegal, gain)``,
@@ -73,7 +76,7 @@ class CompiledStep:
         health = sim.victim_health
         self._walk(sim, health.astype(bool))
         sim._victim_positions = None
-        stepped = sim._health.next()
+        stepped = self._health_next(sim)
         if sim.found:
             np.putmask(stepped, sim._frozen, health)
         sim.victim_health = stepped
@@ -151,14 +154,16 @@ class CompiledStep:
         else:
             walkers = (*ep[3], _NO_GO, _NO_Q)
         now = sim.victim_health
-        stepped = sim._health.next()
-        sim.step_count += 1
-        lx, ly = sim.shape
-        cells, illegal, gain, length, m, out = self.k.step_windows(
-            np.array(moves, dtype=np.int64), sim._cells, ep[0], self._offsets, self._sigmas,
-            self._starts, lx, ly, ep[1], ep[2], self._old, walkers,
-            (now, stepped, sim._frozen, bool(sim.found)), sim.step_count, ep[4], self.chan,
-            self.shape)
+        stepped = self._health_next(sim)
+        k = sim.step_count = sim.step_count + 1
+        n = len(moves)
+        cells, illegal, gain = np.empty(n, dtype=np.int64), np.empty(n, dtype=bool), np.empty(n)
+        out = np.zeros(self._out_shape, dtype=np.float32)
+        length, m = self.k.step_windows(
+            self._moves_of(moves), sim._cells, ep[0], self._offsets, self._sigmas,
+            self._starts, ep[5], ep[6], ep[1], ep[2], self._old, walkers,
+            (now, stepped, sim._frozen, bool(sim.found)), k, ep[4], self.chan,
+            cells, illegal, gain, out)
         self._old = length
         know = sim.knowledge
         know._field_cells = ep[2][:length]
@@ -167,9 +172,39 @@ class CompiledStep:
         sim._positions = sim._legal_now = sim._victim_positions = None
         sim.victim_health = stepped
         if not m:
-            return StepResult(sim.step_count, (), ()), illegal, gain, out
+            return self._nothing(k), illegal, gain, out
         pairs = ep[4][5]
-        return sim._detect(sim.step_count, pairs[:m, 0], pairs[:m, 1]), illegal, gain, out
+        return sim._detect(k, pairs[:m, 0], pairs[:m, 1]), illegal, gain, out
+
+    def _health_next(self, sim: Simulation) -> np.ndarray:
+        """``sim._health.next()`` with the trajectory's next block by the kernel
+        (:func:`saropt.env.kernels.health_block`: the same numbers, the same state left in
+        the :class:`saropt.world.victims.HealthTrajectory`)."""
+        h = sim._health
+        k = h._k
+        if k == len(h._rows):
+            rows = np.empty((h._block, len(h._last)))
+            self.k.health_block(h._last, np.array(h.model), rows)
+            h._rows, h._last = rows, rows[-1].copy()
+            k = 0
+        h._k = k + 1
+        return h._rows[k]
+
+    def _moves_of(self, moves: list[int]) -> np.ndarray:
+        """``moves`` in an int64 buffer rewritten at every step (the kernel only reads it)."""
+        buf = self._moves
+        if buf is None or len(buf) != len(moves):
+            buf = self._moves = np.empty(len(moves), dtype=np.int64)
+        buf[:] = moves
+        return buf
+
+    def _nothing(self, k: int) -> StepResult:
+        """``StepResult(k, (), ())``, the result of a step without detections (immutable:
+        made once per step number and shared)."""
+        empty = self._empty
+        while len(empty) <= k:
+            empty.append(StepResult(len(empty), (), ()))
+        return empty[k]
 
     def _episode(self, sim: Simulation) -> tuple:
         """What :meth:`step_windows` passes unchanged through an episode (kept until the
@@ -180,6 +215,7 @@ class CompiledStep:
             return self._ep
         if self._offsets is None:
             self._stencils(sim)
+            self._out_shape = (sim.n_robots, *self.shape)
         tables = np.stack([sim._next_by_move, sim._illegal_by_move]).astype(np.int64)
         maps = (know._global_flat, know._local_flat, know._field, know._obstacles_flat,
                 know._occupancy_flat)
@@ -194,7 +230,8 @@ class CompiledStep:
         pairs = np.empty((sim.n_robots * nv, 2), dtype=np.int64)
         records = (know.seen_cell, know.seen_health, know.seen_step, know.local_known,
                    know.visited_mask, pairs)
-        self._ep, self._ep_know = (tables, maps, own, walk, records), know
+        lx, ly = sim.shape
+        self._ep, self._ep_know = (tables, maps, own, walk, records, lx, ly), know
         return self._ep
 
     def _stencils(self, sim: Simulation) -> None:

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["batch_step", "batch_windows", "health_world", "pairwise_sum", "perceive", "perceive_world",
+__all__ = ["batch_step", "batch_windows", "health_block", "health_world", "pairwise_sum", "perceive", "perceive_world",
            "scan", "scan_stencils", "scan_world", "step_windows", "walk", "windows"]
 
 
@@ -263,25 +263,25 @@ def scan_stencils(cells: np.ndarray, offsets: np.ndarray, sigmas: np.ndarray,
 def step_windows(moves: np.ndarray, cells: np.ndarray, tables: np.ndarray, offsets: np.ndarray,
                  sigmas: np.ndarray, starts: np.ndarray, lx: int, ly: int,
                  maps: tuple, own: np.ndarray, old: int, walkers: tuple, health: tuple,
-                 step: int, records: tuple, chan: np.ndarray, shape: tuple):
+                 step: int, records: tuple, chan: np.ndarray, new: np.ndarray,
+                 illegal: np.ndarray, gain: np.ndarray, out: np.ndarray) -> tuple:
     """One whole step of a world with egocentric observations, in place: the moves (tables
     ``(2, S * 9)``: the next cell and 1 if the move is illegal, by ``9 * cell + move``),
     :func:`scan_stencils` (``own``, ``old`` the fields' cells), :func:`walk`, the health (``health``: now, next, frozen, and
     whether any victim is found: the frozen keep theirs), :func:`perceive` and
     :func:`windows`.  ``maps`` = (global_z, local_z, field, obstacles, occupancy) flat;
     ``walkers`` = (victim cells, free, options, steps, go, q) (the rows of this step);
-    ``records`` = (seen_cell, seen_health, seen_step, known, visited, pairs); ``shape``
-    the windows' ``(C, W, W)``.  Returns ``(cells, illegal, gain, the fields' length,
-    the number of pairs, windows)``."""
+    ``records`` = (seen_cell, seen_health, seen_step, known, visited, pairs).  Fills the
+    caller's arrays (a kernel's new arrays cost more to hand back than to pass in):
+    ``new`` ``(N,)`` int64 the robots' new cells, ``illegal`` ``(N,)`` bool, ``gain``
+    ``(N,)`` and ``out`` ``(N, C, W, W)`` float32 (zeros on entry) the windows.  Returns
+    ``(the fields' length, the number of pairs)``."""
     n = cells.shape[0]
-    new = np.empty(n, dtype=np.int64)
-    illegal = np.empty(n, dtype=np.bool_)
     for i in range(n):
         at = 9 * cells[i] + moves[i]
         new[i] = tables[0, at]
         illegal[i] = tables[1, at] != 0
     global_z, local_z, field, obstacles, occupancy = maps
-    gain = np.empty(n)
     k = scan_stencils(new, offsets, sigmas, starts, lx, ly, global_z, local_z, field,
                       obstacles, occupancy, own, old, gain)
     now, stepped, frozen, found = health
@@ -295,10 +295,25 @@ def step_windows(moves: np.ndarray, cells: np.ndarray, tables: np.ndarray, offse
     seen_cell, seen_health, seen_step, known, visited, pairs = records
     m = perceive(step, new, victims, stepped, field, lx * ly, seen_cell, seen_health,
                  seen_step, known, visited, pairs)
-    out = np.zeros((n, shape[0], shape[1], shape[2]), dtype=np.float32)
     windows(new, local_z.reshape((n, lx * ly)), occupancy, known, seen_cell, seen_health, chan,
-            shape[1] // 2, lx, ly, out)
-    return new, illegal, gain, k, m, out
+            out.shape[2] // 2, lx, ly, out)
+    return k, m
+
+
+@njit(cache=True)
+def health_block(start: np.ndarray, model: np.ndarray, rows: np.ndarray) -> None:
+    """The rows of :class:`saropt.world.victims.HealthTrajectory`'s next block: ``rows``
+    ``(block, V)`` the health after 1, 2, ... steps of eq. 5-6 from ``start`` ``(V,)``,
+    without the freeze (the IEEE operations of :func:`saropt.world.victims.health_step`;
+    ``model`` = alpha, beta, gamma, critical)."""
+    alpha, beta, gamma, critical = model[0], model[1], model[2], model[3]
+    for v in range(start.shape[0]):
+        h = start[v]
+        for t in range(rows.shape[0]):
+            dh = -alpha if h >= critical else h * beta - gamma
+            dh = dh + h
+            h = dh if dh >= 0.0 else 0.0
+            rows[t, v] = h
 
 
 @njit(cache=True)
@@ -378,25 +393,25 @@ def scan_world(cells: np.ndarray, fields: np.ndarray, sigma: np.ndarray, size: i
 def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tuple,
                fields: np.ndarray, sigma: np.ndarray, track_global: bool, walkers: tuple,
                health: np.ndarray, model: np.ndarray, frozen: np.ndarray, freeze: bool,
-               records: tuple, found: np.ndarray, step: np.ndarray, lookup: tuple):
+               records: tuple, found: np.ndarray, step: np.ndarray, lookup: tuple,
+               new: np.ndarray, illegal: np.ndarray, gain: np.ndarray, bonus: np.ndarray,
+               stepped: np.ndarray) -> None:
     """:meth:`saropt.env.batch.BatchWorld.step_all` of every world, world after world:
     ``maps`` = (obstacles, global_z, local_z, occupancy) ``(B, [N,] S + 1)``; ``walkers``
     = (victim cells ``(B, V)``, free ``(B * (S + 1),)``, options ``(S + 1, 9)``, steps,
     go ``(B, V)``, the second draws ``(B, V)``, the draws' thresholds); ``records`` =
     (seen_cell, seen_health, seen_step, known, visited) ``(B, N, V)``; ``lookup`` =
-    (bordered, inside, span, length) of the fields.  Returns the new ``(cells, illegal,
-    gain, bonus, health)``."""
+    (bordered, inside, span, length) of the fields.  Fills the caller's ``new`` (the
+    robots' cells), ``illegal``, ``gain``, ``bonus`` (zeros on entry) ``(B, N)`` and
+    ``stepped`` ``(B, V)`` (the health after the step; a kernel's new arrays cost more
+    to hand back than to pass in)."""
     b, n = cells.shape
     nv = health.shape[1]
     obstacles, global_z, local_z, occupancy = maps
     victims, free, options, steps, go, u, thresholds = walkers
     size = geo.shape[0] - 1
-    new = np.empty_like(cells)
-    illegal = np.empty((b, n), dtype=np.bool_)
-    gain = np.empty((b, n))
-    bonus = np.zeros((b, n), dtype=np.int64)
-    stepped = np.empty_like(health)
     q = np.empty(nv, dtype=np.int64)
+    alive = np.empty(nv, dtype=np.bool_)
     diff = np.empty(sigma.shape[1])
     for w in range(b):
         for i in range(n):
@@ -409,23 +424,22 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
             continue
         for v in range(nv):
             q[v] = np.searchsorted(thresholds, u[w, v], side="right") * 256
+            alive[v] = health[w, v] != 0.0
         walk(victims[w], free[w * (size + 1):(w + 1) * (size + 1)], options, steps, go[w], q,
-             health[w] != 0.0)
+             alive)
         health_world(health[w], model, frozen[w], stepped[w])
         perceive_world(step[w], new[w], victims[w], stepped[w], lookup[0], lookup[1], lookup[2],
                        lookup[3], (records[0][w], records[1][w], records[2][w], records[3][w],
                                    records[4][w]), found[w], frozen[w], freeze, bonus[w])
-    return new, illegal, gain, bonus, stepped
 
 
 @njit(cache=True)
 def batch_windows(cells: np.ndarray, local_z: np.ndarray, occupancy: np.ndarray,
                   known: np.ndarray, seen_cell: np.ndarray, seen_health: np.ndarray,
-                  chan: np.ndarray, shape: tuple, lx: int, ly: int) -> np.ndarray:
-    """:func:`windows` of every world: ``(B, N, C, W, W)`` float32, a new array."""
-    b, n = cells.shape
-    out = np.zeros((b, n, shape[0], shape[1], shape[2]), dtype=np.float32)
+                  chan: np.ndarray, lx: int, ly: int, out: np.ndarray) -> None:
+    """:func:`windows` of every world into ``out`` ``(B, N, C, W, W)`` float32 (zeros on
+    entry)."""
+    b = cells.shape[0]
     for w in range(b):
         windows(cells[w], local_z[w], occupancy[w], known[w], seen_cell[w], seen_health[w],
-                chan, shape[1] // 2, lx, ly, out[w])
-    return out
+                chan, out.shape[3] // 2, lx, ly, out[w])

@@ -35,6 +35,7 @@ CASES = [
     ("solvers", "solvers.yaml", "small/cooperative-pattern/seed008"),
     ("sensitivity", "sensitivity.yaml", "ev-linear/selfish/seed003"),
     ("sensitivity", "sensitivity.yaml", "horizon-4/cooperative-paths/seed001"),
+    ("finding", "finding.yaml", "coop-every-3/cooperative-paths/seed002"),
 ] + [(f"cases/case{k}{kind}", f"cases/case{k}{kind}.yaml", None)
      for k in range(1, 6) for kind in ("", "_seeds")] + [
     ("cases/case4_layouts", "cases/layouts/case4_layouts.yaml", None)] + [

@@ -152,32 +152,9 @@ def test_without_the_extras_a_mission_runs_and_the_missing_parts_say_how_to_inst
     assert 'pip install "saropt[dask]"' in out.stderr and "Traceback" not in out.stderr
 
 
-def test_an_optional_part_of_a_backend_is_refused_with_the_install_line(monkeypatch):
-    from saropt.solvers.base import OptionalPart, SolverOptions, SolverUnavailable
-    from saropt.solvers.warm import WarmStartSolver
-
-    class EngineOptions(SolverOptions):
-        engine: str = "own"
-
-    class WithPart(WarmStartSolver):
-        name = "with-part"
-        Options = EngineOptions
-        optional_parts = (OptionalPart("engine", "scip", ("pyscipopt",)),)
-
-    real = importlib.util.find_spec
-    monkeypatch.setattr(importlib.util, "find_spec",
-                        lambda name, *a: None if name == "pyscipopt" else real(name, *a))
-    assert [p.option for p in WithPart.missing_parts()] == ["engine"]
-    assert WithPart(engine="own").options.engine == "own"
-    with pytest.raises(SolverUnavailable, match=r"supervisor\.solver_options\.engine: 'scip' "
-                       r"\(solver 'with-part'\) needs pyscipopt \(not installed\): "
-                       r'pip install "saropt\[scip\]"'):
-        WithPart(engine="scip")
-
-
-def test_solvers_lists_a_missing_optional_part_with_its_install_line(monkeypatch):
-    from saropt.registry import SOLVERS
-    from saropt.solver_info import solver_infos
+@pytest.fixture
+def with_part(monkeypatch):
+    """A backend whose option ``engine: scip`` needs pyscipopt, with pyscipopt hidden."""
     from saropt.solvers.base import OptionalPart, SolverOptions
     from saropt.solvers.warm import WarmStartSolver
 
@@ -192,6 +169,26 @@ def test_solvers_lists_a_missing_optional_part_with_its_install_line(monkeypatch
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec",
                         lambda name, *a: None if name == "pyscipopt" else real(name, *a))
+    return WithPart
+
+
+def test_an_optional_part_of_a_backend_is_refused_with_the_install_line(with_part):
+    from saropt.solvers.base import SolverUnavailable
+
+    WithPart = with_part
+    assert [p.option for p in WithPart.missing_parts()] == ["engine"]
+    assert WithPart(engine="own").options.engine == "own"
+    with pytest.raises(SolverUnavailable, match=r"supervisor\.solver_options\.engine: 'scip' "
+                       r"\(solver 'with-part'\) needs pyscipopt \(not installed\): "
+                       r'pip install "saropt\[scip\]"'):
+        WithPart(engine="scip")
+
+
+def test_solvers_lists_a_missing_optional_part_with_its_install_line(with_part):
+    from saropt.registry import SOLVERS
+    from saropt.solver_info import solver_infos
+
+    WithPart = with_part
     SOLVERS.register("with-part", WithPart)
     try:
         infos = {i.name: i for i in solver_infos()}

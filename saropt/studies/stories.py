@@ -166,10 +166,9 @@ def story_predicates(case: int, pair_with: dict[int, RunData] | None = None) -> 
     """key -> predicate on a run for the elements of ``case`` (pair elements need the
     selfish run of the same seed, ``pair_with``: seed -> run)."""
     out = {k: PREDICATES[k] for k in story_keys(case)}
-    spec = claims_data("cases")["cases"].get(case) or {}
-    for pe in spec.get("pairs", []):
-        fn = PAIR_PREDICATES[pe["key"]]
-        out[pe["key"]] = (lambda r, fn=fn: r.seed in (pair_with or {}) and fn(pair_with[r.seed], r))
+    for k in pair_keys(case):
+        fn = PAIR_PREDICATES[k]
+        out[k] = (lambda r, fn=fn: r.seed in (pair_with or {}) and fn(pair_with[r.seed], r))
     return out
 
 

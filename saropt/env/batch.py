@@ -36,7 +36,7 @@ from saropt.world.sensor import stencil
 from saropt.world.victims import _BITS, _PICK, _THRESHOLDS, health_step
 from saropt.world.grid import NEIGHBOURS
 
-__all__ = ["BatchWorld", "StepArrays"]
+__all__ = ["BatchWorld", "StepArrays", "joined_stencils"]
 
 
 class StepArrays:
@@ -109,6 +109,18 @@ def _field_tables(sim: Simulation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         table[i, :, :len(st.dx)] = np.where(ok, x * ly + y, size)
         sigma[i, :len(st.dx)] = st.sigma
     return table, sigma, (table < size).sum(axis=2)
+
+
+def joined_stencils(sim: Simulation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The robots' stencils joined (:func:`saropt.world.sensor.stencil`, the order of the
+    field tables): offsets ``(2, K)`` (dx, dy), sigma_i ``(K,)``, robot i's part from
+    ``starts[i]`` to ``starts[i + 1]``."""
+    sts = [stencil(float(s.radius), float(s.eta)) for s in sim.sensors]
+    offsets = np.ascontiguousarray(np.concatenate([np.stack([st.dx, st.dy]) for st in sts],
+                                                  axis=1), dtype=np.int64)
+    starts = np.zeros(len(sts) + 1, dtype=np.int64)
+    np.cumsum([len(st.dx) for st in sts], out=starts[1:])
+    return offsets, np.concatenate([st.sigma for st in sts]).astype(np.float64), starts
 
 
 class BatchWorld:
@@ -188,9 +200,11 @@ class BatchWorld:
             self._walk_options = np.ascontiguousarray(np.roll(self._geo, -1, axis=1))
             self._walk_steps = self._walk_step.astype(np.int64)
             self._model = np.array(self._health_model)
-            self._field_sigma = sigma
+            self._stencils = joined_stencils(self.sim)
             span = (len(self._inside) // n - 1) // 2
-            self._lookup = (self._bordered, self._inside, span, 2 * span + 1)
+            self._lookup = (self._bordered, self._inside, span, 2 * span + 1, lx, ly)
+            self._no_windows = np.zeros((0, 1, 1, 1, 1), dtype=np.float32)
+            self._no_chan = np.full(5, -1, dtype=np.int64)
 
     # ------------------------------------------------------------------ worlds at step 0
     def reset_worlds(self, worlds, seeds) -> None:
@@ -238,11 +252,14 @@ class BatchWorld:
         return ~self.obstacles.reshape(-1)[self._geo[self.cells] + self._goff]
 
     # ------------------------------------------------------------------ one step of every world
-    def step_all(self, moves: np.ndarray) -> StepArrays:
+    def step_all(self, moves: np.ndarray, windows: tuple | None = None) -> StepArrays:
         """Every world one step with ``moves`` ``(B, N)`` (indices into
-        :data:`saropt.simulation.MOVES`, checked by the caller)."""
+        :data:`saropt.simulation.MOVES`, checked by the caller).  With the kernels,
+        ``windows`` = ``(out, chan)`` also cuts every world's egocentric windows after its
+        step into ``out`` ``(B, N, C, W, W)`` float32 (zeros on entry; ``chan`` the channel
+        indices of :func:`saropt.env.kernels.windows`)."""
         if self.kernels is not None:
-            return self._step_compiled(moves)
+            return self._step_compiled(moves, windows)
         nxt = self._geo[self.cells, moves]                            # (B, N)
         illegal = self.obstacles.reshape(-1)[nxt + self._woff]
         self.cells = np.where(illegal, self.cells, nxt)
@@ -258,7 +275,7 @@ class BatchWorld:
             bonus = np.zeros((self.b, self.n), dtype=np.int64)
         return StepArrays(illegal, gain, bonus)
 
-    def _step_compiled(self, moves: np.ndarray) -> StepArrays:
+    def _step_compiled(self, moves: np.ndarray, windows: tuple | None) -> StepArrays:
         """:meth:`step_all` by :func:`saropt.env.kernels.batch_step` (the walk's numbers drawn
         here, as :meth:`_walk` draws them)."""
         self.step += 1
@@ -280,13 +297,14 @@ class BatchWorld:
         health = np.empty_like(self.health)
         self.kernels.batch_step(
             np.ascontiguousarray(moves, dtype=np.int64), self.cells, self._geo,
-            (self.obstacles, self.global_z, self.local_z, self.occupancy), self._field,
-            self._field_sigma, self.track_global,
+            (self.obstacles, self.global_z, self.local_z, self.occupancy), self._stencils,
+            self.track_global,
             (self.victim_cells, self._free, self._walk_options, self._walk_steps,
              np.ascontiguousarray(go), np.ascontiguousarray(u), _THRESHOLDS),
             self.health, self._model, self._frozen, self._freeze,
             (self.seen_cell, self.seen_health, self.seen_step, self.known, self.visited),
-            self.found, self.step, self._lookup, cells, illegal, gain, bonus, health)
+            self.found, self.step, self._lookup, cells, illegal, gain, bonus, health,
+            *((self._no_chan, self._no_windows) if windows is None else windows))
         self.cells = cells
         if self.v:
             self.health = health

@@ -18,7 +18,7 @@ import numpy as np
 from saropt.errors import InputError
 from saropt.extras import install_line, missing_modules
 from saropt.simulation import Simulation, StepResult
-from saropt.world.sensor import stencil
+from saropt.env.batch import joined_stencils
 from saropt.world.victims import _THRESHOLDS
 
 __all__ = ["CompiledStep", "load_kernels"]
@@ -55,10 +55,10 @@ class CompiledStep:
         self.shape = None if radius is None else (len(channels), 2 * radius + 1, 2 * radius + 1)
         self._ep: tuple | None = None               # see _episode
         self._ep_know = None
-        self._offsets: np.ndarray | None = None     # see _stencils
+        self._offsets: np.ndarray | None = None     # the stencils, see _episode
         self._old = 0                               # the last fields' length (step_windows)
         self._empty: list[StepResult] = []          # see _nothing
-        self._moves: np.ndarray | None = None       # see _moves_of
+        self._moves: np.ndarray | None = None       # see _moves_of, _episode
         self._out_shape = None                      # the windows' (N, C, W, W), see _episode
 
     def step_moves(self, sim: Simulation, moves: list[int]) -> tuple[StepResult, np.ndarray, np.ndarray]:
@@ -141,40 +141,61 @@ class CompiledStep:
         It leaves ``knowledge.last_scan`` None and ``knowledge.new_obstacles`` empty (as
         :meth:`saropt.world.maps.Knowledge.scan_reference` does)."""
         ep = self._episode(sim)
-        w = sim._walk
-        if len(w.cells):
-            k = w._drawn
-            if k == len(w._go):
-                draws = w.rng.random((w._block, len(w.cells), 2))
-                w._go = draws[..., 0] >= w.stay
-                w._q = _THRESHOLDS.searchsorted(draws[..., 1], "right") * 256
-                k = 0
-            w._drawn = k + 1
-            walkers = (*ep[3], w._go[k], w._q[k])
-        else:
-            walkers = (*ep[3], _NO_GO, _NO_Q)
-        now = sim.victim_health
-        stepped = self._health_next(sim)
+        w, h = sim._walk, sim._health
+        row = w._drawn
+        if ep[2]:                                       # victims: the walk's row of draws
+            if row == len(w._go):
+                self._draw(w)
+                row = 0
+            w._drawn = row + 1
+        hrow = h._k
+        if hrow == len(h._rows):
+            self._health_block(sim)
+            hrow = 0
+        h._k = hrow + 1
         k = sim.step_count = sim.step_count + 1
-        n = len(moves)
+        buf = self._moves
+        buf[:] = moves
+        n = self._n
         cells, illegal, gain = np.empty(n, dtype=np.int64), np.empty(n, dtype=bool), np.empty(n)
         out = np.zeros(self._out_shape, dtype=np.float32)
-        length, m = self.k.step_windows(
-            self._moves_of(moves), sim._cells, ep[0], self._offsets, self._sigmas,
-            self._starts, ep[5], ep[6], ep[1], ep[2], self._old, walkers,
-            (now, stepped, sim._frozen, bool(sim.found)), k, ep[4], self.chan,
-            cells, illegal, gain, out)
-        self._old = length
+        maps, records = ep[0], ep[1]
+        m = self.k.step_windows(
+            self._pack, buf, sim._cells, maps[0], maps[1], maps[2], maps[3], maps[4], maps[5],
+            self._goq, row, self._hrows, hrow, sim._frozen, bool(sim.found), records[0],
+            records[1], records[2], records[3], records[4], k, cells, illegal, gain, out)
         know = sim.knowledge
-        know._field_cells = ep[2][:length]
+        know._field_cells = self._own[:self._pack[self.k.OLD]]
         know.last_scan, know.new_obstacles = None, _NO_CELLS
         sim._cells, sim._cell_list = cells, cells.tolist()
         sim._positions = sim._legal_now = sim._victim_positions = None
-        sim.victim_health = stepped
+        sim.victim_health = self._hrows[hrow + 1]
         if not m:
             return self._nothing(k), illegal, gain, out
-        pairs = ep[4][5]
+        pairs = self._pairs
         return sim._detect(k, pairs[:m, 0], pairs[:m, 1]), illegal, gain, out
+
+    def _draw(self, w) -> None:
+        """The walk's next block of draws (:meth:`saropt.world.victims.VictimWalk.step`: the
+        same numbers, the same state left in the walk), and ``_goq`` ``(block, 2, V)`` of
+        them for :func:`saropt.env.kernels.step_windows`."""
+        draws = w.rng.random((w._block, len(w.cells), 2))
+        w._go = draws[..., 0] >= w.stay
+        w._q = _THRESHOLDS.searchsorted(draws[..., 1], "right") * 256
+        goq = self._goq = np.empty((w._block, 2, len(w.cells)), dtype=np.int64)
+        goq[:, 0] = w._go
+        goq[:, 1] = w._q
+
+    def _health_block(self, sim: Simulation) -> None:
+        """The health trajectory's next block by :func:`saropt.env.kernels.health_block`
+        (the numbers and the state :meth:`saropt.world.victims.HealthTrajectory.next`
+        leaves), in ``_hrows`` ``(block + 1, V)``: row 0 the health now, then the block
+        (the trajectory's rows)."""
+        h = sim._health
+        rows = self._hrows = np.empty((h._block + 1, len(h._last)))
+        rows[0] = sim.victim_health
+        self.k.health_block(h._last, np.array(h.model), rows[1:])
+        h._rows, h._last = rows[1:], rows[-1].copy()
 
     def _health_next(self, sim: Simulation) -> np.ndarray:
         """``sim._health.next()`` with the trajectory's next block by the kernel
@@ -208,41 +229,53 @@ class CompiledStep:
 
     def _episode(self, sim: Simulation) -> tuple:
         """What :meth:`step_windows` passes unchanged through an episode (kept until the
-        simulation's knowledge is replaced by a reset): the move tables, the flat maps,
-        the fields' cells, the walk's arrays and the victim records."""
+        simulation's knowledge is replaced by a reset): the flat maps, the victim records
+        and the number of victims; and ``_pack``, the kernel's tables of the episode
+        (:func:`saropt.env.kernels.step_windows`)."""
         know = sim.knowledge
         if self._ep is not None and self._ep_know is know:
             return self._ep
         if self._offsets is None:
-            self._stencils(sim)
+            self._offsets, self._sigmas, self._starts = joined_stencils(sim)
+            self._n = sim.n_robots
             self._out_shape = (sim.n_robots, *self.shape)
-        tables = np.stack([sim._next_by_move, sim._illegal_by_move]).astype(np.int64)
-        maps = (know._global_flat, know._local_flat, know._field, know._obstacles_flat,
-                know._occupancy_flat)
-        own = np.empty(int(self._starts[-1]), dtype=np.int64)
-        self._old = len(know._field_cells)
-        own[:self._old] = know._field_cells
+            self._moves = np.empty(sim.n_robots, dtype=np.int64)
         w = sim._walk
-        walk = (w.cells, w._free, w._options, w._step.astype(np.int64))
         nv = len(w.cells)
         if nv != know.local_known.shape[1]:
             know._size_victims(nv)
-        pairs = np.empty((sim.n_robots * nv, 2), dtype=np.int64)
-        records = (know.seen_cell, know.seen_health, know.seen_step, know.local_known,
-                   know.visited_mask, pairs)
+        k = int(self._starts[-1])
+        parts = [np.concatenate([sim._next_by_move, sim._illegal_by_move]),
+                 know._obstacles_flat, w._options.reshape(-1), w._step,
+                 self._offsets.reshape(-1), self._sigmas.view(np.int64), self._starts, self.chan,
+                 np.zeros(k, dtype=np.int64), np.zeros(2 * sim.n_robots * nv, dtype=np.int64)]
+        ends = np.cumsum([self.k.HEADER] + [len(p) for p in parts])
+        pack = self._pack = np.zeros(ends[-1], dtype=np.int64)
+        pack[:len(parts)] = ends[:-1]
+        for p, lo, hi in zip(parts, ends[:-1], ends[1:]):
+            pack[lo:hi] = p
         lx, ly = sim.shape
-        self._ep, self._ep_know = (tables, maps, own, walk, records, lx, ly), know
+        pack[self.k.LX], pack[self.k.LY], pack[self.k.RADIUS] = lx, ly, self.radius
+        self._own = pack[pack[self.k.OWN]:pack[self.k.PAIRS]]
+        self._pairs = pack[pack[self.k.PAIRS]:].reshape(sim.n_robots * nv, 2)
+        old = len(know._field_cells)
+        self._own[:old] = know._field_cells
+        pack[self.k.OLD] = old
+        self._goq = np.zeros((0, 2, nv), dtype=np.int64)
+        if len(w._go):                                  # the walk's block drawn already
+            self._goq = np.stack([w._go, w._q], axis=1).astype(np.int64)
+        h = sim._health
+        self._hrows = np.empty((1, nv))
+        if len(h._rows):                                # the health's block computed already
+            self._hrows = np.concatenate([sim.victim_health[None], h._rows])
+            self._hrows[h._k] = sim.victim_health       # the row of now
+            h._rows = self._hrows[1:]
+        maps = (know._global_flat, know._local_flat, know._field, know._occupancy_flat,
+                w.cells, w._free)
+        records = (know.seen_cell, know.seen_health, know.seen_step, know.local_known,
+                   know.visited_mask)
+        self._ep, self._ep_know = (maps, records, nv), know
         return self._ep
-
-    def _stencils(self, sim: Simulation) -> None:
-        """The robots' stencils joined: offsets ``(2, K)``, sigma_i ``(K,)``, robot i's part
-        from ``starts[i]`` (:func:`saropt.world.sensor.stencil`, the order of the plans)."""
-        sts = [stencil(float(s.radius), float(s.eta)) for s in sim.sensors]
-        self._offsets = np.ascontiguousarray(
-            np.concatenate([np.stack([st.dx, st.dy]) for st in sts], axis=1), dtype=np.int64)
-        self._sigmas = np.concatenate([st.sigma for st in sts])
-        self._starts = np.zeros(len(sts) + 1, dtype=np.int64)
-        np.cumsum([len(st.dx) for st in sts], out=self._starts[1:])
 
     def windows(self, sim: Simulation) -> np.ndarray:
         """The egocentric windows ``(N, C, W, W)`` float32 of the simulation now (a new

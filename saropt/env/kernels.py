@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 
 __all__ = ["batch_step", "batch_windows", "health_block", "health_world", "pairwise_sum", "perceive", "perceive_world",
-           "scan", "scan_stencils", "scan_world", "step_windows", "walk", "windows"]
+           "scan", "scan_offsets", "scan_stencils", "step_windows", "walk", "windows"]
 
 
 @njit(cache=True)
@@ -184,21 +184,34 @@ def windows(robot_cells: np.ndarray, local_z: np.ndarray, occupancy: np.ndarray,
     """The egocentric windows ``out`` ``(N, C, W, W)`` float32 (zeros on entry) of
     :meth:`saropt.env.egocentric.EgoWindow.observe` for one world: ``chan`` the channel
     index of uncertainty, victims, health, obstacles, robots (-1: not observed);
-    ``local_z`` ``(N, S')``, ``occupancy`` ``(S',)`` flat (``S' >= Lx * Ly``)."""
+    ``local_z`` ``(N, S')``, ``occupancy`` ``(S',)`` flat (``S' >= Lx * Ly``).  Row by
+    row of the window: the part inside the grid read from the maps, the rest (outside)
+    an obstacle."""
     n = robot_cells.shape[0]
     cu, cv, ch, co, cr = chan[0], chan[1], chan[2], chan[3], chan[4]
+    width = 2 * radius + 1
     for i in range(n):
         x0 = robot_cells[i] // ly - radius
         y0 = robot_cells[i] % ly - radius
-        for a in range(2 * radius + 1):
+        lo = max(0, -y0)                        # the window's columns inside the grid
+        hi = min(width, ly - y0)
+        for a in range(width):
             x = x0 + a
-            for b in range(2 * radius + 1):
-                y = y0 + b
-                inside = 0 <= x < lx and 0 <= y < ly
-                if cu >= 0 and inside:
-                    out[i, cu, a, b] = local_z[i, x * ly + y]
+            if x < 0 or x >= lx:
                 if co >= 0:
-                    out[i, co, a, b] = 1.0 if (not inside or occupancy[x * ly + y]) else 0.0
+                    out[i, co, a, :] = 1.0
+                continue
+            at = x * ly + y0
+            if cu >= 0:
+                for b in range(lo, hi):
+                    out[i, cu, a, b] = local_z[i, at + b]
+            if co >= 0:
+                for b in range(lo):
+                    out[i, co, a, b] = 1.0
+                for b in range(lo, hi):
+                    out[i, co, a, b] = 1.0 if occupancy[at + b] else 0.0
+                for b in range(hi, width):
+                    out[i, co, a, b] = 1.0
         if cv >= 0 or ch >= 0:
             for v in range(known.shape[1]):
                 if not known[i, v]:
@@ -259,45 +272,71 @@ def scan_stencils(cells: np.ndarray, offsets: np.ndarray, sigmas: np.ndarray,
     return k
 
 
+#: The places in the header of :func:`step_windows`'s ``pack`` (an int64 array): where
+#: each table starts in it, then the grid's and the episode's sizes.
+TABLES, OBSTACLES, OPTIONS, STEPS, OFFSETS, SIGMAS, STARTS, CHAN, OWN, PAIRS = range(10)
+LX, LY, RADIUS, OLD, HEADER = 10, 11, 12, 13, 16
+
+
 @njit(cache=True)
-def step_windows(moves: np.ndarray, cells: np.ndarray, tables: np.ndarray, offsets: np.ndarray,
-                 sigmas: np.ndarray, starts: np.ndarray, lx: int, ly: int,
-                 maps: tuple, own: np.ndarray, old: int, walkers: tuple, health: tuple,
-                 step: int, records: tuple, chan: np.ndarray, new: np.ndarray,
-                 illegal: np.ndarray, gain: np.ndarray, out: np.ndarray) -> tuple:
-    """One whole step of a world with egocentric observations, in place: the moves (tables
-    ``(2, S * 9)``: the next cell and 1 if the move is illegal, by ``9 * cell + move``),
-    :func:`scan_stencils` (``own``, ``old`` the fields' cells), :func:`walk`, the health (``health``: now, next, frozen, and
-    whether any victim is found: the frozen keep theirs), :func:`perceive` and
-    :func:`windows`.  ``maps`` = (global_z, local_z, field, obstacles, occupancy) flat;
-    ``walkers`` = (victim cells, free, options, steps, go, q) (the rows of this step);
-    ``records`` = (seen_cell, seen_health, seen_step, known, visited, pairs).  Fills the
-    caller's arrays (a kernel's new arrays cost more to hand back than to pass in):
-    ``new`` ``(N,)`` int64 the robots' new cells, ``illegal`` ``(N,)`` bool, ``gain``
-    ``(N,)`` and ``out`` ``(N, C, W, W)`` float32 (zeros on entry) the windows.  Returns
-    ``(the fields' length, the number of pairs)``."""
+def step_windows(pack: np.ndarray, moves: np.ndarray, cells: np.ndarray, global_z: np.ndarray,
+                 local_z: np.ndarray, field: np.ndarray, occupancy: np.ndarray,
+                 victims: np.ndarray, free: np.ndarray, goq: np.ndarray, walk_row: int,
+                 hrows: np.ndarray, health_row: int, frozen: np.ndarray, found: bool,
+                 seen_cell: np.ndarray, seen_health: np.ndarray, seen_step: np.ndarray,
+                 known: np.ndarray, visited: np.ndarray, step: int, new: np.ndarray,
+                 illegal: np.ndarray, gain: np.ndarray, out: np.ndarray) -> int:
+    """One whole step of a world with egocentric observations, in place: the moves,
+    :func:`scan_stencils`, :func:`walk`, the health, :func:`perceive` and :func:`windows`.
+
+    ``pack`` (int64) holds what stays fixed through an episode, each part from the place
+    its header entry (:data:`TABLES` ...) gives: the move tables ``(2, S * 9)`` (the next
+    cell and 1 if the move is illegal, by ``9 * cell + move``), the obstacles ``(S,)``,
+    the walk's options ``(S, 9)`` and steps, the stencils' offsets ``(2, K)``, sigma_i
+    ``(K,)`` (float64 bits), their starts ``(N + 1,)``, the channels ``(5,)``, the fields'
+    robot-major cells ``own`` ``(K,)`` (the first ``pack[OLD]`` the last fields; rewritten)
+    and the pairs ``(N * V, 2)`` (filled); ``LX``, ``LY``, ``RADIUS`` the sizes.  The flat
+    maps ``global_z``, ``local_z``, ``field``, ``occupancy`` change in place, as the
+    walk's ``victims`` and ``free``; ``goq`` ``(block, 2, V)`` the walk's draws (whether
+    the victim tries to move, and its ``q``) of which row ``walk_row`` is this step's;
+    ``hrows`` ``(block + 1, V)`` the health, row ``health_row`` now and the next row the
+    step's (the ``frozen`` keep theirs if ``found``, written into it); the victim records
+    ``seen_*``, ``known``, ``visited`` ``(N, V)``.  Fills ``new`` ``(N,)`` the robots' new
+    cells, ``illegal`` ``(N,)``, ``gain`` ``(N,)`` and ``out`` ``(N, C, W, W)`` float32
+    (zeros on entry) the windows; returns the number of pairs (robot-major in ``pack``)."""
     n = cells.shape[0]
+    lx, ly = pack[LX], pack[LY]
+    size = lx * ly
+    tables = pack[pack[TABLES]:pack[TABLES] + 18 * size]
     for i in range(n):
         at = 9 * cells[i] + moves[i]
-        new[i] = tables[0, at]
-        illegal[i] = tables[1, at] != 0
-    global_z, local_z, field, obstacles, occupancy = maps
-    k = scan_stencils(new, offsets, sigmas, starts, lx, ly, global_z, local_z, field,
-                      obstacles, occupancy, own, old, gain)
-    now, stepped, frozen, found = health
-    victims, free, options, steps, go, q = walkers
-    alive = now != 0.0
-    walk(victims, free, options, steps, go, q, alive)
-    if found:
-        for v in range(now.shape[0]):
-            if frozen[v]:
-                stepped[v] = now[v]
-    seen_cell, seen_health, seen_step, known, visited, pairs = records
-    m = perceive(step, new, victims, stepped, field, lx * ly, seen_cell, seen_health,
+        new[i] = tables[at]
+        illegal[i] = tables[9 * size + at] != 0
+    k = pack[SIGMAS] - pack[OFFSETS]
+    offsets = pack[pack[OFFSETS]:pack[SIGMAS]].reshape((2, k // 2))
+    sigmas = pack[pack[SIGMAS]:pack[STARTS]].view(np.float64)
+    starts = pack[pack[STARTS]:pack[CHAN]]
+    own = pack[pack[OWN]:pack[PAIRS]]
+    obstacles = pack[pack[OBSTACLES]:pack[OPTIONS]]
+    length = scan_stencils(new, offsets, sigmas, starts, lx, ly, global_z, local_z, field,
+                           obstacles, occupancy, own, pack[OLD], gain)
+    pack[OLD] = length
+    nv = victims.shape[0]
+    now, stepped = hrows[health_row], hrows[health_row + 1]
+    if nv:
+        options = pack[pack[OPTIONS]:pack[STEPS]].reshape((size, 9))
+        steps = pack[pack[STEPS]:pack[OFFSETS]]
+        walk(victims, free, options, steps, goq[walk_row, 0], goq[walk_row, 1], now != 0.0)
+        if found:
+            for v in range(nv):
+                if frozen[v]:
+                    stepped[v] = now[v]
+    pairs = pack[pack[PAIRS]:pack[PAIRS] + 2 * n * nv].reshape((n * nv, 2))
+    m = perceive(step, new, victims, stepped, field, size, seen_cell, seen_health,
                  seen_step, known, visited, pairs)
-    windows(new, local_z.reshape((n, lx * ly)), occupancy, known, seen_cell, seen_health, chan,
-            out.shape[2] // 2, lx, ly, out)
-    return k, m
+    windows(new, local_z.reshape((n, size)), occupancy, known, seen_cell, seen_health,
+            pack[pack[CHAN]:pack[OWN]], pack[RADIUS], lx, ly, out)
+    return m
 
 
 @njit(cache=True)
@@ -364,38 +403,44 @@ def perceive_world(step: int, cells: np.ndarray, victims: np.ndarray, health: np
 
 
 @njit(cache=True)
-def scan_world(cells: np.ndarray, fields: np.ndarray, sigma: np.ndarray, size: int,
-               global_z: np.ndarray, local_z: np.ndarray, obstacles: np.ndarray,
-               occupancy: np.ndarray, track_global: bool, gain: np.ndarray,
-               diff: np.ndarray) -> None:
-    """:meth:`saropt.env.batch.BatchWorld._scan` for one world: ``fields`` ``(N, S, K)`` the
-    field cells (the sentinel ``size`` past the end), ``sigma`` ``(N, K)``; ``gain`` ``(N,)``
-    summed in numpy's order (``np.add.reduceat``); ``diff`` ``(K,)`` scratch."""
-    n, k = sigma.shape
-    for i in range(n):
+def scan_offsets(cells: np.ndarray, offsets: np.ndarray, sigmas: np.ndarray,
+                 starts: np.ndarray, lx: int, ly: int, global_z: np.ndarray,
+                 local_z: np.ndarray, obstacles: np.ndarray, occupancy: np.ndarray,
+                 track_global: bool, gain: np.ndarray, diff: np.ndarray) -> None:
+    """:meth:`saropt.env.batch.BatchWorld._scan` for one world (``local_z`` ``(N, S + 1)``,
+    the other maps ``(S + 1,)``) from the robots' stencils (as :func:`scan_stencils`:
+    robot i's offsets ``offsets[:, starts[i]:starts[i + 1]]`` and ``sigmas``, clipped to
+    the grid): the cells of its field tables in their order (their sentinel entries
+    change nothing: 0 stays 0 and the sentinel is an obstacle already); ``gain`` ``(N,)``
+    summed in numpy's order (``np.add.reduceat``), ``diff`` ``(K,)`` scratch."""
+    for i in range(cells.shape[0]):
+        x, y = cells[i] // ly, cells[i] % ly
         m = 0
-        for t in range(k):
-            c = fields[i, cells[i], t]
+        for t in range(starts[i], starts[i + 1]):
+            fx, fy = x + offsets[0, t], y + offsets[1, t]
+            if fx < 0 or fx >= lx or fy < 0 or fy >= ly:
+                continue
+            c = fx * ly + fy
+            s = sigmas[t]
             if track_global:
-                global_z[c] *= sigma[i, t]
+                global_z[c] *= s
             b = local_z[i, c]
-            a = b * sigma[i, t]
+            a = b * s
             local_z[i, c] = a
             if obstacles[c]:
                 occupancy[c] = True
-            if c < size:
-                diff[m] = b - a
-                m += 1
+            diff[m] = b - a
+            m += 1
         gain[i] = diff[0] + pairwise_sum(diff, 1, m - 1)
 
 
 @njit(cache=True)
 def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tuple,
-               fields: np.ndarray, sigma: np.ndarray, track_global: bool, walkers: tuple,
+               stencils: tuple, track_global: bool, walkers: tuple,
                health: np.ndarray, model: np.ndarray, frozen: np.ndarray, freeze: bool,
                records: tuple, found: np.ndarray, step: np.ndarray, lookup: tuple,
                new: np.ndarray, illegal: np.ndarray, gain: np.ndarray, bonus: np.ndarray,
-               stepped: np.ndarray) -> None:
+               stepped: np.ndarray, chan: np.ndarray, out: np.ndarray) -> None:
     """:meth:`saropt.env.batch.BatchWorld.step_all` of every world, world after world:
     ``maps`` = (obstacles, global_z, local_z, occupancy) ``(B, [N,] S + 1)``; ``walkers``
     = (victim cells ``(B, V)``, free ``(B * (S + 1),)``, options ``(S + 1, 9)``, steps,
@@ -404,33 +449,43 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
     (bordered, inside, span, length) of the fields.  Fills the caller's ``new`` (the
     robots' cells), ``illegal``, ``gain``, ``bonus`` (zeros on entry) ``(B, N)`` and
     ``stepped`` ``(B, V)`` (the health after the step; a kernel's new arrays cost more
-    to hand back than to pass in)."""
+    to hand back than to pass in); ``stencils`` = (offsets, sigmas, starts) of
+    :func:`scan_offsets`; with ``out`` ``(B, N, C, W, W)`` float32 (zeros on
+    entry; an empty first axis: none) also each world's windows (:func:`windows`, ``chan``
+    the channels), cut right after its step while its maps are in the cache."""
     b, n = cells.shape
     nv = health.shape[1]
     obstacles, global_z, local_z, occupancy = maps
     victims, free, options, steps, go, u, thresholds = walkers
+    seen_cell, seen_health, seen_step, known, visited = records
     size = geo.shape[0] - 1
+    lx, ly = lookup[4], lookup[5]
+    offsets, sigmas, starts = stencils
     q = np.empty(nv, dtype=np.int64)
     alive = np.empty(nv, dtype=np.bool_)
-    diff = np.empty(sigma.shape[1])
+    diff = np.empty(sigmas.shape[0])
+    cut = out.shape[0] == b
     for w in range(b):
         for i in range(n):
             nxt = geo[cells[w, i], moves[w, i]]
             illegal[w, i] = obstacles[w, nxt]
             new[w, i] = cells[w, i] if illegal[w, i] else nxt
-        scan_world(new[w], fields, sigma, size, global_z[w], local_z[w], obstacles[w],
-                   occupancy[w], track_global, gain[w], diff)
-        if nv == 0:
-            continue
-        for v in range(nv):
-            q[v] = np.searchsorted(thresholds, u[w, v], side="right") * 256
-            alive[v] = health[w, v] != 0.0
-        walk(victims[w], free[w * (size + 1):(w + 1) * (size + 1)], options, steps, go[w], q,
-             alive)
-        health_world(health[w], model, frozen[w], stepped[w])
-        perceive_world(step[w], new[w], victims[w], stepped[w], lookup[0], lookup[1], lookup[2],
-                       lookup[3], (records[0][w], records[1][w], records[2][w], records[3][w],
-                                   records[4][w]), found[w], frozen[w], freeze, bonus[w])
+        scan_offsets(new[w], offsets, sigmas, starts, lx, ly, global_z[w], local_z[w],
+                     obstacles[w], occupancy[w], track_global, gain[w], diff)
+        if nv:
+            for v in range(nv):
+                alive[v] = health[w, v] != 0.0
+                q[v] = np.searchsorted(thresholds, u[w, v], side="right") * 256 if go[w, v] else 0
+            walk(victims[w], free[w * (size + 1):(w + 1) * (size + 1)], options, steps, go[w],
+                 q, alive)
+            health_world(health[w], model, frozen[w], stepped[w])
+            perceive_world(step[w], new[w], victims[w], stepped[w], lookup[0], lookup[1],
+                           lookup[2], lookup[3], (seen_cell[w], seen_health[w], seen_step[w],
+                                                  known[w], visited[w]),
+                           found[w], frozen[w], freeze, bonus[w])
+        if cut:
+            windows(new[w], local_z[w], occupancy[w], known[w], seen_cell[w], seen_health[w],
+                    chan, out.shape[3] // 2, lx, ly, out[w])
 
 
 @njit(cache=True)

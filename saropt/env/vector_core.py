@@ -97,7 +97,10 @@ class VectorCore:
     def step(self, moves: np.ndarray):
         world, r = self.world, self._reward
         again = self.ended.copy()
-        out = world.step_all(moves)
+        windows = None
+        if self.ego is not None and self._kernels is not None:     # cut in the step's kernel
+            windows = (self._chan_index, np.zeros((self.b, self.n, *self.obs_shape), dtype=np.float32))
+        out = world.step_all(moves, windows)
         if self._own_scope:
             gain = out.gain
         else:
@@ -120,8 +123,12 @@ class VectorCore:
             rewards[worlds] = 0.0
             terminated[worlds] = truncated[worlds] = False
             illegal[worlds] = False
+            if windows is not None:
+                windows[1][worlds] = 0.0
+                self._cut(windows[1], worlds)
         self.ended = terminated | truncated
-        return self.observe(), rewards, terminated, truncated, illegal
+        obs = self.observe() if windows is None else windows[1]
+        return obs, rewards, terminated, truncated, illegal
 
     def _terminated(self) -> np.ndarray:
         world = self.world
@@ -139,15 +146,28 @@ class VectorCore:
         """``(B, N, C, ...)`` float32: every robot's observation (a new array)."""
         w = self.world
         if self.ego is not None and self._kernels is not None:
-            lx, ly = w.shape
             out = np.zeros((self.b, self.n, *self.obs_shape), dtype=np.float32)
-            self._kernels.batch_windows(w.cells, w.local_z, w.occupancy, w.known, w.seen_cell,
-                                        w.seen_health, self._chan_index, lx, ly, out)
+            self._cut(out, None)
             return out
         if self.ego is not None:
             return self.ego.observe(w.cells, w.local_z, w.occupancy, w.known, w.seen_cell,
                                     w.seen_health, padded=True)
         return self._full_maps()
+
+    def _cut(self, out: np.ndarray, worlds: np.ndarray | None) -> None:
+        """The kernels' windows of the worlds ``worlds`` (None: all) into ``out``
+        ``(B, N, C, W, W)`` (zeros there on entry)."""
+        w = self.world
+        lx, ly = w.shape
+        if worlds is None:
+            self._kernels.batch_windows(w.cells, w.local_z, w.occupancy, w.known, w.seen_cell,
+                                        w.seen_health, self._chan_index, lx, ly, out)
+            return
+        radius = self.config.obs_radius
+        for b in worlds.tolist():
+            self._kernels.windows(w.cells[b], w.local_z[b], w.occupancy[b], w.known[b],
+                                  w.seen_cell[b], w.seen_health[b], self._chan_index, radius,
+                                  lx, ly, out[b])
 
     def _full_maps(self) -> np.ndarray:
         """The full-map observation ``(B, N, C, Lx, Ly)`` of :meth:`saropt.env.core.EnvCore.observe`."""

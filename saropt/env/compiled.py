@@ -23,8 +23,6 @@ from saropt.world.victims import _THRESHOLDS
 
 __all__ = ["CompiledStep", "load_kernels"]
 
-_NO_GO = np.zeros(0, dtype=bool)                 # the walk's rows of a world without victims
-_NO_Q = np.zeros(0, dtype=np.int64)
 _NO_CELLS = np.zeros(0, dtype=np.intp)
 _NO_CELLS.setflags(write=False)
 
@@ -53,12 +51,13 @@ class CompiledStep:
                              dtype=np.int64)
         self.radius = radius
         self.shape = None if radius is None else (len(channels), 2 * radius + 1, 2 * radius + 1)
-        self._ep: tuple | None = None               # see _episode
-        self._ep_know = None
+        self._ep_know = None                        # the knowledge of the episode, see _episode
+        self._old_at = self.k.OLD
+        self._call = self._cells = self._frozen = None  # see _checked_call
+        self._calls: dict[tuple, object] = {}
         self._offsets: np.ndarray | None = None     # the stencils, see _episode
-        self._old = 0                               # the last fields' length (step_windows)
         self._empty: list[StepResult] = []          # see _nothing
-        self._moves: np.ndarray | None = None       # see _moves_of, _episode
+        self._moves: np.ndarray | None = None       # the moves' buffer, see _episode
         self._out_shape = None                      # the windows' (N, C, W, W), see _episode
 
     def step_moves(self, sim: Simulation, moves: list[int]) -> tuple[StepResult, np.ndarray, np.ndarray]:
@@ -140,10 +139,12 @@ class CompiledStep:
         (:func:`saropt.env.kernels.step_windows`): ``(result, illegal, gain, windows)``.
         It leaves ``knowledge.last_scan`` None and ``knowledge.new_obstacles`` empty (as
         :meth:`saropt.world.maps.Knowledge.scan_reference` does)."""
-        ep = self._episode(sim)
+        know = sim.knowledge
+        if know is not self._ep_know:
+            self._episode(sim)
         w, h = sim._walk, sim._health
         row = w._drawn
-        if ep[2]:                                       # victims: the walk's row of draws
+        if self._nv:                                    # victims: the walk's row of draws
             if row == len(w._go):
                 self._draw(w)
                 row = 0
@@ -159,32 +160,63 @@ class CompiledStep:
         n = self._n
         cells, illegal, gain = np.empty(n, dtype=np.int64), np.empty(n, dtype=bool), np.empty(n)
         out = np.zeros(self._out_shape, dtype=np.float32)
-        maps, records = ep[0], ep[1]
-        m = self.k.step_windows(
-            self._pack, buf, sim._cells, maps[0], maps[1], maps[2], maps[3], maps[4], maps[5],
-            self._goq, row, self._hrows, hrow, sim._frozen, bool(sim.found), records[0],
-            records[1], records[2], records[3], records[4], k, cells, illegal, gain, out)
-        know = sim.knowledge
-        know._field_cells = self._own[:self._pack[self.k.OLD]]
+        pack, hrows = self._pack, self._hrows
+        call = self._call
+        if call is None or sim._cells is not self._cells or sim._frozen is not self._frozen:
+            call = self._checked_call(sim)
+        m = call(pack, buf, sim._cells, *self._maps, w._go, w._q, row, hrows, hrow, sim._frozen,
+                 bool(sim.found), *self._records, k, cells, illegal, gain, out)
+        self._cells = cells
+        know._field_cells = self._own[:pack[self._old_at]]
         know.last_scan, know.new_obstacles = None, _NO_CELLS
         sim._cells, sim._cell_list = cells, cells.tolist()
         sim._positions = sim._legal_now = sim._victim_positions = None
-        sim.victim_health = self._hrows[hrow + 1]
-        if not m:
-            return self._nothing(k), illegal, gain, out
-        pairs = self._pairs
-        return sim._detect(k, pairs[:m, 0], pairs[:m, 1]), illegal, gain, out
+        sim.victim_health = hrows[hrow + 1]
+        if m:
+            pairs = self._pairs
+            return sim._detect(k, pairs[:m, 0], pairs[:m, 1]), illegal, gain, out
+        empty = self._empty
+        return (empty[k] if k < len(empty) else self._nothing(k)), illegal, gain, out
+
+    def _checked_call(self, sim: Simulation):
+        """The kernel :func:`saropt.env.kernels.step_windows` to call for this step: its
+        dispatcher (which checks the arguments' types), and for the next steps its compiled
+        function for these types (numba's ``get_overload``: no type dispatch, which is a
+        good part of a call's cost).  The next steps pass arrays of the same types: this
+        object's own (the moves, the outputs, the draws, the health rows, the tables), the
+        episode's maps and records (the same arrays), ``sim._cells`` the last step's output
+        and ``sim._frozen`` the episode's; :meth:`step_windows` comes back here when either
+        of the last two is another array, and :meth:`_episode` on a new episode.  The
+        types are looked up once per kind of the simulation's arrays (dtype, dimensions,
+        layout, flags)."""
+        kernel = self.k.step_windows
+        theirs = (sim._cells, sim._frozen, sim._walk._go, sim._walk._q, *self._maps,
+                  *self._records)
+        kind = tuple((a.dtype, a.ndim, a.flags.c_contiguous, a.flags.writeable, a.flags.aligned)
+                     for a in theirs)
+        call = self._calls.get(kind)
+        if call is None:
+            n = self._n
+            w = sim._walk
+            sample = (self._pack, self._moves, sim._cells, *self._maps, w._go, w._q, 0,
+                      self._hrows, 0, sim._frozen, False, *self._records, 0,
+                      np.empty(n, dtype=np.int64), np.empty(n, dtype=bool), np.empty(n),
+                      np.empty(self._out_shape, np.float32))
+            types = tuple(kernel.typeof_pyval(a) for a in sample)
+            if types not in kernel.overloads:
+                kernel.compile(types)
+            call = self._calls[kind] = kernel.get_overload(types)
+        self._call, self._frozen = call, sim._frozen
+        return kernel
 
     def _draw(self, w) -> None:
         """The walk's next block of draws (:meth:`saropt.world.victims.VictimWalk.step`: the
-        same numbers, the same state left in the walk), and ``_goq`` ``(block, 2, V)`` of
-        them for :func:`saropt.env.kernels.step_windows`."""
+        same numbers, the same state left in the walk; ``go`` and ``q`` by
+        :func:`saropt.env.kernels.walk_draws`)."""
         draws = w.rng.random((w._block, len(w.cells), 2))
-        w._go = draws[..., 0] >= w.stay
-        w._q = _THRESHOLDS.searchsorted(draws[..., 1], "right") * 256
-        goq = self._goq = np.empty((w._block, 2, len(w.cells)), dtype=np.int64)
-        goq[:, 0] = w._go
-        goq[:, 1] = w._q
+        w._go = np.empty(draws.shape[:2], dtype=bool)
+        w._q = np.empty(draws.shape[:2], dtype=np.int64)
+        self.k.walk_draws(draws, w.stay, _THRESHOLDS, w._go, w._q)
 
     def _health_block(self, sim: Simulation) -> None:
         """The health trajectory's next block by :func:`saropt.env.kernels.health_block`
@@ -194,7 +226,7 @@ class CompiledStep:
         h = sim._health
         rows = self._hrows = np.empty((h._block + 1, len(h._last)))
         rows[0] = sim.victim_health
-        self.k.health_block(h._last, np.array(h.model), rows[1:])
+        self.k.health_block(h._last, self._model, rows[1:])
         h._rows, h._last = rows[1:], rows[-1].copy()
 
     def _health_next(self, sim: Simulation) -> np.ndarray:
@@ -211,14 +243,6 @@ class CompiledStep:
         h._k = k + 1
         return h._rows[k]
 
-    def _moves_of(self, moves: list[int]) -> np.ndarray:
-        """``moves`` in an int64 buffer rewritten at every step (the kernel only reads it)."""
-        buf = self._moves
-        if buf is None or len(buf) != len(moves):
-            buf = self._moves = np.empty(len(moves), dtype=np.int64)
-        buf[:] = moves
-        return buf
-
     def _nothing(self, k: int) -> StepResult:
         """``StepResult(k, (), ())``, the result of a step without detections (immutable:
         made once per step number and shared)."""
@@ -227,14 +251,12 @@ class CompiledStep:
             empty.append(StepResult(len(empty), (), ()))
         return empty[k]
 
-    def _episode(self, sim: Simulation) -> tuple:
+    def _episode(self, sim: Simulation) -> None:
         """What :meth:`step_windows` passes unchanged through an episode (kept until the
-        simulation's knowledge is replaced by a reset): the flat maps, the victim records
-        and the number of victims; and ``_pack``, the kernel's tables of the episode
-        (:func:`saropt.env.kernels.step_windows`)."""
+        simulation's knowledge is replaced by a reset): ``_maps`` the flat maps and the
+        walk's arrays, ``_records`` the victim records, ``_nv`` the number of victims, and
+        ``_pack``, the kernel's tables of the episode (:func:`saropt.env.kernels.step_windows`)."""
         know = sim.knowledge
-        if self._ep is not None and self._ep_know is know:
-            return self._ep
         if self._offsets is None:
             self._offsets, self._sigmas, self._starts = joined_stencils(sim)
             self._n = sim.n_robots
@@ -261,21 +283,21 @@ class CompiledStep:
         old = len(know._field_cells)
         self._own[:old] = know._field_cells
         pack[self.k.OLD] = old
-        self._goq = np.zeros((0, 2, nv), dtype=np.int64)
-        if len(w._go):                                  # the walk's block drawn already
-            self._goq = np.stack([w._go, w._q], axis=1).astype(np.int64)
+        if not len(w._go):                              # no block drawn yet: empty, typed
+            w._go, w._q = np.zeros((0, nv), dtype=bool), np.zeros((0, nv), dtype=np.int64)
         h = sim._health
+        self._model = np.array(h.model)
         self._hrows = np.empty((1, nv))
         if len(h._rows):                                # the health's block computed already
             self._hrows = np.concatenate([sim.victim_health[None], h._rows])
             self._hrows[h._k] = sim.victim_health       # the row of now
             h._rows = self._hrows[1:]
-        maps = (know._global_flat, know._local_flat, know._field, know._occupancy_flat,
-                w.cells, w._free)
-        records = (know.seen_cell, know.seen_health, know.seen_step, know.local_known,
-                   know.visited_mask)
-        self._ep, self._ep_know = (maps, records, nv), know
-        return self._ep
+        self._maps = (know._global_flat, know._local_flat, know._field, know._occupancy_flat,
+                      w.cells, w._free)
+        self._records = (know.seen_cell, know.seen_health, know.seen_step, know.local_known,
+                         know.visited_mask)
+        self._nv, self._ep_know = nv, know
+        self._call = None                               # see _checked_call
 
     def windows(self, sim: Simulation) -> np.ndarray:
         """The egocentric windows ``(N, C, W, W)`` float32 of the simulation now (a new

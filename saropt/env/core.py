@@ -207,6 +207,28 @@ class EnvCore:
         truncated = sim.step_count >= self.max_steps and not terminated
         return rewards, terminated, truncated, illegal, result
 
+    def step_windows(self, moves: list[int]) -> tuple[np.ndarray, bool, bool, np.ndarray, np.ndarray]:
+        """:meth:`step` with the kernels and the egocentric window (``fresh_windows``),
+        ``moves`` unchecked: ``(rewards, terminated, truncated, illegal, windows)``, the
+        windows ``(N, C, W, W)`` those :meth:`observe` returns now (a new array; it cuts
+        them again if called)."""
+        sim = self.sim
+        result, illegal, gain, windows = self._compiled.step_windows(sim, moves)
+        r = self._reward
+        rewards = gain if self._own_scope else self._gain(None)
+        if not self._unit_weight:
+            rewards = r.certainty_weight * rewards
+        if result.newly_found and r.victim_bonus:
+            for d in result.detections:
+                if d.victim in result.newly_found and d.health > 0:
+                    rewards[d.robot] += r.victim_bonus
+        if self._penalty:
+            rewards -= r.illegal_move_penalty * illegal
+        self._windows_now = self._obs_know = None       # the buffer is rebuilt if asked
+        nv = len(sim.victim_health)
+        terminated = bool(self._end_when_found and nv and len(sim.found) == nv)
+        return rewards, terminated, sim.step_count >= self.max_steps and not terminated, illegal, windows
+
     def _gain(self, scanned: np.ndarray | None) -> np.ndarray:
         """``(N,)``: the certainty gained in the step just done (``gain_i`` of
         :class:`saropt.env.config.RewardConfig`); ``scanned``: the kernels' scan gain."""

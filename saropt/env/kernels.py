@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 
 __all__ = ["batch_step", "batch_windows", "health_block", "health_world", "pairwise_sum", "perceive", "perceive_world",
-           "scan", "scan_offsets", "scan_stencils", "step_windows", "walk", "windows"]
+           "scan", "scan_offsets", "scan_stencils", "step_windows", "walk", "walk_draws", "windows"]
 
 
 @njit(cache=True)
@@ -281,7 +281,8 @@ LX, LY, RADIUS, OLD, HEADER = 10, 11, 12, 13, 16
 @njit(cache=True)
 def step_windows(pack: np.ndarray, moves: np.ndarray, cells: np.ndarray, global_z: np.ndarray,
                  local_z: np.ndarray, field: np.ndarray, occupancy: np.ndarray,
-                 victims: np.ndarray, free: np.ndarray, goq: np.ndarray, walk_row: int,
+                 victims: np.ndarray, free: np.ndarray, go: np.ndarray, q: np.ndarray,
+                 walk_row: int,
                  hrows: np.ndarray, health_row: int, frozen: np.ndarray, found: bool,
                  seen_cell: np.ndarray, seen_health: np.ndarray, seen_step: np.ndarray,
                  known: np.ndarray, visited: np.ndarray, step: int, new: np.ndarray,
@@ -297,8 +298,9 @@ def step_windows(pack: np.ndarray, moves: np.ndarray, cells: np.ndarray, global_
     robot-major cells ``own`` ``(K,)`` (the first ``pack[OLD]`` the last fields; rewritten)
     and the pairs ``(N * V, 2)`` (filled); ``LX``, ``LY``, ``RADIUS`` the sizes.  The flat
     maps ``global_z``, ``local_z``, ``field``, ``occupancy`` change in place, as the
-    walk's ``victims`` and ``free``; ``goq`` ``(block, 2, V)`` the walk's draws (whether
-    the victim tries to move, and its ``q``) of which row ``walk_row`` is this step's;
+    walk's ``victims`` and ``free``; ``go`` and ``q`` ``(block, V)`` the walk's draws
+    (whether the victim tries to move, and its ``q``) of which row ``walk_row`` is this
+    step's;
     ``hrows`` ``(block + 1, V)`` the health, row ``health_row`` now and the next row the
     step's (the ``frozen`` keep theirs if ``found``, written into it); the victim records
     ``seen_*``, ``known``, ``visited`` ``(N, V)``.  Fills ``new`` ``(N,)`` the robots' new
@@ -326,7 +328,7 @@ def step_windows(pack: np.ndarray, moves: np.ndarray, cells: np.ndarray, global_
     if nv:
         options = pack[pack[OPTIONS]:pack[STEPS]].reshape((size, 9))
         steps = pack[pack[STEPS]:pack[OFFSETS]]
-        walk(victims, free, options, steps, goq[walk_row, 0], goq[walk_row, 1], now != 0.0)
+        walk(victims, free, options, steps, go[walk_row], q[walk_row], now != 0.0)
         if found:
             for v in range(nv):
                 if frozen[v]:
@@ -337,6 +339,19 @@ def step_windows(pack: np.ndarray, moves: np.ndarray, cells: np.ndarray, global_
     windows(new, local_z.reshape((n, size)), occupancy, known, seen_cell, seen_health,
             pack[pack[CHAN]:pack[OWN]], pack[RADIUS], lx, ly, out)
     return m
+
+
+@njit(cache=True)
+def walk_draws(draws: np.ndarray, stay: float, thresholds: np.ndarray, go: np.ndarray,
+               q: np.ndarray) -> None:
+    """What :meth:`saropt.world.victims.VictimWalk.step` makes of a block of draws
+    ``(block, V, 2)``: ``go`` ``(block, V)`` the first draw ``>= stay`` (the victim tries to
+    move) and ``q`` the interval of the second among the ``thresholds`` (numpy's
+    ``searchsorted(..., "right")``) times 256."""
+    for t in range(draws.shape[0]):
+        for v in range(draws.shape[1]):
+            go[t, v] = draws[t, v, 0] >= stay
+            q[t, v] = np.searchsorted(thresholds, draws[t, v, 1], side="right") * 256
 
 
 @njit(cache=True)

@@ -103,8 +103,13 @@ class SarParallelEnv(ParallelEnv):
         else:
             if len(actions) != len(agents):
                 moves = self._moves(actions)
-        rewards, term, trunc, illegal, _ = self.core.step(moves, check=False)
-        obs = self._observations()
+        core = self.core
+        if core.fresh_windows:                  # the windows come with the kernels' step
+            rewards, term, trunc, illegal, windows = core.step_windows(moves)
+            obs = dict(zip(agents, windows))
+        else:
+            rewards, term, trunc, illegal, _ = core.step(moves, check=False)
+            obs = self._observations()
         infos = self._infos(illegal)
         rew = dict(zip(agents, rewards.tolist()))
         terminations = dict.fromkeys(agents, term)

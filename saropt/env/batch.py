@@ -256,7 +256,7 @@ class BatchWorld:
         """Every world one step with ``moves`` ``(B, N)`` (indices into
         :data:`saropt.simulation.MOVES`, checked by the caller).  With the kernels,
         ``windows`` = ``(out, chan)`` also cuts every world's egocentric windows after its
-        step into ``out`` ``(B, N, C, W, W)`` float32 (zeros on entry; ``chan`` the channel
+        step into ``out`` ``(B, N, C, W, W)`` float32 (every entry written; ``chan`` the channel
         indices of :func:`saropt.env.kernels.windows`)."""
         if self.kernels is not None:
             return self._step_compiled(moves, windows)
@@ -281,16 +281,6 @@ class BatchWorld:
         self.step += 1
         if self.v:
             self._draw()
-            if self._aligned is not None:
-                k = self._aligned
-                go, u = self._go[:, k], self._draws[:, k, :, 1]
-                self._aligned = k + 1
-            else:
-                rows = np.arange(self.b)
-                go, u = self._go[rows, self._drawn], self._draws[rows, self._drawn, :, 1]
-            self._drawn += 1
-        else:
-            go, u = self._go[:, 0], self._draws[:, 0, :, 1]
         b, n = self.b, self.n
         cells, illegal = np.empty((b, n), dtype=self.cells.dtype), np.empty((b, n), dtype=bool)
         gain, bonus = np.empty((b, n)), np.zeros((b, n), dtype=np.int64)
@@ -299,12 +289,16 @@ class BatchWorld:
             np.ascontiguousarray(moves, dtype=np.int64), self.cells, self._geo,
             (self.obstacles, self.global_z, self.local_z, self.occupancy), self._stencils,
             self.track_global,
-            (self.victim_cells, self._free, self._walk_options, self._walk_steps,
-             np.ascontiguousarray(go), np.ascontiguousarray(u), _THRESHOLDS),
+            (self.victim_cells, self._free, self._walk_options, self._walk_steps, self._go,
+             self._draws, self._drawn, _THRESHOLDS),
             self.health, self._model, self._frozen, self._freeze,
             (self.seen_cell, self.seen_health, self.seen_step, self.known, self.visited),
             self.found, self.step, self._lookup, cells, illegal, gain, bonus, health,
             *((self._no_chan, self._no_windows) if windows is None else windows))
+        if self.v:
+            self._drawn += 1
+            if self._aligned is not None:
+                self._aligned += 1
         self.cells = cells
         if self.v:
             self.health = health

@@ -159,7 +159,7 @@ class CompiledStep:
         buf[:] = moves
         n = self._n
         cells, illegal, gain = np.empty(n, dtype=np.int64), np.empty(n, dtype=bool), np.empty(n)
-        out = np.zeros(self._out_shape, dtype=np.float32)
+        out = np.empty(self._out_shape, dtype=np.float32)
         pack, hrows = self._pack, self._hrows
         call = self._call
         if call is None or sim._cells is not self._cells or sim._frozen is not self._frozen:
@@ -303,7 +303,7 @@ class CompiledStep:
         """The egocentric windows ``(N, C, W, W)`` float32 of the simulation now (a new
         array), as :meth:`saropt.env.egocentric.EgoWindow.observe`."""
         know = sim.knowledge
-        out = np.zeros((sim.n_robots, *self.shape), dtype=np.float32)
+        out = np.empty((sim.n_robots, *self.shape), dtype=np.float32)
         lx, ly = sim.shape
         self.k.windows(sim._cells, know._local_flat.reshape(sim.n_robots, -1),
                        know._occupancy_flat, know.local_known,

@@ -181,16 +181,20 @@ def perceive(step: int, robot_cells: np.ndarray, victim_cells: np.ndarray,
 def windows(robot_cells: np.ndarray, local_z: np.ndarray, occupancy: np.ndarray,
             known: np.ndarray, seen_cell: np.ndarray, seen_health: np.ndarray,
             chan: np.ndarray, radius: int, lx: int, ly: int, out: np.ndarray) -> None:
-    """The egocentric windows ``out`` ``(N, C, W, W)`` float32 (zeros on entry) of
-    :meth:`saropt.env.egocentric.EgoWindow.observe` for one world: ``chan`` the channel
-    index of uncertainty, victims, health, obstacles, robots (-1: not observed);
-    ``local_z`` ``(N, S')``, ``occupancy`` ``(S',)`` flat (``S' >= Lx * Ly``).  Row by
-    row of the window: the part inside the grid read from the maps, the rest (outside)
-    an obstacle."""
+    """The egocentric windows ``out`` ``(N, C, W, W)`` float32 (every entry written; its
+    values on entry do not matter) of :meth:`saropt.env.egocentric.EgoWindow.observe`
+    for one world: ``chan`` the channel index of uncertainty, victims, health, obstacles,
+    robots (-1: not observed); ``local_z`` ``(N, S')``, ``occupancy`` ``(S',)`` flat
+    (``S' >= Lx * Ly``).  Each robot's channels other than the obstacles start at 0;
+    then row by row of the window, the part inside the grid read from the maps, the
+    rest (outside) an obstacle; then the marks."""
     n = robot_cells.shape[0]
     cu, cv, ch, co, cr = chan[0], chan[1], chan[2], chan[3], chan[4]
     width = 2 * radius + 1
     for i in range(n):
+        for c in range(out.shape[1]):
+            if c != co:
+                out[i, c] = 0.0
         x0 = robot_cells[i] // ly - radius
         y0 = robot_cells[i] % ly - radius
         lo = max(0, -y0)                        # the window's columns inside the grid
@@ -305,7 +309,7 @@ def step_windows(pack: np.ndarray, moves: np.ndarray, cells: np.ndarray, global_
     step's (the ``frozen`` keep theirs if ``found``, written into it); the victim records
     ``seen_*``, ``known``, ``visited`` ``(N, V)``.  Fills ``new`` ``(N,)`` the robots' new
     cells, ``illegal`` ``(N,)``, ``gain`` ``(N,)`` and ``out`` ``(N, C, W, W)`` float32
-    (zeros on entry) the windows; returns the number of pairs (robot-major in ``pack``)."""
+    the windows (every entry written); returns the number of pairs (robot-major in ``pack``)."""
     n = cells.shape[0]
     lx, ly = pack[LX], pack[LY]
     size = lx * ly
@@ -459,19 +463,20 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
     """:meth:`saropt.env.batch.BatchWorld.step_all` of every world, world after world:
     ``maps`` = (obstacles, global_z, local_z, occupancy) ``(B, [N,] S + 1)``; ``walkers``
     = (victim cells ``(B, V)``, free ``(B * (S + 1),)``, options ``(S + 1, 9)``, steps,
-    go ``(B, V)``, the second draws ``(B, V)``, the draws' thresholds); ``records`` =
+    go ``(B, block, V)``, the draws ``(B, block, V, 2)``, the row of this step in world
+    b's block ``(B,)``, the draws' thresholds); ``records`` =
     (seen_cell, seen_health, seen_step, known, visited) ``(B, N, V)``; ``lookup`` =
     (bordered, inside, span, length) of the fields.  Fills the caller's ``new`` (the
     robots' cells), ``illegal``, ``gain``, ``bonus`` (zeros on entry) ``(B, N)`` and
     ``stepped`` ``(B, V)`` (the health after the step; a kernel's new arrays cost more
     to hand back than to pass in); ``stencils`` = (offsets, sigmas, starts) of
-    :func:`scan_offsets`; with ``out`` ``(B, N, C, W, W)`` float32 (zeros on
-    entry; an empty first axis: none) also each world's windows (:func:`windows`, ``chan``
+    :func:`scan_offsets`; with ``out`` ``(B, N, C, W, W)`` float32 (every entry
+    written; an empty first axis: none) also each world's windows (:func:`windows`, ``chan``
     the channels), cut right after its step while its maps are in the cache."""
     b, n = cells.shape
     nv = health.shape[1]
     obstacles, global_z, local_z, occupancy = maps
-    victims, free, options, steps, go, u, thresholds = walkers
+    victims, free, options, steps, go, draws, rows, thresholds = walkers
     seen_cell, seen_health, seen_step, known, visited = records
     size = geo.shape[0] - 1
     lx, ly = lookup[4], lookup[5]
@@ -488,11 +493,13 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
         scan_offsets(new[w], offsets, sigmas, starts, lx, ly, global_z[w], local_z[w],
                      obstacles[w], occupancy[w], track_global, gain[w], diff)
         if nv:
+            row = rows[w]
             for v in range(nv):
                 alive[v] = health[w, v] != 0.0
-                q[v] = np.searchsorted(thresholds, u[w, v], side="right") * 256 if go[w, v] else 0
-            walk(victims[w], free[w * (size + 1):(w + 1) * (size + 1)], options, steps, go[w],
-                 q, alive)
+                q[v] = (np.searchsorted(thresholds, draws[w, row, v, 1], side="right") * 256
+                        if go[w, row, v] else 0)
+            walk(victims[w], free[w * (size + 1):(w + 1) * (size + 1)], options, steps,
+                 go[w, row], q, alive)
             health_world(health[w], model, frozen[w], stepped[w])
             perceive_world(step[w], new[w], victims[w], stepped[w], lookup[0], lookup[1],
                            lookup[2], lookup[3], (seen_cell[w], seen_health[w], seen_step[w],
@@ -507,8 +514,8 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
 def batch_windows(cells: np.ndarray, local_z: np.ndarray, occupancy: np.ndarray,
                   known: np.ndarray, seen_cell: np.ndarray, seen_health: np.ndarray,
                   chan: np.ndarray, lx: int, ly: int, out: np.ndarray) -> None:
-    """:func:`windows` of every world into ``out`` ``(B, N, C, W, W)`` float32 (zeros on
-    entry)."""
+    """:func:`windows` of every world into ``out`` ``(B, N, C, W, W)`` float32 (every entry
+    written)."""
     b = cells.shape[0]
     for w in range(b):
         windows(cells[w], local_z[w], occupancy[w], known[w], seen_cell[w], seen_health[w],

@@ -99,7 +99,7 @@ class VectorCore:
         again = self.ended.copy()
         windows = None
         if self.ego is not None and self._kernels is not None:     # cut in the step's kernel
-            windows = (self._chan_index, np.zeros((self.b, self.n, *self.obs_shape), dtype=np.float32))
+            windows = (self._chan_index, np.empty((self.b, self.n, *self.obs_shape), dtype=np.float32))
         out = world.step_all(moves, windows)
         if self._own_scope:
             gain = out.gain
@@ -124,7 +124,6 @@ class VectorCore:
             terminated[worlds] = truncated[worlds] = False
             illegal[worlds] = False
             if windows is not None:
-                windows[1][worlds] = 0.0
                 self._cut(windows[1], worlds)
         self.ended = terminated | truncated
         obs = self.observe() if windows is None else windows[1]
@@ -146,7 +145,7 @@ class VectorCore:
         """``(B, N, C, ...)`` float32: every robot's observation (a new array)."""
         w = self.world
         if self.ego is not None and self._kernels is not None:
-            out = np.zeros((self.b, self.n, *self.obs_shape), dtype=np.float32)
+            out = np.empty((self.b, self.n, *self.obs_shape), dtype=np.float32)
             self._cut(out, None)
             return out
         if self.ego is not None:
@@ -156,7 +155,7 @@ class VectorCore:
 
     def _cut(self, out: np.ndarray, worlds: np.ndarray | None) -> None:
         """The kernels' windows of the worlds ``worlds`` (None: all) into ``out``
-        ``(B, N, C, W, W)`` (zeros there on entry)."""
+        ``(B, N, C, W, W)``."""
         w = self.world
         lx, ly = w.shape
         if worlds is None:

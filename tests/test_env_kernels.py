@@ -208,3 +208,93 @@ def test_pettingzoo_parallel_api_test_with_the_kernels(radius):
 
     config = EnvConfig(obs_radius=radius, kernels="numba")
     parallel_api_test(SarParallelEnv(parse_scenario(small_scenario()), config), num_cycles=60)
+
+
+@pytest.mark.parametrize("radius,channels", [
+    (1, ("uncertainty", "victims", "health", "obstacles", "robots")),
+    (3, ("robots", "health", "uncertainty")),
+    (5, ("obstacles", "victims")),
+    (5, ("uncertainty", "victims", "health", "obstacles", "robots")),
+])
+def test_windows_kernel_writes_every_entry(radius, channels):
+    """The windows kernel gives EgoWindow's windows whatever its output held before (the
+    callers pass np.empty): every entry written, on worlds with robots at the borders."""
+    from saropt.env.egocentric import EgoWindow
+    env = SarParallelEnv(load_scenario(PEERS), EnvConfig(obs_radius=radius))
+    env.reset(seed=3)
+    ego = EgoWindow(env.core.sim.shape, radius, channels)
+    chan = np.array([channels.index(c) if c in channels else -1 for c in
+                     ("uncertainty", "victims", "health", "obstacles", "robots")], dtype=np.int64)
+    rng = np.random.default_rng(3)
+    lx, ly = env.core.sim.shape
+    border = 0                                   # steps with a window leaving the grid
+    for k in range(120):
+        env.step({a: int(rng.integers(0, 9)) for a in env.agents})
+        sim, know = env.core.sim, env.core.sim.knowledge
+        expected = ego.observe(sim.cells[None], know.local_z.reshape(1, sim.n_robots, -1),
+                               know.occupancy.reshape(1, -1), know.local_known[None],
+                               know.seen_cell[None], know.seen_health[None], padded=False)[0]
+        out = np.full(expected.shape, np.nan, dtype=np.float32)
+        kernels.windows(sim.cells, know.local_z.reshape(sim.n_robots, -1),
+                        know.occupancy.reshape(-1), know.local_known, know.seen_cell,
+                        know.seen_health, chan, radius, lx, ly, out)
+        assert out.tobytes() == expected.tobytes(), f"step {k}"
+        x, y = sim.cells // ly, sim.cells % ly
+        border += bool(((x < radius) | (x >= lx - radius) | (y < radius) | (y >= ly - radius)).any())
+    assert border > 0
+
+
+def test_walk_draws_is_the_walks():
+    """go and q of a block of draws as VictimWalk.step makes them, on random draws and on
+    the thresholds themselves (and their neighbours), where searchsorted's side matters."""
+    from saropt.world.victims import _THRESHOLDS
+    rng = np.random.default_rng(0)
+    draws = rng.random((32, 40, 2))
+    edges = np.concatenate([_THRESHOLDS, np.nextafter(_THRESHOLDS, 0.0),
+                            np.nextafter(_THRESHOLDS, 1.0), [0.0, 0.6, np.nextafter(0.6, 0.0)]])
+    draws.reshape(-1, 2)[:len(edges), 1] = edges
+    draws.reshape(-1, 2)[:len(edges), 0] = np.resize([0.6, np.nextafter(0.6, 0.0), 0.0], len(edges))
+    go, q = np.empty((32, 40), dtype=bool), np.empty((32, 40), dtype=np.int64)
+    kernels.walk_draws(draws, 0.6, _THRESHOLDS, go, q)
+    assert np.array_equal(go, draws[..., 0] >= 0.6)
+    assert np.array_equal(q, _THRESHOLDS.searchsorted(draws[..., 1], "right") * 256)
+
+
+@pytest.mark.parametrize("others", [None, "selfish"])
+def test_gym_env_with_the_kernels(others):
+    """SarGymEnv with the kernels (the other robots by a controller reading the compiled
+    step's state) follows the numpy one step for step."""
+    from saropt.env import SarGymEnv
+    scenario = parse_scenario(crowded(True))
+    envs = [SarGymEnv(scenario, EnvConfig(obs_radius=3, **extra), robot=1, others=others)
+            for extra in ({}, {"kernels": "numba"})]
+    assert_same(envs[0].reset(seed=2), envs[1].reset(seed=2), "reset")
+    rng = np.random.default_rng(2)
+    for k in range(80):
+        action = int(rng.integers(0, 9))
+        out = [env.step(action) for env in envs]
+        assert_same(out[0], out[1], f"step {k}")
+        if out[0][2] or out[0][3]:
+            assert_same(envs[0].reset(), envs[1].reset(), f"reset after step {k}")
+
+
+def test_steps_of_the_simulation_between_the_compiled_steps():
+    """Steps of the simulation made directly (numpy's step_moves) between the environment's
+    compiled steps: the compiled step picks the world up from the simulation's state."""
+    scenario = load_scenario(PEERS)
+    envs = [SarParallelEnv(scenario, EnvConfig(obs_radius=4, **extra))
+            for extra in ({}, {"kernels": "numba"})]
+    for env in envs:
+        env.reset(seed=4)
+    rng = np.random.default_rng(4)
+    for k in range(120):
+        moves = rng.integers(0, 9, 2).tolist()
+        if k % 7 == 3:
+            for env in envs:
+                env.core.sim.step_moves(moves)
+            assert_same(world(envs[0]), world(envs[1]), f"world after direct step {k}")
+            continue
+        actions = dict(zip(envs[0].possible_agents, moves))
+        out = [env.step(actions) for env in envs]
+        assert_same(out[0], out[1], f"step {k}")
+        assert_same(world(envs[0]), world(envs[1]), f"world after step {k}")

@@ -140,8 +140,8 @@ class CompiledStep:
         It leaves ``knowledge.last_scan`` None and ``knowledge.new_obstacles`` empty (as
         :meth:`saropt.world.maps.Knowledge.scan_reference` does)."""
         know = sim.knowledge
-        if know is not self._ep_know:
-            self._episode(sim)
+        if know is not self._ep_know or sim._cells is not self._cells:
+            self._episode(sim)          # a new episode, or a step not made here: from the sim
         w, h = sim._walk, sim._health
         row = w._drawn
         if self._nv:                                    # victims: the walk's row of draws
@@ -162,7 +162,7 @@ class CompiledStep:
         out = np.empty(self._out_shape, dtype=np.float32)
         pack, hrows = self._pack, self._hrows
         call = self._call
-        if call is None or sim._cells is not self._cells or sim._frozen is not self._frozen:
+        if call is None or sim._frozen is not self._frozen:
             call = self._checked_call(sim)
         m = call(pack, buf, sim._cells, *self._maps, w._go, w._q, row, hrows, hrow, sim._frozen,
                  bool(sim.found), *self._records, k, cells, illegal, gain, out)
@@ -183,22 +183,23 @@ class CompiledStep:
         dispatcher (which checks the arguments' types), and for the next steps its compiled
         function for these types (numba's ``get_overload``: no type dispatch, which is a
         good part of a call's cost).  The next steps pass arrays of the same types: this
-        object's own (the moves, the outputs, the draws, the health rows, the tables), the
-        episode's maps and records (the same arrays), ``sim._cells`` the last step's output
-        and ``sim._frozen`` the episode's; :meth:`step_windows` comes back here when either
-        of the last two is another array, and :meth:`_episode` on a new episode.  The
+        object's own (the moves, the outputs, the walk's draws, the health rows, the
+        tables), the episode's maps and records (the same arrays), ``sim._cells`` the last
+        step's output (int64) and ``sim._frozen`` the episode's; :meth:`step_windows` comes back
+        here when ``sim._frozen`` is another array, and after :meth:`_episode` (a new
+        episode, or a step of the simulation not made by :meth:`step_windows`).  The
         types are looked up once per kind of the simulation's arrays (dtype, dimensions,
         layout, flags)."""
         kernel = self.k.step_windows
-        theirs = (sim._cells, sim._frozen, sim._walk._go, sim._walk._q, *self._maps,
-                  *self._records)
+        theirs = (sim._frozen, *self._maps, *self._records)
         kind = tuple((a.dtype, a.ndim, a.flags.c_contiguous, a.flags.writeable, a.flags.aligned)
                      for a in theirs)
         call = self._calls.get(kind)
         if call is None:
             n = self._n
             w = sim._walk
-            sample = (self._pack, self._moves, sim._cells, *self._maps, w._go, w._q, 0,
+            sample = (self._pack, self._moves, np.empty(n, dtype=np.int64), *self._maps, w._go,
+                      w._q, 0,
                       self._hrows, 0, sim._frozen, False, *self._records, 0,
                       np.empty(n, dtype=np.int64), np.empty(n, dtype=bool), np.empty(n),
                       np.empty(self._out_shape, np.float32))
@@ -252,10 +253,11 @@ class CompiledStep:
         return empty[k]
 
     def _episode(self, sim: Simulation) -> None:
-        """What :meth:`step_windows` passes unchanged through an episode (kept until the
-        simulation's knowledge is replaced by a reset): ``_maps`` the flat maps and the
-        walk's arrays, ``_records`` the victim records, ``_nv`` the number of victims, and
-        ``_pack``, the kernel's tables of the episode (:func:`saropt.env.kernels.step_windows`)."""
+        """What :meth:`step_windows` passes unchanged through an episode, from the
+        simulation's state (made again on a new episode, or after a step of the simulation
+        not made by :meth:`step_windows`): ``_maps`` the flat maps and the walk's arrays,
+        ``_records`` the victim records, ``_nv`` the number of victims, ``_hrows`` the
+        health rows, and ``_pack``, the kernel's tables (:func:`saropt.env.kernels.step_windows`)."""
         know = sim.knowledge
         if self._offsets is None:
             self._offsets, self._sigmas, self._starts = joined_stencils(sim)
@@ -285,6 +287,9 @@ class CompiledStep:
         pack[self.k.OLD] = old
         if not len(w._go):                              # no block drawn yet: empty, typed
             w._go, w._q = np.zeros((0, nv), dtype=bool), np.zeros((0, nv), dtype=np.int64)
+        else:                                           # the types _draw gives them
+            w._go = np.ascontiguousarray(w._go, dtype=bool)
+            w._q = np.ascontiguousarray(w._q, dtype=np.int64)
         h = sim._health
         self._model = np.array(h.model)
         self._hrows = np.empty((1, nv))

@@ -298,3 +298,18 @@ def test_steps_of_the_simulation_between_the_compiled_steps():
         out = [env.step(actions) for env in envs]
         assert_same(out[0], out[1], f"step {k}")
         assert_same(world(envs[0]), world(envs[1]), f"world after step {k}")
+
+
+def test_upper_is_searchsorted_right():
+    """The branch-free search counts the thresholds <= x as numpy's searchsorted does, for
+    every threshold, its neighbours, the ends and random values, on lengths 1 to 30."""
+    rng = np.random.default_rng(1)
+    for n in range(1, 31):
+        th = np.sort(rng.random(n))
+        if n > 3:
+            th[2] = th[3]                             # a repeated threshold
+        xs = np.concatenate([th, np.nextafter(th, 0.0), np.nextafter(th, 1.0), [0.0, 1.0, -1.0],
+                             rng.random(50)])
+        for x in xs:
+            assert kernels.upper(th, x) == np.searchsorted(th, x, side="right"), (n, x)
+    assert kernels.upper(np.zeros(0), 0.5) == 0

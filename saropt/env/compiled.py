@@ -73,7 +73,7 @@ class CompiledStep:
         sim._legal_now = None
         gain = self._scan(sim)
         health = sim.victim_health
-        self._walk(sim, health.astype(bool))
+        self._walk(sim, health)
         sim._victim_positions = None
         stepped = self._health_next(sim)
         if sim.found:
@@ -102,7 +102,7 @@ class CompiledStep:
         know.new_obstacles = new[:learnt]
         return gain
 
-    def _walk(self, sim: Simulation, alive: np.ndarray) -> None:
+    def _walk(self, sim: Simulation, health: np.ndarray) -> None:
         """The victims' walk step (:meth:`saropt.world.victims.VictimWalk.step`): the same
         blocks of draws from the walk's generator, the moves by the kernel."""
         w = sim._walk
@@ -110,12 +110,10 @@ class CompiledStep:
         if k == len(w._go):
             if not len(w.cells):
                 return
-            draws = w.rng.random((w._block, len(w.cells), 2))
-            w._go = draws[..., 0] >= w.stay
-            w._q = _THRESHOLDS.searchsorted(draws[..., 1], "right") * 256
+            self._draw(w)
             k = 0
         w._drawn = k + 1
-        self.k.walk(w.cells, w._free, w._options, w._step, w._go[k], w._q[k], alive)
+        self.k.walk(w.cells, w._free, w._options, w._step, w._go[k], w._q[k], health)
 
     def _perceive(self, sim: Simulation) -> StepResult:
         """Steps 4-5 (:meth:`saropt.simulation.Simulation._detect_and_perceive`): V_i by the

@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 
 __all__ = ["batch_step", "batch_windows", "health_block", "health_world", "pairwise_sum", "perceive", "perceive_world",
-           "scan", "scan_offsets", "scan_stencils", "step_windows", "walk", "walk_draws", "windows"]
+           "scan", "scan_offsets", "scan_stencils", "step_windows", "upper", "walk", "walk_draws", "windows"]
 
 
 @njit(cache=True)
@@ -130,14 +130,15 @@ def scan(plan: np.ndarray, starts: np.ndarray, global_z: np.ndarray, local_z: np
 
 @njit(cache=True)
 def walk(cells: np.ndarray, free: np.ndarray, options: np.ndarray, steps: np.ndarray,
-         go: np.ndarray, q: np.ndarray, alive: np.ndarray) -> None:
+         go: np.ndarray, q: np.ndarray, health: np.ndarray) -> None:
     """One step of the victims' walk in victim order, in place on ``cells`` (flat) and
-    ``free`` (1: no obstacle and no victim): a living victim whose draw ``go`` says move
+    ``free`` (1: no obstacle and no victim): a living victim (``health`` not 0) whose
+    draw ``go`` says move
     takes ``steps[q + pattern]`` from its cell, ``pattern`` the bits of its free
     neighbours (``options`` ``(S, 9)``, the neighbours and the cell; -1 blocked, which
     ``free[-1] = 0`` reads as taken), as :class:`saropt.world.victims.VictimWalk`."""
     for v in range(cells.shape[0]):
-        if not (go[v] and alive[v]):
+        if not (go[v] and health[v] != 0.0):
             continue
         old = cells[v]
         pattern = 0
@@ -332,7 +333,7 @@ def step_windows(pack: np.ndarray, moves: np.ndarray, cells: np.ndarray, global_
     if nv:
         options = pack[pack[OPTIONS]:pack[STEPS]].reshape((size, 9))
         steps = pack[pack[STEPS]:pack[OFFSETS]]
-        walk(victims, free, options, steps, go[walk_row], q[walk_row], now != 0.0)
+        walk(victims, free, options, steps, go[walk_row], q[walk_row], now)
         if found:
             for v in range(nv):
                 if frozen[v]:
@@ -346,6 +347,22 @@ def step_windows(pack: np.ndarray, moves: np.ndarray, cells: np.ndarray, global_
 
 
 @njit(cache=True)
+def upper(thresholds: np.ndarray, x: float) -> int:
+    """``np.searchsorted(thresholds, x, side="right")`` (how many of the sorted
+    ``thresholds`` are ``<= x``), without branches on the data: a random draw makes a
+    search's branches unpredictable."""
+    n = thresholds.shape[0]
+    if n == 0:
+        return 0
+    base = 0
+    while n > 1:
+        half = n // 2
+        base += half * (thresholds[base + half] <= x)
+        n -= half
+    return base + (thresholds[base] <= x)
+
+
+@njit(cache=True)
 def walk_draws(draws: np.ndarray, stay: float, thresholds: np.ndarray, go: np.ndarray,
                q: np.ndarray) -> None:
     """What :meth:`saropt.world.victims.VictimWalk.step` makes of a block of draws
@@ -355,7 +372,7 @@ def walk_draws(draws: np.ndarray, stay: float, thresholds: np.ndarray, go: np.nd
     for t in range(draws.shape[0]):
         for v in range(draws.shape[1]):
             go[t, v] = draws[t, v, 0] >= stay
-            q[t, v] = np.searchsorted(thresholds, draws[t, v, 1], side="right") * 256
+            q[t, v] = upper(thresholds, draws[t, v, 1]) * 256
 
 
 @njit(cache=True)
@@ -482,7 +499,6 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
     lx, ly = lookup[4], lookup[5]
     offsets, sigmas, starts = stencils
     q = np.empty(nv, dtype=np.int64)
-    alive = np.empty(nv, dtype=np.bool_)
     diff = np.empty(sigmas.shape[0])
     cut = out.shape[0] == b
     for w in range(b):
@@ -495,11 +511,9 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
         if nv:
             row = rows[w]
             for v in range(nv):
-                alive[v] = health[w, v] != 0.0
-                q[v] = (np.searchsorted(thresholds, draws[w, row, v, 1], side="right") * 256
-                        if go[w, row, v] else 0)
+                q[v] = upper(thresholds, draws[w, row, v, 1]) * 256 if go[w, row, v] else 0
             walk(victims[w], free[w * (size + 1):(w + 1) * (size + 1)], options, steps,
-                 go[w, row], q, alive)
+                 go[w, row], q, health[w])
             health_world(health[w], model, frozen[w], stepped[w])
             perceive_world(step[w], new[w], victims[w], stepped[w], lookup[0], lookup[1],
                            lookup[2], lookup[3], (seen_cell[w], seen_health[w], seen_step[w],

@@ -313,3 +313,19 @@ def test_upper_is_searchsorted_right():
         for x in xs:
             assert kernels.upper(th, x) == np.searchsorted(th, x, side="right"), (n, x)
     assert kernels.upper(np.zeros(0), 0.5) == 0
+
+
+def test_stencil_rows_are_the_stencils_cells_in_order():
+    """The runs along y, expanded, give back every robot's stencil offsets in their order,
+    for discs of several radii side by side."""
+    from saropt.env.batch import joined_stencils, stencil_rows
+    sim = SarParallelEnv(parse_scenario(crowded(True))).core.sim
+    offsets, _, starts = joined_stencils(sim)
+    rows, row_starts = stencil_rows(offsets, starts)
+    for i in range(len(starts) - 1):
+        cells = [(dx, dy0 + j) for dx, dy0, n, first in rows[:, row_starts[i]:row_starts[i + 1]].T
+                 for j in range(n)]
+        firsts = rows[3, row_starts[i]:row_starts[i + 1]]
+        assert cells == list(map(tuple, offsets[:, starts[i]:starts[i + 1]].T.tolist()))
+        assert firsts[0] == starts[i] and np.all(np.diff(firsts) > 0)
+    assert rows.shape[1] < offsets.shape[1]             # runs, not single cells

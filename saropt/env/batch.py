@@ -36,7 +36,7 @@ from saropt.world.sensor import stencil
 from saropt.world.victims import _BITS, _PICK, _THRESHOLDS, health_step
 from saropt.world.grid import NEIGHBOURS
 
-__all__ = ["BatchWorld", "StepArrays", "joined_stencils"]
+__all__ = ["BatchWorld", "StepArrays", "joined_stencils", "stencil_rows"]
 
 
 class StepArrays:
@@ -123,6 +123,23 @@ def joined_stencils(sim: Simulation) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return offsets, np.concatenate([st.sigma for st in sts]).astype(np.float64), starts
 
 
+def stencil_rows(offsets: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The joined stencils (``offsets`` ``(2, K)``, robot i's from ``starts[i]``) as runs of
+    cells along y for :func:`saropt.env.kernels.scan_rows` (and :func:`saropt.env.kernels.scan_runs`): ``(4, R)`` (dx, the first dy,
+    the length, the index of the run's first cell) in stencil order, and robot i's runs
+    from ``starts[i]``: a new run wherever dx changes, dy does not step by 1, or a robot's
+    stencil starts."""
+    dx, dy = offsets
+    k = np.arange(offsets.shape[1])
+    new = np.ones(len(k), dtype=bool)
+    new[1:] = (dx[1:] != dx[:-1]) | (dy[1:] != dy[:-1] + 1)
+    new[starts[:-1][starts[:-1] < len(k)]] = True
+    first = np.flatnonzero(new)
+    length = np.diff(np.append(first, len(k)))
+    rows = np.ascontiguousarray(np.stack([dx[first], dy[first], length, first]), dtype=np.int64)
+    return rows, np.searchsorted(first, starts).astype(np.int64)
+
+
 class BatchWorld:
     """``n_worlds`` runs of ``scenario``, stepped together (see the module docstring).
 
@@ -200,7 +217,8 @@ class BatchWorld:
             self._walk_options = np.ascontiguousarray(np.roll(self._geo, -1, axis=1))
             self._walk_steps = self._walk_step.astype(np.int64)
             self._model = np.array(self._health_model)
-            self._stencils = joined_stencils(self.sim)
+            offsets, sigmas, starts = joined_stencils(self.sim)
+            self._stencils = (*stencil_rows(offsets, starts), sigmas)
             span = (len(self._inside) // n - 1) // 2
             self._lookup = (self._bordered, self._inside, span, 2 * span + 1, lx, ly)
             self._no_windows = np.zeros((0, 1, 1, 1, 1), dtype=np.float32)

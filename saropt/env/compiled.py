@@ -18,7 +18,7 @@ import numpy as np
 from saropt.errors import InputError
 from saropt.extras import install_line, missing_modules
 from saropt.simulation import Simulation, StepResult
-from saropt.env.batch import joined_stencils
+from saropt.env.batch import joined_stencils, stencil_rows
 from saropt.world.victims import _THRESHOLDS
 
 __all__ = ["CompiledStep", "load_kernels"]
@@ -259,6 +259,7 @@ class CompiledStep:
         know = sim.knowledge
         if self._offsets is None:
             self._offsets, self._sigmas, self._starts = joined_stencils(sim)
+            self._rows, self._row_starts = stencil_rows(self._offsets, self._starts)
             self._n = sim.n_robots
             self._out_shape = (sim.n_robots, *self.shape)
             self._moves = np.empty(sim.n_robots, dtype=np.int64)
@@ -269,17 +270,17 @@ class CompiledStep:
         k = int(self._starts[-1])
         parts = [np.concatenate([sim._next_by_move, sim._illegal_by_move]),
                  know._obstacles_flat, w._options.reshape(-1), w._step,
-                 self._offsets.reshape(-1), self._sigmas.view(np.int64), self._starts, self.chan,
+                 self._rows.reshape(-1), self._sigmas.view(np.int64), self._row_starts, self.chan,
                  np.zeros(k, dtype=np.int64), np.zeros(2 * sim.n_robots * nv, dtype=np.int64)]
         ends = np.cumsum([self.k.HEADER] + [len(p) for p in parts])
         pack = self._pack = np.zeros(ends[-1], dtype=np.int64)
-        pack[:len(parts)] = ends[:-1]
+        pack[:len(ends)] = ends
         for p, lo, hi in zip(parts, ends[:-1], ends[1:]):
             pack[lo:hi] = p
         lx, ly = sim.shape
         pack[self.k.LX], pack[self.k.LY], pack[self.k.RADIUS] = lx, ly, self.radius
         self._own = pack[pack[self.k.OWN]:pack[self.k.PAIRS]]
-        self._pairs = pack[pack[self.k.PAIRS]:].reshape(sim.n_robots * nv, 2)
+        self._pairs = pack[pack[self.k.PAIRS]:pack[self.k.END]].reshape(sim.n_robots * nv, 2)
         old = len(know._field_cells)
         self._own[:old] = know._field_cells
         pack[self.k.OLD] = old

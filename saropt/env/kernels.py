@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 
 __all__ = ["batch_step", "batch_windows", "health_block", "health_world", "pairwise_sum", "perceive", "perceive_world",
-           "scan", "scan_offsets", "scan_stencils", "step_windows", "upper", "walk", "walk_draws", "windows"]
+           "scan", "scan_rows", "scan_runs", "step_windows", "upper", "walk", "walk_draws", "windows"]
 
 
 @njit(cache=True)
@@ -238,40 +238,49 @@ def windows(robot_cells: np.ndarray, local_z: np.ndarray, occupancy: np.ndarray,
 
 
 @njit(cache=True)
-def scan_stencils(cells: np.ndarray, offsets: np.ndarray, sigmas: np.ndarray,
-                  starts: np.ndarray, lx: int, ly: int, global_z: np.ndarray,
-                  local_z: np.ndarray, field: np.ndarray, obstacles: np.ndarray,
-                  occupancy: np.ndarray, own: np.ndarray, old: int, gain: np.ndarray) -> int:
-    """:func:`scan` from the robots' ``cells`` with their stencils (robot i's offsets
-    ``offsets[:, starts[i]:starts[i + 1]]`` (dx, dy) and ``sigmas``, the stencil order of
-    :class:`saropt.world.sensor.ScanPlans`, clipped to the grid) instead of the plans;
-    the last fields (the first ``old`` cells of ``own``) are cleared from ``field``, then
-    ``own`` gets the new fields' robot-major cells.  Returns their number."""
+def scan_rows(cells: np.ndarray, rows: np.ndarray, sigmas: np.ndarray, starts: np.ndarray,
+              lx: int, ly: int, global_z: np.ndarray, local_z: np.ndarray, field: np.ndarray,
+              obstacles: np.ndarray, occupancy: np.ndarray, own: np.ndarray, old: int,
+              gain: np.ndarray) -> int:
+    """:func:`scan` from the robots' ``cells`` and their stencils (:class:`saropt.world.sensor.ScanPlans`'
+    order, clipped to the grid) as runs of cells along y: ``rows`` ``(4, R)`` the runs
+    (dx, the first dy, the length, the index of the run's first cell in ``sigmas``),
+    robot i's runs ``starts[i]:starts[i + 1]``; a run is clipped to the grid once instead
+    of testing every cell.  The last fields (the first ``old`` cells of ``own``) are
+    cleared from ``field``, then ``own`` gets the new fields' robot-major cells; returns
+    their number."""
     size = lx * ly
     for t in range(old):
         field[own[t]] = False
     k = 0
-    diff = np.empty(sigmas.shape[0])
+    diff = np.empty(own.shape[0])
     for i in range(cells.shape[0]):
         x, y = cells[i] // ly, cells[i] % ly
         first = k
-        for t in range(starts[i], starts[i + 1]):
-            fx, fy = x + offsets[0, t], y + offsets[1, t]
-            if fx < 0 or fx >= lx or fy < 0 or fy >= ly:
+        shift = i * size
+        for g in range(starts[i], starts[i + 1]):
+            fx = x + rows[0, g]
+            if fx < 0 or fx >= lx:
                 continue
-            c = fx * ly + fy
-            s = sigmas[t]
-            global_z[c] *= s
-            o = i * size + c
-            b = local_z[o]
-            a = b * s
-            local_z[o] = a
-            diff[k] = b - a
-            own[k] = o
-            field[o] = True
-            if obstacles[c] and not occupancy[c]:
-                occupancy[c] = True
-            k += 1
+            y0 = y + rows[1, g]
+            lo = max(0, -y0)
+            hi = min(rows[2, g], ly - y0)
+            at = fx * ly + y0
+            t0 = rows[3, g]
+            for j in range(lo, hi):
+                c = at + j
+                s = sigmas[t0 + j]
+                global_z[c] *= s
+                o = shift + c
+                b = local_z[o]
+                a = b * s
+                local_z[o] = a
+                diff[k] = b - a
+                own[k] = o
+                field[o] = True
+                if obstacles[c] and not occupancy[c]:
+                    occupancy[c] = True
+                k += 1
         n = k - first
         gain[i] = diff[first] + pairwise_sum(diff, first + 1, n - 1) if n else 0.0
     return k
@@ -279,8 +288,8 @@ def scan_stencils(cells: np.ndarray, offsets: np.ndarray, sigmas: np.ndarray,
 
 #: The places in the header of :func:`step_windows`'s ``pack`` (an int64 array): where
 #: each table starts in it, then the grid's and the episode's sizes.
-TABLES, OBSTACLES, OPTIONS, STEPS, OFFSETS, SIGMAS, STARTS, CHAN, OWN, PAIRS = range(10)
-LX, LY, RADIUS, OLD, HEADER = 10, 11, 12, 13, 16
+TABLES, OBSTACLES, OPTIONS, STEPS, ROWS, SIGMAS, STARTS, CHAN, OWN, PAIRS, END = range(11)
+LX, LY, RADIUS, OLD, HEADER = 11, 12, 13, 14, 16
 
 
 @njit(cache=True)
@@ -293,13 +302,13 @@ def step_windows(pack: np.ndarray, moves: np.ndarray, cells: np.ndarray, global_
                  known: np.ndarray, visited: np.ndarray, step: int, new: np.ndarray,
                  illegal: np.ndarray, gain: np.ndarray, out: np.ndarray) -> int:
     """One whole step of a world with egocentric observations, in place: the moves,
-    :func:`scan_stencils`, :func:`walk`, the health, :func:`perceive` and :func:`windows`.
+    :func:`scan_rows`, :func:`walk`, the health, :func:`perceive` and :func:`windows`.
 
     ``pack`` (int64) holds what stays fixed through an episode, each part from the place
     its header entry (:data:`TABLES` ...) gives: the move tables ``(2, S * 9)`` (the next
     cell and 1 if the move is illegal, by ``9 * cell + move``), the obstacles ``(S,)``,
-    the walk's options ``(S, 9)`` and steps, the stencils' offsets ``(2, K)``, sigma_i
-    ``(K,)`` (float64 bits), their starts ``(N + 1,)``, the channels ``(5,)``, the fields'
+    the walk's options ``(S, 9)`` and steps, the stencils' runs ``(4, R)`` and their
+    starts ``(N + 1,)`` (:func:`scan_rows`), sigma_i ``(K,)`` (float64 bits), the channels ``(5,)``, the fields'
     robot-major cells ``own`` ``(K,)`` (the first ``pack[OLD]`` the last fields; rewritten)
     and the pairs ``(N * V, 2)`` (filled); ``LX``, ``LY``, ``RADIUS`` the sizes.  The flat
     maps ``global_z``, ``local_z``, ``field``, ``occupancy`` change in place, as the
@@ -319,20 +328,20 @@ def step_windows(pack: np.ndarray, moves: np.ndarray, cells: np.ndarray, global_
         at = 9 * cells[i] + moves[i]
         new[i] = tables[at]
         illegal[i] = tables[9 * size + at] != 0
-    k = pack[SIGMAS] - pack[OFFSETS]
-    offsets = pack[pack[OFFSETS]:pack[SIGMAS]].reshape((2, k // 2))
+    r = pack[SIGMAS] - pack[ROWS]
+    rows = pack[pack[ROWS]:pack[SIGMAS]].reshape((4, r // 4))
     sigmas = pack[pack[SIGMAS]:pack[STARTS]].view(np.float64)
     starts = pack[pack[STARTS]:pack[CHAN]]
     own = pack[pack[OWN]:pack[PAIRS]]
     obstacles = pack[pack[OBSTACLES]:pack[OPTIONS]]
-    length = scan_stencils(new, offsets, sigmas, starts, lx, ly, global_z, local_z, field,
-                           obstacles, occupancy, own, pack[OLD], gain)
+    length = scan_rows(new, rows, sigmas, starts, lx, ly, global_z, local_z, field,
+                       obstacles, occupancy, own, pack[OLD], gain)
     pack[OLD] = length
     nv = victims.shape[0]
     now, stepped = hrows[health_row], hrows[health_row + 1]
     if nv:
         options = pack[pack[OPTIONS]:pack[STEPS]].reshape((size, 9))
-        steps = pack[pack[STEPS]:pack[OFFSETS]]
+        steps = pack[pack[STEPS]:pack[ROWS]]
         walk(victims, free, options, steps, go[walk_row], q[walk_row], now)
         if found:
             for v in range(nv):
@@ -439,34 +448,39 @@ def perceive_world(step: int, cells: np.ndarray, victims: np.ndarray, health: np
 
 
 @njit(cache=True)
-def scan_offsets(cells: np.ndarray, offsets: np.ndarray, sigmas: np.ndarray,
-                 starts: np.ndarray, lx: int, ly: int, global_z: np.ndarray,
-                 local_z: np.ndarray, obstacles: np.ndarray, occupancy: np.ndarray,
-                 track_global: bool, gain: np.ndarray, diff: np.ndarray) -> None:
+def scan_runs(cells: np.ndarray, rows: np.ndarray, starts: np.ndarray, sigmas: np.ndarray,
+              lx: int, ly: int, global_z: np.ndarray, local_z: np.ndarray,
+              obstacles: np.ndarray, occupancy: np.ndarray, track_global: bool,
+              gain: np.ndarray, diff: np.ndarray) -> None:
     """:meth:`saropt.env.batch.BatchWorld._scan` for one world (``local_z`` ``(N, S + 1)``,
-    the other maps ``(S + 1,)``) from the robots' stencils (as :func:`scan_stencils`:
-    robot i's offsets ``offsets[:, starts[i]:starts[i + 1]]`` and ``sigmas``, clipped to
-    the grid): the cells of its field tables in their order (their sentinel entries
-    change nothing: 0 stays 0 and the sentinel is an obstacle already); ``gain`` ``(N,)``
-    summed in numpy's order (``np.add.reduceat``), ``diff`` ``(K,)`` scratch."""
+    the other maps ``(S + 1,)``) from the stencils' runs along y (:func:`scan_rows`):
+    the cells of its field tables in their order (their sentinel entries change nothing:
+    0 stays 0 and the sentinel is an obstacle already); ``gain`` ``(N,)`` summed in
+    numpy's order (``np.add.reduceat``), ``diff`` ``(K,)`` scratch."""
     for i in range(cells.shape[0]):
         x, y = cells[i] // ly, cells[i] % ly
         m = 0
-        for t in range(starts[i], starts[i + 1]):
-            fx, fy = x + offsets[0, t], y + offsets[1, t]
-            if fx < 0 or fx >= lx or fy < 0 or fy >= ly:
+        for g in range(starts[i], starts[i + 1]):
+            fx = x + rows[0, g]
+            if fx < 0 or fx >= lx:
                 continue
-            c = fx * ly + fy
-            s = sigmas[t]
-            if track_global:
-                global_z[c] *= s
-            b = local_z[i, c]
-            a = b * s
-            local_z[i, c] = a
-            if obstacles[c]:
-                occupancy[c] = True
-            diff[m] = b - a
-            m += 1
+            y0 = y + rows[1, g]
+            lo = max(0, -y0)
+            hi = min(rows[2, g], ly - y0)
+            at = fx * ly + y0
+            t0 = rows[3, g]
+            for j in range(lo, hi):
+                c = at + j
+                s = sigmas[t0 + j]
+                if track_global:
+                    global_z[c] *= s
+                b = local_z[i, c]
+                a = b * s
+                local_z[i, c] = a
+                if obstacles[c]:
+                    occupancy[c] = True
+                diff[m] = b - a
+                m += 1
         gain[i] = diff[0] + pairwise_sum(diff, 1, m - 1)
 
 
@@ -486,8 +500,8 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
     (bordered, inside, span, length) of the fields.  Fills the caller's ``new`` (the
     robots' cells), ``illegal``, ``gain``, ``bonus`` (zeros on entry) ``(B, N)`` and
     ``stepped`` ``(B, V)`` (the health after the step; a kernel's new arrays cost more
-    to hand back than to pass in); ``stencils`` = (offsets, sigmas, starts) of
-    :func:`scan_offsets`; with ``out`` ``(B, N, C, W, W)`` float32 (every entry
+    to hand back than to pass in); ``stencils`` = (runs, their starts, sigmas) of
+    :func:`scan_runs`; with ``out`` ``(B, N, C, W, W)`` float32 (every entry
     written; an empty first axis: none) also each world's windows (:func:`windows`, ``chan``
     the channels), cut right after its step while its maps are in the cache."""
     b, n = cells.shape
@@ -497,7 +511,7 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
     seen_cell, seen_health, seen_step, known, visited = records
     size = geo.shape[0] - 1
     lx, ly = lookup[4], lookup[5]
-    offsets, sigmas, starts = stencils
+    runs, starts, sigmas = stencils
     q = np.empty(nv, dtype=np.int64)
     diff = np.empty(sigmas.shape[0])
     cut = out.shape[0] == b
@@ -506,8 +520,8 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
             nxt = geo[cells[w, i], moves[w, i]]
             illegal[w, i] = obstacles[w, nxt]
             new[w, i] = cells[w, i] if illegal[w, i] else nxt
-        scan_offsets(new[w], offsets, sigmas, starts, lx, ly, global_z[w], local_z[w],
-                     obstacles[w], occupancy[w], track_global, gain[w], diff)
+        scan_runs(new[w], runs, starts, sigmas, lx, ly, global_z[w], local_z[w],
+                  obstacles[w], occupancy[w], track_global, gain[w], diff)
         if nv:
             row = rows[w]
             for v in range(nv):

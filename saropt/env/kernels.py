@@ -186,16 +186,16 @@ def windows(robot_cells: np.ndarray, local_z: np.ndarray, occupancy: np.ndarray,
     values on entry do not matter) of :meth:`saropt.env.egocentric.EgoWindow.observe`
     for one world: ``chan`` the channel index of uncertainty, victims, health, obstacles,
     robots (-1: not observed); ``local_z`` ``(N, S')``, ``occupancy`` ``(S',)`` flat
-    (``S' >= Lx * Ly``).  Each robot's channels other than the obstacles start at 0;
-    then row by row of the window, the part inside the grid read from the maps, the
-    rest (outside) an obstacle; then the marks."""
+    (``S' >= Lx * Ly``).  Each robot's channels start at 0; then row by row of the
+    window, the part inside the grid read from the maps, the rest (outside) an
+    obstacle; then the marks."""
     n = robot_cells.shape[0]
     cu, cv, ch, co, cr = chan[0], chan[1], chan[2], chan[3], chan[4]
     width = 2 * radius + 1
+    plane = width * width
     for i in range(n):
-        for c in range(out.shape[1]):
-            if c != co:
-                out[i, c] = 0.0
+        flat = out[i].reshape(-1)               # (C * W * W,), the robot's channels
+        flat[:] = 0.0
         x0 = robot_cells[i] // ly - radius
         y0 = robot_cells[i] % ly - radius
         lo = max(0, -y0)                        # the window's columns inside the grid
@@ -204,19 +204,23 @@ def windows(robot_cells: np.ndarray, local_z: np.ndarray, occupancy: np.ndarray,
             x = x0 + a
             if x < 0 or x >= lx:
                 if co >= 0:
-                    out[i, co, a, :] = 1.0
+                    start = co * plane + a * width
+                    flat[start:start + width] = 1.0
                 continue
             at = x * ly + y0
             if cu >= 0:
+                start = cu * plane + a * width
                 for b in range(lo, hi):
-                    out[i, cu, a, b] = local_z[i, at + b]
+                    flat[start + b] = local_z[i, at + b]
             if co >= 0:
+                start = co * plane + a * width
                 for b in range(lo):
-                    out[i, co, a, b] = 1.0
+                    flat[start + b] = 1.0
                 for b in range(lo, hi):
-                    out[i, co, a, b] = 1.0 if occupancy[at + b] else 0.0
+                    if occupancy[at + b]:
+                        flat[start + b] = 1.0
                 for b in range(hi, width):
-                    out[i, co, a, b] = 1.0
+                    flat[start + b] = 1.0
         if cv >= 0 or ch >= 0:
             for v in range(known.shape[1]):
                 if not known[i, v]:

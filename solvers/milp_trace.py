@@ -8,15 +8,17 @@ writes through ``ctx.progress`` (the result's ``info["trace"]``, the same form a
 every anytime backend's) holds
 
 - ``value``: the largest exact J (the evaluator's) of the start and of every
-  incumbent the library has reported so far; the returned J is that of the library's
-  final incumbent of each round, which the tangents' error can rank a little below an
-  earlier one, so the trace's last value can exceed the returned J by that much;
+  incumbent the library has reported so far (the tangents' error can make the library
+  rank an earlier incumbent below its final one; the tracer keeps the best by exact J,
+  :attr:`RoundTracer.best`, and the backend returns it, so the trace's last value is
+  the returned J);
 - ``bound``: the smallest dual bound reported so far plus the model's truncation
   error, a valid upper bound on the optimum of J (None before the first one);
 - ``work``: the nodes of the finished rounds plus the library's node count.
 
 An entry is written when the value rises or the bound falls (by more than
-:data:`RESOLUTION` relative), not at every callback.  An exception raised inside a
+:data:`RESOLUTION` relative), not at every callback; with ``record=False`` nothing is
+written and the tracer only keeps the best incumbent.  An exception raised inside a
 callback is kept and raised again by :meth:`RoundTracer.check` once the library
 returns (a bug propagates; the library never sees it).
 """
@@ -39,9 +41,11 @@ class RoundTracer:
     """The trace of one solve's library runs (see the module docstring)."""
 
     def __init__(self, problem: SupervisorProblem, model: TimeExpandedModel,
-                 ctx: SearchContext, value: float) -> None:
-        self.problem, self.model, self.ctx = problem, model, ctx
+                 ctx: SearchContext, value: float, record: bool = True) -> None:
+        self.problem, self.model, self.ctx, self.record = problem, model, ctx, record
         self.value = float(value)
+        self.best: tuple[np.ndarray, ...] | None = None
+        """The library's incumbent of largest exact J above the start's (None: none)."""
         self.bound = np.inf
         self.stage = "start"
         self.nodes_before = 0
@@ -61,10 +65,10 @@ class RoundTracer:
     def solution(self, y: np.ndarray) -> None:
         """The library found a new incumbent with binaries ``y`` (rounded to 0 / 1 here)."""
         try:
-            paths = self.model.decode(np.round(np.asarray(y, dtype=float)))
+            paths = tuple(self.model.decode(np.round(np.asarray(y, dtype=float))))
             ev = evaluate(self.problem, paths)
             if ev.feasible and ev.objective > self.value + RESOLUTION * max(1.0, abs(self.value)):
-                self.value = float(ev.objective)
+                self.value, self.best = float(ev.objective), paths
                 self._emit(self.stage, self.nodes_before + self.nodes)
         except BaseException as exc:  # noqa: BLE001 - raised again by check()
             self.error = self.error or exc
@@ -87,4 +91,6 @@ class RoundTracer:
             raise exc
 
     def _emit(self, stage: str, work: int) -> None:
-        self.ctx.progress(stage, self.value, self.bound if np.isfinite(self.bound) else None, work)
+        if self.record:
+            self.ctx.progress(stage, self.value, self.bound if np.isfinite(self.bound) else None,
+                              work)

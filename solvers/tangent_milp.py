@@ -13,9 +13,12 @@ rounds.  Rounds stop early when the exact gap ``(bound - J) / |bound|`` is withi
 exceeds ``refine_tol``).  ``bound`` is the smallest dual bound over the rounds
 plus the model's truncation error: a valid upper bound on the optimum of J.
 
-With ``trace`` (default) the engine hands its library's callbacks a
-:class:`~saropt.solvers.milp_trace.RoundTracer`: the incumbents and dual bounds the
-library reports become ``ctx.progress`` entries (``info["trace"]``), observed only.
+The engine hands its library's callbacks a
+:class:`~saropt.solvers.milp_trace.RoundTracer`, which scores every incumbent the
+library reports by exact J; the best of them is returned when it beats the rounds'
+final incumbents (the tangents' error can make the library rank it lower).  With
+``trace`` (default) the incumbents and dual bounds also become ``ctx.progress`` entries
+(``info["trace"]``).
 """
 
 from __future__ import annotations
@@ -63,7 +66,7 @@ class MilpParameters(BaseModel):
     verbose: bool = Field(False, description="The library's log on stdout.")
     trace: bool = Field(True, description="Record the library's incumbents and dual bound "
                         "as it reports them (info['trace']; observed only, the result is the "
-                        "same).")
+                        "same either way).")
     backend_options: dict[str, float | int | bool | str] = Field(
         default_factory=dict, description="Extra library parameters (HiGHS setOptionValue, "
         "SCIP setParam), set last.")
@@ -134,17 +137,15 @@ def solve_tangent_milp(problem: SupervisorProblem, ctx: SearchContext,
                            flow=opt.flow, cuts=opt.cuts, chain_cutoff=opt.chain_cutoff)
     inc = _start(problem, model, start, ctx)
     engine = engine_cls(form, opt)
-    tracer = RoundTracer(problem, model, ctx, inc.j) if opt.trace else None
+    tracer = RoundTracer(problem, model, ctx, inc.j, record=opt.trace)
     bound = np.inf
-    if tracer is not None:
-        tracer.mark("start", inc.j, bound, 0)
+    tracer.mark("start", inc.j, bound, 0)
     lp_first = opt.lp_bound_first if opt.lp_bound_first is not None else ctx.deadline is not None
     if lp_first:
         lp = engine.lp_bound(ctx.time_left())
         if np.isfinite(lp):
             bound = lp + model.truncation_error
-            if tracer is not None:
-                tracer.mark("lp", inc.j, bound, 0)
+            tracer.mark("lp", inc.j, bound, 0)
     candidates: list[Paths] = []
     rounds = nodes = 0
     exhausted = timed_out = False
@@ -157,12 +158,10 @@ def solve_tangent_milp(problem: SupervisorProblem, ctx: SearchContext,
         if rnd > 0:
             engine.add_cuts(n_cut_start)
         n_cut_start = form.n_cuts
-        if tracer is not None:
-            tracer.start_round(rnd, nodes)
+        tracer.start_round(rnd, nodes)
         res = engine.run(form.columns(inc.y) if inc.y is not None else None, ctx.time_left(),
                          tracer)
-        if tracer is not None:
-            tracer.check()
+        tracer.check()
         rounds += 1
         nodes += res.nodes
         status_text = res.status
@@ -173,8 +172,7 @@ def solve_tangent_milp(problem: SupervisorProblem, ctx: SearchContext,
             break
         if res.y is not None:
             _take(problem, model, res.y, rnd, inc, candidates, ctx)
-        if tracer is not None:
-            tracer.mark(f"round {rnd} end", inc.j, bound, nodes)
+        tracer.mark(f"round {rnd} end", inc.j, bound, nodes)
         if res.timed_out or res.node_limit:
             timed_out, exhausted = res.timed_out, res.node_limit
             break
@@ -184,6 +182,8 @@ def solve_tangent_milp(problem: SupervisorProblem, ctx: SearchContext,
             break  # the model is exact at the incumbent
     else:
         exhausted = True  # every refinement round used
+    if tracer.best is not None and tracer.value > inc.j:
+        candidates.append(tracer.best)  # an incumbent the library ranked below its final one
     info = {"rounds": rounds, "nodes": nodes, "model_size": model.size(), "milp_size": form.size(),
             "truncation_error": model.truncation_error, "tangent_max_error": form.max_error,
             "backend_status": status_text}

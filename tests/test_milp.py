@@ -182,8 +182,8 @@ def test_milp_equals_brute_force(backend: str, seed: int, victim: bool) -> None:
 def test_trace_is_anytime_valid_and_changes_nothing(backend: str, seed: int, victim: bool,
                                                     opts: dict) -> None:
     """The library's trace: incumbents (exact J) never fall, never exceed the optimum and
-    start at the warm start's J; every bound is at least the optimum; the last bound is the
-    result's; and the result is the same with the trace switched off."""
+    start at the warm start's J; the last value and the last bound are the result's; every
+    bound is at least the optimum; and the result is the same with the trace switched off."""
     problem = tiny_problem(seed, victim=victim)
     best, _ = brute_force(problem)
     seen: list[dict] = []
@@ -196,6 +196,7 @@ def test_trace_is_anytime_valid_and_changes_nothing(backend: str, seed: int, vic
     values = [t["value"] for t in trace]
     assert all(b >= a for a, b in pairwise(values))
     assert values[-1] <= best + 1e-9
+    assert values[-1] == pytest.approx(on.objective, abs=1e-12)
     assert any(t["stage"] == "round 0" for t in trace)  # the library's own callbacks
     bounds = [t["bound"] for t in trace if t["bound"] is not None]
     assert bounds and all(b >= best - 1e-6 for b in bounds)

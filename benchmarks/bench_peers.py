@@ -29,7 +29,9 @@ machine's load hits all of them alike).  The cases:
    microseconds: the simulator's step alone (``Simulation.step_moves``: moves, scans
    eq. 1-4, the victims' walk and health eq. 5-6, detection and victim maps), then with
    the rewards and the observation buffer's update (``EnvCore.step``), then with the
-   windows cut out, then the whole PettingZoo ``step`` (dicts, infos), beside POGEMA's
+   windows cut out, then the whole PettingZoo ``step`` (dicts, infos), with the kernels
+   also without the PettingZoo dicts (``EnvCore.step_windows``: the compiled step, the
+   rewards, the episode's end), beside POGEMA's
    whole step (rounds interleaved).
 
 With numba installed (``pip install -e '.[fast]'``) cases 1-3 also run saropt's single
@@ -261,6 +263,10 @@ def breakdown(scenario, config: EnvConfig, pg, steps: int, repeat: int,
         fenv = SarParallelEnv(scenario, fast)
         fenv.reset(seed=0)
         fenv.step(dict.fromkeys(fenv.possible_agents, 0))     # untimed: compiles the kernels
+        fcore = fenv.core
+        rounds.append(("kernels numba: EnvCore.step_windows (no dicts)",
+                       loop(fcore.step_windows, lambda r: r[1] or r[2], lambda: fenv.reset(seed=0),
+                            moves)))
         rounds.append(("whole SarParallelEnv.step, kernels numba",
                        loop(fenv.step, lambda r: not fenv.agents, lambda: fenv.reset(seed=0), actions)))
     if not isinstance(pg, str):

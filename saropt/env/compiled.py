@@ -23,6 +23,7 @@ from saropt.world.victims import _THRESHOLDS
 
 __all__ = ["CompiledStep", "load_kernels"]
 
+_OUT_BLOCK = 8                                   # steps of outputs allocated at once
 _NO_CELLS = np.zeros(0, dtype=np.intp)
 _NO_CELLS.setflags(write=False)
 
@@ -55,6 +56,7 @@ class CompiledStep:
         self._old_at = self.k.OLD
         self._call = self._cells = self._frozen = None  # see _checked_call
         self._calls: dict[tuple, object] = {}
+        self._out_row = _OUT_BLOCK                      # see _new_outputs
         self._offsets: np.ndarray | None = None     # the stencils, see _episode
         self._empty: list[StepResult] = []          # see _nothing
         self._moves: np.ndarray | None = None       # the moves' buffer, see _episode
@@ -155,9 +157,13 @@ class CompiledStep:
         k = sim.step_count = sim.step_count + 1
         buf = self._moves
         buf[:] = moves
-        n = self._n
-        cells, illegal, gain = np.empty(n, dtype=np.int64), np.empty(n, dtype=bool), np.empty(n)
-        out = np.empty(self._out_shape, dtype=np.float32)
+        at = self._out_row
+        if at == _OUT_BLOCK:
+            self._new_outputs()
+            at = 0
+        self._out_row = at + 1
+        outputs = self._outputs
+        cells, illegal, gain, out = outputs[0][at], outputs[1][at], outputs[2][at], outputs[3][at]
         pack, hrows = self._pack, self._hrows
         call = self._call
         if call is None or sim._frozen is not self._frozen:
@@ -175,6 +181,17 @@ class CompiledStep:
             return sim._detect(k, pairs[:m, 0], pairs[:m, 1]), illegal, gain, out
         empty = self._empty
         return (empty[k] if k < len(empty) else self._nothing(k)), illegal, gain, out
+
+    def _new_outputs(self) -> None:
+        """The outputs of the next :data:`_OUT_BLOCK` steps, one row a step (a row is never
+        written again, so each step's cells, illegal moves, gains and windows are new
+        arrays, without an allocation per step): ``(block, N)`` int64, bool, float64 and
+        ``(block, N, C, W, W)`` float32."""
+        n = self._n
+        self._outputs = (np.empty((_OUT_BLOCK, n), dtype=np.int64),
+                         np.empty((_OUT_BLOCK, n), dtype=bool), np.empty((_OUT_BLOCK, n)),
+                         np.empty((_OUT_BLOCK, *self._out_shape), dtype=np.float32))
+        self._out_row = 0
 
     def _checked_call(self, sim: Simulation):
         """The kernel :func:`saropt.env.kernels.step_windows` to call for this step: its

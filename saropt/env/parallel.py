@@ -110,7 +110,13 @@ class SarParallelEnv(ParallelEnv):
         else:
             rewards, term, trunc, illegal, _ = core.step(moves, check=False)
             obs = self._observations()
-        infos = self._infos(illegal)
+        if self._masks:                         # _infos(illegal), written out for speed
+            sim = core.sim
+            k = sim.step_count
+            infos = {a: {"step": k, "action_mask": m, "illegal_move": b}
+                     for a, m, b in zip(agents, sim.legal_masks(), illegal.tolist())}
+        else:
+            infos = self._infos(illegal)
         rew = dict(zip(agents, rewards.tolist()))
         terminations = dict.fromkeys(agents, term)
         truncations = dict.fromkeys(agents, trunc)

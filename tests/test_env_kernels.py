@@ -240,7 +240,8 @@ def test_windows_kernel_writes_every_entry(radius, channels):
                         know.seen_health, chan, radius, lx, ly, out)
         assert out.tobytes() == expected.tobytes(), f"step {k}"
         x, y = sim.cells // ly, sim.cells % ly
-        border += bool(((x < radius) | (x >= lx - radius) | (y < radius) | (y >= ly - radius)).any())
+        edge = (x < radius) | (x >= lx - radius) | (y < radius) | (y >= ly - radius)
+        border += bool(edge.any())
     assert border > 0
 
 

@@ -200,8 +200,8 @@ class CompiledStep:
         good part of a call's cost).  The next steps pass arrays of the same types: this
         object's own (the moves, the outputs, the walk's draws, the health rows, the
         tables), the episode's maps and records (the same arrays), ``sim._cells`` the last
-        step's output (int64) and ``sim._frozen`` the episode's; :meth:`step_windows` comes back
-        here when ``sim._frozen`` is another array, and after :meth:`_episode` (a new
+        step's output (int64) and ``sim._frozen`` the episode's; :meth:`step_windows` comes
+        back here when ``sim._frozen`` is another array, and after :meth:`_episode` (a new
         episode, or a step of the simulation not made by :meth:`step_windows`).  The
         types are looked up once per kind of the simulation's arrays (dtype, dimensions,
         layout, flags)."""
@@ -213,9 +213,8 @@ class CompiledStep:
         if call is None:
             n = self._n
             w = sim._walk
-            sample = (self._pack, self._moves, np.empty(n, dtype=np.int64), *self._maps, w._go,
-                      w._q, 0,
-                      self._hrows, 0, sim._frozen, False, *self._records, 0,
+            sample = (self._pack, self._moves, np.empty(n, dtype=np.int64), *self._maps,
+                      w._go, w._q, 0, self._hrows, 0, sim._frozen, False, *self._records, 0,
                       np.empty(n, dtype=np.int64), np.empty(n, dtype=bool), np.empty(n),
                       np.empty(self._out_shape, np.float32))
             types = tuple(kernel.typeof_pyval(a) for a in sample)
@@ -272,7 +271,8 @@ class CompiledStep:
         simulation's state (made again on a new episode, or after a step of the simulation
         not made by :meth:`step_windows`): ``_maps`` the flat maps and the walk's arrays,
         ``_records`` the victim records, ``_nv`` the number of victims, ``_hrows`` the
-        health rows, and ``_pack``, the kernel's tables (:func:`saropt.env.kernels.step_windows`)."""
+        health rows, and ``_pack``, the kernel's tables
+        (:func:`saropt.env.kernels.step_windows`)."""
         know = sim.knowledge
         if self._offsets is None:
             self._offsets, self._sigmas, self._starts = joined_stencils(sim)

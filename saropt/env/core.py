@@ -207,7 +207,8 @@ class EnvCore:
         truncated = sim.step_count >= self.max_steps and not terminated
         return rewards, terminated, truncated, illegal, result
 
-    def step_windows(self, moves: list[int]) -> tuple[np.ndarray, bool, bool, np.ndarray, np.ndarray]:
+    def step_windows(self, moves: list[int]
+                     ) -> tuple[np.ndarray, bool, bool, np.ndarray, np.ndarray]:
         """:meth:`step` with the kernels and the egocentric window (``fresh_windows``),
         ``moves`` unchecked: ``(rewards, terminated, truncated, illegal, windows)``, the
         windows ``(N, C, W, W)`` those :meth:`observe` returns now (a new array; it cuts
@@ -227,7 +228,8 @@ class EnvCore:
         self._windows_now = self._obs_know = None       # the buffer is rebuilt if asked
         nv = len(sim.victim_health)
         terminated = bool(self._end_when_found and nv and len(sim.found) == nv)
-        return rewards, terminated, sim.step_count >= self.max_steps and not terminated, illegal, windows
+        truncated = sim.step_count >= self.max_steps and not terminated
+        return rewards, terminated, truncated, illegal, windows
 
     def _gain(self, scanned: np.ndarray | None) -> np.ndarray:
         """``(N,)``: the certainty gained in the step just done (``gain_i`` of

@@ -19,8 +19,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["batch_step", "batch_windows", "health_block", "health_world", "pairwise_sum", "perceive", "perceive_world",
-           "scan", "scan_rows", "scan_runs", "step_windows", "upper", "walk", "walk_draws", "windows"]
+__all__ = ["batch_step", "batch_windows", "health_block", "health_world", "pairwise_sum", "perceive",
+           "perceive_world", "scan", "scan_rows", "scan_runs", "step_windows", "upper", "walk",
+           "walk_draws", "windows"]
 
 
 @njit(cache=True)
@@ -246,8 +247,8 @@ def scan_rows(cells: np.ndarray, rows: np.ndarray, sigmas: np.ndarray, starts: n
               lx: int, ly: int, global_z: np.ndarray, local_z: np.ndarray, field: np.ndarray,
               obstacles: np.ndarray, occupancy: np.ndarray, own: np.ndarray, old: int,
               gain: np.ndarray) -> int:
-    """:func:`scan` from the robots' ``cells`` and their stencils (:class:`saropt.world.sensor.ScanPlans`'
-    order, clipped to the grid) as runs of cells along y: ``rows`` ``(4, R)`` the runs
+    """:func:`scan` from the robots' ``cells`` and their stencils (in the order of
+    :class:`saropt.world.sensor.ScanPlans`, clipped to the grid) as runs of cells along y: ``rows`` ``(4, R)`` the runs
     (dx, the first dy, the length, the index of the run's first cell in ``sigmas``),
     robot i's runs ``starts[i]:starts[i + 1]``; a run is clipped to the grid once instead
     of testing every cell.  The last fields (the first ``old`` cells of ``own``) are
@@ -312,7 +313,8 @@ def step_windows(pack: np.ndarray, moves: np.ndarray, cells: np.ndarray, global_
     its header entry (:data:`TABLES` ...) gives: the move tables ``(2, S * 9)`` (the next
     cell and 1 if the move is illegal, by ``9 * cell + move``), the obstacles ``(S,)``,
     the walk's options ``(S, 9)`` and steps, the stencils' runs ``(4, R)`` and their
-    starts ``(N + 1,)`` (:func:`scan_rows`), sigma_i ``(K,)`` (float64 bits), the channels ``(5,)``, the fields'
+    starts ``(N + 1,)`` (:func:`scan_rows`), sigma_i ``(K,)`` (float64 bits), the
+    channels ``(5,)``, the fields'
     robot-major cells ``own`` ``(K,)`` (the first ``pack[OLD]`` the last fields; rewritten)
     and the pairs ``(N * V, 2)`` (filled); ``LX``, ``LY``, ``RADIUS`` the sizes.  The flat
     maps ``global_z``, ``local_z``, ``field``, ``occupancy`` change in place, as the

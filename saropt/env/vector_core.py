@@ -99,7 +99,8 @@ class VectorCore:
         again = self.ended.copy()
         windows = None
         if self.ego is not None and self._kernels is not None:     # cut in the step's kernel
-            windows = (self._chan_index, np.empty((self.b, self.n, *self.obs_shape), dtype=np.float32))
+            obs = np.empty((self.b, self.n, *self.obs_shape), dtype=np.float32)
+            windows = (self._chan_index, obs)
         out = world.step_all(moves, windows)
         if self._own_scope:
             gain = out.gain

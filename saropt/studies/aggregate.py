@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import json
+from collections import Counter
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -20,25 +21,8 @@ from saropt.errors import InputError
 from saropt.metrics import RISE_LEVELS
 from saropt.studies.results import RESULTS_FILE, read_results, write_csv
 
-__all__ = [
-    "TABLES",
-    "Group",
-    "RunData",
-    "certainty_rows",
-    "conflict_rows",
-    "decision_rows",
-    "detection_rows",
-    "detection_summary_rows",
-    "group_runs",
-    "load_runs",
-    "md_number",
-    "md_table",
-    "rise_of_curve",
-    "rise_time_rows",
-    "supervisor_rows",
-    "victim_rows",
-    "write_table",
-]
+__all__ = ["TABLES", "Group", "RunData", "decision_column", "first_detections", "group_runs",
+           "load_runs", "md_number", "md_table", "rise_of_curve", "table_rows", "write_table"]
 
 
 @dataclass
@@ -49,25 +33,11 @@ class RunData:
     folder: Path
     label: str = ""
 
-    @property
-    def name(self) -> str:
-        return self.row["run_dir"]
-
-    @property
-    def scenario(self) -> str:
-        return self.row["scenario"]
-
-    @property
-    def controller(self) -> str:
-        return self.row["controller"]
-
-    @property
-    def solver(self) -> str:
-        return self.row["solver"]
-
-    @property
-    def seed(self) -> int:
-        return int(self.row["seed"])
+    name = property(lambda self: self.row["run_dir"])
+    scenario = property(lambda self: self.row["scenario"])
+    controller = property(lambda self: self.row["controller"])
+    solver = property(lambda self: self.row["solver"])
+    seed = property(lambda self: int(self.row["seed"]))
 
     def value(self, column: str) -> float:
         """A numeric results.csv column (NaN when empty: a level never reached)."""
@@ -150,14 +120,6 @@ class Group:
 
     def values(self, column: str) -> np.ndarray:
         return np.array([r.value(column) for r in self.runs])
-
-    def by_seed(self, column: str) -> dict[int, float]:
-        """seed -> the results.csv value of ``column`` (NaN when empty)."""
-        return {r.seed: r.value(column) for r in self.runs}
-
-    def per_seed(self, fn) -> dict[int, float]:
-        """seed -> ``fn(run)`` for every run of the group."""
-        return {r.seed: float(fn(r)) for r in self.runs}
 
     @property
     def steps(self) -> int:
@@ -243,19 +205,33 @@ def md_number(v: object, fmt: str = ".1f") -> str:
     return format(v, fmt)
 
 
-def _var(x: np.ndarray) -> float:
-    x = x[np.isfinite(x)]
-    return float(np.var(x, ddof=1)) if len(x) > 1 else float("nan")
+def _finite(x: np.ndarray) -> np.ndarray:
+    return x[np.isfinite(x)]
 
 
 def _mean(x: np.ndarray) -> float:
-    x = x[np.isfinite(x)]
-    return float(x.mean()) if len(x) else float("nan")
+    return float(_finite(x).mean()) if len(_finite(x)) else float("nan")
+
+
+def _var(x: np.ndarray) -> float:
+    return float(np.var(_finite(x), ddof=1)) if len(_finite(x)) > 1 else float("nan")
 
 
 def _std(x: np.ndarray) -> float:
-    x = x[np.isfinite(x)]
-    return float(x.std(ddof=1)) if len(x) > 1 else float("nan")
+    return float(_finite(x).std(ddof=1)) if len(_finite(x)) > 1 else float("nan")
+
+
+def _or_nan(fn):
+    return lambda x: float(fn(x)) if len(x) else float("nan")
+
+
+_STATS = {"mean": _mean, "var": _var, "std": _std, "min": np.min, "max": np.max,
+          "median": _or_nan(np.median), "lo": _or_nan(np.min), "hi": _or_nan(np.max)}
+
+
+def _summary(prefix: str, x: np.ndarray, stats: str = "mean var min max") -> dict:
+    """``{prefix}_{stat}`` for each of ``stats`` (NaN-free mean, sample var/std, ...)."""
+    return {f"{prefix}_{w}": _STATS[w](x) for w in stats.split()}
 
 
 def rise_of_curve(percent: np.ndarray, level: float) -> int | None:
@@ -263,8 +239,6 @@ def rise_of_curve(percent: np.ndarray, level: float) -> int | None:
     hit = np.flatnonzero(percent >= level - 1e-9)
     return int(hit[0]) if len(hit) else None
 
-
-# --- the tables: name -> columns ------------------------------------------------------------
 
 TABLES: dict[str, tuple[str, ...]] = {
     "certainty_over_time": ("scenario", "label", "step", "runs", "mean", "std", "min", "max"),
@@ -288,88 +262,61 @@ TABLES: dict[str, tuple[str, ...]] = {
                    "solve_time_median_s", "solve_time_max_s", "gap_mean", "gain_over_warm_mean",
                    "statuses"),
 }
+"""The report's tables: name -> columns (one CSV file each)."""
 
 
-def certainty_rows(groups: list[Group]) -> list[dict]:
-    rows = []
-    for g in groups:
-        c = g.curve()
-        for k in range(c.shape[1]):
-            col = c[:, k]
-            rows.append({"scenario": g.scenario, "label": g.label, "step": k, "runs": len(col),
-                         "mean": col.mean(), "std": _std(col), "min": col.min(), "max": col.max()})
-    return rows
+def _certainty(g: Group, key: dict) -> list[dict]:
+    c = g.curve()
+    return [dict(key, step=k, runs=len(c), mean=c[:, k].mean(), std=_std(c[:, k]),
+                 min=c[:, k].min(), max=c[:, k].max()) for k in range(c.shape[1])]
 
 
-def rise_time_rows(groups: list[Group]) -> list[dict]:
-    rows = []
-    for g in groups:
-        final = g.values("final_certainty_percent")
-        row = {"scenario": g.scenario, "label": g.label, "runs": len(g.runs),
-               "final_certainty_mean": _mean(final), "final_certainty_std": _std(final)}
-        mean_curve = g.curve().mean(axis=0)
-        for lvl in RISE_LEVELS:
-            t = g.values(f"r{lvl}")
-            row[f"r{lvl}_mean"] = _mean(t)
-            row[f"r{lvl}_reached"] = int(np.isfinite(t).sum())
-            row[f"r{lvl}_of_mean_curve"] = rise_of_curve(mean_curve, lvl)
-        rows.append(row)
-    return rows
+def _rise(g: Group, key: dict) -> list[dict]:
+    row = dict(key, runs=len(g.runs), **_summary("final_certainty",
+                                                  g.values("final_certainty_percent"), "mean std"))
+    mean_curve = g.curve().mean(axis=0)
+    for lvl in RISE_LEVELS:
+        t = g.values(f"r{lvl}")
+        row |= {f"r{lvl}_mean": _mean(t), f"r{lvl}_reached": int(np.isfinite(t).sum()),
+                f"r{lvl}_of_mean_curve": rise_of_curve(mean_curve, lvl)}
+    return [row]
 
 
-def victim_rows(groups: list[Group]) -> list[dict]:
-    rows = []
-    for g in groups:
-        f, d = g.values("victims_found"), g.values("victims_deceased")
-        lost = g.values("victims_deceased_before_found")
-        rows.append({"scenario": g.scenario, "label": g.label, "runs": len(g.runs),
-                     "victims_total": _mean(g.values("victims_total")),
-                     "found_mean": _mean(f), "found_var": _var(f), "found_min": np.min(f),
-                     "found_max": np.max(f), "deceased_mean": _mean(d), "deceased_var": _var(d),
-                     "deceased_min": np.min(d), "deceased_max": np.max(d),
-                     "found_alive_mean": _mean(g.values("victims_found_alive")),
-                     "found_dead_mean": _mean(g.values("victims_found_dead")),
-                     "deceased_before_found_mean": _mean(lost),
-                     "deceased_before_found_var": _var(lost)})
-    return rows
+def _victims(g: Group, key: dict) -> list[dict]:
+    v = g.values
+    return [dict(key, runs=len(g.runs), victims_total=_mean(v("victims_total")),
+                 found_alive_mean=_mean(v("victims_found_alive")),
+                 found_dead_mean=_mean(v("victims_found_dead")),
+                 **_summary("found", v("victims_found")), **_summary("deceased", v("victims_deceased")),
+                 **_summary("deceased_before_found", v("victims_deceased_before_found"), "mean var"))]
 
 
-def detection_rows(groups: list[Group]) -> list[dict]:
+def _detections(g: Group, key: dict) -> list[dict]:
     """Every detection; ``first`` marks the first detection of a victim in its run."""
     rows = []
-    for g in groups:
-        for r in g.runs:
-            seen: set[int] = set()
-            for det in sorted(r.metrics["detections"], key=lambda d: (d["step"], d["robot"])):
-                first = det["victim"] not in seen
-                seen.add(det["victim"])
-                rows.append({"scenario": g.scenario, "label": g.label, "controller": r.controller,
-                             "solver": r.solver, "seed": r.seed, "victim": det["victim"],
-                             "robot": det["robot"], "step": det["step"], "health": det["health"],
-                             "first": int(first)})
+    for r in g.runs:
+        seen: set[int] = set()
+        for det in sorted(r.metrics["detections"], key=lambda d: (d["step"], d["robot"])):
+            rows.append(dict(key, controller=r.controller, solver=r.solver, seed=r.seed,
+                             victim=det["victim"], robot=det["robot"], step=det["step"],
+                             health=det["health"], first=int(det["victim"] not in seen)))
+            seen.add(det["victim"])
     return rows
 
 
 def first_detections(g: Group) -> tuple[np.ndarray, np.ndarray]:
     """Steps and health of the first detection of every victim, over the group's runs."""
-    rows = [r for r in detection_rows([g]) if r["first"]]
+    rows = [r for r in _detections(g, {}) if r["first"]]
     return (np.array([r["step"] for r in rows], dtype=float),
             np.array([r["health"] for r in rows], dtype=float))
 
 
-def detection_summary_rows(groups: list[Group]) -> list[dict]:
-    rows = []
-    for g in groups:
-        steps, health = first_detections(g)
-        nan = float("nan")
-        rows.append({"scenario": g.scenario, "label": g.label, "runs": len(g.runs),
-                     "victims_detected": len(steps),
-                     "step_mean": _mean(steps), "step_median": float(np.median(steps)) if len(steps) else nan,
-                     "step_max": float(steps.max()) if len(steps) else nan,
-                     "health_mean": _mean(health),
-                     "health_median": float(np.median(health)) if len(health) else nan,
-                     "health_min": float(health.min()) if len(health) else nan})
-    return rows
+def _detection_summary(g: Group, key: dict) -> list[dict]:
+    steps, health = first_detections(g)
+    return [dict(key, runs=len(g.runs), victims_detected=len(steps), step_mean=_mean(steps),
+                 step_median=_STATS["median"](steps), step_max=_STATS["hi"](steps),
+                 health_mean=_mean(health), health_median=_STATS["median"](health),
+                 health_min=_STATS["lo"](health))]
 
 
 def decision_column(groups: list[Group]) -> str:
@@ -381,51 +328,44 @@ def decision_column(groups: list[Group]) -> str:
     return "mean_decision_time_s"
 
 
-def decision_rows(groups: list[Group]) -> list[dict]:
-    rows = []
-    for g in groups:
-        t = g.values("mean_decision_time_s")
-        cpu = g.values("mean_decision_cpu_s")
-        rows.append({"scenario": g.scenario, "label": g.label, "runs": len(g.runs),
-                     "mean_decision_time_s": _mean(t), "std_decision_time_s": _std(t),
-                     "max_decision_time_s": float(np.nanmax(t)),
-                     "mean_decision_cpu_s": _mean(cpu) if np.isfinite(cpu).all() else None,
-                     "supervisor_calls_mean": _mean(g.values("supervisor_calls")),
-                     "wall_time_s_mean": _mean(g.values("wall_time_s"))})
-    return rows
+def _decision(g: Group, key: dict) -> list[dict]:
+    t, cpu = g.values("mean_decision_time_s"), g.values("mean_decision_cpu_s")
+    return [dict(key, runs=len(g.runs), mean_decision_time_s=_mean(t), std_decision_time_s=_std(t),
+                 max_decision_time_s=float(np.nanmax(t)),
+                 mean_decision_cpu_s=_mean(cpu) if np.isfinite(cpu).all() else None,
+                 supervisor_calls_mean=_mean(g.values("supervisor_calls")),
+                 wall_time_s_mean=_mean(g.values("wall_time_s")))]
 
 
-def conflict_rows(groups: list[Group]) -> list[dict]:
-    rows = []
-    for g in groups:
-        c = g.values("conflict_steps")
-        rows.append({"scenario": g.scenario, "label": g.label, "runs": len(g.runs),
-                     "conflict_steps_mean": _mean(c), "conflict_steps_var": _var(c),
-                     "conflict_steps_min": np.min(c), "conflict_steps_max": np.max(c),
-                     "supervisor_calls_mean": _mean(g.values("supervisor_calls"))})
-    return rows
+def _conflicts(g: Group, key: dict) -> list[dict]:
+    return [dict(key, runs=len(g.runs), **_summary("conflict_steps", g.values("conflict_steps")),
+                 supervisor_calls_mean=_mean(g.values("supervisor_calls")))]
 
 
-def supervisor_rows(groups: list[Group]) -> list[dict]:
-    """Per-call solver statistics (metrics.json ``solver_stats``) of the groups that call one."""
-    rows = []
-    for g in groups:
-        calls = [c for r in g.runs for c in r.metrics.get("solver_stats", [])]
-        if not calls:
-            continue
-        times = np.array([c["time_s"] for c in calls], dtype=float)
-        gaps = np.array([c["gap"] for c in calls if c.get("gap") is not None], dtype=float)
-        gains = np.array([c["objective"] - c["warm_objective"] for c in calls
-                          if c.get("objective") is not None and c.get("warm_objective") is not None])
-        statuses: dict[str, int] = {}
-        for c in calls:
-            statuses[c["status"]] = statuses.get(c["status"], 0) + 1
-        failures = int(sum(bool(c["failed"]) for c in calls))
-        rows.append({"scenario": g.scenario, "label": g.label, "calls": len(calls),
-                     "failures": failures, "failure_rate": failures / len(calls),
-                     "solve_time_mean_s": float(times.mean()),
-                     "solve_time_median_s": float(np.median(times)),
-                     "solve_time_max_s": float(times.max()), "gap_mean": _mean(gaps),
-                     "gain_over_warm_mean": _mean(gains),
-                     "statuses": ";".join(f"{k}:{v}" for k, v in sorted(statuses.items()))})
-    return rows
+def _supervisor(g: Group, key: dict) -> list[dict]:
+    """Per-call solver statistics (metrics.json ``solver_stats``) of a group that calls one."""
+    calls = [c for r in g.runs for c in r.metrics.get("solver_stats", [])]
+    if not calls:
+        return []
+    times = np.array([c["time_s"] for c in calls], dtype=float)
+    gaps = np.array([c["gap"] for c in calls if c.get("gap") is not None], dtype=float)
+    gains = np.array([c["objective"] - c["warm_objective"] for c in calls
+                      if c.get("objective") is not None and c.get("warm_objective") is not None])
+    statuses = Counter(c["status"] for c in calls)
+    failures = int(sum(bool(c["failed"]) for c in calls))
+    return [dict(key, calls=len(calls), failures=failures, failure_rate=failures / len(calls),
+                 solve_time_mean_s=float(times.mean()), solve_time_median_s=float(np.median(times)),
+                 solve_time_max_s=float(times.max()), gap_mean=_mean(gaps),
+                 gain_over_warm_mean=_mean(gains),
+                 statuses=";".join(f"{k}:{v}" for k, v in sorted(statuses.items())))]
+
+
+_ROWS = {"certainty_over_time": _certainty, "rise_times": _rise, "victims": _victims,
+         "detections": _detections, "detection_summary": _detection_summary,
+         "decision_time": _decision, "conflicts": _conflicts, "supervisor": _supervisor}
+
+
+def table_rows(groups: list[Group]) -> dict[str, list[dict]]:
+    """Every table of :data:`TABLES`: name -> its rows, the groups in order."""
+    return {name: [row for g in groups for row in fn(g, {"scenario": g.scenario, "label": g.label})]
+            for name, fn in _ROWS.items()}

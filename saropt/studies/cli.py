@@ -11,7 +11,7 @@ __all__ = ["cmd_report", "cmd_study", "register_report", "register_study"]
 
 def cmd_study(args: argparse.Namespace) -> int:
     from saropt.cli import cut_line
-    from saropt.studies.executors import WorkerDied
+    from saropt.studies.execute import WorkerDied
     from saropt.studies.runner import run_study
     from saropt.studies.spec import load_study
 

@@ -1,51 +1,49 @@
-"""One run of a study, stored atomically: a temporary sibling folder renamed into place.
+"""Where and how the runs of a study execute, each stored atomically.
 
 A run is written into ``.tmp-<name>-<random>`` beside its final folder (the output
-contract of ``saropt solve``, ``run.json``, then ``manifest.json`` last); the worker
-returns that folder and the study's main process, which holds the output folder's
-lock, renames it into place (:func:`store_run`).  So a run is stored only under the
-lock, and a folder under its final name with a matching manifest is complete.  A run
-that is interrupted or fails removes its temporary folder; one whose process is
-killed leaves it behind, and the runner removes such stale folders when it starts.
+contract of ``saropt solve``, ``run.json``, then ``manifest.json`` last); the study's main
+process, which holds the output folder's lock, renames it into place (:func:`store_run`),
+so a folder under its final name with a matching manifest is complete.  A run that is
+interrupted or fails removes its temporary folder; the runner removes those of killed
+processes when it starts.
 
-Pool workers watch their parent: when the study's main process dies (even by
-``kill -9``) they exit within a second instead of running on unsupervised.
-
-This module is what the worker processes import; it must stay importable without
-the runner (dask workers unpickle :func:`execute_run` by reference).
+The executors (:func:`run_tasks`) run in this process, a local ``spawn`` pool or a dask
+cluster, yielding outcomes as the runs finish; closing the generator or an interrupt
+cancels the runs not started and SIGINTs those in progress.  No worker outlives the main
+process: pool workers watch their parent, a dask ``LocalCluster``'s end with its pipe.
+Workers import this module by reference, so it must not import the runner.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import os
 import platform
 import shutil
 import signal
+import sys
 import threading
 import time
 import traceback
 import uuid
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from datetime import datetime, timezone
+from multiprocessing import get_context
 from pathlib import Path
+from unittest.mock import patch
 
+from saropt.errors import InputError, MissingPackage
+from saropt.extras import missing_modules
 from saropt.studies.spec import RunTask
 
-__all__ = [
-    "RUN_FILE",
-    "THREAD_VARIABLES",
-    "TMP_PREFIX",
-    "RunOutcome",
-    "execute_run",
-    "interruptible",
-    "limit_threads",
-    "outcome_dict",
-    "store_run",
-    "watch_parent",
-    "worker_init",
-]
+__all__ = ["EXECUTORS", "RUN_FILE", "THREAD_VARIABLES", "TMP_PREFIX", "RunOutcome", "WorkerDied",
+           "check_executor", "execute_run", "interruptible", "map_processes", "progress_bar",
+           "run_tasks", "store_run", "worker_init"]
 
 TMP_PREFIX = ".tmp-"
 RUN_FILE = "run.json"
@@ -73,29 +71,21 @@ class RunOutcome:
     staged: str = ""
 
 
-def limit_threads() -> None:
-    """One thread per worker: set the BLAS/OpenMP variables (and threadpoolctl if present)."""
-    for var in THREAD_VARIABLES:
-        os.environ[var] = "1"
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        return
-    threadpool_limits(1)
-
-
 def worker_init() -> None:
-    """Initializer of a local pool worker: single-threaded, Ctrl-C only during a run.
-
-    A worker started with SIGINT ignored (a study run in the background) keeps ignoring it.
-    """
+    """Initializer of a local pool worker: single-threaded, ended when its parent is gone,
+    Ctrl-C only during a run (one started with SIGINT ignored keeps ignoring it)."""
     global _IN_POOL_WORKER, _RUN_SIGINT
     _IN_POOL_WORKER = True
     _RUN_SIGINT = signal.getsignal(signal.SIGINT)
-    watch_parent()
-    limit_threads()
-    import logging
+    threading.Thread(target=_watch, args=(os.getppid(),), daemon=True,
+                     name="saropt-parent-watch").start()
+    os.environ.update(dict.fromkeys(THREAD_VARIABLES, "1"))
+    try:
+        from threadpoolctl import threadpool_limits
 
+        threadpool_limits(1)
+    except ImportError:
+        pass
     logging.getLogger("matplotlib").setLevel(logging.ERROR)  # its cache-folder advice: said once, by the main process
     import saropt.api
     import saropt.plots  # noqa: F401
@@ -113,12 +103,6 @@ def _watch(parent: int) -> None:
         time.sleep(PARENT_POLL_S)
         if os.getppid() != parent:
             os._exit(70)  # the main process died: stop at once, store nothing
-
-
-def watch_parent() -> None:
-    """Start a daemon thread that ends this process as soon as its parent process is gone."""
-    threading.Thread(target=_watch, args=(os.getppid(),), daemon=True,
-                     name="saropt-parent-watch").start()
 
 
 @contextmanager
@@ -215,6 +199,221 @@ def store_run(outcome: RunOutcome, out_root: str | Path) -> RunOutcome:
     return RunOutcome(outcome.name, ok=True, wall_time_s=outcome.wall_time_s)
 
 
-def outcome_dict(outcome: RunOutcome) -> dict:
-    """``outcome`` as a plain mapping (for failures.json)."""
-    return asdict(outcome)
+EXECUTORS = ("local", "dask")
+
+
+class WorkerDied(InputError):
+    """A worker process ended without reporting (killed, out of memory): a problem of the
+    environment, not of saropt, so an :class:`~saropt.errors.InputError` (exit 2)."""
+
+
+def _single_threaded_children():
+    """Children started inside inherit one-thread BLAS/OpenMP settings; restored after."""
+    return patch.dict(os.environ, dict.fromkeys(THREAD_VARIABLES, "1"))
+
+
+@contextmanager
+def _children_start_deaf():
+    """Worker processes started inside begin with SIGINT blocked (the mask is inherited
+    through exec): a Ctrl-C while they import cannot print a traceback from them; their
+    initializer (:func:`~saropt.studies.execute.worker_init`) ignores it, then unblocks it.
+    In this process the signal stays pending and is handled when the block ends."""
+    if threading.current_thread() is not threading.main_thread() or \
+            not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+class _Processes:
+    """A pool of ``jobs`` single-threaded ``spawn`` processes, at most ``jobs`` calls submitted
+    at a time (nothing waits in the pool's queue; after an interrupt no further call starts);
+    a call interrupted in its worker raises KeyboardInterrupt in the loop."""
+
+    caught: tuple[type[BaseException], ...] = (KeyboardInterrupt,)
+
+    def __init__(self, jobs: int) -> None:
+        self.window = jobs
+        self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
+                                        initializer=worker_init)
+
+    def submit(self, fn: Callable, args: tuple, key: str) -> Future:
+        with _single_threaded_children(), _children_start_deaf():  # spawn starts workers here
+            return self.pool.submit(fn, *args)
+
+    def done(self, futures: list) -> set:
+        return wait(futures, return_when=FIRST_COMPLETED)[0]
+
+    def close(self, finished: bool) -> None:
+        if not finished:  # interrupted (Ctrl-C, SIGTERM, closed): stop the calls in progress
+            _interrupt_workers(self.pool)
+        self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+class _Dask:
+    """A dask.distributed ``LocalCluster`` of ``jobs`` one-thread worker processes, or the
+    cluster at ``scheduler``; every call submitted at once (the cluster schedules), a call's
+    exception (e.g. ``KilledWorker``) reported as its failure."""
+
+    caught = (Exception,)
+
+    def __init__(self, jobs: int, scheduler: str | None) -> None:
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError:
+            raise MissingPackage("--executor dask", ("distributed",)) from None
+        self.window, self.cluster = 1 << 30, None
+        if scheduler is None:
+            with _single_threaded_children():
+                self.cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
+                                            dashboard_address=None, silence_logs=logging.ERROR)
+            self.client = Client(self.cluster)
+        else:
+            try:
+                self.client = Client(scheduler, timeout="20s")
+            except OSError as exc:
+                raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+
+    def submit(self, fn: Callable, args: tuple, key: str):
+        return self.client.submit(fn, *args, key=key, pure=False)
+
+    def done(self, futures: list) -> set:
+        from dask.distributed import wait as dask_wait
+
+        return dask_wait(futures, return_when="FIRST_COMPLETED").done
+
+    def close(self, finished: bool) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def _loop(backend, fn: Callable, args: Sequence[tuple], keys: Sequence[str],
+          failed: Callable[[int, BaseException], object] | None = None
+          ) -> Iterator[tuple[int, object]]:
+    """``(k, fn(*args[k]))`` in the order they finish, at most ``backend.window`` calls
+    submitted at a time: the one loop of both executors (``backend`` submits and waits).
+    A call that raises one of ``backend.caught`` gives ``failed(k, exc)`` (without
+    ``failed`` it propagates); a dead worker is :class:`WorkerDied`.  Closing the generator
+    or an interrupt cancels the calls not started and stops those in progress."""
+    queue, index = iter(enumerate(args)), {}
+
+    def submit_next() -> None:
+        if (item := next(queue, None)) is not None:
+            index[backend.submit(fn, item[1], keys[item[0]])] = item[0]
+
+    finished = False
+    try:
+        for _ in range(min(backend.window, len(args))):
+            submit_next()
+        while index:
+            for fut in backend.done(list(index)):
+                k = index.pop(fut)
+                try:
+                    res = fut.result()
+                except BrokenProcessPool:
+                    raise WorkerDied("a worker process died before finishing its work") from None
+                except backend.caught as exc:
+                    if failed is None:
+                        raise
+                    res = failed(k, exc)
+                submit_next()
+                yield k, res
+        finished = True
+    finally:
+        for fut in index:
+            fut.cancel()
+        backend.close(finished)
+
+
+def map_processes(fn: Callable, args: Sequence[tuple], jobs: int) -> Iterator[tuple[int, object]]:
+    """``(k, fn(*args[k]))`` for every k, in the order they finish: in this process with one
+    job, else in a pool of ``jobs`` single-threaded ``spawn`` processes (as the runs).
+
+    ``fn`` must be importable by reference.  Closing the generator or an interrupt cancels
+    the rest and interrupts the calls in progress (``fn`` should wrap its work in
+    :func:`~saropt.studies.execute.interruptible`).  An exception of ``fn`` propagates;
+    a worker that dies is :class:`WorkerDied`.
+    """
+    if jobs == 1 or len(args) <= 1:
+        return ((k, fn(*a)) for k, a in enumerate(args))
+    return _lazy_loop(lambda: _Processes(min(jobs, len(args))), fn, args)
+
+
+def _lazy_loop(backend: Callable, fn: Callable, args: Sequence[tuple]) -> Iterator[tuple[int, object]]:
+    yield from _loop(backend(), fn, args, [""] * len(args))
+
+
+def _interrupt_workers(pool: ProcessPoolExecutor) -> None:
+    """Send SIGINT to the pool's worker processes: a run in progress stops and removes its
+    temporary folder; idle workers ignore it and end at shutdown."""
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        try:
+            if proc.is_alive():
+                os.kill(proc.pid, signal.SIGINT)
+        except (OSError, ValueError, AttributeError):
+            continue
+
+
+def progress_bar(total: int, show: bool, unit: str, desc: str, initial: int = 0
+                 ) -> tuple[Callable[..., None], Callable[[], None]]:
+    """(tick, close) of a tqdm bar on a terminal's stderr (``tick(name)`` counts one done, the
+    name shown beside it); both do nothing when not shown, not on a terminal or for nothing."""
+    if not show or not sys.stderr.isatty() or not total:
+        return (lambda name="": None), (lambda: None)
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, initial=initial, unit=unit, desc=desc, file=sys.stderr, leave=True)
+
+    def tick(name: str = "") -> None:
+        bar.set_postfix_str(name, refresh=False)
+        bar.update(1)
+
+    return tick, bar.close
+
+
+def check_executor(jobs: int, executor: str, scheduler: str | None) -> None:
+    """InputError (naming the flag) for an impossible executor choice."""
+    if jobs < 1:
+        raise InputError(f"--jobs {jobs}: must be at least 1")
+    if executor not in EXECUTORS:
+        raise InputError(f"--executor {executor}: choose one of {', '.join(EXECUTORS)}")
+    if scheduler is not None and executor != "dask":
+        raise InputError("--scheduler: needs --executor dask")
+    if executor == "dask" and (missing := missing_modules(("dask", "distributed"))):
+        raise MissingPackage("--executor dask", missing)
+
+
+def run_tasks(tasks: list[RunTask], out_root: str, jobs: int = 1, executor: str = "local",
+              scheduler: str | None = None) -> Iterator[RunOutcome]:
+    """The outcomes of ``tasks`` as they finish, on the chosen executor.
+
+    ``local`` with one job runs in this process; with more, in a pool of ``jobs``
+    single-threaded processes started with ``spawn`` (fresh interpreters that
+    inherit the one-thread BLAS/OpenMP settings, on every platform).  ``dask`` starts a
+    ``LocalCluster`` of ``jobs`` one-thread worker processes, or connects to
+    ``scheduler`` (its workers must see ``out_root`` at the same path).
+    """
+    check_executor(jobs, executor, scheduler)
+    if not tasks:
+        return iter(())
+    if executor == "local" and jobs == 1:
+        return (execute_run(t, out_root) for t in tasks)
+    return _outcomes(lambda: _Dask(jobs, scheduler) if executor == "dask"
+                     else _Processes(min(jobs, len(tasks))), tasks, out_root)
+
+
+def _outcomes(backend: Callable, tasks: list[RunTask], out_root: str) -> Iterator[RunOutcome]:
+    """The outcomes of ``tasks`` on the executor ``backend()`` (started at the first one)."""
+
+    def failed(k: int, exc: BaseException) -> RunOutcome:
+        why = "run interrupted" if isinstance(exc, KeyboardInterrupt) else str(exc)
+        return RunOutcome(tasks[k].name, ok=False, error=f"{exc.__class__.__name__}: {why}")
+
+    keys = [f"saropt-run-{t.fingerprint}-{t.name}" for t in tasks]
+    for _, res in _loop(backend(), execute_run, [(t, out_root) for t in tasks], keys, failed):
+        yield res

@@ -214,7 +214,7 @@ def run_offline(out: Path, offline: Offline, tasks: list[RunTask], *, jobs: int 
     ``out/offline/`` (see the module docstring); keeps a stored result with the same
     fingerprint.  Call with the study's lock held, after every dumping run is stored."""
     from saropt.compare import add_best, check_problem_files
-    from saropt.studies.executors import map_processes, progress_bar
+    from saropt.studies.execute import map_processes, progress_bar
     from saropt.studies.results import set_aside
 
     t0 = time.perf_counter()

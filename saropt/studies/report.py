@@ -198,16 +198,7 @@ def _write_report(d: Path, rep: Path, status: StudyStatus, info: dict) -> Path:
     study_name = info.get("name", d.name)
     groups = agg.group_runs(runs)
     colours = label_colours(groups)
-    tables = {
-        "certainty_over_time": agg.certainty_rows(groups),
-        "rise_times": agg.rise_time_rows(groups),
-        "victims": agg.victim_rows(groups),
-        "detections": agg.detection_rows(groups),
-        "detection_summary": agg.detection_summary_rows(groups),
-        "decision_time": agg.decision_rows(groups),
-        "conflicts": agg.conflict_rows(groups),
-        "supervisor": agg.supervisor_rows(groups),
-    }
+    tables = agg.table_rows(groups)
     for name, rows in tables.items():
         agg.write_table(rep / f"{name}.csv", rows, agg.TABLES[name])
 

@@ -24,15 +24,15 @@ from __future__ import annotations
 import json
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
 from saropt.api import check_output_dir
 from saropt.errors import InputError
 from saropt.output import atomic_write_bytes
-from saropt.studies.execute import RUN_FILE, RunOutcome, outcome_dict, store_run
-from saropt.studies.executors import check_executor, progress_bar, run_tasks
+from saropt.studies.execute import (RUN_FILE, RunOutcome, check_executor, progress_bar, run_tasks,
+                                    store_run)
 from saropt.studies.offline import (
     OfflineOutcome,
     check_offline,
@@ -274,6 +274,6 @@ def run_study(study: Study, out: str | Path, *, jobs: int = 1, executor: str = "
 
 
 def _write_failures(out: Path, failures: list[RunOutcome]) -> None:
-    data = [outcome_dict(f) for f in failures]
+    data = [asdict(f) for f in failures]
     atomic_write_bytes(out / FAILURES_FILE, (json.dumps(data, indent=2) + "\n").encode())
 

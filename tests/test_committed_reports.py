@@ -1,7 +1,7 @@
 """The committed study reports are what ``saropt report`` renders from the committed tables.
 
 The run folders of studies/results/ are not committed, so ``saropt report`` judges the
-claims again from the stored tables (:func:`saropt.studies.rejudge.rejudge`); rendering a
+claims again from the stored tables (:func:`saropt.studies.report.rejudge`); rendering a
 copy of a committed folder must give back its report.md and claim tables byte for byte.
 """
 

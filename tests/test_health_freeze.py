@@ -19,7 +19,7 @@ import pytest
 
 from saropt.api import run_scenario
 from saropt.world.scenario import parse_scenario, read_yaml
-from saropt.studies.stories import PAPER_TABLE6
+from saropt.studies.cases import PAPER_TABLE6
 from saropt.world.victims import health_step
 
 REPO = Path(__file__).resolve().parents[1]

@@ -193,9 +193,9 @@ def write_table(path: Path, rows: list[dict], columns: tuple[str, ...]) -> Path:
 
 
 def md_table(header: list[str], rows: list[list[str]]) -> list[str]:
-    """A markdown table: the header, the rule and one line per row."""
+    """A markdown table: the header, the rule, one line per row and a blank line."""
     return ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|",
-            *("| " + " | ".join(r) + " |" for r in rows)]
+            *("| " + " | ".join(r) + " |" for r in rows), ""]
 
 
 def md_number(v: object, fmt: str = ".1f") -> str:

@@ -62,12 +62,12 @@ def deviations_markdown(profiles: list[str]) -> list[str]:
             ("Where this model departs from the paper's text, under the profile(s) of these runs "
              "(docs/deviations.md adds every point where the paper is silent or ambiguous; "
              "`studies/sensitivity.yaml` varies each marked choice alone)."), "",
-            *_table(profiles), ""]
+            *_table(profiles)]
 
 
 def docs_table() -> str:
     """The table of docs/deviations.md, between its markers."""
-    return "\n".join([BEGIN, *_table(["saropt", "paper"]), END])
+    return "\n".join([BEGIN, *_table(["saropt", "paper"])[:-1], END])
 
 
 def _rewrite(path: Path) -> None:

@@ -1,33 +1,21 @@
 """``saropt report DIR``: the paper's tables and figures from a study's stored results.
 
-Writes into ``DIR/report/``: one CSV per table (see
-:data:`saropt.studies.aggregate.TABLES`), PNG figures per scenario (certainty
-over time, victims, decision time, conflicts; for structured cases the robots'
-paths side by side), the cases' detection and story tables, ``claims.csv`` (the
-paper's claims beside the measured outcome, every paired comparison with its
-confidence interval and raw and Holm-corrected p-value) and ``report.md`` tying
-them together: the verdict rule at the top, the claims, the claims across
-scenarios (a sensitivity study), and the Deviations section.  A study with an
-offline comparison (``offline/``) also gets "What a better supervisor buys"
-(:mod:`saropt.studies.supervisor_value`): per budget, each backend's closed-loop
-outcomes beside its offline quality and proof, with ``supervisor_value_<scenario>.csv``
-and ``supervisor_value.png``, then the performance profiles and shifted geometric means
-of the offline solves (:func:`saropt.compare.measures_report`).  The claims part is
-:mod:`saropt.studies.claim_tables`.  Nothing is
-simulated: the inputs are results.csv, study.json and the run folders.
+Writes ``DIR/report/``: one CSV per table (:data:`saropt.studies.aggregate.TABLES`), PNG
+figures per scenario (for structured cases also the robots' paths, detections and the
+paper's story seed by seed), "What a better supervisor buys" for a study with an offline
+comparison (:mod:`saropt.studies.supervisor_value`), the claims
+(:mod:`saropt.studies.claims`) and ``report.md`` tying them together.  Nothing is simulated.
+A variant that ``borrow``-s an earlier scenario's runs of other controllers is judged with
+them; a cooperative-only scenario with ``faults`` against its intact twin.  Only complete,
+plausible runs are used; the top of report.md lists every failed, damaged or missing run.
 
-A scenario that a study ran with only some controllers and that ``borrow``-s the
-others from an earlier scenario (study.json) is judged with those borrowed runs;
-a cooperative-only scenario with ``faults`` is judged against the scenario that
-equals it without the faults (robustness to a failing supervisor).
-
-Only complete, plausible runs are used (:func:`saropt.studies.results.study_status`); the
-top of report.md compares the planned runs (study.json) with the finished ones and
-lists every failed, damaged or missing run.
+A study whose run folders are not kept (a committed result) has its claims judged again
+from the stored tables (:func:`rejudge`); its scenario sections are kept as written.
 """
 
 from __future__ import annotations
 
+import csv
 import json
 from pathlib import Path
 
@@ -37,41 +25,19 @@ from saropt.errors import InputError
 from saropt.metrics import RISE_LEVELS
 from saropt.output import StagedFolder, atomic_write_bytes
 from saropt.studies import aggregate as agg
-from saropt.studies.cases import CASE_COLUMNS, case_number, case_paths_figure, case_rows, is_case
-from saropt.studies.claim_tables import (
-    across_md,
-    all_claims,
-    claims_md,
-    glance_md,
-    write_claim_tables,
-)
-from saropt.studies.claims import claims_data
+from saropt.studies.cases import (CASE_COLUMNS, case_number, case_paths_figure, case_rows, is_case,
+                                  pair_keys, story_keys, story_predicates, story_rows, table6_rows)
+from saropt.studies.claims import (across_md, all_claims, claims_data, claims_md, glance_md,
+                                   write_claim_tables)
 from saropt.studies.deviations import deviations_markdown
-from saropt.studies.figures import (
-    BAND_CAPTION,
-    certainty_figure,
-    conflicts_figure,
-    decision_figure,
-    label_colours,
-    victims_figure,
-)
+from saropt.studies.figures import (BAND_CAPTION, certainty_figure, conflicts_figure,
+                                    decision_figure, label_colours, victims_figure)
 from saropt.studies.offline import OFFLINE_DIR
-from saropt.studies.outcomes import (
-    Scene,
-    fold_faults,
-    scene_from_groups,
-)
-from saropt.studies.rejudge import rejudge, stored_report
+from saropt.studies.outcomes import Scene, add_ranks, fold_faults, scene_from_groups, scenes_from_tables
 from saropt.studies.results import RESULT_COLUMNS, StudyStatus, cell, read_row, study_status
+from saropt.studies.spec import load_study
 from saropt.studies.stats import RULE
-from saropt.studies.stories import (pair_keys, story_keys, story_predicates, story_rows,
-                                    table6_rows)
-from saropt.studies.supervisor_value import (
-    VALUE_COLUMNS,
-    value_figure,
-    value_markdown,
-    value_tables,
-)
+from saropt.studies.supervisor_value import VALUE_COLUMNS, value_figure, value_markdown, value_tables
 
 __all__ = ["REPORT_DIR", "write_report"]
 
@@ -93,10 +59,7 @@ def _study_info(d: Path) -> dict:
 
 
 _num = agg.md_number
-
-
-def _md_table(header: list[str], rows: list[list[str]]) -> list[str]:
-    return [*agg.md_table(header, rows), ""]
+_md_table = agg.md_table
 
 
 def _rise_md(rows: list[dict]) -> list[str]:
@@ -174,7 +137,7 @@ def write_report(study_dir: str | Path, with_status: bool = False):
     sibling, renamed into place when complete (an old report is replaced whole; one that
     appeared meanwhile is kept, :class:`~saropt.output.TargetAppeared`).  A study whose run
     folders are not kept has its stored report's claims judged again in place, file by
-    file (:func:`~saropt.studies.rejudge.rejudge`).  Returns the path of report.md (and the
+    file (:func:`rejudge`).  Returns the path of report.md (and the
     :class:`~saropt.studies.results.StudyStatus` with ``with_status``)."""
     d = Path(study_dir)
     status = study_status(d)
@@ -466,3 +429,101 @@ def _scenario_section(rep: Path, scn: str, sg: list[agg.Group], colours: dict[st
                           _num(r["gap_mean"], ".3g"), _num(r["gain_over_warm_mean"], ".3g"),
                           r["statuses"]] for r in sup])
     return md
+
+
+# --- judged again from the stored tables ---------------------------------------------------
+
+SCENARIO_MARK = "\n## Scenario "
+CLAIMS_MARK = "\n## The paper's claims"
+RULE_MARK = "**How the verdicts are given"
+
+
+def stored_report(d: Path) -> Path | None:
+    """The folder holding the stored report of study output ``d`` (``d/report`` or ``d``)."""
+    for folder in (d / "report", d):
+        if (folder / "report.md").is_file() and (folder / "detections.csv").is_file():
+            return folder
+    return None
+
+
+def _scenario_data(d: Path, info: dict) -> dict[str, dict]:
+    src = info.get("source")
+    for base in (Path.cwd(), *d.resolve().parents):
+        if src and (base / src).is_file():
+            try:
+                return {name: data for name, _, data in load_study(base / src).scenarios}
+            except InputError:
+                return {}
+    return {}
+
+
+def scenes_of(d: Path, rep: Path, info: dict) -> dict[str, Scene]:
+    """The study's scenes from its tables, a faulty cooperative-only scenario folded into
+    its intact counterpart as ``cooperative_faults`` (as the full report does)."""
+    with open(d / "results.csv", newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    data = _scenario_data(d, info)
+    names = list(dict.fromkeys(r["scenario"] for r in rows))
+    cases = {n: case_number(n, str(info.get("name", d.name))) for n in names}
+    freezes = {n: (data.get(n, {}).get("victims", {}) or {}).get("health_freezes_on_detection", True)
+               is not False for n in names}
+    profiles = {n: str(data.get(n, {}).get("profile", "saropt")) for n in names}
+    scenes = scenes_from_tables(d, rep, rows, cases, freezes, profiles)
+    borrow = info.get("borrow") or {}
+    for n, src in borrow.items():
+        if n in scenes and src in scenes:
+            lent = {c: {s: dict(row) for s, row in v.items()}  # a copy: ranks are per scene
+                    for c, v in scenes[src].values.items() if c not in scenes[n].values}
+            scenes[n].values.update(lent)
+    fold_faults(scenes, {n: data.get(n, {}) for n in names})
+    return scenes
+
+
+MEASURES_MARK = "### Performance profiles and shifted geometric means"
+
+
+def _with_measures(d: Path, rep: Path, body: str) -> str:
+    """The kept scenario sections with the performance measures of the stored offline
+    comparison (``offline/compare.csv``) at their end, rendered again from that table."""
+    from saropt.compare import measures_report
+
+    fresh = measures_report(d / OFFLINE_DIR / "compare.csv", rep)
+    if not fresh:
+        return body
+    kept = body[:body.index(MEASURES_MARK)] if MEASURES_MARK in body else body
+    return kept.rstrip("\n") + "\n\n" + "\n".join(fresh)
+
+
+def rejudge(d: Path, info: dict) -> Path:
+    """Rewrite the claims of the stored report of ``d`` (see the module docstring)."""
+    rep = stored_report(d)
+    if rep is None:
+        raise InputError(f"{d}: no run folders and no stored report tables to judge")
+    scenes = scenes_of(d, rep, info)
+    for sc in scenes.values():
+        add_ranks(sc.values)
+    claims, general = all_claims(scenes)
+    write_claim_tables(rep, claims, scenes.values())
+    old = (rep / "report.md").read_text(encoding="utf-8")
+    head = old[:old.index(RULE_MARK)] if RULE_MARK in old else old[:old.find(SCENARIO_MARK) + 1]
+    body = old[old.index(SCENARIO_MARK) + 1:old.index(CLAIMS_MARK) + 1] if (
+        SCENARIO_MARK in old and CLAIMS_MARK in old) else ""
+    body = _with_measures(d, rep, body)
+    seeds = sorted({s for sc in scenes.values() for rows in sc.values.values() for s in rows})
+    note = [("*The run folders of this study are not kept: the claims below were judged again from "
+             "the stored tables (results.csv, detections.csv, certainty_over_time.csv, the "
+             "case_stories CSVs) by the rule above; the scenario sections are those written from "
+             "the run folders.*"), ""]
+    md = [head.rstrip("\n"), "", RULE, "", *glance_md(claims, seeds), *note, body.rstrip("\n"), ""]
+    md += claims_md(claims, scenes)
+    md += across_md(general)
+    md += deviations_markdown(list(dict.fromkeys(sc.profile for sc in scenes.values())))
+    files = old[old.index("\n## Files"):] if "\n## Files" in old else ""
+    if "outcomes.csv" not in files:
+        files = files.replace(", [`comparisons.csv`](comparisons.csv)",
+                              ", [`comparisons.csv`](comparisons.csv), "
+                              "[`outcomes.csv`](outcomes.csv)", 1)
+    text = "\n".join(md) + files
+    path = rep / "report.md"
+    atomic_write_bytes(path, text.encode())
+    return path

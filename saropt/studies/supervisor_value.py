@@ -237,7 +237,7 @@ def value_markdown(tables: dict[str, list[dict]], info: dict, study_dir: Path,
                 "decision time per step [s]", "failures / calls", "offline J / best J",
                 "proved optimal", "median proven gap (n)", "with a bound"]
         md += md_table(head, body)
-        md += ["", f"Table: [`{csv_names[scn]}`]({csv_names[scn]}).", ""]
+        md += [f"Table: [`{csv_names[scn]}`]({csv_names[scn]}).", ""]
     if figure:
         md += [f"![closed loop vs offline]({figure})", "",
                ("*Figure: closed-loop final certainty (mean over the seeds, bar: 95 % bootstrap "

@@ -4,7 +4,7 @@
 #   is that share of selfish's measured mean. `gained` adds the same comparison on the
 #   certainty gained during the run, S(T) - S(0).
 # stories: each statement of the narrative, its predicate (by name, in
-#   saropt.studies.stories.PREDICATES) and what the paper says for each controller
+#   saropt.studies.cases.PREDICATES) and what the paper says for each controller
 #   (true / false / null: not said). It is judged by how often it holds in the runs of
 #   the controller the paper speaks of (a proportion with its Wilson interval).
 # pairs: statements about the selfish and the cooperative run of one seed (frequency only).

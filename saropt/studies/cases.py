@@ -224,9 +224,6 @@ PAPER_TABLE6: dict[str, dict[str, tuple[float, int, int | None]]] = {
 """Table 6 (case 5): victim -> (health state at the end, number of visits, detection step)."""
 
 
-# --- what a run did ---------------------------------------------------------------------------
-
-
 def detections(run: RunData) -> dict[tuple[int, int], int]:
     """(victim, robot) -> the step robot first shared the victim's cell."""
     out: dict[tuple[int, int], int] = {}
@@ -276,9 +273,6 @@ def _same_path_after_both_visit(run: RunData, victim: int) -> bool:
     return bool((p[k:, 0] == p[k:, 1]).all())
 
 
-# --- the elements -----------------------------------------------------------------------------
-
-
 def _n_undetected(r: RunData) -> list[int]:
     return [v for v in range(len(final_health(r))) if det(r, v) is None]
 
@@ -326,16 +320,15 @@ PAIR_PREDICATES: dict[str, Callable[[RunData, RunData], bool]] = {
 """Statements about the selfish (first) and cooperative run of one seed."""
 
 
-def story_keys(case: int) -> list[str]:
-    """The story elements of ``case`` in the order of claims/cases.yaml."""
-    spec = claims_data("cases")["cases"].get(case) or {}
-    return [e["key"] for e in spec.get("stories", [])]
+def story_keys(case: int, kind: str = "stories") -> list[str]:
+    """The story elements of ``case`` in the order of claims/cases.yaml (``kind="pairs"``: those
+    about a seed's selfish and cooperative run together)."""
+    return [e["key"] for e in (claims_data("cases")["cases"].get(case) or {}).get(kind, [])]
 
 
 def pair_keys(case: int) -> list[str]:
     """The elements of ``case`` about a seed's selfish and cooperative run together."""
-    spec = claims_data("cases")["cases"].get(case) or {}
-    return [e["key"] for e in spec.get("pairs", [])]
+    return story_keys(case, "pairs")
 
 
 def story_predicates(case: int, pair_with: dict[int, RunData] | None = None) -> dict:
@@ -346,9 +339,6 @@ def story_predicates(case: int, pair_with: dict[int, RunData] | None = None) -> 
         fn = PAIR_PREDICATES[k]
         out[k] = (lambda r, fn=fn: r.seed in (pair_with or {}) and fn(pair_with[r.seed], r))
     return out
-
-
-# --- narrative and tables ---------------------------------------------------------------------
 
 
 def narrative(run: RunData) -> str:

@@ -29,8 +29,9 @@ from saropt.studies.stats import (VERDICTS, Comparison, Proportion, adjust, clai
 from saropt.studies.stats import why as disagreement
 from saropt.world.inputs import load_yaml_text
 
-__all__ = ["CLAIM_COLUMNS", "COMPARISON_COLUMNS", "Claim", "across_md", "all_claims", "case_claims",
-           "claims_data", "claims_md", "general_claims", "glance_md", "judge", "write_claim_tables"]
+__all__ = ["CLAIM_COLUMNS", "COMPARISON_COLUMNS", "Claim", "across_md", "all_claims",
+           "case_claims", "claims_data", "claims_md", "general_claims", "glance_md", "judge",
+           "write_claim_tables"]
 
 NAMES = {"cooperative": "C", "selfish": "S", "pure_mpc": "P", "acs": "A", "exhaustive": "E",
          "cooperative_faults": "C with faults"}

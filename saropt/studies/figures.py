@@ -1,4 +1,4 @@
-"""The report's figures (PNG bytes), one scenario at a time, from grouped stored runs.
+"""The report's figures, one scenario at a time, from grouped stored runs.
 
 Each label keeps one colour and line style in every figure.  Curves over time: the
 line is the mean over the group's runs; the darker band is mean +/- one standard
@@ -18,17 +18,8 @@ import numpy as np
 from saropt.plots import figure_png, new_figure
 from saropt.studies.aggregate import Group, decision_column, first_detections
 
-__all__ = [
-    "BAND_CAPTION",
-    "MIN_BOX",
-    "certainty_figure",
-    "conflicts_figure",
-    "conflicts_plot",
-    "decision_figure",
-    "decision_plot",
-    "label_colours",
-    "victims_figure",
-]
+__all__ = ["BAND_CAPTION", "MIN_BOX", "certainty_plot", "conflicts_plot", "decision_plot",
+           "label_colours", "scenario_figures", "victims_plot"]
 
 
 def label_colours(groups: list[Group]) -> dict[str, str]:
@@ -68,7 +59,7 @@ def _style(label: str, colours: dict[str, str]) -> str:
     return _LINES[list(colours).index(label) % len(_LINES)]
 
 
-def certainty_figure(groups: list[Group], colours: dict[str, str], title: str) -> bytes:
+def certainty_plot(groups: list[Group], colours: dict[str, str], title: str):
     """Total scan certainty S(k) [% of its maximum] over time, per label."""
     fig = new_figure((7, 4))
     ax = fig.subplots()
@@ -82,7 +73,7 @@ def certainty_figure(groups: list[Group], colours: dict[str, str], title: str) -
     ax.set_title(title)
     fig.text(0.01, 0.005, BAND_CAPTION, fontsize=6.5, ha="left", va="bottom", wrap=True)
     fig.subplots_adjust(bottom=0.17)
-    return figure_png(fig)
+    return fig
 
 
 def _boxes(ax, data: list[np.ndarray], labels: list[str], colours: list[str], ylabel: str,
@@ -110,7 +101,7 @@ def _boxes(ax, data: list[np.ndarray], labels: list[str], colours: list[str], yl
     ax.grid(alpha=0.3, axis="y")
 
 
-def victims_figure(groups: list[Group], colours: dict[str, str], title: str) -> bytes:
+def victims_plot(groups: list[Group], colours: dict[str, str], title: str):
     """(a) victims found and (b) deceased over time; (c) detection step, (d) health at detection."""
     fig = new_figure((11, 7.5))
     axes = fig.subplots(2, 2)
@@ -138,14 +129,8 @@ def victims_figure(groups: list[Group], colours: dict[str, str], title: str) -> 
     fig.tight_layout(rect=(0, 0.04, 1, 1))
     fig.text(0.01, 0.005, "(a), (b): " + BAND_CAPTION + ". (c), (d): one point per detected victim "
              f"over all runs; box where a label has at least {MIN_BOX} from more than one run.",
-             fontsize=6.5, ha="left",
-             va="bottom", wrap=True)
-    return figure_png(fig)
-
-
-def decision_figure(groups: list[Group], colours: dict[str, str], title: str) -> bytes:
-    """PNG of :func:`decision_plot`."""
-    return figure_png(decision_plot(groups, colours, title))
+             fontsize=6.5, ha="left", va="bottom", wrap=True)
+    return fig
 
 
 def decision_plot(groups: list[Group], colours: dict[str, str], title: str):
@@ -187,11 +172,6 @@ def decision_plot(groups: list[Group], colours: dict[str, str], title: str):
     return fig
 
 
-def conflicts_figure(groups: list[Group], colours: dict[str, str], title: str) -> bytes:
-    """PNG of :func:`conflicts_plot`."""
-    return figure_png(conflicts_plot(groups, colours, title))
-
-
 def conflicts_plot(groups: list[Group], colours: dict[str, str], title: str):
     """Steps with a search conflict per run, per label: the runs as points, a box from 3 runs.
 
@@ -211,3 +191,16 @@ def conflicts_plot(groups: list[Group], colours: dict[str, str], title: str):
              "runs; red line: mean", fontsize=6.5)
     fig.tight_layout(rect=(0, 0.04, 1, 1))
     return fig
+
+
+FIGURES = {"certainty": (certainty_plot, "total scan certainty"),
+           "victims": (victims_plot, "victim detection"),
+           "decision_time": (decision_plot, "decision time per step"),
+           "conflicts": (conflicts_plot, "search conflicts")}
+"""The figures of a scenario: name -> (plot, title after the scenario's name)."""
+
+
+def scenario_figures(groups: list[Group], colours: dict[str, str], scenario: str) -> dict[str, bytes]:
+    """name -> PNG bytes of every figure of :data:`FIGURES` for one scenario's groups."""
+    return {name: figure_png(plot(groups, colours, f"{scenario}: {what}"))
+            for name, (plot, what) in FIGURES.items()}

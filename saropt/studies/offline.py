@@ -1,32 +1,17 @@
 """The offline step of a study: every dumped supervisor problem solved by every offline backend.
 
-A study with an ``offline`` section has its dumping runs (solver ``from_solver``)
-write each supervisor problem they build into ``<run>/<dump_dir>/``.  After all
-planned runs are stored, :func:`run_offline` solves the selected problems (all of
-them, or ``max_per_run`` of each run, evenly spaced over it) with every backend of
-``offline.solvers`` at every budget of ``offline.budgets`` (and, opt-in, every
-wall-clock limit of ``offline.time_limits_s``) using :func:`saropt.compare.compare_problems`,
-and stores::
-
-    DIR/offline/compare.csv           one row per (problem, backend, budget, limit)
-    DIR/offline/compare_summary.csv   per (backend, budget, limit): J / best J, statuses,
-                                      share with a bound, share proved, own gaps, times
-    DIR/offline/offline.json          the settings, the problems (with their SHA-256)
-                                      and the fingerprint of both
-    DIR/offline/manifest.json         written last: the folder is complete
-
-The step is all or nothing, like a run: the tables are written into a temporary
-sibling folder that is renamed into place when complete.  On ``--resume`` a stored
-result with the same fingerprint is kept; one computed for other problems (e.g.
-fewer seeds) is computed again and replaced; one computed with other offline
-settings is an error (as a run stored with other settings is); a damaged one is set
-aside as ``.damaged-offline-<time>`` and computed again.
-
-With the default settings (work budgets, no wall clock) every column of the tables
-but the times (:data:`TIME_COLUMNS`, :data:`SUMMARY_TIME_COLUMNS`) repeats exactly.
-Problems are named by their path relative to the study folder.  The solves run in
-this process, or in ``jobs`` local single-threaded processes (whatever the study's
-executor).
+The dumping runs (solver ``from_solver``) write each supervisor problem into
+``<run>/<dump_dir>/``.  Once every planned run is stored, :func:`run_offline` solves the
+selected problems (all, or ``max_per_run`` per run, evenly spaced) with every backend of
+``offline.solvers`` at every budget (and opt-in wall-clock limit) with
+:func:`saropt.compare.compare_problems`, and stores in ``DIR/offline/``: ``compare.csv`` (one
+row per problem and setting), ``compare_summary.csv`` (per backend and setting),
+``offline.json`` (settings, problems with their SHA-256, their fingerprint) and
+``manifest.json`` last.  All or nothing, like a run (a temporary sibling renamed into place).
+On ``--resume`` a result with the same fingerprint is kept, one for other problems is
+computed again, one with other settings is an error, a damaged one is set aside.  With work
+budgets and no wall clock every column but the times (:data:`TIME_COLUMNS`,
+:data:`SUMMARY_TIME_COLUMNS`) repeats exactly.
 """
 
 from __future__ import annotations
@@ -46,23 +31,10 @@ from saropt.output import atomic_write_bytes, manifest_problems, sha256_file, wr
 from saropt.studies.execute import TMP_PREFIX, interruptible
 from saropt.studies.spec import Offline, RunTask
 
-__all__ = [
-    "COMPARE_FILE",
-    "INFO_FILE",
-    "OFFLINE_DIR",
-    "SUMMARY_FILE",
-    "SUMMARY_TIME_COLUMNS",
-    "TIME_COLUMNS",
-    "OfflineOutcome",
-    "check_offline",
-    "check_stored_offline",
-    "offline_problems",
-    "offline_settings",
-    "run_offline",
-    "select_evenly",
-    "solve_problem",
-    "stored_offline",
-]
+__all__ = ["COMPARE_FILE", "INFO_FILE", "OFFLINE_DIR", "SUMMARY_FILE", "SUMMARY_TIME_COLUMNS",
+           "TIME_COLUMNS", "OfflineOutcome", "check_offline", "check_stored_offline",
+           "offline_problems", "offline_settings", "run_offline", "select_evenly", "solve_problem",
+           "stored_offline"]
 
 OFFLINE_DIR = "offline"
 COMPARE_FILE = "compare.csv"

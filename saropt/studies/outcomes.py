@@ -25,8 +25,8 @@ from scipy.stats import rankdata
 
 from saropt.metrics import RISE_LEVELS
 
-__all__ = ["METRICS", "Scene", "fold_faults", "outcome_rows", "pool_layouts", "run_values", "scene_from_groups",
-           "scenes_from_tables"]
+__all__ = ["METRICS", "Scene", "fold_faults", "outcome_rows", "pool_layouts", "run_values",
+           "scene_from_groups", "scenes_from_tables"]
 
 METRICS = ("final", *(f"r{lvl}" for lvl in RISE_LEVELS), "found", "deceased", "conflicts",
            "decision_time", "detection_step", "detection_health", "rank")

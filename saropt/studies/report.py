@@ -30,8 +30,7 @@ from saropt.studies.cases import (CASE_COLUMNS, case_number, case_paths_figure, 
 from saropt.studies.claims import (across_md, all_claims, claims_data, claims_md, glance_md,
                                    write_claim_tables)
 from saropt.studies.deviations import deviations_markdown
-from saropt.studies.figures import (BAND_CAPTION, certainty_figure, conflicts_figure,
-                                    decision_figure, label_colours, victims_figure)
+from saropt.studies.figures import BAND_CAPTION, label_colours, scenario_figures
 from saropt.studies.offline import OFFLINE_DIR
 from saropt.studies.outcomes import Scene, add_ranks, fold_faults, scene_from_groups, scenes_from_tables
 from saropt.studies.results import RESULT_COLUMNS, StudyStatus, cell, read_row, study_status
@@ -369,12 +368,7 @@ def _scenario_section(rep: Path, scn: str, sg: list[agg.Group], colours: dict[st
     def rows(name: str) -> list[dict]:
         return [r for r in tables[name] if r["scenario"] == scn]
 
-    figs = {
-        "certainty": certainty_figure(sg, colours, f"{scn}: total scan certainty"),
-        "victims": victims_figure(sg, colours, f"{scn}: victim detection"),
-        "decision_time": decision_figure(sg, colours, f"{scn}: decision time per step"),
-        "conflicts": conflicts_figure(sg, colours, f"{scn}: search conflicts"),
-    }
+    figs = scenario_figures(sg, colours, scn)
     for name, png in figs.items():
         atomic_write_bytes(rep / f"{name}_{scn}.png", png)
     md = [f"## Scenario {scn}" + (" (structured case)" if case else ""), "",

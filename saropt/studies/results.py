@@ -1,18 +1,11 @@
 """The study output folder on disk: finished runs, stale temporary folders, results.csv.
 
-Layout of a study output ``DIR``::
-
-    DIR/study.json                              the plan (what the last invocation asked for)
-    DIR/results.csv                             one row per finished run (rebuilt from disk)
-    DIR/failures.json                           runs that failed in the last invocation
-    DIR/<scenario>/<controller>[-<solver>]/seed<NNN>/   one finished run: the output
-        contract of `saropt solve`, run.json and manifest.json (written last)
-    DIR/<scenario>/<controller>[-<solver>]/.damaged-seed<NNN>-<time>/   a stored run found
-        damaged (files not matching the manifest, impossible values), set aside
-
-``results.csv`` is always written from the run folders, never from memory alone,
-so it agrees with what is on disk.  Only runs that pass :func:`stored_run_problems`
-count as finished.
+Layout of a study output ``DIR``: ``study.json`` (the plan of the last invocation),
+``results.csv`` (one row per finished run, always rebuilt from the run folders),
+``failures.json`` (the last invocation's failed runs), and per run
+``<scenario>/<controller>[-<solver>]/seed<NNN>/`` (the output contract of `saropt solve`,
+run.json and manifest.json last), or ``.damaged-seed<NNN>-<time>/`` beside it for a stored
+run found damaged.  Only runs that pass :func:`stored_run_problems` count as finished.
 """
 
 from __future__ import annotations
@@ -30,24 +23,9 @@ from saropt.metrics import RISE_LEVELS
 from saropt.output import atomic_write_bytes, run_folder_problems
 from saropt.studies.execute import RUN_FILE, TMP_PREFIX
 
-__all__ = [
-    "DAMAGED_PREFIX",
-    "RESULTS_FILE",
-    "RESULT_COLUMNS",
-    "TIMING_COLUMNS",
-    "cell",
-    "finished_runs",
-    "read_results",
-    "read_row",
-    "remove_stale",
-    "run_folders",
-    "set_aside",
-    "stored_run_problems",
-    "stored_runs",
-    "study_status",
-    "write_csv",
-    "write_results",
-]
+__all__ = ["DAMAGED_PREFIX", "RESULTS_FILE", "RESULT_COLUMNS", "TIMING_COLUMNS", "cell",
+           "finished_runs", "read_results", "read_row", "remove_stale", "run_folders", "set_aside",
+           "stored_run_problems", "stored_runs", "study_status", "write_csv", "write_results"]
 
 DAMAGED_PREFIX = ".damaged-"
 
@@ -175,23 +153,17 @@ def read_row(out: Path, name: str, info: dict | None = None) -> dict:
             info = json.load(fh)
     with open(folder / "metrics.json", encoding="utf-8") as fh:
         m = json.load(fh)
-    row = {
-        "scenario": info["scenario"], "controller": info["controller"], "solver": info["solver"],
-        "seed": info["seed"], "steps": m["steps"], "run_dir": name,
-        "final_certainty_percent": m["final_certainty_percent"],
-        "victims_total": m["victims_total"], "victims_found": m["victims_found"],
-        "victims_deceased": m["victims_deceased"],
-        "victims_found_alive": m.get("victims_found_alive"),
-        "victims_found_dead": m.get("victims_found_dead"),
-        "victims_deceased_before_found": m.get("victims_deceased_before_found"),
-        "conflict_steps": m["conflict_steps"],
-        "supervisor_calls": m["supervisor_calls"], "supervisor_failures": m["supervisor_failures"],
-        "mean_decision_time_s": m["mean_decision_time_s"],
-        "mean_decision_cpu_s": m.get("mean_decision_cpu_s"), "wall_time_s": info["wall_time_s"],
-    }
-    for lvl in RISE_LEVELS:
-        row[f"r{lvl}"] = m["rise_times"].get(str(lvl))
-    return row
+    row = {k: info[k] for k in ("scenario", "controller", "solver", "seed", "wall_time_s")}
+    row |= {"steps": m["steps"], "run_dir": name, **{k: m[k] for k in _METRICS},
+            **{k: m.get(k) for k in _LATER_METRICS}}
+    return row | {f"r{lvl}": m["rise_times"].get(str(lvl)) for lvl in RISE_LEVELS}
+
+
+_METRICS = ("final_certainty_percent", "victims_total", "victims_found", "victims_deceased",
+            "conflict_steps", "supervisor_calls", "supervisor_failures", "mean_decision_time_s")
+_LATER_METRICS = ("victims_found_alive", "victims_found_dead", "victims_deceased_before_found",
+                  "mean_decision_cpu_s")
+"""metrics.json keys of results.csv: always there, and added later (empty in older runs)."""
 
 
 def cell(v: object) -> str:

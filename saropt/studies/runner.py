@@ -1,22 +1,13 @@
 """Run a study: every (scenario, controller, solver, seed) run, resumable, on any executor.
 
-The guarantees (see :mod:`saropt.studies.execute` and :mod:`saropt.studies.results`):
-
-- a run folder exists under its final name only when the run is complete, so an
-  interrupted study (Ctrl-C, SIGTERM, a killed worker or main process) loses no
-  finished run and leaves no half-written one; stale temporary folders are removed at
-  the next start;
-- runs are stored (renamed into place) by this process only, while it holds the lock;
-  pool workers exit when this process dies;
-- a stored run that is damaged (its files do not match its manifest, impossible
-  values, no manifest) is set aside as ``.damaged-<seed folder>-<time>`` and runs again;
-- ``results.csv`` is rewritten atomically from the run folders after every run;
-- without ``resume`` an output folder that already holds anything is refused
-  (never silently overwritten); with it, only the missing runs run, and a stored
-  run made with other settings (another ``--steps``, an edited study) is an error;
-- one study process at a time may write into an output folder (a lock file);
-- a study with an ``offline`` section runs its offline comparison once every planned
-  run is stored, with the same all-or-nothing storage (:mod:`saropt.studies.offline`).
+A run folder exists under its final name only when complete (:mod:`saropt.studies.execute`),
+so an interrupted study loses no finished run and leaves no half-written one; runs are
+stored by this process only, under the output folder's lock (one study process at a time);
+a damaged stored run is set aside as ``.damaged-<seed folder>-<time>`` and runs again;
+``results.csv`` is rewritten from the run folders after every run.  Without ``resume`` a
+non-empty output folder is refused; with it only the missing runs run, and a run stored
+with other settings is an error.  An ``offline`` section runs once every planned run is
+stored (:mod:`saropt.studies.offline`).
 """
 
 from __future__ import annotations
@@ -33,21 +24,10 @@ from saropt.errors import InputError
 from saropt.output import atomic_write_bytes
 from saropt.studies.execute import (RUN_FILE, RunOutcome, check_executor, progress_bar, run_tasks,
                                     store_run)
-from saropt.studies.offline import (
-    OfflineOutcome,
-    check_offline,
-    check_stored_offline,
-    remove_stale_offline,
-    run_offline,
-)
-from saropt.studies.results import (
-    finished_runs,
-    read_row,
-    remove_stale,
-    set_aside,
-    stored_runs,
-    write_results,
-)
+from saropt.studies.offline import (OfflineOutcome, check_offline, check_stored_offline,
+                                    remove_stale_offline, run_offline)
+from saropt.studies.results import (finished_runs, read_row, remove_stale, set_aside, stored_runs,
+                                    write_results)
 from saropt.studies.spec import RunTask, Study, plan_runs
 
 __all__ = ["FAILURES_FILE", "LOCK_FILE", "STUDY_FILE", "StudyOutcome", "preflight", "run_study"]
@@ -70,9 +50,7 @@ class StudyOutcome:
     set_aside: list[tuple[str, str, Path]] = field(default_factory=list)
     offline: OfflineOutcome | None = None
 
-    @property
-    def ok(self) -> bool:
-        return not self.failures
+    ok = property(lambda self: not self.failures)
 
 
 @contextmanager

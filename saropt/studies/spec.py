@@ -17,16 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import (
-    AfterValidator,
-    BaseModel,
-    ConfigDict,
-    Field,
-    Strict,
-    ValidationError,
-    field_validator,
-    model_validator,
-)
+from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, Strict, ValidationError,
+                      field_validator, model_validator)
 
 from saropt.errors import InputError, format_problems, format_validation_error, validation_problems
 from saropt.limits import check_run_size, check_study_size
@@ -34,16 +26,8 @@ from saropt.registry import CONTROLLERS, SOLVERS, RegistryError
 from saropt.world.merge import deep_merge
 from saropt.world.scenario import DEFAULT_SCENARIO_PATH, Scenario, parse_scenario, read_yaml
 
-__all__ = [
-    "BUILTIN_BASE",
-    "NO_SOLVER",
-    "RunTask",
-    "Study",
-    "StudySpec",
-    "load_study",
-    "parse_study",
-    "plan_runs",
-]
+__all__ = ["BUILTIN_BASE", "NO_SOLVER", "RunTask", "Study", "StudySpec", "load_study",
+           "parse_study", "plan_runs"]
 
 NO_SOLVER = "-"
 BUILTIN_BASE = "default"
@@ -55,9 +39,9 @@ SafeName = Annotated[str, Strict(), Field(pattern=_NAME, max_length=80,
 Seconds = Annotated[float, Strict(), Field(gt=0, le=3600)]
 
 
-def _unique(v: list) -> list:
+def _unique(v: list, what: str = "values") -> list:
     if len(set(v)) != len(v):
-        raise InputError("values must not repeat")
+        raise InputError(f"{what} must not repeat")
     return v
 
 
@@ -139,7 +123,8 @@ class StudySpec(_Strict):
     scenarios: Annotated[list[Variant], Field(min_length=1)] | None = Field(
         None, description="the variants of the base (default: the base alone)")
     seeds: Annotated[list[NonNegInt], Field(min_length=1, description="a list of seeds, or a mapping "
-                                                 "{start, count} for start, start+1, ...")]
+                                                 "{start, count} for start, start+1, ..."),
+                     AfterValidator(lambda v: _unique(v, "seeds"))]
     steps: Annotated[int, Strict(), Field(ge=1, le=100000)] | None = Field(
         None, description="steps per run (default: the scenario's)")
     controllers: Controllers = Field(description="the controllers every scenario runs")
@@ -166,13 +151,6 @@ class StudySpec(_Strict):
             raise InputError("give a list of seeds or a mapping {start, count}")  # noqa: TRY004
         return v
 
-    @field_validator("seeds")
-    @classmethod
-    def _unique_seeds(cls, v):
-        if len(set(v)) != len(v):
-            raise InputError("seeds must not repeat")
-        return v
-
     @model_validator(mode="after")
     def _unique_variants(self):
         if self.scenarios is not None:
@@ -195,9 +173,6 @@ class StudySpec(_Strict):
                     raise InputError(f"scenarios.{k}.borrow: {var.borrow!r} is not an earlier scenario")
         return self
 
-    def seed_list(self) -> list[int]:
-        return list(self.seeds)
-
 
 def _known_names(values: list[str], known, what: str) -> list[str]:
     for v in values:
@@ -205,9 +180,7 @@ def _known_names(values: list[str], known, what: str) -> list[str]:
             known.get_class(v)
         except RegistryError as exc:
             raise InputError(str(exc)) from None
-    if len(set(values)) != len(values):
-        raise InputError(f"{what}s must not repeat")
-    return values
+    return _unique(values, f"{what}s")
 
 
 @dataclass(frozen=True)
@@ -315,7 +288,7 @@ def parse_study(data: object, source: str = "study", folder: Path | None = None)
                              "study's solvers, so no run would dump a problem")
     return Study(
         name=spec.name, description=spec.description, source=source, scenarios=tuple(scenarios),
-        seeds=tuple(spec.seed_list()), steps=spec.steps, controllers=tuple(spec.controllers),
+        seeds=tuple(spec.seeds), steps=spec.steps, controllers=tuple(spec.controllers),
         solvers=None if spec.solvers is None else tuple(spec.solvers),
         time_limit_s=spec.time_limit_s, offline=spec.offline, plots=spec.plots,
         scenario_controllers={v.name: tuple(v.controllers) for v in variants if v.controllers},
@@ -325,14 +298,9 @@ def parse_study(data: object, source: str = "study", folder: Path | None = None)
 
 
 def _planned_upper(spec: StudySpec, variants: list[Variant]) -> int:
-    """An upper bound of the runs the study plans (counted, not listed): per scenario its
-    controllers, times its solvers, times the seeds."""
-    total = 0
-    for var in variants:
-        controllers = len(var.controllers or spec.controllers)
-        solvers = len(var.solvers or spec.solvers or [None])
-        total += controllers * solvers * len(spec.seeds)
-    return total
+    """An upper bound of the runs the study plans (counted, not listed)."""
+    return sum(len(v.controllers or spec.controllers) * len(v.solvers or spec.solvers or [None])
+               for v in variants) * len(spec.seeds)
 
 
 def _safe(name: str) -> str:

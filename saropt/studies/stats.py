@@ -1,24 +1,13 @@
 """Paired statistics of the report: comparisons, test families, effect-size verdicts, power.
 
-The rule is stated once, as the report prints it (:data:`RULE`); here, how it is computed.
-Two controllers run on the same seed see the same world, so per-seed values ``a_s`` and
-``b_s`` (``b`` may be a constant) are compared seed by seed (:func:`compare`):
-
-- ``kind="mean"``: ``mean_s (a_s - b_s)``, a 95 % bootstrap interval
-  (:func:`scipy.stats.bootstrap`, BCa, 9999 resamples, fixed seed; percentile where BCa
-  is undefined), the two-sided Wilcoxon signed-rank p-value (:func:`scipy.stats.wilcoxon`;
-  zeros dropped; exact without ties, else the normal approximation; all zero: p = 1);
-- ``kind="log_ratio"``: the same on ``log(a_s / b_s)``, shown as ``exp(mean log(a_s / b_s))``;
-- ``kind="variance"``: ``var(a) - var(b)`` (ddof 1), a paired bootstrap interval and a paired
-  permutation test (:func:`scipy.stats.permutation_test`, 9999 resamples);
-- comparability (``expect = 0``): TOST, two one-sided Wilcoxon tests of ``d + margin > 0``
-  and ``d - margin < 0``, the larger p-value (:func:`tost`).
-
-Holm's step-down correction (:func:`holm`) runs within each family (:func:`adjust`);
-:func:`comparison_verdict` and :func:`claim_verdict` give the verdicts, :func:`detectable`
-the smallest effect a two-sided paired t-test detects with 80 % power
-(:func:`scipy.stats.nct`), :func:`proportion` a share with its Wilson interval
-(:meth:`scipy.stats.binomtest.proportion_ci`).
+The rule is stated once, as the report prints it (:data:`RULE`).  Two controllers run on
+the same seed see the same world, so per-seed values ``a_s`` and ``b_s`` (``b`` may be a
+constant) are compared seed by seed (:func:`compare`): the mean difference, the mean log
+ratio or the difference of variances, with a bootstrap interval and a Wilcoxon signed-rank
+(variances: paired permutation) p-value, or TOST for comparability (:func:`tost`); Holm
+within each family (:func:`adjust`); the verdicts (:func:`comparison_verdict`,
+:func:`claim_verdict`), the smallest detectable effect (:func:`detectable`) and a share with
+its Wilson interval (:func:`proportion`).
 """
 
 from __future__ import annotations
@@ -32,23 +21,9 @@ from scipy import optimize, stats
 
 from saropt.errors import InternalError
 
-__all__ = [
-    "ALPHA",
-    "MIN_PAIRS",
-    "RULE",
-    "VERDICTS",
-    "Comparison",
-    "Proportion",
-    "adjust",
-    "claim_verdict",
-    "compare",
-    "comparison_verdict",
-    "detectable",
-    "holm",
-    "mean_ci",
-    "paired_arrays",
-    "proportion",
-]
+__all__ = ["ALPHA", "MIN_PAIRS", "RULE", "VERDICTS", "Comparison", "Proportion", "adjust",
+           "claim_verdict", "compare", "comparison_verdict", "detectable", "holm", "mean_ci",
+           "paired_arrays", "proportion"]
 
 ALPHA = 0.05
 """Significance level, applied to Holm-corrected p-values within a family."""
@@ -377,9 +352,7 @@ def story_verdict(p: Proportion, paper: bool | None) -> str:
     """A story element against the paper's yes/no: *agrees* when the Wilson interval lies on
     the paper's side of :data:`TYPICAL` (it is what typically happens, or typically does
     not), *disagrees* when it lies on the other side, else *inconclusive*."""
-    if paper is None or p.n == 0:
-        return "not tested"
-    if p.n < MIN_PAIRS:
+    if paper is None or p.n < MIN_PAIRS:
         return "not tested"
     above, below = p.lo > TYPICAL, p.hi < TYPICAL
     if (above and paper) or (below and not paper):

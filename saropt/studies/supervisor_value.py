@@ -1,25 +1,13 @@
 """The report's "What a better supervisor buys": closed-loop outcomes beside offline quality and proof.
 
-For a study that runs a solver-calling controller (cooperative, pure MPC) with several
-backends at several work budgets (scenario variants differing in
-``supervisor.budget``) and stores an offline comparison (``offline/``, see
-:mod:`saropt.studies.offline`), one table per scenario, i.e. per budget, with a row
-per backend:
-
-- closed loop, over the seeds: final total scan certainty (mean and 95 % bootstrap
-  interval, :func:`saropt.studies.stats.mean_ci`), victims found alive (the same),
-  mean decision time per step, supervisor calls and failures, and how many runs
-  called the supervisor at all (a run without a call is the same for every backend);
-- offline, on the dumped problems at the same budget (``offline/compare_summary.csv``;
-  the rows without a wall clock, else those of the largest limit): J / best J (mean
-  over the problems of J over the best J any backend found at any setting), the
-  share of solves proved optimal, the median proven gap (over the solves with a
-  bound of their own) and the share with such a bound (the CSV adds the median work per
-  solve, in the backend's unit).
-
-A backend without a work budget (all its presets equal, e.g. ``local``) may run in
-one variant only: a table of another budget then shows those runs, when the two
-scenarios differ in ``supervisor.budget`` alone, and says where they come from.
+For a study that runs a solver-calling controller with several backends at several work
+budgets (variants differing in ``supervisor.budget``) and stores an offline comparison
+(:mod:`saropt.studies.offline`): one table per scenario (per budget), a row per backend, with
+the closed loop over the seeds (final certainty and victims found alive with 95 % bootstrap
+intervals, decision time, supervisor calls and failures, runs that called it at all) beside
+the offline measures at the same budget (``compare_summary.csv``, no wall clock, else the
+largest limit).  A backend without a work budget (e.g. ``local``) may run in one variant
+only; the other budgets' tables then show those runs and say where they come from.
 """
 
 from __future__ import annotations
@@ -159,15 +147,15 @@ def _row(scn: str, budget: str, ctrl: str, solver: str, g: Group | None, source:
             "supervisor_failures": int(np.nansum(g.values("supervisor_failures"))),
         })
     if off is not None:
-        row.update({
-            "offline_problems": int(off["problems"]), "offline_time_limit_s": _f(off["time_limit_s"]),
-            "j_over_best_j": _f(off["mean_fraction_of_best_J"]),
-            "share_proved": _f(off["share_proved"]), "median_own_gap": _f(off["median_own_gap"]),
-            "own_gap_problems": int(off["own_gap_problems"]),
-            "share_with_bound": _f(off["share_with_bound"]),
-            "offline_median_work": _f(off["median_work"]),
-        })
+        row.update({col: cast(off[key]) for col, (key, cast) in _OFFLINE.items()})
     return row
+
+
+_OFFLINE = {"offline_problems": ("problems", int), "offline_time_limit_s": ("time_limit_s", _f),
+            "j_over_best_j": ("mean_fraction_of_best_J", _f), "share_proved": ("share_proved", _f),
+            "median_own_gap": ("median_own_gap", _f), "own_gap_problems": ("own_gap_problems", int),
+            "share_with_bound": ("share_with_bound", _f), "offline_median_work": ("median_work", _f)}
+"""Offline columns of a table row: column -> (compare_summary.csv column, conversion)."""
 
 
 def _mean_ci_text(row: dict, key: str, fmt: str) -> str:

@@ -42,12 +42,8 @@ TABLE4 = "table4"
 
 @cache
 def claims_data(name: str) -> dict:
-    """The claims file ``name`` (``general`` or ``cases``) of the package."""
-    return package_yaml(name)
-
-
-def package_yaml(name: str) -> dict:
-    """The package data file ``claims/<name>.yaml``, read by the YAML 1.2 safe loader."""
+    """The package data file ``claims/<name>.yaml`` (``general``, ``cases``, ``deviations``),
+    read by the YAML 1.2 safe loader."""
     path = resources.files("saropt.studies").joinpath("claims", f"{name}.yaml")
     return load_yaml_text(path.read_text("utf-8"), f"claims/{name}.yaml")
 
@@ -73,7 +69,7 @@ def _mean(d: dict[int, float]) -> float:
     return float(v.mean()) if len(v) else float("nan")
 
 
-def _effect(paper: dict | None, kind: str, mean_b: float) -> float | None:
+def _effect(paper: dict | None, mean_b: float) -> float | None:
     """The paper's effect on the test's scale (see claims/general.yaml)."""
     if not paper:
         return None
@@ -86,7 +82,7 @@ def _effect(paper: dict | None, kind: str, mean_b: float) -> float | None:
     return float(paper["a"]) - float(paper["b"])
 
 
-def _margin(margin, kind: str, mean_b: float) -> float | None:
+def _margin(margin, mean_b: float) -> float | None:
     if margin is None:
         return None
     if isinstance(margin, dict):
@@ -123,8 +119,8 @@ class Evaluator:
         dup = ident in self.seen
         fam = CONSTANTS if const else self.seen.setdefault(ident, family)
         label = f"{metric}: {NAMES.get(a, a)} vs {b if const else NAMES.get(b, b)}"
-        c = compare(label, va, vb, expect, margin=_margin(spec.get("margin"), kind, mean_b),
-                    paper=_effect(spec.get("paper"), kind, mean_b), kind=kind, family=fam,
+        c = compare(label, va, vb, expect, margin=_margin(spec.get("margin"), mean_b),
+                    paper=_effect(spec.get("paper"), mean_b), kind=kind, family=fam,
                     reason=reason)
         return replace(c, ident=(sc.name, *ident), duplicate=dup and not const)
 
@@ -287,19 +283,13 @@ def all_claims(scenes: dict[str, Scene]) -> tuple[list[Claim], dict[str, list[Cl
 
 def write_claim_tables(rep: Path, claims: list[Claim], scenes: Iterable[Scene]) -> None:
     """Write claims.csv, comparisons.csv and outcomes.csv (the scenes' per-seed values)."""
-    claim_rows, comparison_rows = [], []
-    for c in claims:
-        claim_rows.append({"key": c.key, "where": c.where, "section": c.section, "paper": c.paper,
-                           "measured": c.measured, "verdict": c.verdict, "note": c.note,
-                           "comparisons": " | ".join(_part_text(p) for p in c.parts)})
-        for p in c.parts:
-            comparison_rows.append({
-                "key": c.key, "where": c.where, "comparison": p.label, "family": p.family,
-                "duplicate": int(p.duplicate), "n": p.n, "mean_a": p.mean_a, "mean_b": p.mean_b,
-                "kind": p.kind, "expect": p.expect, "margin": p.margin, "paper_effect": p.paper,
-                "diff": p.diff, "ci_low": p.ci[0], "ci_high": p.ci[1], "p": p.p, "p_holm": p.p_adj,
-                "detectable_80": p.mde, "verdict": comparison_verdict(p), "why": disagreement(p),
-                "not_tested": p.reason})
+    claim_rows = [dict(vars(c), comparisons=" | ".join(_part_text(p) for p in c.parts))
+                  for c in claims]
+    comparison_rows = [dict(vars(p), key=c.key, where=c.where, comparison=p.label,
+                            duplicate=int(p.duplicate), paper_effect=p.paper, ci_low=p.ci[0],
+                            ci_high=p.ci[1], p_holm=p.p_adj, detectable_80=p.mde,
+                            verdict=comparison_verdict(p), why=disagreement(p), not_tested=p.reason)
+                       for c in claims for p in c.parts]
     write_table(rep / "claims.csv", claim_rows, CLAIM_COLUMNS)
     write_table(rep / "comparisons.csv", comparison_rows, COMPARISON_COLUMNS)
     rows, cols = outcome_rows(scenes)

@@ -36,11 +36,11 @@ class Deviation:
 
 
 def _load() -> tuple[Deviation, ...]:
-    from saropt.studies.claims import package_yaml
+    from saropt.studies.claims import claims_data
 
     fill = {"max_evaluations": PAPER_MAX_EVALUATIONS}
     return tuple(Deviation(**{k: str(v).format(**fill) for k, v in e.items()})
-                 for e in package_yaml("deviations")["deviations"])
+                 for e in claims_data("deviations")["deviations"])
 
 
 DEVIATIONS: tuple[Deviation, ...] = _load()

@@ -122,11 +122,6 @@ class Group:
         return np.array([r.value(column) for r in self.runs])
 
     @property
-    def steps(self) -> int:
-        """The shortest run length of the group."""
-        return min(int(r.row["steps"]) for r in self.runs)
-
-    @property
     def profile(self) -> str:
         """The scenario profile the group's runs were made with (``saropt`` if none was named)."""
         return str(self.runs[0].scenario_data.get("profile", "saropt"))

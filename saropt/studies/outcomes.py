@@ -75,10 +75,6 @@ class Scene:
     def of(self, controller: str, metric: str) -> dict[int, float]:
         return {s: v.get(metric, float("nan")) for s, v in self.values.get(controller, {}).items()}
 
-    @property
-    def controllers(self) -> list[str]:
-        return list(self.values)
-
     def varies(self, controllers: Iterable[str] | None = None) -> bool:
         """Whether any of ``controllers`` (default: all) has runs that differ between seeds."""
         for c in controllers or self.values:

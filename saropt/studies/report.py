@@ -185,14 +185,9 @@ def _write_report(d: Path, rep: Path, status: StudyStatus, info: dict) -> Path:
         md_value, value_csvs = _value_section(d, rep, groups, info)
         md += md_value
     fold_faults(scenes, {scn: sg[0].runs[0].scenario_data for scn, sg in by_scn.items()})
-    claims, general_by_scn = all_claims(scenes)
-    write_claim_tables(rep, claims, scenes.values())
-    head += [RULE, ""]
-    head += glance_md(claims, seeds)
-    md += claims_md(claims, scenes)
-    md += across_md(general_by_scn)
-    profiles = list(dict.fromkeys(g.profile for g in groups))
-    md += deviations_markdown(profiles)
+    top, tail = _judged(rep, scenes, seeds, list(dict.fromkeys(g.profile for g in groups)))
+    head += top
+    md += tail
     md += ["## Files", "", "Tables: " + ", ".join(f"[`{n}.csv`]({n}.csv)" for n in tables) +
            ", [`claims.csv`](claims.csv), [`comparisons.csv`](comparisons.csv), "
            "[`outcomes.csv`](outcomes.csv)" +
@@ -200,6 +195,17 @@ def _write_report(d: Path, rep: Path, status: StudyStatus, info: dict) -> Path:
     path = rep / "report.md"
     atomic_write_bytes(path, "\n".join(head + md).encode())
     return path
+
+
+def _judged(rep: Path, scenes: dict[str, Scene], seeds: list[int],
+            profiles: list[str]) -> tuple[list[str], list[str]]:
+    """Judge the claims of ``scenes`` and write their tables: the markdown at the top of
+    report.md (the rule, verdicts at a glance) and at its end (claims, across scenarios,
+    deviations)."""
+    claims, general = all_claims(scenes)
+    write_claim_tables(rep, claims, scenes.values())
+    return ([RULE, "", *glance_md(claims, seeds)],
+            [*claims_md(claims, scenes), *across_md(general), *deviations_markdown(profiles)])
 
 
 def _scenarios_md(rep: Path, study_name: str, groups: list[agg.Group], colours: dict[str, str],
@@ -496,22 +502,18 @@ def rejudge(d: Path, info: dict) -> Path:
     scenes = scenes_of(d, rep, info)
     for sc in scenes.values():
         add_ranks(sc.values)
-    claims, general = all_claims(scenes)
-    write_claim_tables(rep, claims, scenes.values())
+    seeds = sorted({s for sc in scenes.values() for rows in sc.values.values() for s in rows})
+    top, tail = _judged(rep, scenes, seeds, list(dict.fromkeys(sc.profile for sc in scenes.values())))
     old = (rep / "report.md").read_text(encoding="utf-8")
     head = old[:old.index(RULE_MARK)] if RULE_MARK in old else old[:old.find(SCENARIO_MARK) + 1]
     body = old[old.index(SCENARIO_MARK) + 1:old.index(CLAIMS_MARK) + 1] if (
         SCENARIO_MARK in old and CLAIMS_MARK in old) else ""
     body = _with_measures(d, rep, body)
-    seeds = sorted({s for sc in scenes.values() for rows in sc.values.values() for s in rows})
     note = [("*The run folders of this study are not kept: the claims below were judged again from "
              "the stored tables (results.csv, detections.csv, certainty_over_time.csv, the "
              "case_stories CSVs) by the rule above; the scenario sections are those written from "
              "the run folders.*"), ""]
-    md = [head.rstrip("\n"), "", RULE, "", *glance_md(claims, seeds), *note, body.rstrip("\n"), ""]
-    md += claims_md(claims, scenes)
-    md += across_md(general)
-    md += deviations_markdown(list(dict.fromkeys(sc.profile for sc in scenes.values())))
+    md = [head.rstrip("\n"), "", *top, *note, body.rstrip("\n"), "", *tail]
     files = old[old.index("\n## Files"):] if "\n## Files" in old else ""
     if "outcomes.csv" not in files:
         files = files.replace(", [`comparisons.csv`](comparisons.csv)",

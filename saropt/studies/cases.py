@@ -126,16 +126,8 @@ def case_victims(run: RunData) -> list[CaseVictim]:
 
 def case_rows(scenario: str, groups: list[Group]) -> list[dict]:
     """The detection table of a case, one row per (label, victim)."""
-    rows = []
-    for g in groups:
-        run = representative(g)
-        for cv in case_victims(run):
-            rows.append({"scenario": scenario, "label": g.label, "seed": run.seed,
-                         "victim": f"v{cv.index + 1}", "initial_health": cv.initial_health,
-                         "health_at_end": cv.health_at_end, "visits": cv.visits,
-                         "detection_step": cv.detection_step,
-                         "health_at_detection": cv.health_at_detection, "detected_by": cv.detected_by})
-    return rows
+    return [dict(vars(cv), scenario=scenario, label=g.label, seed=run.seed, victim=f"v{cv.index + 1}")
+            for g in groups for run in [representative(g)] for cv in case_victims(run)]
 
 
 def _panel(ax, run: RunData, label: str) -> object:

@@ -75,13 +75,11 @@ def read_summary(study_dir: Path) -> tuple[dict[tuple[str, str], dict], dict | N
         return {}, None
     with open(Path(study_dir) / OFFLINE_DIR / SUMMARY_FILE, encoding="utf-8", newline="") as fh:
         rows = list(csv.DictReader(fh))
+    limit = lambda r: float(r["time_limit_s"]) if r["time_limit_s"] else float("inf")  # noqa: E731
     out: dict[tuple[str, str], dict] = {}
     for r in rows:
         key = (r["solver"], r["budget"])
-        limit = float(r["time_limit_s"]) if r["time_limit_s"] else float("inf")
-        have = out.get(key)
-        have_limit = (float(have["time_limit_s"]) if have and have["time_limit_s"] else float("inf"))
-        if have is None or limit >= have_limit:
+        if key not in out or limit(r) >= limit(out[key]):
             out[key] = r
     return out, info
 
@@ -126,22 +124,21 @@ def value_tables(study_dir: Path, groups: list[Group], info: dict) -> dict[str, 
     return tables
 
 
+def _with_ci(key: str, x: np.ndarray) -> dict:
+    lo, hi = mean_ci(x)
+    return {f"{key}_mean": float(np.nanmean(x)), f"{key}_ci_low": lo, f"{key}_ci_high": hi}
+
+
 def _row(scn: str, budget: str, ctrl: str, solver: str, g: Group | None, source: str,
          off: dict | None) -> dict:
     row: dict = {"scenario": scn, "budget": budget, "controller": ctrl, "solver": solver}
     if g is not None:
-        final = g.values("final_certainty_percent")
-        alive = g.values("victims_found_alive")
         calls = g.values("supervisor_calls")
-        lo, hi = mean_ci(final)
-        alo, ahi = mean_ci(alive)
         row.update({
             "closed_loop_from": source, "runs": len(g.runs),
             "runs_with_calls": int(np.sum(calls > 0)),
-            "final_certainty_mean": float(np.nanmean(final)), "final_certainty_ci_low": lo,
-            "final_certainty_ci_high": hi,
-            "found_alive_mean": float(np.nanmean(alive)), "found_alive_ci_low": alo,
-            "found_alive_ci_high": ahi,
+            **_with_ci("final_certainty", g.values("final_certainty_percent")),
+            **_with_ci("found_alive", g.values("victims_found_alive")),
             "mean_decision_time_s": float(np.nanmean(g.values("mean_decision_time_s"))),
             "supervisor_calls": int(np.nansum(calls)),
             "supervisor_failures": int(np.nansum(g.values("supervisor_failures"))),

@@ -25,8 +25,8 @@ from scipy.stats import rankdata
 
 from saropt.metrics import RISE_LEVELS
 
-__all__ = ["METRICS", "Scene", "fold_faults", "outcome_rows", "pool_layouts", "run_values", "scene_from_groups",
-           "scenes_from_tables"]
+__all__ = ["METRICS", "Scene", "fold_faults", "outcome_rows", "pool_layouts", "run_values",
+           "scene_from_groups", "scenes_from_tables"]
 
 METRICS = ("final", *(f"r{lvl}" for lvl in RISE_LEVELS), "found", "deceased", "conflicts",
            "decision_time", "detection_step", "detection_health", "rank")
@@ -74,10 +74,6 @@ class Scene:
 
     def of(self, controller: str, metric: str) -> dict[int, float]:
         return {s: v.get(metric, float("nan")) for s, v in self.values.get(controller, {}).items()}
-
-    @property
-    def controllers(self) -> list[str]:
-        return list(self.values)
 
     def varies(self, controllers: Iterable[str] | None = None) -> bool:
         """Whether any of ``controllers`` (default: all) has runs that differ between seeds."""

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from saropt.output import manifest_problems
 from saropt.studies.report import write_report
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -83,3 +84,15 @@ def test_rejudged_ranks_are_ranks_within_each_scenario(name):
     for key, ranks in groups.items():
         k = len(ranks)
         assert sum(ranks) == pytest.approx(k * (k + 1) / 2, abs=1e-4), key
+
+
+@pytest.mark.parametrize("name", sorted(str(p.parent.relative_to(RESULTS))
+                                        for p in RESULTS.rglob("manifest.json")))
+def test_a_committed_manifest_matches_its_files(name):
+    """A committed folder that carries a manifest lists its files as they are."""
+    assert manifest_problems(RESULTS / name) == []
+
+
+def test_rendering_a_folder_again_keeps_its_manifest_true(tmp_path, monkeypatch):
+    committed, written = _render("cases/case1_layouts", tmp_path, monkeypatch)
+    assert manifest_problems(written) == []

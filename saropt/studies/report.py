@@ -23,7 +23,7 @@ import numpy as np
 
 from saropt.errors import InputError
 from saropt.metrics import RISE_LEVELS
-from saropt.output import StagedFolder, atomic_write_bytes
+from saropt.output import MANIFEST_FILE, StagedFolder, atomic_write_bytes, write_manifest
 from saropt.studies import aggregate as agg
 from saropt.studies.cases import (CASE_COLUMNS, case_number, case_paths_figure, case_rows, is_case,
                                   pair_keys, story_keys, story_predicates, story_rows, table6_rows)
@@ -522,4 +522,6 @@ def rejudge(d: Path, info: dict) -> Path:
     text = "\n".join(md) + files
     path = rep / "report.md"
     atomic_write_bytes(path, text.encode())
+    if (rep / MANIFEST_FILE).is_file():
+        write_manifest(rep)  # the folder's checksums, of the files as they now are
     return path

@@ -36,7 +36,7 @@ from saropt.world.sensor import stencil
 from saropt.world.victims import _BITS, _PICK, _THRESHOLDS, health_step
 from saropt.world.grid import NEIGHBOURS
 
-__all__ = ["BatchWorld", "StepArrays"]
+__all__ = ["BatchWorld", "StepArrays", "joined_stencils", "stencil_rows"]
 
 
 class StepArrays:
@@ -109,6 +109,35 @@ def _field_tables(sim: Simulation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         table[i, :, :len(st.dx)] = np.where(ok, x * ly + y, size)
         sigma[i, :len(st.dx)] = st.sigma
     return table, sigma, (table < size).sum(axis=2)
+
+
+def joined_stencils(sim: Simulation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The robots' stencils joined (:func:`saropt.world.sensor.stencil`, the order of the
+    field tables): offsets ``(2, K)`` (dx, dy), sigma_i ``(K,)``, robot i's part from
+    ``starts[i]`` to ``starts[i + 1]``."""
+    sts = [stencil(float(s.radius), float(s.eta)) for s in sim.sensors]
+    offsets = np.ascontiguousarray(np.concatenate([np.stack([st.dx, st.dy]) for st in sts],
+                                                  axis=1), dtype=np.int64)
+    starts = np.zeros(len(sts) + 1, dtype=np.int64)
+    np.cumsum([len(st.dx) for st in sts], out=starts[1:])
+    return offsets, np.concatenate([st.sigma for st in sts]).astype(np.float64), starts
+
+
+def stencil_rows(offsets: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The joined stencils (``offsets`` ``(2, K)``, robot i's from ``starts[i]``) as runs of
+    cells along y for :func:`saropt.env.kernels.scan_rows` (and :func:`saropt.env.kernels.scan_runs`): ``(4, R)`` (dx, the first dy,
+    the length, the index of the run's first cell) in stencil order, and robot i's runs
+    from ``starts[i]``: a new run wherever dx changes, dy does not step by 1, or a robot's
+    stencil starts."""
+    dx, dy = offsets
+    k = np.arange(offsets.shape[1])
+    new = np.ones(len(k), dtype=bool)
+    new[1:] = (dx[1:] != dx[:-1]) | (dy[1:] != dy[:-1] + 1)
+    new[starts[:-1][starts[:-1] < len(k)]] = True
+    first = np.flatnonzero(new)
+    length = np.diff(np.append(first, len(k)))
+    rows = np.ascontiguousarray(np.stack([dx[first], dy[first], length, first]), dtype=np.int64)
+    return rows, np.searchsorted(first, starts).astype(np.int64)
 
 
 class BatchWorld:
@@ -188,9 +217,12 @@ class BatchWorld:
             self._walk_options = np.ascontiguousarray(np.roll(self._geo, -1, axis=1))
             self._walk_steps = self._walk_step.astype(np.int64)
             self._model = np.array(self._health_model)
-            self._field_sigma = sigma
+            offsets, sigmas, starts = joined_stencils(self.sim)
+            self._stencils = (*stencil_rows(offsets, starts), sigmas)
             span = (len(self._inside) // n - 1) // 2
-            self._lookup = (self._bordered, self._inside, span, 2 * span + 1)
+            self._lookup = (self._bordered, self._inside, span, 2 * span + 1, lx, ly)
+            self._no_windows = np.zeros((0, 1, 1, 1, 1), dtype=np.float32)
+            self._no_chan = np.full(5, -1, dtype=np.int64)
 
     # ------------------------------------------------------------------ worlds at step 0
     def reset_worlds(self, worlds, seeds) -> None:
@@ -238,11 +270,14 @@ class BatchWorld:
         return ~self.obstacles.reshape(-1)[self._geo[self.cells] + self._goff]
 
     # ------------------------------------------------------------------ one step of every world
-    def step_all(self, moves: np.ndarray) -> StepArrays:
+    def step_all(self, moves: np.ndarray, windows: tuple | None = None) -> StepArrays:
         """Every world one step with ``moves`` ``(B, N)`` (indices into
-        :data:`saropt.simulation.MOVES`, checked by the caller)."""
+        :data:`saropt.simulation.MOVES`, checked by the caller).  With the kernels,
+        ``windows`` = ``(out, chan)`` also cuts every world's egocentric windows after its
+        step into ``out`` ``(B, N, C, W, W)`` float32 (every entry written; ``chan`` the channel
+        indices of :func:`saropt.env.kernels.windows`)."""
         if self.kernels is not None:
-            return self._step_compiled(moves)
+            return self._step_compiled(moves, windows)
         nxt = self._geo[self.cells, moves]                            # (B, N)
         illegal = self.obstacles.reshape(-1)[nxt + self._woff]
         self.cells = np.where(illegal, self.cells, nxt)
@@ -258,35 +293,30 @@ class BatchWorld:
             bonus = np.zeros((self.b, self.n), dtype=np.int64)
         return StepArrays(illegal, gain, bonus)
 
-    def _step_compiled(self, moves: np.ndarray) -> StepArrays:
+    def _step_compiled(self, moves: np.ndarray, windows: tuple | None) -> StepArrays:
         """:meth:`step_all` by :func:`saropt.env.kernels.batch_step` (the walk's numbers drawn
         here, as :meth:`_walk` draws them)."""
         self.step += 1
         if self.v:
             self._draw()
-            if self._aligned is not None:
-                k = self._aligned
-                go, u = self._go[:, k], self._draws[:, k, :, 1]
-                self._aligned = k + 1
-            else:
-                rows = np.arange(self.b)
-                go, u = self._go[rows, self._drawn], self._draws[rows, self._drawn, :, 1]
-            self._drawn += 1
-        else:
-            go, u = self._go[:, 0], self._draws[:, 0, :, 1]
         b, n = self.b, self.n
         cells, illegal = np.empty((b, n), dtype=self.cells.dtype), np.empty((b, n), dtype=bool)
         gain, bonus = np.empty((b, n)), np.zeros((b, n), dtype=np.int64)
         health = np.empty_like(self.health)
         self.kernels.batch_step(
             np.ascontiguousarray(moves, dtype=np.int64), self.cells, self._geo,
-            (self.obstacles, self.global_z, self.local_z, self.occupancy), self._field,
-            self._field_sigma, self.track_global,
-            (self.victim_cells, self._free, self._walk_options, self._walk_steps,
-             np.ascontiguousarray(go), np.ascontiguousarray(u), _THRESHOLDS),
+            (self.obstacles, self.global_z, self.local_z, self.occupancy), self._stencils,
+            self.track_global,
+            (self.victim_cells, self._free, self._walk_options, self._walk_steps, self._go,
+             self._draws, self._drawn, _THRESHOLDS),
             self.health, self._model, self._frozen, self._freeze,
             (self.seen_cell, self.seen_health, self.seen_step, self.known, self.visited),
-            self.found, self.step, self._lookup, cells, illegal, gain, bonus, health)
+            self.found, self.step, self._lookup, cells, illegal, gain, bonus, health,
+            *((self._no_chan, self._no_windows) if windows is None else windows))
+        if self.v:
+            self._drawn += 1
+            if self._aligned is not None:
+                self._aligned += 1
         self.cells = cells
         if self.v:
             self.health = health

@@ -18,13 +18,12 @@ import numpy as np
 from saropt.errors import InputError
 from saropt.extras import install_line, missing_modules
 from saropt.simulation import Simulation, StepResult
-from saropt.world.sensor import stencil
+from saropt.env.batch import joined_stencils, stencil_rows
 from saropt.world.victims import _THRESHOLDS
 
 __all__ = ["CompiledStep", "load_kernels"]
 
-_NO_GO = np.zeros(0, dtype=bool)                 # the walk's rows of a world without victims
-_NO_Q = np.zeros(0, dtype=np.int64)
+_OUT_BLOCK = 8                                   # steps of outputs allocated at once
 _NO_CELLS = np.zeros(0, dtype=np.intp)
 _NO_CELLS.setflags(write=False)
 
@@ -53,12 +52,14 @@ class CompiledStep:
                              dtype=np.int64)
         self.radius = radius
         self.shape = None if radius is None else (len(channels), 2 * radius + 1, 2 * radius + 1)
-        self._ep: tuple | None = None               # see _episode
-        self._ep_know = None
-        self._offsets: np.ndarray | None = None     # see _stencils
-        self._old = 0                               # the last fields' length (step_windows)
+        self._ep_know = None                        # the knowledge of the episode, see _episode
+        self._old_at = self.k.OLD
+        self._call = self._cells = self._frozen = None  # see _checked_call
+        self._calls: dict[tuple, object] = {}
+        self._out_row = _OUT_BLOCK                      # see _new_outputs
+        self._offsets: np.ndarray | None = None     # the stencils, see _episode
         self._empty: list[StepResult] = []          # see _nothing
-        self._moves: np.ndarray | None = None       # see _moves_of
+        self._moves: np.ndarray | None = None       # the moves' buffer, see _episode
         self._out_shape = None                      # the windows' (N, C, W, W), see _episode
 
     def step_moves(self, sim: Simulation, moves: list[int]) -> tuple[StepResult, np.ndarray, np.ndarray]:
@@ -74,7 +75,7 @@ class CompiledStep:
         sim._legal_now = None
         gain = self._scan(sim)
         health = sim.victim_health
-        self._walk(sim, health.astype(bool))
+        self._walk(sim, health)
         sim._victim_positions = None
         stepped = self._health_next(sim)
         if sim.found:
@@ -103,7 +104,7 @@ class CompiledStep:
         know.new_obstacles = new[:learnt]
         return gain
 
-    def _walk(self, sim: Simulation, alive: np.ndarray) -> None:
+    def _walk(self, sim: Simulation, health: np.ndarray) -> None:
         """The victims' walk step (:meth:`saropt.world.victims.VictimWalk.step`): the same
         blocks of draws from the walk's generator, the moves by the kernel."""
         w = sim._walk
@@ -111,12 +112,10 @@ class CompiledStep:
         if k == len(w._go):
             if not len(w.cells):
                 return
-            draws = w.rng.random((w._block, len(w.cells), 2))
-            w._go = draws[..., 0] >= w.stay
-            w._q = _THRESHOLDS.searchsorted(draws[..., 1], "right") * 256
+            self._draw(w)
             k = 0
         w._drawn = k + 1
-        self.k.walk(w.cells, w._free, w._options, w._step, w._go[k], w._q[k], alive)
+        self.k.walk(w.cells, w._free, w._options, w._step, w._go[k], w._q[k], health)
 
     def _perceive(self, sim: Simulation) -> StepResult:
         """Steps 4-5 (:meth:`saropt.simulation.Simulation._detect_and_perceive`): V_i by the
@@ -140,41 +139,110 @@ class CompiledStep:
         (:func:`saropt.env.kernels.step_windows`): ``(result, illegal, gain, windows)``.
         It leaves ``knowledge.last_scan`` None and ``knowledge.new_obstacles`` empty (as
         :meth:`saropt.world.maps.Knowledge.scan_reference` does)."""
-        ep = self._episode(sim)
-        w = sim._walk
-        if len(w.cells):
-            k = w._drawn
-            if k == len(w._go):
-                draws = w.rng.random((w._block, len(w.cells), 2))
-                w._go = draws[..., 0] >= w.stay
-                w._q = _THRESHOLDS.searchsorted(draws[..., 1], "right") * 256
-                k = 0
-            w._drawn = k + 1
-            walkers = (*ep[3], w._go[k], w._q[k])
-        else:
-            walkers = (*ep[3], _NO_GO, _NO_Q)
-        now = sim.victim_health
-        stepped = self._health_next(sim)
-        k = sim.step_count = sim.step_count + 1
-        n = len(moves)
-        cells, illegal, gain = np.empty(n, dtype=np.int64), np.empty(n, dtype=bool), np.empty(n)
-        out = np.zeros(self._out_shape, dtype=np.float32)
-        length, m = self.k.step_windows(
-            self._moves_of(moves), sim._cells, ep[0], self._offsets, self._sigmas,
-            self._starts, ep[5], ep[6], ep[1], ep[2], self._old, walkers,
-            (now, stepped, sim._frozen, bool(sim.found)), k, ep[4], self.chan,
-            cells, illegal, gain, out)
-        self._old = length
         know = sim.knowledge
-        know._field_cells = ep[2][:length]
+        if know is not self._ep_know or sim._cells is not self._cells:
+            self._episode(sim)          # a new episode, or a step not made here: from the sim
+        w, h = sim._walk, sim._health
+        row = w._drawn
+        if self._nv:                                    # victims: the walk's row of draws
+            if row == len(w._go):
+                self._draw(w)
+                row = 0
+            w._drawn = row + 1
+        hrow = h._k
+        if hrow == len(h._rows):
+            self._health_block(sim)
+            hrow = 0
+        h._k = hrow + 1
+        k = sim.step_count = sim.step_count + 1
+        buf = self._moves
+        buf[:] = moves
+        at = self._out_row
+        if at == _OUT_BLOCK:
+            self._new_outputs()
+            at = 0
+        self._out_row = at + 1
+        outputs = self._outputs
+        cells, illegal, gain, out = outputs[0][at], outputs[1][at], outputs[2][at], outputs[3][at]
+        pack, hrows = self._pack, self._hrows
+        call = self._call
+        if call is None or sim._frozen is not self._frozen:
+            call = self._checked_call(sim)
+        m = call(pack, buf, sim._cells, *self._maps, w._go, w._q, row, hrows, hrow, sim._frozen,
+                 bool(sim.found), *self._records, k, cells, illegal, gain, out)
+        self._cells = cells
+        know._field_cells = self._own[:pack[self._old_at]]
         know.last_scan, know.new_obstacles = None, _NO_CELLS
         sim._cells, sim._cell_list = cells, cells.tolist()
         sim._positions = sim._legal_now = sim._victim_positions = None
-        sim.victim_health = stepped
-        if not m:
-            return self._nothing(k), illegal, gain, out
-        pairs = ep[4][5]
-        return sim._detect(k, pairs[:m, 0], pairs[:m, 1]), illegal, gain, out
+        sim.victim_health = hrows[hrow + 1]
+        if m:
+            pairs = self._pairs
+            return sim._detect(k, pairs[:m, 0], pairs[:m, 1]), illegal, gain, out
+        empty = self._empty
+        return (empty[k] if k < len(empty) else self._nothing(k)), illegal, gain, out
+
+    def _new_outputs(self) -> None:
+        """The outputs of the next :data:`_OUT_BLOCK` steps, one row a step (a row is never
+        written again, so each step's cells, illegal moves, gains and windows are new
+        arrays, without an allocation per step): ``(block, N)`` int64, bool, float64 and
+        ``(block, N, C, W, W)`` float32."""
+        n = self._n
+        self._outputs = (np.empty((_OUT_BLOCK, n), dtype=np.int64),
+                         np.empty((_OUT_BLOCK, n), dtype=bool), np.empty((_OUT_BLOCK, n)),
+                         np.empty((_OUT_BLOCK, *self._out_shape), dtype=np.float32))
+        self._out_row = 0
+
+    def _checked_call(self, sim: Simulation):
+        """The kernel :func:`saropt.env.kernels.step_windows` to call for this step: its
+        dispatcher (which checks the arguments' types), and for the next steps its compiled
+        function for these types (numba's ``get_overload``: no type dispatch, which is a
+        good part of a call's cost).  The next steps pass arrays of the same types: this
+        object's own (the moves, the outputs, the walk's draws, the health rows, the
+        tables), the episode's maps and records (the same arrays), ``sim._cells`` the last
+        step's output (int64) and ``sim._frozen`` the episode's; :meth:`step_windows` comes
+        back here when ``sim._frozen`` is another array, and after :meth:`_episode` (a new
+        episode, or a step of the simulation not made by :meth:`step_windows`).  The
+        types are looked up once per kind of the simulation's arrays (dtype, dimensions,
+        layout, flags)."""
+        kernel = self.k.step_windows
+        theirs = (sim._frozen, *self._maps, *self._records)
+        kind = tuple((a.dtype, a.ndim, a.flags.c_contiguous, a.flags.writeable, a.flags.aligned)
+                     for a in theirs)
+        call = self._calls.get(kind)
+        if call is None:
+            n = self._n
+            w = sim._walk
+            sample = (self._pack, self._moves, np.empty(n, dtype=np.int64), *self._maps,
+                      w._go, w._q, 0, self._hrows, 0, sim._frozen, False, *self._records, 0,
+                      np.empty(n, dtype=np.int64), np.empty(n, dtype=bool), np.empty(n),
+                      np.empty(self._out_shape, np.float32))
+            types = tuple(kernel.typeof_pyval(a) for a in sample)
+            if types not in kernel.overloads:
+                kernel.compile(types)
+            call = self._calls[kind] = kernel.get_overload(types)
+        self._call, self._frozen = call, sim._frozen
+        return kernel
+
+    def _draw(self, w) -> None:
+        """The walk's next block of draws (:meth:`saropt.world.victims.VictimWalk.step`: the
+        same numbers, the same state left in the walk; ``go`` and ``q`` by
+        :func:`saropt.env.kernels.walk_draws`)."""
+        draws = w.rng.random((w._block, len(w.cells), 2))
+        w._go = np.empty(draws.shape[:2], dtype=bool)
+        w._q = np.empty(draws.shape[:2], dtype=np.int64)
+        self.k.walk_draws(draws, w.stay, _THRESHOLDS, w._go, w._q)
+
+    def _health_block(self, sim: Simulation) -> None:
+        """The health trajectory's next block by :func:`saropt.env.kernels.health_block`
+        (the numbers and the state :meth:`saropt.world.victims.HealthTrajectory.next`
+        leaves), in ``_hrows`` ``(block + 1, V)``: row 0 the health now, then the block
+        (the trajectory's rows)."""
+        h = sim._health
+        rows = self._hrows = np.empty((h._block + 1, len(h._last)))
+        rows[0] = sim.victim_health
+        self.k.health_block(h._last, self._model, rows[1:])
+        h._rows, h._last = rows[1:], rows[-1].copy()
 
     def _health_next(self, sim: Simulation) -> np.ndarray:
         """``sim._health.next()`` with the trajectory's next block by the kernel
@@ -190,14 +258,6 @@ class CompiledStep:
         h._k = k + 1
         return h._rows[k]
 
-    def _moves_of(self, moves: list[int]) -> np.ndarray:
-        """``moves`` in an int64 buffer rewritten at every step (the kernel only reads it)."""
-        buf = self._moves
-        if buf is None or len(buf) != len(moves):
-            buf = self._moves = np.empty(len(moves), dtype=np.int64)
-        buf[:] = moves
-        return buf
-
     def _nothing(self, k: int) -> StepResult:
         """``StepResult(k, (), ())``, the result of a step without detections (immutable:
         made once per step number and shared)."""
@@ -206,49 +266,65 @@ class CompiledStep:
             empty.append(StepResult(len(empty), (), ()))
         return empty[k]
 
-    def _episode(self, sim: Simulation) -> tuple:
-        """What :meth:`step_windows` passes unchanged through an episode (kept until the
-        simulation's knowledge is replaced by a reset): the move tables, the flat maps,
-        the fields' cells, the walk's arrays and the victim records."""
+    def _episode(self, sim: Simulation) -> None:
+        """What :meth:`step_windows` passes unchanged through an episode, from the
+        simulation's state (made again on a new episode, or after a step of the simulation
+        not made by :meth:`step_windows`): ``_maps`` the flat maps and the walk's arrays,
+        ``_records`` the victim records, ``_nv`` the number of victims, ``_hrows`` the
+        health rows, and ``_pack``, the kernel's tables
+        (:func:`saropt.env.kernels.step_windows`)."""
         know = sim.knowledge
-        if self._ep is not None and self._ep_know is know:
-            return self._ep
         if self._offsets is None:
-            self._stencils(sim)
+            self._offsets, self._sigmas, self._starts = joined_stencils(sim)
+            self._rows, self._row_starts = stencil_rows(self._offsets, self._starts)
+            self._n = sim.n_robots
             self._out_shape = (sim.n_robots, *self.shape)
-        tables = np.stack([sim._next_by_move, sim._illegal_by_move]).astype(np.int64)
-        maps = (know._global_flat, know._local_flat, know._field, know._obstacles_flat,
-                know._occupancy_flat)
-        own = np.empty(int(self._starts[-1]), dtype=np.int64)
-        self._old = len(know._field_cells)
-        own[:self._old] = know._field_cells
+            self._moves = np.empty(sim.n_robots, dtype=np.int64)
         w = sim._walk
-        walk = (w.cells, w._free, w._options, w._step.astype(np.int64))
         nv = len(w.cells)
         if nv != know.local_known.shape[1]:
             know._size_victims(nv)
-        pairs = np.empty((sim.n_robots * nv, 2), dtype=np.int64)
-        records = (know.seen_cell, know.seen_health, know.seen_step, know.local_known,
-                   know.visited_mask, pairs)
+        k = int(self._starts[-1])
+        parts = [np.concatenate([sim._next_by_move, sim._illegal_by_move]),
+                 know._obstacles_flat, w._options.reshape(-1), w._step,
+                 self._rows.reshape(-1), self._sigmas.view(np.int64), self._row_starts, self.chan,
+                 np.zeros(k, dtype=np.int64), np.zeros(2 * sim.n_robots * nv, dtype=np.int64)]
+        ends = np.cumsum([self.k.HEADER] + [len(p) for p in parts])
+        pack = self._pack = np.zeros(ends[-1], dtype=np.int64)
+        pack[:len(ends)] = ends
+        for p, lo, hi in zip(parts, ends[:-1], ends[1:]):
+            pack[lo:hi] = p
         lx, ly = sim.shape
-        self._ep, self._ep_know = (tables, maps, own, walk, records, lx, ly), know
-        return self._ep
-
-    def _stencils(self, sim: Simulation) -> None:
-        """The robots' stencils joined: offsets ``(2, K)``, sigma_i ``(K,)``, robot i's part
-        from ``starts[i]`` (:func:`saropt.world.sensor.stencil`, the order of the plans)."""
-        sts = [stencil(float(s.radius), float(s.eta)) for s in sim.sensors]
-        self._offsets = np.ascontiguousarray(
-            np.concatenate([np.stack([st.dx, st.dy]) for st in sts], axis=1), dtype=np.int64)
-        self._sigmas = np.concatenate([st.sigma for st in sts])
-        self._starts = np.zeros(len(sts) + 1, dtype=np.int64)
-        np.cumsum([len(st.dx) for st in sts], out=self._starts[1:])
+        pack[self.k.LX], pack[self.k.LY], pack[self.k.RADIUS] = lx, ly, self.radius
+        self._own = pack[pack[self.k.OWN]:pack[self.k.PAIRS]]
+        self._pairs = pack[pack[self.k.PAIRS]:pack[self.k.END]].reshape(sim.n_robots * nv, 2)
+        old = len(know._field_cells)
+        self._own[:old] = know._field_cells
+        pack[self.k.OLD] = old
+        if not len(w._go):                              # no block drawn yet: empty, typed
+            w._go, w._q = np.zeros((0, nv), dtype=bool), np.zeros((0, nv), dtype=np.int64)
+        else:                                           # the types _draw gives them
+            w._go = np.ascontiguousarray(w._go, dtype=bool)
+            w._q = np.ascontiguousarray(w._q, dtype=np.int64)
+        h = sim._health
+        self._model = np.array(h.model)
+        self._hrows = np.empty((1, nv))
+        if len(h._rows):                                # the health's block computed already
+            self._hrows = np.concatenate([sim.victim_health[None], h._rows])
+            self._hrows[h._k] = sim.victim_health       # the row of now
+            h._rows = self._hrows[1:]
+        self._maps = (know._global_flat, know._local_flat, know._field, know._occupancy_flat,
+                      w.cells, w._free)
+        self._records = (know.seen_cell, know.seen_health, know.seen_step, know.local_known,
+                         know.visited_mask)
+        self._nv, self._ep_know = nv, know
+        self._call = None                               # see _checked_call
 
     def windows(self, sim: Simulation) -> np.ndarray:
         """The egocentric windows ``(N, C, W, W)`` float32 of the simulation now (a new
         array), as :meth:`saropt.env.egocentric.EgoWindow.observe`."""
         know = sim.knowledge
-        out = np.zeros((sim.n_robots, *self.shape), dtype=np.float32)
+        out = np.empty((sim.n_robots, *self.shape), dtype=np.float32)
         lx, ly = sim.shape
         self.k.windows(sim._cells, know._local_flat.reshape(sim.n_robots, -1),
                        know._occupancy_flat, know.local_known,

@@ -189,22 +189,11 @@ class EnvCore:
         else:
             result, illegal = sim.step_moves(moves, check)
             gain = None
-        r = self._reward
-        gain = self._gain(gain if self._own_scope else None)
-        rewards = gain if self._unit_weight else r.certainty_weight * gain
-        if result.newly_found and r.victim_bonus:
-            for d in result.detections:
-                if d.victim in result.newly_found and d.health > 0:
-                    rewards[d.robot] += r.victim_bonus
-        if self._penalty:
-            rewards -= r.illegal_move_penalty * illegal
+        rewards, terminated, truncated = self._outcome(gain, result, illegal)
         if self._compiled is not None and self.ego is not None:
             self._obs_know = None                      # windows by the kernel; buffer rebuilt if asked
         else:
             self._update()
-        nv = len(sim.victim_health)
-        terminated = bool(self._end_when_found and nv and len(sim.found) == nv)
-        truncated = sim.step_count >= self.max_steps and not terminated
         return rewards, terminated, truncated, illegal, result
 
     def step_windows(self, moves: list[int]
@@ -215,8 +204,16 @@ class EnvCore:
         them again if called)."""
         sim = self.sim
         result, illegal, gain, windows = self._compiled.step_windows(sim, moves)
-        r = self._reward
-        rewards = gain if self._own_scope else self._gain(None)
+        rewards, terminated, truncated = self._outcome(gain, result, illegal)
+        self._windows_now = self._obs_know = None       # the buffer is rebuilt if asked
+        return rewards, terminated, truncated, illegal, windows
+
+    def _outcome(self, gain: np.ndarray | None, result: StepResult, illegal: np.ndarray
+                 ) -> tuple[np.ndarray, bool, bool]:
+        """``(rewards, terminated, truncated)`` of the step just done; ``gain``: the
+        kernels' scan gain (None: none)."""
+        r, sim = self._reward, self.sim
+        rewards = self._gain(gain if self._own_scope else None)
         if not self._unit_weight:
             rewards = r.certainty_weight * rewards
         if result.newly_found and r.victim_bonus:
@@ -225,11 +222,9 @@ class EnvCore:
                     rewards[d.robot] += r.victim_bonus
         if self._penalty:
             rewards -= r.illegal_move_penalty * illegal
-        self._windows_now = self._obs_know = None       # the buffer is rebuilt if asked
         nv = len(sim.victim_health)
         terminated = bool(self._end_when_found and nv and len(sim.found) == nv)
-        truncated = sim.step_count >= self.max_steps and not terminated
-        return rewards, terminated, truncated, illegal, windows
+        return rewards, terminated, sim.step_count >= self.max_steps and not terminated
 
     def _gain(self, scanned: np.ndarray | None) -> np.ndarray:
         """``(N,)``: the certainty gained in the step just done (``gain_i`` of

@@ -283,22 +283,34 @@ def test_decision_times_compare_in_cpu_seconds_when_every_run_has_them(tmp_path)
     assert group(["0.1", "0.2"]).values(decision_column([group(["0.1"])])).tolist() == [0.1, 0.2]
 
 
+NOT_KEPT = "*The run folders of this study are not kept"
+
+
+def without_note(md: str) -> str:
+    """report.md without the paragraph a re-judged report adds (its run folders not kept)."""
+    return "\n".join(line for line in md.split("\n\n") if not line.startswith(NOT_KEPT))
+
+
 @pytest.mark.slow
 def test_claims_judged_from_stored_tables_equal_those_from_the_run_folders(tmp_path):
+    """The claims are judged one way, from the tables: re-judging a study whose run folders
+    are gone gives its claim tables byte for byte, and report.md but for the note."""
     import shutil
 
     out = synthetic_study(tmp_path / "s", range(1, 9))
     write_report(out)
-    first = {(r["key"], r["comparison"]): r for r in comparisons(out)}
+    names = ("claims.csv", "comparisons.csv", "outcomes.csv", "report.md")
+    first = {n: (out / "report" / n).read_text() for n in names}
     for d in [p for p in out.iterdir() if p.is_dir() and p.name != "report"]:
         shutil.rmtree(d)  # the run folders are not kept, the tables are
     md = write_report(out).read_text()
-    again = {(r["key"], r["comparison"]): r for r in comparisons(out)}
-    assert first.keys() == again.keys()
-    for k, r in first.items():
-        for col in ("diff", "ci_low", "ci_high", "p", "p_holm", "verdict", "family"):
-            assert r[col] == again[k][col], (k, col)
-    assert "judged again from the stored tables" in md and "## Scenario general" in md
+    again = {n: (out / "report" / n).read_text() for n in names}
+    assert NOT_KEPT in md and "## Scenario general" in md
+    assert first["report.md"] != again["report.md"]
+    first["report.md"], again["report.md"] = (without_note(t) for t in (first["report.md"], md))
+    for n in names:
+        assert first[n] == again[n], n
+    assert len(comparisons(out)) > 0
 
 
 def test_seeds_that_give_identical_runs_test_nothing():

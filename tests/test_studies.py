@@ -800,6 +800,31 @@ def test_report_of_a_paper_case_tells_its_story(tmp_path, saropt_main):
     assert "## Deviations from the paper" in md
 
 
+def test_a_fresh_case_report_equals_the_one_rejudged_without_its_run_folders(tmp_path, saropt_main):
+    """The claims are judged from the tables the report writes: a copy of a case study
+    without its run folders, reported again, gives the same claims, comparisons and outcomes
+    byte for byte and the same report.md but for the note that the run folders are gone."""
+    import shutil
+
+    base = {"solver": "local", "supervisor": {"budget": "small"}}
+    data = {"name": "case1", "base": str(REPO / "studies" / "cases" / "scenarios" / "case1.yaml"),
+            "scenarios": [{"name": "case1", "overrides": base}], "seeds": [0, 1], "steps": 6,
+            "controllers": ["selfish", "cooperative"], "plots": False}
+    out, copy = tmp_path / "out", tmp_path / "copy"
+    assert run_study(load_study(write_study(tmp_path, data)), out, progress=False).ok
+    assert saropt_main(["report", str(out), "--quiet"]) == 0
+    shutil.copytree(out, copy)
+    shutil.rmtree(copy / "case1")
+    assert saropt_main(["report", str(copy), "--quiet"]) == 0
+    for name in ("claims.csv", "comparisons.csv", "outcomes.csv", "case_stories_case1.csv"):
+        assert (out / "report" / name).read_bytes() == (copy / "report" / name).read_bytes(), name
+    fresh, again = ((d / "report" / "report.md").read_text().split("\n\n") for d in (out, copy))
+    note = [p for p in again if p.startswith("*The run folders of this study are not kept")]
+    assert len(note) == 1 and [p for p in again if p not in note] == fresh
+    with open(out / "report" / "outcomes.csv", newline="") as fh:
+        assert {r["controller"] for r in csv.DictReader(fh) if r["gained"]} == {"selfish", "cooperative"}
+
+
 def test_a_case_variant_is_judged_with_the_runs_it_borrows(tmp_path, saropt_main):
     """A cooperative-only variant of a case (as the layouts' ``-horizon-local``) gets the
     selfish runs of the scenario it borrows from: its claims compare with selfish."""

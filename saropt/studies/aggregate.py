@@ -19,7 +19,7 @@ import numpy as np
 
 from saropt.errors import InputError
 from saropt.metrics import RISE_LEVELS
-from saropt.studies.results import RESULTS_FILE, read_results, write_csv
+from saropt.studies.results import RESULTS_FILE, multi_solver, read_results, write_csv
 
 __all__ = ["TABLES", "Group", "RunData", "decision_column", "first_detections", "group_runs",
            "load_runs", "md_number", "md_table", "rise_of_curve", "table_rows", "write_table"]
@@ -155,12 +155,9 @@ def load_runs(study_dir: str | Path, rows: list[dict[str, str]] | None = None) -
             for row in (read_results(d) if rows is None else rows)]
     if not runs:
         raise InputError(f"{d}/{RESULTS_FILE}: no finished runs yet")
-    solvers: dict[tuple[str, str], set[str]] = {}
+    several = multi_solver(r.row for r in runs)
     for r in runs:
-        solvers.setdefault((r.scenario, r.controller), set()).add(r.solver)
-    for r in runs:
-        several = len(solvers[(r.scenario, r.controller)]) > 1
-        r.label = f"{r.controller} ({r.solver})" if several else r.controller
+        r.label = f"{r.controller} ({r.solver})" if (r.scenario, r.controller) in several else r.controller
     return runs
 
 

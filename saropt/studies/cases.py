@@ -30,7 +30,7 @@ from saropt.studies.claims import claims_data
 
 __all__ = ["CASE_COLUMNS", "PAIR_PREDICATES", "PAPER_TABLE6", "PREDICATES", "CaseVictim",
            "case_number", "case_paths_figure", "case_rows", "case_victims", "is_case", "narrative",
-           "pair_keys", "representative", "story_keys", "story_predicates", "story_rows",
+           "pair_keys", "representative", "story_keys", "story_rows",
            "table6_rows"]
 
 CASE_COLUMNS = ("scenario", "label", "seed", "victim", "initial_health", "health_at_end", "visits",
@@ -321,16 +321,6 @@ def story_keys(case: int, kind: str = "stories") -> list[str]:
 def pair_keys(case: int) -> list[str]:
     """The elements of ``case`` about a seed's selfish and cooperative run together."""
     return story_keys(case, "pairs")
-
-
-def story_predicates(case: int, pair_with: dict[int, RunData] | None = None) -> dict:
-    """key -> predicate on a run for the elements of ``case`` (pair elements need the
-    selfish run of the same seed, ``pair_with``: seed -> run)."""
-    out = {k: PREDICATES[k] for k in story_keys(case)}
-    for k in pair_keys(case):
-        fn = PAIR_PREDICATES[k]
-        out[k] = (lambda r, fn=fn: r.seed in (pair_with or {}) and fn(pair_with[r.seed], r))
-    return out
 
 
 def narrative(run: RunData) -> str:

@@ -2,11 +2,10 @@
 
 A :class:`Scene` holds, for one scenario, controller -> seed -> metric -> value (the
 metrics of :data:`METRICS`, and for a structured case every story element as 0/1).
-It is built from the run folders (:func:`scene_from_groups`) or, where the run folders
-are not kept, from the tables a report wrote (:func:`scenes_from_tables`: results.csv,
-detections.csv and the case_stories CSVs); both give the same values, to the
-precision of the stored tables (six significant digits).  The report
-writes them to ``outcomes.csv``.
+It is built from the tables a report writes (:func:`scenes_from_tables`: results.csv,
+detections.csv, certainty_over_time.csv and the case_stories CSVs), whether the run
+folders are kept or not: the claims are judged one way, to the precision of those tables
+(six significant digits; results.csv in full).  The report writes them to ``outcomes.csv``.
 
 A scene whose runs do not vary (every seed gives every controller the same outcome)
 is a set of replicates: its effective number of seeds is 1 (:attr:`Scene.n_eff`).
@@ -24,9 +23,10 @@ import numpy as np
 from scipy.stats import rankdata
 
 from saropt.metrics import RISE_LEVELS
+from saropt.studies.results import multi_solver
 
 __all__ = ["METRICS", "Scene", "fold_faults", "outcome_rows", "pool_layouts", "run_values",
-           "scene_from_groups", "scenes_from_tables"]
+           "scenes_from_tables"]
 
 METRICS = ("final", *(f"r{lvl}" for lvl in RISE_LEVELS), "found", "deceased", "conflicts",
            "decision_time", "detection_step", "detection_health", "rank")
@@ -117,28 +117,6 @@ def _first(detections: Iterable[dict]) -> list[tuple[float, float]]:
     return list(seen.values())
 
 
-def scene_from_groups(name: str, groups: list, case: int | None = None,
-                      stories: dict | None = None) -> Scene:
-    """The scene of ``groups`` (one per controller; see :mod:`saropt.studies.aggregate`);
-    ``stories``: story key -> predicate on a run, for a case."""
-    cpu = all(np.isfinite(r.value("mean_decision_cpu_s")) for g in groups for r in g.runs)
-    values: dict[str, dict[int, dict[str, float]]] = {}
-    freezes = True
-    for g in groups:
-        for r in g.runs:
-            row = run_values(r.row, _first(r.metrics["detections"]), cpu)
-            if case is not None:
-                row["gained"] = row["final"] - float(r.timeseries["certainty_percent"][0])
-            for key, holds in (stories or {}).items():
-                row[key] = float(bool(holds(r)))
-            values.setdefault(g.controller, {})[r.seed] = row
-            vic = r.scenario_data.get("victims", {}) or {}
-            freezes &= vic.get("health_freezes_on_detection", True) is not False
-    add_ranks(values)
-    steps = min((int(r.row["steps"]) for g in groups for r in g.runs), default=0)
-    return Scene(name, values, steps, freezes, case, groups[0].profile if groups else "saropt")
-
-
 def _read(path: Path) -> list[dict[str, str]]:
     if not path.is_file():
         return []
@@ -158,12 +136,10 @@ def scenes_from_tables(d: Path, report: Path, rows: list[dict[str, str]],
              "health": float(r["health"])})
     start = {(r["scenario"], r["label"]): float(r["mean"])
              for r in _read(report / "certainty_over_time.csv") if r["step"] == "0"}
-    solvers: dict[tuple[str, str], set[str]] = {}
-    for r in rows:
-        solvers.setdefault((r["scenario"], r["controller"]), set()).add(r["solver"])
+    several = multi_solver(rows)
     out: dict[str, Scene] = {}
     for scn in dict.fromkeys(r["scenario"] for r in rows):
-        mine = [r for r in rows if r["scenario"] == scn and len(solvers[(scn, r["controller"])]) == 1]
+        mine = [r for r in rows if r["scenario"] == scn and (scn, r["controller"]) not in several]
         if not mine:
             continue
         cpu = all(r.get("mean_decision_cpu_s") not in ("", None) for r in mine)

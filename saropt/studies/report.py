@@ -9,8 +9,11 @@ A variant that ``borrow``-s an earlier scenario's runs of other controllers is j
 them; a cooperative-only scenario with ``faults`` against its intact twin.  Only complete,
 plausible runs are used; the top of report.md lists every failed, damaged or missing run.
 
-A study whose run folders are not kept (a committed result) has its claims judged again
-from the stored tables (:func:`rejudge`); its scenario sections are kept as written.
+The claims are judged one way (:func:`_judged`): from the tables the report writes
+(results.csv, detections.csv, certainty_over_time.csv, the case_stories CSVs), never from
+the run folders, so a fresh report carries the tables' precision.  A study whose run
+folders are not kept (a committed result) has its claims judged again from those stored
+tables (:func:`rejudge`) by the same code; its scenario sections are kept as written.
 """
 
 from __future__ import annotations
@@ -26,13 +29,13 @@ from saropt.metrics import RISE_LEVELS
 from saropt.output import MANIFEST_FILE, StagedFolder, atomic_write_bytes, write_manifest
 from saropt.studies import aggregate as agg
 from saropt.studies.cases import (CASE_COLUMNS, case_number, case_paths_figure, case_rows, is_case,
-                                  pair_keys, story_keys, story_predicates, story_rows, table6_rows)
+                                  pair_keys, story_keys, story_rows, table6_rows)
 from saropt.studies.claims import (across_md, all_claims, claims_data, claims_md, glance_md,
                                    write_claim_tables)
 from saropt.studies.deviations import deviations_markdown
 from saropt.studies.figures import BAND_CAPTION, label_colours, scenario_figures
 from saropt.studies.offline import OFFLINE_DIR
-from saropt.studies.outcomes import Scene, add_ranks, fold_faults, scene_from_groups, scenes_from_tables
+from saropt.studies.outcomes import Scene, add_ranks, fold_faults, scenes_from_tables
 from saropt.studies.results import RESULT_COLUMNS, StudyStatus, cell, read_row, study_status
 from saropt.studies.spec import load_study
 from saropt.studies.stats import RULE
@@ -156,7 +159,8 @@ def write_report(study_dir: str | Path, with_status: bool = False):
 
 def _write_report(d: Path, rep: Path, status: StudyStatus, info: dict) -> Path:
     """Write the report of the study ``d`` into the folder ``rep``; returns report.md."""
-    runs = agg.load_runs(d, _good_rows(d, status))
+    good = _good_rows(d, status)
+    runs = agg.load_runs(d, good)
     study_name = info.get("name", d.name)
     groups = agg.group_runs(runs)
     colours = label_colours(groups)
@@ -178,14 +182,13 @@ def _write_report(d: Path, rep: Path, status: StudyStatus, info: dict) -> Path:
            ("Everything below is measured from the stored runs (`results.csv` and the run folders); "
            "the paper's numbers appear only in the Table 4/5 comparison and the claims table. "
            "Variances are sample variances (ddof = 1) across runs."), ""]
-    md, scenes, by_scn = _scenarios_md(rep, study_name, groups, colours, tables,
-                                       info.get("borrow") or {})
+    md, by_scn = _scenarios_md(rep, study_name, groups, colours, tables, info.get("borrow") or {})
     value_csvs: list[str] = []
     if info.get("offline") or (d / OFFLINE_DIR).exists():
         md_value, value_csvs = _value_section(d, rep, groups, info)
         md += md_value
-    fold_faults(scenes, {scn: sg[0].runs[0].scenario_data for scn, sg in by_scn.items()})
-    top, tail = _judged(rep, scenes, seeds, list(dict.fromkeys(g.profile for g in groups)))
+    top, tail = _judged(d, rep, info, good, {scn: sg[0].runs[0].scenario_data
+                                             for scn, sg in by_scn.items()})
     head += top
     md += tail
     md += ["## Files", "", "Tables: " + ", ".join(f"[`{n}.csv`]({n}.csv)" for n in tables) +
@@ -197,11 +200,17 @@ def _write_report(d: Path, rep: Path, status: StudyStatus, info: dict) -> Path:
     return path
 
 
-def _judged(rep: Path, scenes: dict[str, Scene], seeds: list[int],
-            profiles: list[str]) -> tuple[list[str], list[str]]:
-    """Judge the claims of ``scenes`` and write their tables: the markdown at the top of
-    report.md (the rule, verdicts at a glance) and at its end (claims, across scenarios,
-    deviations)."""
+def _judged(d: Path, rep: Path, info: dict, rows: list[dict[str, str]],
+            data: dict[str, dict]) -> tuple[list[str], list[str]]:
+    """The one judging of a study's claims: from the tables of the report folder ``rep``
+    (:func:`scenes_of`; ``rows``: the results.csv rows, ``data``: scenario -> its mapping),
+    writing the claim tables there.  Returns the markdown at the top of report.md (the rule,
+    verdicts at a glance) and at its end (claims, across scenarios, deviations)."""
+    scenes = scenes_of(d, rep, info, rows, data)
+    for sc in scenes.values():
+        add_ranks(sc.values)
+    seeds = sorted({s for sc in scenes.values() for runs in sc.values.values() for s in runs})
+    profiles = list(dict.fromkeys(sc.profile for sc in scenes.values()))
     claims, general = all_claims(scenes)
     write_claim_tables(rep, claims, scenes.values())
     return ([RULE, "", *glance_md(claims, seeds)],
@@ -210,12 +219,11 @@ def _judged(rep: Path, scenes: dict[str, Scene], seeds: list[int],
 
 def _scenarios_md(rep: Path, study_name: str, groups: list[agg.Group], colours: dict[str, str],
                   tables: dict[str, list[dict]], borrow: dict[str, str]):
-    """Every scenario's section of report.md (figures, tables, case paths and stories), the
-    scenes the claims are judged on, and the groups per scenario."""
+    """Every scenario's section of report.md (figures, tables, case paths and stories, the
+    tables written into ``rep``) and the groups per scenario."""
     scenarios = list(dict.fromkeys(g.scenario for g in groups))
     md: list[str] = []
     by_scn = {scn: [g for g in groups if g.scenario == scn] for scn in scenarios}
-    scenes: dict[str, Scene] = {}
     for scn in scenarios:
         sg = by_scn[scn]
         case = is_case(study_name, scn, sg)
@@ -229,12 +237,10 @@ def _scenarios_md(rep: Path, study_name: str, groups: list[agg.Group], colours: 
             n = case_number(scn, study_name)
             md += _case_paths_md(rep, scn, sg)
             if n is not None:
-                scenes[scn] = _case_scene(scn, n, sg + lent)
                 md += _story_md(rep, scn, n, sg + lent)
         else:
-            scenes[scn] = scene_from_groups(scn, list(_by_controller(sg + lent).values()))
             md += _table4_md(sg + lent)
-    return md, scenes, by_scn
+    return md, by_scn
 
 
 def _case_paths_md(rep: Path, scn: str, sg: list[agg.Group]) -> list[str]:
@@ -268,20 +274,6 @@ def _value_section(d: Path, rep: Path, groups: list[agg.Group], info: dict) -> t
     md = value_markdown(tables, info, d, names, figure)
     md += measures_report(d / OFFLINE_DIR / "compare.csv", rep)  # the optimisation field's measures
     return md, list(names.values())
-
-
-def _by_controller(groups: list[agg.Group]) -> dict[str, agg.Group]:
-    """controller -> its group, for controllers that ran with a single label."""
-    seen: dict[str, list[agg.Group]] = {}
-    for g in groups:
-        seen.setdefault(g.controller, []).append(g)
-    return {c: gs[0] for c, gs in seen.items() if len(gs) == 1}
-
-
-def _case_scene(scn: str, n: int, sg: list[agg.Group]) -> Scene:
-    by = _by_controller(sg)
-    sel = {r.seed: r for r in by["selfish"].runs} if "selfish" in by else {}
-    return scene_from_groups(scn, list(by.values()), n, story_predicates(n, sel))
 
 
 def _table4_md(groups: list[agg.Group]) -> list[str]:
@@ -457,12 +449,13 @@ def _scenario_data(d: Path, info: dict) -> dict[str, dict]:
     return {}
 
 
-def scenes_of(d: Path, rep: Path, info: dict) -> dict[str, Scene]:
-    """The study's scenes from its tables, a faulty cooperative-only scenario folded into
-    its intact counterpart as ``cooperative_faults`` (as the full report does)."""
-    with open(d / "results.csv", newline="", encoding="utf-8") as fh:
-        rows = list(csv.DictReader(fh))
-    data = _scenario_data(d, info)
+def scenes_of(d: Path, rep: Path, info: dict, rows: list[dict[str, str]],
+              data: dict[str, dict]) -> dict[str, Scene]:
+    """The scenes the claims of study ``d`` are judged on, from its tables: the results.csv
+    ``rows`` and the report tables in ``rep`` (:func:`~saropt.studies.outcomes.scenes_from_tables`);
+    ``data``: scenario -> its mapping (health freezing, profile, faults).  A ``borrow``-ing
+    variant gets the lent controllers' values; a faulty cooperative-only scenario is folded
+    into its intact counterpart as ``cooperative_faults``."""
     names = list(dict.fromkeys(r["scenario"] for r in rows))
     cases = {n: case_number(n, str(info.get("name", d.name))) for n in names}
     freezes = {n: (data.get(n, {}).get("victims", {}) or {}).get("health_freezes_on_detection", True)
@@ -499,11 +492,9 @@ def rejudge(d: Path, info: dict) -> Path:
     rep = stored_report(d)
     if rep is None:
         raise InputError(f"{d}: no run folders and no stored report tables to judge")
-    scenes = scenes_of(d, rep, info)
-    for sc in scenes.values():
-        add_ranks(sc.values)
-    seeds = sorted({s for sc in scenes.values() for rows in sc.values.values() for s in rows})
-    top, tail = _judged(rep, scenes, seeds, list(dict.fromkeys(sc.profile for sc in scenes.values())))
+    with open(d / "results.csv", newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    top, tail = _judged(d, rep, info, rows, _scenario_data(d, info))
     old = (rep / "report.md").read_text(encoding="utf-8")
     head = old[:old.index(RULE_MARK)] if RULE_MARK in old else old[:old.find(SCENARIO_MARK) + 1]
     body = old[old.index(SCENARIO_MARK) + 1:old.index(CLAIMS_MARK) + 1] if (

@@ -14,7 +14,7 @@ import csv
 import io
 import json
 import shutil
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -24,7 +24,7 @@ from saropt.output import atomic_write_bytes, run_folder_problems
 from saropt.studies.execute import RUN_FILE, TMP_PREFIX
 
 __all__ = ["DAMAGED_PREFIX", "RESULTS_FILE", "RESULT_COLUMNS", "TIMING_COLUMNS", "cell",
-           "finished_runs", "read_results", "read_row", "remove_stale", "run_folders", "set_aside",
+           "finished_runs", "multi_solver", "read_results", "read_row", "remove_stale", "run_folders", "set_aside",
            "stored_run_problems", "stored_runs", "study_status", "write_csv", "write_results"]
 
 DAMAGED_PREFIX = ".damaged-"
@@ -194,6 +194,15 @@ def read_results(out: Path) -> list[dict[str, str]]:
     """The rows of ``out/results.csv`` as strings (as written)."""
     with open(Path(out) / RESULTS_FILE, encoding="utf-8", newline="") as fh:
         return list(csv.DictReader(fh))
+
+
+def multi_solver(rows: Iterable[Mapping[str, str]]) -> set[tuple[str, str]]:
+    """The (scenario, controller) pairs of results.csv ``rows`` that ran with more than one
+    solver: their runs are labelled ``controller (solver)`` and no claim judges them."""
+    solvers: dict[tuple[str, str], set[str]] = {}
+    for r in rows:
+        solvers.setdefault((r["scenario"], r["controller"]), set()).add(r["solver"])
+    return {key for key, names in solvers.items() if len(names) > 1}
 
 
 def remove_stale(out: Path) -> int:

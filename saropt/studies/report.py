@@ -182,13 +182,15 @@ def _write_report(d: Path, rep: Path, status: StudyStatus, info: dict) -> Path:
            ("Everything below is measured from the stored runs (`results.csv` and the run folders); "
            "the paper's numbers appear only in the Table 4/5 comparison and the claims table. "
            "Variances are sample variances (ddof = 1) across runs."), ""]
-    md, by_scn = _scenarios_md(rep, study_name, groups, colours, tables, info.get("borrow") or {})
+    md = _scenarios_md(rep, study_name, groups, colours, tables, info.get("borrow") or {})
     value_csvs: list[str] = []
     if info.get("offline") or (d / OFFLINE_DIR).exists():
         md_value, value_csvs = _value_section(d, rep, groups, info)
         md += md_value
-    top, tail = _judged(d, rep, info, good, {scn: sg[0].runs[0].scenario_data
-                                             for scn, sg in by_scn.items()})
+    data: dict[str, dict] = {}
+    for g in groups:
+        data.setdefault(g.scenario, g.runs[0].scenario_data)
+    top, tail = _judged(d, rep, info, good, data)
     head += top
     md += tail
     md += ["## Files", "", "Tables: " + ", ".join(f"[`{n}.csv`]({n}.csv)" for n in tables) +
@@ -218,9 +220,9 @@ def _judged(d: Path, rep: Path, info: dict, rows: list[dict[str, str]],
 
 
 def _scenarios_md(rep: Path, study_name: str, groups: list[agg.Group], colours: dict[str, str],
-                  tables: dict[str, list[dict]], borrow: dict[str, str]):
+                  tables: dict[str, list[dict]], borrow: dict[str, str]) -> list[str]:
     """Every scenario's section of report.md (figures, tables, case paths and stories, the
-    tables written into ``rep``) and the groups per scenario."""
+    tables written into ``rep``)."""
     scenarios = list(dict.fromkeys(g.scenario for g in groups))
     md: list[str] = []
     by_scn = {scn: [g for g in groups if g.scenario == scn] for scn in scenarios}
@@ -240,7 +242,7 @@ def _scenarios_md(rep: Path, study_name: str, groups: list[agg.Group], colours: 
                 md += _story_md(rep, scn, n, sg + lent)
         else:
             md += _table4_md(sg + lent)
-    return md, by_scn
+    return md
 
 
 def _case_paths_md(rep: Path, scn: str, sg: list[agg.Group]) -> list[str]:

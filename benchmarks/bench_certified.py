@@ -323,12 +323,23 @@ def _summary_row(s: str, backend: str, rows: list[dict]) -> dict | None:
             "median_s": med, "max_s": mx, "median_gap": float(np.median(gaps)) if gaps else None}
 
 
+def _parse_sample(text: str, settings: list[str], ap: argparse.ArgumentParser) -> dict:
+    """``--sample``: ``SETTING=N,...`` or one ``N`` for every setting."""
+    if text.strip().isdigit():
+        return {s: int(text) for s in settings}
+    try:
+        return {k: int(v) for k, v in (kv.split("=") for kv in text.split(",") if kv)}
+    except ValueError:
+        ap.error(f"--sample: expected SETTING=N,... or N, got {text!r}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--settings", default=",".join(SETTINGS))
     ap.add_argument("--sample", default="3r-H6=24,10r-H6=8",
-                    help="problems per setting for paths (evenly spaced sample); settings "
-                         "not named: every problem")
+                    help="problems per setting for paths (evenly spaced sample): "
+                         "SETTING=N,... (settings not named: every problem) or one N for "
+                         "every setting")
     ap.add_argument("--milp-problems", type=int, default=2, help="problems per setting for milp/scip")
     ap.add_argument("--milp-limits", default="1,10", help="time limits (s) for milp/scip")
     ap.add_argument("--milp-settings", default="2r-H6,2r-H8,3r-H6")
@@ -346,7 +357,7 @@ def main() -> None:
     dump_all(settings)
     limits = [float(x) for x in args.milp_limits.split(",") if x]
     rows: list[dict] = []
-    sample = dict(kv.split("=") for kv in args.sample.split(",") if kv)
+    sample = _parse_sample(args.sample, settings, ap)
     for s in settings:
         _solve_setting(s, args, limits, sample, rows)
     bad, disagree, proofs, n_seen = _cross_check(rows)

@@ -485,8 +485,12 @@ def test_separable_overlap_bound_bounds_every_pair(seed: int) -> None:
 
 @pytest.mark.parametrize("seed", [s for s in INSTANCES if tiny(s).n_robots == 2][:12])
 def test_pair_search_on_separable_bands_equals_brute_force(seed: int, monkeypatch) -> None:
-    """The bands over the separable bound (forced on) reach the brute-force optimum."""
+    """The bands over the separable bound (forced on, the prefix-group bound off: every
+    path kept) reach the brute-force optimum."""
     monkeypatch.setattr(pairs, "SEPARATE_MIN_PAIRS", -1)
+    monkeypatch.setattr(pairs, "prefix_group_bounds",
+                        lambda first, second, r1, r2, beat: (np.arange(len(first)),
+                                                             np.arange(len(second)), -np.inf, 0))
     used = []
     monkeypatch.setattr(pairs, "separable_overlap_bounds",
                         lambda g1, g2: used.append(1) or separable_overlap_bounds(g1, g2))
@@ -499,6 +503,74 @@ def test_pair_search_on_separable_bands_equals_brute_force(seed: int, monkeypatc
     assert proved(out)
     assert out.objective == pytest.approx(best, abs=1e-7)
     assert out.bound >= best - 1e-9
+
+
+def long_horizon(seed: int, excl: str) -> SupervisorProblem:
+    """A 6 x 6 two-robot problem at horizon 4 (brute force still fits), two robots close
+    together so that their footprints overlap; ``excl`` "hard" or "chance"."""
+    base = tiny(4 * seed + 1)  # (an index with two robots)
+    rng = np.random.default_rng(77 + seed)
+    size = 6
+    obstacles = rng.random((size, size)) < 0.08
+    free = np.argwhere(~obstacles)
+    starts = free[rng.choice(len(free), 2, replace=False)]
+    victims = free[rng.choice(len(free), 2, replace=False)]
+    prio = rng.uniform(0, 100, (2, size, size))
+    prio[:, victims[:, 0], victims[:, 1]] = 100.0
+    return dataclasses.replace(
+        base, starts=starts, radius=np.array([2.0, 2.5]), eta=np.array([0.3, 0.5]),
+        priority=prio, z=rng.uniform(0.05, 1.0, (size, size)), obstacles=obstacles,
+        victim_pos=victims, victim_age=np.array([0, 1]), victim_health=np.array([40.0, 80.0]),
+        horizon=4, chance_epsilon=0.15 if excl == "chance" else None, normalise=True)
+
+
+@pytest.mark.parametrize("excl", ["hard", "chance"])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_pair_search_with_prefix_group_bound_equals_brute_force(seed: int, excl: str,
+                                                                 monkeypatch) -> None:
+    """Horizon 4: with the prefix-group bound forced on (the first bands stop at once), the
+    pair search reaches the brute-force optimum and its bound is not below it."""
+    monkeypatch.setattr(pairs, "SEPARATE_MIN_PAIRS", -1)
+    seen = []
+    orig = pairs.prefix_group_bounds
+    monkeypatch.setattr(pairs, "prefix_group_bounds",
+                        lambda *a: seen.append(orig(*a)) or seen[-1])
+    problem = long_horizon(seed, excl)
+    best, _ = brute_force(problem)
+    out = solve(problem, {"gap_tol": 1e-9})
+    assert proved(out)
+    assert out.objective == pytest.approx(best, abs=1e-7)
+    assert out.bound >= best - 1e-9
+    if out.info["groups"][0].get("method") == "pairs":
+        assert seen
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_prefix_group_bound_bounds_every_pair_it_drops(seed: int) -> None:
+    """Every pair with a path the prefix-group bound drops is worth at most the bound it
+    reports (claims ignored), for a value to beat between the best pair and max a_1 + a_2."""
+    problem = long_horizon(seed, "hard")
+    ps = build_path_set(problem)
+    a, b = ps.robots[0], ps.robots[1]
+    wa, wb, zq = shared_cells(a.frame, b.frame)
+    g1 = a.footprints(np.arange(len(a)), wa)
+    g2 = b.footprints(np.arange(len(b)), wb) * (problem.w2 * zq)
+    v = a.value[:, None] + b.value[None, :] - g1 @ g2.T
+    for beat in np.linspace(v.max() - 0.05 * abs(v.max()), a.value[0] + b.value[0], 4):
+        k1, k2, dropped, work = pairs.prefix_group_bounds(a, b, lambda i: g1[i],
+                                                          lambda i: g2[i], float(beat))
+        out = np.ones(v.shape, dtype=bool)
+        out[np.ix_(k1, k2)] = False
+        assert work > 0
+        if out.any():
+            assert v[out].max() <= dropped + 1e-12
+            assert dropped <= beat
+        assert np.all(np.diff(k1) > 0) and np.all(np.diff(k2) > 0)
+    # a value to beat below the best pair keeps that pair
+    k1, k2, _, _ = pairs.prefix_group_bounds(a, b, lambda i: g1[i], lambda i: g2[i],
+                                             float(v.max()) - 1e-6)
+    p, q = np.unravel_index(np.argmax(v), v.shape)
+    assert p in k1 and q in k2
 
 
 @pytest.mark.parametrize("seed", INSTANCES[::5])

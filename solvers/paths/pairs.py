@@ -20,6 +20,16 @@ search, it goes on over the tighter separable bound of
 :func:`~saropt.formulations.path_set.separable_overlap_bounds` (``a_1 - c_1`` and
 ``a_2 - c_2 + c_0``, each sorted anew), with the best value found so far to beat: the
 same search over fewer pairs, at the cost of every path's footprint computed up front.
+
+Before those bands, the *prefix-group bound* drops the paths that cannot be in a pair
+beating that value (:func:`prefix_group_bounds`): the paths of one robot that share
+their first k cells form a group; for a group H of robot 2 with ``A_H`` its best
+``a_2`` and ``m_H`` the cell-wise least of its members' footprints, every pair with
+``Q`` in H has ``v(P, Q) <= a_1(P) + A_H - g_1(P) . m_H`` (``g_2(Q) >= m_H``,
+``a_2(Q) <= A_H``), so ``a_1(P) + max_H (A_H - g_1(P) . m_H)`` bounds every pair
+of P; a path whose bound does not beat the value to beat is dropped (robot 2 alike,
+then again with longer prefixes over the paths left).  Every pair with a dropped
+path is worth at most the largest bound dropped, which the search's bound keeps.
 """
 
 from __future__ import annotations
@@ -32,7 +42,7 @@ from saropt.formulations.path_columns import RobotPaths
 from saropt.formulations.path_set import separable_overlap_bounds, shared_cells
 from saropt.solvers.paths.work import Clock
 
-__all__ = ["SEPARATE_MIN_PAIRS", "PairOutcome", "best_pair"]
+__all__ = ["SEPARATE_MIN_PAIRS", "PairOutcome", "best_pair", "prefix_group_bounds"]
 
 _BLOCK = 128  # rows of one matrix product
 _ROWS_CHUNK = 1 << 15  # entries of the footprint rows summed at once (cache-sized)
@@ -40,6 +50,11 @@ _ROWS_CHUNK = 1 << 15  # entries of the footprint rows summed at once (cache-siz
 SEPARATE_MIN_PAIRS = 1 << 18
 #: ... if both footprint matrices hold at most this many entries each.
 _SEPARATE_MAX_ENTRIES = 1 << 24
+#: The prefix lengths (moves) of the prefix-group bound's rounds.
+_GROUP_PREFIXES = (2, 3, 4, 5, 6, 8)
+#: The most (path, group) bounds one robot's step of a round may evaluate.
+_GROUP_WORK = 1 << 24
+_GROUP_CHUNK = 4096  # paths whose footprint rows are computed at once
 
 
 class _Fixed:
@@ -61,38 +76,49 @@ class _Rows:
     """
 
     def __init__(self, paths: RobotPaths, on: np.ndarray, scale: np.ndarray) -> None:
-        self.paths, self.scale = paths, scale
+        self.paths, self.scale, self.on = paths, scale, on
         table = paths.frame.scan_log[:, on].toarray()
         self.table = np.vstack([table, np.zeros((1, len(on)))])  # row W: the -1 padding
         self.pad = paths.frame.size
-        self.data = np.empty((len(paths), len(on)))
+        self.data: np.ndarray | None = None  # allocated on the first upto
         self.have = 0
 
     def upto(self, n: int) -> np.ndarray:
         """The array whose rows 0..n-1 are computed (more, doubling, when needed)."""
+        if self.data is None:
+            self.data = np.empty((len(self.paths), len(self.scale)))
         if n > self.have:
             lo, hi = self.have, min(len(self.paths), max(n, 2 * self.have, 256))
-            cells = self.paths.cells[lo:hi, 1:]
-            cells = np.where(cells >= 0, cells, self.pad)
-            width = self.table.shape[1]
-            step = max(1, _ROWS_CHUNK // max(width, 1))  # rows that stay in cache
-            acc = np.empty((min(step, hi - lo), width))
-            tmp = np.empty_like(acc)
-            for r in range(0, hi - lo, step):
-                c = cells[r:r + step]
-                a, t = acc[:len(c)], tmp[:len(c)]
-                if c.shape[1]:
-                    np.take(self.table, c[:, 0], axis=0, out=a)
-                else:
-                    a.fill(0.0)
-                for j in range(1, c.shape[1]):
-                    np.take(self.table, c[:, j], axis=0, out=t)
-                    a += t
-                np.expm1(a, out=a)
-                np.negative(a, out=a)
-                np.multiply(a, self.scale, out=self.data[lo + r:lo + r + len(c)])
+            self._fill(self.paths.cells[lo:hi, 1:], self.data[lo:hi])
             self.have = hi
         return self.data
+
+    def rows_of(self, idx: np.ndarray) -> np.ndarray:
+        """The footprint rows of the paths ``idx`` (computed now, nothing kept)."""
+        out = np.empty((len(idx), len(self.scale)))
+        self._fill(self.paths.cells[idx, 1:], out)
+        return out
+
+    def _fill(self, cells: np.ndarray, out: np.ndarray) -> None:
+        """Footprint rows (times ``scale``) of the paths scanning ``cells`` into ``out``."""
+        cells = np.where(cells >= 0, cells, self.pad)
+        width = self.table.shape[1]
+        step = max(1, _ROWS_CHUNK // max(width, 1))  # rows that stay in cache
+        acc = np.empty((min(step, len(cells)), width))
+        tmp = np.empty_like(acc)
+        for r in range(0, len(cells), step):
+            c = cells[r:r + step]
+            a, t = acc[:len(c)], tmp[:len(c)]
+            if c.shape[1]:
+                np.take(self.table, c[:, 0], axis=0, out=a)
+            else:
+                a.fill(0.0)
+            for j in range(1, c.shape[1]):
+                np.take(self.table, c[:, j], axis=0, out=t)
+                a += t
+            np.expm1(a, out=a)
+            np.negative(a, out=a)
+            np.multiply(a, self.scale, out=out[r:r + len(c)])
 
 
 @dataclass
@@ -150,6 +176,90 @@ def _separable(a, b, c1, c2, rows1: _Rows, rows2: _Rows) -> tuple:
             (a[o1], b[o2], c1[o1], c2[o2], _Fixed(g1, o1), _Fixed(g2[o2])))
 
 
+def _prefix_groups(cells: np.ndarray, k: int) -> tuple[np.ndarray, int]:
+    """``(group of each path, groups)``: paths grouped by their first ``k`` moves (the
+    window ids of p_0..p_k, -1 padded for shorter paths)."""
+    head = cells[:, :k + 1].astype(np.int64) + 1
+    base = int(head.max()) + 1 if head.size else 1
+    key = np.zeros(len(cells), dtype=np.int64)
+    if base ** head.shape[1] < 2 ** 62:
+        for j in range(head.shape[1]):
+            key = key * base + head[:, j]
+        _, inv = np.unique(key, return_inverse=True)
+    else:
+        _, inv = np.unique(head, axis=0, return_inverse=True)
+    inv = inv.ravel()
+    return inv, int(inv.max()) + 1 if len(inv) else 0
+
+
+def _group_bound(a: np.ndarray, rows, b: np.ndarray, low: np.ndarray,
+                 top: np.ndarray) -> np.ndarray:
+    """Per path p of one robot (values ``a``, footprint rows ``rows(chunk)``):
+    ``a[p] + max_H (top[H] - g[p] . low[H])`` over the other robot's groups H."""
+    out = np.empty(len(a))
+    for lo in range(0, len(a), _GROUP_CHUNK):
+        sel = np.arange(lo, min(lo + _GROUP_CHUNK, len(a)))
+        out[sel] = a[sel] + (top[None, :] - rows(sel) @ low.T).max(axis=1)
+    return out
+
+
+def _group_minima(rows, value: np.ndarray, inv: np.ndarray, n_groups: int,
+                  width: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(low, top)``: per group of ``inv``, the cell-wise least footprint row and the
+    largest value of its paths (rows ``rows(chunk)``)."""
+    order = np.argsort(inv, kind="stable")
+    low = np.full((n_groups, width), np.inf)
+    top = np.full(n_groups, -np.inf)
+    np.maximum.at(top, inv, value)
+    for lo in range(0, len(order), _GROUP_CHUNK):
+        sel = order[lo:lo + _GROUP_CHUNK]
+        gid = inv[sel]
+        starts = np.flatnonzero(np.r_[True, gid[1:] != gid[:-1]])
+        part = np.minimum.reduceat(rows(sel), starts, axis=0)
+        low[gid[starts]] = np.minimum(low[gid[starts]], part)
+    return low, top
+
+
+def prefix_group_bounds(first: RobotPaths, second: RobotPaths, rows1, rows2,
+                        beat: float) -> tuple[np.ndarray, np.ndarray, float, int]:
+    """The paths left by the prefix-group bound (see the module docstring).
+
+    ``rows1(idx)``, ``rows2(idx)``: the footprint rows of paths ``idx`` of ``first`` and
+    ``second`` on the shared cells (``rows2``'s columns times ``w2 z_q``); ``beat``: the
+    value a pair must exceed.  Returns ``(kept first, kept second, dropped, work)``: the
+    indices of the paths kept (ascending), the largest bound of a dropped path (every
+    pair with a dropped path is worth at most it; -inf if none) and the (path, group)
+    bounds evaluated.  A round is skipped when it would evaluate more than
+    :data:`_GROUP_WORK` of them.
+    """
+    keep = [np.arange(len(first)), np.arange(len(second))]
+    sides = ((first, rows1), (second, rows2))
+    dropped, work = -np.inf, 0
+    slack = 1e-12 * (1.0 + abs(beat))  # rounding of the products never drops a pair above it
+    for k in _GROUP_PREFIXES:
+        before = sum(len(x) for x in keep)
+        for s in (0, 1):
+            (mine, rm), (other, ro) = sides[s], sides[1 - s]
+            ks, ko = keep[s], keep[1 - s]
+            if not len(ks) or not len(ko):
+                return keep[0][:0], keep[1][:0], dropped, work
+            inv, n_groups = _prefix_groups(other.cells[ko], k)
+            if n_groups * (len(ks) + len(ko)) > _GROUP_WORK:
+                continue
+            probe = ro(ko[:1])
+            low, top = _group_minima(lambda sel: ro(ko[sel]), other.value[ko], inv, n_groups,
+                                     probe.shape[1])
+            ub = _group_bound(mine.value[ks], lambda sel: rm(ks[sel]), None, low, top)
+            work += (len(ks) + len(ko)) * n_groups
+            low_ub = ub <= beat - slack
+            if low_ub.any():
+                dropped = max(dropped, float(ub[low_ub].max()))
+                keep[s] = ks[~low_ub]
+        if sum(len(x) for x in keep) > 0.9 * before and k >= 4:
+            break
+    return keep[0], keep[1], dropped, work
+
+
 def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -np.inf,
               abs_tol: float = 0.0, max_pairs: int | None = None,
               clock: Clock | None = None, on_band=None) -> PairOutcome:
@@ -163,31 +273,61 @@ def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -
         return PairOutcome(None, -np.inf, -np.inf, True, 0)
     wa, wb, zq = shared_cells(first.frame, second.frame)
     rows = (_Rows(first, wa, np.ones(len(wa))), _Rows(second, wb, w2 * zq))
-    switch = bool(len(wa)) and max(n1, n2) * len(wa) <= _SEPARATE_MAX_ENTRIES
     probe = SEPARATE_MIN_PAIRS if max_pairs is None else min(SEPARATE_MIN_PAIRS, max_pairs)
-    out = _bands(first, second, rows, known, abs_tol, probe if switch else max_pairs, clock,
+    out = _bands(first, second, rows, known, abs_tol, probe if len(wa) else max_pairs, clock,
                  on_band, separable=False)
-    if (not switch or out.finished or (max_pairs is not None and out.pairs >= max_pairs)
+    if (not len(wa) or out.finished or (max_pairs is not None and out.pairs >= max_pairs)
             or (clock is not None and clock.out_of_time())):
         return out
-    base = out.pairs
+    return _pruned_bands(first, second, rows, out, max(known, out.value), abs_tol, max_pairs,
+                         clock, on_band)
+
+
+def _fits(n: int, width: int) -> bool:
+    return n * width <= _SEPARATE_MAX_ENTRIES
+
+
+def _pruned_bands(first: RobotPaths, second: RobotPaths, rows: tuple, out: PairOutcome,
+                  beat: float, abs_tol: float, max_pairs: int | None, clock: Clock | None,
+                  on_band) -> PairOutcome:
+    """The search of :func:`best_pair` after its first bands (``out``): the prefix-group
+    bound drops paths, then the bands go on over the paths left (over the separable
+    bound if their footprints fit in memory)."""
+    width = len(rows[0].scale)
+    full = [r.upto(len(p)) if _fits(len(p), width) else None for r, p in zip(rows, (first, second))]
+
+    def provider(k: int):
+        return (lambda idx: full[k][idx]) if full[k] is not None else rows[k].rows_of
+
+    k1, k2, dropped, work = prefix_group_bounds(first, second, provider(0), provider(1),
+                                                beat + abs_tol)
+    base = out.pairs + work
+    sub1, sub2 = first.subset(k1), second.subset(k2)
+    separable = _fits(max(len(k1), len(k2)), width)
+    if separable:
+        sub_rows = (_Fixed(provider(0)(k1)), _Fixed(provider(1)(k2)))
+    else:
+        sub_rows = (_Rows(sub1, rows[0].on, rows[0].scale), _Rows(sub2, rows[1].on, rows[1].scale))
 
     def shifted(pairs_done: int, bound: float) -> None:
-        on_band(base + pairs_done, bound)
+        on_band(base + pairs_done, max(bound, dropped))
 
-    rest = _bands(first, second, rows, max(known, out.value), abs_tol,
-                  None if max_pairs is None else max_pairs - base, clock,
-                  None if on_band is None else shifted, separable=True)
+    rest = _bands(sub1, sub2, sub_rows, beat, abs_tol,
+                  None if max_pairs is None else max(max_pairs - base, 0), clock,
+                  None if on_band is None else shifted, separable=separable)
     better = rest.choice is not None and rest.value > out.value
-    return PairOutcome(rest.choice if better else out.choice, max(out.value, rest.value),
-                       max(rest.bound, out.value), rest.finished, base + rest.pairs,
-                       out.trace + [(base + p, bd) for p, bd in rest.trace])
+    choice = (int(k1[rest.choice[0]]), int(k2[rest.choice[1]])) if better else out.choice
+    return PairOutcome(choice, max(out.value, rest.value),
+                       max(rest.bound, out.value, dropped), rest.finished, base + rest.pairs,
+                       out.trace + [(base + p, max(bd, dropped)) for p, bd in rest.trace])
 
 
 def _bands(first: RobotPaths, second: RobotPaths, rows: tuple, known: float, abs_tol: float,
            max_pairs: int | None, clock: Clock | None, on_band, separable: bool) -> PairOutcome:
     """The band search of :func:`best_pair` in the ``a_1 + a_2`` order or, ``separable``,
     over the separable bound."""
+    if not len(first) or not len(second):
+        return PairOutcome(None, -np.inf, -np.inf, True, 0)
     a, b = first.value, second.value
     rows1, rows2 = rows
     c1, c2 = first.claims, second.claims

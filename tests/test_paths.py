@@ -489,7 +489,7 @@ def test_pair_search_on_separable_bands_equals_brute_force(seed: int, monkeypatc
     path kept) reach the brute-force optimum."""
     monkeypatch.setattr(pairs, "SEPARATE_MIN_PAIRS", -1)
     monkeypatch.setattr(pairs, "prefix_group_bounds",
-                        lambda first, second, r1, r2, beat: (np.arange(len(first)),
+                        lambda first, second, r1, r2, beat, *_: (np.arange(len(first)),
                                                              np.arange(len(second)), -np.inf, 0))
     used = []
     monkeypatch.setattr(pairs, "separable_overlap_bounds",

@@ -62,10 +62,10 @@ def coordinate_ascent(problem: SupervisorProblem, columns: Sequence[RobotPaths],
     return choice
 
 
-def _best_paths_given(problem: SupervisorProblem, group: Sequence[int], paths: list[np.ndarray],
-                      k: int, rule: ClaimRule, keep: int) -> tuple[RobotFrame, RobotPaths]:
-    """Robot k's frame on the map the others' ``paths`` leave (the victims the group's
-    other robots claim blocked) and its ``keep`` best paths there."""
+def _frame_given(problem: SupervisorProblem, group: Sequence[int], paths: list[np.ndarray],
+                 k: int, rule: ClaimRule) -> tuple[SupervisorProblem, RobotFrame]:
+    """Robot k's problem and frame on the map the others' ``paths`` leave (the victims the
+    group's other robots claim blocked)."""
     rest = [p if j != k else p[:1] for j, p in enumerate(paths)]
     z_left = predicted_uncertainty(problem, rest)
     blocked = np.array(problem.obstacles)
@@ -74,8 +74,7 @@ def _best_paths_given(problem: SupervisorProblem, group: Sequence[int], paths: l
             if any(j != k and (paths[j][1:] == cell).all(axis=1).any() for j in group):
                 blocked[cell[0], cell[1]] = True
     sub = dataclasses.replace(problem, z=z_left, obstacles=blocked)
-    fr = robot_frame(sub, k, rule)
-    return fr, enumerate_paths(sub, k, keep_top=keep, frame=fr)
+    return sub, robot_frame(sub, k, rule)
 
 
 def best_response_ascent(problem: SupervisorProblem, group: Sequence[int], paths: list[np.ndarray],
@@ -87,7 +86,8 @@ def best_response_ascent(problem: SupervisorProblem, group: Sequence[int], paths
     Robot k's best response maximises its stand-alone value on the map the others
     leave, ``z prod_{j != k} F_j`` (that value is J up to a constant), found by the
     enumeration with ``keep_top=keep`` on that map, with the hard-exclusivity
-    victims the others claim blocked; the best of those paths compatible with the
+    victims the others claim blocked, and above robot k's current value on that map
+    (only a path above it can improve); the best of those paths compatible with the
     others' claims is taken when it improves.  Returns the paths and the prefixes
     generated (it stops early once ``clock.out_of_time()``).  ``memo`` (a dict the
     caller keeps across calls on one problem and group) holds the enumerations done,
@@ -104,10 +104,14 @@ def best_response_ascent(problem: SupervisorProblem, group: Sequence[int], paths
                 return paths, nodes
             key = (k, keep, tuple(p.tobytes() for j, p in enumerate(paths) if j != k))
             if key not in memo:
-                memo[key] = _best_paths_given(problem, group, paths, k, rule, keep)
-                nodes += memo[key][1].nodes
-            fr, found = memo[key]
+                memo[key] = (*_frame_given(problem, group, paths, k, rule), None, np.inf)
+            sub, fr, found, floor = memo[key]
             now = float(columns_of(fr, [paths[k]]).value[0])
+            need = now - 1e-12 * (1.0 + abs(now))  # only paths above ``now`` are looked at
+            if need < floor:
+                found = enumerate_paths(sub, k, threshold=need, keep_top=keep, frame=fr)
+                memo[key] = (sub, fr, found, need)
+                nodes += found.nodes
             for c in range(len(found)):
                 if found.value[c] <= now + 1e-12 * (1.0 + abs(now)):
                     break

@@ -29,11 +29,14 @@ their first k cells form a group; for a group H of robot 2 with ``A_H`` its best
 ``a_2(Q) <= A_H``), so ``a_1(P) + max_H (A_H - g_1(P) . m_H)`` bounds every pair
 of P; a path whose bound does not beat the value to beat is dropped (robot 2 alike,
 then again with longer prefixes over the paths left).  Every pair with a dropped
-path is worth at most the largest bound dropped, which the search's bound keeps.
+path is worth at most the largest bound dropped, which the search's bound keeps.  A
+probe (the best few paths left of each robot against every path left of the other)
+raises the value to beat between the rounds.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -55,6 +58,10 @@ _GROUP_PREFIXES = (2, 3, 4, 5, 6, 8)
 #: The most (path, group) bounds one robot's step of a round may evaluate.
 _GROUP_WORK = 1 << 24
 _GROUP_CHUNK = 4096  # paths whose footprint rows are computed at once
+#: Rounds of prefix-group bound and probe; the probe pairs the best this many paths of each
+#: robot left with every path of the other left.
+_PROBE_ROUNDS = 3
+_PROBE_PATHS = 32
 
 
 class _Fixed:
@@ -221,12 +228,13 @@ def _group_minima(rows, value: np.ndarray, inv: np.ndarray, n_groups: int,
 
 
 def prefix_group_bounds(first: RobotPaths, second: RobotPaths, rows1, rows2,
-                        beat: float) -> tuple[np.ndarray, np.ndarray, float, int]:
+                        beat: float, prefixes: Sequence[int] = _GROUP_PREFIXES
+                        ) -> tuple[np.ndarray, np.ndarray, float, int]:
     """The paths left by the prefix-group bound (see the module docstring).
 
     ``rows1(idx)``, ``rows2(idx)``: the footprint rows of paths ``idx`` of ``first`` and
     ``second`` on the shared cells (``rows2``'s columns times ``w2 z_q``); ``beat``: the
-    value a pair must exceed.  Returns ``(kept first, kept second, dropped, work)``: the
+    value a pair must exceed; ``prefixes``: the prefix lengths of the rounds.  Returns ``(kept first, kept second, dropped, work)``: the
     indices of the paths kept (ascending), the largest bound of a dropped path (every
     pair with a dropped path is worth at most it; -inf if none) and the (path, group)
     bounds evaluated.  A round is skipped when it would evaluate more than
@@ -236,7 +244,7 @@ def prefix_group_bounds(first: RobotPaths, second: RobotPaths, rows1, rows2,
     sides = ((first, rows1), (second, rows2))
     dropped, work = -np.inf, 0
     slack = 1e-12 * (1.0 + abs(beat))  # rounding of the products never drops a pair above it
-    for k in _GROUP_PREFIXES:
+    for k in prefixes:
         before = sum(len(x) for x in keep)
         for s in (0, 1):
             (mine, rm), (other, ro) = sides[s], sides[1 - s]
@@ -283,6 +291,34 @@ def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -
                          clock, on_band)
 
 
+def _probe_pairs(first: RobotPaths, second: RobotPaths, k1: np.ndarray, k2: np.ndarray,
+                 provider, beat: float) -> tuple[tuple[int, int] | None, float, int]:
+    """The best feasible pair above ``beat`` among the best :data:`_PROBE_PATHS` paths ``k1``
+    of robot 1 against every path ``k2`` of robot 2, and the other way round:
+    ``(pair or None, its value, pairs evaluated)``."""
+    best, best_v, pairs = None, beat, 0
+    for s_, (mine, theirs) in enumerate(((k1, k2), (k2, k1))):
+        top = mine[:_PROBE_PATHS]
+        if not len(top) or not len(theirs):
+            continue
+        g_top = provider(s_)(top)
+        for lo in range(0, len(theirs), _GROUP_CHUNK):
+            other = theirs[lo:lo + _GROUP_CHUNK]
+            p, q = (top, other) if s_ == 0 else (other, top)
+            gp, gq = (g_top, provider(1)(other)) if s_ == 0 else (provider(0)(other), g_top)
+            vals = first.value[p][:, None] + second.value[q][None, :] - gp @ gq.T
+            pairs += vals.size
+            cand = np.flatnonzero(vals.ravel() > best_v)
+            if not cand.size:
+                continue
+            r, c = np.divmod(cand, vals.shape[1])
+            feas = masks_disjoint(first.claims[p[r]], second.claims[q[c]])
+            if feas.any():
+                f = int(np.argmax(np.where(feas, vals.ravel()[cand], -np.inf)))
+                best_v, best = float(vals[r[f], c[f]]), (int(p[r[f]]), int(q[c[f]]))
+    return best, best_v, pairs
+
+
 def _fits(n: int, width: int) -> bool:
     return n * width <= _SEPARATE_MAX_ENTRIES
 
@@ -291,16 +327,31 @@ def _pruned_bands(first: RobotPaths, second: RobotPaths, rows: tuple, out: PairO
                   beat: float, abs_tol: float, max_pairs: int | None, clock: Clock | None,
                   on_band) -> PairOutcome:
     """The search of :func:`best_pair` after its first bands (``out``): the prefix-group
-    bound drops paths, then the bands go on over the paths left (over the separable
-    bound if their footprints fit in memory)."""
+    bound drops paths (its short-prefix rounds first), the probe pairs the best paths left
+    of each robot with the other's and, while it finds a better pair, the bound drops
+    more; then the bands go on over the paths left (over the separable bound if their
+    footprints fit in memory)."""
     width = len(rows[0].scale)
     full = [r.upto(len(p)) if _fits(len(p), width) else None for r, p in zip(rows, (first, second))]
 
     def provider(k: int):
         return (lambda idx: full[k][idx]) if full[k] is not None else rows[k].rows_of
 
-    k1, k2, dropped, work = prefix_group_bounds(first, second, provider(0), provider(1),
-                                                beat + abs_tol)
+    k1, k2 = np.arange(len(first)), np.arange(len(second))
+    dropped, work, best, best_v = -np.inf, 0, out.choice, out.value
+    for r, prefixes in enumerate((_GROUP_PREFIXES[:2],) + (_GROUP_PREFIXES,) * _PROBE_ROUNDS):
+        j1, j2, d, w = prefix_group_bounds(first.subset(k1), second.subset(k2),
+                                           lambda i: provider(0)(k1[i]),
+                                           lambda i: provider(1)(k2[i]), beat + abs_tol,
+                                           prefixes)
+        k1, k2, dropped, work = k1[j1], k2[j2], max(dropped, d), work + w
+        found, v, w = _probe_pairs(first, second, k1, k2, provider, beat)
+        work += w
+        if found is not None:
+            best, best_v, beat = found, v, v
+        elif r or not len(k1) or not len(k2):
+            break
+    out = PairOutcome(best, best_v, out.bound, out.finished, out.pairs, out.trace)
     base = out.pairs + work
     sub1, sub2 = first.subset(k1), second.subset(k2)
     separable = _fits(max(len(k1), len(k2)), width)

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from saropt.formulations.path_columns import RobotPaths
 from saropt.formulations.path_set import FIX_TOL, shared_cells
-from saropt.solvers.paths.frame import RobotFrame
+from saropt.solvers.paths.frame import RobotFrame, ScanTable
 
 __all__ = ["best_responses", "keep_reaching", "response_bounds"]
 
@@ -70,9 +70,10 @@ def response_bounds(columns: RobotPaths, other: RobotFrame, idx: np.ndarray | No
     for k in range(8):
         low = np.minimum(low, np.exp(table[nb[:, k]]))
     later = first * low.T  # ... in a scan right after any neighbour's scan, at least
+    scan = ScanTable(fr_i, wi)
     for lo in range(0, len(idx), chunk):
         sel = idx[lo:lo + chunk]
-        g = columns.footprints(sel, wi)
+        g = scan.rows(columns.cells[sel, 1:])
         red_first = fr_j.w2 * (g @ first[:, by_dist[:near[0]]])
         red_later = fr_j.w2 * (g @ later)[:, by_dist[:near[-1]]]
         acc = np.full(len(sel), stay)

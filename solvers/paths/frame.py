@@ -38,7 +38,9 @@ from saropt.formulations.victim_spread import NEIGHBOURS
 
 from saropt.world.sensor import stencil
 
-__all__ = ["RobotFrame", "robot_frame"]
+__all__ = ["RobotFrame", "ScanTable", "robot_frame"]
+
+_ROWS_CHUNK = 1 << 15  # entries of the footprint rows summed at once (cache-sized)
 
 
 @dataclass(frozen=True, eq=False)
@@ -153,3 +155,45 @@ def robot_frame(problem: SupervisorProblem, robot: int, rule: ClaimRule | None =
     return RobotFrame(**base, box_words=-(-((2 * h + 1) ** 2) // 64), moves=tab.moves,
                       g0=g0, g1=g1, patch=tab.patch, shifted_sigma=tab.shifted_sigma,
                       move_weight=tab.move_weight, z_patch=z_patch, zobrist=zobrist, ext=ext)
+
+
+class ScanTable:
+    """A frame's scan table on some of its cells ``on``: footprints of paths on those cells.
+
+    ``log F`` on the cells ``on`` is a sum of rows of the frame's ``scan_log`` (one per
+    scanned cell), so a block of paths costs one gather-and-add per move; the rows are
+    ``(1 - F) * scale``.
+    """
+
+    def __init__(self, frame: RobotFrame, on: np.ndarray, scale: np.ndarray | None = None) -> None:
+        table = frame.scan_log[:, on].toarray()
+        self.table = np.vstack([table, np.zeros((1, len(on)))])  # row W: the -1 padding
+        self.pad = frame.size
+        self.scale = np.ones(len(on)) if scale is None else scale
+
+    def fill(self, cells: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """The rows of the paths scanning ``cells`` (window ids after p_0, -1 padded) into
+        ``out``; returns ``out``."""
+        cells = np.where(cells >= 0, cells, self.pad)
+        width = self.table.shape[1]
+        step = max(1, _ROWS_CHUNK // max(width, 1))  # rows that stay in cache
+        acc = np.empty((min(step, len(cells)), width))
+        tmp = np.empty_like(acc)
+        for r in range(0, len(cells), step):
+            c = cells[r:r + step]
+            a, t = acc[:len(c)], tmp[:len(c)]
+            if c.shape[1]:
+                np.take(self.table, c[:, 0], axis=0, out=a)
+            else:
+                a.fill(0.0)
+            for j in range(1, c.shape[1]):
+                np.take(self.table, c[:, j], axis=0, out=t)
+                a += t
+            np.expm1(a, out=a)
+            np.negative(a, out=a)
+            np.multiply(a, self.scale, out=out[r:r + len(c)])
+        return out
+
+    def rows(self, cells: np.ndarray) -> np.ndarray:
+        """The rows of the paths scanning ``cells``, newly allocated."""
+        return self.fill(cells, np.empty((len(cells), len(self.scale))))

@@ -43,12 +43,12 @@ import numpy as np
 from saropt.formulations.path_claims import masks_disjoint
 from saropt.formulations.path_columns import RobotPaths
 from saropt.formulations.path_set import separable_overlap_bounds, shared_cells
+from saropt.solvers.paths.frame import ScanTable
 from saropt.solvers.paths.work import Clock
 
 __all__ = ["SEPARATE_MIN_PAIRS", "PairOutcome", "best_pair", "prefix_group_bounds"]
 
 _BLOCK = 128  # rows of one matrix product
-_ROWS_CHUNK = 1 << 15  # entries of the footprint rows summed at once (cache-sized)
 #: Pairs evaluated in the ``a_1 + a_2`` order before the bands go on over the separable bound.
 SEPARATE_MIN_PAIRS = 1 << 18
 #: ... if both footprint matrices hold at most this many entries each.
@@ -76,17 +76,12 @@ class _Fixed:
 
 
 class _Rows:
-    """Footprint rows (times ``scale``) on the shared cells, computed on demand, in order.
-
-    ``log F`` on the shared cells is a sum of rows of the frame's scan table (one
-    per scanned cell), so a block of rows costs one gather-and-add per move.
-    """
+    """Footprint rows (times ``scale``) on the shared cells, computed on demand, in order
+    (:class:`~saropt.solvers.paths.frame.ScanTable`)."""
 
     def __init__(self, paths: RobotPaths, on: np.ndarray, scale: np.ndarray) -> None:
         self.paths, self.scale, self.on = paths, scale, on
-        table = paths.frame.scan_log[:, on].toarray()
-        self.table = np.vstack([table, np.zeros((1, len(on)))])  # row W: the -1 padding
-        self.pad = paths.frame.size
+        self.scan = ScanTable(paths.frame, on, scale)
         self.data: np.ndarray | None = None  # allocated on the first upto
         self.have = 0
 
@@ -96,36 +91,13 @@ class _Rows:
             self.data = np.empty((len(self.paths), len(self.scale)))
         if n > self.have:
             lo, hi = self.have, min(len(self.paths), max(n, 2 * self.have, 256))
-            self._fill(self.paths.cells[lo:hi, 1:], self.data[lo:hi])
+            self.scan.fill(self.paths.cells[lo:hi, 1:], self.data[lo:hi])
             self.have = hi
         return self.data
 
     def rows_of(self, idx: np.ndarray) -> np.ndarray:
         """The footprint rows of the paths ``idx`` (computed now, nothing kept)."""
-        out = np.empty((len(idx), len(self.scale)))
-        self._fill(self.paths.cells[idx, 1:], out)
-        return out
-
-    def _fill(self, cells: np.ndarray, out: np.ndarray) -> None:
-        """Footprint rows (times ``scale``) of the paths scanning ``cells`` into ``out``."""
-        cells = np.where(cells >= 0, cells, self.pad)
-        width = self.table.shape[1]
-        step = max(1, _ROWS_CHUNK // max(width, 1))  # rows that stay in cache
-        acc = np.empty((min(step, len(cells)), width))
-        tmp = np.empty_like(acc)
-        for r in range(0, len(cells), step):
-            c = cells[r:r + step]
-            a, t = acc[:len(c)], tmp[:len(c)]
-            if c.shape[1]:
-                np.take(self.table, c[:, 0], axis=0, out=a)
-            else:
-                a.fill(0.0)
-            for j in range(1, c.shape[1]):
-                np.take(self.table, c[:, j], axis=0, out=t)
-                a += t
-            np.expm1(a, out=a)
-            np.negative(a, out=a)
-            np.multiply(a, self.scale, out=out[r:r + len(c)])
+        return self.scan.rows(self.paths.cells[idx, 1:])
 
 
 @dataclass

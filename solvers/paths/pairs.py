@@ -53,6 +53,9 @@ _BLOCK = 128  # rows of one matrix product
 SEPARATE_MIN_PAIRS = 1 << 18
 #: ... if both footprint matrices hold at most this many entries each.
 _SEPARATE_MAX_ENTRIES = 1 << 24
+#: The prefix-group bound keeps a robot's footprint rows in memory up to this many entries
+#: (beyond, they are computed anew each round).
+_PRUNE_MAX_ENTRIES = 1 << 26
 #: The prefix lengths (moves) of the prefix-group bound's rounds.
 _GROUP_PREFIXES = (2, 3, 4, 5, 6, 8)
 #: The most (path, group) bounds one robot's step of a round may evaluate.
@@ -304,7 +307,8 @@ def _pruned_bands(first: RobotPaths, second: RobotPaths, rows: tuple, out: PairO
     more; then the bands go on over the paths left (over the separable bound if their
     footprints fit in memory)."""
     width = len(rows[0].scale)
-    full = [r.upto(len(p)) if _fits(len(p), width) else None for r, p in zip(rows, (first, second))]
+    full = [r.upto(len(p)) if len(p) * width <= _PRUNE_MAX_ENTRIES else None
+            for r, p in zip(rows, (first, second))]
 
     def provider(k: int):
         return (lambda idx: full[k][idx]) if full[k] is not None else rows[k].rows_of

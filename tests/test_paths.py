@@ -587,3 +587,19 @@ def test_response_bound_budget_spent_keeps_the_optimum(seed: int) -> None:
     assert full.objective == pytest.approx(best, abs=1e-7)
     for weak, strong in zip(out.info["groups"], full.info["groups"]):
         assert sum(weak.get("columns", [])) >= sum(strong.get("columns", []))
+
+
+@pytest.mark.parametrize("budget", [300, 3_000, 30_000])
+def test_pair_search_with_prefix_group_bound_keeps_its_pair_budget(budget: int,
+                                                                  monkeypatch) -> None:
+    """The prefix-group bound and its probe count their work as pairs and stay within the
+    pair budget; the bound stays valid whatever the budget stopped."""
+    monkeypatch.setattr(pairs, "SEPARATE_MIN_PAIRS", 64)
+    problem = long_horizon(0, "hard")
+    best, _ = brute_force(problem)
+    out = solve(problem, {"gap_tol": 1e-9, "advanced": {"max_pairs": budget}})
+    group = out.info["groups"][0]
+    assert group["method"] == "pairs"
+    assert group["pairs"] <= budget + 1
+    assert out.bound >= best - 1e-9
+    assert out.objective <= best + 1e-9

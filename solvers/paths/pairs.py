@@ -203,8 +203,8 @@ def _group_minima(rows, value: np.ndarray, inv: np.ndarray, n_groups: int,
 
 
 def prefix_group_bounds(first: RobotPaths, second: RobotPaths, rows1, rows2,
-                        beat: float, prefixes: Sequence[int] = _GROUP_PREFIXES
-                        ) -> tuple[np.ndarray, np.ndarray, float, int]:
+                        beat: float, prefixes: Sequence[int] = _GROUP_PREFIXES,
+                        budget: int | None = None) -> tuple[np.ndarray, np.ndarray, float, int]:
     """The paths left by the prefix-group bound (see the module docstring).
 
     ``rows1(idx)``, ``rows2(idx)``: the footprint rows of paths ``idx`` of ``first`` and
@@ -213,7 +213,7 @@ def prefix_group_bounds(first: RobotPaths, second: RobotPaths, rows1, rows2,
     indices of the paths kept (ascending), the largest bound of a dropped path (every
     pair with a dropped path is worth at most it; -inf if none) and the (path, group)
     bounds evaluated.  A round is skipped when it would evaluate more than
-    :data:`_GROUP_WORK` of them.
+    :data:`_GROUP_WORK` of them, or take the work past ``budget``.
     """
     keep = [np.arange(len(first)), np.arange(len(second))]
     sides = ((first, rows1), (second, rows2))
@@ -227,7 +227,8 @@ def prefix_group_bounds(first: RobotPaths, second: RobotPaths, rows1, rows2,
             if not len(ks) or not len(ko):
                 return keep[0][:0], keep[1][:0], dropped, work
             inv, n_groups = _prefix_groups(other.cells[ko], k)
-            if n_groups * (len(ks) + len(ko)) > _GROUP_WORK:
+            cost = n_groups * (len(ks) + len(ko))
+            if cost > _GROUP_WORK or (budget is not None and work + cost > budget):
                 continue
             probe = ro(ko[:1])
             low, top = _group_minima(lambda sel: ro(ko[sel]), other.value[ko], inv, n_groups,
@@ -315,12 +316,15 @@ def _pruned_bands(first: RobotPaths, second: RobotPaths, rows: tuple, out: PairO
 
     k1, k2 = np.arange(len(first)), np.arange(len(second))
     dropped, work, best, best_v = -np.inf, 0, out.choice, out.value
+    left = None if max_pairs is None else max_pairs - out.pairs  # the pair budget left
     for r, prefixes in enumerate((_GROUP_PREFIXES[:2],) + (_GROUP_PREFIXES,) * _PROBE_ROUNDS):
         j1, j2, d, w = prefix_group_bounds(first.subset(k1), second.subset(k2),
                                            lambda i: provider(0)(k1[i]),
                                            lambda i: provider(1)(k2[i]), beat + abs_tol,
-                                           prefixes)
+                                           prefixes, None if left is None else left - work)
         k1, k2, dropped, work = k1[j1], k2[j2], max(dropped, d), work + w
+        if left is not None and work + _PROBE_PATHS * (len(k1) + len(k2)) > left:
+            break
         found, v, w = _probe_pairs(first, second, k1, k2, provider, beat)
         work += w
         if found is not None:

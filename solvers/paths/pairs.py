@@ -62,9 +62,10 @@ _GROUP_PREFIXES = (2, 3, 4, 5, 6, 8)
 _GROUP_WORK = 1 << 24
 _GROUP_CHUNK = 4096  # paths whose footprint rows are computed at once
 #: Rounds of prefix-group bound and probe; the probe pairs the best this many paths of each
-#: robot left with every path of the other left.
+#: robot left with the best paths of the other left.
 _PROBE_ROUNDS = 3
 _PROBE_PATHS = 32
+_PROBE_OTHER = 1 << 15
 
 
 class _Fixed:
@@ -270,10 +271,11 @@ def best_pair(first: RobotPaths, second: RobotPaths, w2: float, known: float = -
 def _probe_pairs(first: RobotPaths, second: RobotPaths, k1: np.ndarray, k2: np.ndarray,
                  provider, beat: float) -> tuple[tuple[int, int] | None, float, int]:
     """The best feasible pair above ``beat`` among the best :data:`_PROBE_PATHS` paths ``k1``
-    of robot 1 against every path ``k2`` of robot 2, and the other way round:
+    of robot 1 against the best :data:`_PROBE_OTHER` paths ``k2`` of robot 2, and the other
+    way round:
     ``(pair or None, its value, pairs evaluated)``."""
     best, best_v, pairs = None, beat, 0
-    for s_, (mine, theirs) in enumerate(((k1, k2), (k2, k1))):
+    for s_, (mine, theirs) in enumerate(((k1, k2[:_PROBE_OTHER]), (k2, k1[:_PROBE_OTHER]))):
         top = mine[:_PROBE_PATHS]
         if not len(top) or not len(theirs):
             continue
@@ -323,7 +325,8 @@ def _pruned_bands(first: RobotPaths, second: RobotPaths, rows: tuple, out: PairO
                                            lambda i: provider(1)(k2[i]), beat + abs_tol,
                                            prefixes, None if left is None else left - work)
         k1, k2, dropped, work = k1[j1], k2[j2], max(dropped, d), work + w
-        if left is not None and work + _PROBE_PATHS * (len(k1) + len(k2)) > left:
+        if left is not None and work + _PROBE_PATHS * (min(len(k1), _PROBE_OTHER)
+                                                   + min(len(k2), _PROBE_OTHER)) > left:
             break
         found, v, w = _probe_pairs(first, second, k1, k2, provider, beat)
         work += w

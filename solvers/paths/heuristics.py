@@ -90,8 +90,9 @@ def best_response_ascent(problem: SupervisorProblem, group: Sequence[int], paths
     (only a path above it can improve); the best of those paths compatible with the
     others' claims is taken when it improves.  Returns the paths and the prefixes
     generated (it stops early once ``clock.out_of_time()``).  ``memo`` (a dict the
-    caller keeps across calls on one problem and group) holds the enumerations done,
-    keyed by the robot and the others' paths, so that none is done twice.
+    caller keeps across calls on one problem and group) holds the frames and enumerations
+    done, keyed by the robot and the others' paths, with the value they start at: one is
+    done again only when a later call needs the paths below that value.
     """
     paths = [np.asarray(p, dtype=int).reshape(-1, 2) for p in paths]
     nodes = 0

@@ -1,25 +1,13 @@
 """The report's "What a better supervisor buys": closed-loop outcomes beside offline quality and proof.
 
-For a study that runs a solver-calling controller (cooperative, pure MPC) with several
-backends at several work budgets (scenario variants differing in
-``supervisor.budget``) and stores an offline comparison (``offline/``, see
-:mod:`saropt.studies.offline`), one table per scenario, i.e. per budget, with a row
-per backend:
-
-- closed loop, over the seeds: final total scan certainty (mean and 95 % bootstrap
-  interval, :func:`saropt.studies.stats.mean_ci`), victims found alive (the same),
-  mean decision time per step, supervisor calls and failures, and how many runs
-  called the supervisor at all (a run without a call is the same for every backend);
-- offline, on the dumped problems at the same budget (``offline/compare_summary.csv``;
-  the rows without a wall clock, else those of the largest limit): J / best J (mean
-  over the problems of J over the best J any backend found at any setting), the
-  share of solves proved optimal, the median proven gap (over the solves with a
-  bound of their own) and the share with such a bound (the CSV adds the median work per
-  solve, in the backend's unit).
-
-A backend without a work budget (all its presets equal, e.g. ``local``) may run in
-one variant only: a table of another budget then shows those runs, when the two
-scenarios differ in ``supervisor.budget`` alone, and says where they come from.
+For a study that runs a solver-calling controller with several backends at several work
+budgets (variants differing in ``supervisor.budget``) and stores an offline comparison
+(:mod:`saropt.studies.offline`): one table per scenario (per budget), a row per backend, with
+the closed loop over the seeds (final certainty and victims found alive with 95 % bootstrap
+intervals, decision time, supervisor calls and failures, runs that called it at all) beside
+the offline measures at the same budget (``compare_summary.csv``, no wall clock, else the
+largest limit).  A backend without a work budget (e.g. ``local``) may run in one variant
+only; the other budgets' tables then show those runs and say where they come from.
 """
 
 from __future__ import annotations
@@ -87,13 +75,11 @@ def read_summary(study_dir: Path) -> tuple[dict[tuple[str, str], dict], dict | N
         return {}, None
     with open(Path(study_dir) / OFFLINE_DIR / SUMMARY_FILE, encoding="utf-8", newline="") as fh:
         rows = list(csv.DictReader(fh))
+    limit = lambda r: float(r["time_limit_s"]) if r["time_limit_s"] else float("inf")  # noqa: E731
     out: dict[tuple[str, str], dict] = {}
     for r in rows:
         key = (r["solver"], r["budget"])
-        limit = float(r["time_limit_s"]) if r["time_limit_s"] else float("inf")
-        have = out.get(key)
-        have_limit = (float(have["time_limit_s"]) if have and have["time_limit_s"] else float("inf"))
-        if have is None or limit >= have_limit:
+        if key not in out or limit(r) >= limit(out[key]):
             out[key] = r
     return out, info
 
@@ -138,36 +124,35 @@ def value_tables(study_dir: Path, groups: list[Group], info: dict) -> dict[str, 
     return tables
 
 
+def _with_ci(key: str, x: np.ndarray) -> dict:
+    lo, hi = mean_ci(x)
+    return {f"{key}_mean": float(np.nanmean(x)), f"{key}_ci_low": lo, f"{key}_ci_high": hi}
+
+
 def _row(scn: str, budget: str, ctrl: str, solver: str, g: Group | None, source: str,
          off: dict | None) -> dict:
     row: dict = {"scenario": scn, "budget": budget, "controller": ctrl, "solver": solver}
     if g is not None:
-        final = g.values("final_certainty_percent")
-        alive = g.values("victims_found_alive")
         calls = g.values("supervisor_calls")
-        lo, hi = mean_ci(final)
-        alo, ahi = mean_ci(alive)
         row.update({
             "closed_loop_from": source, "runs": len(g.runs),
             "runs_with_calls": int(np.sum(calls > 0)),
-            "final_certainty_mean": float(np.nanmean(final)), "final_certainty_ci_low": lo,
-            "final_certainty_ci_high": hi,
-            "found_alive_mean": float(np.nanmean(alive)), "found_alive_ci_low": alo,
-            "found_alive_ci_high": ahi,
+            **_with_ci("final_certainty", g.values("final_certainty_percent")),
+            **_with_ci("found_alive", g.values("victims_found_alive")),
             "mean_decision_time_s": float(np.nanmean(g.values("mean_decision_time_s"))),
             "supervisor_calls": int(np.nansum(calls)),
             "supervisor_failures": int(np.nansum(g.values("supervisor_failures"))),
         })
     if off is not None:
-        row.update({
-            "offline_problems": int(off["problems"]), "offline_time_limit_s": _f(off["time_limit_s"]),
-            "j_over_best_j": _f(off["mean_fraction_of_best_J"]),
-            "share_proved": _f(off["share_proved"]), "median_own_gap": _f(off["median_own_gap"]),
-            "own_gap_problems": int(off["own_gap_problems"]),
-            "share_with_bound": _f(off["share_with_bound"]),
-            "offline_median_work": _f(off["median_work"]),
-        })
+        row.update({col: cast(off[key]) for col, (key, cast) in _OFFLINE.items()})
     return row
+
+
+_OFFLINE = {"offline_problems": ("problems", int), "offline_time_limit_s": ("time_limit_s", _f),
+            "j_over_best_j": ("mean_fraction_of_best_J", _f), "share_proved": ("share_proved", _f),
+            "median_own_gap": ("median_own_gap", _f), "own_gap_problems": ("own_gap_problems", int),
+            "share_with_bound": ("share_with_bound", _f), "offline_median_work": ("median_work", _f)}
+"""Offline columns of a table row: column -> (compare_summary.csv column, conversion)."""
 
 
 def _mean_ci_text(row: dict, key: str, fmt: str) -> str:
@@ -237,7 +222,7 @@ def value_markdown(tables: dict[str, list[dict]], info: dict, study_dir: Path,
                 "decision time per step [s]", "failures / calls", "offline J / best J",
                 "proved optimal", "median proven gap (n)", "with a bound"]
         md += md_table(head, body)
-        md += ["", f"Table: [`{csv_names[scn]}`]({csv_names[scn]}).", ""]
+        md += [f"Table: [`{csv_names[scn]}`]({csv_names[scn]}).", ""]
     if figure:
         md += [f"![closed loop vs offline]({figure})", "",
                ("*Figure: closed-loop final certainty (mean over the seeds, bar: 95 % bootstrap "

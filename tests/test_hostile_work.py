@@ -159,6 +159,8 @@ MARKET_SPLIT = textwrap.dedent('''
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, on_term)
+    # Ctrl-C's KeyboardInterrupt even when started with SIGINT ignored (a background job)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     rng = np.random.default_rng(7)
     m, n = 6, 60  # market split: equalities no branch and bound settles in any useful time
     A = rng.integers(0, 100, size=(m, n))

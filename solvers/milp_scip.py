@@ -6,7 +6,7 @@ is built row by row from the formulation's sparse matrices.  MIP start through
 ``createSol`` / ``addSol``; one LP thread; fixed random seeds
 (``randomization/randomseedshift``, ``permutationseed``, ``lpseed`` = ``seed``);
 ``limits/gap`` = ``gap_tol``; ``limits/nodes`` = ``node_limit``; presolving off
-unless ``presolve``; no time limit unless ``time_limit_s`` is set.  With ``trace`` an
+unless ``presolve``; no time limit unless ``time_limit_s`` is set.  An
 event handler (:func:`trace_events`, on ``BESTSOLFOUND``, ``NODESOLVED`` and the LP
 events) tells the round's tracer every new incumbent and the dual bound after every node
 and every LP solved (the root's cut rounds too).
@@ -91,10 +91,8 @@ class ScipEngine(MilpEngine):
         s.addObjoffset(float(form.offset))
         self.model: Any = s
         self._add_rows(form.A, form.row_lower, form.row_upper)
-        self.events = None
-        if opt.trace:
-            self.events = trace_events(self.cols, form.n_y)
-            s.includeEventhdlr(self.events, "saropt-trace", "the incumbents and dual bounds")
+        self.events = trace_events(self.cols, form.n_y)
+        s.includeEventhdlr(self.events, "saropt-trace", "the incumbents and dual bounds")
 
     def _add_rows(self, mat, lower: np.ndarray, upper: np.ndarray) -> None:
         from pyscipopt.scip import Expr, ExprCons, Term
@@ -125,13 +123,11 @@ class ScipEngine(MilpEngine):
             for var, val in zip(self.cols, warm_cols.tolist()):
                 s.setSolVal(sol, var, val)
             s.addSol(sol, free=True)
-        if self.events is not None:
-            self.events.tracer = tracer
+        self.events.tracer = tracer
         try:
             optimize_scip(s)
         finally:
-            if self.events is not None:
-                self.events.tracer = None
+            self.events.tracer = None
         status = s.getStatus()
         y = None
         if s.getNSols() > 0:

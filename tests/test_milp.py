@@ -176,9 +176,15 @@ def test_milp_equals_brute_force(backend: str, seed: int, victim: bool) -> None:
     assert res.bound >= res.objective - 1e-9  # a bound is never raised to J: rounding only
 
 
+COARSE = {"tangent_tol": 0.5, "refine_rounds": 0}
+"""Tangents so coarse that the library ranks an incumbent of higher exact J below its
+final one (milp: seed 24; scip: seed 23 with a victim)."""
+
+
 @pytest.mark.parametrize("backend", list(BACKENDS))
 @pytest.mark.parametrize("seed,victim,opts", [
-    (0, False, EXACT), (3, True, EXACT), (1, False, {"node_limit": 1, "refine_rounds": 1})])
+    (0, False, EXACT), (3, True, EXACT), (1, False, {"node_limit": 1, "refine_rounds": 1}),
+    (24, False, COARSE), (23, True, COARSE)])
 def test_trace_is_anytime_valid_and_changes_nothing(backend: str, seed: int, victim: bool,
                                                     opts: dict) -> None:
     """The library's trace: incumbents (exact J) never fall, never exceed the optimum and

@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 
 __all__ = ["batch_step", "batch_windows", "health_block", "health_world", "pairwise_sum", "perceive",
-           "perceive_world", "scan", "scan_rows", "scan_runs", "step_windows", "upper", "walk",
+           "perceive_world", "run_span", "scan", "scan_rows", "scan_runs", "step_windows", "upper", "walk",
            "walk_draws", "windows"]
 
 
@@ -242,6 +242,19 @@ def windows(robot_cells: np.ndarray, local_z: np.ndarray, occupancy: np.ndarray,
             out[i, cr, radius, radius] = 1.0
 
 
+@njit(inline="always")
+def run_span(rows: np.ndarray, g: int, x: int, y: int, lx: int, ly: int
+             ) -> tuple[int, int, int, int]:
+    """Run ``g`` of ``rows`` (:func:`scan_rows`) from the cell ``(x, y)``, clipped to the
+    grid: ``(at, t0, lo, hi)``, its cells ``at + j`` with sigma ``sigmas[t0 + j]`` for ``j``
+    in ``lo:hi`` (empty when the run lies off the grid)."""
+    fx = x + rows[0, g]
+    if fx < 0 or fx >= lx:
+        return 0, 0, 0, 0
+    y0 = y + rows[1, g]
+    return fx * ly + y0, rows[3, g], max(0, -y0), min(rows[2, g], ly - y0)
+
+
 @njit(cache=True)
 def scan_rows(cells: np.ndarray, rows: np.ndarray, sigmas: np.ndarray, starts: np.ndarray,
               lx: int, ly: int, global_z: np.ndarray, local_z: np.ndarray, field: np.ndarray,
@@ -264,14 +277,7 @@ def scan_rows(cells: np.ndarray, rows: np.ndarray, sigmas: np.ndarray, starts: n
         first = k
         shift = i * size
         for g in range(starts[i], starts[i + 1]):
-            fx = x + rows[0, g]
-            if fx < 0 or fx >= lx:
-                continue
-            y0 = y + rows[1, g]
-            lo = max(0, -y0)
-            hi = min(rows[2, g], ly - y0)
-            at = fx * ly + y0
-            t0 = rows[3, g]
+            at, t0, lo, hi = run_span(rows, g, x, y, lx, ly)
             for j in range(lo, hi):
                 c = at + j
                 s = sigmas[t0 + j]
@@ -467,14 +473,7 @@ def scan_runs(cells: np.ndarray, rows: np.ndarray, starts: np.ndarray, sigmas: n
         x, y = cells[i] // ly, cells[i] % ly
         m = 0
         for g in range(starts[i], starts[i + 1]):
-            fx = x + rows[0, g]
-            if fx < 0 or fx >= lx:
-                continue
-            y0 = y + rows[1, g]
-            lo = max(0, -y0)
-            hi = min(rows[2, g], ly - y0)
-            at = fx * ly + y0
-            t0 = rows[3, g]
+            at, t0, lo, hi = run_span(rows, g, x, y, lx, ly)
             for j in range(lo, hi):
                 c = at + j
                 s = sigmas[t0 + j]

@@ -3,6 +3,7 @@ column-enumeration path of ``paths``, on problems dumped with ``--solver local``
 
     python benchmarks/bench_teams.py                              # every setting, sampled
     python benchmarks/bench_teams.py --settings 10r,10r-unseen --sample 6 --old
+    python benchmarks/bench_teams.py --sample 4 --baseline OTHER_CHECKOUT/.venv/bin/python
     python benchmarks/bench_teams.py --closed-loop benchmarks/scenarios/ten_robots_closed_loop.yaml --steps 30
 
 1. Dumps the supervisor problems of the scenarios (``saropt solve SCENARIO --solver local
@@ -13,7 +14,9 @@ column-enumeration path of ``paths``, on problems dumped with ``--solver local``
    "paths", gap_tol=0.01)`` at its defaults (branch-and-price for groups of
    ``advanced.teams_from`` robots or more) and, with ``--old``, right after it on the same
    problem with ``advanced.teams_from`` set past the group size (the column-enumeration
-   stages), so that the ratio of the two comes from one run.
+   stages), so that the ratio of the two comes from one run; with ``--baseline PYTHON``,
+   right after it by another installation of saropt (another checkout's interpreter, in a
+   child process timing its own CPU; method ``base``), and a per-problem table of both.
 3. Prints per setting and method: problems, proven within 1 %, median and max CPU
    seconds per call (a call stops at the proof, so that is the time to 1 %), median
    gap, median work to a certified 1 %; the gap-versus-work curve (median gap over the problems after each amount of
@@ -108,6 +111,45 @@ def solve(f: Path, method: str, also: dict | None = None) -> dict:
             "work": res.work, "curve": curve}
 
 
+#: What a ``--baseline`` child runs: one call at gap 1 %, its result as one JSON line.
+_CHILD = """
+import json, sys, time
+import saropt
+from saropt.formulations.problem import SupervisorProblem
+p = SupervisorProblem.load(sys.argv[1])
+warm = SupervisorProblem.load_warm_start(sys.argv[1])
+c0 = time.process_time()
+res = saropt.solve(p, "paths", warm, gap_tol=float(sys.argv[2]))
+cpu = time.process_time() - c0
+print(json.dumps({"J": res.objective, "bound": res.bound, "gap": res.gap,
+                  "status": res.status.value, "cpu_s": cpu, "work": int(res.work)}))
+"""
+
+
+def solve_baseline(f: Path, python: str) -> dict:
+    """One call at gap 1 % by the saropt that ``python`` imports (method ``base``)."""
+    out = subprocess.run([python, "-c", _CHILD, str(f), str(GAP)], check=True,
+                         capture_output=True, text=True, env={**os.environ, "PYTHONPATH": ""})
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    r.update(problem=f.name, method="base", proved=r["status"] == "optimal", curve=[])
+    return r
+
+
+def per_problem(rows: list[dict]) -> None:
+    """Per problem: CPU s, gap and status of this code (``new``) and the baseline (``base``)."""
+    print(f"\n{'setting':11s} {'problem':22s} {'base s':>8s} {'new s':>8s} {'base gap':>9s} "
+          f"{'new gap':>9s} {'base status':>12s} {'new status':>11s}")
+    for r in rows:
+        if r["method"] != "new":
+            continue
+        b = next((q for q in rows if q["method"] == "base" and q["setting"] == r["setting"]
+                  and q["problem"] == r["problem"]), None)
+        if b is None:
+            continue
+        print(f"{r['setting']:11s} {r['problem']:22s} {b['cpu_s']:8.2f} {r['cpu_s']:8.2f} "
+              f"{b['gap']:9.4f} {r['gap']:9.4f} {b['status']:>12s} {r['status']:>11s}")
+
+
 def _work_to(curve: list[tuple[int, float]], gap: float) -> float:
     """The work after which a certified gap of ``gap`` was first reached (inf: never)."""
     return next((float(w) for w, g in curve if g <= gap), np.inf)
@@ -125,7 +167,7 @@ def report(rows: list[dict], settings: list[str]) -> None:
     print(f"\n{'setting':34s} {'method':6s} {'probs':>5s} {'<=1%':>6s} {'median s':>9s} "
           f"{'max s':>7s} {'med gap':>8s} {'target':>7s} {'med work to 1%':>15s}")
     for s in settings:
-        for method in ("new", "old", "also"):
+        for method in ("new", "old", "also", "base"):
             rs = [r for r in rows if r["setting"] == s and r["method"] == method]
             if not rs:
                 continue
@@ -242,6 +284,9 @@ def main() -> None:
     ap.add_argument("--also", type=json.loads, metavar="JSON",
                     help="also solve every problem with these advanced options (method "
                          "'also'), right after, e.g. '{\"team_price_nodes\": 0}'")
+    ap.add_argument("--baseline", metavar="PYTHON",
+                    help="also solve every problem with the saropt this interpreter imports "
+                         "(another checkout's venv), right after")
     ap.add_argument("--closed-loop", type=Path, help="a scenario to run in closed loop instead")
     ap.add_argument("--steps", type=int, help="steps of the closed loop")
     ap.add_argument("--options", type=json.loads, default={},
@@ -260,8 +305,9 @@ def main() -> None:
     for s in settings:
         for f in sample(dumps(s), args.sample):
             methods = ("new",) + (("old",) if args.old else ()) + (("also",) if args.also else ())
-            for method in methods:
-                r = solve(f, method, args.also)
+            for method in methods + (("base",) if args.baseline else ()):
+                r = (solve_baseline(f, args.baseline) if method == "base"
+                     else solve(f, method, args.also))
                 r["setting"] = s
                 rows.append(r)
                 print(f"{s:11s} {method} {f.name} J={r['J']:.5f} bound={r['bound']:.5f} "
@@ -269,6 +315,8 @@ def main() -> None:
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "results.json").write_text(json.dumps(rows))
     report(rows, settings)
+    if args.baseline:
+        per_problem(rows)
 
 
 if __name__ == "__main__":

@@ -93,8 +93,8 @@ class Node:
 @dataclass
 class BranchPriceOutcome:
     """The best paths found (one per robot; None if none beat ``known``), their value,
-    the tree's bound, nodes solved, LPs solved, labels priced, and whether the tree was
-    closed."""
+    the tree's bound, nodes solved, LPs solved, labels priced, whether the tree was
+    closed, and the LPs' simplex work."""
 
     paths: list[np.ndarray] | None
     value: float
@@ -103,6 +103,7 @@ class BranchPriceOutcome:
     lps: int
     labels: int
     finished: bool
+    lp_work: int = 0
 
 
 @dataclass
@@ -403,7 +404,7 @@ def branch_and_price(team: Team, pool: ColumnPool,
         pruned = max([pruned] + [-h[0] for h in heap])
         heap = []
     return BranchPriceOutcome(best, best_v, _tree_bound(heap, pruned, best_v), nodes, tree.lps,
-                              tree.labels, finished)
+                              tree.labels, finished, tree.lp.work)
 
 
 def _tree_bound(heap, pruned: float, best_v: float) -> float:

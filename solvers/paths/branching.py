@@ -15,6 +15,10 @@ only its columns that scan the cell, the other only those that do not.  Nodes ar
 best bound first, each child first bounded by its parent's multipliers (which prunes
 it without an LP when that bound is low enough).  The heaviest column of every robot in a node's LP, when feasible,
 is offered as an incumbent.
+
+*Budget*: ``max_nodes`` nodes and ``max_work`` units of the LPs' simplex work
+(:func:`~saropt.solvers.paths.work.lp_work`); a node whose LP the work budget stops
+stays open at its parent's bound, so the tree's bound stays exact.
 """
 
 from __future__ import annotations
@@ -38,7 +42,7 @@ _INTEGRAL = 1e-6
 class BranchOutcome:
     """The best choice found (index per robot into its columns, None if none beat
     ``known``), its exact value, the bound over every column set's choices, the nodes
-    solved, LPs solved, and whether the tree was closed."""
+    solved, LPs solved, whether the tree was closed, and the LPs' simplex work."""
 
     choice: list[int] | None
     value: float
@@ -46,6 +50,7 @@ class BranchOutcome:
     nodes: int
     lps: int
     finished: bool
+    lp_work: int = 0
 
 
 class _Tree:
@@ -69,13 +74,16 @@ class _Tree:
         idx = (2 * self.team.n_cells + np.arange(self.n)).astype(np.int32)
         self.lp.h.changeColsBounds(self.n, idx, np.zeros(self.n), ub)
 
-    def solve(self, allowed: list[np.ndarray], rounds: int = 1):
+    def solve(self, allowed: list[np.ndarray], rounds: int = 1, max_work: int | None = None):
         """LP of a node with tangent refinement: ``(weights per robot, bound, lps)``, or
-        None when the node's LP is infeasible."""
+        None when the node's LP is infeasible or ``max_work`` more LP work stopped it
+        (``lp.stopped``)."""
         m = self.team.n_cells
         lps = 0
+        start = self.lp.work
         for _ in range(rounds):
-            sol = self.lp.solve(infeasible_ok=True)
+            left = None if max_work is None else max_work - (self.lp.work - start)
+            sol = self.lp.solve(infeasible_ok=True, max_work=left)
             lps += 1
             if sol is None:
                 return None
@@ -150,14 +158,14 @@ def _branch_column(allowed: list[np.ndarray], choice: list[int]) -> tuple[int, n
 
 def branch_and_bound(team: Team, cols: list[RobotPaths], value_of, known: float, abs_tol: float,
                      max_nodes: int, seed: int = 0, threads: int = 1,
-                     on_node=None) -> BranchOutcome:
+                     on_node=None, max_work: int | None = None) -> BranchOutcome:
     """Best-bound branch and bound over ``cols`` (see the module docstring).
 
     ``value_of(choice)`` is the exact value of a choice (None when infeasible); ``known``
     the incumbent's value: nodes whose bound is within ``abs_tol`` of the best value are
     pruned.  ``on_node(nodes, bound)`` is called after every node.  A node whose LP puts
     every robot on one column but whose bound is still open is split on that column
-    (it alone / without it).
+    (it alone / without it).  ``max_work``: the LPs' simplex work budget (None: none).
     """
     tree = _Tree(team, cols, seed, threads)
     best_v, best = known, None
@@ -166,11 +174,16 @@ def branch_and_bound(team: Team, cols: list[RobotPaths], value_of, known: float,
     dropped = -np.inf  # the largest bound of a node closed without branching (pruned)
     while heap:
         key, _, allowed = heap[0]
-        if -key <= best_v + abs_tol or nodes >= max_nodes:
+        left = None if max_work is None else max_work - tree.lp.work
+        if -key <= best_v + abs_tol or nodes >= max_nodes or (left is not None and left <= 0):
             break
         heapq.heappop(heap)
         tree.set_allowed(allowed)
-        solved = tree.solve(allowed)
+        solved = tree.solve(allowed, max_work=left)
+        if tree.lp.stopped:  # the work budget ran out inside its LP: the node stays open
+            counter += 1
+            heapq.heappush(heap, (key, counter, allowed))
+            break
         nodes += 1
         if solved is None:  # no choice of the allowed columns is feasible
             continue
@@ -204,4 +217,5 @@ def branch_and_bound(team: Team, cols: list[RobotPaths], value_of, known: float,
     open_bound = max((-h[0] for h in heap), default=-np.inf)
     if open_bound <= best_v + abs_tol:
         heap = []
-    return BranchOutcome(best, best_v, max(open_bound, dropped, best_v), nodes, lps, not heap)
+    return BranchOutcome(best, best_v, max(open_bound, dropped, best_v), nodes, lps, not heap,
+                         tree.lp.work)

@@ -14,12 +14,14 @@ one group's response bounds                W / 100     (column, other robot) bou
 one group's master program (3+ robots)     W / 500     branch-and-bound nodes
 one pricing search (branch-and-price)      W / 50      labels generated
 one pair move of its neighbourhood search  W / 20      work units of that solve
+one branch and bound's LPs (4+ robots)     W / 10      LP work (simplex iterations
+                                                       times nonzeros / 1000)
 =========================================  ==========  ==========================
 
 With the default W = 10^8 these are 2*10^7 prefixes, 10^8 pairs, 2*10^7 pairs,
-10^6 response bounds and 2*10^5 nodes.  A stage's budget given in ``advanced``
-(``max_prefixes``, ``max_pairs``, ``max_response_pairs``, ``max_response_bounds``,
-``max_master_nodes``) replaces its share.  The best-response heuristic's
+10^6 response bounds, 2*10^5 nodes and 10^7 LP work units.  A stage's budget given in
+``advanced`` (``max_prefixes``, ``max_pairs``, ``max_response_pairs``,
+``max_response_bounds``, ``max_master_nodes``, ``team_lp_work``) replaces its share.  The best-response heuristic's
 enumerations (the 8 best paths of a robot on the map the others leave) count their
 prefixes as work but have no budget of their own.  The other settings in ``advanced`` are
 counts that shape the search rather than budget it (pool size, cut rounds, the
@@ -88,6 +90,10 @@ class PathsAdvanced(BaseModel):
                                         "branch-and-price tree, team_price_nodes).")
     team_nodes: int = Field(200, ge=1, description="Branch-and-bound nodes of one "
                             "branch-and-price group.")
+    team_lp_work: int | None = Field(None, ge=1, description="Simplex work of the LPs of "
+                                     "that branch and bound, in LP work units (simplex "
+                                     "iterations times the LP's nonzeros / 1000; None: "
+                                     "W / 10).")
     team_price_nodes: int = Field(0, ge=0, description="Nodes of the branch-and-price "
                                   "tree (column generation at every node, priced under its "
                                   "robot-cell decisions) of a group whose reduced-cost "

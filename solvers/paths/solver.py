@@ -46,7 +46,8 @@ class PathsSolver(Solver):
     Options: ClassVar[type[SolverOptions]] = PathsOptions
     work_unit: ClassVar[str] = ("prefixes + pairs + response bounds + master nodes + cut rounds"
                                 " + column-generation LPs + pricing labels + branch-and-price "
-                                "LPs and nodes + neighbourhood-search work")
+                                "LPs, their simplex work (iterations x nonzeros / 1000) and "
+                                "nodes + neighbourhood-search work")
     budgets: ClassVar[dict[str, dict]] = PRESETS
     optional_parts: ClassVar[tuple[OptionalPart, ...]] = (
         OptionalPart("advanced.master", "scip", ("pyscipopt",)),)

@@ -29,11 +29,13 @@ from saropt.solvers.base import SolverError
 from saropt.solvers.paths.colgen import empty_master_lp
 from saropt.solvers.paths.pricing import DualMap, best_paths, dual_map
 from saropt.solvers.paths.team import Team, columns_from_cells
+from saropt.solvers.paths.work import lp_iterations_within, lp_work
 
 __all__ = ["ColumnPool", "DualBound", "GenerationOutcome", "column_generation", "price_all"]
 
 _PRICE_TOL = 1e-9    # a column enters when its reduced value exceeds its robot's dual by more
 _TANGENT_TOL = 1e-7  # a tangent is added where the LP's certainty exceeds the exact one by more
+_NO_LIMIT = 2**31 - 1  # HiGHS's default simplex_iteration_limit
 
 
 class ColumnPool:
@@ -66,7 +68,9 @@ class _LP:
     """The restricted LP in HiGHS, minimising minus the objective.  Variables: L (m), u (m),
     with ``elastic`` one slack per victim row (cost ``elastic`` per unit over 1), then the
     columns in the order added (from index ``first``); rows: assignment (k), victims (v),
-    log-sum (m), union (m), tangents."""
+    log-sum (m), union (m), tangents.  ``work`` is the simplex work of its solves so far
+    (:func:`~saropt.solvers.paths.work.lp_work`); ``stopped`` whether a work limit stopped
+    the last solve."""
 
     def __init__(self, team: Team, seed: int, threads: int, elastic: float | None = None) -> None:
         import highspy
@@ -84,6 +88,8 @@ class _LP:
                       np.full(nv, -1.0))
             self.first += nv
         self.owner: list[tuple[int, int]] = []  # (robot, index in the pool) of each LP column
+        self.work = 0
+        self.stopped = False
 
     def add_columns(self, k: int, first: int, cols: RobotPaths) -> None:
         n = len(cols)
@@ -106,12 +112,22 @@ class _LP:
         self.h.addRows(r, np.full(r, -self.hs.kHighsInf), (1.0 - et * (1.0 - points)).astype(float),
                        int(2 * r), (2 * np.arange(r)).astype(np.int32), idx, vals)
 
-    def solve(self, infeasible_ok: bool = False) -> tuple[np.ndarray, np.ndarray] | None:
+    def solve(self, infeasible_ok: bool = False, max_work: int | None = None
+              ) -> tuple[np.ndarray, np.ndarray] | None:
         """(primal values, max-form row duals); None when the LP is infeasible and
-        ``infeasible_ok``; SolverError unless the LP is optimal otherwise."""
+        ``infeasible_ok``, or when it used ``max_work`` work units unsolved (``stopped``);
+        SolverError unless the LP is optimal otherwise."""
+        nnz = self.h.getNumNz()
+        limit = _NO_LIMIT if max_work is None else lp_iterations_within(max_work, nnz)
+        if limit == 0:  # not one iteration fits in max_work
+            self.stopped = True
+            return None
+        self.h.setOptionValue("simplex_iteration_limit", limit)
         self.h.run()
+        self.work += lp_work(self.h.getInfo().simplex_iteration_count, nnz)
         status = self.h.getModelStatus()
-        if infeasible_ok and status == self.hs.HighsModelStatus.kInfeasible:
+        self.stopped = max_work is not None and status == self.hs.HighsModelStatus.kIterationLimit
+        if self.stopped or (infeasible_ok and status == self.hs.HighsModelStatus.kInfeasible):
             return None
         if status != self.hs.HighsModelStatus.kOptimal:
             raise SolverError("restricted master LP: HiGHS status "
@@ -136,7 +152,8 @@ class DualBound:
 class GenerationOutcome:
     """The smallest bound found (``best``; None if no round ran), the LP weights of the
     pool's columns in the last LP (per robot), ``rounds``, ``labels`` (pricing work),
-    ``converged`` (the LP is optimal over every path), and the bound per round."""
+    ``converged`` (the LP is optimal over every path), the bound per round and the LPs'
+    simplex work (``lp_work``)."""
 
     best: DualBound | None
     weights: list[np.ndarray]
@@ -144,6 +161,7 @@ class GenerationOutcome:
     labels: int
     converged: bool
     trace: list[float] = field(default_factory=list)
+    lp_work: int = 0
 
 
 def price_all(team: Team, lam: np.ndarray, sig: np.ndarray, pi_full: np.ndarray,
@@ -231,4 +249,4 @@ def column_generation(team: Team, pool: ColumnPool, incumbent_l: np.ndarray, tar
     weights = [np.zeros(len(c)) for c in pool.cols]
     for (k, c), w in zip(lp.owner, x[lp.first:]):
         weights[k][c] = w
-    return GenerationOutcome(best, weights, rounds, labels, converged, trace)
+    return GenerationOutcome(best, weights, rounds, labels, converged, trace, lp.work)

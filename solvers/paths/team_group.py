@@ -84,6 +84,8 @@ def team_budget(search, size: int) -> TeamBudget:
     return TeamBudget(pool=adv.pool, max_rounds=adv.team_rounds, per_round=adv.team_columns,
                       max_labels=max(opts.work // 50, 1),
                       max_columns=adv.team_columns_per_robot * size, max_nodes=adv.team_nodes,
+                      max_lp_work=(max(opts.work // 10, 1) if adv.team_lp_work is None
+                                   else adv.team_lp_work),
                       price_nodes=adv.team_price_nodes, node_rounds=adv.team_node_rounds,
                       tailing=adv.team_tailing,
                       lns_moves=size if adv.team_lns is None else adv.team_lns,

@@ -46,7 +46,9 @@ class TeamBudget:
     """Work budgets of one group: ``pool`` paths per robot to start from; ``max_rounds``
     LPs and ``per_round`` columns per robot and round of the column generation;
     ``max_labels`` labels per pricing search; ``max_columns`` columns the reduced-cost
-    enumeration may leave for the branch and bound, which gets ``max_nodes`` nodes;
+    enumeration may leave for the branch and bound, which gets ``max_nodes`` nodes and
+    ``max_lp_work`` units of simplex work (:func:`~saropt.solvers.paths.work.lp_work`;
+    None: no limit);
     ``lns_moves`` re-optimisations of ``lns_size`` robots of ``lns_work`` work units each,
     ``lns_total`` work units in all (None: no limit);
     ``stall`` the relative bound change below which the generation stops early;
@@ -59,6 +61,7 @@ class TeamBudget:
     max_labels: int = 2_000_000
     max_columns: int = 20_000
     max_nodes: int = 2_000
+    max_lp_work: int | None = None
     lns_moves: int = 0
     lns_work: int = 20_000_000
     lns_size: int = 2
@@ -97,7 +100,7 @@ class _State:
         self.bound = np.inf
         self.duals = None
         self.work = {} if work is None else work
-        for key in ("labels", "lp_rounds", "nodes", "lns_work"):
+        for key in ("labels", "lp_rounds", "lp_work", "nodes", "lns_work"):
             self.work.setdefault(key, 0)
         self._note = note
 
@@ -173,9 +176,10 @@ def _rc_columns(st: _State, best: DualBound, target: float, budget: TeamBudget):
     return [columns_from_cells(fr, p.cells, p.length) for fr, p in zip(team.frames, priced)]
 
 
-def _master(st: _State, cols, target: float, tau: float, budget: TeamBudget) -> bool:
+def _master(st: _State, cols, target: float, tau: float, budget: TeamBudget, info: dict
+            ) -> bool:
     """Branch and bound over ``cols`` (plus the incumbent's columns); True when it closes
-    the gap."""
+    the gap.  ``info`` gets its nodes, LP work and, when a budget stopped it, which."""
     team = st.team
     mcols = [concat_columns([c, columns_of(fr, [p])]) for c, fr, p in
              zip(cols, team.frames, st.paths)]
@@ -188,9 +192,13 @@ def _master(st: _State, cols, target: float, tau: float, budget: TeamBudget) -> 
         st.cap(max(bound, target), "branch")
 
     res = branch_and_bound(team, mcols, value_of, st.value, tau, budget.max_nodes,
-                           budget.seed, budget.threads, on_node)
+                           budget.seed, budget.threads, on_node, budget.max_lp_work)
     st.work["nodes"] += res.nodes
     st.work["lp_rounds"] += res.lps
+    st.work["lp_work"] += res.lp_work
+    info.update(bb_nodes=res.nodes, bb_lp_work=res.lp_work)
+    if not res.finished:
+        info["stopped"] = "team_nodes" if res.nodes >= budget.max_nodes else "team_lp_work"
     if res.choice is not None:
         st.offer([c.path(k) for c, k in zip(mcols, res.choice)])
     st.cap(max(res.bound, target), "branch")
@@ -212,7 +220,8 @@ def solve_team(problem: SupervisorProblem, team: Team, paths: Sequence[np.ndarra
     Warm start (a closed loop's previous call): ``starts`` are more feasible choices of
     paths (one per robot of the group) to start from, ``duals`` earlier multipliers
     ``(cells, lam, sig)`` at which the first columns are priced.  ``work``: a counter
-    dict the stages add to (keys ``labels``, ``lp_rounds``, ``nodes``, ``lns_work``);
+    dict the stages add to (keys ``labels``, ``lp_rounds``, ``lp_work``, ``nodes``,
+    ``lns_work``);
     ``pools``: each robot's best paths by stand-alone value, if already known;
     ``polish(paths, value)``: a further heuristic run on the incumbent when the gap is still open
     after the neighbourhood search (its result is adopted when better)."""
@@ -249,6 +258,7 @@ def _priced_stages(st: _State, pool: ColumnPool, tol, budget: TeamBudget, info: 
                             budget.per_round, budget.max_labels, budget.seed, budget.threads,
                             on_round=on_round, stall=budget.stall)
     st.work["labels"] += gen.labels
+    st.work["lp_work"] += gen.lp_work
     if gen.best is not None:
         st.duals = (team.cells, gen.best.lam, gen.best.sig)
     info.update(dual_rounds=gen.rounds, dual_converged=gen.converged, generated=len(pool))
@@ -277,7 +287,7 @@ def _priced_stages(st: _State, pool: ColumnPool, tol, budget: TeamBudget, info: 
     if any(len(c) == 0 for c in cols):
         st.cap(target, "fixing")
         return _result(st, info, True)
-    done = _master(st, cols, target, tau, budget)
+    done = _master(st, cols, target, tau, budget, info)
     return _result(st, info, done or st.bound <= st.value + tau)
 
 
@@ -300,6 +310,7 @@ def _branch_price(st: _State, pool: ColumnPool, best: DualBound, tol, budget: Te
     st.work["nodes"] += res.nodes
     st.work["lp_rounds"] += res.lps
     st.work["labels"] += res.labels
+    st.work["lp_work"] += res.lp_work
     if res.paths is not None:
         st.offer(res.paths)
     st.cap(res.bound, "branch-price")

@@ -2,8 +2,8 @@
 
 :class:`Work` holds the counters of every stage (prefixes, pairs, response bounds,
 master nodes, master rounds, column-generation LPs; for branch-and-price, pricing labels,
-its LPs, branch-and-bound nodes and the neighbourhood search's work: their sum is the
-backend's work)
+its LPs, the simplex work of those LPs (:func:`lp_work`), branch-and-bound nodes and the
+neighbourhood search's work: their sum is the backend's work)
 and the opt-in wall clock: the search's :class:`~saropt.solvers.base.SearchContext`,
 whose ``out_of_time()`` is never true without ``time_limit_s``.
 """
@@ -12,10 +12,26 @@ from __future__ import annotations
 
 from typing import Protocol
 
-__all__ = ["Clock", "Work"]
+__all__ = ["LP_UNIT_NONZEROS", "Clock", "Work", "lp_iterations_within", "lp_work"]
 
 COUNTERS = ("prefixes", "pairs", "response_bounds", "master_nodes", "master_rounds",
-            "dual_rounds", "labels", "lp_rounds", "nodes", "lns_work")
+            "dual_rounds", "labels", "lp_rounds", "lp_work", "nodes", "lns_work")
+
+#: Nonzeros of an LP's constraint matrix that one simplex iteration counts as one unit.
+LP_UNIT_NONZEROS = 1000
+
+
+def lp_work(iterations: int, nonzeros: int) -> int:
+    """The work of ``iterations`` simplex iterations on an LP whose constraint matrix has
+    ``nonzeros`` nonzeros: ``ceil(iterations * nonzeros / LP_UNIT_NONZEROS)`` (an
+    iteration's pricing and update pass over the matrix, so its cost grows with it)."""
+    return -(-int(iterations) * max(int(nonzeros), 1) // LP_UNIT_NONZEROS)
+
+
+def lp_iterations_within(work: int, nonzeros: int) -> int:
+    """The most simplex iterations an LP with ``nonzeros`` nonzeros may run within ``work``
+    units of :func:`lp_work` (0 when not even one fits)."""
+    return max(int(work), 0) * LP_UNIT_NONZEROS // max(int(nonzeros), 1)
 
 
 class Clock(Protocol):

@@ -108,7 +108,10 @@ def solve(f: Path, method: str, also: dict | None = None) -> dict:
     return {"problem": f.name, "method": method, "J": res.objective, "bound": res.bound,
             "gap": res.gap, "status": res.status.value,
             "proved": res.status is saropt.SolveStatus.OPTIMAL, "cpu_s": cpu,
-            "work": res.work, "curve": curve}
+            "work": res.work, "curve": curve, "counters": res.info.get("work", {}),
+            "groups": [{k: g.get(k) for k in ("robots", "method", "finished", "stopped",
+                                              "bb_nodes", "bb_lp_work")}
+                       for g in res.info.get("groups", [])]}
 
 
 #: What a ``--baseline`` child runs: one call at gap 1 %, its result as one JSON line.

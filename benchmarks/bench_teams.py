@@ -15,8 +15,9 @@ column-enumeration path of ``paths``, on problems dumped with ``--solver local``
    ``advanced.teams_from`` robots or more) and, with ``--old``, right after it on the same
    problem with ``advanced.teams_from`` set past the group size (the column-enumeration
    stages), so that the ratio of the two comes from one run; with ``--baseline PYTHON``,
-   right after it by another installation of saropt (another checkout's interpreter, in a
-   child process timing its own CPU; method ``base``), and a per-problem table of both.
+   right after it by another installation of saropt (another checkout's interpreter;
+   method ``base``), both then in a child process each that times its own CPU, and a
+   per-problem table of both.
 3. Prints per setting and method: problems, proven within 1 %, median and max CPU
    seconds per call (a call stops at the proof, so that is the time to 1 %), median
    gap, median work to a certified 1 %; the gap-versus-work curve (median gap over the problems after each amount of
@@ -114,27 +115,36 @@ def solve(f: Path, method: str, also: dict | None = None) -> dict:
                        for g in res.info.get("groups", [])]}
 
 
-#: What a ``--baseline`` child runs: one call at gap 1 %, its result as one JSON line.
+#: What a ``--baseline`` child runs: one call at gap 1 % (the backend's modules imported
+#: before the clock starts), its result as one JSON line.
 _CHILD = """
 import json, sys, time
-import saropt
+import highspy, saropt, saropt.solvers.paths.solver
 from saropt.formulations.problem import SupervisorProblem
 p = SupervisorProblem.load(sys.argv[1])
 warm = SupervisorProblem.load_warm_start(sys.argv[1])
 c0 = time.process_time()
 res = saropt.solve(p, "paths", warm, gap_tol=float(sys.argv[2]))
 cpu = time.process_time() - c0
+trace = res.info.get("trace", [])
 print(json.dumps({"J": res.objective, "bound": res.bound, "gap": res.gap,
-                  "status": res.status.value, "cpu_s": cpu, "work": int(res.work)}))
+                  "status": res.status.value, "cpu_s": cpu, "work": int(res.work),
+                  "counters": res.info.get("work", {}),
+                  "curve": [(int(t["work"]), (t["bound"] - t["value"]) / max(abs(t["bound"]), 1e-9))
+                            for t in trace if t["bound"] is not None],
+                  "groups": [{k: g.get(k) for k in ("robots", "method", "finished", "stopped",
+                                                    "bb_nodes", "bb_lp_work")}
+                             for g in res.info.get("groups", [])]}))
 """
 
 
-def solve_baseline(f: Path, python: str) -> dict:
-    """One call at gap 1 % by the saropt that ``python`` imports (method ``base``)."""
+def solve_child(f: Path, python: str, method: str) -> dict:
+    """One call at gap 1 % in a child process of ``python`` (this interpreter for ``new``,
+    another checkout's for ``base``), so both pay the same start-up."""
     out = subprocess.run([python, "-c", _CHILD, str(f), str(GAP)], check=True,
                          capture_output=True, text=True, env={**os.environ, "PYTHONPATH": ""})
     r = json.loads(out.stdout.strip().splitlines()[-1])
-    r.update(problem=f.name, method="base", proved=r["status"] == "optimal", curve=[])
+    r.update(problem=f.name, method=method, proved=r["status"] == "optimal")
     return r
 
 
@@ -309,8 +319,11 @@ def main() -> None:
         for f in sample(dumps(s), args.sample):
             methods = ("new",) + (("old",) if args.old else ()) + (("also",) if args.also else ())
             for method in methods + (("base",) if args.baseline else ()):
-                r = (solve_baseline(f, args.baseline) if method == "base"
-                     else solve(f, method, args.also))
+                if args.baseline and method in ("new", "base"):
+                    r = solve_child(f, sys.executable if method == "new" else args.baseline,
+                                    method)
+                else:
+                    r = solve(f, method, args.also)
                 r["setting"] = s
                 rows.append(r)
                 print(f"{s:11s} {method} {f.name} J={r['J']:.5f} bound={r['bound']:.5f} "

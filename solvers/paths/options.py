@@ -162,7 +162,7 @@ class StageBudgets:
 PRESETS: dict[str, dict] = {
     "small": {"work": 2_000_000,
               "advanced": {"team_rounds": 10, "team_nodes": 20, "team_columns_per_robot": 300,
-                           "team_price_nodes": 0,
+                           "team_price_nodes": 0, "team_lp_work": 2_000_000,
                            "max_prefixes": 2_000_000, "max_response_pairs": 1_000_000,
                            "max_response_bounds": 500_000, "max_master_nodes": 20_000,
                            "max_rounds": 10, "max_master_columns": 5_000, "dual_above": 5_000,

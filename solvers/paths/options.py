@@ -21,11 +21,11 @@ one branch and bound's LPs (4+ robots)     W / 10      LP work (simplex iteratio
 With the default W = 10^8 these are 2*10^7 prefixes, 10^8 pairs, 2*10^7 pairs,
 10^6 response bounds, 2*10^5 nodes and 10^7 LP work units.  A stage's budget given in
 ``advanced`` (``max_prefixes``, ``max_pairs``, ``max_response_pairs``,
-``max_response_bounds``, ``max_master_nodes``, ``team_lp_work``) replaces its share.  The best-response heuristic's
-enumerations (the 8 best paths of a robot on the map the others leave) count their
-prefixes as work but have no budget of their own.  The other settings in ``advanced`` are
-counts that shape the search rather than budget it (pool size, cut rounds, the
-largest master, when the dual stage runs, the master's solver).
+``max_response_bounds``, ``max_master_nodes``, ``team_lp_work``) replaces its share.  The
+best-response heuristic's enumerations (the 8 best paths of a robot on the map the others
+leave) count their prefixes as work but have no budget of their own.  The other settings
+in ``advanced`` are counts that shape the search rather than budget it (pool size, cut
+rounds, the largest master, when the dual stage runs, the master's solver).
 """
 
 from __future__ import annotations

@@ -17,8 +17,10 @@ did not use, and the call's gap is within ``gap_tol`` when every group meets its
 
 Budgets scale with the group (:func:`team_budget`): per pricing search ``W / 50``
 labels, at most ``team_columns_per_robot`` columns per robot left for the branch and
-bound, ``team_nodes`` nodes, and as many pair moves of the neighbourhood search as the
-group has robots.
+bound, ``team_nodes`` nodes and ``team_lp_work`` (``W / 10``) units of LP work for it
+(:func:`~saropt.solvers.paths.work.lp_work`: a unit grows with the LP, so the budget
+buys a larger group fewer simplex iterations, at about the same CPU), and as many pair
+moves of the neighbourhood search as the group has robots.
 
 *Memory*: a solver instance keeps the paths and the multipliers of its last call
 (:class:`TeamMemory`).  A later call (a later ``step``) starts from those paths shifted

@@ -13,8 +13,9 @@ Stages (each reports value and bound through ``note``):
    reduced value is within ``LR - T`` of its largest (``T`` = incumbent + tolerance) is
    enumerated by the labelling search -- no other path is in a solution worth ``T``;
 5. *branch and bound* over those columns (:mod:`~saropt.solvers.paths.branching`,
-   robot-cell branching, exact Lagrangian bounds at every node) closes the gap: the
-   group's bound is ``min(LR, max(tree bound, T))``;
+   robot-cell branching, exact Lagrangian bounds at every node) closes the gap, within
+   ``max_nodes`` nodes and ``max_lp_work`` units of LP work: the group's bound is
+   ``min(LR, max(tree bound, T))``;
 6. when the enumeration would exceed ``max_columns``: *branch-and-price*
    (:mod:`~saropt.solvers.paths.branch_price`, ``price_nodes`` nodes) from the generated
    columns, column generation at every node priced under its robot-cell decisions; the

@@ -22,7 +22,7 @@ from saropt.metrics import RISE_LEVELS
 from saropt.studies.results import RESULTS_FILE, multi_solver, read_results, write_csv
 
 __all__ = ["TABLES", "Group", "RunData", "decision_column", "first_detections", "group_runs",
-           "load_runs", "md_number", "md_table", "rise_of_curve", "table_rows", "write_table"]
+           "load_runs", "rise_of_curve", "table_rows", "write_table"]
 
 
 @dataclass
@@ -182,19 +182,6 @@ def write_table(path: Path, rows: list[dict], columns: tuple[str, ...]) -> Path:
     """Write ``rows`` as a report's CSV file (atomically): six significant digits, empty cell =
     not available."""
     return write_csv(path, rows, columns, _fmt)
-
-
-def md_table(header: list[str], rows: list[list[str]]) -> list[str]:
-    """A markdown table: the header, the rule, one line per row and a blank line."""
-    return ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|",
-            *("| " + " | ".join(r) + " |" for r in rows), ""]
-
-
-def md_number(v: object, fmt: str = ".1f") -> str:
-    """A number as a report's cell: ``format(v, fmt)``, ``-`` for None or not finite."""
-    if v is None or (isinstance(v, float) and not np.isfinite(v)):
-        return "-"
-    return format(v, fmt)
 
 
 def _finite(x: np.ndarray) -> np.ndarray:

@@ -15,19 +15,17 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
-from functools import cache
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from saropt.studies.aggregate import md_number as _num
-from saropt.studies.aggregate import md_table, write_table
+from saropt.studies.aggregate import write_table
+from saropt.studies.markdown import md_table, package_yaml, section, table
+from saropt.studies.markdown import number as _num
 from saropt.studies.outcomes import Scene, outcome_rows, pool_layouts
 from saropt.studies.stats import (VERDICTS, Comparison, Proportion, adjust, claim_verdict, compare,
                                   comparison_verdict, proportion, story_verdict)
 from saropt.studies.stats import why as disagreement
-from saropt.world.inputs import load_yaml_text
 
 __all__ = ["CLAIM_COLUMNS", "COMPARISON_COLUMNS", "Claim", "across_md", "all_claims",
            "case_claims", "claims_data", "claims_md", "general_claims", "glance_md", "judge",
@@ -40,12 +38,9 @@ CONSTANTS = "constants"
 TABLE4 = "table4"
 
 
-@cache
 def claims_data(name: str) -> dict:
-    """The package data file ``claims/<name>.yaml`` (``general``, ``cases``, ``deviations``),
-    read by the YAML 1.2 safe loader."""
-    path = resources.files("saropt.studies").joinpath("claims", f"{name}.yaml")
-    return load_yaml_text(path.read_text("utf-8"), f"claims/{name}.yaml")
+    """The package data file ``claims/<name>.yaml`` (``general``, ``cases``, ``deviations``)."""
+    return package_yaml(f"claims/{name}.yaml")
 
 
 @dataclass
@@ -317,50 +312,35 @@ def _families_md(claims: list[Claim]) -> list[str]:
                 fams[name] = fams.get(name, 0) + 1
     if not fams:
         return []
-    dup = sum(p.duplicate for c in claims for p in c.parts)
-    return [("**Test families** (Holm within each; distinct tests per family): "
-             + ", ".join(f"{k}: {v}" for k, v in fams.items())
-             + f". {dup} comparisons repeat a test of an earlier family and reuse its p-value."), ""]
+    return section("families", families=", ".join(f"{k}: {v}" for k, v in fams.items()),
+                   dup=sum(p.duplicate for c in claims for p in c.parts))
 
 
 def claims_md(claims: list[Claim], scenes: dict[str, Scene]) -> list[str]:
-    md = ["## The paper's claims and what this study measured", ""]
+    """The claims section of report.md: every claim, its comparisons and verdict."""
+    md = section("claims")
     if not claims:
-        return md + ["No claim of the paper applies to the controllers of this study.", ""]
+        return md + section("no_claims")
     for sc in scenes.values():
         if sc.n_seeds > 1 and sc.n_eff == 1:
-            md += [(f"**Scenario `{sc.name}`: the {sc.n_seeds} seeds give identical runs** (nothing "
-                    "random changes between them): effective n = 1, nothing is tested and the story "
-                    "proportions count one run."), ""]
+            md += section("identical_seeds", scn=sc.name, n=sc.n_seeds)
         md += [f"Scenario `{sc.name}`: {note}." for note in sc.notes]
-    md += [("Each row: the paper's claim (its words and section), the measured means (C "
-            "cooperative, S selfish, P pure MPC, A ACS, E exhaustive), every comparison (a vs b: "
-            "the effect with its 95 % interval, the paper's effect on the same scale, raw p-value "
-            "and Holm p-value within the named family, the smallest effect detectable with 80 % "
-            "power) and the verdict by the rule at the top. Per seed: "
-            "[`outcomes.csv`](outcomes.csv); every comparison: [`comparisons.csv`](comparisons.csv)."),
-           ""]
-    md += _families_md(claims)
-    md += md_table(["where", "paper says", "measured here", "comparisons", "verdict", "note"],
-                    [[c.where, f"{c.paper} ({c.section})" if c.section else c.paper, c.measured,
-                      "<br>".join(_part_text(p) for p in c.parts) or "-", f"**{c.verdict}**",
-                      c.note or "-"] for c in claims])
-    return md
+    md += section("claims_rows") + _families_md(claims)
+    return md + table("claims", [dict(vars(c), says=f"{c.paper} ({c.section})" if c.section
+                                      else c.paper,
+                                      comparisons="<br>".join(_part_text(p) for p in c.parts))
+                                 for c in claims])
 
 
 def glance_md(claims: list[Claim], seeds: list[int]) -> list[str]:
+    """Verdicts at a glance: how many of each, and the findings against the paper."""
     counts = {v: sum(c.verdict == v for c in claims) for v in (*VERDICTS, "frequency only")}
-    out = ["## Verdicts at a glance", ""]
-    if len(seeds) < 2:
-        out += [("This study has a single seed: no claim gets a verdict (a paired test needs "
-                 "several seeds); the measured numbers and the story elements are shown for "
-                 "reading, not judged."), ""]
+    out = section("glance") + (section("single_seed") if len(seeds) < 2 else [])
     out += [", ".join(f"{v}: {n}" for v, n in counts.items() if n) or "no claims", ""]
     against = {(c.where, p.label): p for c in claims for p in c.parts
                if disagreement(p) == "significant the other way"}
     if against:
-        out += [("**Significant against the paper** (the study's own findings; each test "
-                 "once, Holm within its family):"), ""]
+        out += section("against")
         out += [f"- {where}: {p.label}: {p.show(p.diff)} [{p.show(p.ci[0])}, {p.show(p.ci[1])}], "
                 f"Holm p = {p.p_adj:.2g} ({p.family})" for (where, _), p in against.items()
                 if not p.duplicate]
@@ -374,7 +354,8 @@ def across_md(general: dict[str, list[Claim]]) -> list[str]:
     if len(scns) < 2:
         return []
     base = scns[0]
-    keys = list(dict.fromkeys(c.key for s in scns for c in general[s] if not c.key.startswith("table4_")))
+    keys = list(dict.fromkeys(c.key for s in scns for c in general[s]
+                              if not c.key.startswith("table4_")))
     verdict = {s: {c.key: c.verdict for c in general[s]} for s in scns}
     paper = {c.key: c.paper for s in scns for c in general[s]}
     body = [[paper[k], *(verdict[s].get(k, "-") for s in scns)] for k in keys]
@@ -383,16 +364,11 @@ def across_md(general: dict[str, list[Claim]]) -> list[str]:
         rows = [c for c in general[s] if c.key.startswith("table4_")]
         t4.append(f"{sum(c.verdict == 'agrees' for c in rows)}/{len(rows)} agree")
     body.append(["Table 4 (every level, every controller against cooperative)", *t4])
-    out = ["## Claims across scenarios", "",
-           (f"The verdict of each claim in each scenario (the first, `{base}`, is the reference). A "
-            "conclusion *survives* a change when it agrees both in the reference and under the "
-            "change. Holm within each family, as stated above."), ""]
-    out += md_table(["claim", *scns], body)
+    out = section("across", base=base) + md_table(["claim", *scns], body)
+    agrees = {s: {k for k in keys if verdict[s].get(k) == "agrees"} for s in scns}
     for s in scns[1:]:
-        kept = [k for k in keys if verdict[base].get(k) == "agrees" and verdict[s].get(k) == "agrees"]
-        lost = [k for k in keys if verdict[base].get(k) == "agrees" and verdict[s].get(k) != "agrees"]
-        new = [k for k in keys if verdict[base].get(k) != "agrees" and verdict[s].get(k) == "agrees"]
-        out += [f"- **{s}**: survive: {'; '.join(paper[k] for k in kept) or 'none'}. "
-                f"Lost: {'; '.join(paper[k] for k in lost) or 'none'}. "
-                f"Newly agreeing: {'; '.join(paper[k] for k in new) or 'none'}."]
+        said = {what: "; ".join(paper[k] for k in keys if k in ks) or "none" for what, ks in (
+            ("survive", agrees[base] & agrees[s]), ("Lost", agrees[base] - agrees[s]),
+            ("Newly agreeing", agrees[s] - agrees[base]))}
+        out += [f"- **{s}**: " + " ".join(f"{what}: {text}." for what, text in said.items())]
     return out + [""]

@@ -14,6 +14,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from saropt.studies.markdown import md_table, package_yaml, section
 from saropt.world.profiles import PAPER_MAX_EVALUATIONS
 
 __all__ = ["DEVIATIONS", "Deviation", "deviations_markdown", "docs_table"]
@@ -36,11 +37,9 @@ class Deviation:
 
 
 def _load() -> tuple[Deviation, ...]:
-    from saropt.studies.claims import claims_data
-
     fill = {"max_evaluations": PAPER_MAX_EVALUATIONS}
     return tuple(Deviation(**{k: str(v).format(**fill) for k, v in e.items()})
-                 for e in claims_data("deviations")["deviations"])
+                 for e in package_yaml("claims/deviations.yaml")["deviations"])
 
 
 DEVIATIONS: tuple[Deviation, ...] = _load()
@@ -48,8 +47,6 @@ DEVIATIONS: tuple[Deviation, ...] = _load()
 
 
 def _table(profiles: list[str]) -> list[str]:
-    from saropt.studies.aggregate import md_table
-
     head = ["topic", "paper", *(f"here ({p} profile)" for p in profiles), "why", "sensitivity variant"]
     return md_table(head, [[d.topic, d.paper, *(d.paper_profile if p == "paper" else d.saropt
                                                   for p in profiles), d.reason,
@@ -58,11 +55,7 @@ def _table(profiles: list[str]) -> list[str]:
 
 def deviations_markdown(profiles: list[str]) -> list[str]:
     """The Deviations section of a report whose runs used ``profiles``."""
-    return ["## Deviations from the paper", "",
-            ("Where this model departs from the paper's text, under the profile(s) of these runs "
-             "(docs/deviations.md adds every point where the paper is silent or ambiguous; "
-             "`studies/sensitivity.yaml` varies each marked choice alone)."), "",
-            *_table(profiles)]
+    return section("deviations") + _table(profiles)
 
 
 def docs_table() -> str:

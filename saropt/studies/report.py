@@ -34,6 +34,7 @@ from saropt.studies.claims import (across_md, all_claims, claims_data, claims_md
                                    write_claim_tables)
 from saropt.studies.deviations import deviations_markdown
 from saropt.studies.figures import BAND_CAPTION, label_colours, scenario_figures
+from saropt.studies.markdown import md_table, number, section, table
 from saropt.studies.offline import OFFLINE_DIR
 from saropt.studies.outcomes import Scene, add_ranks, fold_faults, scenes_from_tables
 from saropt.studies.results import RESULT_COLUMNS, StudyStatus, cell, read_row, study_status
@@ -60,45 +61,6 @@ def _study_info(d: Path) -> dict:
     return info
 
 
-_num = agg.md_number
-_md_table = agg.md_table
-
-
-def _rise_md(rows: list[dict]) -> list[str]:
-    head = ["label", "runs", "final [%]"] + [f"{lvl} %" for lvl in RISE_LEVELS]
-    body = []
-    for r in rows:
-        cells = [r["label"], str(r["runs"]),
-                 f"{_num(r['final_certainty_mean'])} ± {_num(r['final_certainty_std'])}"]
-        for lvl in RISE_LEVELS:
-            cells.append(f"{_num(r[f'r{lvl}_of_mean_curve'], 'd')} ({_num(r[f'r{lvl}_mean'], '.0f')}, "
-                         f"{r[f'r{lvl}_reached']}/{r['runs']})")
-        body.append(cells)
-    return _md_table(head, body)
-
-
-def _case_md(rows: list[dict]) -> list[str]:
-    labels = list(dict.fromkeys(r["label"] for r in rows))
-    victims = list(dict.fromkeys(r["victim"] for r in rows))
-    head = ["victim", "initial health"]
-    for lab in labels:
-        head += [f"{lab}: health at end", "visits", "detected (step)", "health at detection"]
-    body = []
-    for v in victims:
-        mine = {r["label"]: r for r in rows if r["victim"] == v}
-        first = next(iter(mine.values()))
-        cells = [v, _num(first["initial_health"], ".2f")]
-        for lab in labels:
-            r = mine.get(lab)
-            if r is None:
-                cells += ["-"] * 4
-                continue
-            cells += [_num(r["health_at_end"], ".2f"), "-" if r["visits"] is None else str(r["visits"]),
-                      r["detected_by"] or "-", _num(r["health_at_detection"], ".2f")]
-        body.append(cells)
-    return _md_table(head, body)
-
-
 def _good_rows(d: Path, status: StudyStatus) -> list[dict[str, str]]:
     """results.csv rows of the finished runs, rebuilt from their folders, in plan order
     (without a plan in study.json: in results.csv's order)."""
@@ -113,24 +75,22 @@ def _status_md(status: StudyStatus) -> list[str]:
     """The run-status section at the top of report.md: planned vs finished, and what is not."""
     planned = len(status.planned)
     done = sum(n in status.finished for n in status.planned) if planned else len(status.finished)
-    head = (f"Runs: {done} of {planned} planned runs finished." if planned
-            else f"Runs: {done} finished (no plan found in study.json).")
-    md = [head, ""]
+    md = [f"Runs: {done} of {planned} planned runs finished." if planned
+          else f"Runs: {done} finished (no plan found in study.json).", ""]
     rows = []
     for n in status.missing:
         if n in status.damaged:
-            rows.append([n, "damaged", status.damaged[n]])
+            rows.append((n, "damaged", status.damaged[n]))
         elif n in status.failed:
-            rows.append([n, "failed", status.failed[n] or "-"])
+            rows.append((n, "failed", status.failed[n] or "-"))
         else:
-            rows.append([n, "missing", "not run yet (run `saropt study ... --resume`)"])
-    for n, why in status.damaged.items():
-        if n not in status.planned:
-            rows.append([n, "damaged", why])
+            rows.append((n, "missing", "not run yet (run `saropt study ... --resume`)"))
+    rows += [(n, "damaged", why) for n, why in status.damaged.items() if n not in status.planned]
     if rows:
         md += [f"**{len(rows)} run{'s are' if len(rows) != 1 else ' is'} not in this report** "
                "(failed, damaged or missing; the tables below cover the finished runs only):", ""]
-        md += _md_table(["run", "status", "why"], [[a, b, c.replace("|", "/")] for a, b, c in rows])
+        md += table("status", [{"run": a, "status": b, "why": c.replace("|", "/")}
+                               for a, b, c in rows])
     return md
 
 
@@ -163,26 +123,18 @@ def _write_report(d: Path, rep: Path, status: StudyStatus, info: dict) -> Path:
     runs = agg.load_runs(d, good)
     study_name = info.get("name", d.name)
     groups = agg.group_runs(runs)
-    colours = label_colours(groups)
     tables = agg.table_rows(groups)
     for name, rows in tables.items():
         agg.write_table(rep / f"{name}.csv", rows, agg.TABLES[name])
-
-    scenarios = list(dict.fromkeys(g.scenario for g in groups))
-    seeds = sorted({r.seed for r in runs})
-    head = [f"# Study report: {study_name}", ""]
-    head += _status_md(status)
+    head = [f"# Study report: {study_name}", "", *_status_md(status)]
     if info.get("description"):
         head += [info["description"], ""]
-    profiles_used = ", ".join(dict.fromkeys(g.profile for g in groups))
-    head += [(f"{len(runs)} finished runs: scenarios {', '.join(scenarios)}; labels "
-           f"{', '.join(dict.fromkeys(g.label for g in groups))}; seeds {_seed_text(seeds)}; "
-           f"steps {', '.join(str(s) for s in sorted({r.metrics['steps'] for r in runs}))}; "
-           f"profile {profiles_used}."), "",
-           ("Everything below is measured from the stored runs (`results.csv` and the run folders); "
-           "the paper's numbers appear only in the Table 4/5 comparison and the claims table. "
-           "Variances are sample variances (ddof = 1) across runs."), ""]
-    md = _scenarios_md(rep, study_name, groups, colours, tables, info.get("borrow") or {})
+    head += section("summary", runs=len(runs), scenarios=_joined(g.scenario for g in groups),
+                    labels=_joined(g.label for g in groups),
+                    seeds=_seed_text(sorted({r.seed for r in runs})),
+                    steps=_joined(str(s) for s in sorted({r.metrics["steps"] for r in runs})),
+                    profiles=_joined(g.profile for g in groups))
+    md = _scenarios_md(rep, study_name, groups, tables, info.get("borrow") or {})
     value_csvs: list[str] = []
     if info.get("offline") or (d / OFFLINE_DIR).exists():
         md_value, value_csvs = _value_section(d, rep, groups, info)
@@ -191,15 +143,17 @@ def _write_report(d: Path, rep: Path, status: StudyStatus, info: dict) -> Path:
     for g in groups:
         data.setdefault(g.scenario, g.runs[0].scenario_data)
     top, tail = _judged(d, rep, info, good, data)
-    head += top
-    md += tail
-    md += ["## Files", "", "Tables: " + ", ".join(f"[`{n}.csv`]({n}.csv)" for n in tables) +
-           ", [`claims.csv`](claims.csv), [`comparisons.csv`](comparisons.csv), "
-           "[`outcomes.csv`](outcomes.csv)" +
-           "".join(f", [`{n}`]({n})" for n in value_csvs) + ".", ""]
+    files = [*(f"{n}.csv" for n in tables), "claims.csv", "comparisons.csv", "outcomes.csv",
+             *value_csvs]
+    md += [*tail, "## Files", "", "Tables: " + ", ".join(f"[`{n}`]({n})" for n in files) + ".", ""]
     path = rep / "report.md"
-    atomic_write_bytes(path, "\n".join(head + md).encode())
+    atomic_write_bytes(path, "\n".join(head + top + md).encode())
     return path
+
+
+def _joined(items) -> str:
+    """The distinct ``items`` in order, comma-separated."""
+    return ", ".join(dict.fromkeys(items))
 
 
 def _judged(d: Path, rep: Path, info: dict, rows: list[dict[str, str]],
@@ -219,22 +173,22 @@ def _judged(d: Path, rep: Path, info: dict, rows: list[dict[str, str]],
             [*claims_md(claims, scenes), *across_md(general), *deviations_markdown(profiles)])
 
 
-def _scenarios_md(rep: Path, study_name: str, groups: list[agg.Group], colours: dict[str, str],
+def _scenarios_md(rep: Path, study_name: str, groups: list[agg.Group],
                   tables: dict[str, list[dict]], borrow: dict[str, str]) -> list[str]:
     """Every scenario's section of report.md (figures, tables, case paths and stories, the
     tables written into ``rep``)."""
-    scenarios = list(dict.fromkeys(g.scenario for g in groups))
+    colours = label_colours(groups)
+    by_scn: dict[str, list[agg.Group]] = {}
+    for g in groups:
+        by_scn.setdefault(g.scenario, []).append(g)
     md: list[str] = []
-    by_scn = {scn: [g for g in groups if g.scenario == scn] for scn in scenarios}
-    for scn in scenarios:
-        sg = by_scn[scn]
+    for scn, sg in by_scn.items():
         case = is_case(study_name, scn, sg)
         md += _scenario_section(rep, scn, sg, colours, tables, case)
         own = {g.controller for g in sg}
         lent = [g for g in by_scn.get(borrow.get(scn, ""), []) if g.controller not in own]
         if lent:
-            md += [(f"Runs of {', '.join(g.label for g in lent)} are those of scenario "
-                    f"`{borrow[scn]}` (this variant does not change them)."), ""]
+            md += section("borrowed", labels=", ".join(g.label for g in lent), source=borrow[scn])
         if case:
             n = case_number(scn, study_name)
             md += _case_paths_md(rep, scn, sg)
@@ -245,18 +199,43 @@ def _scenarios_md(rep: Path, study_name: str, groups: list[agg.Group], colours: 
     return md
 
 
+def _scenario_section(rep: Path, scn: str, sg: list[agg.Group], colours: dict[str, str],
+                      tables: dict[str, list[dict]], case: bool) -> list[str]:
+    """A scenario's figures (written into ``rep``) and its tables of ``tables``."""
+    mine = {name: [r for r in rows if r["scenario"] == scn] for name, rows in tables.items()}
+    for name, png in scenario_figures(sg, colours, scn).items():
+        atomic_write_bytes(rep / f"{name}_{scn}.png", png)
+    det = {r["label"]: r for r in mine["detection_summary"]}
+    conf = {r["label"]: r for r in mine["conflicts"]}
+    rows = {"rise_times": mine["rise_times"],
+            "victims": [dict(r, det=det[r["label"]]) for r in mine["victims"]],
+            "decision_time": [dict(r, conf=conf[r["label"]]) for r in mine["decision_time"]],
+            "supervisor": [dict(r, failure_percent=100 * r["failure_rate"])
+                           for r in mine["supervisor"]]}
+    md = section("scenario", rows, scn=scn, case=" (structured case)" if case else "",
+                 band=BAND_CAPTION)
+    return md + (section("supervisor", rows) if rows["supervisor"] else [])
+
+
 def _case_paths_md(rep: Path, scn: str, sg: list[agg.Group]) -> list[str]:
+    """The case's paths figure and its detection table (like the paper's Table 6)."""
     rows = case_rows(scn, sg)
     agg.write_table(rep / f"case_detections_{scn}.csv", rows, CASE_COLUMNS)
     atomic_write_bytes(rep / f"case_paths_{scn}.png", case_paths_figure(scn, sg))
-    return [f"### Paths and detections ({scn})", "", f"![paths](case_paths_{scn}.png)", "",
-            ("Detection table (like the paper's Table 6) for the smallest seed: health at the end "
-             "of the run, number of visits (a robot coming to share the victim's cell), "
-             "detections as robot@step (first one first), health at the first detection. With "
-             "the health frozen at detection (the default) the health at the end of a detected "
-             "victim is its health at detection, as in the paper's Table 6. "
-             f"[`case_detections_{scn}.csv`](case_detections_{scn}.csv)"), "",
-            *_case_md(rows)]
+    labels = list(dict.fromkeys(r["label"] for r in rows))
+    head = ["victim", "initial health"]
+    for lab in labels:
+        head += [f"{lab}: health at end", "visits", "detected (step)", "health at detection"]
+    body = []
+    for v in dict.fromkeys(r["victim"] for r in rows):
+        mine = {r["label"]: r for r in rows if r["victim"] == v}
+        cells = [v, number(next(iter(mine.values()))["initial_health"], ".2f")]
+        for lab in labels:
+            r = mine.get(lab, {})
+            cells += [number(r.get("health_at_end"), ".2f"), number(r.get("visits"), ""),
+                      r.get("detected_by") or "-", number(r.get("health_at_detection"), ".2f")]
+        body.append(cells)
+    return section("case_paths", scn=scn) + md_table(head, body)
 
 
 def _value_section(d: Path, rep: Path, groups: list[agg.Group], info: dict) -> tuple[list[str], list[str]]:
@@ -284,76 +263,52 @@ def _table4_md(groups: list[agg.Group]) -> list[str]:
     t4, t5 = claims_data("general")["table4"]["steps"], claims_data("general")["table5"]
     if not set(by) & set(t4):
         return []
-    head = ["controller"] + [f"{lvl} %: paper / mean curve / median (reached)" for lvl in RISE_LEVELS]
-    head += ["decision time [s]: paper / here"]
     dcol = agg.decision_column(groups)
-    body = []
+    rows = []
     for ctrl, paper in t4.items():
         g = by.get(ctrl)
         if g is None:
             continue
         mean_curve = g.curve().mean(axis=0)
-        cells = [ctrl]
-        for j, lvl in enumerate(RISE_LEVELS):
+        row = {"controller": ctrl, "paper_time": t5[ctrl], "time": np.nanmean(g.values(dcol))}
+        for lvl, p in zip(RISE_LEVELS, paper):
             t = g.values(f"r{lvl}")
             reached = t[np.isfinite(t)]
-            curve = agg.rise_of_curve(mean_curve, lvl)
-            med = f"{np.median(reached):.0f}" if len(reached) else "-"
-            cells.append(f"{'-' if paper[j] is None else paper[j]} / {_num(curve, 'd')} / {med} "
-                         f"({len(reached)}/{len(t)})")
-        cells.append(f"{t5[ctrl]:.1f} / {np.nanmean(g.values(dcol)):.3g}")
-        body.append(cells)
-    return ["### Table 4 and Table 5 beside the paper", "",
-            ("Steps to reach each level of total scan certainty: the paper's Table 4, the step at "
-             "which the mean curve over the runs reaches it, and the median over the runs that "
-             "reached it (how many of all did). '-': not within the run. Decision times: Table 5 "
-             "(MATLAB, the authors' PC) and the mean here (this machine, "
-             + ("CPU seconds" if dcol == "mean_decision_cpu_s" else "wall-clock seconds")
-             + "; only ratios compare)."), ""
-            ] + _md_table(head, body)
+            row |= {f"paper{lvl}": p, f"curve{lvl}": agg.rise_of_curve(mean_curve, lvl),
+                    f"median{lvl}": np.median(reached) if len(reached) else None,
+                    f"reached{lvl}": len(reached), "runs": len(t)}
+        rows.append(row)
+    clock = "CPU seconds" if dcol == "mean_decision_cpu_s" else "wall-clock seconds"
+    return section("table4", {"table4": rows}, clock=clock)
 
 
 def _story_md(rep: Path, scn: str, case: int, sg: list[agg.Group]) -> list[str]:
+    """The paper's story of a case seed by seed (and Table 6 beside case 5's runs)."""
     rows = story_rows(scn, case, sg)
     elements = (claims_data("cases")["cases"].get(case) or {}).get("stories", [])
     if not rows:
         return []
     cols = ("scenario", "label", "seed", *story_keys(case), *pair_keys(case), "narrative")
     agg.write_table(rep / f"case_stories_{scn}.csv", rows, cols)
-    out = [f"### The paper's story, seed by seed ({scn})", "",
-           ("Each statement of the paper's narrative checked in every run: in how many seeds it "
-            "holds per controller, beside what the paper says (the claims table judges the share "
-            "with its Wilson interval). Per seed: "
-            f"[`case_stories_{scn}.csv`](case_stories_{scn}.csv)."),
-           ""]
     body = []
     for e in elements:
-        cells = [e["text"]]
+        line = {"text": e["text"]}
         for lab in ("selfish", "cooperative"):
             mine = [r for r in rows if r["label"] == lab]
-            k = sum(r[e["key"]] for r in mine)
             paper = e.get(lab)
             said = "yes" if paper else "no" if paper is not None else "not said"
-            cells.append(f"{k}/{len(mine)} (paper: {said})")
-        body.append(cells)
-    out += _md_table(["statement", "selfish", "cooperative"], body)
+            line[lab] = f"{sum(r[e['key']] for r in mine)}/{len(mine)} (paper: {said})"
+        body.append(line)
     first = min({r["seed"] for r in rows})
-    out += [f"Narrative of seed {first}:", ""]
+    out = section("story", {"story": body}, scn=scn, seed=first)
     out += [f"- {r['label']}: {r['narrative']}" for r in rows if r["seed"] == first] + [""]
     if case == 5:
         t6 = table6_rows(sg)
         agg.write_table(rep / f"table6_{scn}.csv", t6, tuple(t6[0]) if t6 else ("label",))
-        body = [[r["label"], str(r["seed"]), r["victim"], f"{r['paper_health']:.2f} / {r['health']:.2f}",
-                 f"{r['paper_visits']} / {r['visits']}",
-                 f"{'-' if r['paper_detection_step'] is None else r['paper_detection_step']} / "
-                 f"{'-' if r['detection_step'] is None else r['detection_step']}",
-                 "yes" if r["health_matches"] else ("no" if r["story_matches"] else "story differs")]
-                for r in t6 if r["seed"] == first]
-        out += [f"Table 6 beside seed {first} (paper / here); the health is compared where the "
-                f"detection step (or no detection) is the paper's. All seeds: "
-                f"[`table6_{scn}.csv`](table6_{scn}.csv).", ""]
-        out += _md_table(["controller", "seed", "victim", "health state", "visits", "detection step",
-                          "health matches"], body)
+        shown = [dict(r, matches="yes" if r["health_matches"] else
+                      ("no" if r["story_matches"] else "story differs"))
+                 for r in t6 if r["seed"] == first]
+        out += section("table6", {"table6": shown}, scn=scn, seed=first)
     return out
 
 
@@ -361,68 +316,6 @@ def _seed_text(seeds: list[int]) -> str:
     if len(seeds) > 3 and seeds == list(range(seeds[0], seeds[-1] + 1)):
         return f"{seeds[0]}..{seeds[-1]}"
     return ", ".join(str(s) for s in seeds)
-
-
-def _scenario_section(rep: Path, scn: str, sg: list[agg.Group], colours: dict[str, str],
-                      tables: dict[str, list[dict]], case: bool) -> list[str]:
-    def rows(name: str) -> list[dict]:
-        return [r for r in tables[name] if r["scenario"] == scn]
-
-    figs = scenario_figures(sg, colours, scn)
-    for name, png in figs.items():
-        atomic_write_bytes(rep / f"{name}_{scn}.png", png)
-    md = [f"## Scenario {scn}" + (" (structured case)" if case else ""), "",
-          "### Total scan certainty", "", f"![certainty](certainty_{scn}.png)", "",
-          f"*Figure: total scan certainty over time; {BAND_CAPTION}.*", "",
-          ("Rise times: steps for the *mean* certainty curve to reach each level; in brackets the "
-          "mean over the runs that reached it and how many did."), ""]
-    md += _rise_md(rows("rise_times"))
-    md += ["### Victims", "", f"![victims](victims_{scn}.png)", "",
-           (f"*Figure: (a) victims found and (b) victims deceased over time ({BAND_CAPTION}); (c) the "
-            "step of each victim's first detection and (d) its health then, one point per detected "
-            "victim over all runs (box from 3 points of more than one run).*"), "",
-           ("Found alive / found dead: health above 0 / equal to 0 at the first detection; deceased "
-            "before found: found dead, or died and never found (with the health frozen at detection, "
-            "the default, this is everyone deceased at the end)."), ""]
-    det = {r["label"]: r for r in rows("detection_summary")}
-    md += _md_table(
-        ["label", "runs", "found (mean, var)", "found alive / dead (mean)", "deceased (mean, var)",
-         "deceased before found (mean)", "detection step (mean, median)",
-         "health at detection (mean, min)"],
-        [[r["label"], str(r["runs"]), f"{_num(r['found_mean'], '.2f')}, {_num(r['found_var'], '.3g')}",
-          f"{_num(r['found_alive_mean'], '.2f')} / {_num(r['found_dead_mean'], '.2f')}",
-          f"{_num(r['deceased_mean'], '.2f')}, {_num(r['deceased_var'], '.3g')}",
-          _num(r["deceased_before_found_mean"], ".2f"),
-          f"{_num(det[r['label']]['step_mean'])}, {_num(det[r['label']]['step_median'])}",
-          f"{_num(det[r['label']]['health_mean'])}, {_num(det[r['label']]['health_min'])}"]
-         for r in rows("victims")])
-    md += ["### Decision time and conflicts", "", f"![decision time](decision_time_{scn}.png)",
-           f"![conflicts](conflicts_{scn}.png)", "",
-           ("*Figures: mean decision time per step (CPU seconds where every run recorded them; "
-            "bar: mean over the runs, points: the runs, log "
-            "scale); steps with a search conflict per run (points: the runs, box from 3 runs, red "
-            "line: mean).*"), ""]
-    conf = {r["label"]: r for r in rows("conflicts")}
-    md += _md_table(
-        ["label", "mean decision time per step [s]", "CPU [s]", "conflict steps (mean, var)",
-         "supervisor calls (mean)", "wall time per run [s]"],
-        [[r["label"], _num(r["mean_decision_time_s"], ".4g"), _num(r["mean_decision_cpu_s"], ".4g"),
-          f"{_num(conf[r['label']]['conflict_steps_mean'])}, "
-          f"{_num(conf[r['label']]['conflict_steps_var'], '.3g')}",
-          _num(r["supervisor_calls_mean"]), _num(r["wall_time_s_mean"], ".3g")]
-         for r in rows("decision_time")])
-    sup = rows("supervisor")
-    if sup:
-        md += [("Supervisor calls (from metrics.json `solver_stats`): solve time per call, failures "
-               "(the local paths stayed in force), mean gap where the backend reports a bound, "
-               "mean gain of the objective over the warm start."), ""]
-        md += _md_table(["label", "calls", "failures", "solve time mean / max [s]", "gap", "gain",
-                         "statuses"],
-                        [[r["label"], str(r["calls"]), f"{r['failures']} ({100 * r['failure_rate']:.1f} %)",
-                          f"{_num(r['solve_time_mean_s'], '.3g')} / {_num(r['solve_time_max_s'], '.3g')}",
-                          _num(r["gap_mean"], ".3g"), _num(r["gain_over_warm_mean"], ".3g"),
-                          r["statuses"]] for r in sup])
-    return md
 
 
 # --- judged again from the stored tables ---------------------------------------------------

@@ -20,6 +20,7 @@ import numpy as np
 from scipy import optimize, stats
 
 from saropt.errors import InternalError
+from saropt.studies.markdown import section
 
 __all__ = ["ALPHA", "MIN_PAIRS", "RULE", "VERDICTS", "Comparison", "Proportion", "adjust",
            "claim_verdict", "compare", "comparison_verdict", "detectable", "holm", "mean_ci",
@@ -362,33 +363,5 @@ def story_verdict(p: Proportion, paper: bool | None) -> str:
     return "inconclusive"
 
 
-RULE = (
-    "**How the verdicts are given (one rule for every claim).** Runs are compared seed by seed "
-    "(both controllers see the same world). Each comparison gives the mean paired difference (or "
-    "the geometric-mean ratio, or the difference of variances) with a 95 % bootstrap confidence "
-    "interval (BCa, 9999 resamples, fixed seed), the paper's effect on the same scale where the "
-    "paper gives numbers, and a two-sided Wilcoxon signed-rank p-value (variances: a paired "
-    "permutation test); the test is on the ranks of the differences and the interval on their "
-    "mean, so near the 5 % level one of them can exclude no effect while the other does not. "
-    "Each distinct test is made once and belongs to one family: one family per "
-    "claim, one for Table 4, one for the tests against constants; p-values are Holm-corrected "
-    "within their family, and the family is named beside each. A comparison *agrees* when the "
-    "corrected p-value is below 0.05, the difference goes the paper's way and the paper's effect "
-    "lies inside the interval (widened by the paper's margin where it states one); it *agrees in "
-    "direction only* when significant the paper's way with the paper's effect outside the "
-    "interval; it *disagrees* when significant the other way, or when the interval excludes the "
-    "paper's effect without being significant (the paper's effect is excluded); it is "
-    "*inconclusive* when the interval holds both no effect and the paper's effect. A claim that "
-    "two things are comparable is tested for equivalence (TOST: two one-sided Wilcoxon tests "
-    "against the stated margin): it agrees when the corrected TOST p-value is below 0.05 and "
-    "disagrees when the interval lies wholly outside the margin. Each comparison also gives the "
-    "smallest effect detectable with 80 % power (paired t-test, level 0.05, the measured spread). "
-    "A claim's verdict is its main (first) comparison's; it *agrees* only if every tested part "
-    "agrees, and is *partly* right when the main part agrees and another part does not. A story "
-    "element of a case (\"X happens\") is judged by the share of runs of the controller the paper "
-    "speaks of in which it holds, with a 95 % Wilson interval: it agrees when the interval lies "
-    f"on the paper's side of {TYPICAL:.0%} (what typically happens), disagrees when it lies on "
-    f"the other side. With fewer than {MIN_PAIRS} seeds, runs shorter than the paper's, or seeds "
-    "that give identical runs (effective n = 1), nothing is tested."
-)
+RULE = section("rule", typical=TYPICAL, min_pairs=MIN_PAIRS)[0]
 """The rule, as the report states it at the top."""

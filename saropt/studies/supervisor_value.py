@@ -18,8 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from saropt.studies.aggregate import Group, md_table
-from saropt.studies.aggregate import md_number as _n
+from saropt.studies.aggregate import Group
+from saropt.studies.markdown import number as _n
+from saropt.studies.markdown import section
 from saropt.studies.offline import OFFLINE_DIR, SUMMARY_FILE, stored_offline
 from saropt.studies.stats import mean_ci
 
@@ -165,70 +166,50 @@ def _mean_ci_text(row: dict, key: str, fmt: str) -> str:
     return f"{_n(mean, fmt)} [{_n(lo, fmt)}, {_n(hi, fmt)}]"
 
 
+def _offline_md(info: dict, study_dir: Path) -> list[str]:
+    """What the offline columns hold: the problems and settings of the stored comparison."""
+    _, off_info = read_summary(study_dir)
+    offline = info.get("offline") or {}
+    if off_info is None:
+        why = ("the study has no offline section" if not offline else
+               "no complete offline comparison is stored (`saropt study ... --resume` computes it)")
+        return section("value_no_offline", why=why)
+    settings = off_info["settings"]
+    clock = ("no wall clock" if not settings.get("time_limits_s") else
+             f"wall-clock limits {settings['time_limits_s']} s (the largest is shown)")
+    per_run = settings.get("max_per_run")
+    n = len(off_info["problems"])
+    return section("value_offline", n=n, problems="problems" if n != 1 else "problem",
+                   src=offline.get("from_solver") or "every solver-calling run",
+                   per_run=f" ({per_run} per run, evenly spaced over the run)" if per_run else "",
+                   budgets=", ".join(settings["budgets"]), clock=clock)
+
+
+def _cells(r: dict, scn: str, several: bool) -> dict:
+    """The row ``r`` of a value table with the cells that join several of its values."""
+    name = f"{r['controller']} / {r['solver']}" if several else r["solver"]
+    if r.get("closed_loop_from") not in (None, scn):
+        name += f" (runs of `{r['closed_loop_from']}`)"
+    runs = r.get("runs") is not None
+    return dict(r, name=name,
+                calls_cell=f"{r['supervisor_failures']} / {r['supervisor_calls']}" if runs else "-",
+                runs_cell=f"{r['runs_with_calls']} / {r['runs']}" if runs else "-",
+                final_certainty_cell=_mean_ci_text(r, "final_certainty", ".2f"),
+                found_alive_cell=_mean_ci_text(r, "found_alive", ".2f"),
+                gap_cell=(f"{_n(r.get('median_own_gap'), '.3%')} ({r['own_gap_problems']})"
+                          if r.get("offline_problems") is not None else "-"))
+
+
 def value_markdown(tables: dict[str, list[dict]], info: dict, study_dir: Path,
                    csv_names: dict[str, str], figure: str | None) -> list[str]:
     """The section's markdown: what is joined, one table per budget, the figure."""
-    _, off_info = read_summary(study_dir)
-    offline = info.get("offline") or {}
-    md = [f"## {SECTION_TITLE}", ""]
-    if off_info is None:
-        what = ("the study has no offline section" if not offline else
-                "no complete offline comparison is stored (`saropt study ... --resume` computes it)")
-        md += [f"Offline columns are empty: {what}.", ""]
-    else:
-        settings = off_info["settings"]
-        clock = ("no wall clock" if not settings.get("time_limits_s") else
-                 f"wall-clock limits {settings['time_limits_s']} s (the largest is shown)")
-        src = offline.get("from_solver") or "every solver-calling run"
-        per_run = settings.get("max_per_run")
-        n = len(off_info["problems"])
-        md += [(f"Offline: {n} supervisor problem{'s' if n != 1 else ''} dumped by the runs with "
-                f"solver `{src}`" + (f" ({per_run} per run, evenly spaced over the run)" if per_run
-                                     else "") +
-                f", each solved by every backend at budgets {', '.join(settings['budgets'])} "
-                f"({clock}): [`offline/compare.csv`](../offline/compare.csv), "
-                "[`offline/compare_summary.csv`](../offline/compare_summary.csv)."), ""]
-    md += [("Closed loop: over the seeds, the final total scan certainty and the victims found "
-            "alive (mean and 95 % bootstrap interval), the mean decision time per step, "
-            "supervisor failures over calls, and how many runs called the supervisor at all (a "
-            "run without a call is the same for every backend). Offline, on the dumped problems at "
-            "the same budget: J / best J (mean over the problems of J over the best J any backend "
-            "found at any budget), the share of solves proved optimal (gap within the backend's "
-            "tolerance), the median of the gaps the backends prove (over the solves with a bound "
-            "of their own, n in brackets) and the share of solves with such a bound."), ""]
+    md = section("value") + _offline_md(info, study_dir) + section("value_columns")
     several = len({r["controller"] for rows in tables.values() for r in rows}) > 1
     for scn, rows in tables.items():
-        if not rows:
-            continue
-        budget = rows[0]["budget"]
-        md += [f"### Budget `{budget}` (scenario `{scn}`)", ""]
-        body = []
-        for r in rows:
-            name = f"{r['controller']} / {r['solver']}" if several else r["solver"]
-            if r.get("closed_loop_from") not in (None, scn):
-                name += f" (runs of `{r['closed_loop_from']}`)"
-            calls = ("-" if r.get("runs") is None else
-                     f"{r['supervisor_failures']} / {r['supervisor_calls']}")
-            runs = "-" if r.get("runs") is None else f"{r['runs_with_calls']} / {r['runs']}"
-            body.append([
-                name, runs, _mean_ci_text(r, "final_certainty", ".2f"),
-                _mean_ci_text(r, "found_alive", ".2f"), _n(r.get("mean_decision_time_s"), ".3g"),
-                calls, _n(r.get("j_over_best_j"), ".4f"), _n(r.get("share_proved"), ".0%"),
-                (f"{_n(r.get('median_own_gap'), '.3%')} ({r['own_gap_problems']})"
-                 if r.get("offline_problems") is not None else "-"),
-                _n(r.get("share_with_bound"), ".0%"),
-            ])
-        head = ["backend", "runs with a call", "final certainty [%]", "found alive",
-                "decision time per step [s]", "failures / calls", "offline J / best J",
-                "proved optimal", "median proven gap (n)", "with a bound"]
-        md += md_table(head, body)
-        md += [f"Table: [`{csv_names[scn]}`]({csv_names[scn]}).", ""]
-    if figure:
-        md += [f"![closed loop vs offline]({figure})", "",
-               ("*Figure: closed-loop final certainty (mean over the seeds, bar: 95 % bootstrap "
-                "interval) against the offline J / best J, one point per backend (colour) and "
-                "budget (marker).*"), ""]
-    return md
+        if rows:
+            md += section("value_table", {"value": [_cells(r, scn, several) for r in rows]},
+                          budget=rows[0]["budget"], scn=scn, csv=csv_names[scn])
+    return md + (section("value_figure", figure=figure) if figure else [])
 
 
 def value_figure(tables: dict[str, list[dict]]) -> bytes | None:

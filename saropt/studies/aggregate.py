@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from saropt.errors import InputError
-from saropt.metrics import RISE_LEVELS
+from saropt.studies.markdown import expand_levels, package_yaml
 from saropt.studies.results import RESULTS_FILE, multi_solver, read_results, write_csv
 
 __all__ = ["TABLES", "Group", "RunData", "decision_column", "first_detections", "group_runs",
@@ -204,13 +204,11 @@ def _or_nan(fn):
     return lambda x: float(fn(x)) if len(x) else float("nan")
 
 
-_STATS = {"mean": _mean, "var": _var, "std": _std, "min": np.min, "max": np.max,
-          "median": _or_nan(np.median), "lo": _or_nan(np.min), "hi": _or_nan(np.max)}
-
-
-def _summary(prefix: str, x: np.ndarray, stats: str = "mean var min max") -> dict:
-    """``{prefix}_{stat}`` for each of ``stats`` (NaN-free mean, sample var/std, ...)."""
-    return {f"{prefix}_{w}": _STATS[w](x) for w in stats.split()}
+_STATS = {"mean": _mean, "var": _var, "std": _std, "min": np.min, "max": np.max, "nanmax": lambda x: float(np.nanmax(x)),
+          "median": _or_nan(np.median), "lo": _or_nan(np.min), "hi": _or_nan(np.max),
+          "mean_all": lambda x: _mean(x) if np.isfinite(x).all() else None, "count": len,
+          "reached": lambda x: int(np.isfinite(x).sum())}
+"""The statistics of tables.yaml over an array of the group's values."""
 
 
 def rise_of_curve(percent: np.ndarray, level: float) -> int | None:
@@ -219,55 +217,35 @@ def rise_of_curve(percent: np.ndarray, level: float) -> int | None:
     return int(hit[0]) if len(hit) else None
 
 
+SPECS: dict[str, list[str] | dict[str, str]] = package_yaml("tables.yaml")
+"""tables.yaml: each table of the report, its columns (and how they are computed)."""
+
 TABLES: dict[str, tuple[str, ...]] = {
-    "certainty_over_time": ("scenario", "label", "step", "runs", "mean", "std", "min", "max"),
-    "rise_times": ("scenario", "label", "runs", "final_certainty_mean", "final_certainty_std",
-                   *(f"r{lvl}_{what}" for lvl in RISE_LEVELS
-                     for what in ("mean", "reached", "of_mean_curve"))),
-    "victims": ("scenario", "label", "runs", "victims_total", "found_mean", "found_var", "found_min",
-                "found_max", "found_alive_mean", "found_dead_mean", "deceased_mean", "deceased_var",
-                "deceased_min", "deceased_max", "deceased_before_found_mean",
-                "deceased_before_found_var"),
-    "detections": ("scenario", "label", "controller", "solver", "seed", "victim", "robot", "step",
-                   "health", "first"),
-    "detection_summary": ("scenario", "label", "runs", "victims_detected", "step_mean",
-                          "step_median", "step_max", "health_mean", "health_median", "health_min"),
-    "decision_time": ("scenario", "label", "runs", "mean_decision_time_s", "std_decision_time_s",
-                      "max_decision_time_s", "mean_decision_cpu_s", "supervisor_calls_mean",
-                      "wall_time_s_mean"),
-    "conflicts": ("scenario", "label", "runs", "conflict_steps_mean", "conflict_steps_var",
-                  "conflict_steps_min", "conflict_steps_max", "supervisor_calls_mean"),
-    "supervisor": ("scenario", "label", "calls", "failures", "failure_rate", "solve_time_mean_s",
-                   "solve_time_median_s", "solve_time_max_s", "gap_mean", "gain_over_warm_mean",
-                   "statuses"),
-}
+    name: tuple(spec) if isinstance(spec, list)
+    else ("scenario", "label", *(k for k, _ in expand_levels(spec.items())))
+    for name, spec in SPECS.items()}
 """The report's tables: name -> columns (one CSV file each)."""
+
+
+def _summary(g: Group, key: dict, spec: dict[str, str]) -> list[dict]:
+    """The one row of a table of statistics over the runs of ``g`` (see tables.yaml)."""
+    firsts = dict(zip(("first_step", "first_health"), first_detections(g)))
+    row = dict(key)
+    for col, how in expand_levels(spec.items()):
+        stat, _, of = how.partition(" ")
+        if stat == "runs":
+            row[col] = len(g.runs)
+        elif stat == "rise":
+            row[col] = rise_of_curve(g.curve().mean(axis=0), float(of))
+        else:
+            row[col] = _STATS[stat](firsts[of] if of in firsts else g.values(of))
+    return [row]
 
 
 def _certainty(g: Group, key: dict) -> list[dict]:
     c = g.curve()
     return [dict(key, step=k, runs=len(c), mean=c[:, k].mean(), std=_std(c[:, k]),
                  min=c[:, k].min(), max=c[:, k].max()) for k in range(c.shape[1])]
-
-
-def _rise(g: Group, key: dict) -> list[dict]:
-    row = dict(key, runs=len(g.runs), **_summary("final_certainty",
-                                                  g.values("final_certainty_percent"), "mean std"))
-    mean_curve = g.curve().mean(axis=0)
-    for lvl in RISE_LEVELS:
-        t = g.values(f"r{lvl}")
-        row |= {f"r{lvl}_mean": _mean(t), f"r{lvl}_reached": int(np.isfinite(t).sum()),
-                f"r{lvl}_of_mean_curve": rise_of_curve(mean_curve, lvl)}
-    return [row]
-
-
-def _victims(g: Group, key: dict) -> list[dict]:
-    v = g.values
-    return [dict(key, runs=len(g.runs), victims_total=_mean(v("victims_total")),
-                 found_alive_mean=_mean(v("victims_found_alive")),
-                 found_dead_mean=_mean(v("victims_found_dead")),
-                 **_summary("found", v("victims_found")), **_summary("deceased", v("victims_deceased")),
-                 **_summary("deceased_before_found", v("victims_deceased_before_found"), "mean var"))]
 
 
 def _detections(g: Group, key: dict) -> list[dict]:
@@ -290,14 +268,6 @@ def first_detections(g: Group) -> tuple[np.ndarray, np.ndarray]:
             np.array([r["health"] for r in rows], dtype=float))
 
 
-def _detection_summary(g: Group, key: dict) -> list[dict]:
-    steps, health = first_detections(g)
-    return [dict(key, runs=len(g.runs), victims_detected=len(steps), step_mean=_mean(steps),
-                 step_median=_STATS["median"](steps), step_max=_STATS["hi"](steps),
-                 health_mean=_mean(health), health_median=_STATS["median"](health),
-                 health_min=_STATS["lo"](health))]
-
-
 def decision_column(groups: list[Group]) -> str:
     """The decision-time column the comparisons use: ``mean_decision_cpu_s`` (CPU seconds of
     the run's process, which do not grow while it waits for a core) when every run has it,
@@ -305,20 +275,6 @@ def decision_column(groups: list[Group]) -> str:
     if all(np.isfinite(g.values("mean_decision_cpu_s")).all() for g in groups):
         return "mean_decision_cpu_s"
     return "mean_decision_time_s"
-
-
-def _decision(g: Group, key: dict) -> list[dict]:
-    t, cpu = g.values("mean_decision_time_s"), g.values("mean_decision_cpu_s")
-    return [dict(key, runs=len(g.runs), mean_decision_time_s=_mean(t), std_decision_time_s=_std(t),
-                 max_decision_time_s=float(np.nanmax(t)),
-                 mean_decision_cpu_s=_mean(cpu) if np.isfinite(cpu).all() else None,
-                 supervisor_calls_mean=_mean(g.values("supervisor_calls")),
-                 wall_time_s_mean=_mean(g.values("wall_time_s")))]
-
-
-def _conflicts(g: Group, key: dict) -> list[dict]:
-    return [dict(key, runs=len(g.runs), **_summary("conflict_steps", g.values("conflict_steps")),
-                 supervisor_calls_mean=_mean(g.values("supervisor_calls")))]
 
 
 def _supervisor(g: Group, key: dict) -> list[dict]:
@@ -339,12 +295,14 @@ def _supervisor(g: Group, key: dict) -> list[dict]:
                  statuses=";".join(f"{k}:{v}" for k, v in sorted(statuses.items())))]
 
 
-_ROWS = {"certainty_over_time": _certainty, "rise_times": _rise, "victims": _victims,
-         "detections": _detections, "detection_summary": _detection_summary,
-         "decision_time": _decision, "conflicts": _conflicts, "supervisor": _supervisor}
+_CODE = {"certainty_over_time": _certainty, "detections": _detections, "supervisor": _supervisor}
 
 
 def table_rows(groups: list[Group]) -> dict[str, list[dict]]:
     """Every table of :data:`TABLES`: name -> its rows, the groups in order."""
-    return {name: [row for g in groups for row in fn(g, {"scenario": g.scenario, "label": g.label})]
-            for name, fn in _ROWS.items()}
+    out: dict[str, list[dict]] = {}
+    for name, spec in SPECS.items():
+        out[name] = [row for g in groups for row in (
+            _CODE[name](g, {"scenario": g.scenario, "label": g.label}) if name in _CODE
+            else _summary(g, {"scenario": g.scenario, "label": g.label}, spec))]
+    return out

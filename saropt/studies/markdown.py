@@ -18,7 +18,7 @@ import numpy as np
 from saropt.metrics import RISE_LEVELS
 from saropt.world.inputs import load_yaml_text
 
-__all__ = ["md_table", "number", "package_yaml", "section", "table", "texts"]
+__all__ = ["expand_levels", "md_table", "number", "package_yaml", "section", "table", "texts"]
 
 
 @cache
@@ -73,19 +73,26 @@ def md_table(header: list[str], rows: Iterable[list[str]]) -> list[str]:
             *("| " + " | ".join(r) + " |" for r in rows), ""]
 
 
-def _columns(name: str) -> list[tuple[str, str]]:
-    """(header, cell template) of each column of table ``name``, the rise levels expanded."""
-    out = []
-    for head, tmpl in texts()["tables"][name].items():
-        levels = RISE_LEVELS if "@" in head else [None]
-        out += [(head.replace("@", str(lvl)), tmpl.replace("@", str(lvl))) if lvl is not None
-                else (head, tmpl) for lvl in levels]
+def expand_levels(items: Iterable[tuple[str, str]]) -> list[tuple[str, str]]:
+    """``(key, value)`` pairs with each run of keys holding ``@`` repeated, together, for every
+    rise level, ``@`` the level in key and value."""
+    out: list[tuple[str, str]] = []
+    run: list[tuple[str, str]] = []
+    for key, value in [*items, ("", "")]:
+        if "@" in key:
+            run.append((key, value))
+            continue
+        out += [(k.replace("@", str(lvl)), v.replace("@", str(lvl)))
+                for lvl in RISE_LEVELS for k, v in run]
+        run = []
+        if key:
+            out.append((key, value))
     return out
 
 
 def table(name: str, rows: Iterable[Mapping]) -> list[str]:
     """The markdown table ``name`` of report.yaml with a line per row of ``rows``."""
-    cols = _columns(name)
+    cols = expand_levels(texts()["tables"][name].items())
     return md_table([h for h, _ in cols], [[_CELLS.vformat(t, (), r) for _, t in cols]
                                            for r in rows])
 

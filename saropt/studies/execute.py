@@ -1,17 +1,12 @@
 """Where and how the runs of a study execute, each stored atomically.
 
-A run is written into ``.tmp-<name>-<random>`` beside its final folder (the output
-contract of ``saropt solve``, ``run.json``, then ``manifest.json`` last); the study's main
-process, which holds the output folder's lock, renames it into place (:func:`store_run`),
-so a folder under its final name with a matching manifest is complete.  A run that is
-interrupted or fails removes its temporary folder; the runner removes those of killed
-processes when it starts.
-
-The executors (:func:`run_tasks`) run in this process, a local ``spawn`` pool or a dask
-cluster, yielding outcomes as the runs finish; closing the generator or an interrupt
-cancels the runs not started and SIGINTs those in progress.  No worker outlives the main
-process: pool workers watch their parent, a dask ``LocalCluster``'s end with its pipe.
-Workers import this module by reference, so it must not import the runner.
+A run is written into ``.tmp-<name>-<random>`` beside its final folder (``run.json``, then
+``manifest.json`` last); the study's main process, holding the output folder's lock,
+renames it into place (:func:`store_run`), so a folder under its final name is complete.
+The executors (:func:`run_tasks`: this process, a local ``spawn`` pool or a dask cluster)
+yield outcomes as the runs finish; closing the generator or an interrupt cancels the runs
+not started and SIGINTs those in progress.  No worker outlives the main process.  Workers
+import this module by reference, so it must not import the runner.
 """
 
 from __future__ import annotations
@@ -56,11 +51,8 @@ _RUN_SIGINT = signal.SIG_IGN  # a pool worker's SIGINT handler during a run
 
 @dataclass(frozen=True)
 class RunOutcome:
-    """What a worker reports back: the run's name, success, wall time, or the error.
-
-    ``staged`` is the complete temporary folder of a successful run, for the main
-    process to store (:func:`store_run`); empty for a skipped or failed run.
-    """
+    """What a worker reports back: the run's name, success, wall time, or the error;
+    ``staged``: the complete temporary folder of a successful run, for :func:`store_run`."""
 
     name: str
     ok: bool
@@ -151,13 +143,8 @@ def _simulate_into(task: RunTask, tmp: Path) -> float:
 
 
 def execute_run(task: RunTask, out_root: str) -> RunOutcome:
-    """Run ``task`` into a temporary folder beside ``out_root/task.name``, unless it is stored.
-
-    Returns the outcome with the complete temporary folder in ``staged``; the caller
-    stores it (:func:`store_run`).  Errors of the run are returned as a failed
-    outcome (so a study goes on with the other runs); an interrupt removes the
-    temporary folder and propagates.
-    """
+    """Run ``task`` into a temporary folder beside ``out_root/task.name`` unless it is stored;
+    an error of the run is a failed outcome, an interrupt removes the folder and propagates."""
     final = Path(out_root) / task.name
     if final.is_dir():
         return RunOutcome(task.name, ok=True, skipped=True)
@@ -178,11 +165,8 @@ def execute_run(task: RunTask, out_root: str) -> RunOutcome:
 
 
 def store_run(outcome: RunOutcome, out_root: str | Path) -> RunOutcome:
-    """Rename the staged folder of ``outcome`` to its final name (call with the study's lock held).
-
-    Returns the outcome as stored: skipped if the run was stored meanwhile (its
-    temporary folder is then removed), failed if the staged folder is gone.
-    """
+    """Rename the staged folder of ``outcome`` to its final name (with the study's lock held):
+    the outcome as stored, skipped if stored meanwhile, failed if the staged folder is gone."""
     if not outcome.ok or not outcome.staged:
         return outcome
     final = Path(out_root) / outcome.name
@@ -214,10 +198,9 @@ def _single_threaded_children():
 
 @contextmanager
 def _children_start_deaf():
-    """Worker processes started inside begin with SIGINT blocked (the mask is inherited
-    through exec): a Ctrl-C while they import cannot print a traceback from them; their
-    initializer (:func:`~saropt.studies.execute.worker_init`) ignores it, then unblocks it.
-    In this process the signal stays pending and is handled when the block ends."""
+    """Worker processes started inside begin with SIGINT blocked (inherited through exec),
+    so a Ctrl-C while they import prints nothing; :func:`worker_init` unblocks it.  Here the
+    signal stays pending until the block ends."""
     if threading.current_thread() is not threading.main_thread() or \
             not hasattr(signal, "pthread_sigmask"):
         yield
@@ -295,11 +278,9 @@ class _Dask:
 def _loop(backend, fn: Callable, args: Sequence[tuple], keys: Sequence[str],
           failed: Callable[[int, BaseException], object] | None = None
           ) -> Iterator[tuple[int, object]]:
-    """``(k, fn(*args[k]))`` in the order they finish, at most ``backend.window`` calls
-    submitted at a time: the one loop of both executors (``backend`` submits and waits).
-    A call that raises one of ``backend.caught`` gives ``failed(k, exc)`` (without
-    ``failed`` it propagates); a dead worker is :class:`WorkerDied`.  Closing the generator
-    or an interrupt cancels the calls not started and stops those in progress."""
+    """``(k, fn(*args[k]))`` in the order they finish, at most ``backend.window`` submitted at
+    a time: the one loop of both executors.  A call raising one of ``backend.caught`` gives
+    ``failed(k, exc)`` (without ``failed`` it propagates); a dead worker is :class:`WorkerDied`."""
     queue, index = iter(enumerate(args)), {}
 
     def submit_next() -> None:
@@ -331,14 +312,9 @@ def _loop(backend, fn: Callable, args: Sequence[tuple], keys: Sequence[str],
 
 
 def map_processes(fn: Callable, args: Sequence[tuple], jobs: int) -> Iterator[tuple[int, object]]:
-    """``(k, fn(*args[k]))`` for every k, in the order they finish: in this process with one
-    job, else in a pool of ``jobs`` single-threaded ``spawn`` processes (as the runs).
-
-    ``fn`` must be importable by reference.  Closing the generator or an interrupt cancels
-    the rest and interrupts the calls in progress (``fn`` should wrap its work in
-    :func:`~saropt.studies.execute.interruptible`).  An exception of ``fn`` propagates;
-    a worker that dies is :class:`WorkerDied`.
-    """
+    """``(k, fn(*args[k]))`` for every k as they finish: in this process with one job, else in
+    a pool of ``jobs`` single-threaded processes (``fn`` importable by reference, its work
+    wrapped in :func:`interruptible`); an exception of ``fn`` propagates."""
     if jobs == 1 or len(args) <= 1:
         return ((k, fn(*a)) for k, a in enumerate(args))
     return _lazy_loop(lambda: _Processes(min(jobs, len(args))), fn, args)
@@ -390,14 +366,10 @@ def check_executor(jobs: int, executor: str, scheduler: str | None) -> None:
 
 def run_tasks(tasks: list[RunTask], out_root: str, jobs: int = 1, executor: str = "local",
               scheduler: str | None = None) -> Iterator[RunOutcome]:
-    """The outcomes of ``tasks`` as they finish, on the chosen executor.
-
-    ``local`` with one job runs in this process; with more, in a pool of ``jobs``
-    single-threaded processes started with ``spawn`` (fresh interpreters that
-    inherit the one-thread BLAS/OpenMP settings, on every platform).  ``dask`` starts a
-    ``LocalCluster`` of ``jobs`` one-thread worker processes, or connects to
-    ``scheduler`` (its workers must see ``out_root`` at the same path).
-    """
+    """The outcomes of ``tasks`` as they finish: ``local`` with one job in this process, with
+    more in a pool of ``jobs`` single-threaded ``spawn`` processes; ``dask`` on a
+    ``LocalCluster`` of ``jobs`` one-thread workers, or at ``scheduler`` (whose workers must
+    see ``out_root`` at the same path)."""
     check_executor(jobs, executor, scheduler)
     if not tasks:
         return iter(())

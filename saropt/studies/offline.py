@@ -7,7 +7,7 @@ selected problems (all, or ``max_per_run`` per run, evenly spaced) with every ba
 :func:`saropt.compare.compare_problems`, and stores in ``DIR/offline/``: ``compare.csv`` (one
 row per problem and setting), ``compare_summary.csv`` (per backend and setting),
 ``offline.json`` (settings, problems with their SHA-256, their fingerprint) and
-``manifest.json`` last.  All or nothing, like a run (a temporary sibling renamed into place).
+``manifest.json`` last, all or nothing (:class:`~saropt.output.StagedFolder`).
 On ``--resume`` a result with the same fingerprint is kept, one for other problems is
 computed again, one with other settings is an error, a damaged one is set aside.  With work
 budgets and no wall clock every column but the times (:data:`TIME_COLUMNS`,
@@ -18,17 +18,15 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import shutil
 import time
-import uuid
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
 from saropt.errors import InputError
-from saropt.output import atomic_write_bytes, manifest_problems, sha256_file, write_manifest
-from saropt.studies.execute import TMP_PREFIX, interruptible
+from saropt.output import StagedFolder, atomic_write_bytes, manifest_problems, sha256_file
+from saropt.studies.execute import interruptible
 from saropt.studies.spec import Offline, RunTask
 
 __all__ = ["COMPARE_FILE", "INFO_FILE", "OFFLINE_DIR", "SUMMARY_FILE", "SUMMARY_TIME_COLUMNS",
@@ -152,32 +150,10 @@ def solve_problem(path: str, solver: str, budget: str, limit: float | None) -> d
         return compare_problems([Path(path)], [solver], [budget], [limit])[0]
 
 
-def _write_tables(tmp: Path, rows: list[dict], info: dict) -> None:
-    from saropt.compare import COMPARE_COLUMNS, SUMMARY_COLUMNS, summarise, write_csv
-
-    write_csv(tmp / COMPARE_FILE, rows, COMPARE_COLUMNS)
-    write_csv(tmp / SUMMARY_FILE, summarise(rows), SUMMARY_COLUMNS)
-    atomic_write_bytes(tmp / INFO_FILE, (json.dumps(info, indent=2) + "\n").encode())
-    write_manifest(tmp)
-
-
-def _put_in_place(out: Path, tmp: Path) -> None:
-    """Rename ``tmp`` to ``out/offline``, replacing a stored result (moved away first)."""
-    final = out / OFFLINE_DIR
-    old = None
-    if final.exists():
-        old = out / f"{TMP_PREFIX}{OFFLINE_DIR}-old-{uuid.uuid4().hex[:12]}"
-        os.rename(final, old)
-    os.rename(tmp, final)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-
-
 def remove_stale_offline(out: Path) -> None:
     """Remove temporary offline folders left by an interrupted or killed study."""
-    for p in Path(out).glob(f"{TMP_PREFIX}{OFFLINE_DIR}-*"):
-        if p.is_dir():
-            shutil.rmtree(p, ignore_errors=True)
+    for p in Path(out).glob(f".{OFFLINE_DIR}.tmp-*"):
+        shutil.rmtree(p, ignore_errors=True)
 
 
 def run_offline(out: Path, offline: Offline, tasks: list[RunTask], *, jobs: int = 1,
@@ -185,7 +161,8 @@ def run_offline(out: Path, offline: Offline, tasks: list[RunTask], *, jobs: int 
     """Solve the offline problems of the stored runs ``tasks`` and store the tables in
     ``out/offline/`` (see the module docstring); keeps a stored result with the same
     fingerprint.  Call with the study's lock held, after every dumping run is stored."""
-    from saropt.compare import add_best, check_problem_files
+    from saropt.compare import (COMPARE_COLUMNS, SUMMARY_COLUMNS, add_best, check_problem_files,
+                                summarise, write_csv)
     from saropt.studies.execute import map_processes, progress_bar
     from saropt.studies.results import set_aside
 
@@ -235,18 +212,14 @@ def run_offline(out: Path, offline: Offline, tasks: list[RunTask], *, jobs: int 
             r["problem"] = name
         add_best(mine)
         rows += mine
-    tmp = out / f"{TMP_PREFIX}{OFFLINE_DIR}-{uuid.uuid4().hex[:12]}"
-    tmp.mkdir()
-    try:
-        _write_tables(tmp, rows, {
-            "fingerprint": fingerprint, "settings": settings, "problems": problems,
-            "rows": len(rows),
-            "written": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-            "elapsed_s": time.perf_counter() - t0,
-        })
-        _put_in_place(out, tmp)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+    with StagedFolder(out / OFFLINE_DIR, replace=True) as stage:  # the manifest last
+        write_csv(stage.path / COMPARE_FILE, rows, COMPARE_COLUMNS)
+        write_csv(stage.path / SUMMARY_FILE, summarise(rows), SUMMARY_COLUMNS)
+        written = datetime.now(timezone.utc).isoformat(timespec="seconds")
+        info = {"fingerprint": fingerprint, "settings": settings, "problems": problems,
+                "rows": len(rows), "written": written, "elapsed_s": time.perf_counter() - t0}
+        atomic_write_bytes(stage.path / INFO_FILE, (json.dumps(info, indent=2) + "\n").encode())
+        stage.commit()
     outcome.computed = True
     outcome.elapsed_s = time.perf_counter() - t0
     return outcome

@@ -30,7 +30,7 @@ from saropt.studies.claims import claims_data
 
 __all__ = ["CASE_COLUMNS", "PAIR_PREDICATES", "PAPER_TABLE6", "PREDICATES", "CaseVictim",
            "case_number", "case_paths_figure", "case_rows", "case_victims", "is_case", "narrative",
-           "pair_keys", "representative", "story_keys", "story_rows",
+           "representative", "story_keys", "story_rows",
            "table6_rows"]
 
 CASE_COLUMNS = ("scenario", "label", "seed", "victim", "initial_health", "health_at_end", "visits",
@@ -318,11 +318,6 @@ def story_keys(case: int, kind: str = "stories") -> list[str]:
     return [e["key"] for e in (claims_data("cases")["cases"].get(case) or {}).get(kind, [])]
 
 
-def pair_keys(case: int) -> list[str]:
-    """The elements of ``case`` about a seed's selfish and cooperative run together."""
-    return story_keys(case, "pairs")
-
-
 def narrative(run: RunData) -> str:
     """Who detected whom when, sub-areas visited, double visits and deaths, in one line."""
     dets = sorted(detections(run).items(), key=lambda kv: (kv[1], kv[0][1]))
@@ -360,7 +355,7 @@ def story_rows(scenario: str, case: int, groups: list[Group]) -> list[dict]:
             for k in keys:
                 row[k] = int(bool(PREDICATES[k](r)))
             s, c = (runs.get(x, {}).get(r.seed) for x in ("selfish", "cooperative"))
-            for k in pair_keys(case):  # the seed's pair, the same value in both rows
+            for k in story_keys(case, "pairs"):  # the seed's pair, the same value in both rows
                 row[k] = "" if s is None or c is None else int(bool(PAIR_PREDICATES[k](s, c)))
             row["narrative"] = narrative(r)
             rows.append(row)

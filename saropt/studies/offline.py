@@ -1,17 +1,13 @@
 """The offline step of a study: every dumped supervisor problem solved by every offline backend.
 
-The dumping runs (solver ``from_solver``) write each supervisor problem into
-``<run>/<dump_dir>/``.  Once every planned run is stored, :func:`run_offline` solves the
-selected problems (all, or ``max_per_run`` per run, evenly spaced) with every backend of
-``offline.solvers`` at every budget (and opt-in wall-clock limit) with
-:func:`saropt.compare.compare_problems`, and stores in ``DIR/offline/``: ``compare.csv`` (one
-row per problem and setting), ``compare_summary.csv`` (per backend and setting),
-``offline.json`` (settings, problems with their SHA-256, their fingerprint) and
-``manifest.json`` last, all or nothing (:class:`~saropt.output.StagedFolder`).
-On ``--resume`` a result with the same fingerprint is kept, one for other problems is
-computed again, one with other settings is an error, a damaged one is set aside.  With work
-budgets and no wall clock every column but the times (:data:`TIME_COLUMNS`,
-:data:`SUMMARY_TIME_COLUMNS`) repeats exactly.
+Once every planned run is stored, :func:`run_offline` solves the problems the runs dumped
+into ``<run>/<dump_dir>/`` (all, or ``max_per_run`` per run, evenly spaced) with every
+backend of ``offline.solvers`` at every budget (and opt-in wall-clock limit), and stores
+``compare.csv``, ``compare_summary.csv`` and ``offline.json`` (settings, problems with their
+SHA-256, the fingerprint) in ``DIR/offline/`` all or nothing.  On ``--resume`` a result
+with the same fingerprint is kept, one for other problems computed again, one with other
+settings refused, a damaged one set aside.  Without a wall clock every column but the
+times (:data:`TIME_COLUMNS`, :data:`SUMMARY_TIME_COLUMNS`) repeats exactly.
 """
 
 from __future__ import annotations

@@ -1,19 +1,14 @@
 """Per-seed outcomes: the numbers the claims are judged on, one row per run.
 
 A :class:`Scene` holds, for one scenario, controller -> seed -> metric -> value (the
-metrics of :data:`METRICS`, and for a structured case every story element as 0/1).
-It is built from the tables a report writes (:func:`scenes_from_tables`: results.csv,
-detections.csv, certainty_over_time.csv and the case_stories CSVs), whether the run
-folders are kept or not: the claims are judged one way, to the precision of those tables
-(six significant digits; results.csv in full).  The report writes them to ``outcomes.csv``.
-
-A scene whose runs do not vary (every seed gives every controller the same outcome)
-is a set of replicates: its effective number of seeds is 1 (:attr:`Scene.n_eff`).
+metrics of :data:`METRICS`, for a structured case every story element as 0/1), built from
+the tables a report writes (:func:`scenes_from_tables`), so the claims are judged one way,
+to those tables' precision; the report writes them to ``outcomes.csv``.  A scene whose
+seeds all give the same outcomes has an effective number of seeds of 1 (:attr:`Scene.n_eff`).
 """
 
 from __future__ import annotations
 
-import csv
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -23,7 +18,7 @@ import numpy as np
 from scipy.stats import rankdata
 
 from saropt.metrics import RISE_LEVELS
-from saropt.studies.results import multi_solver
+from saropt.studies.results import multi_solver, read_csv
 
 __all__ = ["METRICS", "Scene", "fold_faults", "outcome_rows", "pool_layouts", "run_values",
            "scenes_from_tables"]
@@ -117,25 +112,19 @@ def _first(detections: Iterable[dict]) -> list[tuple[float, float]]:
     return list(seen.values())
 
 
-def _read(path: Path) -> list[dict[str, str]]:
-    if not path.is_file():
-        return []
-    with open(path, newline="", encoding="utf-8") as fh:
-        return list(csv.DictReader(fh))
-
-
 def scenes_from_tables(d: Path, report: Path, rows: list[dict[str, str]],
                        cases: dict[str, int | None], freezes: dict[str, bool],
                        profiles: dict[str, str]) -> dict[str, Scene]:
     """Scenes from the stored tables of ``d`` (results ``rows``) and of its report folder
     ``report`` (detections.csv, case_stories_<scenario>.csv)."""
     dets: dict[tuple[str, str, int], list[dict]] = {}
-    for r in _read(report / "detections.csv"):
+    for r in read_csv(report / "detections.csv", missing_ok=True):
         dets.setdefault((r["scenario"], r["controller"], int(r["seed"])), []).append(
             {"victim": int(r["victim"]), "robot": int(r["robot"]), "step": float(r["step"]),
              "health": float(r["health"])})
     start = {(r["scenario"], r["label"]): float(r["mean"])
-             for r in _read(report / "certainty_over_time.csv") if r["step"] == "0"}
+             for r in read_csv(report / "certainty_over_time.csv", missing_ok=True)
+             if r["step"] == "0"}
     several = multi_solver(rows)
     out: dict[str, Scene] = {}
     for scn in dict.fromkeys(r["scenario"] for r in rows):
@@ -143,7 +132,7 @@ def scenes_from_tables(d: Path, report: Path, rows: list[dict[str, str]],
         if not mine:
             continue
         cpu = all(r.get("mean_decision_cpu_s") not in ("", None) for r in mine)
-        story = {(s["label"], int(s["seed"])): s for s in _read(report / f"case_stories_{scn}.csv")}
+        story = {(s["label"], int(s["seed"])): s for s in read_csv(report / f"case_stories_{scn}.csv", missing_ok=True)}
         values: dict[str, dict[int, dict[str, float]]] = {}
         for r in mine:
             seed = int(r["seed"])

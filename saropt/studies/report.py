@@ -1,24 +1,16 @@
 """``saropt report DIR``: the paper's tables and figures from a study's stored results.
 
-Writes ``DIR/report/``: one CSV per table (:data:`saropt.studies.aggregate.TABLES`), PNG
-figures per scenario (for structured cases also the robots' paths, detections and the
-paper's story seed by seed), "What a better supervisor buys" for a study with an offline
-comparison (:mod:`saropt.studies.supervisor_value`), the claims
-(:mod:`saropt.studies.claims`) and ``report.md`` tying them together.  Nothing is simulated.
-A variant that ``borrow``-s an earlier scenario's runs of other controllers is judged with
-them; a cooperative-only scenario with ``faults`` against its intact twin.  Only complete,
-plausible runs are used; the top of report.md lists every failed, damaged or missing run.
-
-The claims are judged one way (:func:`_judged`): from the tables the report writes
-(results.csv, detections.csv, certainty_over_time.csv, the case_stories CSVs), never from
-the run folders, so a fresh report carries the tables' precision.  A study whose run
-folders are not kept (a committed result) has its claims judged again from those stored
-tables (:func:`rejudge`) by the same code; its scenario sections are kept as written.
+Writes ``DIR/report/``: the CSV tables (``tables.yaml``), PNG figures per scenario (for a
+structured case also its paths, detections and story), "What a better supervisor buys"
+(:mod:`saropt.studies.supervisor_value`), the claims (:mod:`saropt.studies.claims`) and
+``report.md`` (its texts: ``report.yaml``).  Nothing is simulated; only complete runs are
+used, and the top of report.md lists every failed, damaged or missing one.  The claims are
+judged one way (:func:`_judged`), from the tables the report writes, so a study whose run
+folders are not kept has them judged again from its stored tables (:func:`rejudge`).
 """
 
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
 
@@ -29,7 +21,7 @@ from saropt.metrics import RISE_LEVELS
 from saropt.output import MANIFEST_FILE, StagedFolder, atomic_write_bytes, write_manifest
 from saropt.studies import aggregate as agg
 from saropt.studies.cases import (CASE_COLUMNS, case_number, case_paths_figure, case_rows, is_case,
-                                  pair_keys, story_keys, story_rows, table6_rows)
+                                  story_keys, story_rows, table6_rows)
 from saropt.studies.claims import (across_md, all_claims, claims_data, claims_md, glance_md,
                                    write_claim_tables)
 from saropt.studies.deviations import deviations_markdown
@@ -37,7 +29,8 @@ from saropt.studies.figures import BAND_CAPTION, label_colours, scenario_figures
 from saropt.studies.markdown import md_table, number, section, table
 from saropt.studies.offline import OFFLINE_DIR
 from saropt.studies.outcomes import Scene, add_ranks, fold_faults, scenes_from_tables
-from saropt.studies.results import RESULT_COLUMNS, StudyStatus, cell, read_row, study_status
+from saropt.studies.results import (RESULT_COLUMNS, StudyStatus, cell, read_results, read_row,
+                                    study_status)
 from saropt.studies.spec import load_study
 from saropt.studies.stats import RULE
 from saropt.studies.supervisor_value import VALUE_COLUMNS, value_figure, value_markdown, value_tables
@@ -64,7 +57,7 @@ def _study_info(d: Path) -> dict:
 def _good_rows(d: Path, status: StudyStatus) -> list[dict[str, str]]:
     """results.csv rows of the finished runs, rebuilt from their folders, in plan order
     (without a plan in study.json: in results.csv's order)."""
-    listed = status.planned or [r.get("run_dir", "") for r in agg.read_results(d)]
+    listed = status.planned or [r.get("run_dir", "") for r in read_results(d)]
     order = {n: k for k, n in enumerate(listed)}
     names = sorted(status.finished, key=lambda n: (order.get(n, len(order)), n))
     return [{c: cell(v) for c, v in read_row(d, n, status.finished[n]).items() if c in RESULT_COLUMNS}
@@ -288,7 +281,7 @@ def _story_md(rep: Path, scn: str, case: int, sg: list[agg.Group]) -> list[str]:
     elements = (claims_data("cases")["cases"].get(case) or {}).get("stories", [])
     if not rows:
         return []
-    cols = ("scenario", "label", "seed", *story_keys(case), *pair_keys(case), "narrative")
+    cols = ("scenario", "label", "seed", *story_keys(case), *story_keys(case, "pairs"), "narrative")
     agg.write_table(rep / f"case_stories_{scn}.csv", rows, cols)
     body = []
     for e in elements:
@@ -387,9 +380,7 @@ def rejudge(d: Path, info: dict) -> Path:
     rep = stored_report(d)
     if rep is None:
         raise InputError(f"{d}: no run folders and no stored report tables to judge")
-    with open(d / "results.csv", newline="", encoding="utf-8") as fh:
-        rows = list(csv.DictReader(fh))
-    top, tail = _judged(d, rep, info, rows, _scenario_data(d, info))
+    top, tail = _judged(d, rep, info, read_results(d), _scenario_data(d, info))
     old = (rep / "report.md").read_text(encoding="utf-8")
     head = old[:old.index(RULE_MARK)] if RULE_MARK in old else old[:old.find(SCENARIO_MARK) + 1]
     body = old[old.index(SCENARIO_MARK) + 1:old.index(CLAIMS_MARK) + 1] if (

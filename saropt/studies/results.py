@@ -1,11 +1,9 @@
 """The study output folder on disk: finished runs, stale temporary folders, results.csv.
 
-Layout of a study output ``DIR``: ``study.json`` (the plan of the last invocation),
-``results.csv`` (one row per finished run, always rebuilt from the run folders),
-``failures.json`` (the last invocation's failed runs), and per run
-``<scenario>/<controller>[-<solver>]/seed<NNN>/`` (the output contract of `saropt solve`,
-run.json and manifest.json last), or ``.damaged-seed<NNN>-<time>/`` beside it for a stored
-run found damaged.  Only runs that pass :func:`stored_run_problems` count as finished.
+A study output ``DIR`` holds ``study.json`` (the last plan), ``results.csv`` (a row per
+finished run, rebuilt from the run folders), ``failures.json`` and per run
+``<scenario>/<controller>[-<solver>]/seed<NNN>/`` (``.damaged-seed<NNN>-<time>/`` once set
+aside).  Only runs that pass :func:`stored_run_problems` count as finished.
 """
 
 from __future__ import annotations
@@ -24,7 +22,7 @@ from saropt.output import atomic_write_bytes, run_folder_problems
 from saropt.studies.execute import RUN_FILE, TMP_PREFIX
 
 __all__ = ["DAMAGED_PREFIX", "RESULTS_FILE", "RESULT_COLUMNS", "TIMING_COLUMNS", "cell",
-           "finished_runs", "multi_solver", "read_results", "read_row", "remove_stale", "run_folders", "set_aside",
+           "finished_runs", "multi_solver", "read_csv", "read_results", "read_row", "remove_stale", "run_folders", "set_aside",
            "stored_run_problems", "stored_runs", "study_status", "write_csv", "write_results"]
 
 DAMAGED_PREFIX = ".damaged-"
@@ -190,10 +188,18 @@ def write_results(out: Path, rows: list[dict]) -> Path:
     return write_csv(Path(out) / RESULTS_FILE, rows, RESULT_COLUMNS)
 
 
+def read_csv(path: Path, missing_ok: bool = False) -> list[dict[str, str]]:
+    """The rows of the CSV file ``path`` as strings (as written); none for a missing file
+    with ``missing_ok``."""
+    if missing_ok and not Path(path).is_file():
+        return []
+    with open(path, encoding="utf-8", newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
 def read_results(out: Path) -> list[dict[str, str]]:
     """The rows of ``out/results.csv`` as strings (as written)."""
-    with open(Path(out) / RESULTS_FILE, encoding="utf-8", newline="") as fh:
-        return list(csv.DictReader(fh))
+    return read_csv(Path(out) / RESULTS_FILE)
 
 
 def multi_solver(rows: Iterable[Mapping[str, str]]) -> set[tuple[str, str]]:

@@ -1,13 +1,10 @@
 """Run a study: every (scenario, controller, solver, seed) run, resumable, on any executor.
 
-A run folder exists under its final name only when complete (:mod:`saropt.studies.execute`),
-so an interrupted study loses no finished run and leaves no half-written one; runs are
-stored by this process only, under the output folder's lock (one study process at a time);
-a damaged stored run is set aside as ``.damaged-<seed folder>-<time>`` and runs again;
-``results.csv`` is rewritten from the run folders after every run.  Without ``resume`` a
-non-empty output folder is refused; with it only the missing runs run, and a run stored
-with other settings is an error.  An ``offline`` section runs once every planned run is
-stored (:mod:`saropt.studies.offline`).
+Runs are stored complete or not at all (:mod:`saropt.studies.execute`), by this process
+only, under the output folder's lock; a damaged stored run is set aside and runs again;
+``results.csv`` is rewritten after every run.  A non-empty output folder needs ``resume``,
+which runs only what is missing (a run stored with other settings is an error).  An
+``offline`` section runs once every planned run is stored (:mod:`saropt.studies.offline`).
 """
 
 from __future__ import annotations

@@ -12,7 +12,6 @@ only; the other budgets' tables then show those runs and say where they come fro
 
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
 
@@ -22,6 +21,7 @@ from saropt.studies.aggregate import Group
 from saropt.studies.markdown import number as _n
 from saropt.studies.markdown import section
 from saropt.studies.offline import OFFLINE_DIR, SUMMARY_FILE, stored_offline
+from saropt.studies.results import read_csv
 from saropt.studies.stats import mean_ci
 
 __all__ = ["SECTION_TITLE", "VALUE_COLUMNS", "budget_free", "run_budget", "value_figure",
@@ -74,8 +74,7 @@ def read_summary(study_dir: Path) -> tuple[dict[tuple[str, str], dict], dict | N
     info, _ = stored_offline(study_dir)
     if info is None:
         return {}, None
-    with open(Path(study_dir) / OFFLINE_DIR / SUMMARY_FILE, encoding="utf-8", newline="") as fh:
-        rows = list(csv.DictReader(fh))
+    rows = read_csv(Path(study_dir) / OFFLINE_DIR / SUMMARY_FILE)
     limit = lambda r: float(r["time_limit_s"]) if r["time_limit_s"] else float("inf")  # noqa: E731
     out: dict[tuple[str, str], dict] = {}
     for r in rows:

@@ -208,11 +208,8 @@ def case_paths_figure(scenario: str, groups: list[Group]) -> bytes:
 
 
 PAPER_TABLE6: dict[str, dict[str, tuple[float, int, int | None]]] = {
-    "selfish": {"v1": (6.94, 0, None), "v2": (24.9, 2, 10), "v3": (17.97, 2, 3), "v4": (0.0, 0, None),
-                "v5": (6.94, 0, None), "v6": (6.94, 0, None)},
-    "cooperative": {"v1": (6.94, 0, None), "v2": (17.2, 1, 22), "v3": (14.34, 2, 8), "v4": (6.03, 1, 11),
-                    "v5": (21.87, 1, 15), "v6": (11.15, 1, 30)},
-}
+    ctrl: {v: tuple(row) for v, row in t.items()}
+    for ctrl, t in claims_data("cases")["cases"][5]["table6"].items()}
 """Table 6 (case 5): victim -> (health state at the end, number of visits, detection step)."""
 
 

@@ -386,11 +386,7 @@ def rejudge(d: Path, info: dict) -> Path:
     body = old[old.index(SCENARIO_MARK) + 1:old.index(CLAIMS_MARK) + 1] if (
         SCENARIO_MARK in old and CLAIMS_MARK in old) else ""
     body = _with_measures(d, rep, body)
-    note = [("*The run folders of this study are not kept: the claims below were judged again from "
-             "the stored tables (results.csv, detections.csv, certainty_over_time.csv, the "
-             "case_stories CSVs) by the rule above; the scenario sections are those written from "
-             "the run folders.*"), ""]
-    md = [head.rstrip("\n"), "", *top, *note, body.rstrip("\n"), "", *tail]
+    md = [head.rstrip("\n"), "", *top, *section("not_kept"), body.rstrip("\n"), "", *tail]
     files = old[old.index("\n## Files"):] if "\n## Files" in old else ""
     if "outcomes.csv" not in files:
         files = files.replace(", [`comparisons.csv`](comparisons.csv)",

@@ -63,3 +63,9 @@ cases:
       - {key: a1_v4, text: "a1 detects v4", selfish: false, cooperative: true}
       - {key: a2_v3, text: "a2 detects v3", selfish: true, cooperative: true}
       - {key: v5_v6_found, text: "v5 and v6 are detected", selfish: false, cooperative: true}
+    # Table 6: per controller, victim -> [health state at the end, visits, detection step]
+    table6:
+      selfish: {v1: [6.94, 0, null], v2: [24.9, 2, 10], v3: [17.97, 2, 3], v4: [0.0, 0, null],
+                v5: [6.94, 0, null], v6: [6.94, 0, null]}
+      cooperative: {v1: [6.94, 0, null], v2: [17.2, 1, 22], v3: [14.34, 2, 8], v4: [6.03, 1, 11],
+                    v5: [21.87, 1, 15], v6: [11.15, 1, 30]}

@@ -275,13 +275,13 @@ class _Dask:
             self.cluster.close()
 
 
-def _loop(backend, fn: Callable, args: Sequence[tuple], keys: Sequence[str],
+def _loop(start: Callable, fn: Callable, args: Sequence[tuple], keys: Sequence[str],
           failed: Callable[[int, BaseException], object] | None = None
           ) -> Iterator[tuple[int, object]]:
     """``(k, fn(*args[k]))`` in the order they finish, at most ``backend.window`` submitted at
     a time: the one loop of both executors.  A call raising one of ``backend.caught`` gives
     ``failed(k, exc)`` (without ``failed`` it propagates); a dead worker is :class:`WorkerDied`."""
-    queue, index = iter(enumerate(args)), {}
+    backend, queue, index = start(), iter(enumerate(args)), {}
 
     def submit_next() -> None:
         if (item := next(queue, None)) is not None:
@@ -317,11 +317,7 @@ def map_processes(fn: Callable, args: Sequence[tuple], jobs: int) -> Iterator[tu
     wrapped in :func:`interruptible`); an exception of ``fn`` propagates."""
     if jobs == 1 or len(args) <= 1:
         return ((k, fn(*a)) for k, a in enumerate(args))
-    return _lazy_loop(lambda: _Processes(min(jobs, len(args))), fn, args)
-
-
-def _lazy_loop(backend: Callable, fn: Callable, args: Sequence[tuple]) -> Iterator[tuple[int, object]]:
-    yield from _loop(backend(), fn, args, [""] * len(args))
+    return _loop(lambda: _Processes(min(jobs, len(args))), fn, args, [""] * len(args))
 
 
 def _interrupt_workers(pool: ProcessPoolExecutor) -> None:
@@ -387,5 +383,5 @@ def _outcomes(backend: Callable, tasks: list[RunTask], out_root: str) -> Iterato
         return RunOutcome(tasks[k].name, ok=False, error=f"{exc.__class__.__name__}: {why}")
 
     keys = [f"saropt-run-{t.fingerprint}-{t.name}" for t in tasks]
-    for _, res in _loop(backend(), execute_run, [(t, out_root) for t in tasks], keys, failed):
+    for _, res in _loop(backend, execute_run, [(t, out_root) for t in tasks], keys, failed):
         yield res

@@ -132,12 +132,6 @@ def _bootstrap(data: tuple, statistic, **kw) -> tuple[float, float]:
     return float(lo), float(hi)
 
 
-def _mean_ci(d: np.ndarray) -> tuple[float, float]:
-    if np.ptp(d) == 0:
-        return float(d[0]), float(d[0])
-    return _bootstrap((d,), np.mean)
-
-
 def mean_ci(values) -> tuple[float, float]:
     """The 95 % bootstrap interval of the mean of ``values`` (NaNs dropped), by the method of
     the comparisons; NaNs for fewer than two values."""
@@ -145,7 +139,9 @@ def mean_ci(values) -> tuple[float, float]:
     x = x[np.isfinite(x)]
     if len(x) < 2:
         return float("nan"), float("nan")
-    return _mean_ci(x)
+    if np.ptp(x) == 0:
+        return float(x[0]), float(x[0])
+    return _bootstrap((x,), np.mean)
 
 
 def _wilcoxon(d: np.ndarray, alternative: str = "two-sided") -> float:
@@ -237,7 +233,7 @@ def compare(label: str, a: dict[int, float], b: dict[int, float] | float, expect
         return Comparison(diff=float(d.mean()) if n else nan, ci=(nan, nan), p=nan, reason=reason,
                           **base)
     p = tost(d, margin) if expect == 0 else _wilcoxon(d)
-    return Comparison(diff=float(d.mean()), ci=_mean_ci(d), p=p, mde=detectable(d), **base)
+    return Comparison(diff=float(d.mean()), ci=mean_ci(d), p=p, mde=detectable(d), **base)
 
 
 def holm(pvalues: Sequence[float]) -> np.ndarray:

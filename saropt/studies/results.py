@@ -75,8 +75,10 @@ def stored_run_problems(out: Path, name: str, check_sums: bool = True) -> tuple[
     return info, ""
 
 
-def stored_runs(out: Path, check_sums: bool = True) -> tuple[dict[str, dict], dict[str, str]]:
-    """(run name -> run.json, run name -> why it is damaged) for every run folder under ``out``."""
+def stored_runs(out: Path, check_sums: bool = True, planned: Iterable[str] = ()
+                ) -> tuple[dict[str, dict], dict[str, str]]:
+    """(run name -> run.json, run name -> why it is damaged) for every run folder under ``out``,
+    a ``planned`` run's folder without a complete run among the damaged."""
     out = Path(out)
     good: dict[str, dict] = {}
     bad: dict[str, str] = {}
@@ -87,6 +89,9 @@ def stored_runs(out: Path, check_sums: bool = True) -> tuple[dict[str, dict], di
             bad[name] = why
         else:
             good[name] = info
+    for name in planned:
+        if name not in good and name not in bad and (out / name).is_dir():
+            bad[name] = f"no {RUN_FILE} (the run was never completed)"
     return good, bad
 
 
@@ -135,11 +140,7 @@ def study_status(out: Path, check_sums: bool = True) -> StudyStatus:
             st.failed = {str(f["name"]): str(f.get("error", "")) for f in json.load(fh)}
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         st.failed = {}
-    st.finished, st.damaged = stored_runs(out, check_sums)
-    for name in st.planned:
-        folder = out / name
-        if name not in st.finished and name not in st.damaged and folder.is_dir():
-            st.damaged[name] = f"no {RUN_FILE} (the run was never completed)"
+    st.finished, st.damaged = stored_runs(out, check_sums, st.planned)
     return st
 
 

@@ -180,7 +180,7 @@ deviations:
     `studies/sensitivity.yaml` varies each marked choice alone).
 
 value:
-  - "## What a better supervisor buys"
+  - "## {title}"
 
 value_no_offline:
   - "Offline columns are empty: {why}."

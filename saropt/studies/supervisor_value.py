@@ -202,7 +202,8 @@ def _cells(r: dict, scn: str, several: bool) -> dict:
 def value_markdown(tables: dict[str, list[dict]], info: dict, study_dir: Path,
                    csv_names: dict[str, str], figure: str | None) -> list[str]:
     """The section's markdown: what is joined, one table per budget, the figure."""
-    md = section("value") + _offline_md(info, study_dir) + section("value_columns")
+    md = section("value", title=SECTION_TITLE) + _offline_md(info, study_dir)
+    md += section("value_columns")
     several = len({r["controller"] for rows in tables.values() for r in rows}) > 1
     for scn, rows in tables.items():
         if rows:

@@ -1,11 +1,9 @@
 """The study output folder on disk: finished runs, stale temporary folders, results.csv.
 
-Layout of a study output ``DIR``: ``study.json`` (the plan of the last invocation),
-``results.csv`` (one row per finished run, always rebuilt from the run folders),
-``failures.json`` (the last invocation's failed runs), and per run
-``<scenario>/<controller>[-<solver>]/seed<NNN>/`` (the output contract of `saropt solve`,
-run.json and manifest.json last), or ``.damaged-seed<NNN>-<time>/`` beside it for a stored
-run found damaged.  Only runs that pass :func:`stored_run_problems` count as finished.
+A study output ``DIR`` holds ``study.json`` (the last plan), ``results.csv`` (a row per
+finished run, rebuilt from the run folders), ``failures.json`` and per run
+``<scenario>/<controller>[-<solver>]/seed<NNN>/`` (``.damaged-seed<NNN>-<time>/`` once set
+aside).  Only runs that pass :func:`stored_run_problems` count as finished.
 """
 
 from __future__ import annotations
@@ -24,7 +22,7 @@ from saropt.output import atomic_write_bytes, run_folder_problems
 from saropt.studies.execute import RUN_FILE, TMP_PREFIX
 
 __all__ = ["DAMAGED_PREFIX", "RESULTS_FILE", "RESULT_COLUMNS", "TIMING_COLUMNS", "cell",
-           "finished_runs", "multi_solver", "read_results", "read_row", "remove_stale", "run_folders", "set_aside",
+           "finished_runs", "multi_solver", "read_csv", "read_results", "read_row", "remove_stale", "run_folders", "set_aside",
            "stored_run_problems", "stored_runs", "study_status", "write_csv", "write_results"]
 
 DAMAGED_PREFIX = ".damaged-"
@@ -77,8 +75,10 @@ def stored_run_problems(out: Path, name: str, check_sums: bool = True) -> tuple[
     return info, ""
 
 
-def stored_runs(out: Path, check_sums: bool = True) -> tuple[dict[str, dict], dict[str, str]]:
-    """(run name -> run.json, run name -> why it is damaged) for every run folder under ``out``."""
+def stored_runs(out: Path, check_sums: bool = True, planned: Iterable[str] = ()
+                ) -> tuple[dict[str, dict], dict[str, str]]:
+    """(run name -> run.json, run name -> why it is damaged) for every run folder under ``out``,
+    a ``planned`` run's folder without a complete run among the damaged."""
     out = Path(out)
     good: dict[str, dict] = {}
     bad: dict[str, str] = {}
@@ -89,6 +89,9 @@ def stored_runs(out: Path, check_sums: bool = True) -> tuple[dict[str, dict], di
             bad[name] = why
         else:
             good[name] = info
+    for name in planned:
+        if name not in good and name not in bad and (out / name).is_dir():
+            bad[name] = f"no {RUN_FILE} (the run was never completed)"
     return good, bad
 
 
@@ -137,11 +140,7 @@ def study_status(out: Path, check_sums: bool = True) -> StudyStatus:
             st.failed = {str(f["name"]): str(f.get("error", "")) for f in json.load(fh)}
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         st.failed = {}
-    st.finished, st.damaged = stored_runs(out, check_sums)
-    for name in st.planned:
-        folder = out / name
-        if name not in st.finished and name not in st.damaged and folder.is_dir():
-            st.damaged[name] = f"no {RUN_FILE} (the run was never completed)"
+    st.finished, st.damaged = stored_runs(out, check_sums, st.planned)
     return st
 
 
@@ -190,10 +189,18 @@ def write_results(out: Path, rows: list[dict]) -> Path:
     return write_csv(Path(out) / RESULTS_FILE, rows, RESULT_COLUMNS)
 
 
+def read_csv(path: Path, missing_ok: bool = False) -> list[dict[str, str]]:
+    """The rows of the CSV file ``path`` as strings (as written); none for a missing file
+    with ``missing_ok``."""
+    if missing_ok and not Path(path).is_file():
+        return []
+    with open(path, encoding="utf-8", newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
 def read_results(out: Path) -> list[dict[str, str]]:
     """The rows of ``out/results.csv`` as strings (as written)."""
-    with open(Path(out) / RESULTS_FILE, encoding="utf-8", newline="") as fh:
-        return list(csv.DictReader(fh))
+    return read_csv(Path(out) / RESULTS_FILE)
 
 
 def multi_solver(rows: Iterable[Mapping[str, str]]) -> set[tuple[str, str]]:

@@ -150,8 +150,8 @@ class BatchWorld:
     ``seen_step`` ``(B, N, V)``.  Worlds are independent; a world's arrays change only
     through :meth:`step_all` and :meth:`reset_worlds`.  ``track_global=False`` leaves C
     (``global_z``) at step 0 of each episode: nothing but the team reward reads it, and the
-    scans then skip it.  ``kernels``: the module :mod:`saropt.env.kernels` to step with
-    (the same numbers; None: numpy).
+    scans then skip it.  ``kernels``: the module :mod:`saropt.env.kernels` (numba loaded;
+    None: numpy): step with :mod:`saropt.env.batch_kernels` (the same numbers).
     """
 
     def __init__(self, scenario: Scenario, n_worlds: int, track_global: bool = True,
@@ -212,17 +212,38 @@ class BatchWorld:
         self._go = np.zeros((b, self._block, v), dtype=bool)
         self._aligned: int | None = self._block   # the place in the block, if the same in every world
         self.seeds = np.zeros(b, dtype=np.int64)
-        self.kernels = kernels
+        self.kernels = None
         if kernels is not None:
-            self._walk_options = np.ascontiguousarray(np.roll(self._geo, -1, axis=1))
-            self._walk_steps = self._walk_step.astype(np.int64)
-            self._model = np.array(self._health_model)
-            offsets, sigmas, starts = joined_stencils(self.sim)
-            self._stencils = (*stencil_rows(offsets, starts), sigmas)
-            span = (len(self._inside) // n - 1) // 2
-            self._lookup = (self._bordered, self._inside, span, 2 * span + 1, lx, ly)
-            self._no_windows = np.zeros((0, 1, 1, 1, 1), dtype=np.float32)
-            self._no_chan = np.full(5, -1, dtype=np.int64)
+            from saropt.env import batch_kernels
+            self.kernels = batch_kernels
+            self._compiled_tables()
+
+    def _compiled_tables(self) -> None:
+        """The tables of :func:`saropt.env.batch_kernels.batch_step`."""
+        b, n, v = self.b, self.n, self.v
+        lx, ly = self.shape
+        cells = np.arange(self.size + 1)
+        self._xs, self._ys = cells // ly, cells % ly
+        self._walk_options = np.ascontiguousarray(np.roll(self._geo, -1, axis=1)[:, :8])
+        self._walk_steps = self._walk_step.astype(np.int32)
+        self._codes = np.full((b, self._block, v), -1, dtype=np.int32)
+        self._model = np.array(self._health_model)
+        offsets, sigmas, starts = joined_stencils(self.sim)
+        self._stencils = (*stencil_rows(offsets, starts), sigmas)
+        half = int(np.abs(offsets).max()) if offsets.size else 0
+        masks = np.zeros((n, 2 * half + 1, 2 * half + 1), dtype=bool)
+        for i in range(n):                       # once per robot, at construction
+            part = offsets[:, starts[i]:starts[i + 1]]
+            masks[i, part[0] + half, part[1] + half] = True
+        self._lookup = (self._xs, self._ys, masks, lx, ly)
+        self._no_windows = np.zeros((0, 1, 1, 1, 1), dtype=np.float32)
+        self._no_chan = np.full(5, -1, dtype=np.int64)
+        self._ends = (1.0, 0.0, 0.0, False, False, 1)
+        self._maps = (self.obstacles, self.global_z, self.local_z, self.occupancy)
+        self._walkers = (self.victim_cells, self._free.reshape(b, -1), self._walk_options,
+                         self._walk_steps, self._codes, self._drawn)
+        self._records = (self.seen_cell, self.seen_health, self.seen_step, self.known,
+                         self.visited)
 
     # ------------------------------------------------------------------ worlds at step 0
     def reset_worlds(self, worlds, seeds) -> None:
@@ -294,33 +315,33 @@ class BatchWorld:
         return StepArrays(illegal, gain, bonus)
 
     def _step_compiled(self, moves: np.ndarray, windows: tuple | None) -> StepArrays:
-        """:meth:`step_all` by :func:`saropt.env.kernels.batch_step` (the walk's numbers drawn
-        here, as :meth:`_walk` draws them)."""
-        self.step += 1
+        """:meth:`step_all` by :meth:`step_compiled` (no rewards)."""
+        out, *_ = self.step_compiled(moves, self._ends,
+                                     *((self._no_chan, self._no_windows) if windows is None
+                                       else windows))
+        return out
+
+    def step_compiled(self, moves: np.ndarray, ends: tuple, chan: np.ndarray, out: np.ndarray
+                      ) -> tuple[StepArrays, np.ndarray, np.ndarray, int]:
+        """:meth:`step_all` by :func:`saropt.env.batch_kernels.batch_step` (the walk's numbers
+        drawn here, as :meth:`_walk` draws them), with the rewards and the ends of the
+        episodes of ``ends`` (see there) and the windows into ``out`` (``chan`` their
+        channels; an empty first axis: none).  Returns ``(arrays, rewards (B, N),
+        flags (3, B) terminated, truncated and ended, how many ended)``."""
         if self.v:
             self._draw()
         b, n = self.b, self.n
-        cells, illegal = np.empty((b, n), dtype=self.cells.dtype), np.empty((b, n), dtype=bool)
-        gain, bonus = np.empty((b, n)), np.zeros((b, n), dtype=np.int64)
-        health = np.empty_like(self.health)
-        self.kernels.batch_step(
-            np.ascontiguousarray(moves, dtype=np.int64), self.cells, self._geo,
-            (self.obstacles, self.global_z, self.local_z, self.occupancy), self._stencils,
-            self.track_global,
-            (self.victim_cells, self._free, self._walk_options, self._walk_steps, self._go,
-             self._draws, self._drawn, _THRESHOLDS),
-            self.health, self._model, self._frozen, self._freeze,
-            (self.seen_cell, self.seen_health, self.seen_step, self.known, self.visited),
-            self.found, self.step, self._lookup, cells, illegal, gain, bonus, health,
-            *((self._no_chan, self._no_windows) if windows is None else windows))
-        if self.v:
-            self._drawn += 1
-            if self._aligned is not None:
-                self._aligned += 1
-        self.cells = cells
-        if self.v:
-            self.health = health
-        return StepArrays(illegal, gain, bonus)
+        illegal, gain = np.empty((b, n), dtype=bool), np.empty((b, n))
+        bonus, rewards = np.zeros((b, n), dtype=np.int64), np.empty((b, n))
+        flags = np.empty((3, b), dtype=bool)
+        count = self.kernels.batch_step(
+            moves, self.cells, self._geo, self._maps, self._stencils, self.track_global,
+            self._walkers, self.health, self._model, self._frozen, self._freeze,
+            self._records, self.found, self.step, self._lookup, ends,
+            (illegal, gain, bonus, rewards, flags[0], flags[1], flags[2]), chan, out)
+        if self.v and self._aligned is not None:
+            self._aligned += 1
+        return StepArrays(illegal, gain, bonus), rewards, flags, count
 
     def _scan(self) -> np.ndarray:
         """Eq. 1-2 on C and C_i from the robots' cells; W learns the obstacles in the fields.
@@ -358,7 +379,10 @@ class BatchWorld:
         draws = self._draws
         for w in due:
             self._rngs[w].random(out=draws[w])              # rng.random((block, V, 2)), in place
-        if len(due) == self.b:
+        if self.kernels is not None:
+            self.kernels.walk_codes(draws, self._stay, _THRESHOLDS, self._codes,
+                                    np.array(due, dtype=np.int64))
+        elif len(due) == self.b:
             np.greater_equal(draws[..., 0], self._stay, out=self._go)
         else:
             self._go[due] = draws[due, ..., 0] >= self._stay

@@ -71,6 +71,10 @@ class VectorCore:
         r = self.config.reward
         self._reward = r
         self._own_scope = r.certainty_scope == "own"
+        self._ends = (float(r.certainty_weight), float(r.victim_bonus),
+                      float(r.illegal_move_penalty), self._own_scope,
+                      bool(self.config.terminate_when_all_found), int(self.max_steps))
+        self._ended = 0                   # how many worlds' episodes ended at the last step
 
     # ------------------------------------------------------------------ episodes
     def reset(self, seed: int | list[int] | None = None) -> np.ndarray:
@@ -85,7 +89,8 @@ class VectorCore:
                 raise InputError(f"reset: {len(seed)} seeds for {self.b} worlds")
             seeds = [s.next(None if x is None else int(x)) for s, x in zip(self._seeds, seed)]
         self.world.reset_worlds(np.arange(self.b), seeds)
-        self.ended[:] = False
+        self.ended = np.zeros(self.b, dtype=bool)
+        self._ended = 0
         self._team = self._certainty()
         return self.observe()
 
@@ -95,13 +100,44 @@ class VectorCore:
         return size - self.world.global_z[:, :size].sum(axis=1)
 
     def step(self, moves: np.ndarray):
-        world, r = self.world, self._reward
+        if self._kernels is not None:
+            return self._step_kernels(moves)
+        world = self.world
         again = self.ended.copy()
-        windows = None
-        if self.ego is not None and self._kernels is not None:     # cut in the step's kernel
-            obs = np.empty((self.b, self.n, *self.obs_shape), dtype=np.float32)
-            windows = (self._chan_index, obs)
-        out = world.step_all(moves, windows)
+        out = world.step_all(moves)
+        rewards = self._rewards(out)
+        terminated = self._terminated()
+        truncated = (world.step >= self.max_steps) & ~terminated
+        illegal = out.illegal
+        if again.any():
+            self._autoreset(np.flatnonzero(again), rewards, terminated, truncated, illegal, None)
+        self.ended = terminated | truncated
+        return self.observe(), rewards, terminated, truncated, illegal
+
+    def _step_kernels(self, moves: np.ndarray):
+        """:meth:`step` by :meth:`saropt.env.batch.BatchWorld.step_compiled`: the rewards of the
+        own scope, the ends of the episodes and the windows come with the step."""
+        world = self.world
+        before = self.ended
+        obs = (np.empty((self.b, self.n, *self.obs_shape), dtype=np.float32)
+               if self.ego is not None else world._no_windows)
+        out, rewards, flags, count = world.step_compiled(moves, self._ends, self._chan_index, obs)
+        terminated, truncated, ended = flags
+        if not self._own_scope:
+            rewards = self._rewards(out)
+        if self._ended:
+            worlds = np.flatnonzero(before)
+            self._autoreset(worlds, rewards, terminated, truncated, out.illegal,
+                            obs if self.ego is not None else None)
+            ended[worlds] = False
+            count = int(np.count_nonzero(ended))
+        self.ended, self._ended = ended, count
+        return (obs if self.ego is not None else self.observe()), rewards, terminated, truncated, \
+            out.illegal
+
+    def _rewards(self, out) -> np.ndarray:
+        """``(B, N)``: the rewards of the step just done (:class:`saropt.env.config.RewardConfig`)."""
+        r = self._reward
         if self._own_scope:
             gain = out.gain
         else:
@@ -113,22 +149,22 @@ class VectorCore:
             rewards = rewards + r.victim_bonus * out.bonus
         if r.illegal_move_penalty:
             rewards = rewards - r.illegal_move_penalty * out.illegal
-        terminated = self._terminated()
-        truncated = (world.step >= self.max_steps) & ~terminated
-        illegal = out.illegal
-        if again.any():
-            worlds = np.flatnonzero(again)
-            world.reset_worlds(worlds, [self._seeds[w].next(None) for w in worlds.tolist()])
-            if not self._own_scope:
-                self._team[worlds] = self._certainty()[worlds]
-            rewards[worlds] = 0.0
-            terminated[worlds] = truncated[worlds] = False
-            illegal[worlds] = False
-            if windows is not None:
-                self._cut(windows[1], worlds)
-        self.ended = terminated | truncated
-        obs = self.observe() if windows is None else windows[1]
-        return obs, rewards, terminated, truncated, illegal
+        return rewards
+
+    def _autoreset(self, worlds: np.ndarray, rewards: np.ndarray, terminated: np.ndarray,
+                   truncated: np.ndarray, illegal: np.ndarray, windows: np.ndarray | None) -> None:
+        """The worlds ``worlds`` (whose episode ended at the step before) at step 0 again,
+        with rewards 0, not terminated, not truncated, no illegal move; their windows
+        into ``windows`` (None: none)."""
+        world = self.world
+        world.reset_worlds(worlds, [self._seeds[w].next(None) for w in worlds.tolist()])
+        if not self._own_scope:
+            self._team[worlds] = self._certainty()[worlds]
+        rewards[worlds] = 0.0
+        terminated[worlds] = truncated[worlds] = False
+        illegal[worlds] = False
+        if windows is not None:
+            self._cut(windows, worlds)
 
     def _terminated(self) -> np.ndarray:
         world = self.world
@@ -159,15 +195,9 @@ class VectorCore:
         ``(B, N, C, W, W)``."""
         w = self.world
         lx, ly = w.shape
-        if worlds is None:
-            self._kernels.batch_windows(w.cells, w.local_z, w.occupancy, w.known, w.seen_cell,
-                                        w.seen_health, self._chan_index, lx, ly, out)
-            return
-        radius = self.config.obs_radius
-        for b in worlds.tolist():
-            self._kernels.windows(w.cells[b], w.local_z[b], w.occupancy[b], w.known[b],
-                                  w.seen_cell[b], w.seen_health[b], self._chan_index, radius,
-                                  lx, ly, out[b])
+        worlds = np.arange(self.b) if worlds is None else np.asarray(worlds, dtype=np.int64)
+        w.kernels.batch_windows(w.cells, w._xs, w._ys, w.local_z, w.occupancy, w.known,
+                                w.seen_cell, w.seen_health, self._chan_index, lx, ly, worlds, out)
 
     def _full_maps(self) -> np.ndarray:
         """The full-map observation ``(B, N, C, Lx, Ly)`` of :meth:`saropt.env.core.EnvCore.observe`."""

@@ -1,0 +1,303 @@
+"""Compiled kernels (numba) of the vector environments: one call steps all ``B`` worlds.
+
+:func:`batch_step` does, world after world, what :meth:`saropt.env.batch.BatchWorld.step_all`
+does with numpy on the whole batch, bit for bit: the moves, the scans (eq. 1-4) on C and
+C_i with the robots' factors in robot order, W learning the obstacles in the fields, the
+victims' walk (section 2.3) in victim order, the health (eq. 5-6), V_i and the
+detections; then the rewards, the ends of the episodes and, with the egocentric window,
+each world's windows while its maps are in the cache.  :func:`batch_windows` cuts the
+windows alone (after a reset).  The random numbers are never drawn here: the walk's
+blocks come from each world's numpy generator (:func:`walk_codes` turns a block into
+what the walk reads).
+
+Cells are flat (``x * Ly + y``); ``xs``, ``ys`` the tables of a flat cell's ``x`` and
+``y`` (a table costs less than a division).  Importing this module imports numba.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from saropt.env.kernels import pairwise_sum, run_span, upper
+
+__all__ = ["batch_step", "batch_windows", "walk_codes", "window_world"]
+
+_U = np.uint64          # an index that numba need not test for a negative value
+
+
+@njit(cache=True)
+def walk_codes(draws: np.ndarray, stay: float, thresholds: np.ndarray, codes: np.ndarray,
+               worlds: np.ndarray) -> None:
+    """What the walk reads of the blocks of draws ``(B, block, V, 2)`` of the ``worlds``:
+    ``codes`` ``(B, block, V)`` -1 where the first draw is below ``stay`` (the victim does
+    not try to move), else the interval of the second among the ``thresholds`` (numpy's
+    ``searchsorted(..., "right")``) times 256 (as :class:`saropt.world.victims.VictimWalk`)."""
+    for w in worlds:
+        for t in range(draws.shape[1]):
+            for v in range(draws.shape[2]):
+                codes[w, t, v] = (upper(thresholds, draws[w, t, v, 1]) * 256
+                                  if draws[w, t, v, 0] >= stay else -1)
+
+
+@njit(cache=True)
+def _scan_world(cells: np.ndarray, xs: np.ndarray, ys: np.ndarray, runs: np.ndarray,
+                starts: np.ndarray, sigmas: np.ndarray, lx: int, ly: int, global_z: np.ndarray,
+                local_z: np.ndarray, obstacles: np.ndarray, occupancy: np.ndarray,
+                track_global: bool, gain: np.ndarray, diff: np.ndarray) -> None:
+    """Every robot's scan in one world (``local_z`` ``(N, S + 1)``, the other maps
+    ``(S + 1,)``) from the stencils' runs along y (:func:`saropt.env.kernels.scan_rows`):
+    the cells of the field tables in their order; ``gain`` ``(N,)`` summed in numpy's
+    order (``np.add.reduceat``), ``diff`` ``(K,)`` scratch.  The cells are indexed
+    unsigned (no test for a negative index)."""
+    for i in range(cells.shape[0]):
+        x, y = xs[cells[i]], ys[cells[i]]
+        own = local_z[i]
+        m = _U(0)
+        for g in range(starts[i], starts[i + 1]):
+            at, t0, lo, hi = run_span(runs, g, x, y, lx, ly)
+            for j in range(lo, hi):
+                c = _U(at + j)
+                s = sigmas[_U(t0 + j)]
+                if track_global:
+                    global_z[c] *= s
+                b = own[c]
+                a = b * s
+                own[c] = a
+                if obstacles[c]:
+                    occupancy[c] = True
+                diff[m] = b - a
+                m += _U(1)
+        gain[i] = diff[0] + pairwise_sum(diff, 1, np.int64(m) - 1)
+
+
+@njit(cache=True)
+def _walk_world(victims: np.ndarray, free: np.ndarray, options: np.ndarray, steps: np.ndarray,
+                codes: np.ndarray, health: np.ndarray) -> None:
+    """One step of a world's victims' walk in victim order, in place on ``victims`` and
+    ``free`` (1: no obstacle and no victim; the sentinel 0): a living victim whose
+    ``codes`` entry is not -1 takes ``steps[code + pattern]``, ``pattern`` the bits of
+    its free neighbours (``options`` ``(S + 1, 8)``, the sentinel where blocked)."""
+    for v in range(victims.shape[0]):
+        code = codes[v]
+        if code < 0 or health[v] == 0.0:
+            continue
+        old = victims[v]
+        pattern = 0
+        for j in range(8):
+            pattern |= np.int64(free[options[old, j]]) << j
+        new = old + steps[code + pattern]
+        free[old] = 1
+        free[new] = 0
+        victims[v] = new
+
+
+@njit(cache=True)
+def _victims_world(step: int, cells: np.ndarray, xs: np.ndarray, ys: np.ndarray,
+                   victims: np.ndarray, health: np.ndarray, model: np.ndarray,
+                   masks: np.ndarray, records: tuple, found: np.ndarray, frozen: np.ndarray,
+                   freeze: bool, bonus: np.ndarray) -> None:
+    """Eq. 5-6 on a world's victims in place (:func:`saropt.world.victims.health_step`, its
+    IEEE operations in its order; ``model`` = alpha, beta, gamma, critical; the ``frozen``
+    keep theirs), then V and V_i (:meth:`saropt.env.batch.BatchWorld._perceive`): a victim
+    is in robot i's field when its offset ``(dx, dy)`` from the robot is one of robot i's
+    stencil (``masks`` ``(N, 2H + 1, 2H + 1)``); ``records`` = (seen_cell, seen_health,
+    seen_step, known, visited) ``(N, V)``; ``found``, ``frozen`` ``(V,)``; ``bonus``
+    ``(N,)`` (zeros on entry): the victims found alive for the first time at the robot's cell."""
+    alpha, beta, gamma, critical = model[0], model[1], model[2], model[3]
+    for v in range(health.shape[0]):
+        if not frozen[v]:
+            h = health[v]
+            dh = -alpha if h >= critical else h * beta - gamma
+            dh = dh + h
+            health[v] = dh if dh >= 0.0 else 0.0
+    seen_cell, seen_health, seen_step, known, visited = records
+    n, nv = known.shape
+    half = masks.shape[1] // 2
+    for v in range(nv):
+        c = victims[v]
+        vx, vy = xs[c], ys[c]
+        newly = False
+        for i in range(n):
+            dx = vx - xs[cells[i]]
+            dy = vy - ys[cells[i]]
+            if dx == 0 and dy == 0:
+                visited[i, v] = True
+                newly = newly or not found[v]
+            seen = (-half <= dx <= half and -half <= dy <= half
+                    and masks[i, dx + half, dy + half])
+            if seen:
+                seen_cell[i, v] = c
+                seen_health[i, v] = health[v]
+                seen_step[i, v] = step
+            known[i, v] = seen or visited[i, v]
+        if newly:
+            found[v] = True
+            if freeze:
+                frozen[v] = True
+            if health[v] > 0:
+                for i in range(n):
+                    if cells[i] == c:
+                        bonus[i] += 1
+
+
+@njit(cache=True)
+def window_world(cells: np.ndarray, xs: np.ndarray, ys: np.ndarray, local_z: np.ndarray,
+                 occupancy: np.ndarray, known: np.ndarray, seen_cell: np.ndarray,
+                 seen_health: np.ndarray, chan: np.ndarray, lx: int, ly: int,
+                 out: np.ndarray) -> None:
+    """One world's egocentric windows ``out`` ``(N, C, W, W)`` float32 (its values on
+    entry do not matter) of :meth:`saropt.env.egocentric.EgoWindow.observe`:
+    ``chan`` the channel index of uncertainty, victims, health, obstacles, robots (-1:
+    not observed); ``local_z`` ``(N, S + 1)``, ``occupancy`` ``(S + 1,)``.  All zeros
+    first; then the cells of the window inside the grid read the maps and those outside
+    are obstacles; then the marks.  The rows are written through unsigned flat indices
+    (no test for a negative index)."""
+    n = cells.shape[0]
+    cu, cv, ch, co, cr = chan[0], chan[1], chan[2], chan[3], chan[4]
+    width = out.shape[3]
+    radius = width // 2
+    plane = width * width
+    flat = out.reshape(-1)
+    lz = local_z.reshape(-1)
+    s1 = local_z.shape[1]
+    for k in range(_U(0), _U(flat.shape[0])):
+        flat[k] = 0.0
+    for i in range(n):
+        base = i * out.shape[1] * plane
+        x0 = xs[cells[i]] - radius
+        y0 = ys[cells[i]] - radius
+        lo = _U(max(0, -y0))                    # the window's columns inside the grid
+        hi = _U(min(width, ly - y0))
+        a0 = max(0, -x0)                        # and its rows
+        a1 = min(width, lx - x0)
+        if co >= 0:                             # the rows outside: obstacles
+            row = _U(base + co * plane)
+            for k in range(_U(0), _U(a0 * width)):
+                flat[row + k] = 1.0
+            for k in range(_U(a1 * width), _U(plane)):
+                flat[row + k] = 1.0
+        for a in range(a0, a1):
+            at = _U((x0 + a) * ly + y0)
+            if cu >= 0:
+                row = _U(base + cu * plane + a * width)
+                own = _U(i * s1) + at
+                for b in range(lo, hi):
+                    flat[row + b] = lz[own + b]
+            if co >= 0:
+                row = _U(base + co * plane + a * width)
+                for b in range(_U(0), lo):
+                    flat[row + b] = 1.0
+                for b in range(lo, hi):
+                    flat[row + b] = np.float32(occupancy[at + b])
+                for b in range(hi, _U(width)):
+                    flat[row + b] = 1.0
+        if cv >= 0 or ch >= 0:
+            for v in range(known.shape[1]):
+                if not known[i, v]:
+                    continue
+                a = xs[seen_cell[i, v]] - x0
+                b = ys[seen_cell[i, v]] - y0
+                if 0 <= a < width and 0 <= b < width:
+                    at = base + a * width + b
+                    if cv >= 0:
+                        flat[at + cv * plane] = 1.0
+                    if ch >= 0:
+                        flat[at + ch * plane] = np.float32(seen_health[i, v] / 100.0)
+        if cr >= 0:
+            at = base + cr * plane
+            for j in range(n):
+                a = xs[cells[j]] - x0
+                b = ys[cells[j]] - y0
+                if 0 <= a < width and 0 <= b < width:
+                    flat[at + a * width + b] = 0.5
+            flat[at + radius * width + radius] = 1.0
+
+
+@njit(cache=True)
+def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tuple,
+               stencils: tuple, track_global: bool, walkers: tuple, health: np.ndarray,
+               model: np.ndarray, frozen: np.ndarray, freeze: bool, records: tuple,
+               found: np.ndarray, step: np.ndarray, lookup: tuple, ends: tuple,
+               outputs: tuple, chan: np.ndarray, out: np.ndarray) -> int:
+    """:meth:`saropt.env.batch.BatchWorld.step_all` of every world, world after world, in
+    place on the worlds' arrays (``cells`` ``(B, N)``, ``health`` ``(B, V)``, ``step``
+    ``(B,)`` and the rest): ``maps`` = (obstacles, global_z, local_z, occupancy)
+    ``(B, [N,] S + 1)``; ``stencils`` = (runs, their starts, sigmas) of
+    :func:`_scan_world`; ``walkers`` = (victim cells ``(B, V)``, free ``(B, S + 1)``,
+    options ``(S + 1, 8)``, steps, codes ``(B, block, V)`` (:func:`walk_codes`), the
+    row of this step in world b's block ``(B,)``, moved on by one); ``records`` =
+    (seen_cell, seen_health, seen_step, known, visited) ``(B, N, V)``; ``lookup`` =
+    (xs, ys, the stencils' masks, Lx, Ly).
+
+    ``ends`` = (certainty weight, victim bonus, illegal-move penalty, own scope,
+    terminate when all found, max steps): with the own scope the rewards of
+    :class:`saropt.env.config.RewardConfig` as :class:`saropt.env.vector_core.VectorCore`
+    computes them (else left to the caller).  ``outputs`` = (illegal, gain, bonus
+    (zeros on entry), rewards ``(B, N)``, terminated, truncated, ended ``(B,)``) are
+    filled.  With ``out`` ``(B, N, C, W, W)`` float32 (an empty first axis: none) also
+    each world's windows (:func:`window_world`, ``chan`` the channels).  Returns how
+    many episodes ended."""
+    b, n = cells.shape
+    obstacles, global_z, local_z, occupancy = maps
+    victims, free, options, steps, codes, rows = walkers
+    seen_cell, seen_health, seen_step, known, visited = records
+    xs, ys, masks, lx, ly = lookup
+    weight, victim_bonus, penalty, own_scope, when_found, max_steps = ends
+    illegal, gain, bonus, rewards, terminated, truncated, ended = outputs
+    runs, starts, sigmas = stencils
+    nv = health.shape[1]
+    diff = np.empty(sigmas.shape[0])
+    cut = out.shape[0] == b
+    count = 0
+    for w in range(b):
+        step[w] += 1
+        for i in range(n):
+            nxt = geo[cells[w, i], moves[w, i]]
+            bad = obstacles[w, nxt]
+            illegal[w, i] = bad
+            if not bad:
+                cells[w, i] = nxt
+        _scan_world(cells[w], xs, ys, runs, starts, sigmas, lx, ly, global_z[w], local_z[w],
+                    obstacles[w], occupancy[w], track_global, gain[w], diff)
+        all_found = False
+        if nv:
+            row = rows[w]
+            rows[w] = row + 1
+            _walk_world(victims[w], free[w], options, steps, codes[w, row], health[w])
+            _victims_world(step[w], cells[w], xs, ys, victims[w], health[w], model, masks,
+                           (seen_cell[w], seen_health[w], seen_step[w], known[w], visited[w]),
+                           found[w], frozen[w], freeze, bonus[w])
+            if when_found:
+                all_found = True
+                for v in range(nv):
+                    if not found[w, v]:
+                        all_found = False
+                        break
+        terminated[w] = all_found
+        truncated[w] = step[w] >= max_steps and not all_found
+        ended[w] = terminated[w] or truncated[w]
+        count += ended[w]
+        if own_scope:
+            for i in range(n):
+                r = gain[w, i] if weight == 1.0 else weight * gain[w, i]
+                if victim_bonus != 0.0 and bonus[w, i] != 0:
+                    r = r + victim_bonus * bonus[w, i]
+                if penalty != 0.0:
+                    r = r - penalty * illegal[w, i]
+                rewards[w, i] = r
+        if cut:
+            window_world(cells[w], xs, ys, local_z[w], occupancy[w], known[w], seen_cell[w],
+                         seen_health[w], chan, lx, ly, out[w])
+    return count
+
+
+@njit(cache=True)
+def batch_windows(cells: np.ndarray, xs: np.ndarray, ys: np.ndarray, local_z: np.ndarray,
+                  occupancy: np.ndarray, known: np.ndarray, seen_cell: np.ndarray,
+                  seen_health: np.ndarray, chan: np.ndarray, lx: int, ly: int,
+                  worlds: np.ndarray, out: np.ndarray) -> None:
+    """:func:`window_world` of the ``worlds`` into ``out`` ``(B, N, C, W, W)`` float32."""
+    for w in worlds:
+        window_world(cells[w], xs, ys, local_z[w], occupancy[w], known[w], seen_cell[w],
+                     seen_health[w], chan, lx, ly, out[w])

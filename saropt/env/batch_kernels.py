@@ -26,7 +26,7 @@ __all__ = ["batch_step", "batch_windows", "walk_codes", "window_world"]
 _U = np.uint64          # an index that numba need not test for a negative value
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def walk_codes(draws: np.ndarray, stay: float, thresholds: np.ndarray, codes: np.ndarray,
                worlds: np.ndarray) -> None:
     """What the walk reads of the blocks of draws ``(B, block, V, 2)`` of the ``worlds``:
@@ -40,7 +40,7 @@ def walk_codes(draws: np.ndarray, stay: float, thresholds: np.ndarray, codes: np
                                   if draws[w, t, v, 0] >= stay else -1)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _scan_world(cells: np.ndarray, xs: np.ndarray, ys: np.ndarray, runs: np.ndarray,
                 starts: np.ndarray, sigmas: np.ndarray, lx: int, ly: int, global_z: np.ndarray,
                 local_z: np.ndarray, obstacles: np.ndarray, occupancy: np.ndarray,
@@ -71,7 +71,7 @@ def _scan_world(cells: np.ndarray, xs: np.ndarray, ys: np.ndarray, runs: np.ndar
         gain[i] = diff[0] + pairwise_sum(diff, 1, np.int64(m) - 1)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _walk_world(victims: np.ndarray, free: np.ndarray, options: np.ndarray, steps: np.ndarray,
                 codes: np.ndarray, health: np.ndarray) -> None:
     """One step of a world's victims' walk in victim order, in place on ``victims`` and
@@ -92,7 +92,7 @@ def _walk_world(victims: np.ndarray, free: np.ndarray, options: np.ndarray, step
         victims[v] = new
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _victims_world(step: int, cells: np.ndarray, xs: np.ndarray, ys: np.ndarray,
                    victims: np.ndarray, health: np.ndarray, model: np.ndarray,
                    masks: np.ndarray, records: tuple, found: np.ndarray, frozen: np.ndarray,
@@ -113,19 +113,21 @@ def _victims_world(step: int, cells: np.ndarray, xs: np.ndarray, ys: np.ndarray,
             health[v] = dh if dh >= 0.0 else 0.0
     seen_cell, seen_health, seen_step, known, visited = records
     n, nv = known.shape
-    half = masks.shape[1] // 2
+    width = masks.shape[1]
+    half = width // 2
+    flat = masks.reshape(-1)
     for v in range(nv):
         c = victims[v]
         vx, vy = xs[c], ys[c]
         newly = False
         for i in range(n):
-            dx = vx - xs[cells[i]]
-            dy = vy - ys[cells[i]]
-            if dx == 0 and dy == 0:
+            dx = vx - xs[cells[i]] + half
+            dy = vy - ys[cells[i]] + half
+            if dx == half and dy == half:
                 visited[i, v] = True
                 newly = newly or not found[v]
-            seen = (-half <= dx <= half and -half <= dy <= half
-                    and masks[i, dx + half, dy + half])
+            seen = (0 <= dx < width and 0 <= dy < width
+                    and flat[_U((i * width + dx) * width + dy)])
             if seen:
                 seen_cell[i, v] = c
                 seen_health[i, v] = health[v]
@@ -141,7 +143,7 @@ def _victims_world(step: int, cells: np.ndarray, xs: np.ndarray, ys: np.ndarray,
                         bonus[i] += 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def window_world(cells: np.ndarray, xs: np.ndarray, ys: np.ndarray, local_z: np.ndarray,
                  occupancy: np.ndarray, known: np.ndarray, seen_cell: np.ndarray,
                  seen_health: np.ndarray, chan: np.ndarray, lx: int, ly: int,
@@ -214,7 +216,7 @@ def window_world(cells: np.ndarray, xs: np.ndarray, ys: np.ndarray, local_z: np.
             flat[at + radius * width + radius] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tuple,
                stencils: tuple, track_global: bool, walkers: tuple, health: np.ndarray,
                model: np.ndarray, frozen: np.ndarray, freeze: bool, records: tuple,
@@ -292,7 +294,7 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
     return count
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def batch_windows(cells: np.ndarray, xs: np.ndarray, ys: np.ndarray, local_z: np.ndarray,
                   occupancy: np.ndarray, known: np.ndarray, seen_cell: np.ndarray,
                   seen_health: np.ndarray, chan: np.ndarray, lx: int, ly: int,

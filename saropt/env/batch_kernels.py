@@ -40,7 +40,7 @@ def walk_codes(draws: np.ndarray, stay: float, thresholds: np.ndarray, codes: np
                                   if draws[w, t, v, 0] >= stay else -1)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _scan_world(cells: np.ndarray, xs: np.ndarray, ys: np.ndarray, runs: np.ndarray,
                 starts: np.ndarray, sigmas: np.ndarray, lx: int, ly: int, global_z: np.ndarray,
                 local_z: np.ndarray, obstacles: np.ndarray, occupancy: np.ndarray,
@@ -71,7 +71,7 @@ def _scan_world(cells: np.ndarray, xs: np.ndarray, ys: np.ndarray, runs: np.ndar
         gain[i] = diff[0] + pairwise_sum(diff, 1, np.int64(m) - 1)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _walk_world(victims: np.ndarray, free: np.ndarray, options: np.ndarray, steps: np.ndarray,
                 codes: np.ndarray, health: np.ndarray) -> None:
     """One step of a world's victims' walk in victim order, in place on ``victims`` and
@@ -92,7 +92,7 @@ def _walk_world(victims: np.ndarray, free: np.ndarray, options: np.ndarray, step
         victims[v] = new
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _victims_world(step: int, cells: np.ndarray, xs: np.ndarray, ys: np.ndarray,
                    victims: np.ndarray, health: np.ndarray, model: np.ndarray,
                    masks: np.ndarray, records: tuple, found: np.ndarray, frozen: np.ndarray,
@@ -143,7 +143,7 @@ def _victims_world(step: int, cells: np.ndarray, xs: np.ndarray, ys: np.ndarray,
                         bonus[i] += 1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def window_world(cells: np.ndarray, xs: np.ndarray, ys: np.ndarray, local_z: np.ndarray,
                  occupancy: np.ndarray, known: np.ndarray, seen_cell: np.ndarray,
                  seen_health: np.ndarray, chan: np.ndarray, lx: int, ly: int,

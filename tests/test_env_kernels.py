@@ -330,3 +330,29 @@ def test_stencil_rows_are_the_stencils_cells_in_order():
         assert cells == list(map(tuple, offsets[:, starts[i]:starts[i + 1]].T.tolist()))
         assert firsts[0] == starts[i] and np.all(np.diff(firsts) > 0)
     assert rows.shape[1] < offsets.shape[1]             # runs, not single cells
+
+
+def test_walk_codes_are_the_walks_go_and_q():
+    """The vector envs' walk codes equal VictimWalk's ``go`` and ``q`` for the walk's own
+    thresholds: -1 where the first draw is below stay, else searchsorted(..., "right") * 256,
+    for every threshold, its neighbours, the ends, the bins' edges and random draws, and
+    only in the worlds asked for."""
+    from saropt.env import batch_kernels
+    from saropt.world.victims import _THRESHOLDS
+
+    rng = np.random.default_rng(5)
+    table = batch_kernels.code_table(_THRESHOLDS)
+    edges = np.arange(len(table)) / (len(table) - 1)
+    second = np.concatenate([_THRESHOLDS, np.nextafter(_THRESHOLDS, 0.0),
+                             np.nextafter(_THRESHOLDS, 1.0), edges[:-1], np.nextafter(edges[1:], 0.0),
+                             [0.0, np.nextafter(1.0, 0.0)], rng.random(400)])
+    n = len(second)
+    draws = np.empty((3, 2, n, 2))
+    draws[..., 0] = rng.random((3, 2, n))
+    draws[..., 1] = second
+    codes = np.full((3, 2, n), 7, dtype=np.int32)
+    batch_kernels.walk_codes(draws, 0.6, _THRESHOLDS, table, codes, np.array([0, 2]))
+    expected = np.where(draws[..., 0] >= 0.6,
+                        np.searchsorted(_THRESHOLDS, draws[..., 1], side="right") * 256, -1)
+    assert np.array_equal(codes[[0, 2]], expected[[0, 2]])
+    assert (codes[1] == 7).all()

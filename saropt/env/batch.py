@@ -227,6 +227,7 @@ class BatchWorld:
         self._walk_options = np.ascontiguousarray(np.roll(self._geo, -1, axis=1)[:, :8])
         self._walk_steps = self._walk_step.astype(np.int32)
         self._codes = np.full((b, self._block, v), -1, dtype=np.int32)
+        self._code_table = self.kernels.code_table(_THRESHOLDS)
         self._model = np.array(self._health_model)
         offsets, sigmas, starts = joined_stencils(self.sim)
         self._stencils = (*stencil_rows(offsets, starts), sigmas)
@@ -380,8 +381,8 @@ class BatchWorld:
         for w in due:
             self._rngs[w].random(out=draws[w])              # rng.random((block, V, 2)), in place
         if self.kernels is not None:
-            self.kernels.walk_codes(draws, self._stay, _THRESHOLDS, self._codes,
-                                    np.array(due, dtype=np.int64))
+            self.kernels.walk_codes(draws, self._stay, _THRESHOLDS, self._code_table,
+                                    self._codes, np.array(due, dtype=np.int64))
         elif len(due) == self.b:
             np.greater_equal(draws[..., 0], self._stay, out=self._go)
         else:

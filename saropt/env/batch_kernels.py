@@ -19,25 +19,48 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from saropt.env.kernels import pairwise_sum, run_span, upper
+from saropt.env.kernels import pairwise_sum, run_span
 
-__all__ = ["batch_step", "batch_windows", "walk_codes", "window_world"]
+__all__ = ["batch_step", "batch_windows", "code_table", "walk_codes", "window_world"]
 
 _U = np.uint64          # an index that numba need not test for a negative value
 
 
+def code_table(thresholds: np.ndarray, bins: int = 1024) -> np.ndarray:
+    """``(bins + 1,)`` int64: entry ``k`` how many ``thresholds`` lie at or below
+    ``(k - 1) / bins`` (0 for ``k = 0``), a count that a draw ``w`` with ``int(w * bins) = k``
+    never falls short of (``w * bins`` may round up to the next integer), for
+    :func:`walk_codes`."""
+    edges = (np.arange(bins + 1) - 1) / bins
+    table = np.searchsorted(thresholds, edges, side="right")
+    table[0] = 0
+    return table.astype(np.int64)
+
+
 @njit(cache=True, error_model="numpy")
-def walk_codes(draws: np.ndarray, stay: float, thresholds: np.ndarray, codes: np.ndarray,
-               worlds: np.ndarray) -> None:
+def walk_codes(draws: np.ndarray, stay: float, thresholds: np.ndarray, table: np.ndarray,
+               codes: np.ndarray, worlds: np.ndarray) -> None:
     """What the walk reads of the blocks of draws ``(B, block, V, 2)`` of the ``worlds``:
     ``codes`` ``(B, block, V)`` -1 where the first draw is below ``stay`` (the victim does
-    not try to move), else the interval of the second among the ``thresholds`` (numpy's
-    ``searchsorted(..., "right")``) times 256 (as :class:`saropt.world.victims.VictimWalk`)."""
+    not try to move), else the interval of the second among the sorted ``thresholds``
+    (how many lie at or below it: numpy's ``searchsorted(..., "right")``) times 256, as
+    :class:`saropt.world.victims.VictimWalk`; the count starts from ``table``
+    (:func:`code_table`) and steps over the thresholds up to the draw."""
+    bins = table.shape[0] - 1
+    nt = thresholds.shape[0]
+    m = _U(draws.shape[1] * draws.shape[2])
     for w in worlds:
-        for t in range(draws.shape[1]):
-            for v in range(draws.shape[2]):
-                codes[w, t, v] = (upper(thresholds, draws[w, t, v, 1]) * 256
-                                  if draws[w, t, v, 0] >= stay else -1)
+        d = draws[w].reshape(-1)
+        c = codes[w].reshape(-1)
+        for k in range(_U(0), m):
+            if d[_U(2) * k] >= stay:
+                u = d[_U(2) * k + _U(1)]
+                j = table[_U(u * bins)]
+                while j < nt and thresholds[_U(j)] <= u:
+                    j += 1
+                c[k] = j * 256
+            else:
+                c[k] = -1
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -30,7 +30,7 @@ def _moves(actions, shape: tuple[int, int]) -> np.ndarray:
         raise InputError(f"actions: {shape[0] * shape[1]} integers in 0..8 needed, got "
                          f"{m.dtype} of shape {m.shape}")
     m = m.astype(np.intp, copy=False).reshape(shape)
-    if (m.view(np.uintp) > 8).any():                    # a negative move reads as > 8
+    if m.size and m.view(np.uintp).max() > 8:           # a negative move reads as > 8
         raise InputError("actions: moves are integers in 0..8 (Discrete(9))")
     return m
 

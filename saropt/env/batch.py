@@ -450,9 +450,9 @@ class BatchWorld:
         late = mark[options].max(axis=0) > rank
         if not late.any():
             return None
-        seen = np.cumsum(late)
-        start = np.searchsorted(world, world)               # each mover's world's first mover
-        return (seen - seen[start] + late[start]) > 0
+        # a late mover at or before each mover in its world: the movers are world-major,
+        # so the largest world of a late mover so far is the mover's own exactly then
+        return np.maximum.accumulate(np.where(late, world, -1)) == world
 
     def _perceive(self) -> np.ndarray:
         """V and V_i from the fields (distance <= r_p, as the stencil), detections at shared

@@ -125,10 +125,10 @@ def joined_stencils(sim: Simulation) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 def stencil_rows(offsets: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The joined stencils (``offsets`` ``(2, K)``, robot i's from ``starts[i]``) as runs of
-    cells along y for :func:`saropt.env.kernels.scan_rows` (and :func:`saropt.env.kernels.scan_runs`): ``(4, R)`` (dx, the first dy,
-    the length, the index of the run's first cell) in stencil order, and robot i's runs
-    from ``starts[i]``: a new run wherever dx changes, dy does not step by 1, or a robot's
-    stencil starts."""
+    cells along y for :func:`saropt.env.kernels.scan_rows` (and the vector envs' scans in
+    :mod:`saropt.env.batch_kernels`): ``(4, R)`` (dx, the first dy, the length, the index
+    of the run's first cell) in stencil order, and robot i's runs from ``starts[i]``: a
+    new run wherever dx changes, dy does not step by 1, or a robot's stencil starts."""
     dx, dy = offsets
     k = np.arange(offsets.shape[1])
     new = np.ones(len(k), dtype=bool)

@@ -5,10 +5,10 @@ Each kernel does in one call what :class:`saropt.simulation.Simulation` and
 and bit for bit: the scan (eq. 1-4) on C and C_i with the robots' factors in robot
 order, W learning the obstacles in the fields, the victims' walk (section 2.3) in
 victim order from the numbers :class:`saropt.world.victims.VictimWalk` drew, the
-victim maps V_i, and the egocentric windows of :class:`saropt.env.egocentric.EgoWindow`.
-:func:`batch_step` and :func:`batch_windows` do the same for the ``B`` worlds of
-:class:`saropt.env.batch.BatchWorld`, world after world.  The random numbers are never
-drawn here: the callers pass what numpy's generators drew.
+victim maps V_i, and the egocentric windows of :class:`saropt.env.egocentric.EgoWindow`
+(:mod:`saropt.env.batch_kernels` does the same for the ``B`` worlds of
+:class:`saropt.env.batch.BatchWorld`).  The random numbers are never drawn here: the
+callers pass what numpy's generators drew.
 
 Importing this module imports numba (``pip install "saropt[fast]"``); saropt imports it
 only when an environment asks for the kernels (``EnvConfig(kernels="numba")``).
@@ -19,9 +19,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["batch_step", "batch_windows", "health_block", "health_world", "pairwise_sum", "perceive",
-           "perceive_world", "run_span", "scan", "scan_rows", "scan_runs", "step_windows", "upper", "walk",
-           "walk_draws", "windows"]
+__all__ = ["health_block", "pairwise_sum", "perceive", "run_span", "scan", "scan_rows",
+           "step_windows", "upper", "walk", "walk_draws", "windows"]
 
 
 @njit(cache=True)
@@ -410,146 +409,3 @@ def health_block(start: np.ndarray, model: np.ndarray, rows: np.ndarray) -> None
             dh = dh + h
             h = dh if dh >= 0.0 else 0.0
             rows[t, v] = h
-
-
-@njit(cache=True)
-def health_world(health: np.ndarray, model: np.ndarray, frozen: np.ndarray,
-                 out: np.ndarray) -> None:
-    """Eq. 5-6 on one world's victims into ``out`` (:func:`saropt.world.victims.health_step`,
-    its IEEE operations in its order; ``model`` = alpha, beta, gamma, critical), the
-    ``frozen`` keeping theirs."""
-    alpha, beta, gamma, critical = model[0], model[1], model[2], model[3]
-    for v in range(health.shape[0]):
-        h = health[v]
-        dh = -alpha if h >= critical else h * beta - gamma
-        dh = dh + h
-        out[v] = h if frozen[v] else (dh if dh >= 0.0 else 0.0)
-
-
-@njit(cache=True)
-def perceive_world(step: int, cells: np.ndarray, victims: np.ndarray, health: np.ndarray,
-                   bordered: np.ndarray, inside: np.ndarray, span: int, length: int,
-                   records: tuple, found: np.ndarray, frozen: np.ndarray, freeze: bool,
-                   bonus: np.ndarray) -> None:
-    """:meth:`saropt.env.batch.BatchWorld._perceive` for one world: ``records`` = (seen_cell,
-    seen_health, seen_step, known, visited) ``(N, V)``; ``found``, ``frozen`` ``(V,)`` and
-    ``bonus`` ``(N,)`` (victims found alive for the first time at the robot's cell)."""
-    seen_cell, seen_health, seen_step, known, visited = records
-    n, nv = known.shape
-    for v in range(nv):
-        newly = False
-        for i in range(n):
-            d = bordered[victims[v]] - bordered[cells[i]]
-            if d == 0:
-                visited[i, v] = True
-                newly = newly or not found[v]
-            seen = inside[i * length + span + d]
-            if seen:
-                seen_cell[i, v] = victims[v]
-                seen_health[i, v] = health[v]
-                seen_step[i, v] = step
-            known[i, v] = seen or visited[i, v]
-        if newly:
-            found[v] = True
-            if freeze:
-                frozen[v] = True
-            if health[v] > 0:
-                for i in range(n):
-                    if bordered[victims[v]] == bordered[cells[i]]:
-                        bonus[i] += 1
-
-
-@njit(cache=True)
-def scan_runs(cells: np.ndarray, rows: np.ndarray, starts: np.ndarray, sigmas: np.ndarray,
-              lx: int, ly: int, global_z: np.ndarray, local_z: np.ndarray,
-              obstacles: np.ndarray, occupancy: np.ndarray, track_global: bool,
-              gain: np.ndarray, diff: np.ndarray) -> None:
-    """:meth:`saropt.env.batch.BatchWorld._scan` for one world (``local_z`` ``(N, S + 1)``,
-    the other maps ``(S + 1,)``) from the stencils' runs along y (:func:`scan_rows`):
-    the cells of its field tables in their order (their sentinel entries change nothing:
-    0 stays 0 and the sentinel is an obstacle already); ``gain`` ``(N,)`` summed in
-    numpy's order (``np.add.reduceat``), ``diff`` ``(K,)`` scratch."""
-    for i in range(cells.shape[0]):
-        x, y = cells[i] // ly, cells[i] % ly
-        m = 0
-        for g in range(starts[i], starts[i + 1]):
-            at, t0, lo, hi = run_span(rows, g, x, y, lx, ly)
-            for j in range(lo, hi):
-                c = at + j
-                s = sigmas[t0 + j]
-                if track_global:
-                    global_z[c] *= s
-                b = local_z[i, c]
-                a = b * s
-                local_z[i, c] = a
-                if obstacles[c]:
-                    occupancy[c] = True
-                diff[m] = b - a
-                m += 1
-        gain[i] = diff[0] + pairwise_sum(diff, 1, m - 1)
-
-
-@njit(cache=True)
-def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tuple,
-               stencils: tuple, track_global: bool, walkers: tuple,
-               health: np.ndarray, model: np.ndarray, frozen: np.ndarray, freeze: bool,
-               records: tuple, found: np.ndarray, step: np.ndarray, lookup: tuple,
-               new: np.ndarray, illegal: np.ndarray, gain: np.ndarray, bonus: np.ndarray,
-               stepped: np.ndarray, chan: np.ndarray, out: np.ndarray) -> None:
-    """:meth:`saropt.env.batch.BatchWorld.step_all` of every world, world after world:
-    ``maps`` = (obstacles, global_z, local_z, occupancy) ``(B, [N,] S + 1)``; ``walkers``
-    = (victim cells ``(B, V)``, free ``(B * (S + 1),)``, options ``(S + 1, 9)``, steps,
-    go ``(B, block, V)``, the draws ``(B, block, V, 2)``, the row of this step in world
-    b's block ``(B,)``, the draws' thresholds); ``records`` =
-    (seen_cell, seen_health, seen_step, known, visited) ``(B, N, V)``; ``lookup`` =
-    (bordered, inside, span, length) of the fields.  Fills the caller's ``new`` (the
-    robots' cells), ``illegal``, ``gain``, ``bonus`` (zeros on entry) ``(B, N)`` and
-    ``stepped`` ``(B, V)`` (the health after the step; a kernel's new arrays cost more
-    to hand back than to pass in); ``stencils`` = (runs, their starts, sigmas) of
-    :func:`scan_runs`; with ``out`` ``(B, N, C, W, W)`` float32 (every entry
-    written; an empty first axis: none) also each world's windows (:func:`windows`, ``chan``
-    the channels), cut right after its step while its maps are in the cache."""
-    b, n = cells.shape
-    nv = health.shape[1]
-    obstacles, global_z, local_z, occupancy = maps
-    victims, free, options, steps, go, draws, rows, thresholds = walkers
-    seen_cell, seen_health, seen_step, known, visited = records
-    size = geo.shape[0] - 1
-    lx, ly = lookup[4], lookup[5]
-    runs, starts, sigmas = stencils
-    q = np.empty(nv, dtype=np.int64)
-    diff = np.empty(sigmas.shape[0])
-    cut = out.shape[0] == b
-    for w in range(b):
-        for i in range(n):
-            nxt = geo[cells[w, i], moves[w, i]]
-            illegal[w, i] = obstacles[w, nxt]
-            new[w, i] = cells[w, i] if illegal[w, i] else nxt
-        scan_runs(new[w], runs, starts, sigmas, lx, ly, global_z[w], local_z[w],
-                  obstacles[w], occupancy[w], track_global, gain[w], diff)
-        if nv:
-            row = rows[w]
-            for v in range(nv):
-                q[v] = upper(thresholds, draws[w, row, v, 1]) * 256 if go[w, row, v] else 0
-            walk(victims[w], free[w * (size + 1):(w + 1) * (size + 1)], options, steps,
-                 go[w, row], q, health[w])
-            health_world(health[w], model, frozen[w], stepped[w])
-            perceive_world(step[w], new[w], victims[w], stepped[w], lookup[0], lookup[1],
-                           lookup[2], lookup[3], (seen_cell[w], seen_health[w], seen_step[w],
-                                                  known[w], visited[w]),
-                           found[w], frozen[w], freeze, bonus[w])
-        if cut:
-            windows(new[w], local_z[w], occupancy[w], known[w], seen_cell[w], seen_health[w],
-                    chan, out.shape[3] // 2, lx, ly, out[w])
-
-
-@njit(cache=True)
-def batch_windows(cells: np.ndarray, local_z: np.ndarray, occupancy: np.ndarray,
-                  known: np.ndarray, seen_cell: np.ndarray, seen_health: np.ndarray,
-                  chan: np.ndarray, lx: int, ly: int, out: np.ndarray) -> None:
-    """:func:`windows` of every world into ``out`` ``(B, N, C, W, W)`` float32 (every entry
-    written)."""
-    b = cells.shape[0]
-    for w in range(b):
-        windows(cells[w], local_z[w], occupancy[w], known[w], seen_cell[w], seen_health[w],
-                chan, out.shape[3] // 2, lx, ly, out[w])

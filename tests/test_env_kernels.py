@@ -356,3 +356,26 @@ def test_walk_codes_are_the_walks_go_and_q():
                         np.searchsorted(_THRESHOLDS, draws[..., 1], side="right") * 256, -1)
     assert np.array_equal(codes[[0, 2]], expected[[0, 2]])
     assert (codes[1] == 7).all()
+
+
+@pytest.mark.parametrize("action_mask", [True, False])
+def test_vector_env_and_batched_dicts_with_the_kernels(action_mask):
+    """SarVectorEnv and the dict API of SarBatchedParallelEnv with the kernels give the
+    numpy code's observations, rewards, ends and infos (the action masks the kernels make
+    with the step, also of the worlds an autoreset restarts), bit for bit."""
+    from saropt.env import SarVectorEnv
+
+    scenario = load_scenario(PEERS)
+    config = {"obs_radius": 4, "max_steps": 9, "action_mask": action_mask}
+    for make in (SarVectorEnv, SarBatchedParallelEnv):
+        ref = make(scenario, 5, EnvConfig(**config))
+        fast = make(scenario, 5, EnvConfig(kernels="numba", **config))
+        assert_same(ref.reset(seed=6), fast.reset(seed=6), "reset")
+        rng = np.random.default_rng(6)
+        for k in range(30):                             # three episodes, two autoresets
+            if make is SarVectorEnv:
+                actions = rng.integers(0, 9, ref.num_envs)
+            else:
+                actions = {a: rng.integers(0, 9, 5) for a in ref.possible_agents}
+            assert_same(ref.step(actions), fast.step(actions), f"{make.__name__} step {k}")
+        assert_same(ref.core.action_masks(), fast.core.action_masks(), "masks again")

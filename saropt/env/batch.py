@@ -239,6 +239,7 @@ class BatchWorld:
         self._lookup = (self._xs, self._ys, masks, lx, ly)
         self._no_windows = np.zeros((0, 1, 1, 1, 1), dtype=np.float32)
         self._no_chan = np.full(5, -1, dtype=np.int64)
+        self._no_masks = np.zeros((0, 1, 9), dtype=np.int8)
         self._ends = (1.0, 0.0, 0.0, False, False, 1)
         self._maps = (self.obstacles, self.global_z, self.local_z, self.occupancy)
         self._walkers = (self.victim_cells, self._free.reshape(b, -1), self._walk_options,
@@ -322,12 +323,14 @@ class BatchWorld:
                                        else windows))
         return out
 
-    def step_compiled(self, moves: np.ndarray, ends: tuple, chan: np.ndarray, out: np.ndarray
+    def step_compiled(self, moves: np.ndarray, ends: tuple, chan: np.ndarray, out: np.ndarray,
+                      masks: np.ndarray | None = None
                       ) -> tuple[StepArrays, np.ndarray, np.ndarray, int]:
         """:meth:`step_all` by :func:`saropt.env.batch_kernels.batch_step` (the walk's numbers
         drawn here, as :meth:`_walk` draws them), with the rewards and the ends of the
-        episodes of ``ends`` (see there) and the windows into ``out`` (``chan`` their
-        channels; an empty first axis: none).  Returns ``(arrays, rewards (B, N),
+        episodes of ``ends`` (see there), the windows into ``out`` (``chan`` their
+        channels; an empty first axis: none) and :meth:`legal_moves` after the step into
+        ``masks`` ``(B, N, 9)`` int8 (None: none).  Returns ``(arrays, rewards (B, N),
         flags (3, B) terminated, truncated and ended, how many ended)``."""
         if self.v:
             self._draw()
@@ -339,7 +342,8 @@ class BatchWorld:
             moves, self.cells, self._geo, self._maps, self._stencils, self.track_global,
             self._walkers, self.health, self._model, self._frozen, self._freeze,
             self._records, self.found, self.step, self._lookup, ends,
-            (illegal, gain, bonus, rewards, flags[0], flags[1], flags[2]), chan, out)
+            (illegal, gain, bonus, rewards, flags[0], flags[1], flags[2]), chan, out,
+            self._no_masks if masks is None else masks)
         if self.v and self._aligned is not None:
             self._aligned += 1
         return StepArrays(illegal, gain, bonus), rewards, flags, count

@@ -244,7 +244,7 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
                stencils: tuple, track_global: bool, walkers: tuple, health: np.ndarray,
                model: np.ndarray, frozen: np.ndarray, freeze: bool, records: tuple,
                found: np.ndarray, step: np.ndarray, lookup: tuple, ends: tuple,
-               outputs: tuple, chan: np.ndarray, out: np.ndarray) -> int:
+               outputs: tuple, chan: np.ndarray, out: np.ndarray, masks: np.ndarray) -> int:
     """:meth:`saropt.env.batch.BatchWorld.step_all` of every world, world after world, in
     place on the worlds' arrays (``cells`` ``(B, N)``, ``health`` ``(B, V)``, ``step``
     ``(B,)`` and the rest): ``maps`` = (obstacles, global_z, local_z, occupancy)
@@ -261,19 +261,21 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
     computes them (else left to the caller).  ``outputs`` = (illegal, gain, bonus
     (zeros on entry), rewards ``(B, N)``, terminated, truncated, ended ``(B,)``) are
     filled.  With ``out`` ``(B, N, C, W, W)`` float32 (an empty first axis: none) also
-    each world's windows (:func:`window_world`, ``chan`` the channels).  Returns how
-    many episodes ended."""
+    each world's windows (:func:`window_world`, ``chan`` the channels), with ``masks``
+    ``(B, N, 9)`` int8 (an empty first axis: none) the legal moves from the new cells
+    (:meth:`saropt.env.batch.BatchWorld.legal_moves`).  Returns how many episodes ended."""
     b, n = cells.shape
     obstacles, global_z, local_z, occupancy = maps
     victims, free, options, steps, codes, rows = walkers
     seen_cell, seen_health, seen_step, known, visited = records
-    xs, ys, masks, lx, ly = lookup
+    xs, ys, fields, lx, ly = lookup
     weight, victim_bonus, penalty, own_scope, when_found, max_steps = ends
     illegal, gain, bonus, rewards, terminated, truncated, ended = outputs
     runs, starts, sigmas = stencils
     nv = health.shape[1]
     diff = np.empty(sigmas.shape[0])
     cut = out.shape[0] == b
+    legal = masks.shape[0] == b
     count = 0
     for w in range(b):
         step[w] += 1
@@ -290,7 +292,7 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
             row = rows[w]
             rows[w] = row + 1
             _walk_world(victims[w], free[w], options, steps, codes[w, row], health[w])
-            _victims_world(step[w], cells[w], xs, ys, victims[w], health[w], model, masks,
+            _victims_world(step[w], cells[w], xs, ys, victims[w], health[w], model, fields,
                            (seen_cell[w], seen_health[w], seen_step[w], known[w], visited[w]),
                            found[w], frozen[w], freeze, bonus[w])
             if when_found:
@@ -314,6 +316,10 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
         if cut:
             window_world(cells[w], xs, ys, local_z[w], occupancy[w], known[w], seen_cell[w],
                          seen_health[w], chan, lx, ly, out[w])
+        if legal:
+            for i in range(n):
+                for k in range(9):
+                    masks[w, i, k] = 0 if obstacles[w, geo[cells[w, i], k]] else 1
     return count
 
 

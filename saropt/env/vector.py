@@ -154,7 +154,8 @@ class SarBatchedParallelEnv:
     def step_arrays(self, moves: np.ndarray):
         """``moves`` ``(B, N)`` -> ``(obs (B, N, C, ...), rewards (B, N), terminated (B,),
         truncated (B,), illegal (B, N))``."""
-        return self.core.step(_moves(moves, (self.n_worlds, len(self.possible_agents))))
+        return self.core.step(_moves(moves, (self.n_worlds, len(self.possible_agents))),
+                              masks=False)
 
     def step(self, actions: dict[str, np.ndarray]):
         moves = np.zeros((self.n_worlds, len(self.possible_agents)), dtype=np.intp)
@@ -167,7 +168,7 @@ class SarBatchedParallelEnv:
                 raise InputError(f"action of {agent}: an integer or {self.n_worlds} integers in 0..8, "
                                  f"got {a.dtype} of shape {a.shape}")
             moves[:, index[agent]] = a.reshape(-1)
-        obs, rewards, term, trunc, illegal = self.step_arrays(moves)
+        obs, rewards, term, trunc, illegal = self.core.step(_moves(moves, moves.shape))
         agents = self.possible_agents
         return (dict(zip(agents, obs.swapaxes(0, 1))), dict(zip(agents, rewards.T)),
                 dict.fromkeys(agents, term), dict.fromkeys(agents, trunc), self._infos(illegal))

@@ -30,7 +30,8 @@ class VectorCore:
     - :meth:`reset` ``(seed)``: every world at step 0; world b from seed ``seed + b``
       (an int), ``seed[b]`` (a sequence), or, for None, the next seed of its own
       :class:`saropt.env.core.EpisodeSeeds` (the first: the scenario's seed + b).
-    - :meth:`step` ``(moves)``: ``moves`` ``(B, N)`` ints in 0..8.  Next-step autoreset: a
+    - :meth:`step` ``(moves, masks=True)``: ``moves`` ``(B, N)`` ints in 0..8 (``masks``:
+      the kernels also make the next :meth:`action_masks`, if configured).  Next-step autoreset: a
       world whose episode ended at the previous step is reset instead (its moves are
       ignored; its next seed from its EpisodeSeeds, as ``reset()`` of a single env),
       with rewards 0, not terminated, not truncated.  Returns ``(obs, rewards,
@@ -75,6 +76,7 @@ class VectorCore:
                       float(r.illegal_move_penalty), self._own_scope,
                       bool(self.config.terminate_when_all_found), int(self.max_steps))
         self._ended = 0                   # how many worlds' episodes ended at the last step
+        self._masks_now: np.ndarray | None = None    # the legal moves the kernels' step made
 
     # ------------------------------------------------------------------ episodes
     def reset(self, seed: int | list[int] | None = None) -> np.ndarray:
@@ -91,6 +93,7 @@ class VectorCore:
         self.world.reset_worlds(np.arange(self.b), seeds)
         self.ended = np.zeros(self.b, dtype=bool)
         self._ended = 0
+        self._masks_now = None
         self._team = self._certainty()
         return self.observe()
 
@@ -99,9 +102,9 @@ class VectorCore:
         size = self.world.size
         return size - self.world.global_z[:, :size].sum(axis=1)
 
-    def step(self, moves: np.ndarray):
+    def step(self, moves: np.ndarray, masks: bool = True):
         if self._kernels is not None:
-            return self._step_kernels(moves)
+            return self._step_kernels(moves, masks and self.config.action_mask)
         world = self.world
         again = self.ended.copy()
         out = world.step_all(moves)
@@ -114,14 +117,17 @@ class VectorCore:
         self.ended = terminated | truncated
         return self.observe(), rewards, terminated, truncated, illegal
 
-    def _step_kernels(self, moves: np.ndarray):
+    def _step_kernels(self, moves: np.ndarray, legal: bool):
         """:meth:`step` by :meth:`saropt.env.batch.BatchWorld.step_compiled`: the rewards of the
-        own scope, the ends of the episodes and the windows come with the step."""
+        own scope, the ends of the episodes, the windows and (``legal``) the next
+        :meth:`action_masks` come with the step."""
         world = self.world
         before = self.ended
         obs = (np.empty((self.b, self.n, *self.obs_shape), dtype=np.float32)
                if self.ego is not None else world._no_windows)
-        out, rewards, flags, count = world.step_compiled(moves, self._ends, self._chan_index, obs)
+        masks = np.empty((self.b, self.n, 9), dtype=np.int8) if legal else None
+        out, rewards, flags, count = world.step_compiled(moves, self._ends, self._chan_index, obs,
+                                                         masks)
         terminated, truncated, ended = flags
         if not self._own_scope:
             rewards = self._rewards(out)
@@ -131,7 +137,10 @@ class VectorCore:
                             obs if self.ego is not None else None)
             ended[worlds] = False
             count = int(np.count_nonzero(ended))
+            if masks is not None:
+                masks[worlds] = world.legal_moves()[worlds]
         self.ended, self._ended = ended, count
+        self._masks_now = masks
         return (obs if self.ego is not None else self.observe()), rewards, terminated, truncated, \
             out.illegal
 
@@ -174,9 +183,12 @@ class VectorCore:
 
     # ------------------------------------------------------------------ observations
     def action_masks(self) -> np.ndarray:
-        """``(B, N, 9)`` int8: 1 where a move is legal now."""
-        w = self.world
-        return w.legal_moves().view(np.int8)
+        """``(B, N, 9)`` int8: 1 where a move is legal now (a new array; the kernels' step
+        makes the first of them after a step)."""
+        masks, self._masks_now = self._masks_now, None
+        if masks is not None:
+            return masks
+        return self.world.legal_moves().view(np.int8)
 
     def observe(self) -> np.ndarray:
         """``(B, N, C, ...)`` float32: every robot's observation (a new array)."""

@@ -174,10 +174,11 @@ def window_world(cells: np.ndarray, xs: np.ndarray, ys: np.ndarray, local_z: np.
     """One world's egocentric windows ``out`` ``(N, C, W, W)`` float32 (its values on
     entry do not matter) of :meth:`saropt.env.egocentric.EgoWindow.observe`:
     ``chan`` the channel index of uncertainty, victims, health, obstacles, robots (-1:
-    not observed); ``local_z`` ``(N, S + 1)``, ``occupancy`` ``(S + 1,)``.  All zeros
-    first; then the cells of the window inside the grid read the maps and those outside
-    are obstacles; then the marks.  The rows are written through unsigned flat indices
-    (no test for a negative index)."""
+    not observed); ``local_z`` ``(N, S + 1)``, ``occupancy`` ``(S + 1,)``.  Zeros first
+    (but the obstacles, every entry of which is written); then the cells of the window
+    inside the grid read the maps and those outside are obstacles; then the marks.  The
+    rows are written through unsigned flat indices (no test for a negative index; a row
+    starting left of the grid wraps around and back, modulo 2**64)."""
     n = cells.shape[0]
     cu, cv, ch, co, cr = chan[0], chan[1], chan[2], chan[3], chan[4]
     width = out.shape[3]
@@ -186,10 +187,14 @@ def window_world(cells: np.ndarray, xs: np.ndarray, ys: np.ndarray, local_z: np.
     flat = out.reshape(-1)
     lz = local_z.reshape(-1)
     s1 = local_z.shape[1]
-    for k in range(_U(0), _U(flat.shape[0])):
-        flat[k] = 0.0
+    nc = out.shape[1]
     for i in range(n):
-        base = i * out.shape[1] * plane
+        base = i * nc * plane
+        for c in range(nc):                     # zeros, but the obstacles (all written)
+            if c != co:
+                at = _U(base + c * plane)
+                for k in range(_U(0), _U(plane)):
+                    flat[at + k] = 0.0
         x0 = xs[cells[i]] - radius
         y0 = ys[cells[i]] - radius
         lo = _U(max(0, -y0))                    # the window's columns inside the grid

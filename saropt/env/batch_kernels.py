@@ -116,54 +116,59 @@ def _walk_world(victims: np.ndarray, free: np.ndarray, options: np.ndarray, step
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _victims_world(step: int, cells: np.ndarray, xs: np.ndarray, ys: np.ndarray,
+def _victims_world(w: int, cells: np.ndarray, xs: np.ndarray, ys: np.ndarray,
                    victims: np.ndarray, health: np.ndarray, model: np.ndarray,
                    masks: np.ndarray, records: tuple, found: np.ndarray, frozen: np.ndarray,
-                   freeze: bool, bonus: np.ndarray) -> None:
-    """Eq. 5-6 on a world's victims in place (:func:`saropt.world.victims.health_step`, its
-    IEEE operations in its order; ``model`` = alpha, beta, gamma, critical; the ``frozen``
-    keep theirs), then V and V_i (:meth:`saropt.env.batch.BatchWorld._perceive`): a victim
-    is in robot i's field when its offset ``(dx, dy)`` from the robot is one of robot i's
-    stencil (``masks`` ``(N, 2H + 1, 2H + 1)``); ``records`` = (seen_cell, seen_health,
-    seen_step, known, visited) ``(N, V)``; ``found``, ``frozen`` ``(V,)``; ``bonus``
-    ``(N,)`` (zeros on entry): the victims found alive for the first time at the robot's cell."""
+                   freeze: bool, bonus: np.ndarray, step: int, here: np.ndarray) -> None:
+    """Eq. 5-6 on world ``w``'s victims in place (:func:`saropt.world.victims.health_step`,
+    its IEEE operations in its order; ``model`` = alpha, beta, gamma, critical; the
+    ``frozen`` keep theirs), then V and V_i (:meth:`saropt.env.batch.BatchWorld._perceive`):
+    a victim is in robot i's field when its offset ``(dx, dy)`` from the robot is one of
+    robot i's stencil (``masks`` ``(N, 2H + 1, 2H + 1)``); ``records`` = (seen_cell,
+    seen_health, seen_step, known, visited) ``(B, N, V)``; ``found``, ``frozen`` ``(B, V)``;
+    ``bonus`` ``(B, N)`` (zeros on entry): the victims found alive for the first time at
+    the robot's cell; ``here`` ``(2, N)`` scratch (the robots' x and y)."""
     alpha, beta, gamma, critical = model[0], model[1], model[2], model[3]
-    for v in range(health.shape[0]):
-        if not frozen[v]:
-            h = health[v]
+    nv = health.shape[1]
+    for v in range(nv):
+        if not frozen[w, v]:
+            h = health[w, v]
             dh = -alpha if h >= critical else h * beta - gamma
             dh = dh + h
-            health[v] = dh if dh >= 0.0 else 0.0
+            health[w, v] = dh if dh >= 0.0 else 0.0
     seen_cell, seen_health, seen_step, known, visited = records
-    n, nv = known.shape
+    n = cells.shape[1]
     width = masks.shape[1]
     half = width // 2
     flat = masks.reshape(-1)
+    for i in range(n):
+        here[0, i] = xs[cells[w, i]] - half
+        here[1, i] = ys[cells[w, i]] - half
     for v in range(nv):
-        c = victims[v]
+        c = victims[w, v]
         vx, vy = xs[c], ys[c]
         newly = False
         for i in range(n):
-            dx = vx - xs[cells[i]] + half
-            dy = vy - ys[cells[i]] + half
+            dx = vx - here[0, i]
+            dy = vy - here[1, i]
             if dx == half and dy == half:
-                visited[i, v] = True
-                newly = newly or not found[v]
+                visited[w, i, v] = True
+                newly = newly or not found[w, v]
             seen = (0 <= dx < width and 0 <= dy < width
                     and flat[_U((i * width + dx) * width + dy)])
             if seen:
-                seen_cell[i, v] = c
-                seen_health[i, v] = health[v]
-                seen_step[i, v] = step
-            known[i, v] = seen or visited[i, v]
+                seen_cell[w, i, v] = c
+                seen_health[w, i, v] = health[w, v]
+                seen_step[w, i, v] = step
+            known[w, i, v] = seen or visited[w, i, v]
         if newly:
-            found[v] = True
+            found[w, v] = True
             if freeze:
-                frozen[v] = True
-            if health[v] > 0:
+                frozen[w, v] = True
+            if health[w, v] > 0:
                 for i in range(n):
-                    if cells[i] == c:
-                        bonus[i] += 1
+                    if cells[w, i] == c:
+                        bonus[w, i] += 1
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -279,6 +284,7 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
     runs, starts, sigmas = stencils
     nv = health.shape[1]
     diff = np.empty(sigmas.shape[0])
+    here = np.empty((2, n), dtype=np.int64)
     cut = out.shape[0] == b
     legal = masks.shape[0] == b
     count = 0
@@ -297,9 +303,8 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
             row = rows[w]
             rows[w] = row + 1
             _walk_world(victims[w], free[w], options, steps, codes[w, row], health[w])
-            _victims_world(step[w], cells[w], xs, ys, victims[w], health[w], model, fields,
-                           (seen_cell[w], seen_health[w], seen_step[w], known[w], visited[w]),
-                           found[w], frozen[w], freeze, bonus[w])
+            _victims_world(w, cells, xs, ys, victims, health, model, fields, records, found,
+                           frozen, freeze, bonus, step[w], here)
             if when_found:
                 all_found = True
                 for v in range(nv):

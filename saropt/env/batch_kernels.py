@@ -87,8 +87,7 @@ def _scan_world(cells: np.ndarray, xs: np.ndarray, ys: np.ndarray, runs: np.ndar
                 b = own[c]
                 a = b * s
                 own[c] = a
-                if obstacles[c]:
-                    occupancy[c] = True
+                occupancy[c] |= obstacles[c]        # without a branch: W learns an obstacle
                 diff[m] = b - a
                 m += _U(1)
         gain[i] = diff[0] + pairwise_sum(diff, 1, np.int64(m) - 1)
@@ -100,18 +99,21 @@ def _walk_world(victims: np.ndarray, free: np.ndarray, options: np.ndarray, step
     """One step of a world's victims' walk in victim order, in place on ``victims`` and
     ``free`` (1: no obstacle and no victim; the sentinel 0): a living victim whose
     ``codes`` entry is not -1 takes ``steps[code + pattern]``, ``pattern`` the bits of
-    its free neighbours (``options`` ``(S + 1, 8)``, the sentinel where blocked)."""
+    its free neighbours (``options`` ``(S + 1, 8)``, the sentinel where blocked; read
+    flat and unsigned)."""
+    near = options.reshape(-1)
     for v in range(victims.shape[0]):
         code = codes[v]
         if code < 0 or health[v] == 0.0:
             continue
         old = victims[v]
+        at = _U(old * 8)
         pattern = 0
         for j in range(8):
-            pattern |= np.int64(free[options[old, j]]) << j
-        new = old + steps[code + pattern]
-        free[old] = 1
-        free[new] = 0
+            pattern |= np.int64(free[_U(near[at + _U(j)])]) << j
+        new = old + steps[_U(code + pattern)]
+        free[_U(old)] = 1
+        free[_U(new)] = 0
         victims[v] = new
 
 

@@ -344,7 +344,8 @@ def test_walk_codes_are_the_walks_go_and_q():
     table = batch_kernels.code_table(_THRESHOLDS)
     edges = np.arange(len(table)) / (len(table) - 1)
     second = np.concatenate([_THRESHOLDS, np.nextafter(_THRESHOLDS, 0.0),
-                             np.nextafter(_THRESHOLDS, 1.0), edges[:-1], np.nextafter(edges[1:], 0.0),
+                             np.nextafter(_THRESHOLDS, 1.0), edges[:-1],
+                             np.nextafter(edges[1:], 0.0),
                              [0.0, np.nextafter(1.0, 0.0)], rng.random(400)])
     n = len(second)
     draws = np.empty((3, 2, n, 2))

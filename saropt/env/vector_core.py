@@ -145,7 +145,8 @@ class VectorCore:
             out.illegal
 
     def _rewards(self, out) -> np.ndarray:
-        """``(B, N)``: the rewards of the step just done (:class:`saropt.env.config.RewardConfig`)."""
+        """``(B, N)``: the rewards of the step just done
+        (:class:`saropt.env.config.RewardConfig`)."""
         r = self._reward
         if self._own_scope:
             gain = out.gain

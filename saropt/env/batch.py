@@ -168,6 +168,8 @@ class BatchWorld:
         self.size = size = lx * ly
         s1 = size + 1
         self._field, sigma, self._count = _field_tables(self.sim)
+        self._fields = self._field.reshape(-1, self._field.shape[2])       # (N * S, K)
+        self._field_rows = (np.arange(n) * size)[None, :]                   # robot i's first row
         self._sigmas = np.tile(sigma, (b, 1)).reshape(-1)          # (B * N * K,)
         self._bordered, self._inside, self._inside_rows = _field_lookup(self.sim)
         self._robot_rows = np.arange(n)[None, :]
@@ -352,14 +354,14 @@ class BatchWorld:
         """Eq. 1-2 on C and C_i from the robots' cells; W learns the obstacles in the fields.
         Returns ``(B, N)`` the uncertainty each robot's scan removed from its own map."""
         size = self.size
-        field = self._field[self._robot_rows, self.cells]                # (B, N, K)
+        field = self._fields.take(self._field_rows + self.cells, axis=0)   # (B, N, K)
         sigma = self._sigmas
         g = (field + self._goff).reshape(-1)
         if self.track_global:
             np.multiply.at(self.global_z.reshape(-1), g, sigma)          # robot order
         own = (field + self._loff).reshape(-1)
         lz = self.local_z.reshape(-1)
-        before = lz[own]
+        before = lz.take(own)
         after = before * sigma
         lz[own] = after
         seen = g[self.obstacles.reshape(-1)[g]]
@@ -418,7 +420,7 @@ class BatchWorld:
         at = vc[movers]
         offset = world * s1
         old = at + offset
-        options = self._options[:, at] + offset                         # (9, m)
+        options = self._options.take(at, axis=1) + offset               # (9, m)
         free = self._free
         while True:
             pattern = _BITS @ free[options]
@@ -451,7 +453,7 @@ class BatchWorld:
         self._ranked += m
         mark[old] = rank
         np.maximum.at(mark, new, rank)
-        late = mark[options].max(axis=0) > rank
+        late = mark.take(options).max(axis=0) > rank
         if not late.any():
             return None
         # a late mover at or before each mover in its world: the movers are world-major,

@@ -73,7 +73,7 @@ class EgoWindow:
         ch, w, size = self.chan, self.width, self.size
         ww = w * w
         out = np.zeros((b, n, len(self.channels), ww), dtype=np.float32)
-        idx = self.index[robot_cells]                                   # (B, N, WW)
+        idx = self.index.take(robot_cells, axis=0)                      # (B, N, WW)
         if "uncertainty" in ch:
             out[:, :, ch["uncertainty"]] = self._gather(own_z, idx, robot_cells, padded, 0.0)
         if "obstacles" in ch:

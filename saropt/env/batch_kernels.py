@@ -251,6 +251,23 @@ def window_world(cells: np.ndarray, xs: np.ndarray, ys: np.ndarray, local_z: np.
             flat[at + radius * width + radius] = 1.0
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _own_rewards(gain: np.ndarray, bonus: np.ndarray, illegal: np.ndarray, weight: float,
+                 victim_bonus: float, penalty: float, rewards: np.ndarray) -> None:
+    """``rewards`` ``(B, N)`` of the own scope by the operations of
+    :class:`saropt.env.vector_core.VectorCore` in their order: the weighted gain, plus the
+    bonus term in every world if any world has a bonus, minus the penalty term."""
+    with_bonus = victim_bonus != 0.0 and bonus.any()
+    for w in range(gain.shape[0]):
+        for i in range(gain.shape[1]):
+            r = gain[w, i] if weight == 1.0 else weight * gain[w, i]
+            if with_bonus:
+                r = r + victim_bonus * bonus[w, i]
+            if penalty != 0.0:
+                r = r - penalty * illegal[w, i]
+            rewards[w, i] = r
+
+
 @njit(cache=True, error_model="numpy")
 def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tuple,
                stencils: tuple, track_global: bool, walkers: tuple, health: np.ndarray,
@@ -317,14 +334,6 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
         truncated[w] = step[w] >= max_steps and not all_found
         ended[w] = terminated[w] or truncated[w]
         count += ended[w]
-        if own_scope:
-            for i in range(n):
-                r = gain[w, i] if weight == 1.0 else weight * gain[w, i]
-                if victim_bonus != 0.0 and bonus[w, i] != 0:
-                    r = r + victim_bonus * bonus[w, i]
-                if penalty != 0.0:
-                    r = r - penalty * illegal[w, i]
-                rewards[w, i] = r
         if cut:
             window_world(cells[w], xs, ys, local_z[w], occupancy[w], known[w], seen_cell[w],
                          seen_health[w], chan, lx, ly, out[w])
@@ -332,6 +341,8 @@ def batch_step(moves: np.ndarray, cells: np.ndarray, geo: np.ndarray, maps: tupl
             for i in range(n):
                 for k in range(9):
                     masks[w, i, k] = 0 if obstacles[w, geo[cells[w, i], k]] else 1
+    if own_scope:
+        _own_rewards(gain, bonus, illegal, weight, victim_bonus, penalty, rewards)
     return count
 
 

@@ -217,9 +217,10 @@ class EnvCore:
         if not self._unit_weight:
             rewards = r.certainty_weight * rewards
         if result.newly_found and r.victim_bonus:
-            for d in result.detections:
-                if d.victim in result.newly_found and d.health > 0:
-                    rewards[d.robot] += r.victim_bonus
+            finders = [d.robot for d in result.detections
+                       if d.victim in result.newly_found and d.health > 0]
+            if finders:     # the bonus times each robot's count, as the vector envs add it
+                rewards = rewards + r.victim_bonus * np.bincount(finders, minlength=len(rewards))
         if self._penalty:
             rewards -= r.illegal_move_penalty * illegal
         nv = len(sim.victim_health)

@@ -19,7 +19,7 @@ from saropt.formulations.path_columns import RobotPaths
 from saropt.formulations.path_set import FIX_TOL, shared_cells
 from saropt.solvers.paths.frame import RobotFrame, ScanTable
 
-__all__ = ["best_responses", "keep_reaching", "response_bounds"]
+__all__ = ["ResponseBound", "best_responses", "keep_reaching", "response_bounds"]
 
 
 def keep_reaching(cols: RobotPaths, resp: np.ndarray, target: float) -> RobotPaths:
@@ -42,49 +42,87 @@ def response_bounds(columns: RobotPaths, other: RobotFrame, idx: np.ndarray | No
     gain after a scan from a neighbour (its reduction by P's footprint taken with
     the smallest factor any neighbour's scan leaves).  So for every pair,
     ``J(P, Q) <= a_i(P) + response_bounds(P)`` (plus the other robots' bounds).
+
+    The bound only falls as P scans more cells (``g_P`` only grows), so the bound of a
+    prefix bounds it for every completion of the prefix (:class:`ResponseBound`).
     """
-    fr_i, fr_j = columns.frame, other
     idx = np.arange(len(columns)) if idx is None else np.asarray(idx, dtype=int)
-    wi, wj, zq = shared_cells(fr_i, fr_j)
-    cand = np.flatnonzero(fr_j.free & (fr_j.box_bit >= 0))
-    sx, sy = divmod(fr_j.start, fr_j.width)
-    cx, cy = np.divmod(cand, fr_j.width)
-    dist = np.maximum(np.abs(cx - sx), np.abs(cy - sy))
-    by_dist = np.argsort(dist, kind="stable")  # in this order, the cells within k moves
-    h = fr_j.horizon                              # are a prefix
-    near = np.searchsorted(dist[by_dist], np.arange(1, h + 1), side="right")
-    stay = fr_j.grade_weight * (-fr_j.c1 + fr_j.c2 * fr_j.rho[fr_j.start])
-    base = [(fr_j.grade_weight * (fr_j.c2 * fr_j.lam ** k * fr_j.rho[cand] - fr_j.c1)
-             + fr_j.w2 * (fr_j.g0[cand] if k == 1 else fr_j.g1[cand]))[by_dist[:near[k - 1]]]
-            for k in range(1, h + 1)]
-    out = np.empty(len(idx))
-    if len(wi) == 0:
-        total = stay + sum(max(0.0, float(b.max())) if len(b) else 0.0 for b in base)
-        out[:] = total
-        return out
-    table = fr_j.scan_log[:, wj].toarray()  # (window, shared): log sigma_j(c -> q)
-    logs = table[cand]
-    first = (-np.expm1(logs)).T * zq[:, None]  # weight of q in a first scan from c, times z
-    nb = cand[:, None] + fr_j.moves[None, :]
-    low = np.ones_like(logs)
-    for k in range(8):
-        low = np.minimum(low, np.exp(table[nb[:, k]]))
-    later = first * low.T  # ... in a scan right after any neighbour's scan, at least
-    scan = ScanTable(fr_i, wi)
-    for lo in range(0, len(idx), chunk):
-        sel = idx[lo:lo + chunk]
-        g = scan.rows(columns.cells[sel, 1:])
-        red_first = fr_j.w2 * (g @ first[:, by_dist[:near[0]]])
-        red_later = fr_j.w2 * (g @ later)[:, by_dist[:near[-1]]]
-        acc = np.full(len(sel), stay)
-        for k in range(1, h + 1):
+    return ResponseBound(columns.frame, other)(columns.cells[idx], chunk)
+
+
+class ResponseBound:
+    """The response bound of :func:`response_bounds` of robot j (``other``) for paths of
+    robot i (frame ``frame``) given by their cells (:meth:`__call__`)."""
+
+    def __init__(self, frame: RobotFrame, other: RobotFrame) -> None:
+        fr_i, fr_j = frame, other
+        wi, wj, zq = shared_cells(fr_i, fr_j)
+        cand = np.flatnonzero(fr_j.free & (fr_j.box_bit >= 0))
+        sx, sy = divmod(fr_j.start, fr_j.width)
+        cx, cy = np.divmod(cand, fr_j.width)
+        dist = np.maximum(np.abs(cx - sx), np.abs(cy - sy))
+        by_dist = np.argsort(dist, kind="stable")  # in this order, the cells within k moves
+        h = fr_j.horizon                              # are a prefix
+        near = np.searchsorted(dist[by_dist], np.arange(1, h + 1), side="right")
+        self.stay = fr_j.grade_weight * (-fr_j.c1 + fr_j.c2 * fr_j.rho[fr_j.start])
+        base = [(fr_j.grade_weight * (fr_j.c2 * fr_j.lam ** k * fr_j.rho[cand] - fr_j.c1)
+                 + fr_j.w2 * (fr_j.g0[cand] if k == 1 else fr_j.g1[cand]))[by_dist[:near[k - 1]]]
+                for k in range(1, h + 1)]
+        self.h, self.near, self.base, self.w2 = h, near, base, fr_j.w2
+        self.shared = len(wi) > 0
+        if not self.shared:
+            self.total = self.stay + sum(max(0.0, float(b.max())) if len(b) else 0.0
+                                         for b in base)
+            return
+        table = fr_j.scan_log[:, wj].toarray()  # (window, shared): log sigma_j(c -> q)
+        logs = table[cand]
+        first = (-np.expm1(logs)).T * zq[:, None]  # weight of q in a first scan from c, times z
+        nb = cand[:, None] + fr_j.moves[None, :]
+        low = np.ones_like(logs)
+        for k in range(8):
+            low = np.minimum(low, np.exp(table[nb[:, k]]))
+        later = first * low.T  # ... in a scan right after any neighbour's scan, at least
+        # For k >= 2 only the cells that P's footprint can reduce and whose unreduced value
+        # beats every unreducible cell within k moves (and 0) can decide the k-th term.
+        later = later[:, by_dist]
+        touched = later.any(axis=0)
+        floors, cells_k = [], []
+        for k in range(2, h + 1):
             n_k = near[k - 1]
-            if not n_k:
-                continue
-            red = red_first if k == 1 else red_later[:, :n_k]
-            acc += np.maximum((base[k - 1][None, :] - red).max(axis=1), 0.0)
-        out[lo:lo + chunk] = acc
-    return out
+            b = base[k - 1]
+            free_best = b[:n_k][~touched[:n_k]]
+            floors.append(max(float(free_best.max()) if free_best.size else -np.inf, 0.0))
+            cells_k.append(np.flatnonzero(touched[:n_k] & (b[:n_k] > floors[-1])))
+        used = np.unique(np.concatenate(cells_k)) if cells_k else np.zeros(0, dtype=int)
+        self.later_used = np.ascontiguousarray(later[:, used])
+        self.at = [np.searchsorted(used, c) for c in cells_k]
+        self.first_near = first[:, by_dist[:near[0]]]
+        self.floors, self.cells_k = floors, cells_k
+        self.scan = ScanTable(fr_i, wi)
+
+    def __call__(self, cells: np.ndarray, chunk: int = 4096) -> np.ndarray:
+        """The bounds of the paths ``cells`` (window ids, p_0 first, -1 padded)."""
+        out = np.empty(len(cells))
+        if not self.shared:
+            out[:] = self.total
+            return out
+        h, near, base = self.h, self.near, self.base
+        for lo in range(0, len(cells), chunk):
+            g = self.scan.rows(cells[lo:lo + chunk, 1:])
+            red_first = self.w2 * (g @ self.first_near)
+            red_later = self.w2 * (g @ self.later_used)
+            acc = np.full(len(g), self.stay)
+            if near[0]:
+                acc += np.maximum((base[0][None, :] - red_first).max(axis=1), 0.0)
+            for k in range(2, h + 1):
+                c_k = self.cells_k[k - 2]
+                if c_k.size:
+                    term = (base[k - 1][c_k][None, :] - red_later[:, self.at[k - 2]]).max(axis=1)
+                    acc += np.maximum(term, self.floors[k - 2])
+                else:
+                    acc += self.floors[k - 2]
+            out[lo:lo + chunk] = acc
+        return out
 
 
 def best_responses(columns: RobotPaths, other: RobotPaths, w2: float,

@@ -18,9 +18,13 @@ response bounds of :mod:`~saropt.solvers.paths.fixing` read:
 - ``zobrist``: random 64-bit keys of the cells (a cell set's key is the XOR of its
   cells' keys);
 - ``ext[m, w]``: the prefix bound, the most a path with m moves ending at w can
-  still gain: for each later index j, ``max(0, max_c w1/G (c2 lam^j rho(c) - c1) +
-  w2 g_j(c))`` over the cells c within ``j - m`` moves of w (``g_1 = g0``, ``g_j = g1``
-  for j >= 2; a scan never adds more after other scans).
+  still gain.  With ``s_j(c) = w1/G (c2 lam^j rho(c) - c1) + w2 g_j(c)`` (``g_1 = g0``,
+  ``g_j = g1`` for j >= 2; a scan never adds more after other scans) the most index j
+  can add at cell c, ``ext`` is the best walk of the moves left (any number of them,
+  revisits allowed, which only loosens it): ``ext[H, w] = 0`` and ``ext[m, w] = max(0,
+  max_{w' one move from w} s_{m+1}(w') + ext[m+1, w'])`` over the free box cells w'.
+  It is at most the sum over j of the best ``s_j`` within ``j - m`` moves of w
+  (the per-index bound), since a walk's j-th cell is one of those.
 """
 
 from __future__ import annotations
@@ -103,19 +107,23 @@ def _sensor_tables(radius: float, eta: float, h: int) -> _SensorTables:
     return out
 
 
+_MOVES_AROUND = np.ones((3, 3), dtype=bool)
+_MOVES_AROUND[1, 1] = False  # the 8 moves (no staying: a path never revisits a cell)
+
+
 def _extension_bounds(h: int, width: int, ok: np.ndarray, rho: np.ndarray, g0: np.ndarray,
                       g1: np.ndarray, grade_weight: float, w2: float, c1: float, c2: float,
                       lam: float) -> np.ndarray:
-    """``ext[m, w]``: most a path with m moves ending at w can gain by further moves."""
+    """``ext[m, w]``: most a path with m moves ending at w can gain by further moves (the
+    best walk of the module docstring, by dynamic programming from the last index)."""
     shape = (width, width)
     ext = np.zeros((h + 1, width * width))
-    for j in range(1, h + 1):
+    for m in range(h - 1, -1, -1):
+        j = m + 1
         val = grade_weight * (c2 * lam ** j * rho - c1) + w2 * (g0 if j == 1 else g1)
-        cur = np.where(ok, val, -np.inf).reshape(shape)
-        for t in range(1, j + 1):  # max within t moves: t times the 3 x 3 max filter
-            cur = maximum_filter(cur, size=3, mode="constant", cval=-np.inf)
-            m = j - t
-            ext[m] += np.maximum(cur.ravel(), 0.0)
+        step = np.where(ok, val + ext[j], -np.inf).reshape(shape)
+        best = maximum_filter(step, footprint=_MOVES_AROUND, mode="constant", cval=-np.inf)
+        ext[m] = np.maximum(best.ravel(), 0.0)
     return ext
 
 

@@ -33,10 +33,11 @@ import numpy as np
 from saropt.formulations.path_columns import RobotPaths, columns_of, concat_columns
 from saropt.formulations.path_lagrange import reduced_cost_keep
 from saropt.formulations.path_master import build_master
-from saropt.formulations.path_set import fixing_threshold, joint_value
+from saropt.formulations.path_set import FIX_TOL, fixing_threshold, joint_value
 from saropt.solvers.paths.colgen import column_generation
-from saropt.solvers.paths.enumerate import enumerate_paths
-from saropt.solvers.paths.fixing import best_responses, keep_reaching, response_bounds
+from saropt.solvers.paths.enumerate import Prune, enumerate_paths
+from saropt.solvers.paths.fixing import (ResponseBound, best_responses, keep_reaching,
+                                        response_bounds)
 from saropt.solvers.paths.heuristics import best_response_ascent, coordinate_ascent, feasible_choice
 from saropt.solvers.paths.master import solve_master
 from saropt.solvers.paths.pairs import best_pair
@@ -44,7 +45,14 @@ from saropt.solvers.paths.pairs import best_pair
 if TYPE_CHECKING:
     from saropt.solvers.paths.search import PathsSearch
 
-__all__ = ["Group"]
+__all__ = ["LEAD_AFTER", "PRUNE_PAYS", "Group"]
+
+#: Prefixes of the first robot's fixing enumeration past which :meth:`Group.lead_ascent`
+#: runs first (a better incumbent raises every robot's fixing threshold).
+LEAD_AFTER = 1 << 16
+#: The share of the prefixes the response test of :meth:`Group.response_pruner` must drop
+#: at a level for the next level to be tested.
+PRUNE_PAYS = 0.1
 
 
 class Group:
@@ -162,22 +170,55 @@ class Group:
         self.ascend(cand, ([0] * k, [1] * k))
         if not s.options.advanced.best_responses:
             return
-        rule = s.frames[g[0]].rule
-        tops_start = list(s.paths)
-        for i in g:  # (a pool cut short by its budget may be empty)
-            if len(s.pools[i]):
-                tops_start[i] = s.pools[i].path(0)
+        tops_start = self.tops_start()
         current = list(s.paths)
+        self.respond([(current, list(g)), (current, list(g)[::-1]),
+                      (tops_start, list(g)), (tops_start, list(g)[::-1])])
+
+    def tops_start(self) -> list[np.ndarray]:
+        """The current paths with every robot of the group on its best path."""
+        s = self.search
+        start = list(s.paths)
+        for i in self.robots:  # (a pool cut short by its budget may be empty)
+            if len(s.pools[i]):
+                start[i] = s.pools[i].path(0)
+        return start
+
+    def respond(self, runs) -> None:
+        """Best-response ascent from each feasible ``(start paths, robot order)`` of ``runs``;
+        the results are adopted when better."""
+        s, g = self.search, self.robots
+        rule = s.frames[g[0]].rule
         memo: dict = {}
-        for start, order in ((current, list(g)), (current, list(g)[::-1]),
-                             (tops_start, list(g)), (tops_start, list(g)[::-1])):
+        for start, order in runs:
             starts = [columns_of(s.frames[i], [start[i]]) for i in g]
-            if not feasible_choice(starts, [0] * k):
+            if not feasible_choice(starts, [0] * len(g)):
                 continue
             trial, used = best_response_ascent(s.problem, order, list(start), rule, s.frames,
                                                clock=s.clock, memo=memo)
             s.work["prefixes"] += used
             self.adopt_paths(trial)
+
+    def lead_ascent(self) -> bool:
+        """When the robots' best paths claim a victim twice (so that the best-path start of
+        :meth:`improve_incumbent` is not feasible): best-response ascent from each robot's
+        best path with the others standing still, the others responding first (a robot's
+        best path with the best response to it).  Returns whether the value improved."""
+        s, g = self.search, self.robots
+        if not s.options.advanced.best_responses:
+            return False
+        tops = self.tops_start()
+        if feasible_choice([columns_of(s.frames[i], [tops[i]]) for i in g], [0] * len(g)):
+            return False
+        before = self.value
+        runs = []
+        for lead in g:
+            if len(s.pools[lead]):
+                start = [p[:1] for p in s.paths]
+                start[lead] = tops[lead]
+                runs.append((start, [i for i in g if i != lead] + [lead]))
+        self.respond(runs)
+        return self.value > before
 
     def take_best_path(self) -> dict:
         """A lone robot: its best path, and its enumeration's bound."""
@@ -194,47 +235,128 @@ class Group:
     def enumerate_columns(self) -> bool:
         """The columns of each robot that can still beat ``known + tau``: enumerated past the
         fixing test, then cut by the response bounds (unless the dual stage will bound the
-        group).  Sets ``cols`` and ``floor``; False when the wall clock stopped it."""
+        group).  Sets ``cols`` and ``floor``; False when the wall clock stopped it.
+
+        Two robots: one robot after the other, each cut as soon as it is enumerated; a
+        solution beating the target takes every robot's column among those kept, so a
+        completely enumerated robot's best kept value replaces its max a_i in the fixing
+        test of the robots after it, and then (again) of those before it."""
         s, g = self.search, self.robots
         target = self.known + s.tau
         tops = [s.top[i] for i in g]
-        cols, cut_bounds = [], [target]
+        cols, cut_bounds, found = [], [target], []
+        seq = len(g) == 2
+        bounds_start = s.work["response_bounds"]
         for pos, i in enumerate(g):
             if s.work.expired():
                 return False
-            thr = fixing_threshold(tops, pos, target, 0.0)
-            cols.append(enumerate_paths(s.problem, i, threshold=thr, max_nodes=s.budgets.prefixes,
-                                        frame=s.frames[i], clock=s.clock))
-            s.work["prefixes"] += cols[-1].nodes
+            # (a robot before it kept no column: nothing beats the target, none is needed)
+            thr = fixing_threshold(tops, pos, target, 0.0) if np.isfinite(tops).all() else np.inf
+            budget = s.budgets.prefixes
+            prune = self.response_pruner(pos, target, bounds_start) if seq else None
+            if pos == 0 and budget > LEAD_AFTER:  # many prefixes: a better target pays first
+                cols.append(enumerate_paths(s.problem, i, threshold=thr, max_nodes=LEAD_AFTER,
+                                            frame=s.frames[i], clock=s.clock, prune=prune))
+                s.work["prefixes"] += cols[-1].nodes
+                if cols[-1].complete:
+                    budget = None
+                else:
+                    cols.pop()
+                    if self.lead_ascent():
+                        self.report("ascent")
+                        self.known = self.value
+                        target = cut_bounds[0] = self.known + s.tau
+                        thr = fixing_threshold(tops, pos, target, 0.0)
+                        prune = self.response_pruner(pos, target, bounds_start) if seq else None
+            if budget is not None:
+                cols.append(enumerate_paths(s.problem, i, threshold=thr, max_nodes=budget,
+                                            frame=s.frames[i], clock=s.clock, prune=prune))
+                s.work["prefixes"] += cols[-1].nodes
+            found.append(len(cols[-1]))
             if not cols[-1].complete:
                 cut_bounds.append(cols[-1].unexplored_bound + sum(tops) - tops[pos])
-        self.info.update(enumerated=[len(c) for c in cols])
+            elif seq:
+                cols[-1] = self.cut_column_set(cols[-1], pos, target, bounds_start)
+                tops[pos] = float(cols[-1].value[0]) if len(cols[-1]) else -np.inf
+        self.info.update(enumerated=found)
         self.cols = cols
-        if not self.dual_applies():
+        if seq:
+            for pos, c in enumerate(cols):
+                if not c.complete:  # (a budget-cut enumeration is cut here, as below)
+                    cols[pos] = self.cut_column_set(c, pos, target, bounds_start)
+            self.refilter(tops, target)
+        elif not self.dual_applies():
             self.cut_by_response_bounds(target)
         self.info.update(columns=[len(c) for c in self.cols])
         self.floor = max(cut_bounds)
         return True
 
+    def refilter(self, tops: list[float], target: float) -> None:
+        """Drop the columns below the fixing test with ``tops`` (each robot's best value
+        left, max a_i where its enumeration was cut short) until none is dropped."""
+        while True:
+            changed = False
+            for pos, c in enumerate(self.cols):
+                keep = np.flatnonzero(c.value >= fixing_threshold(tops, pos, target, 0.0))
+                if len(keep) < len(c):
+                    self.cols[pos] = c.subset(keep)
+                    if c.complete:
+                        tops[pos] = float(c.value[keep[0]]) if len(keep) else -np.inf
+                    changed = True
+            if not changed or not np.isfinite(tops).all():
+                return
+
+    def response_pruner(self, pos: int, target: float, bounds_start: int) -> Prune:
+        """The enumeration's test (:func:`~saropt.solvers.paths.enumerate.enumerate_paths`'s
+        ``prune``) of robot ``g[pos]`` in a two-robot group: a prefix is extended when its
+        prefix bound plus the other robot's response bound to it reaches ``target`` (the
+        response bound of a prefix bounds every completion's, so a prefix dropped has no
+        completion :meth:`cut_column_set` keeps; with twice its slack, rounding never drops
+        one it keeps).  Past the response-bound budget every prefix is extended; a level
+        after one where the test dropped under :data:`PRUNE_PAYS` of the prefixes is
+        extended untested (the next is tested again)."""
+        s, g = self.search, self.robots
+        bound = ResponseBound(s.frames[g[pos]], s.frames[g[1 - pos]])
+        goal = target - 2.0 * FIX_TOL * (1.0 + abs(target))
+        skip = [False]
+
+        def prune(reach: np.ndarray, cells: np.ndarray) -> np.ndarray:
+            n = len(cells)
+            if skip[0] or s.work["response_bounds"] - bounds_start + n > s.budgets.response_bounds:
+                skip[0] = False
+                return np.ones(n, dtype=bool)
+            s.work["response_bounds"] += n
+            keep = reach + bound(cells) >= goal
+            skip[0] = n - int(keep.sum()) < PRUNE_PAYS * n
+            return keep
+
+        return prune
+
+    def cut_column_set(self, cols: RobotPaths, pos: int, target: float,
+                       bounds_start: int) -> RobotPaths:
+        """The columns of robot ``g[pos]`` whose response bounds (:meth:`cut_by_response_bounds`)
+        reach ``target``; ``bounds_start``: the response bounds counted before the group's."""
+        s, g = self.search, self.robots
+        n = len(cols)
+        if not n:
+            return cols
+        resp = np.zeros(n)
+        for j in g:
+            if j == g[pos]:
+                continue
+            if s.work["response_bounds"] - bounds_start + n <= s.budgets.response_bounds:
+                resp += response_bounds(cols, s.frames[j])
+                s.work["response_bounds"] += n
+            else:
+                resp += s.top[j]
+        return keep_reaching(cols, resp, target)
+
     def cut_by_response_bounds(self, target: float) -> None:
         """J <= a_i(P) + sum_{j != i} (robot j's best response to P): drop the columns whose
         bound is below ``target`` (past the budget, j's best response counts as max a_j)."""
-        s, g = self.search, self.robots
-        bounds_start = s.work["response_bounds"]
-        for pos in range(len(g)):
-            n = len(self.cols[pos])
-            if not n:
-                continue
-            resp = np.zeros(n)
-            for j in g:
-                if j == g[pos]:
-                    continue
-                if s.work["response_bounds"] - bounds_start + n <= s.budgets.response_bounds:
-                    resp += response_bounds(self.cols[pos], s.frames[j])
-                    s.work["response_bounds"] += n
-                else:
-                    resp += s.top[j]
-            self.cols[pos] = keep_reaching(self.cols[pos], resp, target)
+        bounds_start = self.search.work["response_bounds"]
+        for pos in range(len(self.robots)):
+            self.cols[pos] = self.cut_column_set(self.cols[pos], pos, target, bounds_start)
 
     # ------------------------------------------------------------------ 3. bounding stages
     def dual_applies(self) -> bool:

@@ -92,7 +92,8 @@ def best_response_ascent(problem: SupervisorProblem, group: Sequence[int], paths
     generated (it stops early once ``clock.out_of_time()``).  ``memo`` (a dict the
     caller keeps across calls on one problem and group) holds the frames and enumerations
     done, keyed by the robot and the others' paths, with the value they start at: one is
-    done again only when a later call needs the paths below that value.
+    done again only when a later call needs the paths below that value and it found fewer
+    than ``keep`` (with ``keep`` found, the ``keep`` best are the same at any lower value).
     """
     paths = [np.asarray(p, dtype=int).reshape(-1, 2) for p in paths]
     nodes = 0
@@ -109,7 +110,8 @@ def best_response_ascent(problem: SupervisorProblem, group: Sequence[int], paths
             sub, fr, found, floor = memo[key]
             now = float(columns_of(fr, [paths[k]]).value[0])
             need = now - 1e-12 * (1.0 + abs(now))  # only paths above ``now`` are looked at
-            if need < floor:
+            if need < floor and not (found is not None and found.complete and len(found) >= keep):
+                # (``keep`` paths above ``floor``: a lower threshold finds the same best ones)
                 found = enumerate_paths(sub, k, threshold=need, keep_top=keep, frame=fr)
                 memo[key] = (sub, fr, found, need)
                 nodes += found.nodes

@@ -1,4 +1,4 @@
-"""The bounds the two-robot fixing relies on, against brute force on tiny instances.
+"""The bounds the fixing relies on and the lead ascent, against brute force on tiny instances.
 
 Every simple path of a robot comes from :func:`conftest.simple_paths` (plain recursion,
 independent of the enumeration); values from :func:`~saropt.formulations.path_columns.columns_of`.
@@ -13,12 +13,11 @@ from test_paths import INSTANCES, brute, tiny
 
 from saropt.formulations.path_claims import claim_rule
 from saropt.formulations.path_columns import columns_of
-from saropt.formulations.path_set import FIX_TOL, joint_value
+from saropt.formulations.path_set import joint_value
 from saropt.registry import make_solver
 from saropt.solvers.base import SolveStatus
 from saropt.solvers.paths import group
-from saropt.solvers.paths.enumerate import enumerate_paths
-from saropt.solvers.paths.fixing import ResponseBound, keep_reaching, response_bounds
+from saropt.solvers.paths.fixing import ResponseBound, response_bounds
 from saropt.solvers.paths.frame import robot_frame
 
 pytestmark = pytest.mark.solver
@@ -62,30 +61,6 @@ def test_response_bound_falls_along_every_path_and_bounds_the_best_response(seed
             best = max(joint_value(problem, pair, [p, q] if i == 0 else [q, p])
                        for q in range(len(cols[j]))) - cols[i].value[p]
             assert full[p] >= best - 1e-12
-
-
-@pytest.mark.parametrize("seed", [s for s in INSTANCES if tiny(s).n_robots == 2][::2])
-def test_pruned_enumeration_keeps_what_the_response_cut_keeps(seed: int) -> None:
-    problem = tiny(seed)
-    rule = claim_rule(problem)
-    frames = [robot_frame(problem, i, rule) for i in range(2)]
-    best, _ = brute(seed)
-    for target in (best - 0.2, best - 0.02, best):
-        for i, j in ((0, 1), (1, 0)):
-            bound = ResponseBound(frames[i], frames[j])
-            goal = target - 2.0 * FIX_TOL * (1.0 + abs(target))
-
-            def prune(reach, cells):
-                return reach + bound(cells) >= goal
-
-            plain = enumerate_paths(problem, i, frame=frames[i])
-            pruned = enumerate_paths(problem, i, frame=frames[i], prune=prune)
-            want = keep_reaching(plain, response_bounds(plain, frames[j]), target)
-            got = keep_reaching(pruned, response_bounds(pruned, frames[j]), target)
-            assert len(pruned) <= len(plain)
-            np.testing.assert_array_equal(got.cells, want.cells)
-            # (a path's value may round differently when its level holds other prefixes)
-            np.testing.assert_allclose(got.value, want.value, rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("seed", INSTANCES[::2])

@@ -22,7 +22,6 @@ Work is counted in prefixes generated (``max_nodes``); the opt-in wall clock
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,12 +31,9 @@ from saropt.formulations.problem import SupervisorProblem
 from saropt.solvers.paths.frame import RobotFrame, robot_frame
 from saropt.solvers.paths.work import Clock
 
-__all__ = ["Prune", "enumerate_paths", "move_gains"]
+__all__ = ["enumerate_paths", "move_gains"]
 
 _CHUNK = 4096  # prefixes expanded at once (bounds the memory of the sensing products)
-
-#: A caller's test of the prefixes to extend (see :func:`enumerate_paths`).
-Prune = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 def _first_per_key(keys: np.ndarray, hashes: np.ndarray, grade: np.ndarray) -> np.ndarray:
@@ -159,8 +155,7 @@ def _expand(fr: RobotFrame, lev: _Level, moves: int) -> _Level:
 def enumerate_paths(problem: SupervisorProblem, robot: int, threshold: float = -np.inf,
                     keep_top: int | None = None, max_nodes: int | None = None,
                     frame: RobotFrame | None = None, dominance: bool = True,
-                    beam: int | None = None, clock: Clock | None = None,
-                    prune: Prune | None = None) -> RobotPaths:
+                    beam: int | None = None, clock: Clock | None = None) -> RobotPaths:
     """Robot ``robot``'s paths of stand-alone value >= ``threshold`` (see the module docstring),
     sorted by value, best first.
 
@@ -177,22 +172,15 @@ def enumerate_paths(problem: SupervisorProblem, robot: int, threshold: float = -
     False); with ``keep_top`` and no beam, a beam pass of width ``4 * keep_top``
     runs first and its ``keep_top``-th best value is the starting threshold (the
     best paths are found with far fewer prefixes).
-
-    ``prune(reach, cells)``: a caller's test of the prefixes about to be extended (their
-    value plus prefix bound, and their cells ``(n, moves + 1)``), the mask of those to
-    extend.  It is for a bound that only falls along a path (as the response bounds of
-    :mod:`~saropt.solvers.paths.fixing`): a prefix it drops has no completion the caller
-    keeps, and the result is the paths the caller's test would keep after the
-    enumeration (plus those it never tested: the kept paths are not tested).
     """
     fr = robot_frame(problem, robot) if frame is None else frame
     if not keep_top or beam is not None:
-        return _enumerate(fr, threshold, keep_top, max_nodes, dominance, beam, clock, prune)
-    probe = _enumerate(fr, threshold, None, None, dominance, 4 * keep_top, clock, prune)
+        return _enumerate(fr, threshold, keep_top, max_nodes, dominance, beam, clock)
+    probe = _enumerate(fr, threshold, None, None, dominance, 4 * keep_top, clock)
     if len(probe) >= keep_top:  # (slack: the same path may round differently via another prefix)
         v = float(probe.value[keep_top - 1])
         threshold = max(float(threshold), v - 1e-12 * (1.0 + abs(v)))
-    out = _enumerate(fr, threshold, keep_top, max_nodes, dominance, None, clock, prune)
+    out = _enumerate(fr, threshold, keep_top, max_nodes, dominance, None, clock)
     return RobotPaths(out.frame, out.cells, out.length, out.grade, out.gain, out.value,
                       out.claims, out.threshold, out.complete, out.unexplored_bound,
                       out.nodes + probe.nodes)
@@ -233,8 +221,7 @@ def _dominant(fr: RobotFrame, lev: _Level) -> _Level:
 
 
 def _enumerate(fr: RobotFrame, threshold: float, keep_top: int | None, max_nodes: int | None,
-               dominance: bool, beam: int | None, clock: Clock | None = None,
-               prune: Prune | None = None) -> RobotPaths:
+               dominance: bool, beam: int | None, clock: Clock | None = None) -> RobotPaths:
     """The level-by-level branch and bound of :func:`enumerate_paths`."""
     h = fr.horizon
     lev = _root(fr)
@@ -263,8 +250,6 @@ def _enumerate(fr: RobotFrame, threshold: float, keep_top: int | None, max_nodes
         if beam is not None and len(grow) > beam:
             grow = np.sort(grow[np.argsort(-reach[grow], kind="stable")[:beam]])
             complete = False
-        if prune is not None and grow.size:
-            grow = grow[prune(reach[grow], lev.cells[grow])]
         if not grow.size:
             break
         lev = lev.take(grow)

@@ -33,11 +33,10 @@ import numpy as np
 from saropt.formulations.path_columns import RobotPaths, columns_of, concat_columns
 from saropt.formulations.path_lagrange import reduced_cost_keep
 from saropt.formulations.path_master import build_master
-from saropt.formulations.path_set import FIX_TOL, fixing_threshold, joint_value
+from saropt.formulations.path_set import fixing_threshold, joint_value
 from saropt.solvers.paths.colgen import column_generation
-from saropt.solvers.paths.enumerate import Prune, enumerate_paths
-from saropt.solvers.paths.fixing import (ResponseBound, best_responses, keep_reaching,
-                                        response_bounds)
+from saropt.solvers.paths.enumerate import enumerate_paths
+from saropt.solvers.paths.fixing import best_responses, keep_reaching, response_bounds
 from saropt.solvers.paths.heuristics import best_response_ascent, coordinate_ascent, feasible_choice
 from saropt.solvers.paths.master import solve_master
 from saropt.solvers.paths.pairs import best_pair
@@ -45,14 +44,11 @@ from saropt.solvers.paths.pairs import best_pair
 if TYPE_CHECKING:
     from saropt.solvers.paths.search import PathsSearch
 
-__all__ = ["LEAD_AFTER", "PRUNE_PAYS", "Group"]
+__all__ = ["LEAD_AFTER", "Group"]
 
 #: Prefixes of the first robot's fixing enumeration past which :meth:`Group.lead_ascent`
 #: runs first (a better incumbent raises every robot's fixing threshold).
 LEAD_AFTER = 1 << 16
-#: The share of the prefixes the response test of :meth:`Group.response_pruner` must drop
-#: at a level for the next level to be tested.
-PRUNE_PAYS = 0.1
 
 
 class Group:
@@ -240,7 +236,9 @@ class Group:
         Two robots: one robot after the other, each cut as soon as it is enumerated; a
         solution beating the target takes every robot's column among those kept, so a
         completely enumerated robot's best kept value replaces its max a_i in the fixing
-        test of the robots after it, and then (again) of those before it."""
+        test of the robots after it, and then (again) of those before it.  When the first
+        robot's enumeration passes :data:`LEAD_AFTER` prefixes, :meth:`lead_ascent` runs
+        before it is done again (at the better incumbent's threshold)."""
         s, g = self.search, self.robots
         target = self.known + s.tau
         tops = [s.top[i] for i in g]
@@ -253,10 +251,9 @@ class Group:
             # (a robot before it kept no column: nothing beats the target, none is needed)
             thr = fixing_threshold(tops, pos, target, 0.0) if np.isfinite(tops).all() else np.inf
             budget = s.budgets.prefixes
-            prune = self.response_pruner(pos, target, bounds_start) if seq else None
             if pos == 0 and budget > LEAD_AFTER:  # many prefixes: a better target pays first
                 cols.append(enumerate_paths(s.problem, i, threshold=thr, max_nodes=LEAD_AFTER,
-                                            frame=s.frames[i], clock=s.clock, prune=prune))
+                                            frame=s.frames[i], clock=s.clock))
                 s.work["prefixes"] += cols[-1].nodes
                 if cols[-1].complete:
                     budget = None
@@ -267,10 +264,9 @@ class Group:
                         self.known = self.value
                         target = cut_bounds[0] = self.known + s.tau
                         thr = fixing_threshold(tops, pos, target, 0.0)
-                        prune = self.response_pruner(pos, target, bounds_start) if seq else None
             if budget is not None:
                 cols.append(enumerate_paths(s.problem, i, threshold=thr, max_nodes=budget,
-                                            frame=s.frames[i], clock=s.clock, prune=prune))
+                                            frame=s.frames[i], clock=s.clock))
                 s.work["prefixes"] += cols[-1].nodes
             found.append(len(cols[-1]))
             if not cols[-1].complete:
@@ -305,32 +301,6 @@ class Group:
                     changed = True
             if not changed or not np.isfinite(tops).all():
                 return
-
-    def response_pruner(self, pos: int, target: float, bounds_start: int) -> Prune:
-        """The enumeration's test (:func:`~saropt.solvers.paths.enumerate.enumerate_paths`'s
-        ``prune``) of robot ``g[pos]`` in a two-robot group: a prefix is extended when its
-        prefix bound plus the other robot's response bound to it reaches ``target`` (the
-        response bound of a prefix bounds every completion's, so a prefix dropped has no
-        completion :meth:`cut_column_set` keeps; with twice its slack, rounding never drops
-        one it keeps).  Past the response-bound budget every prefix is extended; a level
-        after one where the test dropped under :data:`PRUNE_PAYS` of the prefixes is
-        extended untested (the next is tested again)."""
-        s, g = self.search, self.robots
-        bound = ResponseBound(s.frames[g[pos]], s.frames[g[1 - pos]])
-        goal = target - 2.0 * FIX_TOL * (1.0 + abs(target))
-        skip = [False]
-
-        def prune(reach: np.ndarray, cells: np.ndarray) -> np.ndarray:
-            n = len(cells)
-            if skip[0] or s.work["response_bounds"] - bounds_start + n > s.budgets.response_bounds:
-                skip[0] = False
-                return np.ones(n, dtype=bool)
-            s.work["response_bounds"] += n
-            keep = reach + bound(cells) >= goal
-            skip[0] = n - int(keep.sum()) < PRUNE_PAYS * n
-            return keep
-
-        return prune
 
     def cut_column_set(self, cols: RobotPaths, pos: int, target: float,
                        bounds_start: int) -> RobotPaths:

@@ -125,10 +125,10 @@ def joined_stencils(sim: Simulation) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 def stencil_rows(offsets: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The joined stencils (``offsets`` ``(2, K)``, robot i's from ``starts[i]``) as runs of
-    cells along y for :func:`saropt.env.kernels.scan_rows` (and :func:`saropt.env.kernels.scan_runs`): ``(4, R)`` (dx, the first dy,
-    the length, the index of the run's first cell) in stencil order, and robot i's runs
-    from ``starts[i]``: a new run wherever dx changes, dy does not step by 1, or a robot's
-    stencil starts."""
+    cells along y for :func:`saropt.env.kernels.scan_rows` (and the vector envs' scans in
+    :mod:`saropt.env.batch_kernels`): ``(4, R)`` (dx, the first dy, the length, the index
+    of the run's first cell) in stencil order, and robot i's runs from ``starts[i]``: a
+    new run wherever dx changes, dy does not step by 1, or a robot's stencil starts."""
     dx, dy = offsets
     k = np.arange(offsets.shape[1])
     new = np.ones(len(k), dtype=bool)
@@ -150,8 +150,8 @@ class BatchWorld:
     ``seen_step`` ``(B, N, V)``.  Worlds are independent; a world's arrays change only
     through :meth:`step_all` and :meth:`reset_worlds`.  ``track_global=False`` leaves C
     (``global_z``) at step 0 of each episode: nothing but the team reward reads it, and the
-    scans then skip it.  ``kernels``: the module :mod:`saropt.env.kernels` to step with
-    (the same numbers; None: numpy).
+    scans then skip it.  ``kernels``: the module :mod:`saropt.env.kernels` (numba loaded;
+    None: numpy): step with :mod:`saropt.env.batch_kernels` (the same numbers).
     """
 
     def __init__(self, scenario: Scenario, n_worlds: int, track_global: bool = True,
@@ -168,6 +168,8 @@ class BatchWorld:
         self.size = size = lx * ly
         s1 = size + 1
         self._field, sigma, self._count = _field_tables(self.sim)
+        self._fields = self._field.reshape(-1, self._field.shape[2])       # (N * S, K)
+        self._field_rows = (np.arange(n) * size)[None, :]                   # robot i's first row
         self._sigmas = np.tile(sigma, (b, 1)).reshape(-1)          # (B * N * K,)
         self._bordered, self._inside, self._inside_rows = _field_lookup(self.sim)
         self._robot_rows = np.arange(n)[None, :]
@@ -212,17 +214,40 @@ class BatchWorld:
         self._go = np.zeros((b, self._block, v), dtype=bool)
         self._aligned: int | None = self._block   # the place in the block, if the same in every world
         self.seeds = np.zeros(b, dtype=np.int64)
-        self.kernels = kernels
+        self.kernels = None
         if kernels is not None:
-            self._walk_options = np.ascontiguousarray(np.roll(self._geo, -1, axis=1))
-            self._walk_steps = self._walk_step.astype(np.int64)
-            self._model = np.array(self._health_model)
-            offsets, sigmas, starts = joined_stencils(self.sim)
-            self._stencils = (*stencil_rows(offsets, starts), sigmas)
-            span = (len(self._inside) // n - 1) // 2
-            self._lookup = (self._bordered, self._inside, span, 2 * span + 1, lx, ly)
-            self._no_windows = np.zeros((0, 1, 1, 1, 1), dtype=np.float32)
-            self._no_chan = np.full(5, -1, dtype=np.int64)
+            from saropt.env import batch_kernels
+            self.kernels = batch_kernels
+            self._compiled_tables()
+
+    def _compiled_tables(self) -> None:
+        """The tables of :func:`saropt.env.batch_kernels.batch_step`."""
+        b, n, v = self.b, self.n, self.v
+        lx, ly = self.shape
+        cells = np.arange(self.size + 1)
+        self._xs, self._ys = cells // ly, cells % ly
+        self._walk_options = np.ascontiguousarray(np.roll(self._geo, -1, axis=1)[:, :8])
+        self._walk_steps = self._walk_step.astype(np.int32)
+        self._codes = np.full((b, self._block, v), -1, dtype=np.int32)
+        self._code_table = self.kernels.code_table(_THRESHOLDS)
+        self._model = np.array(self._health_model)
+        offsets, sigmas, starts = joined_stencils(self.sim)
+        self._stencils = (*stencil_rows(offsets, starts), sigmas)
+        half = int(np.abs(offsets).max()) if offsets.size else 0
+        masks = np.zeros((n, 2 * half + 1, 2 * half + 1), dtype=bool)
+        for i in range(n):                       # once per robot, at construction
+            part = offsets[:, starts[i]:starts[i + 1]]
+            masks[i, part[0] + half, part[1] + half] = True
+        self._lookup = (self._xs, self._ys, masks, lx, ly)
+        self._no_windows = np.zeros((0, 1, 1, 1, 1), dtype=np.float32)
+        self._no_chan = np.full(5, -1, dtype=np.int64)
+        self._no_masks = np.zeros((0, 1, 9), dtype=np.int8)
+        self._ends = (1.0, 0.0, 0.0, False, False, 1)
+        self._maps = (self.obstacles, self.global_z, self.local_z, self.occupancy)
+        self._walkers = (self.victim_cells, self._free.reshape(b, -1), self._walk_options,
+                         self._walk_steps, self._codes, self._drawn)
+        self._records = (self.seen_cell, self.seen_health, self.seen_step, self.known,
+                         self.visited)
 
     # ------------------------------------------------------------------ worlds at step 0
     def reset_worlds(self, worlds, seeds) -> None:
@@ -294,46 +319,49 @@ class BatchWorld:
         return StepArrays(illegal, gain, bonus)
 
     def _step_compiled(self, moves: np.ndarray, windows: tuple | None) -> StepArrays:
-        """:meth:`step_all` by :func:`saropt.env.kernels.batch_step` (the walk's numbers drawn
-        here, as :meth:`_walk` draws them)."""
-        self.step += 1
+        """:meth:`step_all` by :meth:`step_compiled` (no rewards)."""
+        out, *_ = self.step_compiled(moves, self._ends,
+                                     *((self._no_chan, self._no_windows) if windows is None
+                                       else windows))
+        return out
+
+    def step_compiled(self, moves: np.ndarray, ends: tuple, chan: np.ndarray, out: np.ndarray,
+                      masks: np.ndarray | None = None
+                      ) -> tuple[StepArrays, np.ndarray, np.ndarray, int]:
+        """:meth:`step_all` by :func:`saropt.env.batch_kernels.batch_step` (the walk's numbers
+        drawn here, as :meth:`_walk` draws them), with the rewards and the ends of the
+        episodes of ``ends`` (see there), the windows into ``out`` (``chan`` their
+        channels; an empty first axis: none) and :meth:`legal_moves` after the step into
+        ``masks`` ``(B, N, 9)`` int8 (None: none).  Returns ``(arrays, rewards (B, N),
+        flags (3, B) terminated, truncated and ended, how many ended)``."""
         if self.v:
             self._draw()
         b, n = self.b, self.n
-        cells, illegal = np.empty((b, n), dtype=self.cells.dtype), np.empty((b, n), dtype=bool)
-        gain, bonus = np.empty((b, n)), np.zeros((b, n), dtype=np.int64)
-        health = np.empty_like(self.health)
-        self.kernels.batch_step(
-            np.ascontiguousarray(moves, dtype=np.int64), self.cells, self._geo,
-            (self.obstacles, self.global_z, self.local_z, self.occupancy), self._stencils,
-            self.track_global,
-            (self.victim_cells, self._free, self._walk_options, self._walk_steps, self._go,
-             self._draws, self._drawn, _THRESHOLDS),
-            self.health, self._model, self._frozen, self._freeze,
-            (self.seen_cell, self.seen_health, self.seen_step, self.known, self.visited),
-            self.found, self.step, self._lookup, cells, illegal, gain, bonus, health,
-            *((self._no_chan, self._no_windows) if windows is None else windows))
-        if self.v:
-            self._drawn += 1
-            if self._aligned is not None:
-                self._aligned += 1
-        self.cells = cells
-        if self.v:
-            self.health = health
-        return StepArrays(illegal, gain, bonus)
+        illegal, gain = np.empty((b, n), dtype=bool), np.empty((b, n))
+        bonus, rewards = np.zeros((b, n), dtype=np.int64), np.empty((b, n))
+        flags = np.empty((3, b), dtype=bool)
+        count = self.kernels.batch_step(
+            moves, self.cells, self._geo, self._maps, self._stencils, self.track_global,
+            self._walkers, self.health, self._model, self._frozen, self._freeze,
+            self._records, self.found, self.step, self._lookup, ends,
+            (illegal, gain, bonus, rewards, flags[0], flags[1], flags[2]), chan, out,
+            self._no_masks if masks is None else masks)
+        if self.v and self._aligned is not None:
+            self._aligned += 1
+        return StepArrays(illegal, gain, bonus), rewards, flags, count
 
     def _scan(self) -> np.ndarray:
         """Eq. 1-2 on C and C_i from the robots' cells; W learns the obstacles in the fields.
         Returns ``(B, N)`` the uncertainty each robot's scan removed from its own map."""
         size = self.size
-        field = self._field[self._robot_rows, self.cells]                # (B, N, K)
+        field = self._fields.take(self._field_rows + self.cells, axis=0)   # (B, N, K)
         sigma = self._sigmas
         g = (field + self._goff).reshape(-1)
         if self.track_global:
             np.multiply.at(self.global_z.reshape(-1), g, sigma)          # robot order
         own = (field + self._loff).reshape(-1)
         lz = self.local_z.reshape(-1)
-        before = lz[own]
+        before = lz.take(own)
         after = before * sigma
         lz[own] = after
         seen = g[self.obstacles.reshape(-1)[g]]
@@ -358,7 +386,10 @@ class BatchWorld:
         draws = self._draws
         for w in due:
             self._rngs[w].random(out=draws[w])              # rng.random((block, V, 2)), in place
-        if len(due) == self.b:
+        if self.kernels is not None:
+            self.kernels.walk_codes(draws, self._stay, _THRESHOLDS, self._code_table,
+                                    self._codes, np.array(due, dtype=np.int64))
+        elif len(due) == self.b:
             np.greater_equal(draws[..., 0], self._stay, out=self._go)
         else:
             self._go[due] = draws[due, ..., 0] >= self._stay
@@ -389,7 +420,7 @@ class BatchWorld:
         at = vc[movers]
         offset = world * s1
         old = at + offset
-        options = self._options[:, at] + offset                         # (9, m)
+        options = self._options.take(at, axis=1) + offset               # (9, m)
         free = self._free
         while True:
             pattern = _BITS @ free[options]
@@ -422,12 +453,12 @@ class BatchWorld:
         self._ranked += m
         mark[old] = rank
         np.maximum.at(mark, new, rank)
-        late = mark[options].max(axis=0) > rank
+        late = mark.take(options).max(axis=0) > rank
         if not late.any():
             return None
-        seen = np.cumsum(late)
-        start = np.searchsorted(world, world)               # each mover's world's first mover
-        return (seen - seen[start] + late[start]) > 0
+        # a late mover at or before each mover in its world: the movers are world-major,
+        # so the largest world of a late mover so far is the mover's own exactly then
+        return np.maximum.accumulate(np.where(late, world, -1)) == world
 
     def _perceive(self) -> np.ndarray:
         """V and V_i from the fields (distance <= r_p, as the stencil), detections at shared

@@ -30,7 +30,8 @@ class VectorCore:
     - :meth:`reset` ``(seed)``: every world at step 0; world b from seed ``seed + b``
       (an int), ``seed[b]`` (a sequence), or, for None, the next seed of its own
       :class:`saropt.env.core.EpisodeSeeds` (the first: the scenario's seed + b).
-    - :meth:`step` ``(moves)``: ``moves`` ``(B, N)`` ints in 0..8.  Next-step autoreset: a
+    - :meth:`step` ``(moves, masks=True)``: ``moves`` ``(B, N)`` ints in 0..8 (``masks``:
+      the kernels also make the next :meth:`action_masks`, if configured).  Next-step autoreset: a
       world whose episode ended at the previous step is reset instead (its moves are
       ignored; its next seed from its EpisodeSeeds, as ``reset()`` of a single env),
       with rewards 0, not terminated, not truncated.  Returns ``(obs, rewards,
@@ -71,6 +72,11 @@ class VectorCore:
         r = self.config.reward
         self._reward = r
         self._own_scope = r.certainty_scope == "own"
+        self._ends = (float(r.certainty_weight), float(r.victim_bonus),
+                      float(r.illegal_move_penalty), self._own_scope,
+                      bool(self.config.terminate_when_all_found), int(self.max_steps))
+        self._ended = 0                   # how many worlds' episodes ended at the last step
+        self._masks_now: np.ndarray | None = None    # the legal moves the kernels' step made
 
     # ------------------------------------------------------------------ episodes
     def reset(self, seed: int | list[int] | None = None) -> np.ndarray:
@@ -85,7 +91,9 @@ class VectorCore:
                 raise InputError(f"reset: {len(seed)} seeds for {self.b} worlds")
             seeds = [s.next(None if x is None else int(x)) for s, x in zip(self._seeds, seed)]
         self.world.reset_worlds(np.arange(self.b), seeds)
-        self.ended[:] = False
+        self.ended = np.zeros(self.b, dtype=bool)
+        self._ended = 0
+        self._masks_now = None
         self._team = self._certainty()
         return self.observe()
 
@@ -94,14 +102,52 @@ class VectorCore:
         size = self.world.size
         return size - self.world.global_z[:, :size].sum(axis=1)
 
-    def step(self, moves: np.ndarray):
-        world, r = self.world, self._reward
+    def step(self, moves: np.ndarray, masks: bool = True):
+        if self._kernels is not None:
+            return self._step_kernels(moves, masks and self.config.action_mask)
+        world = self.world
         again = self.ended.copy()
-        windows = None
-        if self.ego is not None and self._kernels is not None:     # cut in the step's kernel
-            obs = np.empty((self.b, self.n, *self.obs_shape), dtype=np.float32)
-            windows = (self._chan_index, obs)
-        out = world.step_all(moves, windows)
+        out = world.step_all(moves)
+        rewards = self._rewards(out)
+        terminated = self._terminated()
+        truncated = (world.step >= self.max_steps) & ~terminated
+        illegal = out.illegal
+        if again.any():
+            self._autoreset(np.flatnonzero(again), rewards, terminated, truncated, illegal, None)
+        self.ended = terminated | truncated
+        return self.observe(), rewards, terminated, truncated, illegal
+
+    def _step_kernels(self, moves: np.ndarray, legal: bool):
+        """:meth:`step` by :meth:`saropt.env.batch.BatchWorld.step_compiled`: the rewards of the
+        own scope, the ends of the episodes, the windows and (``legal``) the next
+        :meth:`action_masks` come with the step."""
+        world = self.world
+        before = self.ended
+        obs = (np.empty((self.b, self.n, *self.obs_shape), dtype=np.float32)
+               if self.ego is not None else world._no_windows)
+        masks = np.empty((self.b, self.n, 9), dtype=np.int8) if legal else None
+        out, rewards, flags, count = world.step_compiled(moves, self._ends, self._chan_index, obs,
+                                                         masks)
+        terminated, truncated, ended = flags
+        if not self._own_scope:
+            rewards = self._rewards(out)
+        if self._ended:
+            worlds = np.flatnonzero(before)
+            self._autoreset(worlds, rewards, terminated, truncated, out.illegal,
+                            obs if self.ego is not None else None)
+            ended[worlds] = False
+            count = int(np.count_nonzero(ended))
+            if masks is not None:
+                masks[worlds] = world.legal_moves()[worlds]
+        self.ended, self._ended = ended, count
+        self._masks_now = masks
+        return (obs if self.ego is not None else self.observe()), rewards, terminated, truncated, \
+            out.illegal
+
+    def _rewards(self, out) -> np.ndarray:
+        """``(B, N)``: the rewards of the step just done
+        (:class:`saropt.env.config.RewardConfig`)."""
+        r = self._reward
         if self._own_scope:
             gain = out.gain
         else:
@@ -113,22 +159,22 @@ class VectorCore:
             rewards = rewards + r.victim_bonus * out.bonus
         if r.illegal_move_penalty:
             rewards = rewards - r.illegal_move_penalty * out.illegal
-        terminated = self._terminated()
-        truncated = (world.step >= self.max_steps) & ~terminated
-        illegal = out.illegal
-        if again.any():
-            worlds = np.flatnonzero(again)
-            world.reset_worlds(worlds, [self._seeds[w].next(None) for w in worlds.tolist()])
-            if not self._own_scope:
-                self._team[worlds] = self._certainty()[worlds]
-            rewards[worlds] = 0.0
-            terminated[worlds] = truncated[worlds] = False
-            illegal[worlds] = False
-            if windows is not None:
-                self._cut(windows[1], worlds)
-        self.ended = terminated | truncated
-        obs = self.observe() if windows is None else windows[1]
-        return obs, rewards, terminated, truncated, illegal
+        return rewards
+
+    def _autoreset(self, worlds: np.ndarray, rewards: np.ndarray, terminated: np.ndarray,
+                   truncated: np.ndarray, illegal: np.ndarray, windows: np.ndarray | None) -> None:
+        """The worlds ``worlds`` (whose episode ended at the step before) at step 0 again,
+        with rewards 0, not terminated, not truncated, no illegal move; their windows
+        into ``windows`` (None: none)."""
+        world = self.world
+        world.reset_worlds(worlds, [self._seeds[w].next(None) for w in worlds.tolist()])
+        if not self._own_scope:
+            self._team[worlds] = self._certainty()[worlds]
+        rewards[worlds] = 0.0
+        terminated[worlds] = truncated[worlds] = False
+        illegal[worlds] = False
+        if windows is not None:
+            self._cut(windows, worlds)
 
     def _terminated(self) -> np.ndarray:
         world = self.world
@@ -138,9 +184,12 @@ class VectorCore:
 
     # ------------------------------------------------------------------ observations
     def action_masks(self) -> np.ndarray:
-        """``(B, N, 9)`` int8: 1 where a move is legal now."""
-        w = self.world
-        return w.legal_moves().view(np.int8)
+        """``(B, N, 9)`` int8: 1 where a move is legal now (a new array; the kernels' step
+        makes the first of them after a step)."""
+        masks, self._masks_now = self._masks_now, None
+        if masks is not None:
+            return masks
+        return self.world.legal_moves().view(np.int8)
 
     def observe(self) -> np.ndarray:
         """``(B, N, C, ...)`` float32: every robot's observation (a new array)."""
@@ -159,15 +208,9 @@ class VectorCore:
         ``(B, N, C, W, W)``."""
         w = self.world
         lx, ly = w.shape
-        if worlds is None:
-            self._kernels.batch_windows(w.cells, w.local_z, w.occupancy, w.known, w.seen_cell,
-                                        w.seen_health, self._chan_index, lx, ly, out)
-            return
-        radius = self.config.obs_radius
-        for b in worlds.tolist():
-            self._kernels.windows(w.cells[b], w.local_z[b], w.occupancy[b], w.known[b],
-                                  w.seen_cell[b], w.seen_health[b], self._chan_index, radius,
-                                  lx, ly, out[b])
+        worlds = np.arange(self.b) if worlds is None else np.asarray(worlds, dtype=np.int64)
+        w.kernels.batch_windows(w.cells, w._xs, w._ys, w.local_z, w.occupancy, w.known,
+                                w.seen_cell, w.seen_health, self._chan_index, lx, ly, worlds, out)
 
     def _full_maps(self) -> np.ndarray:
         """The full-map observation ``(B, N, C, Lx, Ly)`` of :meth:`saropt.env.core.EnvCore.observe`."""

@@ -30,7 +30,7 @@ from saropt.studies.claims import claims_data
 
 __all__ = ["CASE_COLUMNS", "PAIR_PREDICATES", "PAPER_TABLE6", "PREDICATES", "CaseVictim",
            "case_number", "case_paths_figure", "case_rows", "case_victims", "is_case", "narrative",
-           "pair_keys", "representative", "story_keys", "story_rows",
+           "representative", "story_keys", "story_rows",
            "table6_rows"]
 
 CASE_COLUMNS = ("scenario", "label", "seed", "victim", "initial_health", "health_at_end", "visits",
@@ -208,11 +208,8 @@ def case_paths_figure(scenario: str, groups: list[Group]) -> bytes:
 
 
 PAPER_TABLE6: dict[str, dict[str, tuple[float, int, int | None]]] = {
-    "selfish": {"v1": (6.94, 0, None), "v2": (24.9, 2, 10), "v3": (17.97, 2, 3), "v4": (0.0, 0, None),
-                "v5": (6.94, 0, None), "v6": (6.94, 0, None)},
-    "cooperative": {"v1": (6.94, 0, None), "v2": (17.2, 1, 22), "v3": (14.34, 2, 8), "v4": (6.03, 1, 11),
-                    "v5": (21.87, 1, 15), "v6": (11.15, 1, 30)},
-}
+    ctrl: {v: tuple(row) for v, row in t.items()}
+    for ctrl, t in claims_data("cases")["cases"][5]["table6"].items()}
 """Table 6 (case 5): victim -> (health state at the end, number of visits, detection step)."""
 
 
@@ -318,11 +315,6 @@ def story_keys(case: int, kind: str = "stories") -> list[str]:
     return [e["key"] for e in (claims_data("cases")["cases"].get(case) or {}).get(kind, [])]
 
 
-def pair_keys(case: int) -> list[str]:
-    """The elements of ``case`` about a seed's selfish and cooperative run together."""
-    return story_keys(case, "pairs")
-
-
 def narrative(run: RunData) -> str:
     """Who detected whom when, sub-areas visited, double visits and deaths, in one line."""
     dets = sorted(detections(run).items(), key=lambda kv: (kv[1], kv[0][1]))
@@ -360,7 +352,7 @@ def story_rows(scenario: str, case: int, groups: list[Group]) -> list[dict]:
             for k in keys:
                 row[k] = int(bool(PREDICATES[k](r)))
             s, c = (runs.get(x, {}).get(r.seed) for x in ("selfish", "cooperative"))
-            for k in pair_keys(case):  # the seed's pair, the same value in both rows
+            for k in story_keys(case, "pairs"):  # the seed's pair, the same value in both rows
                 row[k] = "" if s is None or c is None else int(bool(PAIR_PREDICATES[k](s, c)))
             row["narrative"] = narrative(r)
             rows.append(row)

@@ -17,8 +17,10 @@ did not use, and the call's gap is within ``gap_tol`` when every group meets its
 
 Budgets scale with the group (:func:`team_budget`): per pricing search ``W / 50``
 labels, at most ``team_columns_per_robot`` columns per robot left for the branch and
-bound, ``team_nodes`` nodes, and as many pair moves of the neighbourhood search as the
-group has robots.
+bound, ``team_nodes`` nodes and ``team_lp_work`` (``W / 10``) units of LP work for it
+(:func:`~saropt.solvers.paths.work.lp_work`: a unit grows with the LP, so the budget
+buys a larger group fewer simplex iterations, at about the same CPU), and as many pair
+moves of the neighbourhood search as the group has robots.
 
 *Memory*: a solver instance keeps the paths and the multipliers of its last call
 (:class:`TeamMemory`).  A later call (a later ``step``) starts from those paths shifted
@@ -84,6 +86,8 @@ def team_budget(search, size: int) -> TeamBudget:
     return TeamBudget(pool=adv.pool, max_rounds=adv.team_rounds, per_round=adv.team_columns,
                       max_labels=max(opts.work // 50, 1),
                       max_columns=adv.team_columns_per_robot * size, max_nodes=adv.team_nodes,
+                      max_lp_work=(max(opts.work // 10, 1) if adv.team_lp_work is None
+                                   else adv.team_lp_work),
                       price_nodes=adv.team_price_nodes, node_rounds=adv.team_node_rounds,
                       tailing=adv.team_tailing,
                       lns_moves=size if adv.team_lns is None else adv.team_lns,

@@ -49,14 +49,7 @@ import scipy.sparse as sp  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import saropt  # noqa: E402
-from bench_team_relaxation import _generate  # noqa: E402
-from saropt.formulations.path_claims import claim_rule  # noqa: E402
-from saropt.formulations.problem import SupervisorProblem  # noqa: E402
-from saropt.solvers.paths.frame import robot_frame  # noqa: E402
-from saropt.solvers.paths.options import PathsOptions  # noqa: E402
-from saropt.solvers.paths.search import interaction_groups  # noqa: E402
-from saropt.solvers.paths.team import make_team  # noqa: E402
+from bench_team_relaxation import converged_groups  # noqa: E402
 
 _MOMENTS = False  # closure at the LP's weights with first moments only (set by --moments)
 _ROUND = 1e-12   # levels closer than this are one level
@@ -591,19 +584,7 @@ def _incumbent_value(team, pool) -> float:
 def diagnose(path: Path, strengthened: bool) -> None:
     """Print the numbers of the module docstring for every large group of one problem."""
     global _MOMENTS
-    problem = SupervisorProblem.load(path)
-    warm = SupervisorProblem.load_warm_start(path)
-    res = saropt.solve(problem, "paths", warm, gap_tol=0.01)
-    print(f"{path}: J={res.objective:.5f} bound={res.bound:.5f} gap={res.gap:.4f}", flush=True)
-    rule = claim_rule(problem)
-    frames = [robot_frame(problem, i, rule) for i in range(problem.n_robots)]
-    opts = PathsOptions()
-    for robots in interaction_groups(frames, rule):
-        if len(robots) < opts.advanced.teams_from:
-            continue
-        team = make_team(robots, [frames[i] for i in robots], problem.z.ravel(), problem.w2)
-        paths = [np.asarray(res.paths[i]) for i in robots]
-        pool, gen = _generate(team, paths, opts.advanced.pool)
+    for team, pool, gen in converged_groups(path):
         lr = gen.best.bound
         print(f" group of {team.size} robots, {team.n_cells} shared cells, pool "
               f"{[len(c) for c in pool.cols]}: LR {lr:.5f} (converged {gen.converged}), "

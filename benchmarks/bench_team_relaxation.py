@@ -94,11 +94,15 @@ def _excess(team, pool, gen) -> None:
             print(f"    {n:3d}: {sel.sum():5d} cells, excess {over[sel].sum():.5f}")
 
 
-def diagnose(path: Path) -> None:
+def converged_groups(path: Path):
+    """For every group of ``advanced.teams_from`` robots or more of the problem at ``path``:
+    ``(team, pool, gen)``, its column generation run to LP optimality from the paths of the
+    problem's ``paths`` solution at gap 1 % (printed first)."""
     problem = SupervisorProblem.load(path)
     warm = SupervisorProblem.load_warm_start(path)
     res = saropt.solve(problem, "paths", warm, gap_tol=0.01)
-    print(f"{path.name}: J={res.objective:.5f} bound={res.bound:.5f} gap={res.gap:.4f}")
+    print(f"{path.name}: J={res.objective:.5f} bound={res.bound:.5f} gap={res.gap:.4f}",
+          flush=True)
     rule = claim_rule(problem)
     frames = [robot_frame(problem, i, rule) for i in range(problem.n_robots)]
     opts = PathsOptions()
@@ -108,6 +112,11 @@ def diagnose(path: Path) -> None:
         team = make_team(robots, [frames[i] for i in robots], problem.z.ravel(), problem.w2)
         paths = [np.asarray(res.paths[i]) for i in robots]
         pool, gen = _generate(team, paths, opts.advanced.pool)
+        yield team, pool, gen
+
+
+def diagnose(path: Path) -> None:
+    for team, pool, gen in converged_groups(path):
         print(f" group of {team.size} robots, {team.n_cells} shared cells: LR {gen.best.bound:.5f}"
               f" after {gen.rounds} LPs (optimal over every path: {gen.converged})")
         _excess(team, pool, gen)

@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 HIDDEN = sorted({m for mods in EXTRAS.values() for m in mods})
 # modules that exist for an extra and import its library at their top
 NEEDS_EXTRA = {"saropt.env.parallel", "saropt.env.single", "saropt.env.vector",
-               "saropt.env.registration", "saropt.env.kernels"}
+               "saropt.env.registration", "saropt.env.kernels", "saropt.env.batch_kernels"}
 
 HIDE = f"""
 import importlib.abc, sys

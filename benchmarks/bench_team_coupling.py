@@ -359,25 +359,7 @@ def strengthened_lp(team, pool, start: dict, max_rounds: int = 400
         rob = cr.robots[q]
         if not rob:
             continue
-        pats = []
-        for j, i in enumerate(rob):
-            idx = [int(np.searchsorted(cr.levels[q][jj], 0.0)) for jj in range(len(rob))]
-            col = logs[i][q].toarray().ravel()
-            for c in np.unique(np.searchsorted(cr.levels[q][j], np.round(col / _ROUND) * _ROUND)):
-                p = list(idx)
-                p[j] = int(c)
-                pats.append(p)
-        inc = [int(np.searchsorted(cr.levels[q][j], np.round(logs[i][q, 0] / _ROUND) * _ROUND))
-               for j, i in enumerate(rob)]
-        pats.append(inc)
-        if q in start:
-            srob, vals = start[q]
-            for row in vals:
-                p = [int(np.searchsorted(cr.levels[q][j], 0.0)) for j in range(len(rob))]
-                for t, i in enumerate(srob):
-                    j = rob.index(i)
-                    p[j] = int(np.searchsorted(cr.levels[q][j], row[t]))
-                pats.append(p)
+        pats = _first_patterns(cr, logs, start, q)
         npat += _add_cell_patterns(h, q, np.array(pats, dtype=np.int32), cr, wz[q], seen[q])
     rounds, value, upper = 0, np.nan, np.nan
     while rounds < max_rounds:
@@ -480,24 +462,7 @@ def moment_lp(team, pool, start: dict, max_rounds: int = 400) -> tuple[float, fl
         rob = cr.robots[q]
         if not rob:
             continue
-        zero = [int(np.searchsorted(lv, 0.0)) for lv in cr.levels[q]]
-        pats = []
-        for j, i in enumerate(rob):
-            col = np.round(logs[i][q].toarray().ravel() / _ROUND) * _ROUND
-            for c in np.unique(np.searchsorted(cr.levels[q][j], col)):
-                p = list(zero)
-                p[j] = int(c)
-                pats.append(p)
-        pats.append([int(np.searchsorted(cr.levels[q][j], np.round(logs[i][q, 0] / _ROUND)
-                                         * _ROUND)) for j, i in enumerate(rob)])
-        if q in start:
-            srob, vals = start[q]
-            for v in vals:
-                p = list(zero)
-                for t, i in enumerate(srob):
-                    j = rob.index(i)
-                    p[j] = int(np.searchsorted(cr.levels[q][j], v[t]))
-                pats.append(p)
+        pats = _first_patterns(cr, logs, start, q)
         add(q, pats)
     rounds, value, upper = 0, np.nan, np.nan
     while rounds < max_rounds:
@@ -525,6 +490,32 @@ def moment_lp(team, pool, start: dict, max_rounds: int = 400) -> tuple[float, fl
         if not added:
             break
     return value, upper, rounds
+
+
+def _first_patterns(cr: _CellRows, logs, start: dict, q: int) -> list[list[int]]:
+    """Cell q's first patterns (level index per robot of the cell): each pool level of one
+    robot with the others at level 0, the solution's levels (column 0 of every robot), and
+    the patterns ``start`` holds for the cell."""
+    rob, levels = cr.robots[q], cr.levels[q]
+    zero = [int(np.searchsorted(lv, 0.0)) for lv in levels]
+    pats = []
+    for j, i in enumerate(rob):
+        col = np.round(logs[i][q].toarray().ravel() / _ROUND) * _ROUND
+        for c in np.unique(np.searchsorted(levels[j], col)):
+            p = list(zero)
+            p[j] = int(c)
+            pats.append(p)
+    pats.append([int(np.searchsorted(levels[j], np.round(logs[i][q, 0] / _ROUND) * _ROUND))
+                 for j, i in enumerate(rob)])
+    if q in start:
+        srob, vals = start[q]
+        for row in vals:
+            p = list(zero)
+            for t, i in enumerate(srob):
+                j = rob.index(i)
+                p[j] = int(np.searchsorted(levels[j], row[t]))
+            pats.append(p)
+    return pats
 
 
 def _add_cell_patterns(h, q: int, pats: np.ndarray, cr: _CellRows, wz: float,
